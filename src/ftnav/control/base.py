@@ -1,0 +1,128 @@
+"""The navigator interface: one job, turn an observation into a command.
+
+A navigator never sees the true world: it gets an :class:`Observation` built by the
+simulation loop from the robot's own sensors and odometry. ``reset`` receives the
+:class:`NavContext` (what the robot knows about itself and its task) and a seeded generator.
+After every ``step`` the navigator's ``telemetry`` holds the named internal signals of that
+step (floats or small arrays), which the loop logs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ftnav.robot.diffdrive import RobotParams
+from ftnav.sensors.types import DepthConfig, DepthRow, LaserConfig, LaserScan
+
+__all__ = ["Observation", "Command", "NavContext", "Navigator", "check_navigator"]
+
+
+@dataclass(frozen=True, slots=True)
+class Command:
+    """Forward speed ``v_mps`` and turn rate ``w_radps``; ``mode`` names what produced it."""
+
+    v_mps: float
+    w_radps: float
+    mode: str = ""
+
+    @staticmethod
+    def stop(mode: str = "stop") -> Command:
+        return Command(0.0, 0.0, mode)
+
+
+@dataclass(frozen=True, slots=True)
+class NavContext:
+    """What a navigator knows at ``reset``: itself, its sensors and its task.
+
+    ``waypoints_xy_m`` is ``(K, 2)``; the last row is the goal. ``known_map`` is a
+    :class:`ftnav.world.grid.Grid` when the scenario gives the robot a prior map, else None.
+    """
+
+    robot: RobotParams
+    laser: LaserConfig | None
+    depth: DepthConfig | None
+    control_dt_s: float
+    waypoints_xy_m: NDArray[np.float64]
+    goal_tolerance_m: float
+    start_pose: NDArray[np.float64]
+    v_max_mps: float
+    known_map: Any = None
+    params: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def goal_xy_m(self) -> NDArray[np.float64]:
+        return self.waypoints_xy_m[-1]
+
+
+@dataclass(frozen=True, slots=True)
+class Observation:
+    """What the robot senses at one control step.
+
+    Attributes
+    ----------
+    t_s : float
+        Time since start (s).
+    pose : (3,) array
+        The robot's own pose estimate ``[x_m, y_m, theta_rad]``: wheel odometry fused with the
+        heading sensor (never the ground truth).
+    odom_pose : (3,) array
+        Pure wheel-odometry pose (for a particle filter's motion model).
+    wheel_speeds_mps : (2,) array
+        Measured ``(vL, vR)`` from the encoders over the last control period (m/s).
+    heading_rad : float
+        Heading sensor reading (rad).
+    laser : LaserScan or None
+    depth : DepthRow or None
+    """
+
+    t_s: float
+    pose: NDArray[np.float64]
+    odom_pose: NDArray[np.float64]
+    wheel_speeds_mps: NDArray[np.float64]
+    heading_rad: float
+    laser: LaserScan | None = None
+    depth: DepthRow | None = None
+
+
+@runtime_checkable
+class Navigator(Protocol):
+    """Turns observations into commands. See :func:`check_navigator`."""
+
+    telemetry: dict[str, Any]
+
+    def reset(self, context: NavContext, rng: np.random.Generator) -> None: ...
+
+    def step(self, obs: Observation) -> Command: ...
+
+
+def check_navigator(nav: Navigator, context: NavContext, observations: list[Observation]) -> None:
+    """Contract test every navigator passes (in the spirit of Gymnasium's ``check_env``).
+
+    Runs ``reset`` then ``step`` over ``observations``; raises ``AssertionError`` when a command
+    is not a finite :class:`Command`, exceeds the robot's limits, or when ``telemetry`` is not a
+    dict of str keys to numbers/arrays/strings, or when the same seed does not reproduce the
+    same commands.
+    """
+    assert isinstance(nav, Navigator), "navigator must have reset(), step() and telemetry"
+    runs = []
+    for _ in range(2):
+        nav.reset(context, np.random.default_rng(0))
+        cmds = []
+        for obs in observations:
+            cmd = nav.step(obs)
+            assert isinstance(cmd, Command), f"step() returned {type(cmd).__name__}, not Command"
+            assert np.isfinite(cmd.v_mps) and np.isfinite(cmd.w_radps), f"non-finite command {cmd}"
+            assert abs(cmd.v_mps) <= context.robot.v_wheel_max_mps + 1e-9, f"v over limit: {cmd}"
+            assert isinstance(nav.telemetry, dict)
+            for k, v in nav.telemetry.items():
+                assert isinstance(k, str)
+                assert isinstance(v, (int, float, str, bool, np.ndarray, np.generic, list, tuple)), (
+                    f"telemetry[{k!r}] has type {type(v).__name__}"
+                )
+            cmds.append((cmd.v_mps, cmd.w_radps))
+        runs.append(cmds)
+    assert runs[0] == runs[1], "same seed and observations gave different commands"

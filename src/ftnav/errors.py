@@ -1,0 +1,68 @@
+"""Typed failures. Every error that reaches a user names where it came from and why.
+
+``ScenarioError`` and ``MapFormatError`` carry ``file``, ``field`` and ``reason`` and print as
+one line ``file: field: reason``. ``PlanningError`` subclasses tell the loop what went wrong so
+it can act (replan, stop) and record the reason in the outcome.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "FtnavError",
+    "InputError",
+    "ScenarioError",
+    "MapFormatError",
+    "PlanningError",
+    "StartOccupied",
+    "GoalOccupied",
+    "OutOfMap",
+    "NoPath",
+]
+
+
+class FtnavError(Exception):
+    """Base class of every error ftnav raises on purpose."""
+
+
+class InputError(FtnavError):
+    """A file or value given by the user is invalid.
+
+    >>> str(InputError("world.yaml", "resolution", "must be > 0, got -1"))
+    'world.yaml: resolution: must be > 0, got -1'
+    """
+
+    def __init__(self, file: str, field: str, reason: str) -> None:
+        self.file = str(file)
+        self.field = str(field)
+        self.reason = str(reason)
+        super().__init__(f"{self.file}: {self.field}: {self.reason}" if field else f"{self.file}: {self.reason}")
+
+
+class ScenarioError(InputError):
+    """A scenario file (YAML) or built-in scenario name is invalid."""
+
+
+class MapFormatError(InputError):
+    """A map file (ROS map_server, MovingAI, BARN, ...) is malformed."""
+
+
+class PlanningError(FtnavError):
+    """A planning query cannot be answered; subclasses say why."""
+
+    reason = "planning_failed"
+
+
+class StartOccupied(PlanningError):
+    reason = "start_occupied"
+
+
+class GoalOccupied(PlanningError):
+    reason = "goal_occupied"
+
+
+class OutOfMap(PlanningError):
+    reason = "out_of_map"
+
+
+class NoPath(PlanningError):
+    reason = "no_path"
