@@ -1,0 +1,430 @@
+"""Scenario files (YAML): schema, validation and the built-in library.
+
+A scenario describes one run completely: robot, sensors, world, dynamic obstacles, task,
+timing, navigator, faults, diagnosis and seed. Files are read with ``yaml.safe_load`` and
+validated by pydantic models with ``extra="forbid"``; every error becomes a one-line
+:class:`~ftnav.errors.ScenarioError` ``file: field: reason``. Angles are degrees at the file
+boundary (``*_deg``) and radians everywhere inside.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from ftnav.errors import ScenarioError
+from ftnav.robot.actuator import ActuatorConfig, WheelFault
+from ftnav.robot.diffdrive import PRESETS, RobotParams
+from ftnav.robot.proprio import EncoderConfig, HeadingConfig
+from ftnav.sensors.types import DepthConfig, LaserConfig
+from ftnav.world.shapes import Circle, Polygon, Rect, Shape, Wall
+from ftnav.world.world import DynamicObstacle, World
+
+__all__ = ["ScenarioModel", "Scenario", "load_scenario", "builtin_names", "scenario_from_dict"]
+
+Pos = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+NonNeg = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+XY = tuple[Finite, Finite]
+
+
+class _M(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class RobotModel(_M):
+    preset: Literal["paper", "qbot2", "jackal"] = "paper"
+    wheel_base_m: Pos | None = None
+    wheel_radius_m: Pos | None = None
+    radius_m: Pos | None = None
+    v_wheel_max_mps: Pos | None = None
+    a_wheel_max_mps2: Pos | None = None
+
+
+class ActuatorModel(_M):
+    tau_s: NonNeg = 0.0
+    noise_std_mps: NonNeg = 0.002
+
+
+class LaserModel(_M):
+    fov_deg: Annotated[float, Field(gt=0, le=360)] = 200.0
+    n_beams: Annotated[int, Field(ge=1, le=100_000)] = 200
+    range_min_m: NonNeg = 0.02
+    range_max_m: Pos = 4.0
+    noise_std_m: NonNeg = 0.005
+    mount_x_m: Finite | None = None  # default: the robot radius (front-mounted, as in the paper)
+    n_sectors: Annotated[int, Field(ge=0, le=3600)] = 20
+
+
+class DepthModel(_M):
+    n_cols: Annotated[int, Field(ge=1, le=10_000)] = 640
+    fov_deg: Annotated[float, Field(gt=0, lt=180)] = 57.0
+    range_min_m: NonNeg = 0.5
+    range_max_m: Pos = 6.0
+    noise_std_m: NonNeg = 0.005
+    mount_x_m: Finite = 0.0
+
+
+class EncoderModel(_M):
+    ticks_per_rev: Annotated[int, Field(ge=1)] = 2578
+    slip_std: NonNeg = 0.002
+
+
+class HeadingModel(_M):
+    noise_std_deg: NonNeg = 0.3
+    drift_std_degps: NonNeg = 0.0
+
+
+class SensorsModel(_M):
+    laser: LaserModel | None = LaserModel()
+    depth: DepthModel | None = None
+    encoders: EncoderModel = EncoderModel()
+    heading: HeadingModel = HeadingModel()
+
+
+class CircleModel(_M):
+    type: Literal["circle"]
+    center: XY
+    radius: Pos
+
+
+class RectModel(_M):
+    type: Literal["rect"]
+    center: XY
+    size: tuple[Pos, Pos]
+    yaw_deg: Finite = 0.0
+
+
+class PolygonModel(_M):
+    type: Literal["polygon"]
+    points: list[XY] = Field(min_length=3)
+
+
+class WallModel(_M):
+    type: Literal["wall"]
+    start: XY
+    end: XY
+
+    @model_validator(mode="after")
+    def _nonzero(self) -> WallModel:
+        if self.start == self.end:
+            raise ValueError("wall start and end are the same point")
+        return self
+
+
+ShapeModel = Annotated[CircleModel | RectModel | PolygonModel | WallModel, Field(discriminator="type")]
+
+
+class MapModel(_M):
+    file: str
+    format: Literal["ros", "movingai"] | None = None  # default: from the extension
+    resolution_m: Pos = 1.0  # MovingAI maps carry no resolution
+    origin: XY = (0.0, 0.0)  # MovingAI only: world position of the map's lower-left corner
+
+
+class WorldModel(_M):
+    bounds: tuple[Finite, Finite, Finite, Finite] | None = None
+    walls_around: bool = False
+    obstacles: list[ShapeModel] = []
+    map: MapModel | None = None
+
+    @field_validator("bounds")
+    @classmethod
+    def _bounds(cls, b: tuple[float, float, float, float] | None) -> Any:
+        if b is not None and not (b[0] < b[1] and b[2] < b[3]):
+            raise ValueError("bounds must be [x_min, x_max, y_min, y_max] with min < max")
+        return b
+
+
+class DynamicModel(_M):
+    shape: ShapeModel
+    appear_s: NonNeg = 0.0
+    disappear_s: Pos | None = None
+    path: list[XY] = []
+    speed_mps: NonNeg = 0.0
+    loop: bool = False
+
+
+class PoseModel(_M):
+    x_m: Finite
+    y_m: Finite
+    theta_deg: Finite = 0.0
+
+
+class PointModel(_M):
+    x_m: Finite
+    y_m: Finite
+
+
+class NavigatorModel(_M):
+    name: Literal["goto", "gap", "neural", "dwa", "planned"] = "gap"
+    params: dict[str, Any] = {}
+
+
+class FaultModel(_M):
+    onset_s: NonNeg
+    end_s: Pos | None = None
+    bias_left_mps: Finite = 0.0
+    bias_right_mps: Finite = 0.0
+    gain_left: Annotated[float, Field(ge=0, le=2)] = 1.0
+    gain_right: Annotated[float, Field(ge=0, le=2)] = 1.0
+
+
+class DiagnosisModel(_M):
+    enabled: bool = False
+    accommodate: bool = False
+    params: dict[str, Any] = {}
+
+
+class ScenarioModel(_M):
+    """The scenario file schema (see README, "Scenario format")."""
+
+    name: str = "unnamed"
+    description: str = ""
+    reproduces: str = ""
+    robot: RobotModel = RobotModel()
+    actuator: ActuatorModel = ActuatorModel()
+    sensors: SensorsModel = SensorsModel()
+    world: WorldModel = WorldModel()
+    dynamic_obstacles: list[DynamicModel] = []
+    start: PoseModel
+    goal: PointModel
+    waypoints: list[PointModel] = []
+    goal_tolerance_m: Pos = 0.1
+    time_limit_s: Annotated[float, Field(gt=0, le=1e6)] = 300.0
+    physics_dt_s: Annotated[float, Field(gt=0, le=1.0)] = 0.01
+    control_dt_s: Annotated[float, Field(gt=0, le=10.0)] = 0.1
+    v_max_mps: Pos | None = None
+    navigator: NavigatorModel = NavigatorModel()
+    faults: list[FaultModel] = []
+    diagnosis: DiagnosisModel = DiagnosisModel()
+    seed: Annotated[int, Field(ge=0)] = 0
+
+    @model_validator(mode="after")
+    def _timing(self) -> ScenarioModel:
+        ratio = self.control_dt_s / self.physics_dt_s
+        if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
+            raise ValueError(
+                f"control_dt_s ({self.control_dt_s}) must be a whole multiple of physics_dt_s ({self.physics_dt_s})"
+            )
+        return self
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario turned into runtime objects (SI units, radians)."""
+
+    model: ScenarioModel
+    source: str
+    robot: RobotParams
+    actuator: ActuatorConfig
+    laser: LaserConfig | None
+    depth: DepthConfig | None
+    encoders: EncoderConfig
+    heading: HeadingConfig
+    world: World
+    start_pose: np.ndarray
+    waypoints_xy_m: np.ndarray
+    faults: list[WheelFault] = field(default_factory=list)
+
+    @property
+    def name(self) -> str:
+        return self.model.name
+
+    @property
+    def goal_xy_m(self) -> np.ndarray:
+        return self.waypoints_xy_m[-1]
+
+    @property
+    def v_max_mps(self) -> float:
+        return self.model.v_max_mps if self.model.v_max_mps is not None else self.robot.v_wheel_max_mps
+
+    def with_navigator(self, name: str, params: dict[str, Any] | None = None) -> Scenario:
+        """The same scenario with another navigator (validated like a file value)."""
+        m = self.model.model_dump()
+        m["navigator"] = {"name": name, "params": params if params is not None else {}}
+        if name != self.model.navigator.name and params is None:
+            m["navigator"]["params"] = {}
+        return scenario_from_dict(m, self.source)
+
+    def with_overrides(self, **top: Any) -> Scenario:
+        m = self.model.model_dump()
+        m.update(top)
+        return scenario_from_dict(m, self.source)
+
+
+def _shape(s: BaseModel) -> Shape:
+    if isinstance(s, CircleModel):
+        return Circle((s.center[0], s.center[1]), s.radius)
+    if isinstance(s, RectModel):
+        return Rect(s.center, s.size, math.radians(s.yaw_deg))
+    if isinstance(s, PolygonModel):
+        return Polygon(tuple((p[0], p[1]) for p in s.points))
+    assert isinstance(s, WallModel)
+    return Wall((s.start[0], s.start[1]), (s.end[0], s.end[1]))
+
+
+def _fmt_loc(loc: tuple[Any, ...]) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        elif part in ("circle", "rect", "polygon", "wall"):
+            continue  # discriminator tag
+        else:
+            out += ("." if out else "") + str(part)
+    return out or "(top level)"
+
+
+def _load_map(m: MapModel, source: str):
+    path = Path(m.file)
+    if not path.is_absolute() and source and not source.startswith("builtin:"):
+        path = Path(source).parent / path
+    fmt = m.format or ("ros" if path.suffix in (".yaml", ".yml") else "movingai")
+    if not path.exists():
+        raise ScenarioError(source, "world.map.file", f"map file {str(path)!r} does not exist")
+    from ftnav.world.grid import Grid
+
+    if fmt == "ros":
+        from ftnav.world.rosmap import load_ros_map
+
+        rm = load_ros_map(path)
+        g = rm.grid if hasattr(rm, "grid") else rm
+        occ = np.asarray(g.data) >= 65  # ROS: 100 occupied; unknown (-1) is not an obstacle to light
+        return Grid(occ, g.resolution_m, g.origin_xy_m)
+    from ftnav.world.movingai import load_movingai_map
+
+    g = load_movingai_map(path)
+    data = g.data if hasattr(g, "data") else g
+    return Grid(np.asarray(data, dtype=bool), m.resolution_m, m.origin)
+
+
+def scenario_from_dict(raw: Any, source: str = "<dict>") -> Scenario:
+    """Validate a parsed scenario mapping and build the runtime :class:`Scenario`."""
+    if not isinstance(raw, dict):
+        raise ScenarioError(source, "", f"a scenario must be a mapping, got {type(raw).__name__}")
+    try:
+        m = ScenarioModel.model_validate(raw)
+    except ValidationError as e:
+        err = e.errors()[0]
+        more = f" (+{len(e.errors()) - 1} more)" if len(e.errors()) > 1 else ""
+        raise ScenarioError(source, _fmt_loc(tuple(err["loc"])), err["msg"] + more) from None
+
+    r = PRESETS[m.robot.preset]
+    over = {k: v for k, v in m.robot.model_dump().items() if k != "preset" and v is not None}
+    robot = r.with_overrides(**over)
+    laser = None
+    if m.sensors.laser is not None:
+        lm = m.sensors.laser
+        if lm.range_min_m >= lm.range_max_m:
+            raise ScenarioError(source, "sensors.laser.range_min_m", "must be smaller than range_max_m")
+        laser = LaserConfig(
+            fov_rad=math.radians(lm.fov_deg), n_beams=lm.n_beams, range_min_m=lm.range_min_m,
+            range_max_m=lm.range_max_m, noise_std_m=lm.noise_std_m,
+            mount_x_m=robot.radius_m if lm.mount_x_m is None else lm.mount_x_m, n_sectors=lm.n_sectors,
+        )
+    depth = None
+    if m.sensors.depth is not None:
+        dm = m.sensors.depth
+        if dm.range_min_m >= dm.range_max_m:
+            raise ScenarioError(source, "sensors.depth.range_min_m", "must be smaller than range_max_m")
+        depth = DepthConfig(dm.n_cols, math.radians(dm.fov_deg), dm.range_min_m, dm.range_max_m,
+                            dm.noise_std_m, dm.mount_x_m)
+    shapes = [_shape(s) for s in m.world.obstacles]
+    if m.world.walls_around:
+        if m.world.bounds is None:
+            raise ScenarioError(source, "world.walls_around", "needs world.bounds")
+        x0, x1, y0, y1 = m.world.bounds
+        shapes += [Wall((x0, y0), (x1, y0)), Wall((x1, y0), (x1, y1)), Wall((x1, y1), (x0, y1)), Wall((x0, y1), (x0, y0))]
+    raster = _load_map(m.world.map, source) if m.world.map is not None else None
+    dyn = [
+        DynamicObstacle(_shape(d.shape), d.appear_s, d.disappear_s if d.disappear_s is not None else math.inf,
+                        tuple((p[0], p[1]) for p in d.path), d.speed_mps, d.loop)
+        for d in m.dynamic_obstacles
+    ]
+    bounds = m.world.bounds
+    if bounds is None and raster is not None:
+        bounds = raster.extent_m
+    world = World(shapes, dyn, raster, bounds)
+    start = np.array([m.start.x_m, m.start.y_m, math.radians(m.start.theta_deg)])
+    wps = np.array([[p.x_m, p.y_m] for p in m.waypoints] + [[m.goal.x_m, m.goal.y_m]], dtype=float)
+
+    # semantic checks, with the obstacle named
+    hit = world.obstacle_containing(start[:2], robot.radius_m)
+    if hit is not None:
+        what = "the map" if hit == -1 else f"obstacle {hit}"
+        raise ScenarioError(source, "start", f"robot footprint at start overlaps {what}")
+    for i, wp in enumerate(wps):
+        hit = world.obstacle_containing(wp, 0.0)
+        if hit is not None:
+            what = "the map" if hit == -1 else f"obstacle {hit}"
+            fld = "goal" if i == len(wps) - 1 else f"waypoints[{i}]"
+            raise ScenarioError(source, fld, f"is inside {what}")
+    for i, f in enumerate(m.faults):
+        if f.end_s is not None and f.end_s <= f.onset_s:
+            raise ScenarioError(source, f"faults[{i}].end_s", "must be after onset_s")
+    faults = [WheelFault(f.onset_s, f.bias_left_mps, f.bias_right_mps, f.gain_left, f.gain_right,
+                         f.end_s if f.end_s is not None else math.inf) for f in m.faults]
+    return Scenario(
+        model=m, source=source, robot=robot,
+        actuator=ActuatorConfig(m.actuator.tau_s, m.actuator.noise_std_mps),
+        laser=laser, depth=depth,
+        encoders=EncoderConfig(m.sensors.encoders.ticks_per_rev, m.sensors.encoders.slip_std),
+        heading=HeadingConfig(math.radians(m.sensors.heading.noise_std_deg), math.radians(m.sensors.heading.drift_std_degps)),
+        world=world, start_pose=start, waypoints_xy_m=wps, faults=faults,
+    )
+
+
+def _builtin_dir():
+    return resources.files("ftnav") / "scenarios"
+
+
+def builtin_names() -> list[str]:
+    """Names of the scenarios shipped with the package."""
+    return sorted(p.name[:-5] for p in _builtin_dir().iterdir() if p.name.endswith(".yaml"))
+
+
+def builtin_descriptions() -> dict[str, str]:
+    out = {}
+    for n in builtin_names():
+        raw = yaml.safe_load((_builtin_dir() / f"{n}.yaml").read_text())
+        out[n] = str(raw.get("description", "")).strip().splitlines()[0] if raw.get("description") else ""
+    return out
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Load a built-in scenario by name, or a YAML file by path.
+
+    >>> load_scenario("default").name
+    'default'
+    """
+    s = str(name_or_path)
+    p = Path(s)
+    if p.suffix in (".yaml", ".yml") or p.exists():
+        if not p.exists():
+            raise ScenarioError(s, "", "file not found")
+        source = s
+        try:
+            text = p.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as e:
+            raise ScenarioError(s, "", f"cannot read: {e}") from None
+    else:
+        f = _builtin_dir() / f"{s}.yaml"
+        if not f.is_file():
+            raise ScenarioError(s, "", f"no such file and no built-in scenario of that name; built-ins: {', '.join(builtin_names())}")
+        source = f"builtin:{s}"
+        text = f.read_text(encoding="utf-8")
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f"line {mark.line + 1}" if mark is not None else ""
+        raise ScenarioError(source, where, f"invalid YAML: {getattr(e, 'problem', e)}") from None
+    return scenario_from_dict(raw, source)

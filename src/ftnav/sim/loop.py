@@ -1,0 +1,367 @@
+"""The closed loop: world -> sensors -> navigator -> diagnoser -> actuators -> physics.
+
+Only this module calls the robot, the sensors, the navigator and the diagnoser, always in the
+same order, so a recorded log can be replayed through any stage. Physics advances with a fixed
+step ``physics_dt_s``; the navigator runs every ``control_dt_s`` and sees only what the robot
+senses (laser, depth, encoders, heading sensor), never the true world.
+
+Randomness: one ``SeedSequence(seed)`` spawns one child generator per component, in a fixed
+order (actuators, laser, depth, encoders, heading, navigator, diagnoser), so the same seed
+gives the same run bit for bit and adding a sensor does not change the others' noise.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ftnav.control.base import Command, NavContext, Observation
+from ftnav.errors import FtnavError
+from ftnav.geometry import angle_diff
+from ftnav.robot.actuator import Actuators
+from ftnav.robot.diffdrive import integrate_arc, twist_to_wheels, wheels_to_twist
+from ftnav.robot.proprio import HeadingSensor, Odometry
+from ftnav.scenario import Scenario
+from ftnav.sensors.simulate import scan_depth, scan_laser
+from ftnav.sim.log import RunLog
+from ftnav.world.shapes import point_distance_kernel
+
+__all__ = ["Simulator", "RunResult", "run", "OUTCOMES"]
+
+#: Every way a run can end.
+OUTCOMES = ("goal_reached", "collision", "timeout", "unreachable", "navigator_error", "stopped")
+
+_STREAMS = ("actuators", "laser", "depth", "encoders", "heading", "navigator", "diagnoser")
+
+
+def limit_wheels(v_mps: float, w_radps: float, v_max: float, wheel_max: float, b: float) -> NDArray[np.float64]:
+    """Wheel speeds for ``(v, w)`` with ``|v| <= v_max`` and each wheel within ``+-wheel_max``,
+    scaled down together so the turning radius is kept. NaN commands become a stop."""
+    if not (math.isfinite(v_mps) and math.isfinite(w_radps)):
+        return np.zeros(2)
+    if abs(v_mps) > v_max:
+        s = v_max / abs(v_mps)
+        v_mps, w_radps = v_mps * s, w_radps * s
+    wl = np.array(twist_to_wheels(v_mps, w_radps, b))
+    m = float(np.max(np.abs(wl)))
+    if m > wheel_max:
+        wl *= wheel_max / m
+    return wl
+
+
+@dataclass
+class RunResult:
+    """A finished run: its log, how it ended, and the scenario it ran."""
+
+    log: RunLog
+    outcome: str
+    reason: str
+    scenario: Scenario
+    navigator_name: str
+    seed: int
+
+    @property
+    def success(self) -> bool:
+        return self.outcome == "goal_reached"
+
+    @property
+    def collided(self) -> bool:
+        return self.outcome == "collision"
+
+
+class Simulator:
+    """A Gymnasium-like simulator over one scenario: ``reset(seed) -> Observation``,
+    ``step(Command) -> (Observation, done)``. ``run`` drives it with a navigator.
+
+    >>> from ftnav.scenario import load_scenario
+    >>> sim = Simulator(load_scenario("default"))
+    >>> obs = sim.reset(seed=0)
+    >>> obs.laser.ranges_m.shape
+    (200,)
+    """
+
+    def __init__(self, scenario: Scenario, diagnoser: Any = None) -> None:
+        self.scenario = scenario
+        self.diagnoser = diagnoser
+        self._n_sub = int(round(scenario.model.control_dt_s / scenario.model.physics_dt_s))
+
+    # -- state -------------------------------------------------------------------------------
+    def reset(self, seed: int | None = None) -> Observation:
+        sc = self.scenario
+        self.seed = sc.model.seed if seed is None else int(seed)
+        rngs = dict(zip(_STREAMS, (np.random.default_rng(s) for s in np.random.SeedSequence(self.seed).spawn(len(_STREAMS))), strict=True))
+        self.rngs = rngs
+        self.t_s = 0.0
+        self.k = 0
+        self.pose = sc.start_pose.astype(float).copy()
+        self.actuators = Actuators(sc.robot, sc.actuator, sc.faults, rngs["actuators"])
+        self.odometry = Odometry(sc.robot, sc.encoders, rngs["encoders"])
+        self.odometry.reset(self.pose)
+        self.heading = HeadingSensor(sc.heading, rngs["heading"])
+        self.est_pose = self.pose.copy()
+        self.wheel_meas = np.zeros(2)
+        self.done = False
+        self.outcome = ""
+        self.reason = ""
+        self.last_clearance = self._clearance(self.pose, 0.0)
+        if self.diagnoser is not None:
+            self.diagnoser.reset(0.0, self.est_pose.copy(), sc.robot.wheel_base_m, sc.model.control_dt_s)
+        self._obs = self._sense()
+        return self._obs
+
+    def context(self) -> NavContext:
+        sc = self.scenario
+        return NavContext(
+            robot=sc.robot, laser=sc.laser, depth=sc.depth, control_dt_s=sc.model.control_dt_s,
+            waypoints_xy_m=sc.waypoints_xy_m.copy(), goal_tolerance_m=sc.model.goal_tolerance_m,
+            start_pose=sc.start_pose.copy(), v_max_mps=sc.v_max_mps, known_map=None,
+        )
+
+    def _clearance(self, pose: NDArray[np.float64], t_s: float) -> float:
+        w = self.scenario.world
+        prim = w.primitives_at(t_s)
+        d = point_distance_kernel(float(pose[0]), float(pose[1]), prim.circles, prim.segments, prim.poly_ranges)[0]
+        if w.raster is not None:
+            d = min(d, float(w.clearance(pose[None, :2], t_s)[0]))
+        return float(d) - self.scenario.robot.radius_m
+
+    def _sense(self) -> Observation:
+        sc = self.scenario
+        laser = scan_laser(sc.world, self.pose, self.t_s, sc.laser, self.rngs["laser"]) if sc.laser else None
+        depth = scan_depth(sc.world, self.pose, self.t_s, sc.depth, self.rngs["depth"]) if sc.depth else None
+        return Observation(
+            t_s=self.t_s, pose=self.est_pose.copy(), odom_pose=self.odometry.pose.copy(),
+            wheel_speeds_mps=self.wheel_meas.copy(), heading_rad=float(self.est_pose[2]), laser=laser, depth=depth,
+        )
+
+    # -- one control period --------------------------------------------------------------------
+    def step(self, cmd: Command) -> tuple[Observation, bool]:
+        """Apply ``cmd`` for one control period; returns the next observation and ``done``."""
+        sc = self.scenario
+        r = sc.robot
+        dt = sc.model.physics_dt_s
+        nominal = limit_wheels(cmd.v_mps, cmd.w_radps, sc.v_max_mps, r.v_wheel_max_mps, r.wheel_base_m)
+        sent = nominal
+        if self.diagnoser is not None:
+            sent = np.asarray(self.diagnoser.step(self.t_s, self._obs.pose, nominal), dtype=float)
+        self.last_nominal, self.last_sent = nominal, sent
+        self.actuators.new_period()
+        actual_sum = np.zeros(2)
+        min_clear = math.inf
+        goal = sc.goal_xy_m
+        for _ in range(self._n_sub):
+            wheels = self.actuators.step(sent, self.t_s, dt)
+            actual_sum += wheels
+            v, w = wheels_to_twist(wheels[0], wheels[1], r.wheel_base_m)
+            self.pose = integrate_arc(self.pose, v, w, dt)
+            self.odometry.accumulate(wheels, dt)
+            self.t_s += dt
+            c = self._clearance(self.pose, self.t_s)
+            min_clear = min(min_clear, c)
+            if c < 0.0:
+                self.done, self.outcome = True, "collision"
+                self.reason = f"footprint overlaps an obstacle at t={self.t_s:.2f} s"
+                break
+            if math.hypot(self.pose[0] - goal[0], self.pose[1] - goal[1]) <= sc.model.goal_tolerance_m:
+                self.done, self.outcome, self.reason = True, "goal_reached", ""
+                break
+        self.k += 1
+        self.t_s = round(self.t_s, 9)
+        self.last_actual = actual_sum / max(1, self._n_sub)
+        self.last_clearance = min_clear
+        # proprioception at the end of the period
+        period = self._n_sub * dt
+        self.wheel_meas, travel = self.odometry.read(period)
+        heading = self.heading.read(float(self.pose[2]), period)
+        mid = self.est_pose[2] + 0.5 * float(angle_diff(heading, self.est_pose[2]))
+        d = float(np.mean(travel))
+        self.est_pose = np.array([self.est_pose[0] + d * math.cos(mid), self.est_pose[1] + d * math.sin(mid), heading])
+        if not self.done and self.t_s >= sc.model.time_limit_s - 1e-9:
+            self.done, self.outcome, self.reason = True, "timeout", f"time limit {sc.model.time_limit_s:g} s"
+        self._obs = self._sense()
+        return self._obs, self.done
+
+
+class _Recorder:
+    def __init__(self) -> None:
+        self.rows: dict[str, list[Any]] = {}
+
+    def add(self, key: str, value: Any) -> None:
+        self.rows.setdefault(key, []).append(value)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        out = {}
+        n = len(self.rows.get("t_s", []))
+        for k, vals in self.rows.items():
+            if len(vals) != n:
+                continue
+            try:
+                a = np.asarray(vals)
+            except ValueError:
+                # ragged telemetry (e.g. a variable number of gaps): pad with NaN
+                a = _pad([np.atleast_1d(np.asarray(v, dtype=float)) for v in vals])
+            if a.dtype == object:
+                try:
+                    a = _pad([np.atleast_1d(np.asarray(v, dtype=float)) for v in vals])
+                except (TypeError, ValueError):
+                    a = np.asarray([str(v) for v in vals])
+            out[k] = a
+        return out
+
+
+def _pad(rows: list[np.ndarray]) -> np.ndarray:
+    m = max((r.shape[0] for r in rows), default=0)
+    out = np.full((len(rows), m), np.nan)
+    for i, r in enumerate(rows):
+        out[i, : r.shape[0]] = r.reshape(-1)[:m]
+    return out
+
+
+def _telemetry_value(v: Any) -> Any:
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    if isinstance(v, (int, float, np.integer, np.floating)):
+        return float(v)
+    if isinstance(v, str):
+        return v
+    return np.asarray(v)
+
+
+def run(
+    scenario: Scenario,
+    navigator: Any = None,
+    seed: int | None = None,
+    diagnoser: Any = None,
+    progress: bool = False,
+    record_telemetry: bool = True,
+    callback: Any = None,
+) -> RunResult:
+    """Run ``scenario`` to its end with ``navigator`` (default: the scenario's own).
+
+    ``callback(sim, obs, cmd)`` (optional) is called after every control step (used by the
+    MCAP writer and animations; nothing is drawn unless asked for).
+
+    >>> from ftnav.scenario import load_scenario
+    >>> res = run(load_scenario("default"), seed=0)
+    >>> res.outcome
+    'goal_reached'
+    """
+    from ftnav.sim.factory import make_diagnoser, make_navigator
+
+    m = scenario.model
+    if navigator is None:
+        navigator = make_navigator(m.navigator.name, m.navigator.params, scenario.source)
+        nav_name = m.navigator.name
+    else:
+        nav_name = getattr(navigator, "name", type(navigator).__name__)
+    if diagnoser is None:
+        diagnoser = make_diagnoser(m.diagnosis.enabled, m.diagnosis.accommodate, m.diagnosis.params, scenario.source)
+    sim = Simulator(scenario, diagnoser)
+    obs = sim.reset(seed)
+    navigator.reset(sim.context(), sim.rngs["navigator"])
+    rec = _Recorder()
+    n_max = int(math.ceil(m.time_limit_s / m.control_dt_s)) + 1
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n_max, desc=scenario.name, unit="step", leave=False)
+    outcome, reason = "", ""
+    try:
+        for _ in range(n_max):
+            try:
+                cmd = navigator.step(obs)
+            except FtnavError as e:
+                cmd, outcome, reason = Command.stop("error"), "navigator_error", str(e)
+            if cmd.mode.startswith("abort"):
+                outcome = "unreachable" if "unreachable" in cmd.mode else "stopped"
+                reason = cmd.mode.partition(":")[2] or cmd.mode
+            rec.add("t_s", obs.t_s)
+            rec.add("pose_true", sim.pose.copy())
+            rec.add("pose_odom", obs.odom_pose)
+            rec.add("pose_est", obs.pose)
+            rec.add("cmd_v_mps", float(cmd.v_mps) if math.isfinite(cmd.v_mps) else 0.0)
+            rec.add("cmd_w_radps", float(cmd.w_radps) if math.isfinite(cmd.w_radps) else 0.0)
+            rec.add("mode", cmd.mode)
+            rec.add("wheel_meas_mps", obs.wheel_speeds_mps)
+            if obs.laser is not None:
+                rec.add("laser_ranges_m", obs.laser.ranges_m)
+            if obs.depth is not None:
+                rec.add("depth_m", obs.depth.depth_m)
+            if record_telemetry:
+                for k, v in getattr(navigator, "telemetry", {}).items():
+                    rec.add(f"tel/nav/{k}", _telemetry_value(v))
+            if outcome:
+                for key in ("wheel_cmd_mps", "wheel_sent_mps", "wheel_actual_mps"):
+                    rec.add(key, np.zeros(2))
+                rec.add("min_clearance_m", sim.last_clearance)
+                _diag_telemetry(rec, diagnoser, record_telemetry)
+                break
+            obs, done = sim.step(cmd)
+            rec.add("wheel_cmd_mps", sim.last_nominal)
+            rec.add("wheel_sent_mps", sim.last_sent)
+            rec.add("wheel_actual_mps", sim.last_actual)
+            rec.add("min_clearance_m", sim.last_clearance)
+            _diag_telemetry(rec, diagnoser, record_telemetry)
+            if callback is not None:
+                callback(sim, obs, cmd)
+            if bar is not None:
+                bar.update(1)
+            if done:
+                outcome, reason = sim.outcome, sim.reason
+                # final sample: where the robot ended
+                rec.add("t_s", obs.t_s)
+                rec.add("pose_true", sim.pose.copy())
+                rec.add("pose_odom", obs.odom_pose)
+                rec.add("pose_est", obs.pose)
+                rec.add("cmd_v_mps", 0.0)
+                rec.add("cmd_w_radps", 0.0)
+                rec.add("mode", "end")
+                rec.add("wheel_meas_mps", obs.wheel_speeds_mps)
+                if obs.laser is not None:
+                    rec.add("laser_ranges_m", obs.laser.ranges_m)
+                if obs.depth is not None:
+                    rec.add("depth_m", obs.depth.depth_m)
+                for key in ("wheel_cmd_mps", "wheel_sent_mps", "wheel_actual_mps"):
+                    rec.add(key, np.zeros(2))
+                rec.add("min_clearance_m", sim.last_clearance)
+                break
+    finally:
+        if bar is not None:
+            bar.close()
+    if not outcome:
+        outcome, reason = "timeout", f"time limit {m.time_limit_s:g} s"
+    arrays = rec.arrays()
+    meta = {
+        "scenario": scenario.name,
+        "source": scenario.source,
+        "navigator": nav_name,
+        "seed": sim.seed,
+        "outcome": outcome,
+        "reason": reason,
+        "control_dt_s": m.control_dt_s,
+        "physics_dt_s": m.physics_dt_s,
+        "robot": {"name": scenario.robot.name, "radius_m": scenario.robot.radius_m, "wheel_base_m": scenario.robot.wheel_base_m},
+        "goal_xy_m": scenario.goal_xy_m.tolist(),
+        "goal_tolerance_m": m.goal_tolerance_m,
+        "laser": None if scenario.laser is None else {
+            "fov_rad": scenario.laser.fov_rad, "n_beams": scenario.laser.n_beams, "range_min_m": scenario.laser.range_min_m,
+            "range_max_m": scenario.laser.range_max_m, "mount_x_m": scenario.laser.mount_x_m, "n_sectors": scenario.laser.n_sectors,
+            "angles_rad": scenario.laser.angles_rad.tolist(),
+        },
+        "faults": [dict(onset_s=f.onset_s, bias_left_mps=f.bias_left_mps, bias_right_mps=f.bias_right_mps,
+                        gain_left=f.gain_left, gain_right=f.gain_right, end_s=None if math.isinf(f.end_s) else f.end_s)
+                   for f in scenario.faults],
+    }
+    return RunResult(RunLog(arrays, meta), outcome, reason, scenario, nav_name, sim.seed)
+
+
+def _diag_telemetry(rec: _Recorder, diagnoser: Any, on: bool) -> None:
+    if on and diagnoser is not None:
+        for k, v in getattr(diagnoser, "telemetry", {}).items():
+            rec.add(f"tel/diag/{k}", _telemetry_value(v))
+

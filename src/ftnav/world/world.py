@@ -1,0 +1,168 @@
+"""The simulated world: static shapes, an optional occupancy raster, dynamic obstacles.
+
+The world is ground truth. Only the simulation loop queries it (for sensing and collision);
+navigators never see it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ftnav.world.grid import Grid
+from ftnav.world.shapes import Primitives, Shape, primitives_of, signed_distance
+
+__all__ = ["DynamicObstacle", "World"]
+
+
+@dataclass(frozen=True, slots=True)
+class DynamicObstacle:
+    """An obstacle that exists from ``appear_s`` until ``disappear_s`` (s) and moves along
+    ``path_m`` ``(K, 2)`` at ``speed_mps``.
+
+    ``shape`` is given at its position at appearance; ``path_m[0]`` is that reference position
+    and the shape is translated by ``path(t) - path_m[0]``. With ``loop`` the path is driven
+    back and forth; otherwise the obstacle stops at its end. An empty path means it stays put.
+    """
+
+    shape: Shape
+    appear_s: float = 0.0
+    disappear_s: float = float("inf")
+    path_m: tuple[tuple[float, float], ...] = ()
+    speed_mps: float = 0.0
+    loop: bool = False
+
+    def active(self, t_s: float) -> bool:
+        return self.appear_s <= t_s < self.disappear_s
+
+    def offset(self, t_s: float) -> tuple[float, float]:
+        """Translation (m) of the shape at time ``t_s`` relative to its appearance position."""
+        if len(self.path_m) < 2 or self.speed_mps <= 0:
+            return (0.0, 0.0)
+        p = np.asarray(self.path_m, dtype=float)
+        seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+        total = float(seg.sum())
+        if total <= 0:
+            return (0.0, 0.0)
+        s = max(0.0, t_s - self.appear_s) * self.speed_mps
+        if self.loop:
+            s = s % (2 * total)
+            if s > total:
+                s = 2 * total - s
+        s = min(s, total)
+        cum = np.concatenate([[0.0], np.cumsum(seg)])
+        i = int(min(np.searchsorted(cum, s, side="right") - 1, len(seg) - 1))
+        f = (s - cum[i]) / seg[i] if seg[i] > 0 else 0.0
+        pos = p[i] + f * (p[i + 1] - p[i])
+        return (float(pos[0] - p[0, 0]), float(pos[1] - p[0, 1]))
+
+    def shape_at(self, t_s: float) -> Shape:
+        dx, dy = self.offset(t_s)
+        return self.shape.translated(dx, dy)
+
+
+@dataclass(frozen=True)
+class World:
+    """Ground truth for one run.
+
+    Attributes
+    ----------
+    obstacles : list of Shape
+        Static obstacles (indexed from 0 in error messages, in file order).
+    dynamic : list of DynamicObstacle
+    raster : Grid or None
+        Optional bool occupancy raster (True = occupied), e.g. a ROS or MovingAI map; sensed by
+        grid ray casting.
+    bounds_m : (4,) tuple or None
+        ``(x_min, x_max, y_min, y_max)`` of the area shown in figures.
+    """
+
+    obstacles: list[Shape] = field(default_factory=list)
+    dynamic: list[DynamicObstacle] = field(default_factory=list)
+    raster: Grid | None = None
+    bounds_m: tuple[float, float, float, float] | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_static", primitives_of(list(self.obstacles)))
+        if self.raster is not None:
+            from scipy.ndimage import distance_transform_edt
+
+            occ = np.asarray(self.raster.data, dtype=bool)
+            # distance (m) from each cell centre to the nearest occupied cell centre
+            edt = distance_transform_edt(~occ) * self.raster.resolution_m
+            object.__setattr__(self, "_raster_occ", np.ascontiguousarray(occ))
+            object.__setattr__(self, "_raster_edt", edt)
+
+    @property
+    def static_primitives(self) -> Primitives:
+        return self._static  # type: ignore[attr-defined]
+
+    def has_dynamic(self) -> bool:
+        return bool(self.dynamic)
+
+    def shapes_at(self, t_s: float) -> list[Shape]:
+        """Every shape present at ``t_s`` (static first, then active dynamic obstacles)."""
+        return list(self.obstacles) + [d.shape_at(t_s) for d in self.dynamic if d.active(t_s)]
+
+    def primitives_at(self, t_s: float) -> Primitives:
+        if not self.dynamic:
+            return self._static  # type: ignore[attr-defined]
+        return primitives_of(self.shapes_at(t_s))
+
+    def clearance(self, xy: ArrayLike, t_s: float = 0.0) -> NDArray[np.float64]:
+        """Signed distance ``(N,)`` (m) from points ``(N, 2)`` to the nearest obstacle at ``t_s``.
+
+        For the raster it is the exact distance from the point to the nearest occupied cell
+        square (searched in a window around the point), ``-0`` inside an occupied cell.
+        """
+        p = np.atleast_2d(np.asarray(xy, dtype=float))
+        d = signed_distance(p, self.primitives_at(t_s))
+        if self.raster is not None:
+            d = np.minimum(d, self._raster_distance(p))
+        return d
+
+    def _raster_distance(self, p: NDArray[np.float64]) -> NDArray[np.float64]:
+        g = self.raster
+        assert g is not None
+        occ = self._raster_occ  # type: ignore[attr-defined]
+        edt = self._raster_edt  # type: ignore[attr-defined]
+        res = g.resolution_m
+        ix, iy, ok = g.world_to_cell(p)
+        out = np.full(p.shape[0], np.inf)
+        h, w = g.shape
+        for n in range(p.shape[0]):
+            if ok[n] and occ[iy[n], ix[n]]:
+                out[n] = 0.0
+                continue
+            # the nearest occupied centre is within edt + one cell diagonal of this cell
+            ixc, iyc = int(np.clip(ix[n], 0, w - 1)), int(np.clip(iy[n], 0, h - 1))
+            approx = edt[iyc, ixc] if np.isfinite(edt[iyc, ixc]) else np.inf
+            if not np.isfinite(approx) or not occ.any():
+                continue
+            rad = int(np.ceil(approx / res)) + 2
+            x0, x1 = max(0, ixc - rad), min(w, ixc + rad + 1)
+            y0, y1 = max(0, iyc - rad), min(h, iyc + rad + 1)
+            sub = occ[y0:y1, x0:x1]
+            jy, jx = np.nonzero(sub)
+            if jx.size == 0:
+                continue
+            cx0 = g.origin_xy_m[0] + (jx + x0) * res
+            cy0 = g.origin_xy_m[1] + (jy + y0) * res
+            dx = np.maximum(np.maximum(cx0 - p[n, 0], p[n, 0] - (cx0 + res)), 0.0)
+            dy = np.maximum(np.maximum(cy0 - p[n, 1], p[n, 1] - (cy0 + res)), 0.0)
+            out[n] = float(np.sqrt(dx * dx + dy * dy).min())
+        return out
+
+    def obstacle_containing(self, xy: ArrayLike, margin_m: float = 0.0, t_s: float = 0.0) -> int | None:
+        """Index of the first static obstacle within ``margin_m`` of point ``xy`` (or None);
+        -1 for the raster. Used for scenario validation messages."""
+        p = np.atleast_2d(np.asarray(xy, dtype=float))
+        for i, sh in enumerate(self.obstacles):
+            if signed_distance(p, primitives_of([sh]))[0] <= margin_m:
+                return i
+        if self.raster is not None and self._raster_distance(p)[0] <= margin_m:
+            return -1
+        return None
+
