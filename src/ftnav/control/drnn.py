@@ -61,6 +61,10 @@ __all__ = [
     "learning_rate_bound",
     "linearised_dv",
     "online_step",
+    "quadratic_model_bound",
+    "sequence_grad",
+    "sequence_grad_reference",
+    "output_gradient",
 ]
 
 N_SECTORS = 20
@@ -797,6 +801,21 @@ def linearised_dv(eta: float, e_xy: ArrayLike, j_x: float, j_y: float,
     return eta * A * (-1.0 + eta * A / (2.0 * e2))
 
 
+def quadratic_model_bound(j_x: float, j_y: float, grad_sq_norm: float) -> float:
+    """``2 / (||dr/dW||^2 (J_x^2 + J_y^2))``: the rate below which the *vector* sign model
+    ``p(k+1) = p(k) + (J_x, J_y) dr`` lowers ``V = |e|^2 / 2`` exactly (not only to first order).
+
+    Eq. 28 linearises the norm ``e = |e|`` and, by Cauchy-Schwarz, is never smaller than this
+    bound; with both sensitivities non-zero it can be larger (up to 2x), so a step under eq. 28
+    can raise V of the sign model. ``inf`` when the denominator is 0.
+
+    >>> quadratic_model_bound(1.0, 1.0, 1.0), quadratic_model_bound(0.0, 0.0, 1.0)
+    (1.0, inf)
+    """
+    den = grad_sq_norm * (j_x * j_x + j_y * j_y)
+    return math.inf if den == 0.0 else 2.0 / den
+
+
 @dataclass(frozen=True, slots=True)
 class OnlineConfig:
     """Phase-2 settings: ``eta = fraction * min(eta_bound, eta_cap)``.
@@ -808,6 +827,8 @@ class OnlineConfig:
 
     fraction: float = 0.5
     eta_cap: float = 0.05
+    quadratic_guard: bool = False
+    """Also cap eta by :func:`quadratic_model_bound` (see docs/neural_navigator.md)."""
 
     def __post_init__(self) -> None:
         if not 0 < self.fraction <= 1:
@@ -857,6 +878,8 @@ def online_step(
     gsq = float(grad @ grad)
     drive = float(e[0] * j_x + e[1] * j_y)
     bound = learning_rate_bound(e, j_x, j_y, gsq)
+    if config.quadratic_guard:
+        bound = min(bound, quadratic_model_bound(j_x, j_y, gsq))
     eta = config.fraction * min(bound, config.eta_cap)
     dJ_dW = -drive * grad
     dW = -eta * dJ_dW
