@@ -66,8 +66,8 @@ def rotation(theta: float) -> NDArray[np.float64]:
 def to_local(points: ArrayLike, pose: ArrayLike) -> NDArray[np.float64]:
     """World points ``(N, 2)`` (m) into the frame of ``pose`` ``(3,)``; returns ``(N, 2)``.
 
-    >>> to_local([[1.0, 1.0]], [1.0, 0.0, np.pi / 2]).round(12)
-    array([[ 1., -0.]])
+    >>> to_local([[1.0, 1.0]], [1.0, 0.0, np.pi / 2]).round(12) + 0.0
+    array([[1., 0.]])
     """
     p = np.atleast_2d(np.asarray(points, dtype=float))
     x, y, th = np.asarray(pose, dtype=float)

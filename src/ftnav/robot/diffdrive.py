@@ -105,7 +105,7 @@ def wheels_to_twist(v_left: ArrayLike, v_right: ArrayLike, wheel_base_m: float):
     """Forward kinematics: wheel speeds (m/s) to ``(v_mps, w_radps)``.
 
     >>> wheels_to_twist(0.1, 0.3, 0.2)
-    (0.2, 1.0)
+    (0.2, 0.9999999999999999)
     """
     vl = np.asarray(v_left, dtype=float)
     vr = np.asarray(v_right, dtype=float)
@@ -136,7 +136,7 @@ def turning_radius(v_left: float, v_right: float, wheel_base_m: float) -> float:
 
     Positive radius turns left (centre on the robot's +y side).
 
-    >>> turning_radius(0.1, 0.3, 0.2)
+    >>> round(turning_radius(0.1, 0.3, 0.2), 12)
     0.2
     """
     d = v_right - v_left

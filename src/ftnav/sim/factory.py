@@ -51,11 +51,9 @@ def make_navigator(name: str, params: dict[str, Any] | None = None, source: str 
 
 
 def make_diagnoser(enabled: bool, accommodate: bool, params: dict[str, Any] | None, source: str = "<args>") -> Any:
-    """The diagnosis layer: a pass-through when disabled."""
-    from ftnav.diagnosis.base import NullDiagnoser
-
+    """The diagnosis layer, or None (commands pass straight to the wheels) when disabled."""
     if not enabled:
-        return NullDiagnoser()
+        return None
     from ftnav.diagnosis.diagnoser import DiagnoserConfig, FaultDiagnoser
 
     p = dict(params or {})

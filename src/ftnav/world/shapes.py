@@ -45,7 +45,7 @@ class Polygon:
     points_m: tuple[tuple[float, float], ...]
 
     def translated(self, dx: float, dy: float) -> Polygon:
-        return Polygon(tuple((x + dx, y + dy) for x, y in self.points_m))
+        return Polygon(tuple((float(x + dx), float(y + dy)) for x, y in self.points_m))
 
     @property
     def array(self) -> NDArray[np.float64]:
@@ -62,7 +62,7 @@ def Rect(center_m: ArrayLike, size_m: ArrayLike, yaw_rad: float = 0.0) -> Polygo
     lx, ly = (float(v) / 2 for v in size_m)
     c, s = np.cos(yaw_rad), np.sin(yaw_rad)
     corners = [(-lx, -ly), (lx, -ly), (lx, ly), (-lx, ly)]
-    return Polygon(tuple((cx + c * x - s * y, cy + s * x + c * y) for x, y in corners))
+    return Polygon(tuple((float(cx + c * x - s * y), float(cy + s * x + c * y)) for x, y in corners))
 
 
 @dataclass(frozen=True, slots=True)

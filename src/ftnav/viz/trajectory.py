@@ -1,0 +1,120 @@
+"""Trajectory and velocity figures in the style of the paper's Fig. 9b-d."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ftnav.world.shapes import Circle, Polygon, Wall
+from ftnav.world.world import World
+
+__all__ = ["draw_world", "plot_trajectory", "plot_velocities", "save_run_figures"]
+
+
+def draw_world(ax: Any, world: World, t_s: float = 0.0, color: str = "0.25", dynamic_all: bool = True) -> list[Any]:
+    """Draw the obstacles (static dark grey, dynamic orange) and a raster world; returns artists."""
+    from matplotlib.patches import Circle as CircleP
+    from matplotlib.patches import Polygon as PolygonP
+
+    arts: list[Any] = []
+    if world.raster is not None:
+        g = world.raster
+        x0, x1, y0, y1 = g.extent_m
+        arts.append(ax.imshow(np.asarray(g.data, dtype=float), origin="lower", extent=(x0, x1, y0, y1),
+                              cmap="Greys", vmin=0, vmax=1.5, interpolation="nearest"))
+
+    def one(sh: Any, c: str, alpha: float) -> None:
+        if isinstance(sh, Circle):
+            arts.append(ax.add_patch(CircleP(sh.center_m, sh.radius_m, color=c, alpha=alpha)))
+        elif isinstance(sh, Polygon):
+            arts.append(ax.add_patch(PolygonP(sh.array, closed=True, color=c, alpha=alpha)))
+        elif isinstance(sh, Wall):
+            arts.extend(ax.plot([sh.start_m[0], sh.end_m[0]], [sh.start_m[1], sh.end_m[1]], color=c, lw=2))
+
+    for sh in world.obstacles:
+        one(sh, color, 0.9)
+    for d in world.dynamic:
+        if dynamic_all or d.active(t_s):
+            one(d.shape_at(max(t_s, d.appear_s)), "tab:orange", 0.6)
+    return arts
+
+
+def plot_trajectory(ax: Any, result: Any, footprint_every: int = 1, title: str | None = None) -> list[Any]:
+    """Paper Fig. 9b: the area the robot occupied at each control step (red circles), the
+    reference-point trajectory (blue), obstacles, start and goal."""
+    from matplotlib.patches import Circle as CircleP
+
+    sc = result.scenario
+    log = result.log
+    xy = log["pose_true"][:, :2]
+    arts = draw_world(ax, sc.world, float(log["t_s"][-1]))
+    r = sc.robot.radius_m
+    for p in xy[:: max(1, footprint_every)]:
+        arts.append(ax.add_patch(CircleP(p, r, fill=False, ec="tab:red", lw=0.5, alpha=0.5)))
+    arts.extend(ax.plot(xy[:, 0], xy[:, 1], "-", color="tab:blue", lw=1.5, label="trajectory"))
+    if "pose_est" in log:
+        est = log["pose_est"][:, :2]
+        arts.extend(ax.plot(est[:, 0], est[:, 1], "--", color="tab:cyan", lw=0.8, label="estimate"))
+    arts.extend(ax.plot(*sc.start_pose[:2], "ks", label="start"))
+    g = sc.goal_xy_m
+    arts.extend(ax.plot(g[0], g[1], "g*", ms=14, label="goal"))
+    if sc.world.bounds_m is not None:
+        x0, x1, y0, y1 = sc.world.bounds_m
+        ax.set_xlim(x0, x1)
+        ax.set_ylim(y0, y1)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title or f"{sc.name}: {result.navigator_name}, {result.outcome}")
+    ax.legend(loc="best", fontsize=7)
+    return arts
+
+
+def plot_velocities(axes: Any, result: Any) -> list[Any]:
+    """Paper Fig. 9c-d: robot velocities (v, w) and wheel commands (vL, vR) over time.
+
+    ``axes`` is a pair of Axes."""
+    log = result.log
+    t = log["t_s"]
+    a0, a1 = axes
+    arts = []
+    arts += a0.step(t, log["cmd_v_mps"], where="post", label="v (m/s)")
+    arts += a0.step(t, log["cmd_w_radps"], where="post", label="w (rad/s)")
+    a0.set_ylabel("velocity")
+    a0.legend(fontsize=7)
+    a0.grid(alpha=0.3)
+    arts += a1.step(t, log["wheel_sent_mps"][:, 0], where="post", label="vL command (m/s)")
+    arts += a1.step(t, log["wheel_sent_mps"][:, 1], where="post", label="vR command (m/s)")
+    arts += a1.plot(t, log["wheel_actual_mps"][:, 0], ":", label="vL actual")
+    arts += a1.plot(t, log["wheel_actual_mps"][:, 1], ":", label="vR actual")
+    a1.set_xlabel("time (s)")
+    a1.set_ylabel("wheel speed (m/s)")
+    a1.legend(fontsize=7)
+    a1.grid(alpha=0.3)
+    return arts
+
+
+def save_run_figures(result: Any, out_dir: str | Path, footprint_every: int | None = None) -> list[Path]:
+    """Write ``trajectory.png`` and ``velocities.png`` into ``out_dir``; returns the paths."""
+    from ftnav.viz import use_agg
+
+    use_agg()
+    import matplotlib.pyplot as plt
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    n = result.log.n_steps
+    every = footprint_every or max(1, n // 150)
+    fig, ax = plt.subplots(figsize=(6, 6))
+    plot_trajectory(ax, result, every)
+    p1 = out / "trajectory.png"
+    fig.savefig(p1, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+    fig, axes = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
+    plot_velocities(axes, result)
+    p2 = out / "velocities.png"
+    fig.savefig(p2, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+    return [p1, p2]
