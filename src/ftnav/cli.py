@@ -90,32 +90,15 @@ def cmd_run(args: argparse.Namespace) -> int:
     sc = load_scenario(args.scenario)
     if args.navigator:
         sc = sc.with_navigator(args.navigator)
-    callbacks = []
-    mcap_writer = None
+    result = run(sc, seed=args.seed, progress=not args.no_progress and sys.stderr.isatty())
     if args.mcap:
-        from ftnav.io.mcap_log import McapRunWriter
+        from ftnav.io.mcap_log import write_mcap
 
-        mcap_writer = McapRunWriter(args.mcap, sc)
-        callbacks.append(mcap_writer.on_step)
-    frames = None
+        write_mcap(result, args.mcap)
     if args.animate:
-        from ftnav.viz.animate import FrameRecorder
-
-        frames = FrameRecorder(sc)
-        callbacks.append(frames.on_step)
-
-    def cb(sim: Any, obs: Any, cmd: Any) -> None:
-        for c in callbacks:
-            c(sim, obs, cmd)
-
-    result = run(sc, seed=args.seed, progress=not args.no_progress and sys.stderr.isatty(),
-                 callback=cb if callbacks else None)
-    if mcap_writer is not None:
-        mcap_writer.close(result)
-    if frames is not None:
         from ftnav.viz.animate import write_animation
 
-        write_animation(frames, result, args.animate)
+        write_animation(result, args.animate)
     if args.out:
         metrics = write_run_outputs(result, Path(args.out))
     else:

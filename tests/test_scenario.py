@@ -1,0 +1,85 @@
+import textwrap
+
+import pytest
+
+from ftnav.errors import ScenarioError
+from ftnav.scenario import builtin_names, load_scenario
+
+BASE = """
+name: t
+start: {x_m: 0, y_m: 0}
+goal: {x_m: 2, y_m: 0}
+world:
+  obstacles:
+    - {type: circle, center: [1.0, 1.0], radius: 0.2}
+"""
+
+
+def _write(tmp_path, text, name="s.yaml"):
+    p = tmp_path / name
+    p.write_text(textwrap.dedent(text))
+    return p
+
+
+def test_builtins_load():
+    names = builtin_names()
+    assert "default" in names
+    for n in names:
+        assert load_scenario(n).name
+
+
+def test_hand_written_file_loads(tmp_path):
+    sc = load_scenario(_write(tmp_path, BASE))
+    assert sc.name == "t" and sc.goal_xy_m.tolist() == [2.0, 0.0]
+    assert sc.laser is not None and sc.laser.mount_x_m == sc.robot.radius_m
+
+
+@pytest.mark.parametrize(
+    "patch, field, reason",
+    [
+        ("goal: {x_m: 1.0, y_m: 1.0}", "goal", "inside obstacle 0"),
+        ("start: {x_m: 1.0, y_m: 0.75}", "start", "overlaps obstacle 0"),
+        ("goal_tolerance_m: -1", "goal_tolerance_m", "greater than 0"),
+        ("control_dt_s: 0.015", "(top level)", "whole multiple"),
+        ("navigator: {name: nope}", "navigator.name", "Input should be"),
+        ("robot: {preset: paper, radius_mm: 3}", "robot.radius_mm", "Extra inputs"),
+        ("sensors: {laser: {range_min_m: 5, range_max_m: 4}}", "sensors.laser.range_min_m", "smaller"),
+    ],
+)
+def test_bad_fields_give_one_line_errors(tmp_path, patch, field, reason):
+    lines = [line for line in BASE.strip().splitlines() if not line.startswith(patch.split(":")[0] + ":")]
+    if patch.startswith("goal:") or patch.startswith("start:"):
+        text = "\n".join(lines) + "\n" + patch + "\n"
+    else:
+        text = BASE + patch + "\n"
+    p = _write(tmp_path, text)
+    with pytest.raises(ScenarioError) as e:
+        load_scenario(p)
+    msg = str(e.value)
+    assert "\n" not in msg
+    assert msg.startswith(str(p) + ": " + field), msg
+    assert reason in msg
+
+
+def test_bad_obstacle_field_is_named(tmp_path):
+    p = _write(tmp_path, BASE.replace("radius: 0.2", "radius: -0.2"))
+    with pytest.raises(ScenarioError, match=r"world\.obstacles\[0\]\.radius"):
+        load_scenario(p)
+
+
+def test_invalid_yaml_and_non_mapping(tmp_path):
+    with pytest.raises(ScenarioError, match="invalid YAML"):
+        load_scenario(_write(tmp_path, "a: [1, 2\n"))
+    with pytest.raises(ScenarioError, match="must be a mapping"):
+        load_scenario(_write(tmp_path, "- 1\n- 2\n"))
+    with pytest.raises(ScenarioError, match="file not found"):
+        load_scenario(tmp_path / "missing.yaml")
+    with pytest.raises(ScenarioError, match="built-in"):
+        load_scenario("no_such_builtin")
+
+
+def test_unknown_navigator_param_is_named(tmp_path):
+    from ftnav.sim.factory import make_navigator
+
+    with pytest.raises(ScenarioError, match=r"navigator\.params\.bogus"):
+        make_navigator("goto", {"bogus": 1}, "x.yaml")
