@@ -1,0 +1,1138 @@
+"""The paper's geometric gap-based reactive navigator (section 2.1), navigator ``gap``.
+
+One control step, each a pure function below (equation numbers are the paper's):
+
+1. :func:`reference_angle` -- ``gamma_ref``, the heading error to the goal (eq. 3).
+2. :func:`ftnav.sensors.sectors.sectorize` then :func:`obstacle_points` -- the sector readings
+   ``(d_j, beta_j)`` (eq. 5) with ``d_j <= R_safe`` (eq. 6), as points in the reference frame.
+3. :func:`cspace_circles` -- the C-obstacle of each point: a circle of radius ``R`` (+ margin)
+   centred on it, in polar form ``(rho_j, phi_j)`` about the reference point (eq. 7).
+4. :func:`sector_clearance` -- ``L_i``, the distance along each sector direction ``beta_i`` to
+   the nearest C-obstacle boundary (eq. 8, near root).
+5. :func:`occupied_sectors` and :func:`find_gaps` -- ``L_i <= R_safe`` is occupied; runs of free
+   sectors are gaps, classed wide / medium / narrow by their physical opening.
+6. :func:`candidates_and_costs` and :func:`select_direction` -- gap edges (and the goal direction
+   when it lies in a gap) scored by eq. 9 with absolute values; wide gaps first.
+7. :func:`turning_radius` -- eq. 11 through ``(L_min - d_safe2, gamma_desired)``, saturated.
+8. :class:`GapNavigator` -- drives the arc ``w = v / r_c``; rotates in place (escape) when no
+   sector is free or the goal is behind; flags "no progress".
+
+Frames and signs: the local frame has ``x`` forward and ``y`` to the left, angles are positive
+counter-clockwise (to the left), a positive turning radius turns left (centre on ``+y``), as in
+:func:`ftnav.robot.diffdrive.turning_radius`. The reference point is the robot's footprint
+centre, which is also the midpoint of the wheel axle. Every interpretation of the paper's text
+is listed with its reason in ``docs/gap_navigator.md``.
+
+:func:`safe_curvature_interval` gives, from the same sector data, the set of arc curvatures
+whose swept path stays clear of the C-obstacles over a look-ahead distance (for a safety
+shield around another navigator).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numba import njit
+from numpy.typing import ArrayLike, NDArray
+
+from ftnav.control.base import Command, NavContext, Observation
+from ftnav.errors import InputError
+from ftnav.geometry import angle_diff, wrap_to_pi
+from ftnav.sensors.sectors import sector_edges, sectorize
+from ftnav.sensors.types import SectorScan
+
+__all__ = [
+    "GapConfig",
+    "Gaps",
+    "Candidates",
+    "CurvatureInterval",
+    "WIDE",
+    "MEDIUM",
+    "NARROW",
+    "reference_angle",
+    "obstacle_points",
+    "cspace_circles",
+    "sector_clearance",
+    "sector_clearance_reference",
+    "occupied_sectors",
+    "find_gaps",
+    "find_gaps_reference",
+    "candidates_and_costs",
+    "candidates_and_costs_reference",
+    "select_direction",
+    "turning_radius",
+    "arc_clearance",
+    "safe_curvature_interval",
+    "GapNavigator",
+]
+
+WIDE, MEDIUM, NARROW = 0, 1, 2
+"""Gap classes, in search order."""
+
+_INVALID_RULES = ("free", "occupied")
+
+
+@dataclass(frozen=True, slots=True)
+class GapConfig:
+    """Parameters of the gap navigator (the paper gives none of their values; see the docs).
+
+    Attributes
+    ----------
+    r_safe_m : float
+        ``R_safe`` (m): readings farther than this are not obstacles (eq. 6) and a sector is
+        occupied when ``L_i <= R_safe``. 0.5 m, the paper's "maximum distance that the robot can
+        view" of section 3.
+    margin_m : float
+        Added to the robot radius ``R`` (from ``NavContext.robot.radius_m``) for the C-obstacle
+        circles (m). The paper: 0.
+    sensor_offset_m : float or None
+        Distance of the laser ahead of the reference point (m); the paper's eq. 7 uses ``R``.
+        None takes the scan's own ``mount_x_m`` (what the sensor says about itself), so a
+        paper-like setup mounts the laser at ``mount_x_m = R``.
+    d_safe2_m : float
+        Safety buffer of eq. 11 (m): the arc passes through ``(L_min - d_safe2, gamma_desired)``.
+    r_large_m : float
+        Saturation of the turning radius (m).
+    r_min_m : float
+        Below this radius the robot turns in place toward ``gamma_desired`` instead (m).
+    c1, c2 : float
+        Weights of eq. 9: goal direction and current heading.
+    wide_factor, medium_factor : float
+        A gap is wide when its opening is ``>= wide_factor`` robot diameters, medium when
+        ``>= medium_factor`` diameters, narrow otherwise.
+    v_mps : float
+        Forward speed along the arc (m/s); clipped to ``NavContext.v_max_mps``. The default is
+        the paper's average speed (about 0.03 m/s).
+    w_escape_radps : float
+        Turn rate when rotating in place (rad/s).
+    invalid_rule : {"free", "occupied"}
+        A sector without any valid beam: ``"free"`` = no obstacle up to the maximum range,
+        ``"occupied"`` = the sector counts as occupied (``L_i = 0``).
+    rays_per_sector : int
+        Directions at which ``L_i`` is evaluated per sector; 1 = the sector centre (the paper),
+        ``k > 1`` = ``k`` evenly spread directions inside the sector, keeping the smallest.
+    lookahead_m : float or None
+        Cap of ``L_min`` when nothing is seen between ``S_0`` and ``S_desired`` (m); None =
+        ``r_safe_m``.
+    straight_tol_rad : float
+        ``|gamma_desired|`` below this drives straight (rad).
+    goal_behind_rad : float or None
+        The goal is "behind" when ``|gamma_ref|`` exceeds this (rad); None = half the field of
+        view (the goal is outside what the laser sees).
+    escape_commit_m : float
+        After an escape from a blocked front, keep the heading at which it ended as the reference
+        direction (instead of the goal) for this travelled distance (m), so the robot leaves the
+        trap instead of turning back into it.
+    speed_modulation : bool
+        Beyond the paper: scale the speed by ``(L_min - d_safe2) / (slow_down_m - d_safe2)``
+        clipped to ``[v_min_frac, 1]``. Off in the paper reproduction.
+    slow_down_m : float or None
+        Distance at which slowing starts (m); None = ``r_safe_m``.
+    v_min_frac : float
+        Smallest speed fraction with speed modulation.
+    no_progress_window_s : float
+        Window of the no-progress detector (s).
+    no_progress_min_m : float
+        The distance to the current waypoint must shrink by at least this over the window (m).
+    waypoint_tolerance_m : float or None
+        Distance at which an intermediate waypoint counts as reached (m); None = the context's
+        ``goal_tolerance_m`` (which always applies to the last waypoint).
+    n_sectors : int or None
+        Number of sectors; None = ``LaserConfig.n_sectors`` (20 when that is 0).
+    """
+
+    r_safe_m: float = 0.5
+    margin_m: float = 0.0
+    sensor_offset_m: float | None = None
+    d_safe2_m: float = 0.05
+    r_large_m: float = 5.0
+    r_min_m: float = 0.02
+    c1: float = 1.0
+    c2: float = 0.2
+    wide_factor: float = 2.0
+    medium_factor: float = 1.2
+    v_mps: float = 0.03
+    w_escape_radps: float = 0.3
+    invalid_rule: str = "free"
+    rays_per_sector: int = 1
+    lookahead_m: float | None = None
+    straight_tol_rad: float = 1e-3
+    goal_behind_rad: float | None = None
+    escape_commit_m: float = 0.5
+    speed_modulation: bool = False
+    slow_down_m: float | None = None
+    v_min_frac: float = 0.25
+    no_progress_window_s: float = 30.0
+    no_progress_min_m: float = 0.05
+    waypoint_tolerance_m: float | None = None
+    n_sectors: int | None = None
+
+    def __post_init__(self) -> None:
+        def bad(name: str, reason: str) -> InputError:
+            return InputError("GapConfig", name, reason)
+
+        for name in ("r_safe_m", "r_large_m", "v_mps", "w_escape_radps", "c1",
+                     "no_progress_window_s"):
+            val = getattr(self, name)
+            if not (np.isfinite(val) and val > 0):
+                raise bad(name, f"must be finite and > 0, got {val}")
+        for name in ("margin_m", "d_safe2_m", "r_min_m", "c2", "straight_tol_rad",
+                     "escape_commit_m", "no_progress_min_m"):
+            val = getattr(self, name)
+            if not (np.isfinite(val) and val >= 0):
+                raise bad(name, f"must be finite and >= 0, got {val}")
+        for name in ("sensor_offset_m", "lookahead_m", "goal_behind_rad", "slow_down_m",
+                     "waypoint_tolerance_m"):
+            val = getattr(self, name)
+            if val is not None and not np.isfinite(val):
+                raise bad(name, f"must be finite or None, got {val}")
+            if val is not None and name != "sensor_offset_m" and val <= 0:
+                raise bad(name, f"must be > 0 or None, got {val}")
+        if not (0 < self.medium_factor <= self.wide_factor):
+            raise bad("medium_factor", "need 0 < medium_factor <= wide_factor, got "
+                      f"{self.medium_factor} and {self.wide_factor}")
+        if self.invalid_rule not in _INVALID_RULES:
+            raise bad("invalid_rule", f"must be one of {_INVALID_RULES}, got {self.invalid_rule!r}")
+        if self.rays_per_sector < 1:
+            raise bad("rays_per_sector", f"must be >= 1, got {self.rays_per_sector}")
+        if not (0 < self.v_min_frac <= 1):
+            raise bad("v_min_frac", f"must be in (0, 1], got {self.v_min_frac}")
+        if self.n_sectors is not None and self.n_sectors < 1:
+            raise bad("n_sectors", f"must be >= 1 or None, got {self.n_sectors}")
+        if self.r_min_m >= self.r_large_m:
+            raise bad("r_min_m", "must be < r_large_m")
+
+
+@dataclass(frozen=True, slots=True)
+class Gaps:
+    """Runs of adjacent free sectors.
+
+    ``start``, ``end`` ``(g,)`` are the first and last sector index (inclusive, right to left),
+    ``width_m`` ``(g,)`` the physical opening (m, ``inf`` when a side is open to the edge of the
+    field of view), ``cls`` ``(g,)`` :data:`WIDE`, :data:`MEDIUM` or :data:`NARROW`.
+    """
+
+    start: NDArray[np.intp]
+    end: NDArray[np.intp]
+    width_m: NDArray[np.float64]
+    cls: NDArray[np.intp]
+
+
+@dataclass(frozen=True, slots=True)
+class Candidates:
+    """Candidate steering angles ``beta_rad`` ``(c,)`` with ``cost`` ``(c,)`` (eq. 9), the class
+    ``cls`` and index ``gap`` of their gap ``(c,)``, and ``is_goal`` ``(c,)`` for the goal
+    direction itself."""
+
+    beta_rad: NDArray[np.float64]
+    cost: NDArray[np.float64]
+    cls: NDArray[np.intp]
+    gap: NDArray[np.intp]
+    is_goal: NDArray[np.bool_]
+
+
+# ----------------------------------------------------------------------------- steps 1-4
+
+
+def reference_angle(pose: ArrayLike, goal_xy_m: ArrayLike) -> float:
+    """``gamma_ref`` (rad): bearing of the goal (eq. 3, with atan2) minus the heading, wrapped.
+
+    >>> round(float(np.rad2deg(reference_angle([0.0, 0.0, 0.0], [1.5, -1.5]))), 6)
+    -45.0
+    >>> round(float(np.rad2deg(reference_angle([1.0, 1.0, np.pi / 2], [0.0, 1.0]))), 6)
+    90.0
+    """
+    x, y, th = np.asarray(pose, dtype=float)[:3]
+    gx, gy = np.asarray(goal_xy_m, dtype=float)[:2]
+    return float(wrap_to_pi(np.arctan2(gy - y, gx - x) - th))
+
+
+def obstacle_points(
+    sectors: SectorScan, r_safe_m: float, sensor_offset_m: float
+) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
+    """Obstacle points (eq. 6) in the reference-point frame (eq. 7's centres).
+
+    A valid sector reading with ``d_j <= r_safe_m`` gives the point
+    ``(sensor_offset + d_j cos beta_j, d_j sin beta_j)``.
+
+    Returns
+    -------
+    points_xy_m : (m, 2) array
+    sector_index : (m,) int array
+        The sector each point came from.
+
+    >>> s = SectorScan(np.array([0.3, 2.0]), np.array([0.0, 0.5]), np.array([True, True]), 4.0)
+    >>> obstacle_points(s, 0.5, 0.175)
+    (array([[0.475, 0.   ]]), array([0]))
+    """
+    d = np.asarray(sectors.distances_m, dtype=float)
+    b = np.asarray(sectors.bearings_rad, dtype=float)
+    with np.errstate(invalid="ignore"):
+        keep = np.asarray(sectors.valid, dtype=bool) & np.isfinite(d) & (d >= 0) & (d <= r_safe_m)
+    idx = np.flatnonzero(keep)
+    dk, bk = d[idx], b[idx]
+    pts = np.column_stack([sensor_offset_m + dk * np.cos(bk), dk * np.sin(bk)])
+    return pts, idx
+
+
+def cspace_circles(points_xy_m: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Polar centres ``(rho_j, phi_j)`` ``(m,)`` of the C-obstacle circles (eq. 7).
+
+    The C-obstacle of a point obstacle for a disc robot of radius ``R`` is the disc of radius
+    ``R`` centred on the point, so the centres are the points themselves; this returns their
+    distance ``rho_j`` (m) and bearing ``phi_j`` (rad) from the reference point.
+
+    >>> cspace_circles([[0.475, 0.0], [0.0, 1.0]])
+    (array([0.475, 1.   ]), array([0.        , 1.57079633]))
+    """
+    p = np.asarray(points_xy_m, dtype=float).reshape(-1, 2)
+    return np.hypot(p[:, 0], p[:, 1]), np.arctan2(p[:, 1], p[:, 0])
+
+
+def sector_clearance_reference(
+    directions_rad: ArrayLike,
+    rho_m: ArrayLike,
+    phi_rad: ArrayLike,
+    radius_m: float,
+    l_max_m: float = np.inf,
+) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
+    """``L_i`` (eq. 8), plain numpy reference of :func:`sector_clearance` (used in tests).
+
+    Distance along each direction to the nearest C-obstacle boundary.
+
+    For a circle ``(rho_j, phi_j)`` of radius ``R`` and direction ``beta_i`` with
+    ``delta = beta_i - phi_j`` inside the span ``|delta| <= arcsin(R / rho_j)``, the ray meets
+    the circle first at the near root ``rho_j cos(delta) - sqrt(R^2 - rho_j^2 sin^2(delta))``.
+    When the reference point is inside or on a circle (``rho_j <= R``), every direction toward
+    it (``|delta| <= pi/2``) has ``L = 0`` and the directions away from it are not blocked by
+    it. ``L_i`` is the minimum over circles, ``l_max_m`` when none is hit.
+
+    Parameters
+    ----------
+    directions_rad : (n,) array
+    rho_m, phi_rad : (m,) arrays
+        Polar centres from :func:`cspace_circles`.
+    radius_m : float
+        C-obstacle radius ``R`` (+ margin).
+    l_max_m : float
+        Value for directions that hit nothing.
+
+    Returns
+    -------
+    L_m : (n,) array
+    blocker : (n,) int array
+        Index of the circle giving ``L_i``, -1 when none.
+
+    >>> L, k = sector_clearance_reference(np.deg2rad([-5.0, 5.0, 45.0]), [0.475], [0.0], 0.175,
+    ...                                   4.0)
+    >>> L.round(4), k
+    (array([0.3032, 0.3032, 4.    ]), array([ 0,  0, -1]))
+    """
+    beta = np.asarray(directions_rad, dtype=float).reshape(-1)
+    rho = np.asarray(rho_m, dtype=float).reshape(-1)
+    phi = np.asarray(phi_rad, dtype=float).reshape(-1)
+    n = beta.size
+    if rho.size == 0:
+        return np.full(n, float(l_max_m)), np.full(n, -1, dtype=np.intp)
+    delta = angle_diff(beta[:, None], phi[None, :])  # (n, m)
+    inside = rho <= radius_m
+    half_span = np.arcsin(np.minimum(radius_m / np.maximum(rho, 1e-300), 1.0))
+    hit = np.abs(delta) <= np.where(inside, np.pi / 2, half_span)[None, :]
+    s = rho[None, :] * np.sin(delta)
+    disc = np.maximum(radius_m * radius_m - s * s, 0.0)
+    near = rho[None, :] * np.cos(delta) - np.sqrt(disc)
+    near = np.where(inside[None, :], 0.0, np.maximum(near, 0.0))
+    dist = np.where(hit, near, np.inf)
+    k = np.argmin(dist, axis=1).astype(np.intp)
+    L = dist[np.arange(n), k]
+    none = ~(L <= l_max_m)  # no hit, or only beyond l_max_m
+    L[none] = l_max_m
+    k[none] = -1
+    return L, k
+
+
+@njit(cache=True)
+def _clearance_kernel(beta, rho, phi, radius, l_max):  # pragma: no cover
+    n = beta.shape[0]
+    L = np.full(n, l_max)
+    blk = np.full(n, -1, dtype=np.intp)
+    two_pi = 2.0 * np.pi
+    for j in range(rho.shape[0]):
+        r = rho[j]
+        inside = r <= radius
+        if inside:
+            half = np.pi / 2.0
+        else:
+            half = np.arcsin(min(radius / r, 1.0))
+        for i in range(n):
+            dl = (beta[i] - phi[j] + np.pi) % two_pi - np.pi
+            if abs(dl) > half:
+                continue
+            if inside:
+                near = 0.0
+            else:
+                s = r * np.sin(dl)
+                near = r * np.cos(dl) - np.sqrt(max(radius * radius - s * s, 0.0))
+                if near < 0.0:
+                    near = 0.0
+            if near > l_max:
+                continue
+            if blk[i] < 0 or near < L[i]:
+                L[i] = near
+                blk[i] = j
+    return L, blk
+
+
+def sector_clearance(
+    directions_rad: ArrayLike,
+    rho_m: ArrayLike,
+    phi_rad: ArrayLike,
+    radius_m: float,
+    l_max_m: float = np.inf,
+) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
+    """``L_i`` (eq. 8): distance along each direction to the nearest C-obstacle boundary.
+
+    Numba kernel; same contract and result as :func:`sector_clearance_reference`, whose
+    docstring states the geometry. Returns ``L_m`` ``(n,)`` and ``blocker`` ``(n,)`` (index of
+    the circle giving ``L_i``, -1 when none).
+
+    >>> L, k = sector_clearance(np.deg2rad([-5.0, 5.0, 45.0]), [0.475], [0.0], 0.175, 4.0)
+    >>> L.round(4), k
+    (array([0.3032, 0.3032, 4.    ]), array([ 0,  0, -1]))
+    """
+    beta = np.ascontiguousarray(directions_rad, dtype=np.float64).reshape(-1)
+    rho = np.ascontiguousarray(rho_m, dtype=np.float64).reshape(-1)
+    phi = np.ascontiguousarray(phi_rad, dtype=np.float64).reshape(-1)
+    return _clearance_kernel(beta, rho, phi, float(radius_m), float(l_max_m))
+
+
+# ----------------------------------------------------------------------------- steps 5-7
+
+
+def occupied_sectors(
+    L_m: ArrayLike,
+    r_safe_m: float,
+    valid: ArrayLike | None = None,
+    invalid_rule: str = "free",
+) -> NDArray[np.bool_]:
+    """Occupied flags ``(n,)``: ``L_i <= R_safe``, and invalid sectors under the "occupied" rule.
+
+    >>> occupied_sectors([0.3, 0.6, 4.0], 0.5, [True, True, False], "occupied")
+    array([ True, False,  True])
+    """
+    L = np.asarray(L_m, dtype=float)
+    occ = ~(L > r_safe_m)  # NaN counts as occupied
+    if invalid_rule not in _INVALID_RULES:
+        raise InputError("occupied_sectors", "invalid_rule", f"must be one of {_INVALID_RULES}")
+    if valid is not None and invalid_rule == "occupied":
+        occ |= ~np.asarray(valid, dtype=bool)
+    return occ
+
+
+def find_gaps_reference(
+    occupied: ArrayLike,
+    blocker_xy_m: ArrayLike,
+    directions_rad: ArrayLike,
+    robot_diameter_m: float,
+    wide_factor: float = 2.0,
+    medium_factor: float = 1.2,
+    fallback_range_m: float = 0.5,
+) -> Gaps:
+    """Plain numpy reference of :func:`find_gaps` (used in tests).
+
+    Groups adjacent free sectors into gaps and classifies them by their physical opening.
+
+    The opening of a gap is the distance between the obstacle points that bound it: the
+    C-obstacle centre blocking the occupied sector just right of the gap and the one just left
+    of it (``blocker_xy_m``). A side at the edge of the field of view is open (``inf``). An
+    occupied sector without a blocking point (invalid under the "occupied" rule, NaN in
+    ``blocker_xy_m``) stands for a point at ``fallback_range_m`` along its direction.
+
+    Parameters
+    ----------
+    occupied : (n,) bool array
+    blocker_xy_m : (n, 2) array
+        Per sector, the point that blocks it (reference frame, m); NaN rows where none.
+    directions_rad : (n,) array
+        Sector centre directions.
+    robot_diameter_m : float
+        ``2 R``; the class thresholds are ``wide_factor`` and ``medium_factor`` times it.
+
+    >>> occ = np.array([True, False, False, True, False])
+    >>> pts = np.array([[0.3, -0.2], [np.nan, np.nan], [np.nan, np.nan], [0.3, 0.3],
+    ...                 [np.nan, np.nan]])
+    >>> g = find_gaps_reference(occ, pts, np.deg2rad([-40.0, -20.0, 0.0, 20.0, 40.0]), 0.35)
+    >>> g.start, g.end, g.width_m.round(3), g.cls
+    (array([1, 4]), array([2, 4]), array([0.5, inf]), array([1, 0]))
+    """
+    occ = np.asarray(occupied, dtype=bool).reshape(-1)
+    pts = np.asarray(blocker_xy_m, dtype=float).reshape(-1, 2)
+    beta = np.asarray(directions_rad, dtype=float).reshape(-1)
+    n = occ.size
+    free = np.concatenate([[False], ~occ, [False]]).astype(np.int8)
+    edges = np.diff(free)
+    start = np.flatnonzero(edges == 1).astype(np.intp)
+    end = (np.flatnonzero(edges == -1) - 1).astype(np.intp)
+    g = start.size
+    width = np.full(g, np.inf)
+    if g:
+        right = start - 1
+        left = end + 1
+        closed = (right >= 0) & (left < n)
+        if np.any(closed):
+            r_i, l_i = right[closed], left[closed]
+            pr, pl = pts[r_i].copy(), pts[l_i].copy()
+            for p, i in ((pr, r_i), (pl, l_i)):
+                miss = ~np.isfinite(p).all(axis=1)
+                if np.any(miss):
+                    p[miss] = fallback_range_m * np.column_stack(
+                        [np.cos(beta[i[miss]]), np.sin(beta[i[miss]])]
+                    )
+            width[closed] = np.hypot(*(pl - pr).T)
+    d = float(robot_diameter_m)
+    cls = np.where(width >= wide_factor * d, WIDE, np.where(width >= medium_factor * d, MEDIUM,
+                                                            NARROW)).astype(np.intp)
+    return Gaps(start, end, width, cls)
+
+
+@njit(cache=True)
+def _gaps_kernel(occ, blk_xy, beta, diameter, wide_f, medium_f, fallback):  # pragma: no cover
+    n = occ.shape[0]
+    start = np.empty(n, dtype=np.intp)
+    end = np.empty(n, dtype=np.intp)
+    g = 0
+    i = 0
+    while i < n:
+        if occ[i]:
+            i += 1
+            continue
+        start[g] = i
+        while i < n and not occ[i]:
+            i += 1
+        end[g] = i - 1
+        g += 1
+    width = np.full(g, np.inf)
+    cls = np.empty(g, dtype=np.intp)
+    for q in range(g):
+        a = start[q] - 1
+        b = end[q] + 1
+        if a >= 0 and b < n:
+            ax, ay = blk_xy[a, 0], blk_xy[a, 1]
+            if not (np.isfinite(ax) and np.isfinite(ay)):
+                ax, ay = fallback * np.cos(beta[a]), fallback * np.sin(beta[a])
+            bx, by = blk_xy[b, 0], blk_xy[b, 1]
+            if not (np.isfinite(bx) and np.isfinite(by)):
+                bx, by = fallback * np.cos(beta[b]), fallback * np.sin(beta[b])
+            width[q] = np.hypot(bx - ax, by - ay)
+        if width[q] >= wide_f * diameter:
+            cls[q] = 0
+        elif width[q] >= medium_f * diameter:
+            cls[q] = 1
+        else:
+            cls[q] = 2
+    return start[:g].copy(), end[:g].copy(), width, cls
+
+
+def find_gaps(
+    occupied: ArrayLike,
+    blocker_xy_m: ArrayLike,
+    directions_rad: ArrayLike,
+    robot_diameter_m: float,
+    wide_factor: float = 2.0,
+    medium_factor: float = 1.2,
+    fallback_range_m: float = 0.5,
+) -> Gaps:
+    """Group adjacent free sectors into gaps and classify them by their physical opening.
+
+    Numba kernel; same contract and result as :func:`find_gaps_reference`. The opening of a
+    gap is the distance between the obstacle points (C-obstacle centres, ``blocker_xy_m``
+    ``(n, 2)``, NaN rows where none) that block the occupied sectors on either side; a side at
+    the edge of the field of view is open (``inf``); an occupied sector without a point stands
+    for one at ``fallback_range_m`` along its direction. Wide when the opening is
+    ``>= wide_factor * robot_diameter_m``, medium when ``>= medium_factor * robot_diameter_m``,
+    else narrow.
+
+    >>> occ = np.array([True, False, False, True, False])
+    >>> pts = np.array([[0.3, -0.2], [np.nan, np.nan], [np.nan, np.nan], [0.3, 0.3],
+    ...                 [np.nan, np.nan]])
+    >>> g = find_gaps(occ, pts, np.deg2rad([-40.0, -20.0, 0.0, 20.0, 40.0]), 0.35)
+    >>> g.start, g.end, g.width_m.round(3), g.cls
+    (array([1, 4]), array([2, 4]), array([0.5, inf]), array([1, 0]))
+    """
+    occ = np.ascontiguousarray(occupied, dtype=np.bool_).reshape(-1)
+    pts = np.ascontiguousarray(blocker_xy_m, dtype=np.float64).reshape(-1, 2)
+    beta = np.ascontiguousarray(directions_rad, dtype=np.float64).reshape(-1)
+    st, en, wd, cl = _gaps_kernel(occ, pts, beta, float(robot_diameter_m), float(wide_factor),
+                                  float(medium_factor), float(fallback_range_m))
+    return Gaps(st, en, wd, cl)
+
+
+def candidates_and_costs_reference(
+    gaps: Gaps,
+    directions_rad: ArrayLike,
+    gamma_ref_rad: float,
+    c1: float = 1.0,
+    c2: float = 0.2,
+    goal_free: bool = False,
+) -> Candidates:
+    """Plain numpy reference of :func:`candidates_and_costs` (used in tests).
+
+    Candidate steering angles and their cost ``c1 |gamma_ref - beta| + c2 |beta|`` (eq. 9).
+
+    The candidates of a gap are its edges, taken as the centre directions of its first and last
+    free sector (one candidate for a one-sector gap), and, when ``goal_free`` and ``gamma_ref``
+    lies between those edges, ``gamma_ref`` itself. ``gamma_ref - beta`` is wrapped to
+    ``[-pi, pi)``.
+
+    >>> g = Gaps(np.array([1]), np.array([3]), np.array([np.inf]), np.array([WIDE]))
+    >>> beta = np.deg2rad([-30.0, -10.0, 10.0, 30.0])
+    >>> c = candidates_and_costs_reference(g, beta, np.deg2rad(5.0), 1.0, 0.5, goal_free=True)
+    >>> np.rad2deg(c.beta_rad).round(3), np.rad2deg(c.cost).round(3), c.is_goal
+    (array([-10.,  30.,   5.]), array([20. , 40. ,  2.5]), array([False, False,  True]))
+    """
+    beta = np.asarray(directions_rad, dtype=float).reshape(-1)
+    b_lo, b_hi = beta[gaps.start], beta[gaps.end]
+    g = np.arange(gaps.start.size, dtype=np.intp)
+    two = gaps.end != gaps.start
+    cand = [b_lo, b_hi[two]]
+    gap_i = [g, g[two]]
+    goal = [np.zeros(g.size, bool), np.zeros(int(two.sum()), bool)]
+    if goal_free:
+        inside = (b_lo <= gamma_ref_rad) & (gamma_ref_rad <= b_hi)
+        k = g[inside]
+        cand.append(np.full(k.size, float(gamma_ref_rad)))
+        gap_i.append(k)
+        goal.append(np.ones(k.size, bool))
+    b = np.concatenate(cand)
+    gi = np.concatenate(gap_i).astype(np.intp)
+    cost = c1 * np.abs(angle_diff(gamma_ref_rad, b)) + c2 * np.abs(b)
+    return Candidates(b, np.asarray(cost, dtype=float).reshape(-1), gaps.cls[gi], gi,
+                      np.concatenate(goal))
+
+
+@njit(cache=True)
+def _candidates_kernel(start, end, cls, beta, gamma_ref, c1, c2, goal_free):  # pragma: no cover
+    g = start.shape[0]
+    m = 2 * g + (g if goal_free else 0)
+    b = np.empty(m)
+    gi = np.empty(m, dtype=np.intp)
+    goal = np.zeros(m, dtype=np.bool_)
+    c = 0
+    for q in range(g):
+        b[c] = beta[start[q]]
+        gi[c] = q
+        c += 1
+    for q in range(g):
+        if end[q] != start[q]:
+            b[c] = beta[end[q]]
+            gi[c] = q
+            c += 1
+    if goal_free:
+        for q in range(g):
+            if beta[start[q]] <= gamma_ref <= beta[end[q]]:
+                b[c] = gamma_ref
+                gi[c] = q
+                goal[c] = True
+                c += 1
+    cost = np.empty(c)
+    ccls = np.empty(c, dtype=np.intp)
+    for k in range(c):
+        dl = (gamma_ref - b[k] + np.pi) % (2.0 * np.pi) - np.pi
+        cost[k] = c1 * abs(dl) + c2 * abs(b[k])
+        ccls[k] = cls[gi[k]]
+    return b[:c].copy(), cost, ccls, gi[:c].copy(), goal[:c].copy()
+
+
+def candidates_and_costs(
+    gaps: Gaps,
+    directions_rad: ArrayLike,
+    gamma_ref_rad: float,
+    c1: float = 1.0,
+    c2: float = 0.2,
+    goal_free: bool = False,
+) -> Candidates:
+    """Candidate steering angles and their cost ``c1 |gamma_ref - beta| + c2 |beta|`` (eq. 9).
+
+    Numba kernel; same contract and result as :func:`candidates_and_costs_reference`. The
+    candidates of a gap are the centre directions of its first and last free sector (its
+    edges; one candidate for a one-sector gap), and ``gamma_ref`` itself when ``goal_free`` and
+    it lies between them. ``gamma_ref - beta`` is wrapped to ``[-pi, pi)``.
+
+    >>> g = Gaps(np.array([1]), np.array([3]), np.array([np.inf]), np.array([WIDE]))
+    >>> beta = np.deg2rad([-30.0, -10.0, 10.0, 30.0])
+    >>> c = candidates_and_costs(g, beta, np.deg2rad(5.0), 1.0, 0.5, goal_free=True)
+    >>> np.rad2deg(c.beta_rad).round(3), np.rad2deg(c.cost).round(3), c.is_goal
+    (array([-10.,  30.,   5.]), array([20. , 40. ,  2.5]), array([False, False,  True]))
+    """
+    beta = np.ascontiguousarray(directions_rad, dtype=np.float64).reshape(-1)
+    out = _candidates_kernel(
+        np.ascontiguousarray(gaps.start, dtype=np.intp), np.ascontiguousarray(gaps.end, np.intp),
+        np.ascontiguousarray(gaps.cls, dtype=np.intp), beta, float(gamma_ref_rad), float(c1),
+        float(c2), bool(goal_free))
+    return Candidates(*out)
+
+
+def select_direction(candidates: Candidates) -> int:
+    """Index of the chosen candidate: the cheapest within the best class present, -1 if none.
+
+    Wide gaps are searched first, then medium, then narrow (section 2.1).
+
+    >>> c = Candidates(np.array([0.1, 0.5]), np.array([0.0, 0.4]), np.array([NARROW, WIDE]),
+    ...                np.array([0, 1]), np.array([False, False]))
+    >>> select_direction(c)
+    1
+    """
+    if candidates.cost.size == 0:
+        return -1
+    best = int(candidates.cls.min())
+    cost = np.where(candidates.cls == best, candidates.cost, np.inf)
+    return int(np.argmin(cost))
+
+
+def turning_radius(
+    gamma_desired_rad: float,
+    L_m: ArrayLike,
+    edges_rad: ArrayLike,
+    d_safe2_m: float,
+    r_large_m: float,
+    lookahead_m: float = np.inf,
+    straight_tol_rad: float = 1e-3,
+) -> tuple[float, float]:
+    """Signed turning radius ``r_c`` (eq. 11 with the safety buffer) and ``L_min``.
+
+    ``L_min`` is the smallest ``L_i`` over the sectors between ``S_0`` and ``S_desired``: every
+    sector whose closed interval ``[edges[i], edges[i+1]]`` meets the closed interval between 0
+    and ``gamma_desired`` (both sectors that border the x axis when it lies on a boundary),
+    capped at ``lookahead_m``. Then ``r_c = (L_min - d_safe2) / (2 sin gamma_desired)``: the arc
+    tangent to the heading through the polar point ``(L_min - d_safe2, gamma_desired)``,
+    positive to the left. ``|r_c|`` saturates at ``r_large_m``; ``r_c = inf`` (straight) when
+    ``|gamma_desired| < straight_tol_rad``; ``r_c = 0`` (turn in place) when
+    ``L_min <= d_safe2``.
+
+    Returns
+    -------
+    r_c_m : float
+    L_min_m : float
+
+    >>> edges = np.deg2rad(np.arange(-100.0, 101.0, 10.0))
+    >>> L = np.full(20, 4.0); L[12] = 0.8
+    >>> r, lmin = turning_radius(np.deg2rad(-30.0), L, edges, 0.05, 10.0, lookahead_m=1.0)
+    >>> round(r, 6), lmin
+    (-0.95, 1.0)
+    >>> r, lmin = turning_radius(np.deg2rad(25.0), L, edges, 0.05, 10.0, lookahead_m=1.0)
+    >>> round(r, 4), lmin
+    (0.8873, 0.8)
+    """
+    L = np.asarray(L_m, dtype=float).reshape(-1)
+    e = np.asarray(edges_rad, dtype=float).reshape(-1)
+    g = float(gamma_desired_rad)
+    lo, hi = min(0.0, g), max(0.0, g)
+    between = (e[1:] >= lo) & (e[:-1] <= hi)
+    l_min = float(min(np.min(L[between], initial=np.inf), lookahead_m))
+    if abs(g) < straight_tol_rad:
+        return np.inf, l_min
+    num = l_min - d_safe2_m
+    if not num > 0:
+        return 0.0, l_min
+    r = num / (2.0 * np.sin(abs(g)))
+    return float(np.copysign(min(r, r_large_m), g)), l_min
+
+
+# ----------------------------------------------------------------------------- safety shield
+
+
+@dataclass(frozen=True, slots=True)
+class CurvatureInterval:
+    """Which forward arcs are safe: ``kappa_radpm`` ``(K,)`` curvatures (1/m, positive left),
+    ``clearance_m`` ``(K,)`` the smallest distance between the arc and a C-obstacle boundary
+    (negative = the arc enters one), ``safe`` ``(K,)`` ``clearance_m > clearance_min``."""
+
+    kappa_radpm: NDArray[np.float64]
+    clearance_m: NDArray[np.float64]
+    safe: NDArray[np.bool_]
+
+    @property
+    def any_safe(self) -> bool:
+        return bool(np.any(self.safe))
+
+    def clamp(self, kappa_radpm: float) -> float:
+        """The safe grid curvature nearest ``kappa_radpm``; NaN when no arc is safe.
+
+        A curvature already inside a safe run of the grid is returned unchanged.
+        """
+        if not self.any_safe:
+            return float("nan")
+        lo, hi = self.interval(kappa_radpm)
+        return float(min(max(kappa_radpm, lo), hi))
+
+    def interval(self, kappa_radpm: float) -> tuple[float, float]:
+        """Bounds ``(lo, hi)`` (1/m) of the safe run of grid curvatures containing, or nearest,
+        ``kappa_radpm``; ``(nan, nan)`` when no arc is safe."""
+        if not self.any_safe:
+            return float("nan"), float("nan")
+        k = self.kappa_radpm
+        idx = np.flatnonzero(self.safe)
+        j = int(idx[np.argmin(np.abs(k[idx] - kappa_radpm))])
+        a = j
+        while a > 0 and self.safe[a - 1]:
+            a -= 1
+        b = j
+        while b < k.size - 1 and self.safe[b + 1]:
+            b += 1
+        return float(k[a]), float(k[b])
+
+
+def arc_clearance(
+    kappa_radpm: ArrayLike, centres_xy_m: ArrayLike, radius_m: float, length_m: float
+) -> NDArray[np.float64]:
+    """Smallest clearance ``(K,)`` (m) between forward arcs and C-obstacle discs (exact).
+
+    The arc of curvature ``kappa`` starts at the reference point tangent to the local x axis
+    and runs for the arc length ``length_m``; the clearance is the minimum over discs of the
+    distance from the disc centre to the arc minus ``radius_m`` (negative when the arc enters
+    a disc); ``inf`` when there are no discs.
+
+    >>> arc_clearance([0.0, 2.0], [[0.5, 0.0]], 0.175, 1.0).round(4)
+    array([-0.175 ,  0.0321])
+    """
+    kap = np.asarray(kappa_radpm, dtype=float).reshape(-1)
+    c = np.asarray(centres_xy_m, dtype=float).reshape(-1, 2)
+    if c.shape[0] == 0:
+        return np.full(kap.size, np.inf)
+    px, py = c[:, 0][None, :], c[:, 1][None, :]
+    k = kap[:, None]
+    S = float(length_m)
+    # straight segment
+    t = np.clip(px, 0.0, S)
+    d_line = np.hypot(px - t, py)
+    # circular arcs
+    small = np.abs(k) < 1e-9
+    ks = np.where(small, 1.0, k)
+    r = 1.0 / ks
+    sgn = np.sign(ks)
+    psi0 = -sgn * np.pi / 2
+    psi_p = np.arctan2(py - r, px)
+    rel = np.mod(sgn * (psi_p - psi0), 2.0 * np.pi)
+    sweep = np.abs(ks) * S
+    d_circle = np.abs(np.hypot(px, py - r) - np.abs(r))
+    ex = np.sin(ks * S) / ks
+    ey = (1.0 - np.cos(ks * S)) / ks
+    d_ends = np.minimum(np.hypot(px, py), np.hypot(px - ex, py - ey))
+    d_arc = np.where((rel <= sweep) | (sweep >= 2 * np.pi), d_circle, d_ends)
+    d = np.where(small, d_line, d_arc)
+    return np.min(d, axis=1) - radius_m
+
+
+def safe_curvature_interval(
+    sectors: SectorScan,
+    robot_radius_m: float,
+    config: GapConfig | None = None,
+    kappa_radpm: ArrayLike | None = None,
+    lookahead_m: float | None = None,
+    clearance_min_m: float = 0.0,
+) -> CurvatureInterval:
+    """Safe forward-arc curvatures for this step, from the same sector data as the navigator.
+
+    The obstacle points are every valid sector reading within ``lookahead + 2 R + offset`` of
+    the sensor (not only those within ``R_safe``), with their C-obstacle discs of radius
+    ``R + config.margin_m``; an arc is safe when it stays more than ``clearance_min_m`` away from
+    every disc over the arc length ``lookahead_m`` (default ``config.r_safe_m``). Invalid sectors
+    contribute nothing. Rotation in place is not an arc and is always sweep-free for a disc
+    robot turning about its centre. When the reference point is already inside a disc no arc is
+    safe.
+
+    Parameters
+    ----------
+    sectors : SectorScan
+    robot_radius_m : float
+    config : GapConfig, optional
+        Its ``margin_m``, ``sensor_offset_m`` and ``r_safe_m`` are used.
+    kappa_radpm : (K,) array, optional
+        Curvature grid (1/m); default 81 values evenly spread over ``+-1/0.1 m``.
+
+    >>> d = np.full(20, 4.0); d[9] = d[10] = 0.3
+    >>> b = np.deg2rad(np.arange(-95.0, 96.0, 10.0))
+    >>> s = SectorScan(d, b, np.ones(20, bool), 4.0, 0.175)
+    >>> ci = safe_curvature_interval(s, 0.175, kappa_radpm=np.linspace(-4, 4, 9))
+    >>> ci.safe
+    array([ True,  True, False, False, False, False, False,  True,  True])
+    >>> ci.interval(0.5), ci.clamp(0.5)
+    ((3.0, 4.0), 3.0)
+    """
+    cfg = config if config is not None else GapConfig()
+    look = cfg.r_safe_m if lookahead_m is None else float(lookahead_m)
+    offset = sectors.mount_x_m if cfg.sensor_offset_m is None else cfg.sensor_offset_m
+    radius = float(robot_radius_m) + cfg.margin_m
+    pts, _ = obstacle_points(sectors, look + 2 * radius + abs(offset), offset)
+    k = np.linspace(-10.0, 10.0, 81) if kappa_radpm is None else np.asarray(kappa_radpm, float)
+    clear = arc_clearance(k, pts, radius, look)
+    return CurvatureInterval(k, clear, clear > clearance_min_m)
+
+
+# ----------------------------------------------------------------------------- navigator
+
+
+@dataclass(frozen=True, slots=True)
+class _Geometry:
+    """Per-reset constants: sector layout and robot numbers."""
+
+    n: int
+    fov: float
+    edges: NDArray[np.float64]
+    centres: NDArray[np.float64]
+    rays: NDArray[np.float64]  # (n * k,)
+    radius: float
+    diameter: float
+    half_base: float
+    v_wheel_max: float
+    v: float
+    w_escape: float
+    lookahead: float
+    behind: float
+    slow_down: float
+
+
+@dataclass
+class GapNavigator:
+    """Navigator ``gap``: the paper's section 2.1, one pure-function pipeline per step.
+
+    State between steps: the current waypoint, the escape rotation direction, the trap-leaving
+    heading, the travelled distance, the no-progress history. ``telemetry`` holds the signals
+    of the last step (see ``docs/gap_navigator.md``).
+
+    >>> from ftnav.robot.diffdrive import preset
+    >>> from ftnav.sensors.types import LaserConfig, LaserScan
+    >>> lc = LaserConfig(mount_x_m=0.175)
+    >>> ctx = NavContext(preset("paper"), lc, None, 1.0, np.array([[1.5, -1.5]]), 0.1,
+    ...                  np.zeros(3), 0.3)
+    >>> nav = GapNavigator()
+    >>> nav.reset(ctx, np.random.default_rng(0))
+    >>> n = lc.n_beams
+    >>> scan = LaserScan(np.full(n, 4.0), lc.angles_rad, np.ones(n, bool), 0.02, 4.0, 0.175)
+    >>> obs = Observation(0.0, np.zeros(3), np.zeros(3), np.zeros(2), 0.0, scan)
+    >>> cmd = nav.step(obs)
+    >>> cmd.mode, cmd.v_mps, round(cmd.w_radps, 4), round(float(nav.telemetry["r_c_m"]), 4)
+    ('straight_to_goal', 0.03, -0.0943, -0.3182)
+    """
+
+    config: GapConfig = field(default_factory=GapConfig)
+    telemetry: dict[str, Any] = field(default_factory=dict)
+
+    # state (set by reset)
+    context_: NavContext | None = field(default=None, init=False, repr=False)
+    geom_: _Geometry | None = field(default=None, init=False, repr=False)
+    waypoint_index_: int = field(default=0, init=False)
+    escape_dir_: float = field(default=0.0, init=False)
+    escape_blocked_: bool = field(default=False, init=False)
+    leave_heading_: float = field(default=float("nan"), init=False)
+    leave_until_m_: float = field(default=0.0, init=False)
+    travelled_m_: float = field(default=0.0, init=False)
+    last_xy_: NDArray[np.float64] | None = field(default=None, init=False, repr=False)
+    history_: deque = field(default_factory=deque, init=False, repr=False)
+
+    def reset(self, context: NavContext, rng: np.random.Generator) -> None:
+        """Take the robot, laser and waypoints of a new run (``rng`` is unused: deterministic)."""
+        cfg = self.config
+        if context.laser is None:
+            raise InputError("NavContext", "laser", "the gap navigator needs a laser")
+        wps = np.asarray(context.waypoints_xy_m, dtype=float)
+        if wps.ndim != 2 or wps.shape[1] != 2 or wps.shape[0] < 1 or not np.isfinite(wps).all():
+            raise InputError("NavContext", "waypoints_xy_m",
+                             f"must be a finite (K, 2) array with K >= 1, got shape {wps.shape}")
+        lc = context.laser
+        n = cfg.n_sectors or lc.n_sectors or 20
+        fov = float(lc.fov_rad)
+        edges = sector_edges(n, fov)
+        w = fov / n
+        centres = edges[:-1] + w / 2
+        k = cfg.rays_per_sector
+        sub = (np.arange(k) + 0.5) / k * w - w / 2 if k > 1 else np.zeros(1)
+        rays = (centres[:, None] + sub[None, :]).reshape(-1)
+        rob = context.robot
+        radius = rob.radius_m + cfg.margin_m
+        v = min(cfg.v_mps, context.v_max_mps, rob.v_wheel_max_mps)
+        self.geom_ = _Geometry(
+            n=n, fov=fov, edges=edges, centres=centres, rays=rays, radius=radius,
+            diameter=2.0 * rob.radius_m, half_base=rob.wheel_base_m / 2.0,
+            v_wheel_max=rob.v_wheel_max_mps, v=v,
+            w_escape=min(cfg.w_escape_radps, rob.w_max_radps),
+            lookahead=cfg.r_safe_m if cfg.lookahead_m is None else cfg.lookahead_m,
+            behind=fov / 2.0 if cfg.goal_behind_rad is None else cfg.goal_behind_rad,
+            slow_down=cfg.r_safe_m if cfg.slow_down_m is None else cfg.slow_down_m,
+        )
+        self.context_ = context
+        self.waypoint_index_ = 0
+        self.escape_dir_ = 0.0
+        self.escape_blocked_ = False
+        self.leave_heading_ = float("nan")
+        self.leave_until_m_ = 0.0
+        self.travelled_m_ = 0.0
+        self.last_xy_ = None
+        self.history_ = deque()
+        self.telemetry = {}
+
+    # -- helpers -------------------------------------------------------------------------
+    def _limit(self, v: float, w: float) -> tuple[float, float]:
+        """Scale ``(v, w)`` together so both wheel speeds stay within the limit (same radius)."""
+        g = self.geom_
+        assert g is not None
+        peak = abs(v) + abs(w) * g.half_base
+        if peak > g.v_wheel_max:
+            s = g.v_wheel_max / peak
+            return v * s, w * s
+        return v, w
+
+    def _waypoint(self, xy: NDArray[np.float64]) -> tuple[NDArray[np.float64], float, bool]:
+        ctx = self.context_
+        assert ctx is not None
+        wps = ctx.waypoints_xy_m
+        tol_wp = (ctx.goal_tolerance_m if self.config.waypoint_tolerance_m is None
+                  else self.config.waypoint_tolerance_m)
+        last = wps.shape[0] - 1
+        while self.waypoint_index_ < last:
+            if np.hypot(*(wps[self.waypoint_index_] - xy)) > tol_wp:
+                break
+            self.waypoint_index_ += 1
+            self.history_.clear()
+        target = np.asarray(wps[self.waypoint_index_], dtype=float)
+        dist = float(np.hypot(*(target - xy)))
+        reached = self.waypoint_index_ == last and dist <= ctx.goal_tolerance_m
+        return target, dist, reached
+
+    def _no_progress(self, t: float, dist: float) -> bool:
+        h = self.history_
+        h.append((t, dist))
+        win = self.config.no_progress_window_s
+        while len(h) > 1 and h[1][0] <= t - win:
+            h.popleft()
+        t0, d0 = h[0]
+        return bool(t - t0 >= win - 1e-9 and d0 - dist < self.config.no_progress_min_m)
+
+    # -- the step ------------------------------------------------------------------------
+    def step(self, obs: Observation) -> Command:
+        """One control step: sectors -> C-space -> gaps -> direction -> arc (or escape)."""
+        g, cfg = self.geom_, self.config
+        if g is None:
+            raise InputError("GapNavigator", "reset", "step() called before reset()")
+        if obs.laser is None:
+            raise InputError("Observation", "laser", "the gap navigator needs a laser scan")
+        pose = np.asarray(obs.pose, dtype=float)
+        if pose.shape != (3,) or not np.isfinite(pose).all():
+            raise InputError("Observation", "pose", f"must be a finite (3,) array, got {pose}")
+        xy = pose[:2]
+        if self.last_xy_ is not None:
+            self.travelled_m_ += float(np.hypot(*(xy - self.last_xy_)))
+        self.last_xy_ = xy.copy()
+        target, dist, reached = self._waypoint(xy)
+        no_progress = self._no_progress(float(obs.t_s), dist)
+
+        # steps 2-5 (they do not depend on the goal)
+        sec = sectorize(obs.laser, g.n, g.fov)
+        offset = sec.mount_x_m if cfg.sensor_offset_m is None else cfg.sensor_offset_m
+        pts, _ = obstacle_points(sec, cfg.r_safe_m, offset)
+        rho, phi = cspace_circles(pts)
+        L_all, blk_all = sector_clearance(g.rays, rho, phi, g.radius, sec.range_max_m)
+        k = cfg.rays_per_sector
+        if k > 1:
+            j = np.argmin(L_all.reshape(g.n, k), axis=1)
+            L = L_all.reshape(g.n, k)[np.arange(g.n), j]
+            blk = blk_all.reshape(g.n, k)[np.arange(g.n), j]
+        else:
+            L, blk = L_all, blk_all
+        if cfg.invalid_rule == "occupied":
+            L = np.where(sec.valid, L, 0.0)
+        occ = occupied_sectors(L, cfg.r_safe_m, sec.valid, cfg.invalid_rule)
+        blk_xy = np.full((g.n, 2), np.nan)
+        has = blk >= 0
+        blk_xy[has] = pts[blk[has]]
+        gaps = find_gaps(occ, blk_xy, g.centres, g.diameter, cfg.wide_factor, cfg.medium_factor,
+                         cfg.r_safe_m)
+        blocked = gaps.start.size == 0
+
+        # step 1, or the trap-leaving heading right after an escape from a blocked front
+        gamma_goal = reference_angle(pose, target)
+        if not blocked and self.escape_dir_ != 0.0 and self.escape_blocked_:
+            self.leave_heading_ = float(pose[2])
+            self.leave_until_m_ = self.travelled_m_ + cfg.escape_commit_m
+        leaving = self.travelled_m_ < self.leave_until_m_
+        gamma_ref = float(angle_diff(self.leave_heading_, pose[2])) if leaving else gamma_goal
+        behind = (not leaving) and abs(gamma_ref) > g.behind
+
+        # step 6
+        goal_free = False
+        if abs(gamma_ref) <= g.fov / 2:
+            L_goal, _ = sector_clearance([gamma_ref], rho, phi, g.radius, sec.range_max_m)
+            goal_free = bool(L_goal[0] > cfg.r_safe_m)
+        cands = candidates_and_costs(gaps, g.centres, gamma_ref, cfg.c1, cfg.c2, goal_free)
+
+        gamma_desired = float("nan")
+        r_c = float("nan")
+        l_min = float(np.min(L))
+        if reached:
+            v, w, mode = 0.0, 0.0, "goal_reached"
+            self.escape_dir_ = 0.0
+            self.escape_blocked_ = False
+        elif blocked or behind:
+            # step 8: rotate in place, keeping the direction chosen on entry
+            if self.escape_dir_ == 0.0:
+                if blocked:
+                    cap = np.minimum(L, g.lookahead)
+                    side = float(np.sum(cap[g.centres > 0]) - np.sum(cap[g.centres < 0]))
+                    self.escape_dir_ = float(np.sign(side) or np.sign(gamma_ref) or 1.0)
+                else:
+                    self.escape_dir_ = float(np.sign(gamma_ref) or 1.0)
+            self.escape_blocked_ = self.escape_blocked_ or blocked
+            v, w, mode = 0.0, self.escape_dir_ * g.w_escape, "escape"
+        else:
+            self.escape_dir_ = 0.0
+            self.escape_blocked_ = False
+            # step 6 (selection) and step 7
+            sel = select_direction(cands)
+            gamma_desired = float(cands.beta_rad[sel])
+            r_c, l_min = turning_radius(gamma_desired, L, g.edges, cfg.d_safe2_m, cfg.r_large_m,
+                                        g.lookahead, cfg.straight_tol_rad)
+            mode = "straight_to_goal" if bool(cands.is_goal[sel]) and not leaving else "gap"
+            v = g.v
+            if cfg.speed_modulation:
+                span = max(g.slow_down - cfg.d_safe2_m, 1e-9)
+                frac = (l_min - cfg.d_safe2_m) / span
+                v *= min(max(frac, cfg.v_min_frac), 1.0)
+            if np.isinf(r_c):
+                w = 0.0
+            elif abs(r_c) < max(cfg.r_min_m, 1e-9):
+                v, w = 0.0, float(np.sign(gamma_desired)) * g.w_escape
+            else:
+                w = v / r_c
+        v, w = self._limit(v, w)
+
+        self.telemetry = {
+            "mode": mode,
+            "sector_d_m": sec.distances_m,
+            "sector_bearing_rad": sec.bearings_rad,
+            "sector_valid": sec.valid,
+            "L_m": L,
+            "occupied": occ,
+            "gap_start": gaps.start,
+            "gap_end": gaps.end,
+            "gap_width_m": gaps.width_m,
+            "gap_class": gaps.cls,
+            "cand_beta_rad": cands.beta_rad,
+            "cand_cost": cands.cost,
+            "cand_class": cands.cls,
+            "cand_is_goal": cands.is_goal,
+            "gamma_ref_rad": float(gamma_ref),
+            "gamma_goal_rad": float(gamma_goal),
+            "gamma_desired_rad": gamma_desired,
+            "L_min_m": float(l_min),
+            "r_c_m": float(r_c),
+            "n_obstacle_points": int(pts.shape[0]),
+            "goal_behind": bool(behind),
+            "leaving": bool(leaving),
+            "no_progress": no_progress,
+            "waypoint_index": int(self.waypoint_index_),
+            "dist_to_waypoint_m": dist,
+        }
+        return Command(float(v), float(w), mode)
