@@ -806,8 +806,8 @@ def quadratic_model_bound(j_x: float, j_y: float, grad_sq_norm: float) -> float:
     ``p(k+1) = p(k) + (J_x, J_y) dr`` lowers ``V = |e|^2 / 2`` exactly (not only to first order).
 
     Eq. 28 linearises the norm ``e = |e|`` and, by Cauchy-Schwarz, is never smaller than this
-    bound; with both sensitivities non-zero it can be larger (up to 2x), so a step under eq. 28
-    can raise V of the sign model. ``inf`` when the denominator is 0.
+    bound; it is larger by ``e^2 |J|^2 / (e.J)^2``, so a step under eq. 28 can raise V of the
+    sign model when ``e`` is not aligned with ``J``. ``inf`` when the denominator is 0.
 
     >>> quadratic_model_bound(1.0, 1.0, 1.0), quadratic_model_bound(0.0, 0.0, 1.0)
     (1.0, inf)

@@ -58,7 +58,7 @@ def save_npz_atomic(
     for name, a in arrays.items():
         if np.asarray(a).dtype == object:
             raise ValueError(f"array {name!r} has dtype object; it cannot be stored without pickle")
-    payload = dict(arrays)
+    payload: dict[str, Any] = dict(arrays)
     payload["metadata"] = np.array(json.dumps(metadata, sort_keys=True, allow_nan=False))
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
