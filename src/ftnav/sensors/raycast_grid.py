@@ -1,0 +1,591 @@
+"""Exact ray casting into an occupancy raster (Amanatides-Woo grid traversal).
+
+Grid convention (Nav2, see :mod:`ftnav.world.grid`): ``origin_xy_m`` is the lower-left corner of
+cell ``(0, 0)``, arrays are indexed ``occupied[iy, ix]`` and row 0 is the bottom row.
+
+Semantics of a ray from ``o`` along the unit direction ``u`` with range limit ``R``:
+
+* the range is the exact distance ``t`` to the first point where the ray enters an occupied
+  cell (the cell boundary it crosses), i.e. the smallest ``t >= 0`` with ``o + t u`` in the closed
+  square of an occupied cell; no stepping error, only float rounding;
+* ``R`` when no occupied cell is entered before ``t = R`` (a hit exactly at ``R`` also reads
+  ``R``);
+* ``0`` when the ray starts inside an occupied cell (the cell is the one ``world_to_cell``
+  gives, i.e. ``floor`` of the cell coordinates);
+* everything outside the raster is free: a ray that leaves the map returns ``R`` (no return),
+  and a ray that starts outside the map is traced from the point where it enters it.
+
+The traversal visits exactly the cells the ray passes through (Amanatides & Woo 1987), computing
+every boundary crossing afresh as ``(boundary - o) / u`` so the returned distance carries no
+accumulated error. A ray through a cell corner reads the same distance whichever of the two
+cells it is said to visit first (both are entered at the corner).
+
+``cast_rays_grid`` is the public entry: serial numba kernel for small batches, a ``prange``
+kernel over poses for batches (the particle filter's case). ``cast_rays_grid_reference`` is the
+brute-force numpy version (slab test of every occupied cell) the kernels are tested against.
+``cells_along_ray`` returns the cells a segment visits (used by the occupancy mapper).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, prange
+from numpy.typing import ArrayLike, NDArray
+from scipy.ndimage import distance_transform_edt
+
+from ftnav.errors import InputError
+from ftnav.world.grid import Grid
+
+__all__ = [
+    "RaycastGrid",
+    "prepare_raycast_grid",
+    "cast_rays_grid",
+    "cast_scan_grid",
+    "cast_rays_grid_reference",
+    "cells_along_ray",
+    "ray_cells_kernel",
+]
+
+_FILE = "cast_rays_grid"
+#: Batches of at least this many rays go to the parallel kernel when ``parallel`` is None.
+PARALLEL_MIN_RAYS = 4096
+
+
+@njit(cache=True, inline="always")
+def _entry(h, w, gx, gy, dx, dy, tlim):
+    """Clip the ray to the raster box. Returns ``(t0, t1, inv_dx, inv_dy)`` in cell units;
+    ``t0 >= t1`` means the ray never enters the raster before ``tlim``."""
+    t0 = 0.0
+    t1 = tlim
+    if dx != 0.0:
+        inv_dx = 1.0 / dx
+        ta = (0.0 - gx) * inv_dx
+        tb = (w - gx) * inv_dx
+        if ta > tb:
+            ta, tb = tb, ta
+        t0 = max(t0, ta)
+        t1 = min(t1, tb)
+    else:
+        inv_dx = np.inf
+        if not (0.0 <= gx < w):
+            t1 = -1.0
+    if dy != 0.0:
+        inv_dy = 1.0 / dy
+        ta = (0.0 - gy) * inv_dy
+        tb = (h - gy) * inv_dy
+        if ta > tb:
+            ta, tb = tb, ta
+        t0 = max(t0, ta)
+        t1 = min(t1, tb)
+    else:
+        inv_dy = np.inf
+        if not (0.0 <= gy < h):
+            t1 = -1.0
+    return t0, t1, inv_dx, inv_dy
+
+
+@njit(cache=True, inline="always")
+def _start_cell(h, w, gx, gy, dx, dy, t0):
+    if t0 > 0.0:
+        px = gx + t0 * dx
+        py = gy + t0 * dy
+    else:
+        px = gx
+        py = gy
+    ix = min(max(int(math.floor(px)), 0), w - 1)
+    iy = min(max(int(math.floor(py)), 0), h - 1)
+    return ix, iy
+
+
+@njit(cache=True)
+def _cast_one(occ, h, w, gx, gy, dx, dy, tlim):
+    """First occupied-cell entry distance (cell units) of one ray, or -1 when none before
+    ``tlim``. ``occ`` is the flattened ``(H * W,)`` uint8 raster."""
+    t0, t1, inv_dx, inv_dy = _entry(h, w, gx, gy, dx, dy, tlim)
+    if t0 >= t1 and not (t0 == 0.0 and t1 == 0.0):
+        return -1.0
+    ix, iy = _start_cell(h, w, gx, gy, dx, dy, t0)
+    if dx > 0.0:
+        sx = 1
+        bx = float(ix + 1)
+        tx = (bx - gx) * inv_dx
+    elif dx < 0.0:
+        sx = -1
+        bx = float(ix)
+        tx = (bx - gx) * inv_dx
+    else:
+        sx = 0
+        bx = 0.0
+        tx = np.inf
+    if dy > 0.0:
+        sy = 1
+        by = float(iy + 1)
+        ty = (by - gy) * inv_dy
+    elif dy < 0.0:
+        sy = -1
+        by = float(iy)
+        ty = (by - gy) * inv_dy
+    else:
+        sy = 0
+        by = 0.0
+        ty = np.inf
+    idx = iy * w + ix
+    t = t0
+    while True:
+        if occ[idx]:
+            return max(t, t0)
+        if tx <= ty:
+            t = tx
+            ix += sx
+            if t >= tlim or ix < 0 or ix >= w:
+                return -1.0
+            idx += sx
+            bx += sx
+            tx = (bx - gx) * inv_dx
+        else:
+            t = ty
+            iy += sy
+            if t >= tlim or iy < 0 or iy >= h:
+                return -1.0
+            idx += sy * w
+            by += sy
+            ty = (by - gy) * inv_dy
+
+
+_JMIN = 2  # jump only when the safe distance is at least 2 cells (else plain DDA steps)
+
+
+@njit(cache=True)
+def _cast_one_skip(q, h, w, gx, gy, dx, dy, tlim):
+    """As :func:`_cast_one` over a skip raster ``q`` ``(H * W,)`` uint8: 0 = occupied, else
+    ``q - 1`` cells is a lower bound on the distance from any point of the cell to the nearest
+    occupied cell. Open space is crossed in jumps of that length (sphere tracing); near
+    obstacles it falls back to exact DDA steps, so the result is the same as the plain DDA."""
+    t0, t1, inv_dx, inv_dy = _entry(h, w, gx, gy, dx, dy, tlim)
+    if t0 >= t1 and not (t0 == 0.0 and t1 == 0.0):
+        return -1.0
+    ix, iy = _start_cell(h, w, gx, gy, dx, dy, t0)
+    sx = 1 if dx > 0.0 else (-1 if dx < 0.0 else 0)
+    sy = 1 if dy > 0.0 else (-1 if dy < 0.0 else 0)
+    t = t0
+    while True:
+        idx = iy * w + ix
+        v = q[idx]
+        while v > _JMIN:
+            t += v - 1
+            if t >= t1:
+                return -1.0
+            # t < t1 keeps the point inside the closed raster box, so the coordinates are
+            # >= -rounding and truncation equals floor after the clamp
+            ix = min(int(gx + t * dx), w - 1)
+            iy = min(int(gy + t * dy), h - 1)
+            idx = iy * w + ix
+            v = q[idx]
+        if sx > 0:
+            bx = float(ix + 1)
+            tx = (bx - gx) * inv_dx
+        elif sx < 0:
+            bx = float(ix)
+            tx = (bx - gx) * inv_dx
+        else:
+            bx = 0.0
+            tx = np.inf
+        if sy > 0:
+            by = float(iy + 1)
+            ty = (by - gy) * inv_dy
+        elif sy < 0:
+            by = float(iy)
+            ty = (by - gy) * inv_dy
+        else:
+            by = 0.0
+            ty = np.inf
+        while True:
+            if v == 0:
+                return max(t, t0)
+            if v > _JMIN:
+                break
+            if tx <= ty:
+                t = tx
+                ix += sx
+                if t >= tlim or ix < 0 or ix >= w:
+                    return -1.0
+                idx += sx
+                bx += sx
+                tx = (bx - gx) * inv_dx
+            else:
+                t = ty
+                iy += sy
+                if t >= tlim or iy < 0 or iy >= h:
+                    return -1.0
+                idx += sy * w
+                by += sy
+                ty = (by - gy) * inv_dy
+            v = q[idx]
+
+
+@njit(cache=True)
+def _cast_serial(occ, skip, h, w, res, x0, y0, ox, oy, cth, sth, ca, sa, range_max, out):
+    n = ox.shape[0]
+    m = ca.shape[1]
+    stride = 0 if ca.shape[0] == 1 else 1
+    inv_res = 1.0 / res
+    tlim = range_max * inv_res
+    for p in range(n):
+        gx = (ox[p] - x0) * inv_res
+        gy = (oy[p] - y0) * inv_res
+        c = cth[p]
+        s = sth[p]
+        q = p * stride
+        for i in range(m):
+            dx = c * ca[q, i] - s * sa[q, i]
+            dy = s * ca[q, i] + c * sa[q, i]
+            if skip:
+                t = _cast_one_skip(occ, h, w, gx, gy, dx, dy, tlim)
+            else:
+                t = _cast_one(occ, h, w, gx, gy, dx, dy, tlim)
+            out[p, i] = range_max if t < 0.0 else min(t * res, range_max)
+
+
+@njit(cache=True, parallel=True)
+def _cast_parallel(occ, skip, h, w, res, x0, y0, ox, oy, cth, sth, ca, sa, range_max, out):
+    n = ox.shape[0]
+    m = ca.shape[1]
+    stride = 0 if ca.shape[0] == 1 else 1
+    inv_res = 1.0 / res
+    tlim = range_max * inv_res
+    for p in prange(n):
+        gx = (ox[p] - x0) * inv_res
+        gy = (oy[p] - y0) * inv_res
+        c = cth[p]
+        s = sth[p]
+        q = p * stride
+        for i in range(m):
+            dx = c * ca[q, i] - s * sa[q, i]
+            dy = s * ca[q, i] + c * sa[q, i]
+            if skip:
+                t = _cast_one_skip(occ, h, w, gx, gy, dx, dy, tlim)
+            else:
+                t = _cast_one(occ, h, w, gx, gy, dx, dy, tlim)
+            out[p, i] = range_max if t < 0.0 else min(t * res, range_max)
+
+
+@dataclass(frozen=True, slots=True)
+class RaycastGrid:
+    """A bool raster prepared for fast casting (reuse it while the map does not change).
+
+    Attributes
+    ----------
+    skip : (H, W) uint8 array
+        0 = occupied; otherwise ``skip - 1`` cells is a lower bound on the distance from any
+        point of the cell to any occupied cell (``max(0, edt - sqrt 2)`` with ``edt`` the
+        centre-to-centre Euclidean distance, floored and capped at 254).
+    """
+
+    skip: NDArray[np.uint8]
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return (int(self.skip.shape[0]), int(self.skip.shape[1]))
+
+
+def prepare_raycast_grid(occupied: ArrayLike) -> RaycastGrid:
+    """Precompute the skip raster of a bool ``occupied`` ``(H, W)`` (one Euclidean distance
+    transform, O(H W)); pass the result to :func:`cast_rays_grid` instead of the raw array.
+
+    >>> occ = np.zeros((1, 6), dtype=bool); occ[0, 0] = True
+    >>> prepare_raycast_grid(occ).skip.tolist()
+    [[0, 1, 1, 2, 3, 4]]
+    """
+    occ = np.asarray(occupied)
+    if occ.ndim != 2 or occ.size == 0 or occ.dtype != np.bool_:
+        raise InputError("prepare_raycast_grid", "occupied",
+                         f"must be a non-empty (H, W) bool array, got {occ.dtype} {occ.shape}")
+    if not occ.any():
+        return RaycastGrid(np.full(occ.shape, 255, dtype=np.uint8))
+    edt = distance_transform_edt(~occ)
+    safe = np.floor(np.maximum(edt - np.sqrt(2.0), 0.0))
+    skip = (1.0 + np.minimum(safe, 254.0)).astype(np.uint8)
+    skip[occ] = 0
+    return RaycastGrid(np.ascontiguousarray(skip))
+
+
+def _check_common(occupied: ArrayLike | RaycastGrid, resolution_m: float, origin_xy_m: ArrayLike,
+                  range_max_m: float) -> tuple[NDArray[np.uint8], bool, int, int, float, float]:
+    if isinstance(occupied, RaycastGrid):
+        occ = occupied.skip
+        skip = True
+    else:
+        occ = np.asarray(occupied)
+        skip = False
+        if occ.dtype != np.bool_:
+            raise InputError(_FILE, "occupied",
+                             f"must be a bool array (True = occupied), got {occ.dtype}")
+    if occ.ndim != 2 or occ.size == 0:
+        raise InputError(_FILE, "occupied",
+                         f"must be a non-empty (H, W) array, got shape {occ.shape}")
+    if not (np.isfinite(resolution_m) and resolution_m > 0):
+        raise InputError(_FILE, "resolution_m", f"must be a positive number, got {resolution_m}")
+    if not (np.isfinite(range_max_m) and range_max_m > 0):
+        raise InputError(_FILE, "range_max_m", f"must be a positive number, got {range_max_m}")
+    org = np.asarray(origin_xy_m, dtype=float).reshape(-1)
+    if org.shape != (2,) or not np.all(np.isfinite(org)):
+        raise InputError(_FILE, "origin_xy_m", f"must be 2 finite numbers, got {origin_xy_m}")
+    h, w = occ.shape
+    flat = np.ascontiguousarray(occ).view(np.uint8).reshape(-1)
+    return flat, skip, int(h), int(w), float(org[0]), float(org[1])
+
+
+def cast_rays_grid(
+    occupied: ArrayLike,
+    resolution_m: float,
+    origin_xy_m: ArrayLike,
+    origins: ArrayLike,
+    angles_rad: ArrayLike,
+    range_max_m: float,
+    *,
+    parallel: bool | None = None,
+) -> NDArray[np.float64]:
+    """Exact ranges of rays cast into a bool raster (see the module docstring for semantics).
+
+    Parameters
+    ----------
+    occupied : (H, W) bool array or RaycastGrid
+        True = occupied; ``occupied[iy, ix]``, row 0 at the bottom. A :class:`RaycastGrid`
+        from :func:`prepare_raycast_grid` gives the same ranges several times faster.
+    resolution_m : float
+        Cell side (m).
+    origin_xy_m : (2,)
+        World position of the lower-left corner of cell (0, 0) (m).
+    origins : (N, 2) or (N, 3) array (a single (2,) or (3,) row is promoted to N = 1)
+        Ray origins ``[x, y]`` (m), or poses ``[x, y, theta]`` (m, rad).
+    angles_rad : (M,) or (N, M) array
+        Beam angles (rad): world-frame with ``(N, 2)`` origins, relative to each pose's heading
+        with ``(N, 3)`` poses. ``(M,)`` is shared by every origin.
+    range_max_m : float
+        Range limit (m); returned where nothing is hit.
+    parallel : bool or None
+        Use the ``prange`` kernel over origins; None picks it for batches of at least
+        ``PARALLEL_MIN_RAYS`` rays and ``N > 1``.
+
+    Returns
+    -------
+    (N, M) float64 array of ranges (m).
+
+    Examples
+    --------
+    >>> occ = np.zeros((10, 10), dtype=bool); occ[:, 7] = True   # a wall at x in [0.7, 0.8)
+    >>> cast_rays_grid(occ, 0.1, (0.0, 0.0), [[0.25, 0.55]], [0.0, np.pi, np.pi / 2], 5.0).round(12)
+    array([[0.45, 5.  , 5.  ]])
+    >>> cast_rays_grid(occ, 0.1, (0.0, 0.0), [[0.75, 0.5, 0.0]], [1.0], 5.0).tolist()
+    [[0.0]]
+    """
+    occ, skip, h, w, x0, y0 = _check_common(occupied, resolution_m, origin_xy_m, range_max_m)
+    o = np.asarray(origins, dtype=float)
+    if o.ndim == 1:
+        o = o[None, :]
+    if o.ndim != 2 or o.shape[1] not in (2, 3):
+        raise InputError(_FILE, "origins", f"must be (N, 2) points or (N, 3) poses, got {o.shape}")
+    if not np.all(np.isfinite(o)):
+        raise InputError(_FILE, "origins", "must be finite")
+    n = o.shape[0]
+    a = np.asarray(angles_rad, dtype=float)
+    if a.ndim == 0:
+        a = a[None]
+    if a.ndim == 1:
+        a = a[None, :]
+    if a.ndim != 2 or a.shape[0] not in (1, n):
+        raise InputError(_FILE, "angles_rad", f"must be (M,) or (N, M) with N = {n}, got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise InputError(_FILE, "angles_rad", "must be finite")
+    if o.shape[1] == 3:
+        cth, sth = np.cos(o[:, 2]), np.sin(o[:, 2])
+    else:
+        cth, sth = np.ones(n), np.zeros(n)
+    ca = np.ascontiguousarray(np.cos(a))
+    sa = np.ascontiguousarray(np.sin(a))
+    out = np.empty((n, a.shape[1]))
+    if parallel is None:
+        parallel = n > 1 and n * a.shape[1] >= PARALLEL_MIN_RAYS
+    kern = _cast_parallel if parallel else _cast_serial
+    kern(occ, skip, h, w, float(resolution_m), x0, y0, np.ascontiguousarray(o[:, 0]),
+         np.ascontiguousarray(o[:, 1]), cth, sth, ca, sa, float(range_max_m), out)
+    return out
+
+
+def cast_scan_grid(
+    grid: Grid,
+    pose: ArrayLike,
+    angles_rad: ArrayLike,
+    range_max_m: float,
+    mount_x_m: float = 0.0,
+) -> NDArray[np.float64]:
+    """One laser scan ``(M,)`` (m) in a bool :class:`Grid` from a robot ``pose`` ``(3,)``.
+
+    ``angles_rad`` ``(M,)`` are robot-frame bearings; the sensor sits ``mount_x_m`` ahead of the
+    pose along its heading.
+
+    >>> g = Grid(np.pad(np.zeros((8, 8), dtype=bool), 1, constant_values=True), 0.5)
+    >>> cast_scan_grid(g, [2.5, 2.5, 0.0], [0.0, np.pi / 2], 10.0, mount_x_m=0.25).tolist()
+    [1.75, 2.0]
+    """
+    if grid.data.dtype != np.bool_:
+        raise InputError(_FILE, "grid.data",
+                         f"must be bool (True = occupied), got {grid.data.dtype}")
+    p = np.asarray(pose, dtype=float).reshape(-1)
+    if p.shape != (3,):
+        raise InputError(_FILE, "pose", f"must be (3,) [x, y, theta], got {p.shape}")
+    p = np.array([p[0] + mount_x_m * np.cos(p[2]), p[1] + mount_x_m * np.sin(p[2]), p[2]])
+    return cast_rays_grid(grid.data, grid.resolution_m, grid.origin_xy_m, p[None, :],
+                          np.asarray(angles_rad, dtype=float).reshape(-1), range_max_m,
+                          parallel=False)[0]
+
+
+def cast_rays_grid_reference(
+    occupied: ArrayLike,
+    resolution_m: float,
+    origin_xy_m: ArrayLike,
+    origins: ArrayLike,
+    angles_rad: ArrayLike,
+    range_max_m: float,
+) -> NDArray[np.float64]:
+    """Brute-force reference of :func:`cast_rays_grid`: slab test against every occupied cell.
+
+    Same arguments and result (N, M); directions are ``cos/sin(theta + angle)`` computed directly.
+    Cost O(N M K) for K occupied cells: for tests only.
+    """
+    occ = np.asarray(occupied, dtype=bool)
+    iy, ix = np.nonzero(occ)
+    x0, y0 = (float(v) for v in np.asarray(origin_xy_m, dtype=float).reshape(2))
+    lo_x = x0 + ix * resolution_m
+    lo_y = y0 + iy * resolution_m
+    hi_x = x0 + (ix + 1) * resolution_m
+    hi_y = y0 + (iy + 1) * resolution_m
+    o = np.atleast_2d(np.asarray(origins, dtype=float))
+    a = np.asarray(angles_rad, dtype=float)
+    a = np.broadcast_to(a if a.ndim == 2 else a[None, :], (o.shape[0], a.shape[-1]))
+    th = o[:, 2:3] if o.shape[1] == 3 else np.zeros((o.shape[0], 1))
+    ang = th + a
+    out = np.full(ang.shape, float(range_max_m))
+    if ix.size == 0:
+        return out
+    for p in range(o.shape[0]):
+        dx = np.cos(ang[p])[:, None]
+        dy = np.sin(ang[p])[:, None]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tx1 = (lo_x[None, :] - o[p, 0]) / dx
+            tx2 = (hi_x[None, :] - o[p, 0]) / dx
+            ty1 = (lo_y[None, :] - o[p, 1]) / dy
+            ty2 = (hi_y[None, :] - o[p, 1]) / dy
+        inside_x = (o[p, 0] >= lo_x) & (o[p, 0] <= hi_x)
+        inside_y = (o[p, 1] >= lo_y) & (o[p, 1] <= hi_y)
+        txn = np.where(dx == 0, np.where(inside_x, -np.inf, np.inf), np.minimum(tx1, tx2))
+        txf = np.where(dx == 0, np.where(inside_x, np.inf, -np.inf), np.maximum(tx1, tx2))
+        tyn = np.where(dy == 0, np.where(inside_y, -np.inf, np.inf), np.minimum(ty1, ty2))
+        tyf = np.where(dy == 0, np.where(inside_y, np.inf, -np.inf), np.maximum(ty1, ty2))
+        tn = np.maximum(np.maximum(txn, tyn), 0.0)
+        tf = np.minimum(txf, tyf)
+        hit = tn <= tf
+        t = np.where(hit, tn, np.inf).min(axis=1)
+        out[p] = np.minimum(t, range_max_m)
+    return out
+
+
+@njit(cache=True)
+def ray_cells_kernel(h, w, gx, gy, dx, dy, tlen, out_ix, out_iy):
+    """Cells a ray visits from cell coordinates ``(gx, gy)`` along unit ``(dx, dy)`` while the
+    entry distance is below ``tlen`` (cell units).
+
+    Writes them in order into ``out_ix``/``out_iy`` (each at least ``H + W + 2`` long) and
+    returns ``(count, reached)``: ``reached`` is False when the ray left the raster before
+    ``tlen`` (then the last cell is a border cell, not the end cell). Only in-raster cells are
+    written; a ray starting outside is traced from its entry point.
+    """
+    t0, t1, inv_dx, inv_dy = _entry(h, w, gx, gy, dx, dy, tlen)
+    if t0 >= t1:
+        return 0, False
+    ix, iy = _start_cell(h, w, gx, gy, dx, dy, t0)
+    if dx > 0.0:
+        sx = 1
+        bx = float(ix + 1)
+        tx = (bx - gx) * inv_dx
+    elif dx < 0.0:
+        sx = -1
+        bx = float(ix)
+        tx = (bx - gx) * inv_dx
+    else:
+        sx = 0
+        bx = 0.0
+        tx = np.inf
+    if dy > 0.0:
+        sy = 1
+        by = float(iy + 1)
+        ty = (by - gy) * inv_dy
+    elif dy < 0.0:
+        sy = -1
+        by = float(iy)
+        ty = (by - gy) * inv_dy
+    else:
+        sy = 0
+        by = 0.0
+        ty = np.inf
+    k = 0
+    cap = out_ix.shape[0]
+    while k < cap:
+        out_ix[k] = ix
+        out_iy[k] = iy
+        k += 1
+        if tx <= ty:
+            if tx >= tlen:
+                return k, True
+            ix += sx
+            if ix < 0 or ix >= w:
+                return k, False
+            bx += sx
+            tx = (bx - gx) * inv_dx
+        else:
+            if ty >= tlen:
+                return k, True
+            iy += sy
+            if iy < 0 or iy >= h:
+                return k, False
+            by += sy
+            ty = (by - gy) * inv_dy
+    return k, False
+
+
+def cells_along_ray(
+    resolution_m: float,
+    origin_xy_m: ArrayLike,
+    shape: tuple[int, int],
+    start_xy_m: ArrayLike,
+    end_xy_m: ArrayLike,
+) -> tuple[NDArray[np.int64], NDArray[np.int64], bool]:
+    """Cells ``(ix (K,), iy (K,))`` the segment ``start -> end`` visits, in order, and whether the
+    last one is the cell containing ``end`` (False when the segment leaves the raster).
+
+    A segment ending exactly on a cell face ends in the cell *before* the face.
+
+    >>> ix, iy, reached = cells_along_ray(1.0, (0.0, 0.0), (4, 4), [0.5, 0.5], [2.5, 1.5])
+    >>> ix.tolist(), iy.tolist(), reached
+    ([0, 1, 1, 2], [0, 0, 1, 1], True)
+    """
+    s = np.asarray(start_xy_m, dtype=float).reshape(2)
+    e = np.asarray(end_xy_m, dtype=float).reshape(2)
+    org = np.asarray(origin_xy_m, dtype=float).reshape(2)
+    h, w = int(shape[0]), int(shape[1])
+    d = e - s
+    length = float(np.hypot(d[0], d[1]))
+    ix = np.empty(h + w + 2, dtype=np.int64)
+    iy = np.empty(h + w + 2, dtype=np.int64)
+    g = (s - org) / resolution_m
+    if length == 0.0:
+        cx, cy = int(np.floor(g[0])), int(np.floor(g[1]))
+        if 0 <= cx < w and 0 <= cy < h:
+            return np.array([cx]), np.array([cy]), True
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), False
+    u = d / length
+    k, reached = ray_cells_kernel(h, w, g[0], g[1], u[0], u[1], length / resolution_m, ix, iy)
+    return ix[:k].copy(), iy[:k].copy(), bool(reached)
