@@ -1,0 +1,531 @@
+"""Dynamic Window Approach (Fox, Burgard, Thrun 1997), the ROS navigation baseline.
+
+Each control step, with the robot at the origin of its own frame:
+
+1. **Obstacle points** ``(P, 2)``: the valid laser returns converted to the robot frame,
+   ``(mount_x + r cos a, r sin a)``. A beam is invalid when its range is non-finite, negative
+   or below ``range_min``; ``no_return`` beams are valid but carry no point.
+2. **Dynamic window** ``V_d``: the velocities reachable within one control period from the
+   current ``(v, w)`` with accelerations ``a_v``, ``a_w``, intersected with the speed limits
+   ``V_s`` and the wheel limits ``|v| + |w| b / 2 <= v_wheel_max``; sampled on an
+   ``n_v x n_w`` grid.
+3. **Clearance** ``dist(v, w)``: the arc length the robot travels on the circle of curvature
+   ``w / v`` before its footprint, inflated to ``radius_m + safety_margin_m``, first touches an
+   obstacle point (exact circle-circle intersection, :func:`arc_contact_distance`), capped at
+   ``dist_cap_m``. Turning in place never touches anything (circular footprint).
+4. **Admissible velocities** ``V_a``: the robot, after driving ``(v, w)`` for one control
+   period, can still stop on the same arc before the contact:
+   ``v dt + v t_stop / 2 <= dist(v, w)`` with ``t_stop = max(|v|/a_v, |w|/a_w)`` (braking both
+   at full deceleration along constant curvature). For ``w = 0`` this is Fox's
+   ``v <= sqrt(2 dist a_v)`` (plus the one-period delay).
+5. **Objective** over ``V_r = V_s & V_d & V_a``:
+   ``G(v, w) = alpha heading + beta dist + gamma vel``, each term divided by its maximum over
+   ``V_r`` (so each lies in ``[0, 1]``). ``heading = pi - |theta_err|`` where ``theta_err`` is the
+   angle between the robot's predicted heading after ``sim_time_s`` on the arc and the direction
+   from that predicted position to the target (the prediction stops early when the arc would
+   carry the robot further than the target is away); ``vel = v``.
+6. **Recovery**: when ``V_r`` is empty the robot stops and turns in place towards the target
+   (``mode = "no_admissible"``); when the distance to the target has not shrunk by
+   ``progress_m`` for ``stuck_time_s`` it turns in place for ``recovery_time_s``
+   (``mode = "recover"``). A scan with too few valid beams stops the robot
+   (``mode = "invalid_scan"``, ``telemetry["reason"]`` says why).
+
+Near the goal the speed limit is lowered to ``sqrt(2 a_v goal_brake_fraction d_goal)`` so the
+robot can stop on it; within the goal tolerance it returns ``Command.stop("goal")``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numba import njit
+from numpy.typing import ArrayLike, NDArray
+
+from ftnav.control.base import Command, NavContext, Observation
+from ftnav.control.goto import saturate_wheels, validate_waypoints
+from ftnav.geometry import angle_diff, to_local, wrap_to_pi
+from ftnav.robot.diffdrive import wheels_to_twist
+from ftnav.sensors.types import LaserScan
+
+__all__ = [
+    "DWAConfig",
+    "DWANavigator",
+    "arc_contact_distance",
+    "arc_contact_distance_ref",
+    "scan_to_points",
+]
+
+_SRC = "navigator dwa"
+_STRAIGHT = 1e-9  # |w| <= _STRAIGHT * |v|: the arc is a straight line (radius > 1e9 m)
+_TWO_PI = 2.0 * np.pi
+
+
+@dataclass(frozen=True, slots=True)
+class DWAConfig:
+    """Parameters of the Dynamic Window Approach.
+
+    Attributes
+    ----------
+    v_min_mps : float
+        Lowest forward speed sampled (m/s); negative allows reversing.
+    v_max_mps, w_max_radps : float or None
+        Speed limits (m/s, rad/s); None takes the robot's (``min(context.v_max_mps,
+        v_wheel_max)`` and ``2 v_wheel_max / b``).
+    a_v_mps2, a_w_radps2 : float or None
+        Linear / angular acceleration (also braking deceleration); None derives them from the
+        wheel acceleration ``a_wheel``: ``a_v = a_wheel``, ``a_w = 2 a_wheel / b``.
+    n_v, n_w : int
+        Velocity resolution: samples of ``v`` and ``w`` across the dynamic window.
+    sim_time_s : float
+        Horizon of the heading prediction (s).
+    dt_s : float or None
+        Period over which the window is reachable (s); None uses the control period.
+    alpha, beta, gamma : float
+        Weights of the heading, clearance and velocity terms of ``G(v, w)``.
+    safety_margin_m : float
+        Added to the robot radius when inflating the obstacle points (m).
+    dist_cap_m : float
+        Clearance beyond this arc length counts as free (m).
+    waypoint_tolerance_m : float
+        Intermediate waypoints count as reached within this distance (m).
+    goal_tolerance_m : float or None
+        Stop within this distance of the goal (m); None uses half the scenario's tolerance.
+    goal_brake_fraction : float
+        Fraction of ``a_v`` used to plan the stop on the goal.
+    min_valid_fraction : float
+        Below this fraction of valid beams the scan is not trusted and the robot stops.
+    stuck_time_s, progress_m, recovery_time_s : float
+        No-progress detection and the duration of the turn-in-place recovery.
+    use_measured_velocity : bool
+        Centre the window on the encoder twist (True) or on the last command (False).
+    """
+
+    v_min_mps: float = 0.0
+    v_max_mps: float | None = None
+    w_max_radps: float | None = None
+    a_v_mps2: float | None = None
+    a_w_radps2: float | None = None
+    n_v: int = 21
+    n_w: int = 21
+    sim_time_s: float = 1.5
+    dt_s: float | None = None
+    alpha: float = 0.8
+    beta: float = 0.2
+    gamma: float = 0.3
+    safety_margin_m: float = 0.03
+    dist_cap_m: float = 2.0
+    waypoint_tolerance_m: float = 0.3
+    goal_tolerance_m: float | None = None
+    goal_brake_fraction: float = 0.5
+    min_valid_fraction: float = 0.5
+    stuck_time_s: float = 8.0
+    progress_m: float = 0.1
+    recovery_time_s: float = 3.0
+    use_measured_velocity: bool = False
+
+    def __post_init__(self) -> None:
+        pos = ("sim_time_s", "dist_cap_m", "waypoint_tolerance_m", "goal_brake_fraction",
+               "stuck_time_s", "progress_m", "recovery_time_s")
+        for f in pos:
+            v = getattr(self, f)
+            if not (np.isfinite(v) and v > 0):
+                raise ValueError(f"{_SRC}: {f} must be a finite number > 0, got {v}")
+        for f in ("v_max_mps", "w_max_radps", "a_v_mps2", "a_w_radps2", "dt_s",
+                  "goal_tolerance_m"):
+            v = getattr(self, f)
+            if v is not None and not (np.isfinite(v) and v > 0):
+                raise ValueError(f"{_SRC}: {f} must be None or a finite number > 0, got {v}")
+        for f in ("alpha", "beta", "gamma", "safety_margin_m"):
+            v = getattr(self, f)
+            if not (np.isfinite(v) and v >= 0):
+                raise ValueError(f"{_SRC}: {f} must be a finite number >= 0, got {v}")
+        for f in ("n_v", "n_w"):
+            if int(getattr(self, f)) < 2:
+                raise ValueError(f"{_SRC}: {f} must be >= 2, got {getattr(self, f)}")
+        if not np.isfinite(self.v_min_mps):
+            raise ValueError(f"{_SRC}: v_min_mps must be finite")
+        if self.v_max_mps is not None and self.v_min_mps > self.v_max_mps:
+            raise ValueError(f"{_SRC}: v_min_mps must be <= v_max_mps")
+        if not (0.0 <= self.min_valid_fraction <= 1.0):
+            raise ValueError(f"{_SRC}: min_valid_fraction must be in [0, 1]")
+
+
+# --------------------------------------------------------------------------- numerics
+
+
+def scan_to_points(scan: LaserScan) -> tuple[NDArray[np.float64], int]:
+    """Obstacle points ``(P, 2)`` in the robot frame (m) from a scan, and the valid-beam count.
+
+    A beam is valid when its range is finite, ``>= 0`` and ``>= range_min_m``; valid beams that
+    are ``no_return`` (or beyond ``range_max_m``) give no point. The sensor origin is
+    ``mount_x_m`` ahead of the reference point.
+
+    >>> s = LaserScan(np.array([1.0, np.nan, 4.0]), np.array([0.0, 0.5, 1.0]),
+    ...               np.array([False, False, True]), 0.02, 4.0, mount_x_m=0.1)
+    >>> pts, n_valid = scan_to_points(s)
+    >>> pts.round(3).tolist(), n_valid
+    ([[1.1, 0.0]], 2)
+    """
+    r = np.asarray(scan.ranges_m, dtype=float).ravel()
+    a = np.asarray(scan.angles_rad, dtype=float).ravel()
+    nr = np.asarray(scan.no_return, dtype=bool).ravel()
+    if a.shape != r.shape or nr.shape != r.shape:
+        return np.zeros((0, 2)), 0
+    with np.errstate(invalid="ignore"):
+        valid = np.isfinite(r) & np.isfinite(a) & (r >= max(float(scan.range_min_m), 0.0))
+        hit = valid & ~nr & (r <= float(scan.range_max_m))
+    rh, ah = r[hit], a[hit]
+    mx = float(scan.mount_x_m) if np.isfinite(scan.mount_x_m) else 0.0
+    pts = np.column_stack([mx + rh * np.cos(ah), rh * np.sin(ah)])
+    return pts, int(np.count_nonzero(valid))
+
+
+@njit(cache=True)
+def _contact_one(v: float, w: float, px: float, py: float, radius: float, hard: float) -> float:
+    """Arc length to first contact of one point (inf when never); see arc_contact_distance."""
+    if v == 0.0:
+        return np.inf
+    if v < 0.0:  # reversing on (v, w) == driving forward on (-v, -w) with x mirrored
+        px = -px
+        w = -w
+        v = -v
+    if w < 0.0:  # right turn == left turn with y mirrored
+        py = -py
+        w = -w
+    d0 = px * px + py * py
+    if d0 <= radius * radius:  # inside the margin already: only the hard radius counts
+        radius = hard
+        if d0 <= hard * hard:  # overlapping: blocked only when moving towards it
+            return 0.0 if px > 0.0 else np.inf
+    r2 = radius * radius
+    if w <= _STRAIGHT * v:
+        if abs(py) > radius:
+            return np.inf
+        s = px - np.sqrt(r2 - py * py)
+        return s if s >= 0.0 else np.inf
+    rho = v / w  # turning radius, centre at (0, rho)
+    qy = py - rho
+    e = px * px + py * py - 2.0 * py * rho  # d^2 - rho^2, without cancellation
+    d = np.sqrt(px * px + qy * qy)
+    delta = e / (d + rho)  # d - rho
+    if abs(delta) > radius:
+        return np.inf
+    # half-angle h of the arc within `radius` of the point: sin^2(h/2) = (R^2 - delta^2)/(4 rho d)
+    s2 = (r2 - delta * delta) / (4.0 * rho * d)
+    s2 = min(max(s2, 0.0), 1.0)
+    h = 2.0 * np.arcsin(np.sqrt(s2))
+    beta = np.arctan2(qy, px)  # robot starts at polar angle -pi/2 about the centre
+    phi = beta - h + 0.5 * np.pi
+    phi = phi - _TWO_PI * np.floor(phi / _TWO_PI)
+    return rho * phi
+
+
+@njit(cache=True)
+def _arc_contact_kernel(v, w, px, py, r0, radius, hard, cap):  # pragma: no cover - compiled
+    n = v.shape[0]
+    rmin = min(radius, hard)
+    out = np.empty(n)
+    for i in range(n):
+        best = cap
+        for j in range(px.shape[0]):
+            if r0[j] - rmin >= best:  # points sorted by r0: none further can be nearer
+                break
+            s = _contact_one(v[i], w[i], px[j], py[j], radius, hard)
+            if s < best:
+                best = s
+        out[i] = best
+    return out
+
+
+def arc_contact_distance(v_mps: ArrayLike, w_radps: ArrayLike, points_xy_m: ArrayLike,
+                         radius_m: float, cap_m: float,
+                         hard_radius_m: float | None = None) -> NDArray[np.float64]:
+    """Arc length (m) each ``(v, w)`` travels before the disc of ``radius_m`` touches a point.
+
+    The robot starts at the origin facing +x and moves on the circle of curvature ``w / v``
+    (a line when ``w = 0``, backwards when ``v < 0``). ``v_mps``, ``w_radps`` are ``(S,)``,
+    ``points_xy_m`` ``(P, 2)`` in the robot frame. Returns ``(S,)``, ``min(contact, cap_m)``;
+    turning in place (``v = 0``) never touches. A point already inside the disc of
+    ``radius_m`` (the robot inflated by a safety margin) is tested against the smaller
+    ``hard_radius_m`` (the bare footprint; default ``radius_m``) so the robot can leave the
+    margin; a point inside the hard disc blocks any motion towards it (``0``) and none away
+    from it. Numba kernel; reference:
+    :func:`arc_contact_distance_ref`.
+
+    >>> pts = [[2.0, 0.0], [1.0, 1.0]]
+    >>> arc_contact_distance([1.0, 1.0, 0.0], [0.0, 1.0, 1.0], pts, 0.5, 10.0).round(4)
+    array([ 1.5   ,  1.0654, 10.    ])
+    """
+    v = np.ascontiguousarray(np.asarray(v_mps, dtype=float).ravel())
+    w = np.ascontiguousarray(np.asarray(w_radps, dtype=float).ravel())
+    if v.shape != w.shape:
+        raise ValueError(f"v and w must have the same shape, got {v.shape} and {w.shape}")
+    p = np.asarray(points_xy_m, dtype=float).reshape(-1, 2)
+    r0 = np.hypot(p[:, 0], p[:, 1])
+    order = np.argsort(r0, kind="stable")
+    px = np.ascontiguousarray(p[order, 0])
+    py = np.ascontiguousarray(p[order, 1])
+    hard = float(radius_m if hard_radius_m is None else hard_radius_m)
+    return _arc_contact_kernel(v, w, px, py, np.ascontiguousarray(r0[order]),
+                               float(radius_m), hard, float(cap_m))
+
+
+def arc_contact_distance_ref(v_mps: ArrayLike, w_radps: ArrayLike, points_xy_m: ArrayLike,
+                             radius_m: float, cap_m: float,
+                             hard_radius_m: float | None = None) -> NDArray[np.float64]:
+    """Plain numpy reference of :func:`arc_contact_distance` (all ``S x P`` pairs at once).
+
+    >>> arc_contact_distance_ref([1.0], [1.0], [[2.0, 0.0], [1.0, 1.0]], 0.5, 10.0).round(4)
+    array([1.0654])
+    """
+    v = np.asarray(v_mps, dtype=float).ravel()[:, None]
+    w = np.asarray(w_radps, dtype=float).ravel()[:, None]
+    p = np.asarray(points_xy_m, dtype=float).reshape(-1, 2)
+    px = np.broadcast_to(p[None, :, 0], (v.shape[0], p.shape[0])).copy()
+    py = np.broadcast_to(p[None, :, 1], (v.shape[0], p.shape[0])).copy()
+    back = v < 0
+    px = np.where(back, -px, px)
+    w = np.where(back, -w, w)
+    v = np.abs(v)
+    py = np.where(w < 0, -py, py)
+    w = np.abs(w)
+    d0 = px**2 + py**2
+    hard = float(radius_m if hard_radius_m is None else hard_radius_m)
+    R = np.where(d0 <= float(radius_m) ** 2, hard, float(radius_m))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inside = d0 <= R * R
+        straight = w <= _STRAIGHT * v
+        s_line = np.where(np.abs(py) <= R, px - np.sqrt(np.maximum(R * R - py**2, 0.0)), np.inf)
+        s_line = np.where(s_line >= 0, s_line, np.inf)
+        rho = np.where(straight, 1.0, v / np.where(w > 0, w, 1.0))
+        qy = py - rho
+        e = px**2 + py**2 - 2.0 * py * rho
+        d = np.sqrt(px**2 + qy**2)
+        delta = e / (d + rho)
+        s2 = np.clip((R * R - delta**2) / (4.0 * rho * d), 0.0, 1.0)
+        h = 2.0 * np.arcsin(np.sqrt(s2))
+        phi = np.mod(np.arctan2(qy, px) - h + 0.5 * np.pi, _TWO_PI)
+        s_arc = np.where(np.abs(delta) <= R, rho * phi, np.inf)
+    s = np.where(straight, s_line, s_arc)
+    s = np.where(inside, np.where(px > 0, 0.0, np.inf), s)
+    s = np.where(v == 0, np.inf, s)
+    out = np.min(s, axis=1, initial=np.inf) if p.shape[0] else np.full(v.shape[0], np.inf)
+    return np.minimum(out, float(cap_m))
+
+
+def _arc_endpoints(v: NDArray[np.float64], w: NDArray[np.float64],
+                   t_s: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Poses ``(S, 3)`` reached from the origin after ``t_s`` ``(S,)`` at ``(v, w)`` ``(S,)``.
+
+    The same exact arcs as :func:`ftnav.robot.diffdrive.integrate_arc`, with one horizon per
+    sample (heading not wrapped).
+
+    >>> _arc_endpoints(np.array([1.0]), np.array([np.pi / 2]), np.array([1.0])).round(6)
+    array([[0.63662 , 0.63662 , 1.570796]])
+    """
+    dth = w * t_s
+    small = np.abs(dth) < 1e-6
+    safe = np.where(small, 1.0, dth)
+    sx = np.where(small, 1.0 - dth**2 / 6.0, np.sin(safe) / safe)
+    cy = np.where(small, dth / 2.0 - dth**3 / 24.0, (1.0 - np.cos(safe)) / safe)
+    d = v * t_s
+    return np.column_stack([d * sx, d * cy, dth])
+
+
+def _normalise(x: NDArray[np.float64], mask: NDArray[np.bool_]) -> NDArray[np.float64]:
+    """``x / max(x[mask])`` (0 where the max is not positive)."""
+    m = float(np.max(x[mask])) if np.any(mask) else 0.0
+    return x / m if m > 0 else np.zeros_like(x)
+
+
+# --------------------------------------------------------------------------- navigator
+
+
+class DWANavigator:
+    """Dynamic Window Approach local planner driven by the laser (module docstring).
+
+    >>> from ftnav.robot.diffdrive import preset
+    >>> from ftnav.sensors.types import LaserConfig
+    >>> lc = LaserConfig(n_beams=5)
+    >>> ctx = NavContext(preset("qbot2"), lc, None, 0.1, np.array([[3.0, 0.0]]), 0.2,
+    ...                  np.zeros(3), 0.5)
+    >>> nav = DWANavigator()
+    >>> nav.reset(ctx, np.random.default_rng(0))
+    >>> scan = LaserScan(np.full(5, 4.0), lc.angles_rad, np.ones(5, bool), 0.02, 4.0)
+    >>> cmd = nav.step(Observation(0.0, np.zeros(3), np.zeros(3), np.zeros(2), 0.0, scan))
+    >>> round(cmd.v_mps, 3), round(cmd.w_radps, 3), cmd.mode
+    (0.2, 0.0, 'dwa')
+    """
+
+    def __init__(self, config: DWAConfig | None = None) -> None:
+        self.config = config if config is not None else DWAConfig()
+        self.telemetry: dict[str, Any] = {}
+        self.context_: NavContext | None = None
+        self.waypoints_: NDArray[np.float64] = np.zeros((1, 2))
+        self.index_: int = 0
+
+    def reset(self, context: NavContext, rng: np.random.Generator) -> None:
+        """Take limits and task from ``context``; ``rng`` is unused (DWA is deterministic)."""
+        cfg = self.config
+        rb = context.robot
+        self.context_ = context
+        self.v_max_ = float(min(context.v_max_mps, rb.v_wheel_max_mps,
+                                cfg.v_max_mps if cfg.v_max_mps is not None else np.inf))
+        self.v_min_ = float(max(cfg.v_min_mps, -rb.v_wheel_max_mps))
+        self.w_max_ = float(min(rb.w_max_radps,
+                                cfg.w_max_radps if cfg.w_max_radps is not None else np.inf))
+        a_wheel = rb.a_wheel_max_mps2 if np.isfinite(rb.a_wheel_max_mps2) else 1e3
+        self.a_v_ = float(cfg.a_v_mps2 if cfg.a_v_mps2 is not None else a_wheel)
+        self.a_w_ = float(cfg.a_w_radps2 if cfg.a_w_radps2 is not None
+                          else 2.0 * a_wheel / rb.wheel_base_m)
+        self.dt_ = float(cfg.dt_s if cfg.dt_s is not None else context.control_dt_s)
+        gt = cfg.goal_tolerance_m
+        self.goal_tol_ = float(gt if gt is not None else 0.5 * context.goal_tolerance_m)
+        self.radius_ = float(rb.radius_m + cfg.safety_margin_m)
+        self.last_cmd_ = (0.0, 0.0)
+        self.best_dist_ = np.inf
+        self.t_best_ = -np.inf
+        self.recover_until_ = -np.inf
+        self.recover_dir_ = 1.0
+        self.telemetry = {}
+        self.set_waypoints(context.waypoints_xy_m)
+
+    def set_waypoints(self, waypoints: ArrayLike) -> None:
+        """Steer towards a new sequence of waypoints ``(K, 2)`` (m); the last is the goal."""
+        self.waypoints_ = validate_waypoints(waypoints, _SRC)
+        self.index_ = 0
+
+    # -- helpers
+    def _emit(self, v: float, w: float, mode: str, **extra: Any) -> Command:
+        v, w = float(v), float(w)
+        if self.context_ is not None:
+            rb = self.context_.robot
+            v, w = saturate_wheels(v, w, rb.wheel_base_m, rb.v_wheel_max_mps)
+        self.last_cmd_ = (v, w)
+        tele: dict[str, Any] = {
+            "v_mps": v, "w_radps": w, "mode": mode, "reason": "",
+            "heading_term": np.nan, "clearance_term": np.nan, "velocity_term": np.nan,
+            "cost": np.nan, "clearance_m": np.nan, "n_admissible": 0, "n_samples": 0,
+            "n_points": 0, "invalid_fraction": np.nan, "target_index": int(self.index_),
+            "goal_distance_m": np.nan,
+        }
+        tele.update(extra)
+        self.telemetry = tele
+        return Command(v, w, mode)
+
+    def _current_twist(self, obs: Observation) -> tuple[float, float]:
+        if self.config.use_measured_velocity and self.context_ is not None:
+            ws = np.asarray(obs.wheel_speeds_mps, dtype=float).ravel()
+            if ws.shape == (2,) and np.all(np.isfinite(ws)):
+                v, w = wheels_to_twist(ws[0], ws[1], self.context_.robot.wheel_base_m)
+                return float(v), float(w)
+        return self.last_cmd_
+
+    def _turn_towards(self, bearing: float) -> float:
+        """Turn rate (rad/s) towards a bearing, half the limit, left when straight ahead."""
+        return (1.0 if bearing >= 0 else -1.0) * 0.5 * self.w_max_
+
+    def step(self, obs: Observation) -> Command:
+        if self.context_ is None:
+            raise RuntimeError("DWANavigator.step() called before reset()")
+        cfg = self.config
+        pose = np.asarray(obs.pose, dtype=float)
+        if pose.shape != (3,) or not np.all(np.isfinite(pose)):
+            return self._emit(0.0, 0.0, "bad_pose", reason="pose estimate is not finite (3,)")
+        wp = self.waypoints_
+        xy = pose[:2]
+        d_goal = float(np.hypot(*(wp[-1] - xy)))
+        if d_goal <= self.goal_tol_:
+            self.index_ = len(wp) - 1
+            return self._emit(0.0, 0.0, "goal", goal_distance_m=d_goal)
+        k = self.index_
+        while k < len(wp) - 1 and np.hypot(*(wp[k] - xy)) < cfg.waypoint_tolerance_m:
+            k += 1
+        self.index_ = k
+        target = wp[k]
+        d_target = float(np.hypot(*(target - xy)))
+        bearing = float(angle_diff(np.arctan2(target[1] - xy[1], target[0] - xy[0]), pose[2]))
+        base = {"goal_distance_m": d_goal}
+
+        if obs.laser is None:
+            return self._emit(0.0, 0.0, "invalid_scan", reason="no laser scan", **base)
+        n_beams = int(np.asarray(obs.laser.ranges_m).size)
+        pts, n_valid = scan_to_points(obs.laser)
+        invalid_frac = 1.0 - n_valid / n_beams if n_beams else 1.0
+        base.update(invalid_fraction=float(invalid_frac), n_points=int(pts.shape[0]))
+        if n_beams == 0 or n_valid < cfg.min_valid_fraction * n_beams or n_valid == 0:
+            return self._emit(0.0, 0.0, "invalid_scan",
+                              reason=f"{n_beams - n_valid} of {n_beams} beams invalid "
+                                     "(NaN, inf, negative or below range_min)", **base)
+
+        # progress monitor and turn-in-place recovery
+        t = float(obs.t_s) if np.isfinite(obs.t_s) else 0.0
+        if d_goal < self.best_dist_ - cfg.progress_m or not np.isfinite(self.t_best_):
+            self.best_dist_ = d_goal
+            self.t_best_ = t
+        if t < self.recover_until_:
+            return self._emit(0.0, self.recover_dir_ * 0.5 * self.w_max_, "recover",
+                              reason="no progress", **base)
+        if t - self.t_best_ > cfg.stuck_time_s:
+            self.recover_until_ = t + cfg.recovery_time_s
+            self.recover_dir_ = 1.0 if bearing >= 0 else -1.0
+            self.best_dist_ = d_goal
+            self.t_best_ = t + cfg.recovery_time_s
+            return self._emit(0.0, self.recover_dir_ * 0.5 * self.w_max_, "recover",
+                              reason="no progress", **base)
+
+        # dynamic window
+        v0, w0 = self._current_twist(obs)
+        dt = self.dt_
+        v_cap = min(self.v_max_, float(np.sqrt(2.0 * self.a_v_ * cfg.goal_brake_fraction * d_goal)))
+        v_lo = max(self.v_min_, v0 - self.a_v_ * dt)
+        v_hi = min(v_cap, v0 + self.a_v_ * dt)
+        if v_lo > v_hi:  # outside the limits (e.g. a fault): brake as hard as allowed
+            v_lo = v_hi = float(np.clip(v0 - np.sign(v0) * self.a_v_ * dt, self.v_min_, v_cap))
+        w_lo = max(-self.w_max_, w0 - self.a_w_ * dt)
+        w_hi = min(self.w_max_, w0 + self.a_w_ * dt)
+        if w_lo > w_hi:
+            w_lo = w_hi = float(np.clip(w0 - np.sign(w0) * self.a_w_ * dt, -self.w_max_,
+                                        self.w_max_))
+        vv, ww = np.meshgrid(np.linspace(v_lo, v_hi, cfg.n_v), np.linspace(w_lo, w_hi, cfg.n_w),
+                             indexing="ij")
+        v = vv.ravel()
+        w = ww.ravel()
+        rb = self.context_.robot
+        feasible = np.abs(v) + np.abs(w) * (0.5 * rb.wheel_base_m) <= rb.v_wheel_max_mps + 1e-9
+
+        dist = arc_contact_distance(v, w, pts, self.radius_, cfg.dist_cap_m, rb.radius_m)
+        t_stop = np.maximum(np.abs(v) / self.a_v_, np.abs(w) / self.a_w_)
+        stop_len = np.abs(v) * (dt + 0.5 * t_stop)
+        admissible = feasible & (stop_len <= dist)
+        n_adm = int(np.count_nonzero(admissible))
+        base.update(n_samples=int(v.size), n_admissible=n_adm)
+        if n_adm == 0:
+            return self._emit(0.0, self._turn_towards(bearing), "no_admissible",
+                              reason="no admissible velocity in the dynamic window", **base)
+
+        # objective G(v, w)
+        # predict over sim_time_s, but no further along the arc than the target is away
+        t_pred = np.minimum(cfg.sim_time_s, d_target / np.maximum(np.abs(v), 1e-9))
+        pred = _arc_endpoints(v, w, t_pred)
+        tl = to_local(target[None, :], pose)[0]
+        err = wrap_to_pi(np.arctan2(tl[1] - pred[:, 1], tl[0] - pred[:, 0]) - pred[:, 2])
+        heading = np.pi - np.abs(err)
+        clear = np.minimum(dist, cfg.dist_cap_m)
+        vel = v - min(self.v_min_, 0.0)
+        h_n = _normalise(heading, admissible)
+        c_n = _normalise(clear, admissible)
+        v_n = _normalise(vel, admissible)
+        g = cfg.alpha * h_n + cfg.beta * c_n + cfg.gamma * v_n
+        g = np.where(admissible, g, -np.inf)
+        i = int(np.argmax(g))
+        if v[i] == 0.0 and w[i] == 0.0 and d_target > self.goal_tol_:
+            # standing still is never progress: turn towards the target instead
+            return self._emit(0.0, self._turn_towards(bearing), "no_admissible",
+                              reason="best admissible velocity is zero", **base)
+        return self._emit(
+            v[i], w[i], "dwa", heading_term=float(h_n[i]), clearance_term=float(c_n[i]),
+            velocity_term=float(v_n[i]), cost=float(g[i]), clearance_m=float(clear[i]), **base)
+
