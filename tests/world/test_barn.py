@@ -27,6 +27,7 @@ from ftnav.world.barn import (
     rasterize_cylinders,
     read_challenge_results,
 )
+from ftnav.world.barn_cli import parse_world_selection
 
 DATA = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "barn"
 needs_data = pytest.mark.skipif(
@@ -287,3 +288,12 @@ def test_rasterized_disc_covers_every_point_of_the_disc(cx, cy, r, res, u, phi):
     dx = np.clip(cx, x0, x0 + res) - cx
     dy = np.clip(cy, y0, y0 + res) - cy
     assert np.all(np.hypot(dx, dy) <= r + 1e-9)
+
+
+def test_world_selection():
+    assert parse_world_selection("all") == tuple(range(300))
+    assert parse_world_selection(" 5-7 , 1 ") == (1, 5, 6, 7)
+    assert parse_world_selection("TEST50") == BARN_PUBLIC_TEST50
+    for bad in ("", "7-3", "0-300", "a", "1,,2", "-4"):
+        with pytest.raises(InputError, match="worlds"):
+            parse_world_selection(bad)

@@ -614,6 +614,7 @@ def save_ros_map(
     if fmt == "pgm":
         payload = write_pgm(grey, comment="written by ftnav")
     else:
+        assert Image is not None
         if transparent is not None:
             arr = np.stack([grey, np.where(transparent[::-1], 0, 255).astype(np.uint8)], axis=-1)
         else:
