@@ -1,0 +1,316 @@
+"""Batch evaluation: every (world, navigator, seed, fault) of a suite, resumable, on a
+process pool or a Dask cluster.
+
+Each finished run is written atomically to ``OUT/runs/<key>.json`` before anything else
+happens, so a batch killed mid-way loses nothing already finished, and re-running the same
+command skips those runs. The tidy table ``OUT/results.csv`` (and ``results.parquet`` when
+pyarrow is installed) and ``OUT/summary.csv`` are rebuilt from the run records at the end,
+atomically. A run that raises is recorded with outcome ``exception`` and its message: the
+batch never dies because one run did.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import json
+import math
+import time
+import traceback
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ftnav.errors import InputError
+from ftnav.experiments.suites import WorldSpec
+from ftnav.sim.log import atomic_write_bytes, atomic_write_text
+
+__all__ = ["FaultSpec", "Job", "parse_faults", "parse_seeds", "make_jobs", "run_job", "run_batch", "summarize",
+           "load_records"]
+
+RESULT_KEYS = ("success", "collided", "outcome", "reason", "time_s", "path_length_m", "sm1_m", "sm2_m", "tbe",
+               "min_clearance_m", "goal_error_m", "steps")
+
+
+@dataclass(frozen=True, slots=True)
+class FaultSpec:
+    """``wheel`` in ``none``, ``left``, ``right``, ``both``; ``bias_mps`` from ``onset_s``."""
+
+    wheel: str = "none"
+    bias_mps: float = 0.0
+    onset_s: float = 0.0
+    accommodate: bool = False
+
+    @property
+    def label(self) -> str:
+        if self.wheel == "none":
+            return "none"
+        return f"{self.wheel}:{self.bias_mps:g}@{self.onset_s:g}" + ("+acc" if self.accommodate else "")
+
+
+def parse_faults(text: str | None) -> list[FaultSpec]:
+    """``none,both:0.2@60,left:0.1@30+acc`` -> fault specs (``+acc`` turns accommodation on).
+
+    >>> [f.label for f in parse_faults("none,both:0.2@60+acc")]
+    ['none', 'both:0.2@60+acc']
+    """
+    if not text:
+        return [FaultSpec()]
+    out = []
+    for part in text.split(","):
+        part = part.strip()
+        if part == "none":
+            out.append(FaultSpec())
+            continue
+        acc = part.endswith("+acc")
+        body = part[:-4] if acc else part
+        try:
+            wheel, rest = body.split(":")
+            mag, onset = rest.split("@")
+            f = FaultSpec(wheel, float(mag), float(onset), acc)
+        except ValueError:
+            raise InputError("--faults", part, "expected WHEEL:BIAS@ONSET[+acc], e.g. both:0.2@60") from None
+        if wheel not in ("left", "right", "both") or not (math.isfinite(f.bias_mps) and f.onset_s >= 0):
+            raise InputError("--faults", part, "wheel must be left, right or both; onset >= 0")
+        out.append(f)
+    return out
+
+
+def parse_seeds(text: str) -> list[int]:
+    """``A:B`` (B exclusive) or a comma list.
+
+    >>> parse_seeds("0:3"), parse_seeds("5,7")
+    ([0, 1, 2], [5, 7])
+    """
+    try:
+        if ":" in text:
+            a, b = (int(x) for x in text.split(":"))
+            seeds = list(range(a, b))
+        else:
+            seeds = [int(x) for x in text.split(",")]
+    except ValueError:
+        raise InputError("--seeds", text, "expected A:B or a comma-separated list of integers") from None
+    if not seeds or min(seeds) < 0:
+        raise InputError("--seeds", text, "needs at least one seed, all >= 0")
+    return seeds
+
+
+@dataclass(frozen=True, slots=True)
+class Job:
+    world: WorldSpec
+    navigator: str
+    seed: int
+    fault: FaultSpec
+    barn_dir: str | None = None
+
+    @property
+    def key(self) -> str:
+        raw = f"{self.world.suite}|{self.world.world_id}|{self.navigator}|{self.seed}|{self.fault.label}"
+        h = hashlib.sha1(raw.encode()).hexdigest()[:10]
+        safe = f"{self.world.world_id}__{self.navigator}__s{self.seed}__{self.fault.label}".replace(":", "-").replace("@", "at").replace("+", "p")
+        return f"{safe}__{h}"
+
+
+def make_jobs(worlds: list[WorldSpec], navigators: list[str], seeds: list[int], faults: list[FaultSpec],
+              barn_dir: str | None = None) -> list[Job]:
+    return [Job(w, n, s, f, barn_dir) for w in worlds for n in navigators for s in seeds for f in faults]
+
+
+def _apply_fault(sc: Any, f: FaultSpec) -> Any:
+    if f.wheel == "none":
+        return sc
+    bl = f.bias_mps if f.wheel in ("left", "both") else 0.0
+    br = f.bias_mps if f.wheel in ("right", "both") else 0.0
+    m = sc.model.model_dump()
+    m["faults"] = [{"onset_s": f.onset_s, "bias_left_mps": bl, "bias_right_mps": br}]
+    m["diagnosis"] = {"enabled": True, "accommodate": f.accommodate, "params": m.get("diagnosis", {}).get("params", {})}
+    from ftnav.scenario import scenario_from_dict
+
+    return scenario_from_dict(m, sc.source)
+
+
+def run_job(job: Job) -> dict[str, Any]:
+    """Run one job and return its tidy record (never raises)."""
+    t0 = time.perf_counter()
+    rec: dict[str, Any] = {
+        "suite": job.world.suite, "world": job.world.world_id, "navigator": job.navigator, "seed": job.seed,
+        "fault": job.fault.label, "key": job.key,
+    }
+    try:
+        from ftnav.metrics import compute_metrics
+        from ftnav.sim.loop import run
+
+        sc = _apply_fault(job.world.build(job.barn_dir), job.fault)
+        sc = sc.with_navigator(job.navigator) if sc.model.navigator.name != job.navigator else sc
+        res = run(sc, seed=job.seed, record_telemetry=job.fault.wheel != "none")
+        m = compute_metrics(res)
+        rec.update({k: m[k] for k in RESULT_KEYS})
+        if job.fault.wheel != "none":
+            det = res.log.telemetry("diag", "detection_time_s")
+            dt = float(det[-1]) if det is not None and len(det) and math.isfinite(float(det[-1])) else math.nan
+            rec["detection_delay_s"] = dt - job.fault.onset_s if math.isfinite(dt) else math.nan
+        if job.world.kind == "barn":
+            from ftnav.experiments.barn_suite import barn_record_score
+
+            rec.update(barn_record_score(job.world.arg, m, job.barn_dir))
+    except Exception as e:  # noqa: BLE001 - a batch records every failure and goes on
+        rec.update({"success": False, "collided": False, "outcome": "exception",
+                    "reason": f"{type(e).__name__}: {e}".splitlines()[0][:300],
+                    "traceback": traceback.format_exc(limit=6)})
+    rec["wall_time_s"] = time.perf_counter() - t0
+    return rec
+
+
+def _clean(v: Any) -> Any:
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
+
+
+def load_records(out: str | Path) -> list[dict[str, Any]]:
+    """Every valid run record under ``OUT/runs`` (corrupt or partial files are ignored and will
+    be recomputed)."""
+    recs = []
+    for p in sorted((Path(out) / "runs").glob("*.json")):
+        try:
+            r = json.loads(p.read_text())
+        except (OSError, json.JSONDecodeError):
+            continue
+        if isinstance(r, dict) and "key" in r and "outcome" in r:
+            recs.append(r)
+    return recs
+
+
+def run_batch(
+    jobs: list[Job],
+    out: str | Path,
+    workers: int = 1,
+    scheduler: str | None = None,
+    progress: bool = True,
+    on_record: Callable[[dict[str, Any]], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Run ``jobs`` not yet recorded under ``out``; returns every record of these jobs."""
+    out = Path(out)
+    (out / "runs").mkdir(parents=True, exist_ok=True)
+    done = {r["key"] for r in load_records(out)}
+    todo = [j for j in jobs if j.key not in done]
+    atomic_write_text(out / "batch.json", json.dumps({"jobs": len(jobs), "todo_at_start": len(todo),
+                                                       "workers": workers, "scheduler": scheduler}, indent=2))
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), unit="run", desc="batch")
+
+    def store(rec: dict[str, Any]) -> None:
+        job_key = rec["key"]
+        atomic_write_text(out / "runs" / f"{job_key}.json", json.dumps({k: _clean(v) for k, v in rec.items()}, indent=1))
+        if bar is not None:
+            bar.update(1)
+        if on_record is not None:
+            on_record(rec)
+
+    try:
+        for rec in _execute(todo, workers, scheduler):
+            store(rec)
+    finally:
+        if bar is not None:
+            bar.close()
+    keys = {j.key for j in jobs}
+    records = [r for r in load_records(out) if r["key"] in keys]
+    write_tables(records, out)
+    return records
+
+
+def _execute(todo: list[Job], workers: int, scheduler: str | None) -> Iterable[dict[str, Any]]:
+    if not todo:
+        return
+    if scheduler:
+        try:
+            from dask.distributed import Client, as_completed
+        except ImportError:
+            raise InputError("--scheduler", scheduler, "needs dask.distributed: pip install 'ftnav[dask]'") from None
+        with Client(scheduler) as client:
+            futures = [client.submit(run_job, j, pure=False) for j in todo]
+            for fut in as_completed(futures):
+                yield fut.result()
+        return
+    if workers <= 1:
+        for j in todo:
+            yield run_job(j)
+        return
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor, as_completed as fut_done
+
+    ctx = mp.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
+        futs = [ex.submit(run_job, j) for j in todo]
+        for f in fut_done(futs):
+            yield f.result()
+
+
+def summarize(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """One row per (navigator, fault): counts and rates of outcomes, means of the metrics over
+    the successful runs."""
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for r in records:
+        groups.setdefault((r["navigator"], r.get("fault", "none")), []).append(r)
+    rows = []
+    for (nav, fault), rs in sorted(groups.items()):
+        n = len(rs)
+        ok = [r for r in rs if r.get("success")]
+
+        def mean(key: str, pool: list[dict[str, Any]] = ok) -> float:
+            vals = [r[key] for r in pool if isinstance(r.get(key), (int, float)) and r.get(key) is not None
+                    and math.isfinite(r[key])]
+            return sum(vals) / len(vals) if vals else math.nan
+
+        outcomes: dict[str, int] = {}
+        for r in rs:
+            outcomes[r["outcome"]] = outcomes.get(r["outcome"], 0) + 1
+        rows.append({
+            "navigator": nav, "fault": fault, "runs": n,
+            "success": len(ok) / n, "collision": outcomes.get("collision", 0) / n,
+            "timeout": outcomes.get("timeout", 0) / n, "other": (n - len(ok) - outcomes.get("collision", 0) - outcomes.get("timeout", 0)) / n,
+            "path_length_m": mean("path_length_m"), "sm1_m": mean("sm1_m"), "sm2_m": mean("sm2_m"),
+            "tbe": mean("tbe"), "time_s": mean("time_s"),
+            "outcomes": ";".join(f"{k}={v}" for k, v in sorted(outcomes.items())),
+        })
+    return rows
+
+
+def _csv_bytes(rows: list[dict[str, Any]]) -> bytes:
+    keys: list[str] = []
+    for r in rows:
+        for k in r:
+            if k not in keys and k != "traceback":
+                keys.append(k)
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=keys, extrasaction="ignore")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in keys})
+    return buf.getvalue().encode()
+
+
+def write_tables(records: list[dict[str, Any]], out: Path) -> None:
+    records = sorted(records, key=lambda r: (r["world"], r["navigator"], r["seed"], r.get("fault", "")))
+    atomic_write_bytes(out / "results.csv", _csv_bytes(records))
+    atomic_write_bytes(out / "summary.csv", _csv_bytes(summarize(records)))
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        return
+    cols: dict[str, list[Any]] = {}
+    keys = sorted({k for r in records for k in r if k != "traceback"})
+    for k in keys:
+        cols[k] = [r.get(k) for r in records]
+    table = pa.table({k: pa.array([None if v is None else (str(v) if k in ("reason",) else v) for v in vals])
+                      for k, vals in cols.items()})
+    buf = pa.BufferOutputStream()
+    pq.write_table(table, buf)
+    atomic_write_bytes(out / "results.parquet", buf.getvalue().to_pybytes())
+

@@ -1,0 +1,76 @@
+"""Named suites of worlds for batch evaluation: ``paper``, ``thesis``, ``random``, ``barn``.
+
+A suite yields :class:`WorldSpec` entries; a spec is small, picklable and rebuilds its
+scenario in whichever process runs it (a process pool worker or a Dask worker).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from typing import Any
+
+from ftnav.errors import InputError
+
+__all__ = ["WorldSpec", "suite_worlds", "build_scenario", "SUITES"]
+
+SUITES = ("paper", "thesis", "random", "barn")
+
+
+@dataclass(frozen=True, slots=True)
+class WorldSpec:
+    """One world of a suite: ``kind`` is ``builtin``, ``random`` or ``barn``."""
+
+    suite: str
+    world_id: str
+    kind: str
+    arg: Any = None
+
+    def build(self, barn_dir: str | None = None) -> Any:
+        return build_scenario(self, barn_dir)
+
+
+def suite_worlds(suite: str, n: int | None = None, barn_dir: str | None = None,
+                 densities: tuple[float, ...] = (0.05, 0.1, 0.15), dynamic: bool = True) -> list[WorldSpec]:
+    """The worlds of ``suite`` (the first ``n`` when given)."""
+    from ftnav.scenario import builtin_names
+
+    if suite == "paper":
+        out = [WorldSpec("paper", n_, "builtin", n_) for n_ in builtin_names() if n_.startswith("paper_exp")]
+    elif suite == "thesis":
+        out = [WorldSpec("thesis", n_, "builtin", n_) for n_ in builtin_names() if n_.startswith("thesis_")]
+    elif suite == "random":
+        count = n or 30
+        out = []
+        for i in range(count):
+            d = densities[i % len(densities)]
+            dyn = 1 if (dynamic and i % 2 == 1) else 0
+            out.append(WorldSpec("random", f"random-{i:03d}", "random", (1000 + i, d, dyn)))
+        return out
+    elif suite == "barn":
+        from ftnav.world.barn import find_barn_dir
+
+        find_barn_dir(barn_dir)  # clear error when the data set is not there
+        out = [WorldSpec("barn", f"barn-{i:03d}", "barn", i) for i in range(300)]
+    else:
+        raise InputError("--suite", "suite", f"unknown suite {suite!r}; choose one of {', '.join(SUITES)}")
+    if not out:
+        raise InputError("--suite", "suite", f"suite {suite!r} has no worlds")
+    return out[:n] if n else out
+
+
+def build_scenario(spec: WorldSpec, barn_dir: str | None = None) -> Any:
+    from ftnav.scenario import load_scenario, scenario_from_dict
+
+    if spec.kind == "builtin":
+        return load_scenario(spec.arg)
+    if spec.kind == "random":
+        from ftnav.experiments.random_worlds import random_world_dict
+
+        seed, density, dyn = spec.arg
+        return scenario_from_dict(random_world_dict(seed, density, dyn), f"random:{seed}")
+    if spec.kind == "barn":
+        from ftnav.experiments.barn_suite import barn_scenario
+
+        return barn_scenario(int(spec.arg), barn_dir or os.environ.get("FTNAV_BARN_DIR"))
+    raise InputError("suite", "kind", f"unknown world kind {spec.kind!r}")
