@@ -63,3 +63,13 @@ def test_presets():
     assert (q.wheel_base_m, q.wheel_radius_m, q.v_wheel_max_mps, q.diameter_m) == (0.235, 0.035, 0.7, 0.35)
     assert preset("paper").diameter_m == 0.35
     assert math.isclose(preset("jackal").radius_m, math.hypot(0.62, 0.53) / 2, abs_tol=1e-3)
+
+
+@given(st.floats(-2, 2), st.floats(-3, 3), st.floats(0.001, 3.0), st.floats(-math.pi, math.pi))
+def test_scalar_arc_step_equals_vectorised(v, w, dt, th0):
+    from ftnav.robot.diffdrive import arc_step
+
+    a = np.array(arc_step(0.3, -0.2, th0, v, w, dt))
+    b = integrate_arc([0.3, -0.2, th0], v, w, dt)
+    assert np.allclose(a[:2], b[:2], atol=1e-12)
+    assert abs(float(wrap_to_pi(a[2] - b[2]))) < 1e-12

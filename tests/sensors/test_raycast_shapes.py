@@ -62,3 +62,20 @@ def test_batch_equals_serial():
     b = cast_rays_shapes_batch(origins, angles, circles, segments, 6.0)
     for i in range(7):
         assert np.array_equal(b[i], cast_rays_shapes(origins[i, 0], origins[i, 1], angles[i], circles, segments, 6.0))
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 10_000))
+def test_grouped_culling_equals_unculled(seed):
+    from ftnav.sensors.raycast_shapes import cast_rays_grouped
+    from ftnav.world.shapes import Circle, Rect, Wall, primitives_of
+
+    rng = np.random.default_rng(seed)
+    shapes = [Rect(rng.uniform(-4, 4, 2), rng.uniform(0.1, 2, 2), rng.uniform(-3, 3)) for _ in range(6)]
+    shapes += [Circle(tuple(rng.uniform(-4, 4, 2)), 0.3), Wall(tuple(rng.uniform(-4, 4, 2)), tuple(rng.uniform(-4, 4, 2)))]
+    p = primitives_of(shapes)
+    o = rng.uniform(-4, 4, 2)
+    a = rng.uniform(-np.pi, np.pi, 100)
+    r1 = cast_rays_shapes(o[0], o[1], a, p.circles, p.segments, 9.0)
+    r2 = cast_rays_grouped(o[0], o[1], a, p.circles, p.segments, p.groups, p.group_bounds, 9.0)
+    assert np.array_equal(r1, r2)

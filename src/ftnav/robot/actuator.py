@@ -89,13 +89,16 @@ class Actuators:
     def step(self, cmd_mps: NDArray[np.float64], t_s: float, dt_s: float) -> NDArray[np.float64]:
         """Advance ``dt_s`` under command ``(vL, vR)``; returns the actual wheel speeds (m/s)."""
         r = self.robot
-        u = np.clip(np.nan_to_num(np.asarray(cmd_mps, dtype=float)), -r.v_wheel_max_mps, r.v_wheel_max_mps)
+        u = np.asarray(cmd_mps, dtype=float)
+        if not np.isfinite(u).all():
+            u = np.nan_to_num(u, nan=0.0, posinf=0.0, neginf=0.0)
+        u = np.minimum(np.maximum(u, -r.v_wheel_max_mps), r.v_wheel_max_mps)
         if self.config.tau_s > 0:
             target = self.speed_mps + (u - self.speed_mps) * (1.0 - np.exp(-dt_s / self.config.tau_s))
         else:
             target = u
         dv_max = r.a_wheel_max_mps2 * dt_s
-        self.speed_mps = self.speed_mps + np.clip(target - self.speed_mps, -dv_max, dv_max)
+        self.speed_mps = self.speed_mps + np.minimum(np.maximum(target - self.speed_mps, -dv_max), dv_max)
         v = self.speed_mps.copy()
         for f in self.faults:
             if f.active(t_s):

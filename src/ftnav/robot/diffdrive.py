@@ -11,6 +11,7 @@ Wheel speeds are linear speeds of the wheel rims (m/s), left first: ``(vL, vR)``
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -26,6 +27,7 @@ __all__ = [
     "twist_to_wheels",
     "turning_radius",
     "integrate_arc",
+    "arc_step",
 ]
 
 
@@ -174,3 +176,25 @@ def integrate_arc(pose: ArrayLike, v_mps: ArrayLike, w_radps: ArrayLike, dt_s: f
     out[:, 1] = p[:, 1] + np.sin(th) * dx_l + np.cos(th) * dy_l
     out[:, 2] = wrap_to_pi(th + dth)
     return out[0] if single else out
+
+
+def arc_step(x: float, y: float, th: float, v: float, w: float, dt: float) -> tuple[float, float, float]:
+    """Scalar fast path of :func:`integrate_arc` for one pose (the simulation loop's inner
+    step); identical results up to float rounding.
+
+    >>> [round(c, 9) for c in arc_step(0.0, 0.0, 0.0, 1.0, math.pi / 2, 1.0)]
+    [0.636619772, 0.636619772, 1.570796327]
+    """
+    dth = w * dt
+    if abs(dth) < 1e-6:
+        s = 1.0 - dth * dth / 6.0
+        c = dth / 2.0 - dth**3 / 24.0
+    else:
+        s = math.sin(dth) / dth
+        c = (1.0 - math.cos(dth)) / dth
+    d = v * dt
+    ct, st = math.cos(th), math.sin(th)
+    th1 = math.fmod(th + dth + math.pi, 2.0 * math.pi)
+    if th1 < 0.0:
+        th1 += 2.0 * math.pi
+    return x + d * (ct * s - st * c), y + d * (st * s + ct * c), th1 - math.pi

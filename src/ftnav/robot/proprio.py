@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ftnav.geometry import wrap_to_pi
-from ftnav.robot.diffdrive import RobotParams, integrate_arc, wheels_to_twist
+from ftnav.robot.diffdrive import RobotParams, arc_step
 
 __all__ = ["EncoderConfig", "HeadingConfig", "Odometry", "HeadingSensor"]
 
@@ -71,8 +71,9 @@ class Odometry:
         travel = whole * m_per_tick
         self._dist = np.zeros(2)
         speeds = travel / dt_s
-        v, w = wheels_to_twist(speeds[0], speeds[1], self.robot.wheel_base_m)
-        self.pose = integrate_arc(self.pose, v, w, dt_s)
+        v = 0.5 * float(speeds[0] + speeds[1])
+        w = float(speeds[1] - speeds[0]) / self.robot.wheel_base_m
+        self.pose = np.array(arc_step(self.pose[0], self.pose[1], self.pose[2], v, w, dt_s))
         return speeds, travel
 
 

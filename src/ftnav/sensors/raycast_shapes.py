@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit, prange
 from numpy.typing import NDArray
 
-__all__ = ["cast_rays_shapes", "cast_rays_shapes_batch", "cast_rays_shapes_reference"]
+__all__ = ["cast_rays_shapes", "cast_rays_grouped", "cast_rays_shapes_batch", "cast_rays_shapes_reference"]
 
 
 @njit(cache=True, fastmath=False)
@@ -71,6 +71,47 @@ def cast_rays_shapes(
     out = np.empty(m)
     for i in range(m):
         out[i] = _cast_one(ox, oy, np.cos(angles_rad[i]), np.sin(angles_rad[i]), circles, segments, range_max_m)
+    return out
+
+
+@njit(cache=True)
+def cast_rays_grouped(
+    ox: float,
+    oy: float,
+    angles_rad: np.ndarray,
+    circles: np.ndarray,
+    segments: np.ndarray,
+    groups: np.ndarray,
+    bounds: np.ndarray,
+    range_max_m: float,
+) -> np.ndarray:
+    """:func:`cast_rays_shapes` with bounding-circle culling: the segments of group ``g``
+    (``segments[groups[g, 0]:groups[g, 1]]``, e.g. one polygon's edges) are tested only when
+    the ray passes within ``bounds[g, 2]`` of ``bounds[g, :2]`` nearer than the best hit so far.
+    Same results as the unculled kernel."""
+    m = angles_rad.shape[0]
+    out = np.empty(m)
+    empty = segments[:0]
+    for i in range(m):
+        ca = np.cos(angles_rad[i])
+        sa = np.sin(angles_rad[i])
+        best = _cast_one(ox, oy, ca, sa, circles, empty, range_max_m)
+        if best == 0.0:
+            out[i] = 0.0
+            continue
+        for g in range(groups.shape[0]):
+            cx = bounds[g, 0] - ox
+            cy = bounds[g, 1] - oy
+            r = bounds[g, 2]
+            b = cx * ca + cy * sa
+            c = cx * cx + cy * cy - r * r
+            if c > 0.0:  # origin outside the bounding circle
+                if b <= 0.0 or b * b < c or b - np.sqrt(b * b - c) >= best:
+                    continue
+            t = _cast_one(ox, oy, ca, sa, circles[:0], segments[groups[g, 0]:groups[g, 1]], best)
+            if t < best:
+                best = t
+        out[i] = best
     return out
 
 

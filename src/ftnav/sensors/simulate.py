@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from ftnav.sensors.raycast_shapes import cast_rays_shapes
+from ftnav.sensors.raycast_shapes import cast_rays_grouped
 from ftnav.sensors.types import DepthConfig, DepthRow, LaserConfig, LaserScan
 from ftnav.world.world import World
 
@@ -21,8 +21,9 @@ def true_ranges(
 ) -> NDArray[np.float64]:
     """Noise-free ranges ``(M,)`` (m) from ``origin_xy`` ``(2,)`` along world angles ``(M,)``."""
     prim = world.primitives_at(t_s)
-    r = cast_rays_shapes(
-        float(origin_xy[0]), float(origin_xy[1]), angles_world_rad, prim.circles, prim.segments, range_max_m
+    r = cast_rays_grouped(
+        float(origin_xy[0]), float(origin_xy[1]), np.asarray(angles_world_rad, dtype=float), prim.circles,
+        prim.segments, prim.groups, prim.group_bounds, float(range_max_m),
     )
     if world.raster is not None:
         from ftnav.sensors.raycast_grid import cast_rays_grid

@@ -23,7 +23,7 @@ from ftnav.control.base import Command, NavContext, Observation
 from ftnav.errors import FtnavError
 from ftnav.geometry import angle_diff
 from ftnav.robot.actuator import Actuators
-from ftnav.robot.diffdrive import integrate_arc, twist_to_wheels, wheels_to_twist
+from ftnav.robot.diffdrive import arc_step, twist_to_wheels
 from ftnav.robot.proprio import HeadingSensor, Odometry
 from ftnav.scenario import Scenario
 from ftnav.sensors.simulate import scan_depth, scan_laser
@@ -156,8 +156,9 @@ class Simulator:
         for _ in range(self._n_sub):
             wheels = self.actuators.step(sent, self.t_s, dt)
             actual_sum += wheels
-            v, w = wheels_to_twist(wheels[0], wheels[1], r.wheel_base_m)
-            self.pose = integrate_arc(self.pose, v, w, dt)
+            vl, vr = float(wheels[0]), float(wheels[1])
+            self.pose = np.array(arc_step(self.pose[0], self.pose[1], self.pose[2], 0.5 * (vr + vl),
+                                          (vr - vl) / r.wheel_base_m, dt))
             self.odometry.accumulate(wheels, dt)
             self.t_s += dt
             c = self._clearance(self.pose, self.t_s)

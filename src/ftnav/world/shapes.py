@@ -92,6 +92,10 @@ class Primitives:
     circle_owner: NDArray[np.int64]
     segment_owner: NDArray[np.int64]
     poly_owner: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, np.int64))
+    groups: NDArray[np.int64] = field(default_factory=lambda: np.zeros((0, 2), np.int64))
+    group_bounds: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 3)))
+    """Segment groups (one per polygon or wall) ``(G, 2)`` ``[first, stop)`` and their bounding
+    circles ``(G, 3)`` ``[cx, cy, r]`` for ray-casting culling."""
 
 
 def primitives_of(shapes: list[Shape]) -> Primitives:
@@ -119,13 +123,27 @@ def primitives_of(shapes: list[Shape]) -> Primitives:
             s_own.append(i)
         else:  # pragma: no cover - closed set
             raise TypeError(f"unknown shape {type(sh).__name__}")
+    seg_arr = np.asarray(segs, dtype=float).reshape(-1, 4)
+    groups, bounds = [], []
+    g0 = 0
+    while g0 < len(s_own):
+        g1 = g0
+        while g1 < len(s_own) and s_own[g1] == s_own[g0]:
+            g1 += 1
+        pts = seg_arr[g0:g1].reshape(-1, 2)
+        c = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+        groups.append((g0, g1))
+        bounds.append((c[0], c[1], float(np.max(np.hypot(*(pts - c).T))) * (1 + 1e-9) + 1e-12))
+        g0 = g1
     return Primitives(
         np.asarray(circles, dtype=float).reshape(-1, 3),
-        np.asarray(segs, dtype=float).reshape(-1, 4),
+        seg_arr,
         np.asarray(ranges, dtype=np.int64).reshape(-1, 2),
         np.asarray(c_own, dtype=np.int64),
         np.asarray(s_own, dtype=np.int64),
         np.asarray(p_own, dtype=np.int64),
+        np.asarray(groups, dtype=np.int64).reshape(-1, 2),
+        np.asarray(bounds, dtype=float).reshape(-1, 3),
     )
 
 
