@@ -400,12 +400,18 @@ def builtin_descriptions() -> dict[str, str]:
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
-    """Load a built-in scenario by name, or a YAML file by path.
+    """Load a built-in scenario by name, a YAML file by path, or ``barn:N`` (BARN world N from
+    the folder named by ``FTNAV_BARN_DIR``).
 
     >>> load_scenario("default").name
     'default'
     """
     s = str(name_or_path)
+    if s.startswith("barn:"):
+        from ftnav.experiments.barn_suite import barn_scenario_dict
+        from ftnav.world.barn import parse_barn_ref
+
+        return scenario_from_dict(barn_scenario_dict(parse_barn_ref(s)), s)
     p = Path(s)
     if p.suffix in (".yaml", ".yml") or p.exists():
         if not p.exists():

@@ -1,0 +1,73 @@
+"""The BARN suite: the 300 BARN worlds as ftnav scenarios, and the challenge score.
+
+Each world becomes a scenario with the cylinders as circles, the ``jackal`` robot preset (the
+Jackal's padded 0.62 x 0.53 m footprint approximated by its circumscribed circle, r = 0.408 m,
+which is conservative: some narrow BARN worlds become impassable for our circular robot),
+a 270-degree 720-beam laser with 30 m range, the challenge's start and goal, 1 m goal
+tolerance and 100 s limit. Our clock starts at t = 0 (the challenge starts it once the robot
+has moved 0.1 m; the difference is the time to move 0.1 m).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+__all__ = ["barn_scenario_dict", "barn_scenario", "barn_record_score", "barn_summary"]
+
+
+def barn_scenario_dict(index: int, data_dir: Any = None, navigator: str = "gap") -> dict[str, Any]:
+    from ftnav.world.barn import BARN_VIEW_BOUNDS_M, barn_world
+
+    bw = barn_world(index, data_dir)
+    x, y, yaw = bw.rules.start_pose
+    gx, gy = bw.rules.goal_xy_m
+    return {
+        "name": f"barn-{index:03d}",
+        "description": f"BARN world {index} (cylinders, Jackal approximated by its circumscribed circle).",
+        "robot": {"preset": "jackal"},
+        "sensors": {"laser": {"fov_deg": 270, "n_beams": 720, "range_max_m": 30.0, "noise_std_m": 0.01,
+                              "mount_x_m": 0.12, "n_sectors": 27}},
+        "world": {"bounds": list(BARN_VIEW_BOUNDS_M),
+                  "obstacles": [{"type": "circle", "center": [float(c[0]), float(c[1])], "radius": float(c[2])}
+                                for c in bw.cylinders]},
+        "start": {"x_m": x, "y_m": y, "theta_deg": math.degrees(yaw)},
+        "goal": {"x_m": gx, "y_m": gy},
+        "goal_tolerance_m": bw.rules.goal_tolerance_m,
+        "time_limit_s": bw.rules.time_limit_s,
+        "control_dt_s": 0.1,
+        "physics_dt_s": 0.02,
+        "v_max_mps": 0.5,
+        "navigator": {"name": navigator},
+        "seed": 0,
+    }
+
+
+def barn_scenario(index: int, data_dir: Any = None) -> Any:
+    from ftnav.scenario import scenario_from_dict
+
+    return scenario_from_dict(barn_scenario_dict(index, data_dir), f"barn:{index}")
+
+
+def barn_record_score(index: int, metrics: dict[str, Any], data_dir: Any = None) -> dict[str, Any]:
+    """The challenge score of one run (``barn_score``), with its optimal time."""
+    from ftnav.world.barn import barn_score, barn_world
+
+    bw = barn_world(int(index), data_dir)
+    ok = bool(metrics["success"])
+    score = barn_score(ok, float(metrics["time_s"]), bw.optimal_time_s, collided=bool(metrics["collided"]))
+    return {"barn_score": score, "barn_optimal_time_s": bw.optimal_time_s}
+
+
+def barn_summary(records: list[dict[str, Any]], rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Add the mean BARN score to each summary row: averaged over a world's runs first, then
+    over worlds (as the challenge reports it)."""
+    out = []
+    for row in rows:
+        per_world: dict[str, list[float]] = {}
+        for r in records:
+            if r["navigator"] == row["navigator"] and r.get("fault", "none") == row["fault"]:
+                per_world.setdefault(r["world"], []).append(float(r.get("barn_score") or 0.0))
+        means = [sum(v) / len(v) for v in per_world.values()]
+        out.append(dict(row, barn_score=sum(means) / len(means) if means else math.nan))
+    return out
