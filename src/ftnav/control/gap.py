@@ -30,6 +30,7 @@ shield around another navigator).
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass, field
 from typing import Any
@@ -245,9 +246,9 @@ def reference_angle(pose: ArrayLike, goal_xy_m: ArrayLike) -> float:
     >>> round(float(np.rad2deg(reference_angle([1.0, 1.0, np.pi / 2], [0.0, 1.0]))), 6)
     90.0
     """
-    x, y, th = np.asarray(pose, dtype=float)[:3]
-    gx, gy = np.asarray(goal_xy_m, dtype=float)[:2]
-    return float(wrap_to_pi(np.arctan2(gy - y, gx - x) - th))
+    x, y, th = (float(v) for v in np.asarray(pose, dtype=float)[:3])
+    gx, gy = (float(v) for v in np.asarray(goal_xy_m, dtype=float)[:2])
+    return float(wrap_to_pi(math.atan2(gy - y, gx - x) - th))
 
 
 def obstacle_points(
@@ -276,6 +277,26 @@ def obstacle_points(
     dk, bk = d[idx], b[idx]
     pts = np.column_stack([sensor_offset_m + dk * np.cos(bk), dk * np.sin(bk)])
     return pts, idx
+
+
+@njit(cache=True)
+def _points_kernel(d, b, valid, r_safe, offset):  # pragma: no cover
+    n = d.shape[0]
+    pts = np.empty((n, 2))
+    rho = np.empty(n)
+    phi = np.empty(n)
+    m = 0
+    for j in range(n):
+        dj = d[j]
+        if valid[j] and np.isfinite(dj) and 0.0 <= dj <= r_safe:
+            x = offset + dj * np.cos(b[j])
+            y = dj * np.sin(b[j])
+            pts[m, 0] = x
+            pts[m, 1] = y
+            rho[m] = np.hypot(x, y)
+            phi[m] = np.arctan2(y, x)
+            m += 1
+    return pts[:m].copy(), rho[:m].copy(), phi[:m].copy()
 
 
 def cspace_circles(points_xy_m: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -730,15 +751,16 @@ def turning_radius(
     e = np.asarray(edges_rad, dtype=float).reshape(-1)
     g = float(gamma_desired_rad)
     lo, hi = min(0.0, g), max(0.0, g)
-    between = (e[1:] >= lo) & (e[:-1] <= hi)
-    l_min = float(min(np.min(L[between], initial=np.inf), lookahead_m))
+    i0 = max(int(np.searchsorted(e, lo, side="left")) - 1, 0)  # first sector with hi edge >= lo
+    i1 = min(int(np.searchsorted(e, hi, side="right")), L.size)  # past last with lo edge <= hi
+    l_min = float(min(L[i0:i1].min(initial=np.inf), lookahead_m))
     if abs(g) < straight_tol_rad:
-        return np.inf, l_min
+        return math.inf, l_min
     num = l_min - d_safe2_m
     if not num > 0:
         return 0.0, l_min
-    r = num / (2.0 * np.sin(abs(g)))
-    return float(np.copysign(min(r, r_large_m), g)), l_min
+    r = num / (2.0 * math.sin(abs(g)))
+    return math.copysign(min(r, r_large_m), g), l_min
 
 
 # ----------------------------------------------------------------------------- safety shield
@@ -1032,8 +1054,9 @@ class GapNavigator:
         # steps 2-5 (they do not depend on the goal)
         sec = sectorize(obs.laser, g.n, g.fov)
         offset = sec.mount_x_m if cfg.sensor_offset_m is None else cfg.sensor_offset_m
-        pts, _ = obstacle_points(sec, cfg.r_safe_m, offset)
-        rho, phi = cspace_circles(pts)
+        # obstacle_points + cspace_circles, fused (tests check they agree)
+        pts, rho, phi = _points_kernel(sec.distances_m, sec.bearings_rad, sec.valid,
+                                       cfg.r_safe_m, offset)
         L_all, blk_all = sector_clearance(g.rays, rho, phi, g.radius, sec.range_max_m)
         k = cfg.rays_per_sector
         if k > 1:

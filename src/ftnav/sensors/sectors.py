@@ -18,6 +18,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from ftnav.errors import InputError
 from ftnav.sensors.types import LaserScan, SectorScan
 
 __all__ = ["sectorize", "sectorize_reference", "sector_edges"]
@@ -34,13 +35,13 @@ def sector_edges(n_sectors: int, fov_rad: float) -> NDArray[np.float64]:
 
 def _check(scan: LaserScan, n_sectors: int, fov_rad: float) -> None:
     if n_sectors < 1:
-        raise ValueError(f"sectorize: n_sectors must be >= 1, got {n_sectors}")
+        raise InputError("sectorize", "n_sectors", f"must be >= 1, got {n_sectors}")
     if not (0.0 < fov_rad <= 2.0 * np.pi):
-        raise ValueError(f"sectorize: fov_rad must be in (0, 2 pi], got {fov_rad}")
+        raise InputError("sectorize", "fov_rad", f"must be in (0, 2 pi], got {fov_rad}")
     if np.shape(scan.ranges_m) != np.shape(scan.angles_rad):
-        raise ValueError(
-            f"sectorize: ranges_m {np.shape(scan.ranges_m)} and angles_rad "
-            f"{np.shape(scan.angles_rad)} differ in shape"
+        raise InputError(
+            "sectorize", "ranges_m",
+            f"shape {np.shape(scan.ranges_m)} differs from angles_rad {np.shape(scan.angles_rad)}",
         )
 
 
