@@ -337,6 +337,7 @@ def run(
     if not outcome:
         outcome, reason = "timeout", f"time limit {m.time_limit_s:g} s"
     arrays = rec.arrays()
+    extra_meta = _sparse_histories(navigator, arrays)
     meta = {
         "scenario": scenario.name,
         "source": scenario.source,
@@ -357,6 +358,7 @@ def run(
         "faults": [dict(onset_s=f.onset_s, bias_left_mps=f.bias_left_mps, bias_right_mps=f.bias_right_mps,
                         gain_left=f.gain_left, gain_right=f.gain_right, end_s=None if math.isinf(f.end_s) else f.end_s)
                    for f in scenario.faults],
+        **extra_meta,
     }
     return RunResult(RunLog(arrays, meta), outcome, reason, scenario, nav_name, sim.seed)
 
@@ -366,3 +368,25 @@ def _diag_telemetry(rec: _Recorder, diagnoser: Any, on: bool) -> None:
         for k, v in getattr(diagnoser, "telemetry", {}).items():
             rec.add(f"tel/diag/{k}", _telemetry_value(v))
 
+
+
+def _sparse_histories(navigator: Any, arrays: dict[str, np.ndarray]) -> dict[str, Any]:
+    """Store a navigator's sparse histories in the log: its own map snapshots
+    (``map_history() -> [(t_s, Grid int8)]`` as ``maps_t_s (M,)`` and ``maps (M, H, W)``) and
+    its plans (``plan_history() -> [(t_s, (N, 2) m)]`` as ``plans_t_s (P,)`` and
+    ``plans/<i>``)."""
+    meta: dict[str, Any] = {}
+    if hasattr(navigator, "map_history"):
+        hist = list(navigator.map_history())
+        if hist:
+            g0 = hist[0][1]
+            same = [h for h in hist if h[1].data.shape == g0.data.shape]
+            arrays["maps_t_s"] = np.array([h[0] for h in same], dtype=float)
+            arrays["maps"] = np.stack([np.asarray(h[1].data, dtype=np.int8) for h in same])
+            meta["map_grid"] = {"resolution_m": g0.resolution_m, "origin_xy_m": list(g0.origin_xy_m)}
+    if hasattr(navigator, "plan_history"):
+        plans = list(navigator.plan_history())
+        arrays["plans_t_s"] = np.array([p[0] for p in plans], dtype=float)
+        for i, (_, path) in enumerate(plans):
+            arrays[f"plans/{i}"] = np.asarray(path, dtype=float).reshape(-1, 2)
+    return meta
