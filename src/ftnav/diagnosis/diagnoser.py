@@ -396,12 +396,17 @@ class FaultDiagnoser:
             elif est.mode == "gain":
                 w_model += (th[1] * u[1] - th[0] * u[0]) / b
             B = regressor(est.mode, float(x_prev[2]), u, b, dt, w_model, det.arc_phi)
+            # nominal part bent along the same (estimated actual) arc as the fault's part
+            phi_e = nominal_rates(float(x_prev[2]), float(u[0]), float(u[1]), b, dt,
+                                  det.arc_phi, w_arc_radps=w_model)
             delta_gain = 1e-6 if est.mode != "gain" else 1e-3
             G = adaptation_gain(B, est.gamma, delta_gain)
             if det.hold == "foh":
-                e, th = estimator_step(self.eps_, th, delta / dt - phi, B, G, est.lambda_per_s, dt)
+                e, th = estimator_step(self.eps_, th, delta / dt - phi_e, B, G,
+                                       est.lambda_per_s, dt)
             else:
-                e, th = estimator_step(self.eps_, th, -phi, B, G, est.lambda_per_s, dt, jump=delta)
+                e, th = estimator_step(self.eps_, th, -phi_e, B, G, est.lambda_per_s, dt,
+                                       jump=delta)
             self.eps_ = e
             self.theta_ = project(th, est.theta_max)
             if t - self.est_start_s_ >= est.isolation_delay_s - 1e-9:

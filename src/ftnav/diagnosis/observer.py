@@ -135,12 +135,15 @@ def _sinc_half(x: float) -> float:
 
 
 def nominal_rates(psi_rad: float, v_left_mps: float, v_right_mps: float, wheel_base_m: float,
-                  dt_s: float, arc: bool = True) -> NDArray[np.float64]:
+                  dt_s: float, arc: bool = True,
+                  w_arc_radps: float | None = None) -> NDArray[np.float64]:
     """Nominal dynamics ``phi`` averaged over one period of constant wheel speeds, ``(3,)``.
 
     With ``arc=True`` this is the chord of the commanded arc divided by ``dt_s`` (the exact mean
     of ``(V cos psi(t), V sin psi(t), w)`` while ``psi`` turns at ``w``); with ``arc=False`` the
-    heading is held at ``psi_rad`` (the thesis' literal ``phi``).
+    heading is held at ``psi_rad`` (the thesis' literal ``phi``). ``w_arc_radps`` overrides the
+    turn rate that bends the arc (the estimator passes the commanded rate plus the estimated
+    fault's turn); the third component stays the commanded ``w``.
 
     >>> nominal_rates(0.0, 0.2, 0.2, 0.3, 0.1).round(12).tolist()
     [0.2, 0.0, 0.0]
@@ -148,8 +151,9 @@ def nominal_rates(psi_rad: float, v_left_mps: float, v_right_mps: float, wheel_b
     v = 0.5 * (v_right_mps + v_left_mps)
     w = (v_right_mps - v_left_mps) / wheel_base_m
     if arc:
-        s = _sinc_half(w * dt_s)
-        ang = psi_rad + 0.5 * w * dt_s
+        wa = w if w_arc_radps is None else w_arc_radps
+        s = _sinc_half(wa * dt_s)
+        ang = psi_rad + 0.5 * wa * dt_s
     else:
         s, ang = 1.0, psi_rad
     return np.array([v * s * math.cos(ang), v * s * math.sin(ang), w])
