@@ -83,8 +83,10 @@ def octile_distance(a: ArrayLike, b: ArrayLike) -> float:
     >>> round(octile_distance((0, 0), (3, 1)), 6)
     3.414214
     """
-    dx = abs(int(a[0]) - int(b[0]))  # type: ignore[index]
-    dy = abs(int(a[1]) - int(b[1]))  # type: ignore[index]
+    pa = np.asarray(a, dtype=np.int64).ravel()
+    pb = np.asarray(b, dtype=np.int64).ravel()
+    dx = abs(int(pa[0]) - int(pb[0]))
+    dy = abs(int(pa[1]) - int(pb[1]))
     return max(dx, dy) + (SQRT2 - 1.0) * min(dx, dy)
 
 
@@ -513,7 +515,8 @@ def snap_to_free(
     (1, 0)
     """
     H, W = occupied.shape
-    ix, iy = int(cell[0]), int(cell[1])  # type: ignore[index]
+    c = np.asarray(cell, dtype=np.int64).ravel()
+    ix, iy = int(c[0]), int(c[1])
     r = int(math.floor(radius_cells))
     x0, x1 = max(ix - r, 0), min(ix + r, W - 1)
     y0, y1 = max(iy - r, 0), min(iy + r, H - 1)
@@ -644,6 +647,8 @@ def astar_reference(
         raise GoalOccupied(f"goal cell ({gx}, {gy}) is occupied")
     cost = None if cell_cost is None else np.asarray(cell_cost, dtype=float)
     s, t = sy * W + sx, gy * W + gx
+    if s == t:
+        return PlanResult(np.array([[sx, sy]], dtype=np.int64), 0.0, 0)
     g = {s: 0.0}
     parent = {s: -1}
     closed: set[int] = set()
@@ -758,11 +763,10 @@ def line_of_sight(occupied: NDArray[np.bool_], a: ArrayLike, b: ArrayLike) -> bo
     """
     occ = np.ascontiguousarray(occupied, dtype=bool)
     H, W = occ.shape
-    return bool(
-        _los_kernel(
-            occ.reshape(-1).view(np.uint8), H, W, int(a[0]), int(a[1]), int(b[0]), int(b[1])
-        )
-    )
+    pa = np.asarray(a, dtype=np.int64).ravel()
+    pb = np.asarray(b, dtype=np.int64).ravel()
+    flat = occ.reshape(-1).view(np.uint8)
+    return bool(_los_kernel(flat, H, W, int(pa[0]), int(pa[1]), int(pb[0]), int(pb[1])))
 
 
 def prune_line_of_sight(occupied: NDArray[np.bool_], cells: ArrayLike) -> NDArray[np.int64]:

@@ -132,8 +132,7 @@ def _ros_queries(args: argparse.Namespace, path: Path) -> tuple[np.ndarray, list
         raise InputError("<command line>", "--scen", "scenario files apply to MovingAI maps only")
     if not (args.start and args.goal):
         raise InputError("<command line>", "--start", "a ROS map needs --start X,Y and --goal X,Y")
-    loaded = load_ros_map(path)
-    grid = getattr(loaded, "grid", loaded)
+    grid = load_ros_map(path).grid
     if abs(grid.origin_yaw_rad) > 0:
         raise InputError(str(path), "origin", "planning needs an origin yaw of 0")
     occ = inflate(binarize(grid, args.unknown == "obstacle"), args.radius_m)
