@@ -1,0 +1,583 @@
+"""A run as an MCAP file with ROS 2 message schemas (Foxglove opens it, ``ros2 bag play`` plays it).
+
+The container is written by the maintained ``mcap`` / ``mcap-ros2-support`` packages
+(:class:`mcap_ros2.writer.Writer`, CDR encoding, ``ros2`` profile); the schemas are the ROS 2
+message definitions of :mod:`ftnav.io.ros2_msgdefs`. Every channel carries the
+``offered_qos_profiles`` the ros2 profile asks for: ``/map``, ``/robot_map``, ``/tf_static`` and
+``/goal`` are *transient local* (latched), the rest volatile, all reliable.
+
+Time: a message of control step ``k`` is stamped (header and MCAP log time)
+``start_time_ns + round(t_s[k] * 1e9)``; ``start_time_ns`` is the argument, else
+``log.metadata["start_time_ns"]``, else 0 (the Unix epoch, so Foxglove shows run time since
+1970-01-01 00:00:00).
+
+Frames (REP 105): ``map`` (the world), ``odom`` (wheel odometry; it starts on the true start
+pose, so ``map -> odom`` is the identity at t = 0 and then shows the odometry drift),
+``base_link`` (the robot's reference point, the wheel-axle midpoint), ``laser`` (``mount_x_m``
+ahead of ``base_link``, a static transform).
+
+Topics (``K`` = control steps of the log; see ``docs/ecosystem.md`` for the full table):
+
+=====================  ================================  ======================================
+topic                  type                              messages
+=====================  ================================  ======================================
+``/tf_static``         tf2_msgs/msg/TFMessage            1: base_link -> laser
+``/map``               nav_msgs/msg/OccupancyGrid        1 at t0: the true static world
+``/goal``              geometry_msgs/msg/PoseStamped     1 at t0
+``/scan``              sensor_msgs/msg/LaserScan         K (no-return beams are +inf, REP 117)
+``/odom``              nav_msgs/msg/Odometry             K: odometry pose, measured twist
+``/tf``                tf2_msgs/msg/TFMessage            K: map -> odom, odom -> base_link
+``/ground_truth``      geometry_msgs/msg/PoseStamped     K: true pose in map
+``/pose_estimate``     geometry_msgs/msg/PoseStamped     K: the robot's own fused estimate
+``/cmd_vel``           geometry_msgs/msg/Twist           K
+``/robot_map``         nav_msgs/msg/OccupancyGrid        one per ``maps_t_s`` entry
+``/plan``              nav_msgs/msg/Path                 one per ``plans_t_s`` entry
+``/ftnav/<name>``      std_msgs/msg/Float64,             each other per-step array: ``tel/nav/x``
+                       Float64MultiArray or String       -> ``/ftnav/nav/x``, ``tel/diag/x`` ->
+                                                         ``/ftnav/diag/x``, ``wheel_*`` ...
+=====================  ================================  ======================================
+
+A per-step array of shape ``(K,)`` becomes ``std_msgs/msg/Float64`` (booleans 0/1), ``(K, n)``
+``std_msgs/msg/Float64MultiArray`` (one dimension labelled with the key, NaN = no value, e.g. the
+padding of a variable number of gaps) and text ``std_msgs/msg/String``; Foxglove's Plot panel
+takes ``/ftnav/diag/residual.data[0]``. A telemetry array shorter than ``K`` (no row at the final
+sample) is aligned from the first step.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ftnav.errors import InputError
+from ftnav.io import MissingExtraError
+from ftnav.io.ros2_msgdefs import full_name, msgdef_text
+from ftnav.robot.diffdrive import wheels_to_twist
+from ftnav.sim.log import RunLog, atomic_write_bytes
+from ftnav.world.grid import Grid
+from ftnav.world.shapes import primitives_of, signed_distance
+from ftnav.world.world import World
+
+__all__ = ["write_mcap", "world_occupancy", "map_to_odom", "yaw_quaternion", "stamp", "qos_yaml"]
+
+#: Log arrays that have their own ROS topic (everything else per-step goes to ``/ftnav/...``).
+_DEDICATED = {
+    "t_s",
+    "pose_true",
+    "pose_odom",
+    "pose_est",
+    "cmd_v_mps",
+    "cmd_w_radps",
+    "laser_ranges_m",
+    "maps_t_s",
+    "maps",
+    "plans_t_s",
+}
+
+
+def stamp(t_ns: int) -> dict[str, int]:
+    """``builtin_interfaces/Time`` of a time in nanoseconds.
+
+    >>> stamp(1_500_000_000)
+    {'sec': 1, 'nanosec': 500000000}
+    """
+    return {"sec": int(t_ns // 1_000_000_000), "nanosec": int(t_ns % 1_000_000_000)}
+
+
+def yaw_quaternion(yaw_rad: float) -> dict[str, float]:
+    """``geometry_msgs/Quaternion`` of a rotation by ``yaw_rad`` about z.
+
+    >>> q = yaw_quaternion(math.pi / 2); round(q["z"], 6), round(q["w"], 6)
+    (0.707107, 0.707107)
+    """
+    return {"x": 0.0, "y": 0.0, "z": math.sin(0.5 * yaw_rad), "w": math.cos(0.5 * yaw_rad)}
+
+
+def map_to_odom(
+    pose_true: NDArray[np.float64], pose_odom: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """The ``map -> odom`` transforms ``(K, 3)`` ``[x_m, y_m, yaw_rad]`` that put each odometry
+    pose ``(K, 3)`` (in ``odom``) on the true pose ``(K, 3)`` (in ``map``):
+    ``T_map_odom = T_map_base * inverse(T_odom_base)``.
+
+    >>> t = map_to_odom(np.array([[1.0, 1.0, np.pi / 2]]), np.array([[1.0, 0.0, 0.0]]))
+    >>> np.round(t, 6).tolist()
+    [[1.0, 0.0, 1.570796]]
+    """
+    pt = np.atleast_2d(np.asarray(pose_true, dtype=float))
+    po = np.atleast_2d(np.asarray(pose_odom, dtype=float))
+    th = pt[:, 2] - po[:, 2]
+    c, s = np.cos(th), np.sin(th)
+    x = pt[:, 0] - (c * po[:, 0] - s * po[:, 1])
+    y = pt[:, 1] - (s * po[:, 0] + c * po[:, 1])
+    return np.column_stack([x, y, np.arctan2(np.sin(th), np.cos(th))])
+
+
+def world_occupancy(
+    world: World,
+    resolution_m: float = 0.05,
+    t_s: float = 0.0,
+    bounds_m: tuple[float, float, float, float] | None = None,
+    max_cells: int = 4_000_000,
+) -> Grid:
+    """The true static world as a ROS occupancy grid (``int8``: 0 free, 100 occupied).
+
+    A cell is occupied when its centre is within half a cell of a static obstacle (so a thin
+    wall becomes a line of cells; one on a cell edge marks both sides) or when the world's own
+    raster marks it. With a raster the grid reuses the raster's resolution and origin;
+    otherwise it covers ``bounds_m`` (default ``world.bounds_m``) plus one cell all round at
+    ``resolution_m``, coarsened by factors of 2 while it would exceed ``max_cells``.
+    Dynamic obstacles are not included.
+
+    >>> from ftnav.world.shapes import Circle
+    >>> g = world_occupancy(World([Circle((0.5, 0.5), 0.2)], bounds_m=(0, 1, 0, 1)), 0.1)
+    >>> g.data.shape, int(g.data[6, 6]), int(g.data[1, 1]), g.origin_xy_m
+    ((12, 12), 100, 0, (-0.1, -0.1))
+    """
+    del t_s  # static world: the same at every time
+    if world.raster is not None:
+        r = world.raster
+        res, (x0, y0) = r.resolution_m, r.origin_xy_m
+        h, w = r.shape
+        occ = np.asarray(r.data, dtype=bool).copy()
+    else:
+        b = bounds_m if bounds_m is not None else world.bounds_m
+        if b is None:
+            raise InputError(
+                "<world>", "bounds_m", "a world without bounds or raster needs bounds_m"
+            )
+        res = float(resolution_m)
+        if not (res > 0 and math.isfinite(res)):
+            raise InputError(
+                "<world>", "resolution_m", f"must be a positive number, got {resolution_m}"
+            )
+        while math.ceil((b[1] - b[0]) / res) * math.ceil((b[3] - b[2]) / res) > max_cells:
+            res *= 2.0
+        # one cell of margin all round, so walls on the bounds are inside the grid
+        x0, y0 = b[0] - res, b[2] - res
+        w = max(1, math.ceil((b[1] - b[0]) / res - 1e-9) + 2)
+        h = max(1, math.ceil((b[3] - b[2]) / res - 1e-9) + 2)
+        occ = np.zeros((h, w), dtype=bool)
+    if world.obstacles:
+        xs = x0 + (np.arange(w) + 0.5) * res
+        ys = y0 + (np.arange(h) + 0.5) * res
+        gx, gy = np.meshgrid(xs, ys)
+        d = signed_distance(
+            np.column_stack([gx.ravel(), gy.ravel()]), primitives_of(list(world.obstacles))
+        )
+        occ |= (d <= 0.5 * res + 1e-9).reshape(h, w)
+    data = np.where(occ, 100, 0).astype(np.int8)
+    return Grid(data, res, (float(x0), float(y0)))
+
+
+def qos_yaml(latched: bool) -> str:
+    """The ``offered_qos_profiles`` string rosbag2 stores per topic (reliable; transient local
+    when ``latched``, else volatile; keep last; durations 0 = unspecified)."""
+    dur = "{sec: 0, nsec: 0}"
+    return (
+        f"- history: 1\n  depth: {1 if latched else 10}\n  reliability: 1\n"
+        f"  durability: {1 if latched else 2}\n  deadline: {dur}\n  lifespan: {dur}\n"
+        f"  liveliness: 1\n  liveliness_lease_duration: {dur}\n"
+        "  avoid_ros_namespace_conventions: false"
+    )
+
+
+class _Out:
+    """Thin state around :class:`mcap_ros2.writer.Writer`: one schema per type, one channel per
+    topic registered with its QoS metadata, message counts; messages are queued and written in
+    time order by :meth:`flush` (stable: equal times keep the order they were queued in)."""
+
+    def __init__(self, writer: Any) -> None:
+        self.w = writer
+        self.schemas: dict[str, Any] = {}
+        self.counts: dict[str, int] = {}
+        self.queue: list[tuple[int, int, str, Any, dict[str, Any], int]] = []
+
+    def channel(self, topic: str, typ: str, latched: bool = False) -> Any:
+        if typ not in self.schemas:
+            self.schemas[typ] = self.w.register_msgdef(full_name(typ), msgdef_text(typ))
+        schema = self.schemas[typ]
+        if topic not in self.counts:
+            self.counts[topic] = 0
+            # mcap-ros2-support registers channels on first write without metadata; register
+            # ours first, with the QoS the ros2 profile requires (checked by the tests).
+            inner = getattr(self.w, "_writer", None)
+            ids = getattr(self.w, "_channel_ids", None)
+            if inner is not None and isinstance(ids, dict):
+                ids[topic] = inner.register_channel(
+                    topic=topic,
+                    message_encoding="cdr",
+                    schema_id=schema.id,
+                    metadata={"offered_qos_profiles": qos_yaml(latched)},
+                )
+        return schema
+
+    def write(
+        self, topic: str, typ: str, msg: dict[str, Any], t_ns: int, latched: bool = False
+    ) -> None:
+        schema = self.channel(topic, typ, latched)
+        self.queue.append((int(t_ns), len(self.queue), topic, schema, msg, self.counts[topic]))
+        self.counts[topic] += 1
+
+    def flush(self) -> None:
+        self.queue.sort(key=lambda q: (q[0], q[1]))
+        for t_ns, _, topic, schema, msg, seq in self.queue:
+            self.w.write_message(topic, schema, msg, log_time=t_ns, publish_time=t_ns, sequence=seq)
+        self.queue.clear()
+
+
+def _header(t_ns: int, frame: str) -> dict[str, Any]:
+    return {"stamp": stamp(t_ns), "frame_id": frame}
+
+
+def _pose(x: float, y: float, yaw: float) -> dict[str, Any]:
+    return {
+        "position": {"x": float(x), "y": float(y), "z": 0.0},
+        "orientation": yaw_quaternion(float(yaw)),
+    }
+
+
+def _tf(
+    t_ns: int, parent: str, child: str, x: float, y: float, yaw: float, z: float = 0.0
+) -> dict[str, Any]:
+    return {
+        "header": _header(t_ns, parent),
+        "child_frame_id": child,
+        "transform": {
+            "translation": {"x": float(x), "y": float(y), "z": float(z)},
+            "rotation": yaw_quaternion(float(yaw)),
+        },
+    }
+
+
+def _grid_msg(
+    t_ns: int, data: NDArray[Any], res: float, origin: tuple[float, float]
+) -> dict[str, Any]:
+    h, w = data.shape
+    return {
+        "header": _header(t_ns, "map"),
+        "info": {
+            "map_load_time": stamp(t_ns),
+            "resolution": float(res),
+            "width": int(w),
+            "height": int(h),
+            "origin": _pose(origin[0], origin[1], 0.0),
+        },
+        "data": np.asarray(data, dtype=np.int8).ravel().tolist(),
+    }
+
+
+def _path_msg(t_ns: int, xy: NDArray[np.float64]) -> dict[str, Any]:
+    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+    if xy.shape[0] > 1:
+        d = np.diff(xy, axis=0)
+        yaw = np.arctan2(d[:, 1], d[:, 0])
+        yaw = np.append(yaw, yaw[-1])
+    else:
+        yaw = np.zeros(xy.shape[0])
+    return {
+        "header": _header(t_ns, "map"),
+        "poses": [
+            {"header": _header(t_ns, "map"), "pose": _pose(p[0], p[1], a)}
+            for p, a in zip(xy, yaw, strict=True)
+        ],
+    }
+
+
+def _scan_geometry(meta: dict[str, Any], path: str) -> tuple[float, float, float]:
+    a = np.asarray(meta["angles_rad"], dtype=float)
+    if a.size < 2:
+        return float(a[0]) if a.size else 0.0, float(a[0]) if a.size else 0.0, 0.0
+    inc = (a[-1] - a[0]) / (a.size - 1)
+    if not np.allclose(np.diff(a), inc, atol=1e-9):
+        raise InputError(
+            path,
+            "metadata.laser.angles_rad",
+            "beams are not evenly spaced; a LaserScan cannot hold them",
+        )
+    return float(a[0]), float(a[-1]), float(inc)
+
+
+def _numeric_topic(key: str) -> str:
+    if key.startswith("tel/"):
+        key = key[4:]
+    return "/ftnav/" + "".join(c if (c.isalnum() or c in "/_") else "_" for c in key)
+
+
+def write_mcap(
+    result: Any,
+    path: str | Path,
+    start_time_ns: int | None = None,
+    map_resolution_m: float = 0.05,
+) -> dict[str, int]:
+    """Write a finished run as an MCAP file (ROS 2 schemas, CDR) at ``path``, atomically.
+
+    Parameters
+    ----------
+    result : RunResult or RunLog
+        A finished run (its scenario gives the world for ``/map``); a bare :class:`RunLog`
+        gets no ``/map``.
+    path : str or Path
+        Output file, conventionally ``*.mcap``.
+    start_time_ns : int, optional
+        Epoch of ``t_s = 0`` (ns since 1970); default ``log.metadata["start_time_ns"]`` or 0.
+    map_resolution_m : float
+        Cell side (m) of the rasterised true world on ``/map`` (a raster world keeps its own).
+
+    Returns
+    -------
+    dict
+        Messages written per topic.
+
+    Raises
+    ------
+    MissingExtraError
+        When ``mcap`` / ``mcap-ros2-support`` are not installed (``pip install ftnav[mcap]``).
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> from ftnav.scenario import load_scenario
+    >>> from ftnav.sim.factory import make_navigator
+    >>> from ftnav.sim.loop import run
+    >>> sc = load_scenario("default").with_overrides(time_limit_s=0.3)
+    >>> res = run(sc, navigator=make_navigator("goto"), seed=0)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     counts = write_mcap(res, os.path.join(d, "run.mcap"))
+    >>> counts["/scan"] == res.log.n_steps, counts["/map"]
+    (True, 1)
+    """
+    try:
+        from mcap_ros2.writer import Writer
+    except ImportError:
+        raise MissingExtraError("writing MCAP files", "mcap-ros2-support", "mcap") from None
+    log: RunLog = result.log if hasattr(result, "log") else result
+    scenario = getattr(result, "scenario", None)
+    meta = log.metadata
+    spath = str(path)
+    if "t_s" not in log:
+        raise InputError(spath, "t_s", "the run log has no time stamps")
+    t_s = np.asarray(log["t_s"], dtype=float)
+    k_steps = t_s.shape[0]
+    t0 = int(start_time_ns if start_time_ns is not None else meta.get("start_time_ns", 0))
+    tns = t0 + np.round(t_s * 1e9).astype(np.int64)
+    t_first = int(tns[0]) if k_steps else t0
+
+    buf = io.BytesIO()
+    writer = Writer(buf)
+    out = _Out(writer)
+    writer.add_metadata(
+        "ftnav",
+        {
+            k: str(meta.get(k, ""))
+            for k in (
+                "scenario",
+                "source",
+                "navigator",
+                "seed",
+                "outcome",
+                "reason",
+                "control_dt_s",
+            )
+        },
+    )
+
+    # -- latched, at t0 ------------------------------------------------------------------------
+    laser = meta.get("laser")
+    mount_x = float(laser["mount_x_m"]) if laser else 0.0
+    out.write(
+        "/tf_static",
+        "tf2_msgs/TFMessage",
+        {"transforms": [_tf(t_first, "base_link", "laser", mount_x, 0.0, 0.0)]},
+        t_first,
+        latched=True,
+    )
+    if scenario is not None:
+        g = world_occupancy(scenario.world, map_resolution_m)
+        out.write(
+            "/map",
+            "nav_msgs/OccupancyGrid",
+            _grid_msg(t_first, g.data, g.resolution_m, g.origin_xy_m),
+            t_first,
+            latched=True,
+        )
+    goal = meta.get("goal_xy_m")
+    if goal is not None:
+        out.write(
+            "/goal",
+            "geometry_msgs/PoseStamped",
+            {"header": _header(t_first, "map"), "pose": _pose(goal[0], goal[1], 0.0)},
+            t_first,
+            latched=True,
+        )
+
+    # -- per control step ------------------------------------------------------------------------
+    pose_true = np.asarray(log["pose_true"], dtype=float) if "pose_true" in log else None
+    pose_odom = np.asarray(log["pose_odom"], dtype=float) if "pose_odom" in log else None
+    pose_est = np.asarray(log["pose_est"], dtype=float) if "pose_est" in log else None
+    ranges = (
+        np.asarray(log["laser_ranges_m"], dtype=float)
+        if ("laser_ranges_m" in log and laser)
+        else None
+    )
+    if ranges is not None:
+        amin, amax, ainc = _scan_geometry(laser, spath)
+        rmax = float(laser["range_max_m"])
+    tf_map_odom = (
+        map_to_odom(pose_true, pose_odom)
+        if pose_true is not None and pose_odom is not None
+        else None
+    )
+    wheel_base = float(meta.get("robot", {}).get("wheel_base_m", 0.0) or 0.0)
+    meas = np.asarray(log["wheel_meas_mps"], dtype=float) if "wheel_meas_mps" in log else None
+    dt = float(meta.get("control_dt_s", 0.0) or 0.0)
+    cov = [0.0] * 36
+    for k in range(k_steps):
+        tk = int(tns[k])
+        if ranges is not None:
+            r = np.where(ranges[k] >= rmax, np.inf, ranges[k])
+            out.write(
+                "/scan",
+                "sensor_msgs/LaserScan",
+                {
+                    "header": _header(tk, "laser"),
+                    "angle_min": amin,
+                    "angle_max": amax,
+                    "angle_increment": ainc,
+                    "time_increment": 0.0,
+                    "scan_time": dt,
+                    "range_min": float(laser["range_min_m"]),
+                    "range_max": rmax,
+                    "ranges": r.astype(np.float32).tolist(),
+                    "intensities": [],
+                },
+                tk,
+            )
+        if pose_odom is not None:
+            v = w = 0.0
+            if meas is not None and wheel_base > 0:
+                v, w = (float(u) for u in wheels_to_twist(meas[k, 0], meas[k, 1], wheel_base))
+            out.write(
+                "/odom",
+                "nav_msgs/Odometry",
+                {
+                    "header": _header(tk, "odom"),
+                    "child_frame_id": "base_link",
+                    "pose": {"pose": _pose(*pose_odom[k]), "covariance": cov},
+                    "twist": {
+                        "twist": {
+                            "linear": {"x": v, "y": 0.0, "z": 0.0},
+                            "angular": {"x": 0.0, "y": 0.0, "z": w},
+                        },
+                        "covariance": cov,
+                    },
+                },
+                tk,
+            )
+        tfs = []
+        if tf_map_odom is not None:
+            tfs.append(_tf(tk, "map", "odom", *tf_map_odom[k]))
+        if pose_odom is not None:
+            tfs.append(_tf(tk, "odom", "base_link", *pose_odom[k]))
+        elif pose_true is not None:
+            tfs.append(_tf(tk, "map", "base_link", *pose_true[k]))
+        if tfs:
+            out.write("/tf", "tf2_msgs/TFMessage", {"transforms": tfs}, tk)
+        if pose_true is not None:
+            out.write(
+                "/ground_truth",
+                "geometry_msgs/PoseStamped",
+                {"header": _header(tk, "map"), "pose": _pose(*pose_true[k])},
+                tk,
+            )
+        if pose_est is not None:
+            out.write(
+                "/pose_estimate",
+                "geometry_msgs/PoseStamped",
+                {"header": _header(tk, "map"), "pose": _pose(*pose_est[k])},
+                tk,
+            )
+        if "cmd_v_mps" in log and "cmd_w_radps" in log:
+            out.write(
+                "/cmd_vel",
+                "geometry_msgs/Twist",
+                {
+                    "linear": {"x": float(log["cmd_v_mps"][k]), "y": 0.0, "z": 0.0},
+                    "angular": {"x": 0.0, "y": 0.0, "z": float(log["cmd_w_radps"][k])},
+                },
+                tk,
+            )
+
+    # -- sparse histories -------------------------------------------------------------------------
+    if "maps_t_s" in log and "maps" in log:
+        mg = meta.get("map_grid")
+        if not mg:
+            raise InputError(
+                spath,
+                "metadata.map_grid",
+                "the log has maps but no map_grid (resolution_m, origin_xy_m)",
+            )
+        res, origin = (
+            float(mg["resolution_m"]),
+            (float(mg["origin_xy_m"][0]), float(mg["origin_xy_m"][1])),
+        )
+        for tm, m in zip(np.asarray(log["maps_t_s"], dtype=float), log["maps"], strict=True):
+            tk = t0 + int(round(tm * 1e9))
+            out.write(
+                "/robot_map",
+                "nav_msgs/OccupancyGrid",
+                _grid_msg(tk, m, res, origin),
+                tk,
+                latched=True,
+            )
+    if "plans_t_s" in log:
+        for i, tp in enumerate(np.asarray(log["plans_t_s"], dtype=float)):
+            key = f"plans/{i}"
+            if key not in log:
+                raise InputError(spath, key, f"plans_t_s has {i + 1}+ entries but {key} is missing")
+            tk = t0 + int(round(tp * 1e9))
+            out.write("/plan", "nav_msgs/Path", _path_msg(tk, log[key]), tk)
+
+    # -- everything else per step: numeric and text topics ----------------------------------------
+    for key in sorted(log.arrays):
+        if key in _DEDICATED or key.startswith("plans/"):
+            continue
+        a = np.asarray(log.arrays[key])
+        if a.ndim == 0 or a.shape[0] > k_steps or a.ndim > 2:
+            continue
+        topic = _numeric_topic(key)
+        if a.dtype.kind in "US":
+            for k in range(a.shape[0]):
+                out.write(topic, "std_msgs/String", {"data": str(a[k])}, int(tns[k]))
+            continue
+        if a.dtype.kind not in "biuf":
+            continue
+        a = a.astype(float)
+        name = key.rsplit("/", 1)[-1]
+        for k in range(a.shape[0]):
+            tk = int(tns[k])
+            if a.ndim == 1:
+                out.write(topic, "std_msgs/Float64", {"data": float(a[k])}, tk)
+            else:
+                n = a.shape[1]
+                out.write(
+                    topic,
+                    "std_msgs/Float64MultiArray",
+                    {
+                        "layout": {
+                            "dim": [{"label": name, "size": n, "stride": n}],
+                            "data_offset": 0,
+                        },
+                        "data": a[k].tolist(),
+                    },
+                    tk,
+                )
+    out.flush()
+    writer.finish()
+    atomic_write_bytes(path, buf.getvalue())
+    return dict(out.counts)
