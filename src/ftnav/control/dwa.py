@@ -12,7 +12,9 @@ Each control step, with the robot at the origin of its own frame:
 3. **Clearance** ``dist(v, w)``: the arc length the robot travels on the circle of curvature
    ``w / v`` before its footprint, inflated to ``radius_m + safety_margin_m``, first touches an
    obstacle point (exact circle-circle intersection, :func:`arc_contact_distance`), capped at
-   ``dist_cap_m``. Turning in place never touches anything (circular footprint).
+   ``dist_cap_m``. Turning in place never touches anything (circular footprint). A point
+   already inside the margin is tested against ``radius_m + safety_margin_m / 2`` instead, so
+   the robot can move along or out of the margin but never into its inner half.
 4. **Admissible velocities** ``V_a``: the robot, after driving ``(v, w)`` for one control
    period, can still stop on the same arc before the contact:
    ``v dt + v t_stop / 2 <= dist(v, w)`` with ``t_stop = max(|v|/a_v, |w|/a_w)`` (braking both
@@ -23,10 +25,14 @@ Each control step, with the robot at the origin of its own frame:
    ``V_r`` (so each lies in ``[0, 1]``). ``heading = pi - |theta_err|`` where ``theta_err`` is the
    angle between the robot's predicted heading after ``sim_time_s`` on the arc and the direction
    from that predicted position to the target (the prediction stops early when the arc would
-   carry the robot further than the target is away); ``vel = v``.
+   carry the robot further than the target is away); ``vel = v``. The ``dist`` *term* credits
+   only the forward-going quarter turn of the arc, ``min(dist, dist_cap, |v/w| pi/2)``, so that
+   tight loops that never leave the spot, and turning in place, do not count as free space
+   (without it the objective prefers circling on the spot near obstacles).
 6. **Recovery**: when ``V_r`` is empty the robot stops and turns in place towards the target
    (``mode = "no_admissible"``); when the distance to the target has not shrunk by
-   ``progress_m`` for ``stuck_time_s`` it turns in place for ``recovery_time_s``
+   ``progress_m`` for ``stuck_time_s`` the heading term is dropped (``alpha = 0``) for
+   ``recovery_time_s`` so the robot explores the most open, fastest arcs
    (``mode = "recover"``). A scan with too few valid beams stops the robot
    (``mode = "invalid_scan"``, ``telemetry["reason"]`` says why).
 
@@ -97,7 +103,7 @@ class DWAConfig:
     min_valid_fraction : float
         Below this fraction of valid beams the scan is not trusted and the robot stops.
     stuck_time_s, progress_m, recovery_time_s : float
-        No-progress detection and the duration of the turn-in-place recovery.
+        No-progress detection and the duration of the heading-free recovery.
     use_measured_velocity : bool
         Centre the window on the encoder twist (True) or on the last command (False).
     """
@@ -109,10 +115,10 @@ class DWAConfig:
     a_w_radps2: float | None = None
     n_v: int = 21
     n_w: int = 21
-    sim_time_s: float = 1.5
+    sim_time_s: float = 1.0
     dt_s: float | None = None
     alpha: float = 0.8
-    beta: float = 0.2
+    beta: float = 0.5
     gamma: float = 0.3
     safety_margin_m: float = 0.03
     dist_cap_m: float = 2.0
@@ -122,7 +128,7 @@ class DWAConfig:
     min_valid_fraction: float = 0.5
     stuck_time_s: float = 8.0
     progress_m: float = 0.1
-    recovery_time_s: float = 3.0
+    recovery_time_s: float = 4.0
     use_measured_velocity: bool = False
 
     def __post_init__(self) -> None:
@@ -225,12 +231,12 @@ def _contact_one(v: float, w: float, px: float, py: float, radius: float, hard: 
 @njit(cache=True)
 def _arc_contact_kernel(v, w, px, py, r0, radius, hard, cap):  # pragma: no cover - compiled
     n = v.shape[0]
-    rmin = min(radius, hard)
+    rmax = max(radius, hard)
     out = np.empty(n)
     for i in range(n):
         best = cap
         for j in range(px.shape[0]):
-            if r0[j] - rmin >= best:  # points sorted by r0: none further can be nearer
+            if r0[j] - rmax >= best:  # points sorted by r0: none further can be nearer
                 break
             s = _contact_one(v[i], w[i], px[j], py[j], radius, hard)
             if s < best:
@@ -294,7 +300,7 @@ def arc_contact_distance_ref(v_mps: ArrayLike, w_radps: ArrayLike, points_xy_m: 
     d0 = px**2 + py**2
     hard = float(radius_m if hard_radius_m is None else hard_radius_m)
     R = np.where(d0 <= float(radius_m) ** 2, hard, float(radius_m))
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         inside = d0 <= R * R
         straight = w <= _STRAIGHT * v
         s_line = np.where(np.abs(py) <= R, px - np.sqrt(np.maximum(R * R - py**2, 0.0)), np.inf)
@@ -384,11 +390,13 @@ class DWANavigator:
         gt = cfg.goal_tolerance_m
         self.goal_tol_ = float(gt if gt is not None else 0.5 * context.goal_tolerance_m)
         self.radius_ = float(rb.radius_m + cfg.safety_margin_m)
+        # inside the margin only its inner half counts, which keeps a reserve for the laser's
+        # angular sampling (the true surface bulges between beams) and for small noise
+        self.hard_radius_ = float(rb.radius_m + 0.5 * cfg.safety_margin_m)
         self.last_cmd_ = (0.0, 0.0)
         self.best_dist_ = np.inf
         self.t_best_ = -np.inf
         self.recover_until_ = -np.inf
-        self.recover_dir_ = 1.0
         self.telemetry = {}
         self.set_waypoints(context.waypoints_xy_m)
 
@@ -460,21 +468,18 @@ class DWANavigator:
                               reason=f"{n_beams - n_valid} of {n_beams} beams invalid "
                                      "(NaN, inf, negative or below range_min)", **base)
 
-        # progress monitor and turn-in-place recovery
+        # progress monitor: when stuck, drop the heading term for recovery_time_s (explore)
         t = float(obs.t_s) if np.isfinite(obs.t_s) else 0.0
         if d_goal < self.best_dist_ - cfg.progress_m or not np.isfinite(self.t_best_):
             self.best_dist_ = d_goal
             self.t_best_ = t
-        if t < self.recover_until_:
-            return self._emit(0.0, self.recover_dir_ * 0.5 * self.w_max_, "recover",
-                              reason="no progress", **base)
-        if t - self.t_best_ > cfg.stuck_time_s:
+        if t - self.t_best_ > cfg.stuck_time_s and t >= self.recover_until_:
             self.recover_until_ = t + cfg.recovery_time_s
-            self.recover_dir_ = 1.0 if bearing >= 0 else -1.0
             self.best_dist_ = d_goal
             self.t_best_ = t + cfg.recovery_time_s
-            return self._emit(0.0, self.recover_dir_ * 0.5 * self.w_max_, "recover",
-                              reason="no progress", **base)
+        recovering = t < self.recover_until_
+        alpha = 0.0 if recovering else cfg.alpha
+        mode = "recover" if recovering else "dwa"
 
         # dynamic window
         v0, w0 = self._current_twist(obs)
@@ -496,7 +501,7 @@ class DWANavigator:
         rb = self.context_.robot
         feasible = np.abs(v) + np.abs(w) * (0.5 * rb.wheel_base_m) <= rb.v_wheel_max_mps + 1e-9
 
-        dist = arc_contact_distance(v, w, pts, self.radius_, cfg.dist_cap_m, rb.radius_m)
+        dist = arc_contact_distance(v, w, pts, self.radius_, cfg.dist_cap_m, self.hard_radius_)
         t_stop = np.maximum(np.abs(v) / self.a_v_, np.abs(w) / self.a_w_)
         stop_len = np.abs(v) * (dt + 0.5 * t_stop)
         admissible = feasible & (stop_len <= dist)
@@ -514,18 +519,24 @@ class DWANavigator:
         err = wrap_to_pi(np.arctan2(tl[1] - pred[:, 1], tl[0] - pred[:, 0]) - pred[:, 2])
         heading = np.pi - np.abs(err)
         clear = np.minimum(dist, cfg.dist_cap_m)
+        # credit only the forward-going part of the arc (a quarter turn): tight loops that never
+        # leave the spot, and turning in place, are not "free space"
+        aw = np.abs(w)
+        quarter = np.divide(0.5 * np.pi * np.abs(v), aw, out=np.full(v.size, np.inf),
+                            where=aw > 0)
+        clear_term = np.minimum(clear, quarter)
         vel = v - min(self.v_min_, 0.0)
         h_n = _normalise(heading, admissible)
-        c_n = _normalise(clear, admissible)
+        c_n = _normalise(clear_term, admissible)
         v_n = _normalise(vel, admissible)
-        g = cfg.alpha * h_n + cfg.beta * c_n + cfg.gamma * v_n
+        g = alpha * h_n + cfg.beta * c_n + cfg.gamma * v_n
         g = np.where(admissible, g, -np.inf)
         i = int(np.argmax(g))
-        if v[i] == 0.0 and w[i] == 0.0 and d_target > self.goal_tol_:
+        if v[i] == 0.0 and w[i] == 0.0:
             # standing still is never progress: turn towards the target instead
             return self._emit(0.0, self._turn_towards(bearing), "no_admissible",
                               reason="best admissible velocity is zero", **base)
         return self._emit(
-            v[i], w[i], "dwa", heading_term=float(h_n[i]), clearance_term=float(c_n[i]),
+            v[i], w[i], mode, heading_term=float(h_n[i]), clearance_term=float(c_n[i]),
             velocity_term=float(v_n[i]), cost=float(g[i]), clearance_m=float(clear[i]), **base)
 
