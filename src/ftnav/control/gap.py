@@ -557,6 +557,17 @@ def _gaps_kernel(occ, blk_xy, beta, diameter, wide_f, medium_f, fallback):  # pr
     return start[:g].copy(), end[:g].copy(), width, cls
 
 
+@njit(cache=True)
+def _blocker_points(blk, pts):  # pragma: no cover
+    """``(n, 2)`` point blocking each sector, NaN rows where ``blk < 0``."""
+    out = np.full((blk.shape[0], 2), np.nan)
+    for i in range(blk.shape[0]):
+        if blk[i] >= 0:
+            out[i, 0] = pts[blk[i], 0]
+            out[i, 1] = pts[blk[i], 1]
+    return out
+
+
 def find_gaps(
     occupied: ArrayLike,
     blocker_xy_m: ArrayLike,
@@ -952,7 +963,7 @@ class GapNavigator:
     leave_heading_: float = field(default=float("nan"), init=False)
     leave_until_m_: float = field(default=0.0, init=False)
     travelled_m_: float = field(default=0.0, init=False)
-    last_xy_: NDArray[np.float64] | None = field(default=None, init=False, repr=False)
+    last_xy_: tuple[float, float] | None = field(default=None, init=False, repr=False)
     history_: deque = field(default_factory=deque, init=False, repr=False)
 
     def reset(self, context: NavContext, rng: np.random.Generator) -> None:
@@ -1014,13 +1025,15 @@ class GapNavigator:
         tol_wp = (ctx.goal_tolerance_m if self.config.waypoint_tolerance_m is None
                   else self.config.waypoint_tolerance_m)
         last = wps.shape[0] - 1
+        x, y = float(xy[0]), float(xy[1])
         while self.waypoint_index_ < last:
-            if np.hypot(*(wps[self.waypoint_index_] - xy)) > tol_wp:
+            wx, wy = wps[self.waypoint_index_]
+            if math.hypot(wx - x, wy - y) > tol_wp:
                 break
             self.waypoint_index_ += 1
             self.history_.clear()
-        target = np.asarray(wps[self.waypoint_index_], dtype=float)
-        dist = float(np.hypot(*(target - xy)))
+        target = wps[self.waypoint_index_]
+        dist = math.hypot(float(target[0]) - x, float(target[1]) - y)
         reached = self.waypoint_index_ == last and dist <= ctx.goal_tolerance_m
         return target, dist, reached
 
@@ -1042,12 +1055,15 @@ class GapNavigator:
         if obs.laser is None:
             raise InputError("Observation", "laser", "the gap navigator needs a laser scan")
         pose = np.asarray(obs.pose, dtype=float)
-        if pose.shape != (3,) or not np.isfinite(pose).all():
-            raise InputError("Observation", "pose", f"must be a finite (3,) array, got {pose}")
+        if pose.shape != (3,):
+            raise InputError("Observation", "pose", f"must be a (3,) array, got {pose.shape}")
+        px, py, pth = float(pose[0]), float(pose[1]), float(pose[2])
+        if not (math.isfinite(px) and math.isfinite(py) and math.isfinite(pth)):
+            raise InputError("Observation", "pose", f"must be finite, got {pose}")
         xy = pose[:2]
         if self.last_xy_ is not None:
-            self.travelled_m_ += float(np.hypot(*(xy - self.last_xy_)))
-        self.last_xy_ = xy.copy()
+            self.travelled_m_ += math.hypot(px - self.last_xy_[0], py - self.last_xy_[1])
+        self.last_xy_ = (px, py)
         target, dist, reached = self._waypoint(xy)
         no_progress = self._no_progress(float(obs.t_s), dist)
 
@@ -1068,9 +1084,7 @@ class GapNavigator:
         if cfg.invalid_rule == "occupied":
             L = np.where(sec.valid, L, 0.0)
         occ = occupied_sectors(L, cfg.r_safe_m, sec.valid, cfg.invalid_rule)
-        blk_xy = np.full((g.n, 2), np.nan)
-        has = blk >= 0
-        blk_xy[has] = pts[blk[has]]
+        blk_xy = _blocker_points(blk, pts)
         gaps = find_gaps(occ, blk_xy, g.centres, g.diameter, cfg.wide_factor, cfg.medium_factor,
                          cfg.r_safe_m)
         blocked = gaps.start.size == 0
@@ -1078,10 +1092,10 @@ class GapNavigator:
         # step 1, or the trap-leaving heading right after an escape from a blocked front
         gamma_goal = reference_angle(pose, target)
         if not blocked and self.escape_dir_ != 0.0 and self.escape_blocked_:
-            self.leave_heading_ = float(pose[2])
+            self.leave_heading_ = pth
             self.leave_until_m_ = self.travelled_m_ + cfg.escape_commit_m
         leaving = self.travelled_m_ < self.leave_until_m_
-        gamma_ref = float(angle_diff(self.leave_heading_, pose[2])) if leaving else gamma_goal
+        gamma_ref = float(angle_diff(self.leave_heading_, pth)) if leaving else gamma_goal
         behind = (not leaving) and abs(gamma_ref) > g.behind
 
         # step 6
@@ -1093,7 +1107,7 @@ class GapNavigator:
 
         gamma_desired = float("nan")
         r_c = float("nan")
-        l_min = float(np.min(L))
+        l_min = float(L.min())
         if reached:
             v, w, mode = 0.0, 0.0, "goal_reached"
             self.escape_dir_ = 0.0
