@@ -30,7 +30,7 @@ def sector_edges(n_sectors: int, fov_rad: float) -> NDArray[np.float64]:
     >>> np.rad2deg(sector_edges(4, np.deg2rad(200.0))).round(6)
     array([-100.,  -50.,    0.,   50.,  100.])
     """
-    return -fov_rad / 2.0 + np.arange(n_sectors + 1) * (fov_rad / n_sectors)
+    return -fov_rad / 2.0 + np.arange(n_sectors + 1, dtype=np.float64) * (fov_rad / n_sectors)
 
 
 def _check(scan: LaserScan, n_sectors: int, fov_rad: float) -> None:
@@ -153,4 +153,5 @@ def sectorize_reference(
             bearing[j] = aw[k]
     valid = np.isfinite(d)
     d[~valid] = scan.range_max_m
-    return SectorScan(d, bearing, valid, float(scan.range_max_m), float(scan.mount_x_m))
+    b64 = np.asarray(bearing, dtype=np.float64)
+    return SectorScan(d, b64, valid, float(scan.range_max_m), float(scan.mount_x_m))
