@@ -79,6 +79,9 @@ def test_kernel_matches_numpy_reference(v, seed, n, with_zero):
     a = arc_contact_distance(v, w, pts, 0.2, 3.0, 0.18)
     b = arc_contact_distance_ref(v, w, pts, 0.2, 3.0, 0.18)
     np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9)
+    cap = rng.uniform(0.05, 3.0, v.size)  # per-sample caps (the navigator's early stop)
+    np.testing.assert_allclose(arc_contact_distance(v, w, pts, 0.2, cap, 0.18),
+                               np.minimum(b, cap), rtol=1e-9, atol=1e-9)
 
 
 @settings(max_examples=60, deadline=None)

@@ -230,15 +230,51 @@ def _contact_one(v: float, w: float, px: float, py: float, radius: float, hard: 
 
 @njit(cache=True)
 def _arc_contact_kernel(v, w, px, py, r0, radius, hard, cap):  # pragma: no cover - compiled
+    """Min over points of _contact_one for every sample; ``cap`` is ``(S,)``.
+
+    Points are sorted by their range ``r0``; the arc length to touch a point is at least
+    ``r0 - radius``, so the scan over points stops once that bound passes the best so far.
+    A squared-distance band test rejects points that the arc's swept annulus never reaches
+    before the exact (sqrt/arcsin) evaluation.
+    """
     n = v.shape[0]
     rmax = max(radius, hard)
+    band = rmax * rmax
     out = np.empty(n)
     for i in range(n):
-        best = cap
+        best = cap[i]
+        vi = v[i]
+        wi = w[i]
+        if vi == 0.0:
+            out[i] = best
+            continue
+        sx = 1.0
+        if vi < 0.0:
+            sx = -1.0
+            vi = -vi
+            wi = -wi
+        sy = 1.0
+        if wi < 0.0:
+            sy = -1.0
+            wi = -wi
+        curved = wi > _STRAIGHT * vi
+        rho = vi / wi if curved else 0.0
+        lo = rho - rmax
+        lo2 = lo * lo if lo > 0.0 else 0.0
+        hi2 = (rho + rmax) * (rho + rmax)
         for j in range(px.shape[0]):
             if r0[j] - rmax >= best:  # points sorted by r0: none further can be nearer
                 break
-            s = _contact_one(v[i], w[i], px[j], py[j], radius, hard)
+            x = sx * px[j]
+            y = sy * py[j]
+            if r0[j] * r0[j] > band:  # cheap rejection of points the swept band never reaches
+                if curved:
+                    d2 = x * x + (y - rho) * (y - rho)
+                    if d2 > hi2 or d2 < lo2:
+                        continue
+                elif y > rmax or y < -rmax or x <= 0.0:
+                    continue
+            s = _contact_one(vi, wi, x, y, radius, hard)
             if s < best:
                 best = s
         out[i] = best
@@ -246,13 +282,14 @@ def _arc_contact_kernel(v, w, px, py, r0, radius, hard, cap):  # pragma: no cove
 
 
 def arc_contact_distance(v_mps: ArrayLike, w_radps: ArrayLike, points_xy_m: ArrayLike,
-                         radius_m: float, cap_m: float,
+                         radius_m: float, cap_m: ArrayLike,
                          hard_radius_m: float | None = None) -> NDArray[np.float64]:
     """Arc length (m) each ``(v, w)`` travels before the disc of ``radius_m`` touches a point.
 
     The robot starts at the origin facing +x and moves on the circle of curvature ``w / v``
     (a line when ``w = 0``, backwards when ``v < 0``). ``v_mps``, ``w_radps`` are ``(S,)``,
-    ``points_xy_m`` ``(P, 2)`` in the robot frame. Returns ``(S,)``, ``min(contact, cap_m)``;
+    ``points_xy_m`` ``(P, 2)`` in the robot frame; ``cap_m`` is a scalar or ``(S,)``.
+    Returns ``(S,)``, ``min(contact, cap_m)``;
     turning in place (``v = 0``) never touches. A point already inside the disc of
     ``radius_m`` (the robot inflated by a safety margin) is tested against the smaller
     ``hard_radius_m`` (the bare footprint; default ``radius_m``) so the robot can leave the
@@ -274,12 +311,13 @@ def arc_contact_distance(v_mps: ArrayLike, w_radps: ArrayLike, points_xy_m: Arra
     px = np.ascontiguousarray(p[order, 0])
     py = np.ascontiguousarray(p[order, 1])
     hard = float(radius_m if hard_radius_m is None else hard_radius_m)
+    cap = np.ascontiguousarray(np.broadcast_to(np.asarray(cap_m, dtype=float), v.shape))
     return _arc_contact_kernel(v, w, px, py, np.ascontiguousarray(r0[order]),
-                               float(radius_m), hard, float(cap_m))
+                               float(radius_m), hard, cap)
 
 
 def arc_contact_distance_ref(v_mps: ArrayLike, w_radps: ArrayLike, points_xy_m: ArrayLike,
-                             radius_m: float, cap_m: float,
+                             radius_m: float, cap_m: ArrayLike,
                              hard_radius_m: float | None = None) -> NDArray[np.float64]:
     """Plain numpy reference of :func:`arc_contact_distance` (all ``S x P`` pairs at once).
 
@@ -318,7 +356,7 @@ def arc_contact_distance_ref(v_mps: ArrayLike, w_radps: ArrayLike, points_xy_m: 
     s = np.where(inside, np.where(px > 0, 0.0, np.inf), s)
     s = np.where(v == 0, np.inf, s)
     out = np.min(s, axis=1, initial=np.inf) if p.shape[0] else np.full(v.shape[0], np.inf)
-    return np.minimum(out, float(cap_m))
+    return np.minimum(out, np.asarray(cap_m, dtype=float))
 
 
 def _arc_endpoints(v: NDArray[np.float64], w: NDArray[np.float64],
@@ -501,9 +539,17 @@ class DWANavigator:
         rb = self.context_.robot
         feasible = np.abs(v) + np.abs(w) * (0.5 * rb.wheel_base_m) <= rb.v_wheel_max_mps + 1e-9
 
-        dist = arc_contact_distance(v, w, pts, self.radius_, cfg.dist_cap_m, self.hard_radius_)
         t_stop = np.maximum(np.abs(v) / self.a_v_, np.abs(w) / self.a_w_)
         stop_len = np.abs(v) * (dt + 0.5 * t_stop)
+        # clearance credit covers only the forward-going part of the arc (a quarter turn):
+        # tight loops that never leave the spot, and turning in place, are not "free space".
+        # Contacts beyond max(credit, stopping length) change nothing, so the kernel stops there.
+        aw = np.abs(w)
+        quarter = np.divide(0.5 * np.pi * np.abs(v), aw, out=np.full(v.size, np.inf),
+                            where=aw > 0)
+        credit = np.minimum(quarter, cfg.dist_cap_m)
+        dist = arc_contact_distance(v, w, pts, self.radius_, np.maximum(credit, stop_len),
+                                    self.hard_radius_)
         admissible = feasible & (stop_len <= dist)
         n_adm = int(np.count_nonzero(admissible))
         base.update(n_samples=int(v.size), n_admissible=n_adm)
@@ -518,16 +564,10 @@ class DWANavigator:
         tl = to_local(target[None, :], pose)[0]
         err = wrap_to_pi(np.arctan2(tl[1] - pred[:, 1], tl[0] - pred[:, 0]) - pred[:, 2])
         heading = np.pi - np.abs(err)
-        clear = np.minimum(dist, cfg.dist_cap_m)
-        # credit only the forward-going part of the arc (a quarter turn): tight loops that never
-        # leave the spot, and turning in place, are not "free space"
-        aw = np.abs(w)
-        quarter = np.divide(0.5 * np.pi * np.abs(v), aw, out=np.full(v.size, np.inf),
-                            where=aw > 0)
-        clear_term = np.minimum(clear, quarter)
+        clear = np.minimum(dist, credit)
         vel = v - min(self.v_min_, 0.0)
         h_n = _normalise(heading, admissible)
-        c_n = _normalise(clear_term, admissible)
+        c_n = _normalise(clear, admissible)
         v_n = _normalise(vel, admissible)
         g = alpha * h_n + cfg.beta * c_n + cfg.gamma * v_n
         g = np.where(admissible, g, -np.inf)
