@@ -188,7 +188,7 @@ def scan_to_points(scan: LaserScan) -> tuple[NDArray[np.float64], int]:
     return pts, int(np.count_nonzero(valid))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _contact_one(v: float, w: float, px: float, py: float, radius: float, hard: float) -> float:
     """Arc length to first contact of one point (inf when never); see arc_contact_distance."""
     if v == 0.0:
@@ -228,7 +228,7 @@ def _contact_one(v: float, w: float, px: float, py: float, radius: float, hard: 
     return rho * phi
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _arc_contact_kernel(v, w, px, py, r0, radius, hard, cap):  # pragma: no cover - compiled
     """Min over points of _contact_one for every sample; ``cap`` is ``(S,)``.
 
