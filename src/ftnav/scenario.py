@@ -296,14 +296,15 @@ def _load_map(m: MapModel, source: str):
         from ftnav.world.rosmap import load_ros_map
 
         rm = load_ros_map(path)
-        g = rm.grid if hasattr(rm, "grid") else rm
-        occ = np.asarray(g.data) >= 65  # ROS: 100 occupied; unknown (-1) is not an obstacle to light
-        return Grid(occ, g.resolution_m, g.origin_xy_m)
-    from ftnav.world.movingai import load_movingai_map
+        g = rm.grid
+        if abs(g.origin_yaw_rad) > 1e-12:
+            raise ScenarioError(source, "world.map.file", "a map with a rotated origin (yaw != 0) cannot be a world")
+        # the true world: occupied and unknown cells are solid (unknown is outside the mapped area)
+        data = np.asarray(g.data)
+        return Grid((data == 100) | (data < 0), g.resolution_m, g.origin_xy_m)
+    from ftnav.world.movingai import load_map
 
-    g = load_movingai_map(path)
-    data = g.data if hasattr(g, "data") else g
-    return Grid(np.asarray(data, dtype=bool), m.resolution_m, m.origin)
+    return load_map(path, resolution_m=m.resolution_m, origin_xy_m=m.origin)
 
 
 def scenario_from_dict(raw: Any, source: str = "<dict>") -> Scenario:

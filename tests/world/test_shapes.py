@@ -54,3 +54,26 @@ def test_raster_clearance_exact():
     assert abs(w.clearance([[1.05, 1.5]])[0] - 0.4) < 1e-9
     assert abs(w.clearance([[0.7, 0.6]])[0] - 0.5) < 1e-9  # corner (1.0, 1.0): hypot(0.3, 0.4)
     assert w.clearance([[1.05, 1.05]])[0] == 0.0
+
+
+def test_raster_clearance_against_brute_force_random():
+    from ftnav.world.grid import Grid
+
+    rng = np.random.default_rng(0)
+    occ = rng.random((40, 50)) < 0.03
+    w = World(raster=Grid(occ, 0.1, (-1.0, 2.0)), exact_raster_within_m=10.0)
+    iy, ix = np.nonzero(occ)
+    for p in rng.uniform([-1.2, 1.8], [4.2, 6.2], (200, 2)):
+        sx, sy = -1.0 + ix * 0.1, 2.0 + iy * 0.1
+        dx = np.maximum(np.maximum(sx - p[0], p[0] - (sx + 0.1)), 0)
+        dy = np.maximum(np.maximum(sy - p[1], p[1] - (sy + 0.1)), 0)
+        assert abs(w.clearance([p])[0] - np.hypot(dx, dy).min()) < 1e-9
+    # beyond the exact range the value is a lower bound, at most 3 res / sqrt(2) below
+    w2 = World(raster=Grid(occ, 0.1, (-1.0, 2.0)), exact_raster_within_m=0.0)
+    for p in rng.uniform([-1.0, 2.0], [4.0, 6.0], (200, 2)):  # inside the raster
+        sx, sy = -1.0 + ix * 0.1, 2.0 + iy * 0.1
+        dx = np.maximum(np.maximum(sx - p[0], p[0] - (sx + 0.1)), 0)
+        dy = np.maximum(np.maximum(sy - p[1], p[1] - (sy + 0.1)), 0)
+        true = np.hypot(dx, dy).min()
+        got = w2.clearance([p])[0]
+        assert got <= true + 1e-9 and got >= true - 0.3 * 0.7072

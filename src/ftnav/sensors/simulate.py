@@ -25,12 +25,13 @@ def true_ranges(
         float(origin_xy[0]), float(origin_xy[1]), np.asarray(angles_world_rad, dtype=float), prim.circles,
         prim.segments, prim.groups, prim.group_bounds, float(range_max_m),
     )
-    if world.raster is not None:
+    cast_grid = getattr(world, "_raster_cast", None)
+    if world.raster is not None and cast_grid is not None:
         from ftnav.sensors.raycast_grid import cast_rays_grid
 
         g = world.raster
         rg = cast_rays_grid(
-            world._raster_occ,  # type: ignore[attr-defined]
+            cast_grid,
             g.resolution_m,
             g.origin_xy_m,
             np.asarray(origin_xy, dtype=float).reshape(1, 2),

@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-from ftnav.errors import ScenarioError
+from ftnav.errors import InputError, ScenarioError
 
 __all__ = ["NAVIGATORS", "make_navigator", "make_diagnoser"]
 
@@ -19,6 +19,8 @@ def _config(cls: type, params: dict[str, Any], source: str, where: str) -> Any:
         raise ScenarioError(source, f"{where}.{bad[0]}", f"unknown parameter; allowed: {', '.join(sorted(names))}")
     try:
         return cls(**params)
+    except InputError as e:
+        raise ScenarioError(source, f"{where}.{e.field}" if e.field else where, e.reason) from None
     except (TypeError, ValueError) as e:
         raise ScenarioError(source, where, str(e)) from None
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from ftnav.world.grid import Grid
@@ -83,6 +84,10 @@ class World:
     dynamic: list[DynamicObstacle] = field(default_factory=list)
     raster: Grid | None = None
     bounds_m: tuple[float, float, float, float] | None = None
+    exact_raster_within_m: float = 1.0
+    """Raster clearance is exact (distance to the nearest occupied cell square) up to this
+    distance; beyond it, a lower bound at most ``3 res / sqrt(2)`` below the truth (from the
+    distance transform of cell centres)."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_static", primitives_of(list(self.obstacles)))
@@ -91,9 +96,12 @@ class World:
 
             occ = np.asarray(self.raster.data, dtype=bool)
             # distance (m) from each cell centre to the nearest occupied cell centre
-            edt = distance_transform_edt(~occ) * self.raster.resolution_m
+            edt = distance_transform_edt(~occ) * self.raster.resolution_m if occ.any() else np.full(occ.shape, np.inf)
+            from ftnav.sensors.raycast_grid import prepare_raycast_grid
+
             object.__setattr__(self, "_raster_occ", np.ascontiguousarray(occ))
             object.__setattr__(self, "_raster_edt", edt)
+            object.__setattr__(self, "_raster_cast", prepare_raycast_grid(occ) if occ.any() else None)
 
     @property
     def static_primitives(self) -> Primitives:
@@ -115,7 +123,8 @@ class World:
         """Signed distance ``(N,)`` (m) from points ``(N, 2)`` to the nearest obstacle at ``t_s``.
 
         For the raster it is the exact distance from the point to the nearest occupied cell
-        square (searched in a window around the point), ``-0`` inside an occupied cell.
+        square up to ``exact_raster_within_m`` (a close lower bound beyond), 0 inside
+        an occupied cell.
         """
         p = np.atleast_2d(np.asarray(xy, dtype=float))
         d = signed_distance(p, self.primitives_at(t_s))
@@ -126,33 +135,12 @@ class World:
     def _raster_distance(self, p: NDArray[np.float64]) -> NDArray[np.float64]:
         g = self.raster
         assert g is not None
-        occ = self._raster_occ  # type: ignore[attr-defined]
-        edt = self._raster_edt  # type: ignore[attr-defined]
-        res = g.resolution_m
-        ix, iy, ok = g.world_to_cell(p)
-        out = np.full(p.shape[0], np.inf)
-        h, w = g.shape
+        out = np.empty(p.shape[0])
         for n in range(p.shape[0]):
-            if ok[n] and occ[iy[n], ix[n]]:
-                out[n] = 0.0
-                continue
-            # the nearest occupied centre is within edt + one cell diagonal of this cell
-            ixc, iyc = int(np.clip(ix[n], 0, w - 1)), int(np.clip(iy[n], 0, h - 1))
-            approx = edt[iyc, ixc] if np.isfinite(edt[iyc, ixc]) else np.inf
-            if not np.isfinite(approx) or not occ.any():
-                continue
-            rad = int(np.ceil(approx / res)) + 2
-            x0, x1 = max(0, ixc - rad), min(w, ixc + rad + 1)
-            y0, y1 = max(0, iyc - rad), min(h, iyc + rad + 1)
-            sub = occ[y0:y1, x0:x1]
-            jy, jx = np.nonzero(sub)
-            if jx.size == 0:
-                continue
-            cx0 = g.origin_xy_m[0] + (jx + x0) * res
-            cy0 = g.origin_xy_m[1] + (jy + y0) * res
-            dx = np.maximum(np.maximum(cx0 - p[n, 0], p[n, 0] - (cx0 + res)), 0.0)
-            dy = np.maximum(np.maximum(cy0 - p[n, 1], p[n, 1] - (cy0 + res)), 0.0)
-            out[n] = float(np.sqrt(dx * dx + dy * dy).min())
+            out[n] = _raster_point_distance(
+                self._raster_occ, self._raster_edt, g.resolution_m,  # type: ignore[attr-defined]
+                g.origin_xy_m[0], g.origin_xy_m[1], float(p[n, 0]), float(p[n, 1]), self.exact_raster_within_m,
+            )
         return out
 
     def obstacle_containing(self, xy: ArrayLike, margin_m: float = 0.0, t_s: float = 0.0) -> int | None:
@@ -166,3 +154,37 @@ class World:
             return -1
         return None
 
+
+
+@njit(cache=True)
+def _raster_point_distance(occ, edt, res, x0, y0, px, py, exact_within_m):  # pragma: no cover - numba
+    h, w = occ.shape
+    ix = int(np.floor((px - x0) / res))
+    iy = int(np.floor((py - y0) / res))
+    if 0 <= ix < w and 0 <= iy < h and occ[iy, ix]:
+        return 0.0
+    ixc = min(max(ix, 0), w - 1)
+    iyc = min(max(iy, 0), h - 1)
+    approx = edt[iyc, ixc]
+    if not np.isfinite(approx):
+        return np.inf
+    # distance from the point to the clamped cell's centre, then to the nearest occupied centre
+    cx = x0 + (ixc + 0.5) * res
+    cy = y0 + (iyc + 0.5) * res
+    off = np.sqrt((px - cx) ** 2 + (py - cy) ** 2)
+    lower = approx - off - res * 0.7071067811865476  # square points lie within res/sqrt(2) of centres
+    if lower > exact_within_m:
+        return lower
+    rad = int(np.ceil((approx + off) / res)) + 2
+    best = np.inf
+    for jy in range(max(0, iyc - rad), min(h, iyc + rad + 1)):
+        for jx in range(max(0, ixc - rad), min(w, ixc + rad + 1)):
+            if occ[jy, jx]:
+                sx = x0 + jx * res
+                sy = y0 + jy * res
+                dx = max(sx - px, px - (sx + res), 0.0)
+                dy = max(sy - py, py - (sy + res), 0.0)
+                d = np.sqrt(dx * dx + dy * dy)
+                if d < best:
+                    best = d
+    return best
