@@ -96,7 +96,9 @@ def test_small_biases_detected_within_three_seconds(bias):
 def _settle_time(t, theta, truth, t0, frac=0.05):
     err = np.max(np.abs(theta - truth), axis=1)
     outside = np.nonzero(err > frac * np.max(np.abs(truth)))[0]
-    return t[outside[-1] + 1] - t0 if outside.size else 0.0
+    if not outside.size:
+        return 0.0
+    return t[outside[-1] + 1] - t0 if outside[-1] + 1 < t.size else np.inf
 
 
 @pytest.mark.parametrize("mode,bias", [("symmetric", (0.2, 0.2)), ("per_wheel", (0.2, 0.2)),
