@@ -1,0 +1,422 @@
+"""A Gymnasium environment over ftnav's simulator, scenarios and metrics: ``ftnav/Navigate-v0``.
+
+Importing this module registers ``ftnav/Navigate-v0`` (``gymnasium.make("ftnav/Navigate-v0",
+scenario="default")``). Gymnasium is an optional extra (``pip install ftnav[gym]``).
+
+Spaces (``n`` = the scenario laser's ``n_sectors``, 20 in the paper):
+
+* observation, a ``Dict``: ``"sectors"`` ``(n,)`` float32 in ``[0, range_max_m]``, the nearest
+  return per sector from the laser origin (:func:`ftnav.sensors.sectors.sectorize`; a sector
+  with no valid beam reads ``range_max_m``), right to left; ``"goal"`` ``(2,)`` float32
+  ``[distance_m, bearing_rad]`` of the goal seen from the robot's *own* pose estimate (bearing
+  in ``[-pi, pi]``, positive to the left; distance clipped at ``max_goal_distance_m``, the
+  diagonal of the world bounds, 1000 m without bounds); with ``wheel_speeds=True`` also
+  ``"wheel_speeds"`` ``(2,)`` float32 measured ``(vL, vR)`` (m/s). Wrap with
+  ``gymnasium.wrappers.FlattenObservation`` for a flat ``Box``.
+* action, normalised to ``[-1, 1]`` (as RL libraries prefer): ``action_type="twist"``
+  (default) ``(2,)`` = ``(v / v_max, w / w_max)`` with ``v_max`` the scenario's speed limit and
+  ``w_max = 2 v_wheel_max / b`` (both wheels at full speed in opposite directions);
+  ``action_type="curvature"`` ``(1,)`` = ``kappa / kappa_max``, the inverse turning radius
+  ``kappa = 1/r_c`` (1/m, positive left, 0 = straight) driven at ``v_max``, with
+  ``kappa_max = 2/b`` (one wheel stopped). The paper's navigator outputs ``r_c``; its inverse
+  keeps a straight line finite. The simulator scales both wheels down together when one would
+  exceed its limit, keeping the radius.
+
+Reward per control step (:class:`RewardConfig`)::
+
+    r = progress_weight * (d_before - d_after) - time_penalty
+        + goal_bonus        (on reaching the goal)
+        - collision_penalty (on a collision)
+
+with ``d`` the *true* distance (m) from the robot to the goal. ``terminated`` is True on
+``goal_reached`` or ``collision``; ``truncated`` on the scenario's ``time_limit_s``.
+
+Seeding: ``reset(seed=s)`` runs the simulator with seed ``s`` (its ``SeedSequence`` spawns the
+noise streams), so ``NavigatorPolicy(make_navigator("gap"))`` through the env reproduces
+``ftnav.sim.loop.run(scenario, gap, seed=s)`` exactly; ``reset()`` without a seed draws the next
+simulator seed from the env's ``np_random``.
+
+Each episode is recorded like a run (:meth:`NavigateEnv.episode_result`), so learned and
+classical methods share one metric set (:func:`episode_metrics`, :func:`rollout`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ftnav.errors import ScenarioError
+from ftnav.io import MissingExtraError
+
+try:
+    import gymnasium
+    from gymnasium import spaces
+except ImportError:  # pragma: no cover - exercised by test with gymnasium hidden
+    raise MissingExtraError("ftnav.gym (the Gymnasium environment)", "gymnasium", "gym") from None
+
+from ftnav.control.base import Command, Observation
+from ftnav.geometry import to_local
+from ftnav.scenario import Scenario, load_scenario
+from ftnav.sensors.sectors import sectorize
+from ftnav.sim.log import RunLog
+from ftnav.sim.loop import RunResult, Simulator
+
+__all__ = [
+    "ENV_ID",
+    "RewardConfig",
+    "NavigateEnv",
+    "NavigatorPolicy",
+    "rollout",
+    "episode_metrics",
+]
+
+ENV_ID = "ftnav/Navigate-v0"
+ACTION_TYPES = ("twist", "curvature")
+
+
+@dataclass(frozen=True, slots=True)
+class RewardConfig:
+    """Reward terms (see the module docstring): ``progress_weight`` (1/m), ``time_penalty``
+    per control step, ``goal_bonus``, ``collision_penalty`` (both positive numbers)."""
+
+    progress_weight: float = 10.0
+    time_penalty: float = 0.01
+    goal_bonus: float = 10.0
+    collision_penalty: float = 10.0
+
+
+class NavigateEnv(gymnasium.Env):  # type: ignore[misc]
+    """Drive a scenario's robot to its goal (see the module docstring for spaces and reward).
+
+    Parameters
+    ----------
+    scenario : str, Path or Scenario
+        A built-in name (``"default"``), a YAML path or a loaded :class:`Scenario`. It needs a
+        laser with ``n_sectors >= 1``.
+    action_type : {"twist", "curvature"}
+    wheel_speeds : bool
+        Add the measured wheel speeds to the observation.
+    reward : RewardConfig
+    render_mode : {None, "rgb_array"}
+    record : bool
+        Keep the episode log for :meth:`episode_result` (cheap; no drawing).
+
+    Examples
+    --------
+    >>> env = NavigateEnv("default")
+    >>> obs, info = env.reset(seed=0)
+    >>> obs["sectors"].shape, [round(float(x), 3) for x in obs["goal"]]
+    ((20,), [2.8, 0.0])
+    >>> obs, r, terminated, truncated, info = env.step(np.array([1.0, 0.0], dtype=np.float32))
+    >>> round(float(r), 3), terminated, truncated
+    (0.046, False, False)
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(
+        self,
+        scenario: str | Scenario = "default",
+        action_type: str = "twist",
+        wheel_speeds: bool = False,
+        reward: RewardConfig | None = None,
+        render_mode: str | None = None,
+        record: bool = True,
+    ) -> None:
+        sc = scenario if isinstance(scenario, Scenario) else load_scenario(str(scenario))
+        if sc.laser is None or sc.laser.n_sectors < 1:
+            raise ScenarioError(
+                sc.source, "sensors.laser.n_sectors", "the Gym env observes sectors: needs >= 1"
+            )
+        if action_type not in ACTION_TYPES:
+            raise ValueError(f"action_type must be one of {ACTION_TYPES}, got {action_type!r}")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.scenario = sc
+        self.action_type = action_type
+        self.wheel_speeds = bool(wheel_speeds)
+        self.reward_config = reward or RewardConfig()
+        self.render_mode = render_mode
+        self.record = bool(record)
+        self.v_max = float(sc.v_max_mps)
+        self.w_max = float(2.0 * sc.robot.v_wheel_max_mps / sc.robot.wheel_base_m)
+        self.kappa_max = float(2.0 / sc.robot.wheel_base_m)
+        lz = sc.laser
+        b = sc.world.bounds_m
+        span = math.hypot(b[1] - b[0], b[3] - b[2]) if b is not None else 1000.0
+        self.max_goal_distance_m = float(np.float32(span))
+        obs_spaces: dict[str, Any] = {
+            "sectors": spaces.Box(0.0, np.float32(lz.range_max_m), (lz.n_sectors,), np.float32),
+            "goal": spaces.Box(
+                np.array([0.0, -np.pi], np.float32),
+                np.array([self.max_goal_distance_m, np.pi], np.float32),
+                dtype=np.float32,
+            ),
+        }
+        if self.wheel_speeds:
+            vw = np.float32(sc.robot.v_wheel_max_mps * 1.5)  # measured speeds carry noise
+            obs_spaces["wheel_speeds"] = spaces.Box(-vw, vw, (2,), np.float32)
+        self.observation_space = spaces.Dict(obs_spaces)
+        if action_type == "twist":
+            self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        else:
+            self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
+        self.sim = Simulator(sc, self._diagnoser())
+        self.sim_obs: Observation | None = None
+        self._rows: dict[str, list[Any]] = {}
+
+    # -- helpers ----------------------------------------------------------------------------------
+    def _diagnoser(self) -> Any:
+        m = self.scenario.model
+        if not m.diagnosis.enabled:
+            return None
+        from ftnav.sim.factory import make_diagnoser
+
+        return make_diagnoser(
+            m.diagnosis.enabled, m.diagnosis.accommodate, m.diagnosis.params, self.scenario.source
+        )
+
+    def _goal_distance_true(self) -> float:
+        g = self.scenario.goal_xy_m
+        return float(math.hypot(self.sim.pose[0] - g[0], self.sim.pose[1] - g[1]))
+
+    def _observe(self, o: Observation) -> dict[str, NDArray[np.float32]]:
+        lz = self.scenario.laser
+        assert lz is not None and o.laser is not None
+        sec = sectorize(o.laser, lz.n_sectors, lz.fov_rad)
+        d = np.clip(sec.distances_m, 0.0, lz.range_max_m).astype(np.float32)
+        local = to_local(self.scenario.goal_xy_m[None, :], o.pose)[0]
+        goal = np.array(
+            [math.hypot(local[0], local[1]), math.atan2(local[1], local[0])], np.float32
+        )
+        goal = np.clip(
+            goal, self.observation_space["goal"].low, self.observation_space["goal"].high
+        )
+        out = {"sectors": d, "goal": goal}
+        if self.wheel_speeds:
+            hi = self.observation_space["wheel_speeds"].high
+            out["wheel_speeds"] = np.clip(o.wheel_speeds_mps, -hi, hi).astype(np.float32)
+        return out
+
+    def _info(self) -> dict[str, Any]:
+        return {
+            "t_s": float(self.sim.t_s),
+            "outcome": self.sim.outcome,
+            "sim_seed": int(self.sim.seed),
+            "distance_to_goal_m": self._goal_distance_true(),
+        }
+
+    def action_to_command(self, action: Any) -> Command:
+        """The :class:`Command` an action means (clipped to the action space)."""
+        a = np.clip(
+            np.asarray(action, dtype=float).reshape(-1),
+            self.action_space.low,
+            self.action_space.high,
+        )
+        if self.action_type == "twist":
+            return Command(self.v_max * float(a[0]), self.w_max * float(a[1]), "gym")
+        return Command(self.v_max, self.v_max * self.kappa_max * float(a[0]), "gym")
+
+    def command_to_action(self, cmd: Command) -> NDArray[np.float32]:
+        """The action closest to ``cmd`` (a rotation in place has no finite curvature at speed
+        ``v_max``: it becomes the tightest turn)."""
+        if self.action_type == "twist":
+            a = np.array([cmd.v_mps / self.v_max, cmd.w_radps / self.w_max])
+        elif abs(cmd.v_mps) > 1e-9:
+            a = np.array([cmd.w_radps / cmd.v_mps / self.kappa_max])
+        else:
+            a = np.array([math.copysign(1.0, cmd.w_radps) if cmd.w_radps else 0.0])
+        return np.clip(a, self.action_space.low, self.action_space.high).astype(np.float32)
+
+    def _record(self, o: Observation, cmd: Command | None) -> None:
+        if not self.record:
+            return
+        s = self.sim
+        add = self._rows.setdefault
+        add("t_s", []).append(o.t_s)
+        add("pose_true", []).append(s.pose.copy())
+        add("pose_odom", []).append(o.odom_pose.copy())
+        add("pose_est", []).append(o.pose.copy())
+        add("cmd_v_mps", []).append(cmd.v_mps if cmd else 0.0)
+        add("cmd_w_radps", []).append(cmd.w_radps if cmd else 0.0)
+        add("mode", []).append(cmd.mode if cmd else "end")
+        add("wheel_meas_mps", []).append(o.wheel_speeds_mps.copy())
+        if o.laser is not None:
+            add("laser_ranges_m", []).append(o.laser.ranges_m.copy())
+
+    def _record_after(self, ended: bool) -> None:
+        if not self.record:
+            return
+        s = self.sim
+        add = self._rows.setdefault
+        for key, val in (
+            ("wheel_cmd_mps", s.last_nominal),
+            ("wheel_sent_mps", s.last_sent),
+            ("wheel_actual_mps", s.last_actual),
+        ):
+            add(key, []).append(np.asarray(val, dtype=float).copy())
+        add("min_clearance_m", []).append(float(s.last_clearance))
+        if ended:
+            assert self.sim_obs is not None
+            self._record(self.sim_obs, None)
+            for key in ("wheel_cmd_mps", "wheel_sent_mps", "wheel_actual_mps"):
+                add(key, []).append(np.zeros(2))
+            add("min_clearance_m", []).append(float(s.last_clearance))
+
+    # -- Gymnasium API ----------------------------------------------------------------------------
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
+        super().reset(seed=seed)
+        sim_seed = int(seed) if seed is not None else int(self.np_random.integers(0, 2**31 - 1))
+        self.sim_obs = self.sim.reset(sim_seed)
+        self._rows = {}
+        self._d_prev = self._goal_distance_true()
+        return self._observe(self.sim_obs), self._info()
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        if self.sim_obs is None:
+            raise RuntimeError("call reset() before step()")
+        if self.sim.done:
+            raise RuntimeError("the episode has ended: call reset()")
+        cmd = action if isinstance(action, Command) else self.action_to_command(action)
+        self._record(self.sim_obs, cmd)
+        self.sim_obs, done = self.sim.step(cmd)
+        self._record_after(done)
+        d = self._goal_distance_true()
+        rc = self.reward_config
+        reward = rc.progress_weight * (self._d_prev - d) - rc.time_penalty
+        self._d_prev = d
+        outcome = self.sim.outcome if done else ""
+        terminated = outcome in ("goal_reached", "collision")
+        truncated = outcome == "timeout"
+        if outcome == "goal_reached":
+            reward += rc.goal_bonus
+        elif outcome == "collision":
+            reward -= rc.collision_penalty
+        return self._observe(self.sim_obs), float(reward), terminated, truncated, self._info()
+
+    def render(self) -> NDArray[np.uint8] | None:
+        if self.render_mode != "rgb_array":
+            return None
+        from ftnav.viz.animate import render_state
+
+        o = self.sim_obs
+        return render_state(
+            self.scenario, self.sim.pose, self.sim.t_s, o.laser.ranges_m if o and o.laser else None
+        )
+
+    # -- ftnav side -------------------------------------------------------------------------------
+    def episode_result(self, navigator_name: str = "gym") -> RunResult:
+        """The episode so far as a :class:`RunResult` (log arrays as :func:`ftnav.sim.loop.run`
+        records them), for :func:`ftnav.metrics.compute_metrics`, MCAP and animations."""
+        if not self.record:
+            raise RuntimeError("NavigateEnv(record=False) keeps no episode log")
+        n = len(self._rows.get("t_s", []))
+        arrays = {k: np.asarray(v) for k, v in self._rows.items() if len(v) == n}
+        sc = self.scenario
+        outcome = self.sim.outcome or "stopped"
+        lz = sc.laser
+        assert lz is not None
+        meta = {
+            "scenario": sc.name,
+            "source": sc.source,
+            "navigator": navigator_name,
+            "seed": int(self.sim.seed),
+            "outcome": outcome,
+            "reason": self.sim.reason,
+            "control_dt_s": sc.model.control_dt_s,
+            "physics_dt_s": sc.model.physics_dt_s,
+            "robot": {
+                "name": sc.robot.name,
+                "radius_m": sc.robot.radius_m,
+                "wheel_base_m": sc.robot.wheel_base_m,
+            },
+            "goal_xy_m": sc.goal_xy_m.tolist(),
+            "goal_tolerance_m": sc.model.goal_tolerance_m,
+            "laser": {
+                "fov_rad": lz.fov_rad,
+                "n_beams": lz.n_beams,
+                "range_min_m": lz.range_min_m,
+                "range_max_m": lz.range_max_m,
+                "mount_x_m": lz.mount_x_m,
+                "n_sectors": lz.n_sectors,
+                "angles_rad": lz.angles_rad.tolist(),
+            },
+        }
+        return RunResult(
+            RunLog(arrays, meta), outcome, self.sim.reason, sc, navigator_name, int(self.sim.seed)
+        )
+
+
+class NavigatorPolicy:
+    """An ftnav navigator as a policy of a :class:`NavigateEnv`: ``action = policy(obs, info)``.
+
+    The navigator sees the full ftnav :class:`Observation` (laser, odometry, heading) the env
+    holds, not only the sector summary, exactly as in :func:`ftnav.sim.loop.run`; ``reset``
+    gives it the simulator's context and its ``navigator`` random stream.
+
+    >>> from ftnav.sim.factory import make_navigator
+    >>> env = NavigateEnv("default")
+    >>> policy = NavigatorPolicy(make_navigator("goto"))
+    >>> obs, info = env.reset(seed=0); policy.reset(env)
+    >>> policy(obs, info).shape
+    (2,)
+    """
+
+    def __init__(self, navigator: Any) -> None:
+        self.navigator = navigator
+        self.name = getattr(navigator, "name", type(navigator).__name__)
+        self.env: NavigateEnv | None = None
+
+    def reset(self, env: Any) -> None:
+        self.env = env.unwrapped
+        self.navigator.reset(self.env.sim.context(), self.env.sim.rngs["navigator"])
+
+    def command(self) -> Command:
+        assert self.env is not None and self.env.sim_obs is not None, (
+            "call reset(env) after env.reset()"
+        )
+        return self.navigator.step(self.env.sim_obs)
+
+    def __call__(self, obs: Any = None, info: Any = None) -> NDArray[np.float32]:
+        return self.env.command_to_action(self.command()) if self.env else np.zeros(0, np.float32)
+
+
+def rollout(
+    env: Any, policy: Any, seed: int | None = None, max_steps: int | None = None
+) -> RunResult:
+    """Run one episode of ``env`` with ``policy`` (a :class:`NavigatorPolicy` or any
+    ``policy(obs, info) -> action``) and return it as a :class:`RunResult`.
+
+    A :class:`NavigatorPolicy` drives the simulator with its exact :class:`Command` (no
+    rounding to float32), so the run equals :func:`ftnav.sim.loop.run` with the same seed.
+    """
+    base = env.unwrapped
+    obs, info = env.reset(seed=seed)
+    is_nav = isinstance(policy, NavigatorPolicy)
+    if is_nav:
+        policy.reset(env)
+    n = 0
+    while max_steps is None or n < max_steps:
+        action = policy.command() if is_nav else policy(obs, info)
+        obs, _, terminated, truncated, info = env.step(action)
+        n += 1
+        if terminated or truncated:
+            break
+    return base.episode_result(getattr(policy, "name", type(policy).__name__))
+
+
+def episode_metrics(env: Any, view_threshold_m: float = 0.5) -> dict[str, Any]:
+    """:func:`ftnav.metrics.compute_metrics` of the env's current (or last) episode."""
+    from ftnav.metrics import compute_metrics
+
+    return compute_metrics(env.unwrapped.episode_result(), view_threshold_m)
+
+
+if ENV_ID not in gymnasium.registry:
+    gymnasium.register(id=ENV_ID, entry_point="ftnav.gym:NavigateEnv")
