@@ -91,7 +91,7 @@ def adaptation_gain(B: NDArray[np.float64], gamma: float,
     [[0.25]]
     """
     P = B.shape[1]
-    return gamma * np.linalg.inv(B.T @ B + delta * np.eye(P))
+    return np.asarray(gamma * np.linalg.inv(B.T @ B + delta * np.eye(P)), dtype=np.float64)
 
 
 def estimator_step(eps: ArrayLike, theta: ArrayLike, d: ArrayLike, B: NDArray[np.float64],
