@@ -1,0 +1,97 @@
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from ftnav.errors import InputError
+from ftnav.experiments.batch import make_jobs, parse_faults, parse_seeds, run_batch, run_job, summarize
+from ftnav.experiments.suites import suite_worlds
+
+
+def _jobs(n_worlds=2, seeds="0:2"):
+    return make_jobs(suite_worlds("random", n_worlds), ["goto", "dwa"], parse_seeds(seeds), parse_faults("none"))
+
+
+def test_parse_errors():
+    with pytest.raises(InputError):
+        parse_seeds("a:b")
+    with pytest.raises(InputError):
+        parse_faults("middle:0.2@3")
+    assert [f.label for f in parse_faults("left:0.1@30+acc,none")] == ["left:0.1@30+acc", "none"]
+
+
+def test_batch_writes_tables_and_resumes_without_recomputing(tmp_path):
+    jobs = _jobs()
+    recs = run_batch(jobs, tmp_path, workers=1, progress=False)
+    assert len(recs) == len(jobs) == 8
+    assert all(r["outcome"] != "exception" for r in recs), [r.get("reason") for r in recs]
+    rows = list(csv.DictReader((tmp_path / "results.csv").read_text().splitlines()))
+    assert len(rows) == 8 and {"success", "path_length_m", "sm1_m", "tbe", "navigator", "seed"} <= set(rows[0])
+    assert (tmp_path / "results.parquet").exists()
+    mtimes = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "runs").glob("*.json")}
+    seen = []
+    run_batch(jobs, tmp_path, workers=1, progress=False, on_record=seen.append)
+    assert seen == []  # nothing recomputed
+    assert mtimes == {p.name: p.stat().st_mtime_ns for p in (tmp_path / "runs").glob("*.json")}
+    summ = summarize(recs)
+    assert {r["navigator"] for r in summ} == {"goto", "dwa"}
+    assert all(0 <= r["success"] <= 1 for r in summ)
+
+
+def test_a_corrupt_record_is_recomputed(tmp_path):
+    jobs = _jobs(1, "0:1")
+    run_batch(jobs, tmp_path, progress=False)
+    victim = sorted((tmp_path / "runs").glob("*.json"))[0]
+    victim.write_text('{"key": "trunc')  # a torn write from some other tool
+    seen = []
+    recs = run_batch(jobs, tmp_path, progress=False, on_record=seen.append)
+    assert len(seen) == 1 and len(recs) == len(jobs)
+    json.loads(victim.read_text())
+
+
+def test_run_job_records_exceptions_instead_of_raising():
+    from ftnav.experiments.batch import FaultSpec, Job
+    from ftnav.experiments.suites import WorldSpec
+
+    rec = run_job(Job(WorldSpec("paper", "nope", "builtin", "no_such_scenario"), "gap", 0, FaultSpec()))
+    assert rec["outcome"] == "exception" and "no_such_scenario" in rec["reason"]
+
+
+def test_killed_batch_resumes_and_loses_nothing(tmp_path):
+    out = tmp_path / "b"
+    cmd = [sys.executable, "-m", "ftnav.cli", "batch", "random", "--limit", "4", "--navigators", "goto,dwa",
+           "--seeds", "0:3", "--workers", "1", "--out", str(out), "--no-progress"]
+    env = dict(os.environ, PYTHONWARNINGS="ignore")
+    p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list((out / "runs").glob("*.json"))) < 3 if out.exists() else time.time() < deadline:
+        time.sleep(0.2)
+        if p.poll() is not None:
+            break
+    p.send_signal(signal.SIGKILL)
+    p.wait()
+    before = {q.name: q.read_bytes() for q in (out / "runs").glob("*.json")}
+    assert 0 < len(before) < 24
+    for content in before.values():
+        json.loads(content)  # every record on disk is complete
+    r = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
+    assert r.returncode == 0, r.stderr
+    after = {q.name: q.read_bytes() for q in (out / "runs").glob("*.json")}
+    assert len(after) == 24
+    assert all(after[k] == v for k, v in before.items())  # finished runs untouched
+    assert len(list(csv.DictReader((out / "results.csv").read_text().splitlines()))) == 24
+
+
+def test_dask_local_cluster(tmp_path):
+    distributed = pytest.importorskip("dask.distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=None) as cluster:
+        recs = run_batch(_jobs(1, "0:1"), tmp_path, scheduler=cluster.scheduler_address, progress=False)
+    assert len(recs) == 2 and all(r["outcome"] != "exception" for r in recs)
+    assert Path(tmp_path / "summary.csv").exists()
