@@ -16,6 +16,13 @@ $(VENV)/.bench-installed: $(STAMP)
 	$(BIN)/python -m pip install -q -e ".[bench]"
 	@touch $@
 
+# ir-sim and irsim-x both install the package `irsim`: ir-sim gets its own environment
+.venv-irsim/.installed: pyproject.toml
+	@test -x .venv-irsim/bin/python || $(PY) -m venv .venv-irsim
+	.venv-irsim/bin/python -m pip install -q --upgrade pip
+	.venv-irsim/bin/python -m pip install -q -e ".[bench-irsim]"
+	@touch $@
+
 demo: $(STAMP)
 	$(BIN)/ftnav run default --out out/demo
 
@@ -26,10 +33,10 @@ lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/mypy src/ftnav --ignore-missing-imports
 
-bench: $(VENV)/.bench-installed
+bench: $(VENV)/.bench-installed .venv-irsim/.installed
 	$(BIN)/python benchmarks/run_all.py
 
-bench-quick: $(VENV)/.bench-installed
+bench-quick: $(VENV)/.bench-installed .venv-irsim/.installed
 	$(BIN)/python benchmarks/run_all.py --quick
 
 clean:
