@@ -117,6 +117,8 @@ class NavigateEnv(gymnasium.Env):  # type: ignore[misc]
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+    observation_space: spaces.Dict
+    action_space: spaces.Box
 
     def __init__(
         self,
@@ -161,6 +163,8 @@ class NavigateEnv(gymnasium.Env):  # type: ignore[misc]
             vw = np.float32(sc.robot.v_wheel_max_mps * 1.5)  # measured speeds carry noise
             obs_spaces["wheel_speeds"] = spaces.Box(-vw, vw, (2,), np.float32)
         self.observation_space = spaces.Dict(obs_spaces)
+        self._goal_box: spaces.Box = obs_spaces["goal"]
+        self._wheel_box: spaces.Box | None = obs_spaces.get("wheel_speeds")
         if action_type == "twist":
             self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         else:
@@ -193,12 +197,11 @@ class NavigateEnv(gymnasium.Env):  # type: ignore[misc]
         goal = np.array(
             [math.hypot(local[0], local[1]), math.atan2(local[1], local[0])], np.float32
         )
-        goal = np.clip(
-            goal, self.observation_space["goal"].low, self.observation_space["goal"].high
-        )
+        goal = np.clip(goal, self._goal_box.low, self._goal_box.high)
         out = {"sectors": d, "goal": goal}
         if self.wheel_speeds:
-            hi = self.observation_space["wheel_speeds"].high
+            assert self._wheel_box is not None
+            hi = self._wheel_box.high
             out["wheel_speeds"] = np.clip(o.wheel_speeds_mps, -hi, hi).astype(np.float32)
         return out
 

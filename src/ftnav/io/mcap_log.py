@@ -388,7 +388,7 @@ def write_mcap(
     )
 
     # -- latched, at t0 ------------------------------------------------------------------------
-    laser = meta.get("laser")
+    laser: dict[str, Any] = meta.get("laser") or {}
     mount_x = float(laser["mount_x_m"]) if laser else 0.0
     out.write(
         "/tf_static",

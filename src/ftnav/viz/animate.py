@@ -480,6 +480,13 @@ def _ffmpeg_writer(fps: int) -> Any:
     return FFMpegWriter(fps=fps, codec="libx264", extra_args=["-pix_fmt", "yuv420p"])
 
 
+def _chmod_default(path: str) -> None:
+    """Give a temp file (mkstemp makes it 0600) the permissions a plain ``open`` would."""
+    mask = os.umask(0)
+    os.umask(mask)
+    os.chmod(path, 0o666 & ~mask)
+
+
 def write_animation(
     result: Any,
     path: str | Path,
@@ -542,6 +549,7 @@ def write_animation(
             for k in idx:
                 scene.frame(int(k))
                 writer.grab_frame()
+        _chmod_default(tmp)
         os.replace(tmp, path)
     finally:
         scene.close()
