@@ -60,6 +60,11 @@ def test_topics_types_and_counts(real_run) -> None:
     for topic in PER_STEP:
         assert len(msgs[topic]) == k == counts[topic], topic
     assert len(msgs["/map"]) == len(msgs["/tf_static"]) == 1
+    import os
+
+    mask = os.umask(0)
+    os.umask(mask)
+    assert path.stat().st_mode & 0o777 == 0o666 & ~mask  # as open() would, not mkstemp's 0600
     assert "/plan" not in types and "/robot_map" not in types  # absent from this log
 
 

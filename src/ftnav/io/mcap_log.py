@@ -48,6 +48,7 @@ from __future__ import annotations
 
 import io
 import math
+import os
 from pathlib import Path
 from typing import Any
 
@@ -580,4 +581,7 @@ def write_mcap(
     out.flush()
     writer.finish()
     atomic_write_bytes(path, buf.getvalue())
+    mask = os.umask(0)  # the temp file was created 0600: give the usual permissions
+    os.umask(mask)
+    os.chmod(path, 0o666 & ~mask)
     return dict(out.counts)
