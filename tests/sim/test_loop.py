@@ -77,3 +77,22 @@ def test_simulator_gym_like_interface():
     assert obs.pose.shape == (3,) and obs.laser is not None
     obs2, done = sim.step(Command(0.2, 0.0))
     assert obs2.t_s > obs.t_s and not done
+
+
+def test_boxed_in_robot_ends_stuck_with_reason():
+    walls = [{"type": "wall", "start": a, "end": b} for a, b in
+             [([-0.5, -0.5], [0.5, -0.5]), ([0.5, -0.5], [0.5, 0.5]), ([0.5, 0.5], [-0.5, 0.5]), ([-0.5, 0.5], [-0.5, -0.5])]]
+    d = dict(EMPTY, world={"obstacles": walls}, navigator={"name": "gap"}, time_limit_s=300,
+             start={"x_m": 0, "y_m": 0, "theta_deg": 0}, goal={"x_m": 2.0, "y_m": 0.0})
+    res = run(scenario_from_dict(d), seed=0)
+    assert res.outcome == "stuck", (res.outcome, res.reason)
+    assert "moved less than" in res.reason
+    assert res.log["t_s"][-1] < 200
+
+
+def test_telemetry_is_logged_for_every_row():
+    res = run(scenario_from_dict(dict(EMPTY, navigator={"name": "gap"})), seed=0)
+    keys = [k for k in res.log.arrays if k.startswith("tel/nav/")]
+    assert "tel/nav/mode" in keys and len(keys) > 5
+    for k in keys:
+        assert res.log[k].shape[0] == res.log.n_steps, k

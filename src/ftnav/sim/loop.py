@@ -13,6 +13,7 @@ gives the same run bit for bit and adding a sensor does not change the others' n
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 from typing import Any
 
@@ -33,7 +34,13 @@ from ftnav.world.shapes import point_distance_kernel
 __all__ = ["Simulator", "RunResult", "run", "OUTCOMES"]
 
 #: Every way a run can end.
-OUTCOMES = ("goal_reached", "collision", "timeout", "unreachable", "navigator_error", "stopped")
+OUTCOMES = ("goal_reached", "collision", "timeout", "stuck", "unreachable", "navigator_error", "stopped")
+
+#: A run ends as ``stuck`` when the robot's true position moved less than ``STUCK_DISTANCE_M``
+#: over the last ``max(STUCK_WINDOW_S, 20 control periods)`` (boxed in, or a navigator that
+#: spins in place forever), instead of waiting for the time limit.
+STUCK_WINDOW_S = 60.0
+STUCK_DISTANCE_M = 0.05
 
 _STREAMS = ("actuators", "laser", "depth", "encoders", "heading", "navigator", "diagnoser")
 
@@ -108,6 +115,7 @@ class Simulator:
         self.outcome = ""
         self.reason = ""
         self.last_clearance = self._clearance(self.pose, 0.0)
+        self._trail: deque[tuple[float, float, float]] = deque([(0.0, float(self.pose[0]), float(self.pose[1]))])
         if self.diagnoser is not None:
             self.diagnoser.reset(0.0, self.est_pose.copy(), sc.robot.wheel_base_m, sc.model.control_dt_s)
         self._obs = self._sense()
@@ -181,6 +189,15 @@ class Simulator:
         mid = self.est_pose[2] + 0.5 * float(angle_diff(heading, self.est_pose[2]))
         d = float(np.mean(travel))
         self.est_pose = np.array([self.est_pose[0] + d * math.cos(mid), self.est_pose[1] + d * math.sin(mid), heading])
+        self._trail.append((self.t_s, float(self.pose[0]), float(self.pose[1])))
+        window = max(STUCK_WINDOW_S, 20 * sc.model.control_dt_s)
+        while len(self._trail) > 1 and self._trail[1][0] <= self.t_s - window:
+            self._trail.popleft()
+        if not self.done and self._trail[0][0] <= self.t_s - window + 1e-9:
+            moved = max(math.hypot(x - self.pose[0], y - self.pose[1]) for _, x, y in self._trail)
+            if moved < STUCK_DISTANCE_M:
+                self.done, self.outcome = True, "stuck"
+                self.reason = f"moved less than {STUCK_DISTANCE_M} m in the last {window:g} s"
         if not self.done and self.t_s >= sc.model.time_limit_s - 1e-9:
             self.done, self.outcome, self.reason = True, "timeout", f"time limit {sc.model.time_limit_s:g} s"
         self._obs = self._sense()
@@ -193,6 +210,12 @@ class _Recorder:
 
     def add(self, key: str, value: Any) -> None:
         self.rows.setdefault(key, []).append(value)
+
+    def repeat_last(self, prefix: str) -> None:
+        n = len(self.rows.get("t_s", []))
+        for k, vals in self.rows.items():
+            if k.startswith(prefix) and len(vals) == n - 1 and vals:
+                vals.append(vals[-1])
 
     def arrays(self) -> dict[str, np.ndarray]:
         out = {}
@@ -330,6 +353,7 @@ def run(
                 for key in ("wheel_cmd_mps", "wheel_sent_mps", "wheel_actual_mps"):
                     rec.add(key, np.zeros(2))
                 rec.add("min_clearance_m", sim.last_clearance)
+                rec.repeat_last("tel/")  # the end row carries the last published telemetry
                 break
     finally:
         if bar is not None:
