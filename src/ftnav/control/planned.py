@@ -1,0 +1,862 @@
+"""The thesis' planned navigator (chapter 4): map -> localize -> A* -> follow -> replan.
+
+Pipeline of one control step (:meth:`PlannedNavigator.step`)
+------------------------------------------------------------
+1. **Localize** (``localization``):
+
+   * ``"odometry"`` — the robot's own dead reckoning, ``Observation.pose`` (wheel odometry fused
+     with the heading sensor); what the thesis' results show ("odometric localization errors");
+   * ``"pf"`` — SLAM-like: a :class:`~ftnav.perception.particle_filter.ParticleFilter` predicts
+     from the pure wheel odometry (``Observation.odom_pose`` increments) and weighs its
+     particles against the map built so far; the map is built with the filter's estimate
+     (thesis 4.1-4.2: "the location of the robot ... [is] tracked using the particle filtering
+     algorithm given the sensor information from the kinect");
+   * ``"pf_known_map"`` — AMCL-like: the filter localizes on ``NavContext.known_map``; the
+     robot's own map is seeded from it and keeps being updated (so new obstacles still show).
+
+   The filter is updated only after the robot moved ``pf_update_min_d_m`` or turned
+   ``pf_update_min_a_rad`` (as AMCL does), and its likelihood field is recomputed from the map
+   at most every ``pf_map_period_s``.
+2. **Map**: the depth row (thesis), the laser or both update a log-odds
+   :class:`~ftnav.perception.occupancy.OccupancyMapper` from the pose estimate; the cells under
+   the robot's footprint are made at least as free as one free observation ("the path where
+   the robot has moved is considered to be obstacle free", thesis 4.5).
+3. **Decide** (the modes, in telemetry ``mode`` and in the command):
+
+   * ``spin`` — first, one full turn in place at ``spin_w_radps`` (thesis 4.5-4.6: "initially
+     when the robot is turned on, it is made to rotate around its origin");
+   * ``plan`` — the first plan (and the plan to each next waypoint): binarise (unknown =
+     obstacle, ``unknown_is_obstacle``), inflate by robot radius + ``buffer_m``, A* with
+     line-of-sight pruning (:func:`plan_on_map`);
+   * ``follow`` — the proportional way-point follower (:class:`~ftnav.control.goto.GotoNavigator`);
+     every step the remaining path is checked against the newly inflated map
+     (:func:`path_blocked`) and, optionally, replanned every ``replan_period_s``;
+   * ``replan`` — the step on which a new path was computed from the current pose;
+   * ``unreachable`` — no path even with the fallback (below): the robot stops and turns in
+     place for ``unreachable_patience_s`` while mapping, retrying every step; if it still finds
+     none it returns ``Command.stop("abort:unreachable: <reason>")`` and the loop ends the run
+     with outcome ``unreachable``;
+   * ``goal`` — stopped at the goal.
+
+Fallback rule ("a fair chance")
+-------------------------------
+With unknown = obstacle (the thesis' rule) nothing behind an obstacle or beyond the sensor's
+reach can be planned through. When the strict plan fails (``NoPath`` or ``GoalOccupied`` after
+snapping) the planner tries again with unknown = free (Nav2's default); telemetry
+``plan_unknown_free`` is 1 for such a plan, and its path is checked with the same optimistic
+rule. Only when the optimistic plan fails too — i.e. the *known* obstacles separate the robot
+from the goal — does the robot count the goal as unreachable (after the patience turn).
+
+Snapping: an occupied start cell (the robot inside an inflated zone after drift or a newly
+seen obstacle) snaps to the nearest free cell within ``start_snap_radius_m``; the goal cell
+snaps only within the scenario's goal tolerance, so the robot never settles for another goal.
+The true goal is always the last way point.
+
+Never the ground truth: the navigator only sees the observation; the pose error is computed
+afterwards from the log (:func:`ftnav.perception.pose_error.pose_errors`), using the estimate
+published as telemetry ``pose_est_nav`` (3,).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ftnav.control.base import Command, NavContext, Observation
+from ftnav.control.goto import GotoConfig, GotoNavigator
+from ftnav.errors import GoalOccupied, InputError, NoPath, OutOfMap, PlanningError, StartOccupied
+from ftnav.geometry import angle_diff
+from ftnav.perception.occupancy import OccupancyConfig, OccupancyMapper, depth_row_rays
+from ftnav.planning.astar import astar, prune_line_of_sight, snap_to_free
+from ftnav.planning.costmap import CostmapConfig, build_costmap
+from ftnav.world.grid import Grid
+
+__all__ = [
+    "MODES",
+    "PlannedConfig",
+    "PlannedNavigator",
+    "disk_offsets",
+    "path_blocked",
+    "path_blocked_reference",
+    "plan_on_map",
+    "polyline_cells",
+    "polyline_length",
+]
+
+_SRC = "navigator planned"
+_EPS = 1e-9  # same slack as ftnav.planning.costmap.inflate
+MODES = ("spin", "plan", "follow", "replan", "unreachable", "goal")
+
+
+@dataclass(frozen=True, slots=True)
+class PlannedConfig:
+    """Parameters of the planned navigator (see the module docstring for the pipeline).
+
+    Attributes
+    ----------
+    map_size_m : float
+        Side of the square map centred on the start (m); grown when needed so that every way
+        point lies at least ``map_margin_m`` inside it.
+    map_resolution_m : float
+        Cell side (m).
+    map_margin_m : float
+        Minimum distance from any way point to the map border (m).
+    mapping_sensor : {"depth", "laser", "both"}
+        What updates the map: the thesis' Kinect row, the laser, or both.
+    p_hit, p_miss, p_min, p_max, occupied_thresh, free_thresh : float
+        Log-odds model, passed to :class:`~ftnav.perception.occupancy.OccupancyConfig`.
+    clear_footprint : bool
+        Make the cells under the robot at least as free as one free observation each step.
+    buffer_m : float
+        Clearance added to the robot radius for inflation (m), the thesis' buffer layer.
+    unknown_is_obstacle : bool
+        True (thesis): unknown cells block the strict plan; False: they are free.
+    unknown_fallback : bool
+        Retry with unknown = free when the strict plan fails (see "Fallback rule").
+    unknown_cost : float
+        In that fallback plan, extra cost per unit length through unknown cells (A* prefers
+        known free space; 0 = unknown exactly as free).
+    cost_radius_m, cost_scaling_factor : float
+        Optional Nav2-like cost near obstacles (0 = binary map, the thesis).
+    prune : bool
+        Keep only the line-of-sight corners of the A* path.
+    start_snap_radius_m : float
+        Radius within which an occupied start cell snaps to a free one (m).
+    localization : {"odometry", "pf", "pf_known_map"}
+    pf_n_particles : int
+    pf_sensor : {"auto", "laser", "depth"}
+        Readings the filter weighs with; ``auto`` = the laser when present, else the depth row.
+    pf_alphas : (4,) tuple
+        Odometry motion noise (see :class:`~ftnav.perception.particle_filter.ParticleFilterConfig`).
+    pf_sigma_hit_m, pf_max_beams :
+        Likelihood-field width (m) and beams per update.
+    pf_init_spread : (3,) tuple
+        Standard deviations of the initial cloud around the start pose (m, m, rad).
+    pf_update_min_d_m, pf_update_min_a_rad : float
+        Motion since the last filter update that triggers the next one.
+    pf_map_period_s : float
+        Minimum time between recomputations of the likelihood field from the map (s).
+    pf_gate_m : float
+        In ``"pf"`` mode only beams ending within this distance of an obstacle already in the
+        map weigh the particles (m); see :meth:`PlannedNavigator._gate_beams`.
+    pf_min_beams : int
+        Fewer usable beams than this skip the update (the filter only predicts).
+    spin : bool
+        Turn once in place before the first plan (thesis).
+    spin_angle_rad, spin_w_radps : float
+        How far (rad) and how fast (rad/s) the initial turn goes.
+    replan_on_block : bool
+        Replan when the remaining path crosses a blocked cell of the inflated map.
+    replan_period_s : float
+        Also replan every that many seconds (0 = never).
+    check_skip_m : float
+        Path points closer than this to the robot are not checked (m); None = robot radius.
+        The robot stands there, so the cells cannot hold an obstacle it could avoid.
+    unreachable_patience_s : float or None
+        How long the robot keeps turning and retrying before giving up (s); None = one full
+        turn at ``spin_w_radps``.
+    k_rho, k_alpha, w_max_radps, waypoint_tolerance_m, rotate_threshold_rad :
+        Gains and limits of the way-point follower (:class:`~ftnav.control.goto.GotoConfig`).
+    v_max_mps : float or None
+        Speed limit of the follower (m/s); None = the scenario's.
+    map_snapshot_period_s : float
+        Period of the map snapshots in :meth:`PlannedNavigator.map_history` (s), besides one
+        per plan.
+    max_map_snapshots : int
+        Bound on the number of snapshots kept (when full, every other one is dropped).
+    """
+
+    map_size_m: float = 12.0
+    map_resolution_m: float = 0.05
+    map_margin_m: float = 2.0
+    mapping_sensor: str = "depth"
+    p_hit: float = 0.7
+    p_miss: float = 0.4
+    p_min: float = 0.12
+    p_max: float = 0.97
+    occupied_thresh: float = 0.65
+    free_thresh: float = 0.35
+    clear_footprint: bool = True
+    buffer_m: float = 0.1
+    unknown_is_obstacle: bool = True
+    unknown_fallback: bool = True
+    unknown_cost: float = 2.0
+    cost_radius_m: float = 0.0
+    cost_scaling_factor: float = 3.0
+    prune: bool = True
+    start_snap_radius_m: float = 0.5
+    localization: str = "odometry"
+    pf_n_particles: int = 300
+    pf_sensor: str = "auto"
+    pf_alphas: tuple[float, float, float, float] = (0.02, 0.02, 0.02, 0.02)
+    pf_sigma_hit_m: float = 0.08
+    pf_max_beams: int = 40
+    pf_init_spread: tuple[float, float, float] = (0.02, 0.02, 0.02)
+    pf_update_min_d_m: float = 0.03
+    pf_update_min_a_rad: float = 0.05
+    pf_map_period_s: float = 1.0
+    pf_gate_m: float = 0.15
+    pf_min_beams: int = 8
+    spin: bool = True
+    spin_angle_rad: float = 2.0 * math.pi
+    spin_w_radps: float = 0.3
+    replan_on_block: bool = True
+    replan_period_s: float = 0.0
+    check_skip_m: float | None = None
+    unreachable_patience_s: float | None = None
+    k_rho: float = 0.5
+    k_alpha: float = 1.5
+    w_max_radps: float = 1.0
+    waypoint_tolerance_m: float = 0.1
+    rotate_threshold_rad: float = math.pi / 4
+    v_max_mps: float | None = None
+    map_snapshot_period_s: float = 5.0
+    max_map_snapshots: int = 40
+
+    def __post_init__(self) -> None:
+        def bad(name: str, why: str) -> ValueError:
+            return ValueError(f"{_SRC}: {name} {why}, got {getattr(self, name)!r}")
+
+        for name in ("map_size_m", "map_resolution_m", "spin_w_radps", "pf_sigma_hit_m",
+                     "k_rho", "k_alpha", "w_max_radps", "waypoint_tolerance_m",
+                     "rotate_threshold_rad", "map_snapshot_period_s"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise bad(name, "must be a finite number > 0")
+        for name in ("map_margin_m", "buffer_m", "cost_radius_m", "cost_scaling_factor",
+                     "start_snap_radius_m", "pf_update_min_d_m", "unknown_cost",
+                     "pf_update_min_a_rad",
+                     "pf_map_period_s", "pf_gate_m", "spin_angle_rad", "replan_period_s"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise bad(name, "must be a finite number >= 0")
+        for name in ("check_skip_m", "unreachable_patience_s", "v_max_mps"):
+            v = getattr(self, name)
+            lo = 1e-12 if name == "v_max_mps" else 0.0
+            if v is not None and not (math.isfinite(v) and v >= lo):
+                raise bad(name, "must be None or a finite number >= 0 (> 0 for v_max_mps)")
+        if self.mapping_sensor not in ("depth", "laser", "both"):
+            raise bad("mapping_sensor", "must be 'depth', 'laser' or 'both'")
+        if self.localization not in ("odometry", "pf", "pf_known_map"):
+            raise bad("localization", "must be 'odometry', 'pf' or 'pf_known_map'")
+        if self.pf_sensor not in ("auto", "laser", "depth"):
+            raise bad("pf_sensor", "must be 'auto', 'laser' or 'depth'")
+        if not (isinstance(self.pf_n_particles, int) and self.pf_n_particles >= 1):
+            raise bad("pf_n_particles", "must be an integer >= 1")
+        if not (isinstance(self.pf_min_beams, int) and self.pf_min_beams >= 1):
+            raise bad("pf_min_beams", "must be an integer >= 1")
+        if not (isinstance(self.pf_max_beams, int) and self.pf_max_beams >= 1):
+            raise bad("pf_max_beams", "must be an integer >= 1")
+        if not (isinstance(self.max_map_snapshots, int) and self.max_map_snapshots >= 2):
+            raise bad("max_map_snapshots", "must be an integer >= 2")
+        if len(tuple(self.pf_alphas)) != 4 or any(not (a >= 0) for a in self.pf_alphas):
+            raise bad("pf_alphas", "must be 4 numbers >= 0")
+        if len(tuple(self.pf_init_spread)) != 3 or any(not (s >= 0) for s in self.pf_init_spread):
+            raise bad("pf_init_spread", "must be 3 numbers >= 0")
+        # the log-odds model validates itself (InputError); surface it as a ValueError here
+        try:
+            self.occupancy()
+        except InputError as e:
+            raise ValueError(f"{_SRC}: {e}") from None
+
+    def occupancy(self) -> OccupancyConfig:
+        """The log-odds model these parameters describe."""
+        return OccupancyConfig(p_hit=self.p_hit, p_miss=self.p_miss, p_min=self.p_min,
+                               p_max=self.p_max, occupied_thresh=self.occupied_thresh,
+                               free_thresh=self.free_thresh)
+
+
+# ------------------------------------------------------------------------- pure functions
+
+
+def polyline_length(points: ArrayLike) -> float:
+    """Length (m) of a polyline ``(N, 2)``.
+
+    >>> polyline_length([[0, 0], [3, 4], [3, 5]])
+    6.0
+    """
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    return float(np.hypot(*np.diff(p, axis=0).T).sum()) if len(p) > 1 else 0.0
+
+
+def polyline_cells(points: ArrayLike, grid_shape: tuple[int, int], resolution_m: float,
+                   origin_xy_m: tuple[float, float], skip_m: float = 0.0) -> NDArray[np.int64]:
+    """Cells ``(M, 2)`` ``(ix, iy)`` visited by a polyline ``(N, 2)`` (m), sampled every quarter
+    cell, in order of first visit, inside the grid only; the first ``skip_m`` metres are left
+    out.
+
+    >>> polyline_cells([[0.05, 0.05], [0.35, 0.05]], (2, 4), 0.1, (0.0, 0.0)).tolist()
+    [[0, 0], [1, 0], [2, 0], [3, 0]]
+    """
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    if len(p) == 0:
+        return np.zeros((0, 2), dtype=np.int64)
+    step = 0.25 * resolution_m
+    seg = np.diff(p, axis=0)
+    seg_len = np.hypot(seg[:, 0], seg[:, 1]) if len(p) > 1 else np.zeros(0)
+    cum = np.concatenate([[0.0], np.cumsum(seg_len)])
+    total = float(cum[-1])
+    s = np.arange(min(skip_m, total), total, step) if total > 0 else np.zeros(0)
+    s = np.append(s, total)
+    k = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, max(len(seg) - 1, 0))
+    if len(seg):
+        frac = np.where(seg_len[k] > 0, (s - cum[k]) / np.where(seg_len[k] > 0, seg_len[k], 1), 0)
+        xy = p[k] + frac[:, None] * seg[k]
+    else:
+        xy = p[:1].copy()
+    ix = np.floor((xy[:, 0] - origin_xy_m[0]) / resolution_m).astype(np.int64)
+    iy = np.floor((xy[:, 1] - origin_xy_m[1]) / resolution_m).astype(np.int64)
+    h, w = grid_shape
+    ok = (ix >= 0) & (iy >= 0) & (ix < w) & (iy < h)
+    flat = (iy * w + ix)[ok]
+    _, first = np.unique(flat, return_index=True)
+    order = np.sort(first)
+    return np.column_stack([ix[ok][order], iy[ok][order]])
+
+
+def disk_offsets(radius_m: float, resolution_m: float) -> NDArray[np.int64]:
+    """Cell offsets ``(K, 2)`` ``(dx, dy)`` whose centres lie within ``radius_m`` of a cell centre,
+    with the same slack as :func:`ftnav.planning.costmap.inflate` (so a cell is blocked in the
+    inflated map exactly when an obstacle cell lies at one of these offsets).
+
+    >>> disk_offsets(0.1, 0.1).tolist()
+    [[0, -1], [-1, 0], [0, 0], [1, 0], [0, 1]]
+    """
+    r2 = (radius_m / resolution_m) ** 2 * (1 + _EPS)
+    r = int(math.floor(math.sqrt(r2)))
+    dy, dx = np.mgrid[-r : r + 1, -r : r + 1]
+    ok = dx * dx + dy * dy <= r2
+    return np.column_stack([dx[ok], dy[ok]]).astype(np.int64)
+
+
+def path_blocked(blocked: NDArray[np.bool_], cells: ArrayLike, offsets: NDArray[np.int64]) -> int:
+    """Index of the first of ``cells`` ``(M, 2)`` that the inflation of ``blocked`` ``(H, W)``
+    (obstacle cells, True = obstacle) by the disk ``offsets`` ``(K, 2)`` covers, or -1.
+
+    Equivalent to looking the cells up in ``inflate(blocked)`` (tested against it) but touches
+    only ``M K`` cells instead of the whole map. Offsets falling outside the map count as free.
+
+    >>> occ = np.zeros((5, 5), bool); occ[2, 4] = True
+    >>> path_blocked(occ, [[0, 2], [1, 2], [2, 2], [3, 2]], disk_offsets(1.0, 1.0))
+    3
+    """
+    c = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+    if len(c) == 0:
+        return -1
+    h, w = blocked.shape
+    x = c[:, 0:1] + offsets[None, :, 0]
+    y = c[:, 1:2] + offsets[None, :, 1]
+    ok = (x >= 0) & (y >= 0) & (x < w) & (y < h)
+    hit = np.zeros(x.shape, dtype=bool)
+    hit[ok] = blocked[y[ok], x[ok]]
+    rows = np.flatnonzero(hit.any(axis=1))
+    return int(rows[0]) if rows.size else -1
+
+
+def path_blocked_reference(blocked: NDArray[np.bool_], cells: ArrayLike, radius_m: float,
+                           resolution_m: float) -> int:
+    """Reference of :func:`path_blocked` through the full inflated map."""
+    from ftnav.planning.costmap import inflate
+
+    inf = inflate(Grid(np.asarray(blocked, dtype=bool), resolution_m), radius_m).data
+    for i, (ix, iy) in enumerate(np.asarray(cells, dtype=np.int64).reshape(-1, 2)):
+        if inf[iy, ix]:
+            return i
+    return -1
+
+
+def plan_on_map(
+    ros_map: Grid,
+    start_xy: ArrayLike,
+    goal_xy: ArrayLike,
+    costmap_config: CostmapConfig,
+    *,
+    start_snap_radius_m: float = 0.5,
+    goal_snap_radius_m: float = 0.0,
+    prune: bool = True,
+    unknown_cost: float = 0.0,
+) -> NDArray[np.float64]:
+    """Way points ``(N, 2)`` (m) from ``start_xy`` to ``goal_xy`` on a ROS ``int8`` map.
+
+    Binarise and inflate (:func:`~ftnav.planning.costmap.build_costmap`), snap an occupied
+    start/goal cell within its radius, A* (8-connected, no corner cutting), prune to the
+    line-of-sight corners when ``prune``; the last way point is ``goal_xy`` itself. With
+    ``unknown_cost > 0`` (and unknown cells passable, ``unknown_is_obstacle=False``) every edge
+    touching an unknown cell costs that much more per unit length, so the path crosses unknown
+    space only where the known free space offers no way. When unknown cells are passable the
+    pruning still treats them as blocked, so a pruned segment never cuts across unknown space
+    the A* path went around (inside unknown stretches every path cell is kept).
+
+    Raises
+    ------
+    OutOfMap, StartOccupied, GoalOccupied, NoPath
+
+    >>> g = Grid(np.zeros((20, 20), np.int8), 0.1, (-1.0, -1.0))
+    >>> plan_on_map(g, (0.0, 0.0), (0.5, 0.0), CostmapConfig(0.1, 0.0)).round(3).tolist()
+    [[0.05, 0.05], [0.5, 0.0]]
+    """
+    costmap, cell_cost = build_costmap(ros_map, costmap_config)
+    occ = np.asarray(costmap.data, dtype=bool)
+    prune_occ = occ
+    if not costmap_config.unknown_is_obstacle and np.issubdtype(np.asarray(ros_map.data).dtype,
+                                                               np.signedinteger):
+        unknown = np.asarray(ros_map.data) < 0
+        prune_occ = occ | unknown
+        if unknown_cost > 0:
+            extra = unknown.astype(np.float64) * unknown_cost
+            cell_cost = extra if cell_cost is None else cell_cost + extra
+    pts = np.array([np.asarray(start_xy, float).reshape(2), np.asarray(goal_xy, float).reshape(2)])
+    ix, iy, ok = costmap.world_to_cell(pts)
+    if not ok[0]:
+        raise OutOfMap(f"start {pts[0].round(3).tolist()} m is outside the map {costmap.extent_m}")
+    if not ok[1]:
+        raise OutOfMap(f"goal {pts[1].round(3).tolist()} m is outside the map {costmap.extent_m}")
+    res = costmap.resolution_m
+    s = (int(ix[0]), int(iy[0]))
+    t = (int(ix[1]), int(iy[1]))
+    if occ[s[1], s[0]]:
+        snapped = (snap_to_free(occ, s, start_snap_radius_m / res)
+                   if start_snap_radius_m > 0 else None)
+        if snapped is None:
+            raise StartOccupied(f"start cell {s} is inside an inflated obstacle "
+                                f"(no free cell within {start_snap_radius_m:g} m)")
+        s = snapped
+    if occ[t[1], t[0]]:
+        snapped = snap_to_free(occ, t, goal_snap_radius_m / res) if goal_snap_radius_m > 0 else None
+        if snapped is None:
+            raise GoalOccupied(f"goal cell {t} is inside an inflated obstacle "
+                               f"(no free cell within {goal_snap_radius_m:g} m)")
+        t = snapped
+    goal_snapped = t != (int(ix[1]), int(iy[1]))
+    result = astar(occ, s, t, cell_cost=cell_cost)
+    cells = prune_line_of_sight(prune_occ, result.cells) if prune else result.cells
+    wp = costmap.cell_to_world(cells[:, 0], cells[:, 1])
+    if goal_snapped or len(wp) == 1:
+        wp = np.vstack([wp, pts[1]])  # from the snapped cell on to the true goal
+    else:
+        wp[-1] = pts[1]  # the goal lies in the last cell: aim at the goal itself
+    return wp
+
+
+# --------------------------------------------------------------------------------- state
+
+
+class PlannedNavigator:
+    """The thesis' chapter-4 navigator (module docstring). Implements the Navigator protocol.
+
+    >>> from ftnav.robot.diffdrive import preset
+    >>> from ftnav.sensors.types import LaserConfig
+    >>> las = LaserConfig(fov_rad=2 * np.pi, n_beams=90, range_max_m=4.0)
+    >>> ctx = NavContext(preset("qbot2"), las, None, 0.1, np.array([[1.0, 0.0]]), 0.1,
+    ...                  np.zeros(3), 0.3)
+    >>> nav = PlannedNavigator(PlannedConfig(mapping_sensor="laser"))
+    >>> nav.reset(ctx, np.random.default_rng(0))
+    >>> cmd = nav.step(Observation(0.0, np.zeros(3), np.zeros(3), np.zeros(2), 0.0))
+    >>> cmd.mode, cmd.v_mps, cmd.w_radps
+    ('spin', 0.0, 0.3)
+    """
+
+    def __init__(self, config: PlannedConfig | None = None) -> None:
+        self.config = config if config is not None else PlannedConfig()
+        self.telemetry: dict[str, Any] = {}
+        self.context_: NavContext | None = None
+
+    # -- set-up --------------------------------------------------------------------------
+    def reset(self, context: NavContext, rng: np.random.Generator) -> None:
+        """Start a new run: empty map around the start, filter (if any) at the start pose."""
+        cfg = self.config
+        self.context_ = context
+        self.rng_ = rng
+        if cfg.mapping_sensor in ("depth", "both") and context.depth is None:
+            raise ValueError(f"{_SRC}: mapping_sensor={cfg.mapping_sensor!r} needs a depth sensor "
+                             "(sensors.depth in the scenario)")
+        if cfg.mapping_sensor in ("laser", "both") and context.laser is None:
+            raise ValueError(f"{_SRC}: mapping_sensor={cfg.mapping_sensor!r} needs a laser")
+        start = np.asarray(context.start_pose, dtype=float).reshape(3)
+        wps = np.asarray(context.waypoints_xy_m, dtype=float).reshape(-1, 2)
+        self.goals_ = wps
+        self.goal_index_ = 0
+        # map geometry: square around the start, grown to hold every way point with a margin
+        res = cfg.map_resolution_m
+        half = 0.5 * cfg.map_size_m
+        reach = float(np.max(np.abs(wps - start[:2]))) + cfg.map_margin_m if len(wps) else 0.0
+        half = max(half, reach)
+        n = int(math.ceil(2 * half / res))
+        origin = (float(start[0] - 0.5 * n * res), float(start[1] - 0.5 * n * res))
+        self.mapper_ = OccupancyMapper(cfg.occupancy(), (n, n), res, origin)
+        occ_cfg = self.mapper_.config
+        self._l_occ_thresh = math.log(occ_cfg.occupied_thresh / (1 - occ_cfg.occupied_thresh))
+        self._l_free_thresh = math.log(occ_cfg.free_thresh / (1 - occ_cfg.free_thresh))
+        radius = float(context.robot.radius_m)
+        self.costmap_config_ = CostmapConfig(
+            robot_radius_m=radius, buffer_m=cfg.buffer_m, unknown_is_obstacle=True,
+            cost_radius_m=cfg.cost_radius_m, cost_scaling_factor=cfg.cost_scaling_factor)
+        self._offsets = disk_offsets(radius + cfg.buffer_m, res)
+        self._foot = disk_offsets(radius, res)
+        self._skip_m = radius if cfg.check_skip_m is None else cfg.check_skip_m
+        self._goal_snap_m = float(context.goal_tolerance_m)
+        # follower
+        gcfg = GotoConfig(k_rho=cfg.k_rho, k_alpha=cfg.k_alpha, v_max_mps=cfg.v_max_mps,
+                          w_max_radps=cfg.w_max_radps,
+                          waypoint_tolerance_m=cfg.waypoint_tolerance_m,
+                          rotate_threshold_rad=cfg.rotate_threshold_rad)
+        self.goto_ = GotoNavigator(gcfg)
+        self.goto_.reset(context, rng)
+        # localization
+        self.pf_: Any = None
+        self._pf_rays: str = ""
+        if cfg.localization != "odometry":
+            self._init_pf(context, rng, start)
+        # state
+        self.mode_ = "spin" if (cfg.spin and cfg.spin_angle_rad > 0) else "plan"
+        self.spun_rad_ = 0.0
+        self.prev_heading_: float | None = None
+        self.prev_odom_: NDArray[np.float64] | None = None
+        self.path_: NDArray[np.float64] | None = None
+        self.path_optimistic_ = False
+        self.n_plans_ = 0
+        self.n_replans_ = 0
+        self.n_pf_updates_ = 0
+        self.last_plan_t_ = -math.inf
+        self.unreachable_since_: float | None = None
+        self.unreachable_reason_ = ""
+        self.pose_ = start.copy()
+        self._maps: list[tuple[float, Grid]] = []
+        self._plans: list[tuple[float, NDArray[np.float64]]] = []
+        self._snap_period = cfg.map_snapshot_period_s
+        self._next_snap_t = 0.0
+        self.telemetry = {}
+
+    def _init_pf(self, context: NavContext, rng: np.random.Generator,
+                 start: NDArray[np.float64]) -> None:
+        from ftnav.perception.particle_filter import ParticleFilter, ParticleFilterConfig
+
+        cfg = self.config
+        src = cfg.pf_sensor
+        if src == "auto":
+            src = "laser" if context.laser is not None else "depth"
+        if src == "laser" and context.laser is None:
+            raise ValueError(f"{_SRC}: pf_sensor='laser' but the scenario has no laser")
+        if src == "depth" and context.depth is None:
+            raise ValueError(f"{_SRC}: pf_sensor='depth' but the scenario has no depth sensor")
+        self._pf_rays = src
+        pcfg = ParticleFilterConfig(n_particles=cfg.pf_n_particles, alphas=tuple(cfg.pf_alphas),
+                                    sigma_hit_m=cfg.pf_sigma_hit_m, max_beams=cfg.pf_max_beams)
+        self.pf_ = ParticleFilter(pcfg, rng)
+        self._pf_last_map_t = -math.inf
+        self._pf_last_map_version = -1
+        self._pf_moved = np.zeros(2)  # distance, rotation since the last update
+        self._pf_has_map = False
+        self._pf_occ: NDArray[np.bool_] | None = None
+        self._gate_offsets = disk_offsets(cfg.pf_gate_m, cfg.map_resolution_m)
+        if cfg.localization == "pf_known_map":
+            km = context.known_map
+            if km is None:
+                raise ValueError(f"{_SRC}: localization='pf_known_map' needs NavContext.known_map")
+            self.pf_.set_map(km)
+            self._pf_has_map = True
+            self._seed_map(km)
+        self.pf_.reset(start, np.asarray(cfg.pf_init_spread, dtype=float))
+
+    def _seed_map(self, km: Grid) -> None:
+        """Start the robot's map from the known map (sampled at the mapper's cell centres)."""
+        m = self.mapper_
+        h, w = m.shape
+        yy, xx = np.mgrid[0:h, 0:w]
+        c = np.column_stack([m.origin_xy_m[0] + (xx.ravel() + 0.5) * m.resolution_m,
+                             m.origin_xy_m[1] + (yy.ravel() + 0.5) * m.resolution_m])
+        ix, iy, ok = km.world_to_cell(c)
+        d = np.asarray(km.data)
+        occ = np.zeros(h * w, dtype=bool)
+        free = np.zeros(h * w, dtype=bool)
+        vals = d[iy[ok], ix[ok]]
+        if d.dtype == np.bool_:
+            occ[ok], free[ok] = vals, ~vals
+        else:
+            occ[ok], free[ok] = vals >= 50, (vals >= 0) & (vals < 50)
+        L = m.logodds_.reshape(-1)
+        L[occ] = 2.0 * m.config.l_occ
+        L[free] = 2.0 * m.config.l_free
+        m.version_ += 1
+
+    # -- histories -----------------------------------------------------------------------
+    def map_history(self) -> list[tuple[float, Grid]]:
+        """Snapshots ``(t_s, Grid int8)`` of the robot's map (ROS values), one per plan and one
+        every ``map_snapshot_period_s``, at most ``max_map_snapshots``."""
+        return list(self._maps)
+
+    def plan_history(self) -> list[tuple[float, NDArray[np.float64]]]:
+        """``(t_s, way points (N, 2) m)`` of every plan and replan, in order."""
+        return [(t, p.copy()) for t, p in self._plans]
+
+    def _snapshot(self, t_s: float) -> None:
+        self._maps.append((t_s, self.mapper_.to_ros_int8()))
+        if len(self._maps) > self.config.max_map_snapshots:
+            # keep the first and the newest, thin the rest; slow the periodic snapshots
+            keep = self._maps[:-1:2] + [self._maps[-1]]
+            self._maps = keep
+            self._snap_period *= 2.0
+
+    # -- one step ------------------------------------------------------------------------
+    def step(self, obs: Observation) -> Command:
+        if self.context_ is None:
+            raise RuntimeError("PlannedNavigator.step() called before reset()")
+        cfg = self.config
+        t = float(obs.t_s)
+        pose = self._localize(obs)
+        self.pose_ = pose
+        self._map(pose, obs)
+        if t >= self._next_snap_t:
+            self._snapshot(t)
+            self._next_snap_t = t + self._snap_period
+        plan_mode = ""
+        cmd: Command
+        if self.mode_ == "spin":
+            h = float(pose[2])
+            if self.prev_heading_ is not None:
+                self.spun_rad_ += abs(float(angle_diff(h, self.prev_heading_)))
+            self.prev_heading_ = h
+            if self.spun_rad_ < cfg.spin_angle_rad:
+                w = min(cfg.spin_w_radps, self.context_.robot.w_max_radps)
+                cmd = Command(0.0, w, "spin")
+                self._tele(cmd.mode, obs)
+                return cmd
+            self.mode_ = "plan"
+        if self.mode_ in ("plan", "unreachable"):
+            plan_mode = "plan" if self.mode_ == "plan" else "replan"
+        elif self.mode_ == "follow":
+            if cfg.replan_on_block and self._blocked(pose):
+                plan_mode = "replan"
+            elif cfg.replan_period_s > 0 and t - self.last_plan_t_ >= cfg.replan_period_s - 1e-9:
+                plan_mode = "replan"
+        if plan_mode:
+            ok = self._plan(t, pose, plan_mode)
+            if not ok:
+                return self._unreachable(t, obs)
+        cmd = self._follow(obs, pose)
+        if cmd.mode == "goal" and self.goal_index_ < len(self.goals_) - 1:
+            self.goal_index_ += 1
+            self.mode_ = "plan"
+            cmd = Command.stop("plan")
+        mode = plan_mode or cmd.mode
+        cmd = Command(cmd.v_mps, cmd.w_radps, mode)
+        self._tele(mode, obs)
+        return cmd
+
+    # -- stages ---------------------------------------------------------------------------
+    def _localize(self, obs: Observation) -> NDArray[np.float64]:
+        if self.pf_ is None:
+            return np.asarray(obs.pose, dtype=float).copy()
+        cfg = self.config
+        odom = np.asarray(obs.odom_pose, dtype=float)
+        if self.prev_odom_ is not None:
+            self.pf_.predict(self.prev_odom_, odom)
+            prev = self.prev_odom_
+            self._pf_moved += (math.hypot(odom[0] - prev[0], odom[1] - prev[1]),
+                               abs(float(angle_diff(odom[2], prev[2]))))
+        self.prev_odom_ = odom.copy()
+        t = float(obs.t_s)
+        if cfg.localization == "pf":
+            m = self.mapper_
+            if (t - self._pf_last_map_t >= cfg.pf_map_period_s - 1e-9
+                    and m.version_ != self._pf_last_map_version):
+                occ = m.occupied_grid()
+                if bool(np.asarray(occ.data).any()):
+                    self.pf_.set_map(occ)
+                    self._pf_occ = np.asarray(occ.data, dtype=bool)
+                    self._pf_has_map = True
+                self._pf_last_map_t = t
+                self._pf_last_map_version = m.version_
+        moved = (self._pf_moved[0] >= cfg.pf_update_min_d_m
+                 or self._pf_moved[1] >= cfg.pf_update_min_a_rad)
+        spinning = self.mode_ == "spin" and cfg.localization == "pf"
+        if self._pf_has_map and moved and not spinning:
+            rays = self._pf_readings(obs)
+            if rays is not None:
+                r, a, mount, rmax = rays
+                r, a = self.pf_.select_beams(r, a, rmax)
+                if cfg.localization == "pf":
+                    r, a = self._gate_beams(r, a, mount)
+                if r.size >= cfg.pf_min_beams:
+                    self.pf_.update(r, a, mount, rmax)
+                    self.n_pf_updates_ += 1
+                self._pf_moved[:] = 0.0
+        return self.pf_.estimate()
+
+    def _gate_beams(self, r: NDArray[np.float64], a: NDArray[np.float64],
+                    mount: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Keep the beams whose end point, seen from the current estimate, lies within
+        ``pf_gate_m`` of an obstacle the filter's map already holds. Beams ending in space the
+        map has not seen yet carry no information about the pose, and scoring them against
+        the partial map would pull the particles towards the walls seen so far."""
+        if r.size == 0 or self._pf_occ is None:
+            return r, a
+        est = self.pf_.estimate()
+        c, s = math.cos(est[2]), math.sin(est[2])
+        sx, sy = est[0] + mount * c, est[1] + mount * s
+        ang = est[2] + a
+        ex = sx + r * np.cos(ang)
+        ey = sy + r * np.sin(ang)
+        m = self.mapper_
+        ix = np.floor((ex - m.origin_xy_m[0]) / m.resolution_m).astype(np.int64)
+        iy = np.floor((ey - m.origin_xy_m[1]) / m.resolution_m).astype(np.int64)
+        cells = np.column_stack([ix, iy])
+        occ = self._pf_occ
+        h, w = occ.shape
+        x = cells[:, 0:1] + self._gate_offsets[None, :, 0]
+        y = cells[:, 1:2] + self._gate_offsets[None, :, 1]
+        ok = (x >= 0) & (y >= 0) & (x < w) & (y < h)
+        hit = np.zeros(x.shape, dtype=bool)
+        hit[ok] = occ[y[ok], x[ok]]
+        keep = hit.any(axis=1)
+        return r[keep], a[keep]
+
+    def _pf_readings(self, obs: Observation):
+        if self._pf_rays == "laser" and obs.laser is not None:
+            s = obs.laser
+            r = np.where(np.asarray(s.no_return, bool), np.inf, np.asarray(s.ranges_m, float))
+            return r, np.asarray(s.angles_rad, float), float(s.mount_x_m), float(s.range_max_m)
+        if self._pf_rays == "depth" and obs.depth is not None:
+            a, r, _ = depth_row_rays(obs.depth)
+            rmax = float(obs.depth.range_max_m) / max(math.cos(float(np.max(np.abs(a)))), 1e-6) \
+                if a.size else float(obs.depth.range_max_m)
+            return r, a, float(obs.depth.mount_x_m), rmax + 1e-6
+        return None
+
+    def _map(self, pose: NDArray[np.float64], obs: Observation) -> None:
+        cfg = self.config
+        m = self.mapper_
+        if cfg.mapping_sensor in ("depth", "both") and obs.depth is not None:
+            m.update_depth(pose, obs.depth)
+        if cfg.mapping_sensor in ("laser", "both") and obs.laser is not None:
+            m.update_scan(pose, obs.laser)
+        if cfg.clear_footprint:
+            ix, iy, ok = self._cell(pose[:2])
+            if ok:
+                h, w = m.shape
+                x = ix + self._foot[:, 0]
+                y = iy + self._foot[:, 1]
+                keep = (x >= 0) & (y >= 0) & (x < w) & (y < h)
+                sub = m.logodds_[y[keep], x[keep]]
+                m.logodds_[y[keep], x[keep]] = np.minimum(sub, m.config.l_free)
+
+    def _cell(self, xy: NDArray[np.float64]) -> tuple[int, int, bool]:
+        m = self.mapper_
+        ix = int(math.floor((float(xy[0]) - m.origin_xy_m[0]) / m.resolution_m))
+        iy = int(math.floor((float(xy[1]) - m.origin_xy_m[1]) / m.resolution_m))
+        h, w = m.shape
+        return ix, iy, (0 <= ix < w and 0 <= iy < h)
+
+    def _blocked_cells(self, optimistic: bool) -> NDArray[np.bool_]:
+        L = self.mapper_.logodds_
+        if optimistic:
+            return L > self._l_occ_thresh
+        return L >= self._l_free_thresh  # occupied or unknown
+
+    def _remaining(self, pose: NDArray[np.float64]) -> NDArray[np.float64]:
+        wp = self.goto_.waypoints_
+        k = min(self.goto_.index_, len(wp) - 1)
+        return np.vstack([pose[None, :2], wp[k:]])
+
+    def _blocked(self, pose: NDArray[np.float64]) -> bool:
+        if self.path_ is None:
+            return False
+        m = self.mapper_
+        cells = polyline_cells(self._remaining(pose), m.shape, m.resolution_m, m.origin_xy_m,
+                               skip_m=self._skip_m)
+        blocked = self._blocked_cells(self.path_optimistic_)
+        return path_blocked(blocked, cells, self._offsets) >= 0
+
+    def _plan(self, t: float, pose: NDArray[np.float64], mode: str) -> bool:
+        cfg = self.config
+        goal = self.goals_[self.goal_index_]
+        ros = self.mapper_.to_ros_int8()
+        attempts = [cfg.unknown_is_obstacle]
+        if cfg.unknown_is_obstacle and cfg.unknown_fallback:
+            attempts.append(False)
+        reason = ""
+        for strict in attempts:
+            cc = dataclasses.replace(self.costmap_config_, unknown_is_obstacle=strict)
+            try:
+                wp = plan_on_map(ros, pose[:2], goal, cc,
+                                 start_snap_radius_m=cfg.start_snap_radius_m,
+                                 goal_snap_radius_m=self._goal_snap_m, prune=cfg.prune,
+                                 unknown_cost=0.0 if strict else cfg.unknown_cost)
+            except (NoPath, GoalOccupied, StartOccupied) as e:
+                reason = f"{type(e).__name__}: {e}"
+                continue
+            except OutOfMap as e:
+                reason = f"OutOfMap: {e}"
+                break
+            except PlanningError as e:  # pragma: no cover - any other planning failure
+                reason = f"{type(e).__name__}: {e}"
+                break
+            # drop a first way point the robot already stands on
+            if len(wp) > 1 and np.hypot(*(wp[0] - pose[:2])) < cfg.waypoint_tolerance_m:
+                wp = wp[1:]
+            self.path_ = wp
+            self.path_optimistic_ = not strict
+            self.goto_.set_waypoints(wp)
+            self._plans.append((t, wp.copy()))
+            self.n_plans_ += 1
+            if mode == "replan":
+                self.n_replans_ += 1
+            self.last_plan_t_ = t
+            self.mode_ = "follow"
+            self.unreachable_since_ = None
+            self._snapshot(t)
+            return True
+        self.unreachable_reason_ = reason
+        self.path_ = None
+        return False
+
+    def _unreachable(self, t: float, obs: Observation) -> Command:
+        cfg = self.config
+        if self.unreachable_since_ is None:
+            self.unreachable_since_ = t
+            self._snapshot(t)
+        self.mode_ = "unreachable"
+        patience = cfg.unreachable_patience_s
+        if patience is None:
+            patience = 2 * math.pi / cfg.spin_w_radps
+        if t - self.unreachable_since_ >= patience - 1e-9:
+            mode = f"abort:unreachable: {self.unreachable_reason_}"
+            self._tele("unreachable", obs)
+            return Command.stop(mode)
+        w = min(cfg.spin_w_radps, self.context_.robot.w_max_radps) if self.context_ else 0.0
+        self._tele("unreachable", obs)
+        return Command(0.0, w, "unreachable")
+
+    def _follow(self, obs: Observation, pose: NDArray[np.float64]) -> Command:
+        o = obs if self.pf_ is None else dataclasses.replace(obs, pose=pose,
+                                                             heading_rad=float(pose[2]))
+        cmd = self.goto_.step(o)
+        if cmd.mode == "goal":
+            return cmd
+        return Command(cmd.v_mps, cmd.w_radps, "follow")
+
+    def _tele(self, mode: str, obs: Observation) -> None:
+        remaining = np.nan
+        if self.path_ is not None and self.mode_ == "follow":
+            remaining = polyline_length(self._remaining(self.pose_))
+        if mode == "goal":
+            remaining = 0.0
+        tel: dict[str, Any] = {
+            "mode": mode,
+            "n_plans": int(self.n_plans_),
+            "n_replans": int(self.n_replans_),
+            "path_remaining_m": float(remaining),
+            "plan_unknown_free": bool(self.path_optimistic_) if self.path_ is not None else False,
+            "pose_est_nav": np.asarray(self.pose_, dtype=float).copy(),
+            "goal_index": int(self.goal_index_),
+        }
+        if self.pf_ is not None:
+            tel["pf_n_eff"] = float(self.pf_.n_eff_)
+            tel["pf_n_resamples"] = int(self.pf_.n_resamples_)
+            tel["pf_n_updates"] = int(self.n_pf_updates_)
+        self.telemetry = tel
