@@ -1,0 +1,423 @@
+"""The paper's neural navigator (sections 2.2-2.3), navigator ``neural``.
+
+The geometric gap navigator (:class:`ftnav.control.gap.GapNavigator`) runs every step and
+provides the geometry: the 20 sector distances, ``gamma_ref``, the selected ``gamma_desired``
+and its proposed turning radius ``r_c``. The diagonal recurrent network
+(:class:`ftnav.control.drnn.DRNN`) maps those to a signed curvature ``kappa`` (1/m); a safety
+shield clamps it into the set of arcs that stay clear of the C-obstacles the geometric layer
+computed (:func:`shield_curvature`); the robot drives ``v`` from the gap navigator's speed rule
+and ``w = v * kappa``. When the gap navigator escapes (no free sector, goal behind), turns in
+place or has reached the goal, its command is used unchanged.
+
+Phase 2 (optional, ``NeuralConfig.online``): every step, before the new forward pass, the
+weights are updated with the previous step's output and the position now reached (the robot's
+own pose estimate, never the ground truth) by the paper's eqs. 12-16 with the learning-rate
+bound of eq. 28 (:class:`ftnav.control.drnn.OnlineLearner`). See docs/neural_navigator.md.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ftnav.control.base import Command, NavContext, Observation
+from ftnav.control.drnn import (
+    DRNN,
+    KAPPA_MAX_1PM,
+    N_INPUTS,
+    N_SECTORS,
+    OnlineConfig,
+    OnlineLearner,
+    OnlineRecord,
+    build_input,
+    radius_to_curvature,
+)
+from ftnav.control.gap import GapConfig, GapNavigator, safe_curvature_interval
+from ftnav.errors import InputError
+from ftnav.sensors.types import SectorScan
+
+__all__ = [
+    "DEFAULT_WEIGHTS",
+    "NeuralConfig",
+    "NeuralNavigator",
+    "ShieldResult",
+    "default_weights_path",
+    "load_network",
+    "shield_curvature",
+]
+
+DEFAULT_WEIGHTS = "drnn_default.npz"
+"""File name of the packaged default weights in ``ftnav/data``."""
+
+_DEFER_MODES = ("escape", "goal_reached")
+
+
+def default_weights_path() -> Path:
+    """Path of the packaged default weights (``ftnav/data/drnn_default.npz``).
+
+    >>> default_weights_path().name
+    'drnn_default.npz'
+    """
+    return Path(str(resources.files("ftnav") / "data" / DEFAULT_WEIGHTS))
+
+
+def load_network(weights_path: str | os.PathLike[str] | None = None) -> DRNN:
+    """Load a weight file, or the packaged default when ``weights_path`` is None.
+
+    Raises :class:`ftnav.errors.InputError` when the file is missing or malformed, or when
+    the network does not take the navigator's 23 inputs.
+
+    >>> net = load_network()
+    >>> net.config.n_inputs
+    23
+    """
+    path = default_weights_path() if weights_path is None else Path(weights_path)
+    if weights_path is None and not path.is_file():
+        raise InputError(str(path), "", "packaged DRNN weights missing; make them with "
+                         "`ftnav train drnn --seed 0`")
+    net = DRNN.load(path)
+    if net.config.n_inputs != N_INPUTS:
+        raise InputError(str(path), "metadata.architecture.n_inputs",
+                         f"the neural navigator needs {N_INPUTS} inputs, got {net.config.n_inputs}")
+    return net
+
+
+# ----------------------------------------------------------------------------- safety shield
+
+
+@dataclass(frozen=True, slots=True)
+class ShieldResult:
+    """Outcome of :func:`shield_curvature`.
+
+    ``kappa_1pm`` is the curvature to drive (NaN when no forward arc is safe), ``active`` is
+    True when it differs from the proposal, ``lo_1pm``/``hi_1pm`` bound the safe run it lies in
+    (NaN when none), ``clearance_m`` is the exact clearance of the returned arc (NaN when none).
+    """
+
+    kappa_1pm: float
+    active: bool
+    any_safe: bool
+    lo_1pm: float
+    hi_1pm: float
+    clearance_m: float
+
+
+def shield_curvature(
+    kappa_1pm: float,
+    sectors: SectorScan,
+    robot_radius_m: float,
+    gap_config: GapConfig | None = None,
+    lookahead_m: float | None = None,
+    clearance_min_m: float = 0.0,
+    kappa_max_1pm: float = KAPPA_MAX_1PM,
+    n_grid: int = 161,
+    extra_1pm: tuple[float, ...] = (),
+) -> ShieldResult:
+    """Clamp a proposed curvature to the arcs that stay clear of the C-obstacles (a pure function).
+
+    The geometric layer's :func:`ftnav.control.gap.safe_curvature_interval` is evaluated on a
+    grid of ``n_grid`` curvatures over ``+-kappa_max_1pm`` to which the proposal itself and
+    ``extra_1pm`` (e.g. the geometric curvature) are added, so the proposal's own arc is checked
+    exactly, not interpolated. A safe proposal is returned unchanged; an unsafe one moves to the
+    nearest end of the nearest safe run, a grid curvature whose arc was itself checked. Every
+    returned curvature therefore has an arc whose clearance (over ``lookahead_m``, default the
+    gap config's ``r_safe_m``) exceeds ``clearance_min_m``. When no arc is safe the result is
+    NaN and the caller must not drive an arc.
+
+    >>> d = np.full(20, 4.0); d[9] = d[10] = 0.3
+    >>> b = np.deg2rad(np.arange(-95.0, 96.0, 10.0))
+    >>> s = SectorScan(d, b, np.ones(20, bool), 4.0, 0.175)
+    >>> r = shield_curvature(0.0, s, 0.175)
+    >>> r.active, r.kappa_1pm > 0 or r.kappa_1pm < 0, r.clearance_m > 0
+    (True, True, True)
+    >>> shield_curvature(12.0, s, 0.175).active
+    False
+    """
+    k0 = float(kappa_1pm)
+    if not math.isfinite(k0):
+        raise InputError("shield_curvature", "kappa_1pm", f"must be finite, got {k0}")
+    grid = np.linspace(-kappa_max_1pm, kappa_max_1pm, n_grid)
+    extras = [k0, *(float(e) for e in extra_1pm if math.isfinite(float(e)))]
+    grid = np.unique(np.concatenate([grid, np.asarray(extras, dtype=float)]))
+    ci = safe_curvature_interval(sectors, robot_radius_m, gap_config, grid, lookahead_m,
+                                 clearance_min_m)
+    if not ci.any_safe:
+        nan = float("nan")
+        return ShieldResult(nan, True, False, nan, nan, nan)
+    j0 = int(np.searchsorted(ci.kappa_radpm, k0))
+    if ci.safe[j0]:
+        lo, hi = ci.interval(k0)
+        return ShieldResult(k0, False, True, lo, hi, float(ci.clearance_m[j0]))
+    k = ci.clamp(k0)  # k0 is in no safe run: this is a safe run's end, a checked grid value
+    j = int(np.argmin(np.abs(ci.kappa_radpm - k)))
+    lo, hi = ci.interval(k)
+    return ShieldResult(float(ci.kappa_radpm[j]), True, True, lo, hi, float(ci.clearance_m[j]))
+
+
+# ----------------------------------------------------------------------------- navigator
+
+
+@dataclass(frozen=True, slots=True)
+class NeuralConfig:
+    """Parameters of the neural navigator.
+
+    Attributes
+    ----------
+    weights_path : str or None
+        DRNN weight file (``.npz``); None = the packaged default ``ftnav/data/drnn_default.npz``.
+    online : bool
+        Phase 2: update the weights while driving (eqs. 12-16, 28).
+    online_fraction : float
+        ``eta = online_fraction * min(eta_bound, online_eta_cap)``, in ``(0, 1]``.
+    online_eta_cap : float
+        Upper cap of the learning rate (see :class:`ftnav.control.drnn.OnlineConfig`).
+    online_quadratic_guard : bool
+        Also cap eta by the sign model's exact bound (off = the paper's eq. 28 only).
+    carry_weights : bool
+        Keep the (online-updated) weights across ``reset`` calls instead of reloading the file:
+        repeated episodes then continue learning (the learning curve).
+    shield : bool
+        Clamp the network's curvature to the safe arcs (:func:`shield_curvature`).
+    shield_lookahead_m : float or None
+        Arc length checked by the shield (m); None = ``gap.r_safe_m``.
+    shield_clearance_m : float
+        Clearance an arc needs beyond the C-obstacle boundary to count as safe (m).
+    shield_grid_n : int
+        Curvatures on the shield's grid over ``+-kappa_max_1pm``.
+    kappa_max_1pm : float
+        Bound on ``|kappa|`` (1/m) for the network input and the shield grid.
+    gap : GapConfig or dict
+        The wrapped geometric navigator (a dict is turned into a :class:`GapConfig`).
+    """
+
+    weights_path: str | None = None
+    online: bool = False
+    online_fraction: float = 0.5
+    online_eta_cap: float = 0.05
+    online_quadratic_guard: bool = False
+    carry_weights: bool = False
+    shield: bool = True
+    shield_lookahead_m: float | None = None
+    shield_clearance_m: float = 0.0
+    shield_grid_n: int = 161
+    kappa_max_1pm: float = KAPPA_MAX_1PM
+    gap: GapConfig = field(default_factory=GapConfig)
+
+    def __post_init__(self) -> None:
+        def bad(name: str, reason: str) -> InputError:
+            return InputError("NeuralConfig", name, reason)
+
+        if isinstance(self.gap, dict):
+            object.__setattr__(self, "gap", GapConfig(**self.gap))
+        elif not isinstance(self.gap, GapConfig):
+            raise bad("gap", f"must be a GapConfig or a mapping, got {type(self.gap).__name__}")
+        if self.weights_path is not None and not isinstance(self.weights_path, (str, os.PathLike)):
+            raise bad("weights_path", "must be a path or None")
+        if not 0 < self.online_fraction <= 1:
+            raise bad("online_fraction", f"must be in (0, 1], got {self.online_fraction}")
+        if not (math.isfinite(self.online_eta_cap) and self.online_eta_cap > 0):
+            raise bad("online_eta_cap", f"must be finite and > 0, got {self.online_eta_cap}")
+        if self.shield_lookahead_m is not None and not (
+                math.isfinite(self.shield_lookahead_m) and self.shield_lookahead_m > 0):
+            raise bad("shield_lookahead_m", f"must be > 0 or None, got {self.shield_lookahead_m}")
+        if not (math.isfinite(self.shield_clearance_m) and self.shield_clearance_m >= 0):
+            raise bad("shield_clearance_m", f"must be finite and >= 0, got "
+                      f"{self.shield_clearance_m}")
+        if self.shield_grid_n < 3:
+            raise bad("shield_grid_n", f"must be >= 3, got {self.shield_grid_n}")
+        if not (math.isfinite(self.kappa_max_1pm) and self.kappa_max_1pm > 0):
+            raise bad("kappa_max_1pm", f"must be finite and > 0, got {self.kappa_max_1pm}")
+        if self.gap.n_sectors not in (None, N_SECTORS):
+            raise bad("gap.n_sectors", f"the network takes {N_SECTORS} sectors")
+
+    @property
+    def online_config(self) -> OnlineConfig:
+        return OnlineConfig(self.online_fraction, self.online_eta_cap,
+                            self.online_quadratic_guard)
+
+
+_NAN = float("nan")
+
+
+def _nan_record() -> dict[str, float]:
+    return {"eta": _NAN, "eta_bound": _NAN, "V": _NAN, "dV_lin": _NAN, "online_update": False,
+            "online_drive_m": _NAN}
+
+
+@dataclass
+class NeuralNavigator:
+    """Navigator ``neural``: the gap navigator's geometry, a DRNN's curvature, a safety shield.
+
+    State: the wrapped ``gap_`` navigator, the network ``net_`` (loaded at the first ``reset``,
+    reloaded at every ``reset`` unless ``carry_weights``), the online learner ``learner_``
+    and the previous network step ``(kappa, dkappa/dW)`` for the online update. ``telemetry``
+    holds the gap navigator's signals of the step plus ``gap_mode``, ``nn_active``,
+    ``kappa_geo_1pm``, ``kappa_nn_1pm``, ``kappa_cmd_1pm``, ``shield_active``,
+    ``shield_no_safe``, ``safe_lo_1pm``, ``safe_hi_1pm``, ``shield_clearance_m`` and the online
+    learning record ``eta``, ``eta_bound``, ``V`` (m^2), ``dV_lin``, ``online_update``
+    (NaN / False where a signal does not apply).
+
+    >>> from ftnav.robot.diffdrive import preset
+    >>> from ftnav.sensors.types import LaserConfig, LaserScan
+    >>> lc = LaserConfig(mount_x_m=0.175)
+    >>> ctx = NavContext(preset("paper"), lc, None, 0.1, np.array([[1.5, 0.3]]), 0.1,
+    ...                  np.zeros(3), 0.3)
+    >>> nav = NeuralNavigator()
+    >>> nav.reset(ctx, np.random.default_rng(0))
+    >>> scan = LaserScan(np.full(lc.n_beams, 4.0), lc.angles_rad, np.ones(lc.n_beams, bool),
+    ...                  0.02, 4.0, 0.175)
+    >>> cmd = nav.step(Observation(0.0, np.zeros(3), np.zeros(3), np.zeros(2), 0.0, scan))
+    >>> cmd.mode, cmd.v_mps, bool(nav.telemetry["nn_active"])
+    ('neural', 0.03, True)
+    """
+
+    config: NeuralConfig = field(default_factory=NeuralConfig)
+    telemetry: dict[str, Any] = field(default_factory=dict)
+
+    gap_: GapNavigator | None = field(default=None, init=False, repr=False)
+    net_: DRNN | None = field(default=None, init=False, repr=False)
+    learner_: OnlineLearner | None = field(default=None, init=False, repr=False)
+    context_: NavContext | None = field(default=None, init=False, repr=False)
+    prev_kappa_: float | None = field(default=None, init=False)
+    prev_grad_: NDArray[np.float64] | None = field(default=None, init=False, repr=False)
+    prev_target_: NDArray[np.float64] | None = field(default=None, init=False, repr=False)
+
+    @property
+    def online_records(self) -> list[OnlineRecord]:
+        """The online learner's records of the current episode (empty when offline)."""
+        return [] if self.learner_ is None else list(self.learner_.records_)
+
+    def reset(self, context: NavContext, rng: np.random.Generator) -> None:
+        """Start a run: reset the gap navigator, (re)load the network, zero its state."""
+        cfg = self.config
+        self.gap_ = GapNavigator(cfg.gap)
+        self.gap_.reset(context, rng)
+        assert self.gap_.geom_ is not None
+        if self.gap_.geom_.n != N_SECTORS:
+            raise InputError("NavContext", "laser.n_sectors",
+                             f"the network takes {N_SECTORS} sectors, got {self.gap_.geom_.n}")
+        if self.net_ is None or not cfg.carry_weights:
+            self.net_ = load_network(cfg.weights_path)
+        self.net_.reset_state()
+        self.learner_ = OnlineLearner(cfg.online_config) if cfg.online else None
+        self.context_ = context
+        self.prev_kappa_ = None
+        self.prev_grad_ = None
+        self.prev_target_ = None
+        self.telemetry = {}
+
+    def _speed(self, l_min_m: float) -> float:
+        """The gap navigator's speed rule (its ``v_mps``, optional speed modulation)."""
+        g, cfg = self.gap_, self.config.gap
+        assert g is not None and g.geom_ is not None
+        v = g.geom_.v
+        if cfg.speed_modulation:
+            span = max(g.geom_.slow_down - cfg.d_safe2_m, 1e-9)
+            frac = (l_min_m - cfg.d_safe2_m) / span
+            v *= min(max(frac, cfg.v_min_frac), 1.0)
+        return v
+
+    def _limit(self, v: float, w: float) -> tuple[float, float]:
+        """Scale ``(v, w)`` together so both wheels stay within their limit (same curvature)."""
+        g = self.gap_
+        assert g is not None and g.geom_ is not None
+        peak = abs(v) + abs(w) * g.geom_.half_base
+        if peak > g.geom_.v_wheel_max:
+            s = g.geom_.v_wheel_max / peak
+            return v * s, w * s
+        return v, w
+
+    def _forget_previous(self) -> None:
+        self.prev_kappa_ = None
+        self.prev_grad_ = None
+        if self.learner_ is not None:
+            self.learner_.prev_xy_ = None
+            self.learner_.prev_out_ = None
+
+    def step(self, obs: Observation) -> Command:
+        """One control step: gap geometry -> DRNN curvature -> shield -> ``(v, v * kappa)``."""
+        gap, net, ctx = self.gap_, self.net_, self.context_
+        if gap is None or net is None or ctx is None:
+            raise InputError("NeuralNavigator", "reset", "step() called before reset()")
+        cfg = self.config
+        cmd_gap = gap.step(obs)
+        tel = dict(gap.telemetry)
+        gap_mode = str(tel["mode"])
+        r_c = float(tel["r_c_m"])
+        target = np.asarray(ctx.waypoints_xy_m[int(tel["waypoint_index"])], dtype=float)
+        pose = np.asarray(obs.pose, dtype=float)
+
+        # phase 2: learn from the previous network step and the position it led to
+        online = _nan_record()
+        if (self.learner_ is not None and self.prev_kappa_ is not None
+                and self.prev_grad_ is not None and self.prev_target_ is not None):
+            rec = self.learner_.step(net, pose[:2], self.prev_target_, self.prev_kappa_,
+                                     self.prev_grad_)
+            online = {"eta": rec.eta, "eta_bound": rec.eta_bound, "V": rec.V,
+                      "dV_lin": rec.dV_lin, "online_update": rec.update_norm > 0.0,
+                      "online_drive_m": rec.drive}
+
+        # escape, goal reached, turn in place: the gap navigator's command as it is
+        defer = gap_mode in _DEFER_MODES or math.isnan(r_c) or cmd_gap.v_mps == 0.0
+        kappa_geo = radius_to_curvature(r_c, cfg.kappa_max_1pm) if not math.isnan(r_c) else _NAN
+        kappa_nn = kappa_cmd = lo = hi = clear = _NAN
+        shield_active = no_safe = False
+        if defer:
+            cmd = cmd_gap
+            self._forget_previous()
+        else:
+            u = build_input(tel["sector_d_m"], float(tel["dist_to_waypoint_m"]),
+                            float(tel["gamma_ref_rad"]), kappa_geo, cfg.kappa_max_1pm)
+            kappa_nn = net.forward(u)
+            grad = net.gradient()
+            kappa_cmd = float(np.clip(kappa_nn, -cfg.kappa_max_1pm, cfg.kappa_max_1pm))
+            shield_active = kappa_cmd != kappa_nn
+            if cfg.shield:
+                sec = SectorScan(np.asarray(tel["sector_d_m"], float),
+                                 np.asarray(tel["sector_bearing_rad"], float),
+                                 np.asarray(tel["sector_valid"], bool), obs.laser.range_max_m
+                                 if obs.laser is not None else 4.0,
+                                 obs.laser.mount_x_m if obs.laser is not None else 0.0)
+                sh = shield_curvature(kappa_cmd, sec, ctx.robot.radius_m, cfg.gap,
+                                      cfg.shield_lookahead_m, cfg.shield_clearance_m,
+                                      cfg.kappa_max_1pm, cfg.shield_grid_n, (kappa_geo,))
+                lo, hi, clear = sh.lo_1pm, sh.hi_1pm, sh.clearance_m
+                no_safe = not sh.any_safe
+                shield_active = shield_active or sh.active
+                kappa_cmd = sh.kappa_1pm
+            if no_safe:
+                # no forward arc is clear over the look-ahead: the geometric layer decides
+                cmd = cmd_gap
+                self._forget_previous()
+            else:
+                v = self._speed(float(tel["L_min_m"]))
+                v, w = self._limit(v, v * kappa_cmd)
+                cmd = Command(float(v), float(w), "neural_shielded" if shield_active else "neural")
+                # a clamped output does not depend on the weights: its gradient is 0
+                self.prev_kappa_ = kappa_cmd
+                self.prev_grad_ = np.zeros_like(grad) if shield_active else grad
+                self.prev_target_ = target
+
+        tel.update({
+            "mode": cmd.mode,
+            "gap_mode": gap_mode,
+            "nn_active": not defer and not no_safe,
+            "kappa_geo_1pm": kappa_geo,
+            "kappa_nn_1pm": kappa_nn,
+            "kappa_cmd_1pm": kappa_cmd,
+            "shield_active": bool(shield_active),
+            "shield_no_safe": bool(no_safe),
+            "safe_lo_1pm": lo,
+            "safe_hi_1pm": hi,
+            "shield_clearance_m": clear,
+            **online,
+        })
+        self.telemetry = tel
+        return cmd

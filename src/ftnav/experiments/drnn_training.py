@@ -1,0 +1,222 @@
+"""Phase 1 of the neural navigator: data from the geometric navigator, offline DRNN training.
+
+:func:`generate_dataset` runs the gap navigator (:class:`ftnav.control.gap.GapNavigator`)
+through :func:`ftnav.sim.loop.run` over seeded random worlds
+(:func:`ftnav.experiments.random_worlds.random_world_dict`) and keeps, for every control step on
+which it drove an arc, the network input of :func:`ftnav.control.drnn.build_input` (its sector
+distances, goal distance, ``gamma_ref`` and proposed curvature) and the target: the geometric
+curvature ``1 / r_c``. Steps where it rotates in place (escape, goal behind, ``|r_c| < r_min``)
+are left out because the neural navigator does not use the network there either.
+
+:func:`train_default` fits :class:`ftnav.control.drnn.DRNN` on it and writes the weights;
+``ftnav train drnn`` calls :func:`train_drnn_cli`. Everything is deterministic for a seed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ftnav.control.base import Command, NavContext, Observation
+from ftnav.control.drnn import DRNN, DRNNConfig, TrainingHistory, build_input, radius_to_curvature
+from ftnav.control.drnn_data import DrnnDataset
+from ftnav.control.gap import GapConfig, GapNavigator
+from ftnav.errors import InputError
+
+__all__ = [
+    "DATA_GAP_PARAMS",
+    "DEFAULT_N_WORLDS",
+    "DEFAULT_EPOCHS",
+    "TrainResult",
+    "generate_dataset",
+    "train_default",
+    "train_drnn_cli",
+]
+
+DATA_GAP_PARAMS: dict[str, Any] = {"v_mps": 0.1}
+"""Gap navigator parameters for data generation and the random-suite evaluation (m/s): the
+paper's 0.03 m/s cannot cross a 6 m random world within its time limit."""
+
+DEFAULT_N_WORLDS = 40
+DEFAULT_EPOCHS = 40
+_DRIVE_MODES = ("gap", "straight_to_goal")
+
+
+class _Recording:
+    """Wraps a navigator and keeps a copy of its telemetry and command after every step."""
+
+    def __init__(self, nav: GapNavigator) -> None:
+        self.nav = nav
+        self.telemetry: dict[str, Any] = {}
+        self.rows: list[tuple[dict[str, Any], Command]] = []
+
+    def reset(self, context: NavContext, rng: np.random.Generator) -> None:
+        self.nav.reset(context, rng)
+        self.rows = []
+
+    def step(self, obs: Observation) -> Command:
+        cmd = self.nav.step(obs)
+        self.telemetry = self.nav.telemetry
+        self.rows.append((dict(self.nav.telemetry), cmd))
+        return cmd
+
+
+def _episode_rows(rows: list[tuple[dict[str, Any], Command]]
+                  ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    X, Y = [], []
+    for tel, cmd in rows:
+        r_c = float(tel["r_c_m"])
+        if tel["mode"] not in _DRIVE_MODES or cmd.v_mps == 0.0 or math.isnan(r_c):
+            continue
+        k = radius_to_curvature(r_c)
+        X.append(build_input(tel["sector_d_m"], float(tel["dist_to_waypoint_m"]),
+                             float(tel["gamma_ref_rad"]), k))
+        Y.append(k)
+    if not X:
+        return np.zeros((0, 23)), np.zeros(0)
+    return np.asarray(X), np.asarray(Y)
+
+
+def generate_dataset(
+    n_worlds: int = DEFAULT_N_WORLDS,
+    seed: int = 0,
+    *,
+    densities: tuple[float, ...] = (0.05, 0.1, 0.15),
+    dynamic_every: int = 3,
+    time_limit_s: float = 100.0,
+    size_m: float = 6.0,
+    gap_params: dict[str, Any] | None = None,
+) -> DrnnDataset:
+    """Run the gap navigator over ``n_worlds`` seeded random worlds and collect its arcs.
+
+    World ``i`` has seed ``world_seeds[i]`` (drawn from ``SeedSequence(seed)`` in
+    ``[10**6, 2 * 10**6)``, away from the evaluation suite's seeds), density
+    ``densities[i % len]`` and one dynamic obstacle when ``i % dynamic_every == dynamic_every -
+    1``; the run's noise seed is the world seed. Returns a :class:`DrnnDataset` whose ``params``
+    record all of this; the same arguments give the same arrays.
+
+    >>> ds = generate_dataset(1, seed=5, time_limit_s=3.0)
+    >>> ds.inputs.shape[1], ds.n_episodes, ds.seed
+    (23, 1, 5)
+    """
+    if n_worlds < 1:
+        raise InputError("generate_dataset", "n_worlds", f"must be >= 1, got {n_worlds}")
+    from ftnav.experiments.random_worlds import random_world_dict
+    from ftnav.scenario import scenario_from_dict
+    from ftnav.sim.loop import run
+
+    gp = dict(DATA_GAP_PARAMS if gap_params is None else gap_params)
+    gcfg = GapConfig(**gp)
+    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    world_seeds = rng.integers(10**6, 2 * 10**6, size=n_worlds).astype(np.int64)
+    inputs, targets, episode = [], [], []
+    outcomes = []
+    for i, ws in enumerate(world_seeds):
+        dens = densities[i % len(densities)]
+        dyn = 1 if dynamic_every > 0 and i % dynamic_every == dynamic_every - 1 else 0
+        d = random_world_dict(int(ws), dens, dyn, size_m=size_m, time_limit_s=time_limit_s)
+        sc = scenario_from_dict(d, f"random:{int(ws)}")
+        nav = _Recording(GapNavigator(gcfg))
+        res = run(sc, nav, seed=int(ws), record_telemetry=False)
+        outcomes.append(res.outcome)
+        X, Y = _episode_rows(nav.rows)
+        inputs.append(X)
+        targets.append(Y)
+        episode.append(np.full(Y.shape[0], i, dtype=np.int64))
+    params = {
+        "generator": "ftnav.experiments.drnn_training.generate_dataset",
+        "n_worlds": int(n_worlds), "densities": [float(x) for x in densities],
+        "dynamic_every": int(dynamic_every), "time_limit_s": float(time_limit_s),
+        "size_m": float(size_m), "gap_params": gp, "navigator": "gap",
+        "rows": "steps on which the gap navigator drove an arc (v > 0)",
+        "target": "signed curvature 1/r_c (1/m), clamped to +-20",
+        "outcomes": outcomes,
+    }
+    return DrnnDataset(np.concatenate(inputs), np.concatenate(targets),
+                       np.concatenate(episode), world_seeds, int(seed), params)
+
+
+@dataclass(frozen=True, slots=True)
+class TrainResult:
+    """What :func:`train_default` produced: the network, its history, the data, the files."""
+
+    net: DRNN
+    history: TrainingHistory
+    dataset: DrnnDataset
+    weights_path: Path
+    figure_path: Path | None
+
+
+def train_default(
+    seed: int = 0,
+    out: str | os.PathLike[str] | None = None,
+    *,
+    n_worlds: int | None = None,
+    epochs: int | None = None,
+    dataset: str | os.PathLike[str] | DrnnDataset | None = None,
+    n_hidden: int = 12,
+    lr: float = 1e-3,
+    chunk_len: int | None = 64,
+    figure: bool = True,
+) -> TrainResult:
+    """Generate (or load) the data set, fit the DRNN, write the weights (and a training curve).
+
+    ``out`` None writes the packaged default ``ftnav/data/drnn_default.npz``. A ``dataset``
+    path that exists is loaded; one that does not exist is generated and saved there. The
+    training-curve PNG goes next to the weights (``<stem>_training.png``) when ``figure``.
+    """
+    from ftnav.control.neural import default_weights_path
+
+    n_worlds = DEFAULT_N_WORLDS if n_worlds is None else int(n_worlds)
+    epochs = DEFAULT_EPOCHS if epochs is None else int(epochs)
+    if isinstance(dataset, DrnnDataset):
+        ds = dataset
+    elif dataset is not None and Path(dataset).is_file():
+        ds = DrnnDataset.load(dataset)
+    else:
+        ds = generate_dataset(n_worlds, seed)
+        if dataset is not None:
+            ds.save(dataset)
+    meta = {"seed": int(ds.seed), "params": ds.params, "n_rows": int(ds.targets.shape[0]),
+            "n_episodes": ds.n_episodes,
+            "world_seeds": [int(s) for s in ds.world_seeds]}
+    net = DRNN(DRNNConfig(n_hidden=n_hidden))
+    hist = net.fit(ds.sequences(), epochs=epochs, lr=lr, seed=seed, chunk_len=chunk_len,
+                   dataset_meta=meta)
+    path = default_weights_path() if out is None else Path(out)
+    net.save(path)
+    fig_path = None
+    if figure:
+        from ftnav.viz.neural import save_training_curve
+
+        fig_path = save_training_curve(hist, path.with_name(path.stem + "_training.png"))
+    return TrainResult(net, hist, ds, path, fig_path)
+
+
+def train_drnn_cli(args: argparse.Namespace) -> int:
+    """``ftnav train drnn [--seed N] [--out FILE] [--episodes N] [--epochs N] [--dataset FILE]``.
+
+    Prints the training and validation error (RMSE of the curvature, 1/m) per epoch and the
+    files written. Returns the exit code.
+    """
+    res = train_default(int(args.seed), args.out, n_worlds=args.episodes, epochs=args.epochs,
+                        dataset=args.dataset)
+    ds, h = res.dataset, res.history
+    print(f"data set: {ds.targets.shape[0]} control steps from {ds.n_episodes} random worlds "
+          f"(seed {ds.seed}); train episodes {h.train_episodes.size}, "
+          f"validation episodes {h.val_episodes.size}")
+    print("epoch  train_rmse_1pm  val_rmse_1pm")
+    for e, (tr, va) in enumerate(zip(h.train_mse, h.val_mse, strict=True)):
+        mark = "  *best" if e == h.best_epoch else ""
+        print(f"{e:5d}  {math.sqrt(tr):14.5f}  {math.sqrt(va):12.5f}{mark}")
+    print(f"wrote {res.weights_path}")
+    if res.figure_path is not None:
+        print(f"wrote {res.figure_path}")
+    return 0

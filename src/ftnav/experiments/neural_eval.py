@@ -1,0 +1,258 @@
+"""Does the neural navigator shorten the path? Gap vs neural on the same worlds, and learning.
+
+:func:`compare_on_random_suite` runs the geometric navigator ``gap``, the neural navigator
+with its offline weights (``neural``) and with online learning on (``neural_online``) on the
+same seeded random worlds (the ``random`` batch suite, :func:`ftnav.experiments.suites.
+suite_worlds`) and the same noise seeds, and summarises mean path length, success, collisions,
+SM1, SM2 and TB_E. Path lengths are compared on the runs that *both* navigators finished
+(paired), since a run that stops early has a short path for the wrong reason.
+
+:func:`learning_curve` repeats one world with online learning whose weights carry over from
+episode to episode and records the episode criterion ``J`` (see the function) per episode.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ftnav.control.base import Command, NavContext, Observation
+from ftnav.control.gap import GapConfig, GapNavigator
+from ftnav.control.neural import NeuralConfig, NeuralNavigator
+from ftnav.experiments.drnn_training import DATA_GAP_PARAMS
+
+__all__ = [
+    "NAVIGATOR_VARIANTS",
+    "make_variant",
+    "compare_runs",
+    "summarize_comparison",
+    "compare_on_random_suite",
+    "learning_curve",
+    "save_neural_figures",
+]
+
+NAVIGATOR_VARIANTS = ("gap", "neural", "neural_online")
+
+_TRACE_KEYS = ("eta", "eta_bound", "V", "dV_lin", "online_update", "shield_active", "nn_active")
+
+
+class _Traced:
+    """Wraps a navigator; keeps the chosen telemetry signals of every step."""
+
+    def __init__(self, nav: Any, keys: tuple[str, ...] = _TRACE_KEYS) -> None:
+        self.nav = nav
+        self.keys = keys
+        self.telemetry: dict[str, Any] = {}
+        self.trace: dict[str, list[Any]] = {}
+
+    def reset(self, context: NavContext, rng: np.random.Generator) -> None:
+        self.nav.reset(context, rng)
+        self.trace = {"t_s": [], **{k: [] for k in self.keys}}
+
+    def step(self, obs: Observation) -> Command:
+        cmd = self.nav.step(obs)
+        self.telemetry = self.nav.telemetry
+        self.trace["t_s"].append(float(obs.t_s))
+        for k in self.keys:
+            self.trace[k].append(self.telemetry.get(k, math.nan))
+        return cmd
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {k: np.asarray(v, dtype=float) for k, v in self.trace.items()}
+
+
+def make_variant(name: str, gap_params: dict[str, Any] | None = None,
+                 weights_path: str | None = None, **neural_params: Any) -> Any:
+    """A navigator of :data:`NAVIGATOR_VARIANTS` around the same gap parameters.
+
+    >>> type(make_variant("neural_online")).__name__
+    'NeuralNavigator'
+    """
+    gcfg = GapConfig(**(DATA_GAP_PARAMS if gap_params is None else gap_params))
+    if name == "gap":
+        return GapNavigator(gcfg)
+    if name in ("neural", "neural_online"):
+        p = dict(neural_params)
+        p.setdefault("online", name == "neural_online")
+        return NeuralNavigator(NeuralConfig(weights_path=weights_path, gap=gcfg, **p))
+    raise ValueError(f"unknown variant {name!r}; choose one of {NAVIGATOR_VARIANTS}")
+
+
+def compare_runs(
+    n_worlds: int = 30,
+    seeds: tuple[int, ...] | list[int] = (0,),
+    *,
+    variants: tuple[str, ...] = NAVIGATOR_VARIANTS,
+    gap_params: dict[str, Any] | None = None,
+    weights_path: str | None = None,
+    time_limit_s: float | None = None,
+    quick: bool = False,
+) -> list[dict[str, Any]]:
+    """One record per (world, seed, variant) with :func:`ftnav.metrics.compute_metrics` keys,
+    ``world``, ``seed``, ``navigator`` and the share of arc steps the shield changed.
+
+    ``quick``: 2 worlds, 40 s time limit (for tests).
+    """
+    from ftnav.experiments.random_worlds import random_world_dict
+    from ftnav.experiments.suites import suite_worlds
+    from ftnav.metrics import compute_metrics
+    from ftnav.scenario import scenario_from_dict
+    from ftnav.sim.loop import run
+
+    if quick:
+        n_worlds, time_limit_s = min(n_worlds, 2), 40.0 if time_limit_s is None else time_limit_s
+    out = []
+    for spec in suite_worlds("random", n_worlds):
+        wseed, dens, dyn = spec.arg
+        d = random_world_dict(wseed, dens, dyn)
+        if time_limit_s is not None:
+            d["time_limit_s"] = float(time_limit_s)
+        sc = scenario_from_dict(d, f"random:{wseed}")
+        for s in seeds:
+            for v in variants:
+                nav = _Traced(make_variant(v, gap_params, weights_path))
+                res = run(sc, nav, seed=int(s), record_telemetry=False)
+                m = compute_metrics(res)
+                tr = nav.arrays()
+                nn = tr["nn_active"] == 1.0
+                m.update({"world": spec.world_id, "seed": int(s), "navigator": v,
+                          "shield_share": float(np.mean(tr["shield_active"][nn] == 1.0))
+                          if nn.any() else math.nan})
+                out.append(m)
+    return out
+
+
+def summarize_comparison(records: list[dict[str, Any]],
+                         reference: str = "gap") -> list[dict[str, Any]]:
+    """Per navigator: runs, success, collision and timeout counts, means of path length over
+    all runs and over the runs that the navigator *and* ``reference`` both finished
+    (``path_length_paired_m``, with ``paired_runs``), SM1, SM2, TB_E, time.
+
+    >>> recs = [dict(world="a", seed=0, navigator=n, success=True, collided=False,
+    ...              outcome="goal_reached", path_length_m=L, sm1_m=0.4, sm2_m=0.2, tbe=1.0,
+    ...              time_s=10.0, shield_share=0.0) for n, L in (("gap", 5.0), ("neural", 4.5))]
+    >>> [(r["navigator"], r["path_length_paired_m"]) for r in summarize_comparison(recs)]
+    [('gap', 5.0), ('neural', 4.5)]
+    """
+    by: dict[str, list[dict[str, Any]]] = {}
+    for r in records:
+        by.setdefault(r["navigator"], []).append(r)
+    ok_ref = {(r["world"], r["seed"]) for r in by.get(reference, []) if r["success"]}
+    rows = []
+    for nav, rs in by.items():
+        paired = [r for r in rs if r["success"] and (r["world"], r["seed"]) in ok_ref]
+
+        def mean(key: str, sel: list[dict[str, Any]]) -> float:
+            vals = [float(r[key]) for r in sel if r.get(key) is not None
+                    and math.isfinite(float(r[key]))]
+            return float(np.mean(vals)) if vals else math.nan
+
+        rows.append({
+            "navigator": nav, "runs": len(rs),
+            "success": sum(bool(r["success"]) for r in rs),
+            "collisions": sum(bool(r["collided"]) for r in rs),
+            "timeouts": sum(r["outcome"] == "timeout" for r in rs),
+            "path_length_m": mean("path_length_m", rs),
+            "path_length_success_m": mean("path_length_m", [r for r in rs if r["success"]]),
+            "paired_runs": len(paired),
+            "path_length_paired_m": mean("path_length_m", paired),
+            "sm1_m": mean("sm1_m", rs), "sm2_m": mean("sm2_m", rs), "tbe": mean("tbe", rs),
+            "time_s": mean("time_s", rs), "shield_share": mean("shield_share", rs),
+        })
+    # paired with the reference's own runs on the same pairs
+    for row in rows:
+        nav_ok = {(r["world"], r["seed"]) for r in by[row["navigator"]] if r["success"]}
+        both = nav_ok & ok_ref
+        ref_len = [float(r["path_length_m"]) for r in by.get(reference, [])
+                   if (r["world"], r["seed"]) in both]
+        row["ref_path_length_paired_m"] = float(np.mean(ref_len)) if ref_len else math.nan
+    return rows
+
+
+def compare_on_random_suite(
+    n_worlds: int = 30,
+    seeds: tuple[int, ...] | list[int] = (0,),
+    **kwargs: Any,
+) -> list[dict[str, Any]]:
+    """:func:`compare_runs` then :func:`summarize_comparison`: one row per navigator."""
+    return summarize_comparison(compare_runs(n_worlds, seeds, **kwargs))
+
+
+def learning_curve(
+    scenario: Any = None,
+    episodes: int = 8,
+    *,
+    seed: int = 0,
+    gap_params: dict[str, Any] | None = None,
+    weights_path: str | None = None,
+    quick: bool = False,
+    **neural_params: Any,
+) -> list[dict[str, Any]]:
+    """Repeat ``scenario`` ``episodes`` times with online learning, weights carried over.
+
+    The default scenario is the random world of seed 1000 (density 0.05). Per episode: the
+    outcome, path length, time, ``J_int = sum_k 1/2 |e(k)|^2 dt`` (m^2 s, the paper's eq. 12
+    integrated over the episode, from the robot's own pose estimate), ``J_final`` (m^2), the
+    number of online updates, the largest linearised ``dV`` of an update (eq. 27), the share of
+    updates whose next ``V`` fell, and ``trace``: per-step arrays ``t_s``, ``eta``,
+    ``eta_bound``, ``V``, ``dV_lin``, ``online_update``. ``quick``: 2 episodes of 20 s.
+    """
+    from ftnav.experiments.random_worlds import random_world_dict
+    from ftnav.metrics import compute_metrics
+    from ftnav.scenario import scenario_from_dict
+    from ftnav.sim.loop import run
+
+    if scenario is None:
+        d = random_world_dict(1000, 0.05)
+        if quick:
+            d["time_limit_s"] = 20.0
+        scenario = scenario_from_dict(d, "random:1000")
+    if quick:
+        episodes = min(episodes, 2)
+    p = dict(neural_params)
+    p.update(online=True, carry_weights=True)
+    inner = make_variant("neural", gap_params, weights_path, **p)
+    nav = _Traced(inner)
+    dt = scenario.model.control_dt_s
+    goal = np.asarray(scenario.goal_xy_m, dtype=float)
+    out = []
+    for ep in range(episodes):
+        res = run(scenario, nav, seed=seed, record_telemetry=False)
+        m = compute_metrics(res)
+        est = res.log["pose_est"][:, :2]
+        J = 0.5 * np.sum((est - goal) ** 2, axis=1)
+        tr = nav.arrays()
+        upd = tr["online_update"] == 1.0
+        V = tr["V"]
+        fell = np.diff(V)[upd[:-1]] if V.size > 1 else np.zeros(0)
+        fell = fell[np.isfinite(fell)]
+        out.append({
+            "episode": ep, "outcome": res.outcome, "path_length_m": m["path_length_m"],
+            "time_s": m["time_s"], "J_int": float(np.sum(J) * dt), "J_final": float(J[-1]),
+            "n_updates": int(upd.sum()),
+            "max_dV_lin": float(np.max(tr["dV_lin"][upd])) if upd.any() else math.nan,
+            "share_V_fell": float(np.mean(fell < 0)) if fell.size else math.nan,
+            "trace": tr,
+        })
+    return out
+
+
+def save_neural_figures(curve: list[dict[str, Any]], out_dir: str | os.PathLike[str],
+                        history: Any = None) -> list[Path]:
+    """Write the learning curve, ``eta(k)`` vs bound and ``V(k)`` of the last episode (and the
+    offline training curve when ``history`` is given) into ``out_dir``; returns the paths."""
+    from ftnav.viz.neural import save_learning_curve, save_online_figures, save_training_curve
+
+    d = Path(out_dir)
+    paths = [save_learning_curve([r["episode"] for r in curve], [r["J_int"] for r in curve],
+                                 d / "neural_learning_curve.png", "J_int (m^2 s)")]
+    tr = curve[-1]["trace"]
+    paths.append(save_online_figures(tr["t_s"], tr["eta"], tr["eta_bound"], tr["V"],
+                                     d / "neural_online_eta_V.png"))
+    if history is not None:
+        paths.append(save_training_curve(history, d / "neural_training_curve.png"))
+    return paths
