@@ -34,7 +34,7 @@ class InputError(FtnavError):
     def __init__(self, file: str, field: str, reason: str) -> None:
         self.file = str(file)
         self.field = str(field)
-        self.reason = str(reason)
+        self.reason = " ".join(str(reason).split())  # one line, whatever the source said
         super().__init__(f"{self.file}: {self.field}: {self.reason}" if field else f"{self.file}: {self.reason}")
 
 
