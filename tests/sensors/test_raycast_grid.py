@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 
 from ftnav.errors import InputError
 from ftnav.sensors.raycast_grid import (
+    GridRayCaster,
     cast_rays_grid,
     cast_rays_grid_reference,
     cast_scan_grid,
@@ -134,3 +135,20 @@ def test_typed_errors() -> None:
         cast_rays_grid(np.zeros((4, 4), bool), 0.1, (0, 0), [[0, 0, 0, 0]], [0.0], 1.0)
     with pytest.raises(InputError, match="angles_rad"):
         cast_rays_grid(np.zeros((4, 4), bool), 0.1, (0, 0), [[0, 0]], np.zeros((3, 2)), 1.0)
+
+
+def test_grid_ray_caster_matches_function() -> None:
+    rng = np.random.default_rng(8)
+    occ = rng.random((50, 70)) < 0.02
+    g = Grid(occ, 0.1, (-1.0, 2.0))
+    ang = np.linspace(-2.0, 2.0, 31)
+    rc = GridRayCaster(g, ang, 3.0, mount_x_m=0.2)
+    poses = np.column_stack([rng.uniform(-1, 6, 20), rng.uniform(2, 7, 20),
+                             rng.uniform(-np.pi, np.pi, 20)])
+    batch = rc.scan_batch(poses, parallel=True)
+    for p, row in zip(poses, batch, strict=True):
+        one = rc.scan(p)
+        np.testing.assert_array_equal(one, row)
+        np.testing.assert_allclose(one, cast_scan_grid(g, p, ang, 3.0, mount_x_m=0.2), atol=1e-12)
+    with pytest.raises(InputError, match="pose"):
+        rc.scan([0.0, np.nan, 0.0])

@@ -34,12 +34,13 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 from numpy.typing import ArrayLike, NDArray
-from scipy.ndimage import distance_transform_edt
+from scipy.ndimage import binary_dilation, distance_transform_edt
 
 from ftnav.errors import InputError
 from ftnav.world.grid import Grid
 
 __all__ = [
+    "GridRayCaster",
     "RaycastGrid",
     "prepare_raycast_grid",
     "cast_rays_grid",
@@ -155,27 +156,19 @@ def _cast_one(occ, h, w, gx, gy, dx, dy, tlim):
             ty = (by - gy) * inv_dy
 
 
-_JMIN = 2  # jump only when the safe distance is at least 2 cells (else plain DDA steps)
+_JMIN = 1.0  # jump when the safe distance is at least this many cells (else DDA steps)
 
 
 @njit(cache=True)
-def _cast_one_skip(q, h, w, gx, gy, dx, dy, tlim):
-    """As :func:`_cast_one` over a skip raster ``q`` ``(H * W,)`` uint8: 0 = occupied, else
-    ``q - 1`` cells is a lower bound on the distance from any point of the cell to the nearest
-    occupied cell. Open space is crossed in jumps of that length (sphere tracing); near
-    obstacles it falls back to exact DDA steps, so the result is the same as the plain DDA."""
-    t0, t1, inv_dx, inv_dy = _entry(h, w, gx, gy, dx, dy, tlim)
-    if t0 >= t1 and not (t0 == 0.0 and t1 == 0.0):
-        return -1.0
-    ix, iy = _start_cell(h, w, gx, gy, dx, dy, t0)
+def _skip_continue(q, h, w, gx, gy, dx, dy, inv_dx, inv_dy, t0, t1, t, ix, iy):
+    """The distance-skip traversal from state ``(t, ix, iy)`` (``t`` inside cell ``(ix, iy)``)."""
     sx = 1 if dx > 0.0 else (-1 if dx < 0.0 else 0)
     sy = 1 if dy > 0.0 else (-1 if dy < 0.0 else 0)
-    t = t0
     while True:
         idx = iy * w + ix
         v = q[idx]
-        while v > _JMIN:
-            t += v - 1
+        while v >= _JMIN:
+            t += v
             if t >= t1:
                 return -1.0
             # t < t1 keeps the point inside the closed raster box, so the coordinates are
@@ -203,23 +196,25 @@ def _cast_one_skip(q, h, w, gx, gy, dx, dy, tlim):
             by = 0.0
             ty = np.inf
         while True:
-            if v == 0:
+            if v < 0.0:
                 return max(t, t0)
-            if v > _JMIN:
+            if v >= _JMIN:
                 break
+            # leaving the raster along x happens exactly at t = (W or 0 - gx) / dx >= t1
+            # (same expression as in _entry), so t >= t1 also guards the index
             if tx <= ty:
                 t = tx
-                ix += sx
-                if t >= tlim or ix < 0 or ix >= w:
+                if t >= t1:
                     return -1.0
+                ix += sx
                 idx += sx
                 bx += sx
                 tx = (bx - gx) * inv_dx
             else:
                 t = ty
-                iy += sy
-                if t >= tlim or iy < 0 or iy >= h:
+                if t >= t1:
                     return -1.0
+                iy += sy
                 idx += sy * w
                 by += sy
                 ty = (by - gy) * inv_dy
@@ -227,50 +222,110 @@ def _cast_one_skip(q, h, w, gx, gy, dx, dy, tlim):
 
 
 @njit(cache=True)
-def _cast_serial(occ, skip, h, w, res, x0, y0, ox, oy, cth, sth, ca, sa, range_max, out):
-    n = ox.shape[0]
+def _cast_one_skip(q, h, w, gx, gy, dx, dy, tlim):
+    """As :func:`_cast_one` over a skip raster ``q`` ``(H * W,)`` float32: negative = occupied,
+    else a lower bound (cells) on the distance from any point of the cell to any occupied cell.
+    Open space is crossed in jumps of that length (sphere tracing); near obstacles it falls back
+    to exact DDA steps, so the result is the plain DDA's."""
+    t0, t1, inv_dx, inv_dy = _entry(h, w, gx, gy, dx, dy, tlim)
+    if t0 >= t1 and not (t0 == 0.0 and t1 == 0.0):
+        return -1.0
+    ix, iy = _start_cell(h, w, gx, gy, dx, dy, t0)
+    return _skip_continue(q, h, w, gx, gy, dx, dy, inv_dx, inv_dy, t0, t1, t0, ix, iy)
+
+
+@njit(cache=True)
+def _cast_pair_skip(q, h, w, gx, gy, dxa, dya, dxb, dyb, tlim):
+    """Two rays from one origin: their open-space jumps are interleaved so that the two
+    dependent load chains overlap in the CPU, then each finishes alone. Same results as two
+    :func:`_cast_one_skip` calls."""
+    a0, a1, ia_x, ia_y = _entry(h, w, gx, gy, dxa, dya, tlim)
+    b0, b1, ib_x, ib_y = _entry(h, w, gx, gy, dxb, dyb, tlim)
+    if (a0 >= a1 and not (a0 == 0.0 and a1 == 0.0)) or (
+            b0 >= b1 and not (b0 == 0.0 and b1 == 0.0)):
+        return (_cast_one_skip(q, h, w, gx, gy, dxa, dya, tlim),
+                _cast_one_skip(q, h, w, gx, gy, dxb, dyb, tlim))
+    ax, ay = _start_cell(h, w, gx, gy, dxa, dya, a0)
+    bx, by = _start_cell(h, w, gx, gy, dxb, dyb, b0)
+    ta = a0
+    tb = b0
+    va = q[ay * w + ax]
+    vb = q[by * w + bx]
+    ra = 0.0  # 0: running, -1: no return
+    rb = 0.0
+    while va >= _JMIN and vb >= _JMIN:
+        ta += va
+        tb += vb
+        if ta >= a1:
+            ra = -1.0
+        else:
+            ax = min(int(gx + ta * dxa), w - 1)
+            ay = min(int(gy + ta * dya), h - 1)
+        if tb >= b1:
+            rb = -1.0
+        else:
+            bx = min(int(gx + tb * dxb), w - 1)
+            by = min(int(gy + tb * dyb), h - 1)
+        if ra < 0.0 or rb < 0.0:
+            break
+        va = q[ay * w + ax]
+        vb = q[by * w + bx]
+    if ra < 0.0:
+        out_a = -1.0
+    else:
+        out_a = _skip_continue(q, h, w, gx, gy, dxa, dya, ia_x, ia_y, a0, a1, ta, ax, ay)
+    if rb < 0.0:
+        out_b = -1.0
+    else:
+        out_b = _skip_continue(q, h, w, gx, gy, dxb, dyb, ib_x, ib_y, b0, b1, tb, bx, by)
+    return out_a, out_b
+
+
+@njit(cache=True)
+def _rays_from(occ, skip, h, w, res, gx, gy, c, s, ca, sa, q, tlim, range_max, out, p):
+    """All beams ``ca[q], sa[q]`` rotated by ``(c, s)`` from cell coordinates ``(gx, gy)``
+    into ``out[p]``; distance-skip rays go in interleaved pairs."""
     m = ca.shape[1]
+    i = 0
+    if skip:
+        while i + 1 < m:
+            dxa = c * ca[q, i] - s * sa[q, i]
+            dya = s * ca[q, i] + c * sa[q, i]
+            dxb = c * ca[q, i + 1] - s * sa[q, i + 1]
+            dyb = s * ca[q, i + 1] + c * sa[q, i + 1]
+            ta, tb = _cast_pair_skip(occ, h, w, gx, gy, dxa, dya, dxb, dyb, tlim)
+            out[p, i] = range_max if ta < 0.0 else min(ta * res, range_max)
+            out[p, i + 1] = range_max if tb < 0.0 else min(tb * res, range_max)
+            i += 2
+    while i < m:
+        dx = c * ca[q, i] - s * sa[q, i]
+        dy = s * ca[q, i] + c * sa[q, i]
+        if skip:
+            t = _cast_one_skip(occ, h, w, gx, gy, dx, dy, tlim)
+        else:
+            t = _cast_one(occ, h, w, gx, gy, dx, dy, tlim)
+        out[p, i] = range_max if t < 0.0 else min(t * res, range_max)
+        i += 1
+
+
+@njit(cache=True)
+def _cast_serial(occ, skip, h, w, res, x0, y0, ox, oy, cth, sth, ca, sa, range_max, out):
     stride = 0 if ca.shape[0] == 1 else 1
     inv_res = 1.0 / res
     tlim = range_max * inv_res
-    for p in range(n):
-        gx = (ox[p] - x0) * inv_res
-        gy = (oy[p] - y0) * inv_res
-        c = cth[p]
-        s = sth[p]
-        q = p * stride
-        for i in range(m):
-            dx = c * ca[q, i] - s * sa[q, i]
-            dy = s * ca[q, i] + c * sa[q, i]
-            if skip:
-                t = _cast_one_skip(occ, h, w, gx, gy, dx, dy, tlim)
-            else:
-                t = _cast_one(occ, h, w, gx, gy, dx, dy, tlim)
-            out[p, i] = range_max if t < 0.0 else min(t * res, range_max)
+    for p in range(ox.shape[0]):
+        _rays_from(occ, skip, h, w, res, (ox[p] - x0) * inv_res, (oy[p] - y0) * inv_res,
+                   cth[p], sth[p], ca, sa, p * stride, tlim, range_max, out, p)
 
 
 @njit(cache=True, parallel=True)
 def _cast_parallel(occ, skip, h, w, res, x0, y0, ox, oy, cth, sth, ca, sa, range_max, out):
-    n = ox.shape[0]
-    m = ca.shape[1]
     stride = 0 if ca.shape[0] == 1 else 1
     inv_res = 1.0 / res
     tlim = range_max * inv_res
-    for p in prange(n):
-        gx = (ox[p] - x0) * inv_res
-        gy = (oy[p] - y0) * inv_res
-        c = cth[p]
-        s = sth[p]
-        q = p * stride
-        for i in range(m):
-            dx = c * ca[q, i] - s * sa[q, i]
-            dy = s * ca[q, i] + c * sa[q, i]
-            if skip:
-                t = _cast_one_skip(occ, h, w, gx, gy, dx, dy, tlim)
-            else:
-                t = _cast_one(occ, h, w, gx, gy, dx, dy, tlim)
-            out[p, i] = range_max if t < 0.0 else min(t * res, range_max)
-
+    for p in prange(ox.shape[0]):
+        _rays_from(occ, skip, h, w, res, (ox[p] - x0) * inv_res, (oy[p] - y0) * inv_res,
+                   cth[p], sth[p], ca, sa, p * stride, tlim, range_max, out, p)
 
 @dataclass(frozen=True, slots=True)
 class RaycastGrid:
@@ -278,13 +333,15 @@ class RaycastGrid:
 
     Attributes
     ----------
-    skip : (H, W) uint8 array
-        0 = occupied; otherwise ``skip - 1`` cells is a lower bound on the distance from any
-        point of the cell to any occupied cell (``max(0, edt - sqrt 2)`` with ``edt`` the
-        centre-to-centre Euclidean distance, floored and capped at 254).
+    skip : (H, W) float32 array
+        -1 = occupied; otherwise a lower bound (cells) on the distance from any point of the
+        cell to any occupied cell: the exact square-to-square distance, i.e. the Euclidean
+        distance transform of the occupied cells dilated by their 8 neighbours (the nearest
+        point of the 3x3 block around an occupied cell centre is a cell centre), lowered by
+        1e-3 cell against rounding.
     """
 
-    skip: NDArray[np.uint8]
+    skip: NDArray[np.float32]
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -292,24 +349,23 @@ class RaycastGrid:
 
 
 def prepare_raycast_grid(occupied: ArrayLike) -> RaycastGrid:
-    """Precompute the skip raster of a bool ``occupied`` ``(H, W)`` (one Euclidean distance
-    transform, O(H W)); pass the result to :func:`cast_rays_grid` instead of the raw array.
+    """Precompute the skip raster of a bool ``occupied`` ``(H, W)`` (one dilation and one
+    Euclidean distance transform, O(H W)); pass the result to :func:`cast_rays_grid`.
 
     >>> occ = np.zeros((1, 6), dtype=bool); occ[0, 0] = True
-    >>> prepare_raycast_grid(occ).skip.tolist()
-    [[0, 1, 1, 2, 3, 4]]
+    >>> np.round(prepare_raycast_grid(occ).skip.astype(float), 3).tolist()
+    [[-1.0, 0.0, 0.999, 1.999, 2.999, 3.999]]
     """
     occ = np.asarray(occupied)
     if occ.ndim != 2 or occ.size == 0 or occ.dtype != np.bool_:
         raise InputError("prepare_raycast_grid", "occupied",
                          f"must be a non-empty (H, W) bool array, got {occ.dtype} {occ.shape}")
     if not occ.any():
-        return RaycastGrid(np.full(occ.shape, 255, dtype=np.uint8))
-    edt = distance_transform_edt(~occ)
-    safe = np.floor(np.maximum(edt - np.sqrt(2.0), 0.0))
-    skip = (1.0 + np.minimum(safe, 254.0)).astype(np.uint8)
-    skip[occ] = 0
-    return RaycastGrid(np.ascontiguousarray(skip))
+        return RaycastGrid(np.full(occ.shape, 1e9, dtype=np.float32))
+    near = binary_dilation(occ, structure=np.ones((3, 3), dtype=bool))
+    safe = np.maximum(distance_transform_edt(~near) - 1e-3, 0.0).astype(np.float32)
+    safe[occ] = -1.0
+    return RaycastGrid(np.ascontiguousarray(safe))
 
 
 def _check_common(occupied: ArrayLike | RaycastGrid, resolution_m: float, origin_xy_m: ArrayLike,
@@ -334,7 +390,9 @@ def _check_common(occupied: ArrayLike | RaycastGrid, resolution_m: float, origin
     if org.shape != (2,) or not np.all(np.isfinite(org)):
         raise InputError(_FILE, "origin_xy_m", f"must be 2 finite numbers, got {origin_xy_m}")
     h, w = occ.shape
-    flat = np.ascontiguousarray(occ).view(np.uint8).reshape(-1)
+    flat = np.ascontiguousarray(occ).reshape(-1)
+    if not skip:
+        flat = flat.view(np.uint8)
     return flat, skip, int(h), int(w), float(org[0]), float(org[1])
 
 
@@ -415,6 +473,80 @@ def cast_rays_grid(
     return out
 
 
+class GridRayCaster:
+    """A laser in a static bool grid world: the skip raster and the beam trigonometry are
+    prepared once, so a scan costs the kernel and little else (the simulator's case).
+
+    Parameters
+    ----------
+    grid : Grid
+        ``bool`` data (True = occupied).
+    angles_rad : (M,) array
+        Robot-frame beam bearings (rad).
+    range_max_m : float
+        Range limit (m).
+    mount_x_m : float
+        Sensor offset ahead of the pose along its heading (m).
+
+    Examples
+    --------
+    >>> g = Grid(np.pad(np.zeros((8, 8), dtype=bool), 1, constant_values=True), 0.5)
+    >>> GridRayCaster(g, [0.0, np.pi / 2], 10.0).scan([2.5, 2.5, 0.0]).tolist()
+    [2.0, 2.0]
+    """
+
+    def __init__(self, grid: Grid, angles_rad: ArrayLike, range_max_m: float,
+                 mount_x_m: float = 0.0) -> None:
+        if grid.data.dtype != np.bool_:
+            raise InputError("GridRayCaster", "grid.data",
+                             f"must be bool (True = occupied), got {grid.data.dtype}")
+        a = np.asarray(angles_rad, dtype=float).reshape(-1)
+        if a.size == 0 or not np.all(np.isfinite(a)):
+            raise InputError("GridRayCaster", "angles_rad", "must be a non-empty finite array")
+        if not (np.isfinite(range_max_m) and range_max_m > 0):
+            raise InputError("GridRayCaster", "range_max_m", f"must be > 0, got {range_max_m}")
+        self.grid = grid
+        self.angles_rad = a
+        self.range_max_m = float(range_max_m)
+        self.mount_x_m = float(mount_x_m)
+        self.prepared = prepare_raycast_grid(grid.data)
+        self._q = self.prepared.skip.reshape(-1)
+        self._ca = np.ascontiguousarray(np.cos(a)[None, :])
+        self._sa = np.ascontiguousarray(np.sin(a)[None, :])
+
+    def scan(self, pose: ArrayLike) -> NDArray[np.float64]:
+        """Ranges ``(M,)`` (m) from one robot ``pose`` ``(3,)``."""
+        x, y, th = (float(v) for v in np.asarray(pose, dtype=float).reshape(3))
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(th)):
+            raise InputError("GridRayCaster", "pose", f"must be finite, got {pose}")
+        c, s = math.cos(th), math.sin(th)
+        out = np.empty((1, self._ca.shape[1]))
+        h, w = self.prepared.shape
+        _cast_one_pose(self._q, h, w, self.grid.resolution_m, self.grid.origin_xy_m[0],
+                       self.grid.origin_xy_m[1], x + self.mount_x_m * c, y + self.mount_x_m * s,
+                       c, s, self._ca, self._sa, self.range_max_m, out)
+        return out[0]
+
+    def scan_batch(self, poses: ArrayLike, parallel: bool | None = None) -> NDArray[np.float64]:
+        """Ranges ``(N, M)`` (m) from robot poses ``(N, 3)``, over both cores for large N."""
+        p = np.atleast_2d(np.asarray(poses, dtype=float))
+        if p.ndim != 2 or p.shape[1] != 3:
+            raise InputError("GridRayCaster", "poses", f"must be (N, 3), got {p.shape}")
+        c, s = np.cos(p[:, 2]), np.sin(p[:, 2])
+        org = p.copy()
+        org[:, 0] += self.mount_x_m * c
+        org[:, 1] += self.mount_x_m * s
+        return cast_rays_grid(self.prepared, self.grid.resolution_m, self.grid.origin_xy_m,
+                              org, self.angles_rad, self.range_max_m, parallel=parallel)
+
+
+@njit(cache=True)
+def _cast_one_pose(q, h, w, res, x0, y0, sx, sy, c, s, ca, sa, range_max, out):
+    inv_res = 1.0 / res
+    _rays_from(q, True, h, w, res, (sx - x0) * inv_res, (sy - y0) * inv_res, c, s, ca, sa, 0,
+               range_max * inv_res, range_max, out, 0)
+
+
 def cast_scan_grid(
     grid: Grid,
     pose: ArrayLike,
@@ -474,7 +606,7 @@ def cast_rays_grid_reference(
     for p in range(o.shape[0]):
         dx = np.cos(ang[p])[:, None]
         dy = np.sin(ang[p])[:, None]
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             tx1 = (lo_x[None, :] - o[p, 0]) / dx
             tx2 = (hi_x[None, :] - o[p, 0]) / dx
             ty1 = (lo_y[None, :] - o[p, 1]) / dy
