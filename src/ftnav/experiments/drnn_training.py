@@ -188,7 +188,8 @@ def train_default(
             "n_episodes": ds.n_episodes,
             "world_seeds": [int(s) for s in ds.world_seeds]}
     net = DRNN(DRNNConfig(n_hidden=n_hidden))
-    hist = net.fit(ds.sequences(), epochs=epochs, lr=lr, seed=seed, chunk_len=chunk_len,
+    seqs: list[Any] = list(ds.sequences())
+    hist = net.fit(seqs, epochs=epochs, lr=lr, seed=seed, chunk_len=chunk_len,
                    dataset_meta=meta)
     path = default_weights_path() if out is None else Path(out)
     net.save(path)

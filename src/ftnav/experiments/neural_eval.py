@@ -48,6 +48,7 @@ class _Traced:
         self.keys = keys
         self.telemetry: dict[str, Any] = {}
         self.trace: dict[str, list[Any]] = {}
+        self.last_mode = ""
 
     def reset(self, context: NavContext, rng: np.random.Generator) -> None:
         self.nav.reset(context, rng)
@@ -56,6 +57,7 @@ class _Traced:
     def step(self, obs: Observation) -> Command:
         cmd = self.nav.step(obs)
         self.telemetry = self.nav.telemetry
+        self.last_mode = cmd.mode
         self.trace["t_s"].append(float(obs.t_s))
         for k in self.keys:
             self.trace[k].append(self.telemetry.get(k, math.nan))
@@ -93,7 +95,8 @@ def compare_runs(
     quick: bool = False,
 ) -> list[dict[str, Any]]:
     """One record per (world, seed, variant) with :func:`ftnav.metrics.compute_metrics` keys,
-    ``world``, ``seed``, ``navigator`` and the share of arc steps the shield changed.
+    ``world``, ``seed``, ``navigator``, ``dynamic`` (obstacles), ``last_mode`` (the last
+    command's mode, e.g. what drove into a collision) and the share of arc steps the shield changed.
 
     ``quick``: 2 worlds, 40 s time limit (for tests).
     """
@@ -120,6 +123,7 @@ def compare_runs(
                 tr = nav.arrays()
                 nn = tr["nn_active"] == 1.0
                 m.update({"world": spec.world_id, "seed": int(s), "navigator": v,
+                          "last_mode": nav.last_mode, "dynamic": int(dyn),
                           "shield_share": float(np.mean(tr["shield_active"][nn] == 1.0))
                           if nn.any() else math.nan})
                 out.append(m)

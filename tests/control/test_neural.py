@@ -1,0 +1,212 @@
+"""The neural navigator: shield safety, contract, packaged weights, closed loop, online learning,
+data generation and the training CLI."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ftnav.control.base import NavContext, Observation, check_navigator
+from ftnav.control.drnn_data import DrnnDataset
+from ftnav.control.gap import GapConfig, GapNavigator, arc_clearance, obstacle_points
+from ftnav.control.neural import (
+    NeuralConfig,
+    NeuralNavigator,
+    default_weights_path,
+    load_network,
+    shield_curvature,
+)
+from ftnav.errors import InputError, ScenarioError
+from ftnav.experiments.drnn_training import generate_dataset, train_drnn_cli
+from ftnav.experiments.random_worlds import random_world_dict
+from ftnav.robot.diffdrive import preset
+from ftnav.scenario import scenario_from_dict
+from ftnav.sensors.sectors import sector_edges
+from ftnav.sensors.types import LaserConfig, LaserScan, SectorScan
+from ftnav.sim.factory import make_navigator
+from ftnav.sim.loop import run
+
+R = 0.175
+LASER = LaserConfig(mount_x_m=R)
+EDGES = sector_edges(20, np.deg2rad(200.0))
+CENTRES = (EDGES[:-1] + EDGES[1:]) / 2
+
+
+def _context(goal=(2.0, 0.5)) -> NavContext:
+    return NavContext(preset("paper"), LASER, None, 0.1, np.array([goal], float), 0.1,
+                      np.zeros(3), 0.3)
+
+
+def _obs(ranges, pose=(0.0, 0.0, 0.0), t=0.0) -> Observation:
+    a = LASER.angles_rad
+    scan = LaserScan(np.asarray(ranges, float), a, np.zeros(a.size, bool), 0.02, 4.0, R)
+    return Observation(t, np.asarray(pose, float), np.asarray(pose, float), np.zeros(2), pose[2],
+                       scan)
+
+
+def _oracle_clearance(kappa, sec, look, margin_m=0.0):
+    """The gap navigator's own geometry: C-obstacle discs of the sector points, exact arcs."""
+    offset = sec.mount_x_m
+    pts, _ = obstacle_points(sec, look + 2 * R + abs(offset), offset)
+    return float(arc_clearance([kappa], pts, R + margin_m, look)[0])
+
+
+# ----------------------------------------------------------------------------- shield
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.floats(0.05, 4.0), min_size=20, max_size=20),
+       st.lists(st.floats(-0.08, 0.08), min_size=20, max_size=20),
+       st.lists(st.booleans(), min_size=20, max_size=20),
+       st.floats(-20.0, 20.0), st.floats(0.1, 1.0), st.floats(0.0, 0.05))
+def test_shield_never_enters_a_c_obstacle(d, jitter, valid, kappa, look, cmin):
+    sec = SectorScan(np.array(d), CENTRES + np.array(jitter), np.array(valid), 4.0, R)
+    res = shield_curvature(kappa, sec, R, GapConfig(), look, cmin)
+    if not res.any_safe:
+        assert math.isnan(res.kappa_1pm)
+        return
+    clear = _oracle_clearance(res.kappa_1pm, sec, look)
+    assert clear > cmin
+    assert res.clearance_m == pytest.approx(clear, abs=1e-12)
+    if _oracle_clearance(kappa, sec, look) > cmin:
+        assert not res.active and res.kappa_1pm == kappa  # a safe proposal is left alone
+    else:
+        assert res.active
+    assert res.lo_1pm <= res.kappa_1pm <= res.hi_1pm
+
+
+def test_shield_no_safe_arc_and_bad_input():
+    sec = SectorScan(np.full(20, 0.01), CENTRES, np.ones(20, bool), 4.0, R)  # boxed in
+    res = shield_curvature(0.0, sec, R)
+    assert not res.any_safe and math.isnan(res.kappa_1pm)
+    with pytest.raises(InputError, match="kappa_1pm"):
+        shield_curvature(float("nan"), sec, R)
+
+
+# ----------------------------------------------------------------------------- navigator
+
+
+def test_packaged_weights_load_and_run():
+    assert default_weights_path().is_file()
+    net = load_network()
+    assert net.config.n_inputs == 23
+    meta = net.metadata_
+    assert meta["dataset"]["seed"] == 0 and meta["training"]["seed"] == 0
+    assert meta["dataset"]["n_rows"] > 5000  # thousands of control steps
+    k = net.forward(np.r_[np.full(20, 4.0), 3.0, 0.2, 0.1])
+    assert math.isfinite(k)
+
+
+def test_missing_weights_file_is_a_typed_error(tmp_path):
+    nav = NeuralNavigator(NeuralConfig(weights_path=str(tmp_path / "none.npz")))
+    with pytest.raises(InputError, match="none.npz"):
+        nav.reset(_context(), np.random.default_rng(0))
+
+
+@pytest.mark.parametrize("online", [False, True])
+def test_check_navigator_contract(online):
+    rng = np.random.default_rng(4)
+    obs = []
+    for i in range(25):
+        r = rng.uniform(0.3, 4.0, LASER.n_beams)
+        if i % 7 == 3:
+            r[:] = 0.15  # blocked: escape
+        obs.append(_obs(r, (0.03 * i, 0.01 * i, rng.uniform(-0.5, 0.5)), 0.1 * i))
+    check_navigator(NeuralNavigator(NeuralConfig(online=online)), _context(), obs)
+
+
+def test_escape_defers_to_the_gap_navigator():
+    ctx = _context(goal=(-2.0, 0.1))  # goal behind: the gap navigator rotates in place
+    nav, gap = NeuralNavigator(), GapNavigator()
+    nav.reset(ctx, np.random.default_rng(0))
+    gap.reset(ctx, np.random.default_rng(0))
+    o = _obs(np.full(LASER.n_beams, 3.0))
+    c_nav, c_gap = nav.step(o), gap.step(o)
+    assert c_gap.mode == "escape"
+    assert (c_nav.v_mps, c_nav.w_radps, c_nav.mode) == (c_gap.v_mps, c_gap.w_radps, c_gap.mode)
+    assert nav.telemetry["nn_active"] is False
+
+
+def test_factory_builds_neural_with_nested_gap_params():
+    nav = make_navigator("neural", {"gap": {"v_mps": 0.1}, "online": True})
+    assert isinstance(nav, NeuralNavigator) and nav.config.gap.v_mps == 0.1
+    with pytest.raises(ScenarioError, match="shield_lookahed"):
+        make_navigator("neural", {"shield_lookahed_m": 0.4})
+    with pytest.raises(InputError, match="online_fraction"):
+        NeuralConfig(online_fraction=1.5)
+
+
+def _world(seed=1000, density=0.05, time_limit=100.0):
+    d = random_world_dict(seed, density)
+    d["time_limit_s"] = time_limit
+    return scenario_from_dict(d, f"random:{seed}")
+
+
+def test_closed_loop_reaches_goal_without_collision():
+    nav = NeuralNavigator(NeuralConfig(gap=GapConfig(v_mps=0.1)))
+    res = run(_world(), nav, seed=0, record_telemetry=False)
+    assert res.outcome == "goal_reached", res.reason
+    assert np.nanmin(res.log["min_clearance_m"]) > 0.0
+    assert "neural" in set(res.log["mode"])  # the network drove, not only the gap navigator
+
+
+def test_online_learning_updates_under_the_bound_and_dv_lin_nonpositive():
+    nav = NeuralNavigator(NeuralConfig(online=True, gap=GapConfig(v_mps=0.1)))
+    before = None
+
+    class Spy:
+        telemetry: dict = {}
+
+        def reset(self, c, r):
+            nonlocal before
+            nav.reset(c, r)
+            before = nav.net_.get_params()
+
+        def step(self, o):
+            cmd = nav.step(o)
+            self.telemetry = nav.telemetry
+            return cmd
+
+    run(_world(time_limit=15.0), Spy(), seed=0, record_telemetry=False)
+    recs = [r for r in nav.online_records if r.update_norm > 0]
+    assert len(recs) >= 1
+    for r in recs:
+        assert r.eta <= r.eta_bound
+        assert r.dV_lin <= 0.0
+    assert not np.array_equal(before, nav.net_.get_params())
+
+
+# ----------------------------------------------------------------------------- data, training
+
+
+def test_generate_dataset_is_deterministic():
+    a = generate_dataset(1, seed=3, time_limit_s=6.0)
+    b = generate_dataset(1, seed=3, time_limit_s=6.0)
+    assert a.inputs.shape[0] > 10 and a.inputs.shape[1] == 23
+    np.testing.assert_array_equal(a.inputs, b.inputs)
+    np.testing.assert_array_equal(a.targets, b.targets)
+    np.testing.assert_array_equal(a.world_seeds, b.world_seeds)
+    assert a.params == b.params and a.seed == 3
+    # the target is the geometric curvature, also given as the last input
+    np.testing.assert_array_equal(a.inputs[:, 22], a.targets)
+    assert generate_dataset(1, seed=4, time_limit_s=1.0).world_seeds[0] != a.world_seeds[0]
+
+
+def test_train_cli_writes_weights_and_curve(tmp_path, capsys):
+    ds = generate_dataset(3, seed=1, time_limit_s=6.0)
+    ds_path = ds.save(tmp_path / "ds.npz")
+    out = tmp_path / "w.npz"
+    args = argparse.Namespace(seed=2, out=str(out), episodes=None, epochs=3,
+                              dataset=str(ds_path))
+    assert train_drnn_cli(args) == 0
+    text = capsys.readouterr().out
+    assert "train_rmse_1pm" in text and text.count("\n") >= 6
+    assert (tmp_path / "w_training.png").stat().st_size > 1000
+    net = load_network(out)
+    assert net.metadata_["dataset"]["seed"] == 1
+    assert DrnnDataset.load(ds_path).n_episodes == 3
