@@ -74,6 +74,7 @@ WIDE, MEDIUM, NARROW = 0, 1, 2
 """Gap classes, in search order."""
 
 _INVALID_RULES = ("free", "occupied")
+_TRAP_STRATEGIES = ("commit", "follow")
 
 
 @dataclass(frozen=True, slots=True)
@@ -143,6 +144,29 @@ class GapConfig:
         ``goal_tolerance_m`` (which always applies to the last waypoint).
     n_sectors : int or None
         Number of sectors; None = ``LaserConfig.n_sectors`` (20 when that is 0).
+    trap_strategy : {"commit", "follow"}
+        What to do after a trap (beyond the paper). ``"commit"`` (default): after an escape from
+        a blocked front keep the escape heading for ``escape_commit_m``. ``"follow"``: contour
+        the obstacle (Bug-style boundary following) from the end of a blocked-front escape, or
+        from a no-progress detection, until the robot is ``follow_leave_margin_m`` closer to the
+        goal than where following began and the goal direction is free.
+    follow_distance_m : float
+        While following, the reference direction is the tangent of the nearest obstacle point
+        (perpendicular to the ray toward it, obstacle on the follow side), turned toward the
+        point by ``follow_gain_radpm`` per metre that the point is farther than this from the
+        reference point (m), clipped to ``+-follow_angle_rad``. With no point in view (the
+        obstacle ended: a convex corner) the reference is ``side * follow_angle_rad``, an arc
+        toward the obstacle's side that finds it again.
+    follow_gain_radpm : float
+        Gain of the distance correction (rad per m).
+    follow_angle_rad : float
+        Bound of the distance correction (rad).
+    follow_leave_margin_m : float
+        Following ends once the distance to the waypoint is this much below its value when
+        following began (m) and the goal direction is free.
+    follow_max_m : float
+        After this much travel while following without leaving (m), the side is swapped and the
+        reference distance renewed (a guard against circling a lone obstacle forever).
     """
 
     r_safe_m: float = 0.5
@@ -170,6 +194,12 @@ class GapConfig:
     no_progress_min_m: float = 0.05
     waypoint_tolerance_m: float | None = None
     n_sectors: int | None = None
+    trap_strategy: str = "commit"
+    follow_distance_m: float = 0.35
+    follow_gain_radpm: float = 2.0
+    follow_angle_rad: float = math.pi / 4
+    follow_leave_margin_m: float = 0.05
+    follow_max_m: float = 12.0
 
     def __post_init__(self) -> None:
         def bad(name: str, reason: str) -> InputError:
@@ -205,6 +235,20 @@ class GapConfig:
             raise bad("n_sectors", f"must be >= 1 or None, got {self.n_sectors}")
         if self.r_min_m >= self.r_large_m:
             raise bad("r_min_m", "must be < r_large_m")
+        if self.trap_strategy not in _TRAP_STRATEGIES:
+            raise bad("trap_strategy", f"must be one of {_TRAP_STRATEGIES}, got "
+                      f"{self.trap_strategy!r}")
+        for name in ("follow_distance_m", "follow_gain_radpm"):
+            val = getattr(self, name)
+            if not (np.isfinite(val) and val >= 0):
+                raise bad(name, f"must be finite and >= 0, got {val}")
+        if not (np.isfinite(self.follow_angle_rad) and 0 < self.follow_angle_rad <= math.pi):
+            raise bad("follow_angle_rad", f"must be in (0, pi], got {self.follow_angle_rad}")
+        if not (np.isfinite(self.follow_leave_margin_m) and self.follow_leave_margin_m >= 0):
+            raise bad("follow_leave_margin_m", f"must be finite and >= 0, got "
+                      f"{self.follow_leave_margin_m}")
+        if not (np.isfinite(self.follow_max_m) and self.follow_max_m > 0):
+            raise bad("follow_max_m", f"must be finite and > 0, got {self.follow_max_m}")
 
 
 @dataclass(frozen=True, slots=True)
@@ -965,6 +1009,11 @@ class GapNavigator:
     travelled_m_: float = field(default=0.0, init=False)
     last_xy_: tuple[float, float] | None = field(default=None, init=False, repr=False)
     history_: deque = field(default_factory=deque, init=False, repr=False)
+    follow_side_: float = field(default=0.0, init=False)
+    follow_d_hit_m_: float = field(default=float("nan"), init=False)
+    follow_start_m_: float = field(default=0.0, init=False)
+    follow_tangent_: float = field(default=float("nan"), init=False)
+    spin_dir_: float = field(default=0.0, init=False)
 
     def reset(self, context: NavContext, rng: np.random.Generator) -> None:
         """Take the robot, laser and waypoints of a new run (``rng`` is unused: deterministic)."""
@@ -1005,6 +1054,11 @@ class GapNavigator:
         self.travelled_m_ = 0.0
         self.last_xy_ = None
         self.history_ = deque()
+        self.follow_side_ = 0.0
+        self.follow_d_hit_m_ = float("nan")
+        self.follow_start_m_ = 0.0
+        self.follow_tangent_ = float("nan")
+        self.spin_dir_ = 0.0
         self.telemetry = {}
 
     # -- helpers -------------------------------------------------------------------------
@@ -1037,14 +1091,84 @@ class GapNavigator:
         reached = self.waypoint_index_ == last and dist <= ctx.goal_tolerance_m
         return target, dist, reached
 
-    def _no_progress(self, t: float, dist: float) -> bool:
+    def _no_progress(self, t: float, dist: float, x: float = 0.0, y: float = 0.0) -> bool:
         h = self.history_
-        h.append((t, dist))
+        h.append((t, dist, x, y))
         win = self.config.no_progress_window_s
         while len(h) > 1 and h[1][0] <= t - win:
             h.popleft()
-        t0, d0 = h[0]
+        t0, d0 = h[0][0], h[0][1]
         return bool(t - t0 >= win - 1e-9 and d0 - dist < self.config.no_progress_min_m)
+
+    def _update_follow(self, escaped: bool, no_progress: bool, pts: NDArray[np.float64],
+                       rho: NDArray[np.float64], phi: NDArray[np.float64], gamma_goal: float,
+                       dist: float, range_max: float, heading: float) -> None:
+        """``trap_strategy="follow"``: enter, keep or leave boundary following.
+
+        Enter at the end of an escape from a blocked front (obstacle on the side opposite to the
+        rotation) or on no progress (the side whose tangent along the nearest obstacle point
+        points against the robot's net motion over the no-progress window: the way it tried
+        has failed, so it reverses). Leave when the waypoint is ``follow_leave_margin_m``
+        closer than at entry and the ray toward it is free (a Bug-style leave rule: the distance
+        at each leave point decreases, so the robot cannot cycle through the same trap).
+        """
+        g, cfg = self.geom_, self.config
+        assert g is not None
+        if self.follow_side_ != 0.0:
+            closer = dist < self.follow_d_hit_m_ - cfg.follow_leave_margin_m
+            if closer and abs(gamma_goal) <= g.fov / 2:
+                L_goal, _ = sector_clearance([gamma_goal], rho, phi, g.radius, range_max)
+                if bool(L_goal[0] > cfg.r_safe_m):
+                    self.follow_side_ = 0.0
+                    self.history_.clear()
+                    return
+            if self.travelled_m_ - self.follow_start_m_ > cfg.follow_max_m:
+                self.follow_side_ = -self.follow_side_
+                self.follow_d_hit_m_ = dist
+                self.follow_start_m_ = self.travelled_m_
+            return
+        if escaped:
+            side = -self.escape_dir_
+        elif no_progress and pts.shape[0] > 0:
+            # the way tried over the window has failed: reverse it. Take the side whose tangent
+            # along the nearest obstacle point points away from the window's net motion (or,
+            # when the robot hardly moved, away from the goal)
+            j = int(np.argmin(np.hypot(pts[:, 0], pts[:, 1])))
+            bearing = math.atan2(float(pts[j, 1]), float(pts[j, 0]))
+            _, _, x0, y0 = self.history_[0]
+            _, _, x1, y1 = self.history_[-1]
+            if math.hypot(x1 - x0, y1 - y0) > 0.02:
+                away = float(angle_diff(math.atan2(y1 - y0, x1 - x0), heading))
+            else:
+                away = gamma_goal
+            t_left = abs(float(angle_diff(bearing - math.pi / 2, away)))
+            t_right = abs(float(angle_diff(bearing + math.pi / 2, away)))
+            side = 1.0 if t_left >= t_right else -1.0
+        else:
+            return
+        self.follow_side_ = side
+        self.follow_d_hit_m_ = dist
+        self.follow_start_m_ = self.travelled_m_
+        self.follow_tangent_ = float("nan")
+        self.history_.clear()
+
+    def _follow_reference(self, pts: NDArray[np.float64], heading: float) -> float:
+        """The reference direction (rad, robot frame) while following: the tangent of the
+        nearest obstacle point ``pts`` ``(m, 2)`` with a distance correction, or the last
+        tangent (kept as a world heading) when no point is in view."""
+        cfg = self.config
+        s = self.follow_side_
+        if pts.shape[0] == 0:
+            # the obstacle was lost (a convex corner): arc toward its side to find it again
+            return s * cfg.follow_angle_rad
+        d = np.hypot(pts[:, 0], pts[:, 1])
+        j = int(np.argmin(d))
+        bearing = math.atan2(float(pts[j, 1]), float(pts[j, 0]))
+        corr = cfg.follow_gain_radpm * (float(d[j]) - cfg.follow_distance_m)
+        corr = min(max(corr, -cfg.follow_angle_rad), cfg.follow_angle_rad)
+        ref = float(wrap_to_pi(bearing - s * math.pi / 2 + s * corr))
+        self.follow_tangent_ = float(wrap_to_pi(heading + ref))
+        return ref
 
     # -- the step ------------------------------------------------------------------------
     def step(self, obs: Observation) -> Command:
@@ -1065,7 +1189,7 @@ class GapNavigator:
             self.travelled_m_ += math.hypot(px - self.last_xy_[0], py - self.last_xy_[1])
         self.last_xy_ = (px, py)
         target, dist, reached = self._waypoint(xy)
-        no_progress = self._no_progress(float(obs.t_s), dist)
+        no_progress = self._no_progress(float(obs.t_s), dist, px, py)
 
         # steps 2-5 (they do not depend on the goal)
         sec = sectorize(obs.laser, g.n, g.fov)
@@ -1091,12 +1215,23 @@ class GapNavigator:
 
         # step 1, or the trap-leaving heading right after an escape from a blocked front
         gamma_goal = reference_angle(pose, target)
-        if not blocked and self.escape_dir_ != 0.0 and self.escape_blocked_:
-            self.leave_heading_ = pth
-            self.leave_until_m_ = self.travelled_m_ + cfg.escape_commit_m
+        escaped = not blocked and self.escape_dir_ != 0.0 and self.escape_blocked_
+        if cfg.trap_strategy == "commit":
+            if escaped:
+                self.leave_heading_ = pth
+                self.leave_until_m_ = self.travelled_m_ + cfg.escape_commit_m
+        else:
+            self._update_follow(escaped, no_progress, pts, rho, phi, gamma_goal, dist,
+                                sec.range_max_m, pth)
+        following = self.follow_side_ != 0.0
         leaving = self.travelled_m_ < self.leave_until_m_
-        gamma_ref = float(angle_diff(self.leave_heading_, pth)) if leaving else gamma_goal
-        behind = (not leaving) and abs(gamma_ref) > g.behind
+        if following:
+            gamma_ref = self._follow_reference(pts, pth)
+        elif leaving:
+            gamma_ref = float(angle_diff(self.leave_heading_, pth))
+        else:
+            gamma_ref = gamma_goal
+        behind = (not leaving) and (not following) and abs(gamma_ref) > g.behind
 
         # step 6
         goal_free = False
@@ -1132,6 +1267,8 @@ class GapNavigator:
             r_c, l_min = turning_radius(gamma_desired, L, g.edges, cfg.d_safe2_m, cfg.r_large_m,
                                         g.lookahead, cfg.straight_tol_rad)
             mode = "straight_to_goal" if bool(cands.is_goal[sel]) and not leaving else "gap"
+            if following:
+                mode = "follow"
             v = g.v
             if cfg.speed_modulation:
                 span = max(g.slow_down - cfg.d_safe2_m, 1e-9)
@@ -1140,9 +1277,18 @@ class GapNavigator:
             if np.isinf(r_c):
                 w = 0.0
             elif abs(r_c) < max(cfg.r_min_m, 1e-9):
-                v, w = 0.0, float(np.sign(gamma_desired)) * g.w_escape
+                # turn in place; with trap_strategy "follow" the direction is kept until an arc
+                # is driven again (without it the view changes by one rotation step and the
+                # choice can flip back and forth: the robot dithers in place)
+                turn = float(np.sign(gamma_desired)) or 1.0
+                if cfg.trap_strategy == "follow":
+                    if self.spin_dir_ == 0.0:
+                        self.spin_dir_ = turn
+                    turn = self.spin_dir_
+                v, w = 0.0, turn * g.w_escape
             else:
                 w = v / r_c
+                self.spin_dir_ = 0.0
         v, w = self._limit(v, w)
 
         self.telemetry = {
@@ -1169,6 +1315,8 @@ class GapNavigator:
             "goal_behind": bool(behind),
             "leaving": bool(leaving),
             "no_progress": no_progress,
+            "following": bool(following),
+            "follow_side": float(self.follow_side_),
             "waypoint_index": int(self.waypoint_index_),
             "dist_to_waypoint_m": dist,
         }
