@@ -42,6 +42,7 @@ __all__ = [
     "likelihood_field",
     "score_particles",
     "score_particles_reference",
+    "pad_field",
 ]
 
 _FILE = "ParticleFilterConfig"
@@ -188,29 +189,30 @@ def likelihood_field(
         hit = z_hit * norm * np.exp(-0.5 * (dist / sigma_hit_m) ** 2)
         return np.log(hit + z_rand / range_max_m)
 
-    return np.ascontiguousarray(f(d), dtype=np.float32), float(f(max_dist_m))
+    # the outside value rounded to float32 like the field, so padded and plain lookups agree
+    return np.ascontiguousarray(f(d), dtype=np.float32), float(np.float32(f(max_dist_m)))
 
 
-@njit(cache=True, parallel=True)
-def _score_kernel(px, py, pth, ex, ey, mount, field, h, w, inv_res, x0, y0, far, out):
+@njit(cache=True, parallel=True, fastmath=True)
+def _score_kernel(px, py, pc, ps, ex, ey, mount, padded, hp, wp, inv_res, x0, y0, out):
+    """``padded`` is the ``(H + 2, W + 2)`` field flattened, its border holding the
+    outside-the-map value: coordinates are shifted by one cell and clamped into it, so the
+    inner loop has no branch and vectorises (``fastmath`` lets the sum be reassociated; the
+    inputs are finite by construction: poses are checked at reset, beams filtered)."""
     n = px.shape[0]
     k = ex.shape[0]
+    xmax = wp - 1.0
+    ymax = hp - 1.0
     for p in prange(n):
-        c = math.cos(pth[p])
-        s = math.sin(pth[p])
-        gx = (px[p] + mount * c - x0) * inv_res
-        gy = (py[p] + mount * s - y0) * inv_res
+        c = pc[p]
+        s = ps[p]
+        gx = (px[p] + mount * c - x0) * inv_res + 1.0
+        gy = (py[p] + mount * s - y0) * inv_res + 1.0
         acc = 0.0
         for j in range(k):
-            fx = gx + c * ex[j] - s * ey[j]
-            fy = gy + s * ex[j] + c * ey[j]
-            if fx >= 0.0 and fy >= 0.0:
-                ix = int(fx)
-                iy = int(fy)
-                if ix < w and iy < h:
-                    acc += field[iy * w + ix]
-                    continue
-            acc += far
+            fx = min(max(gx + c * ex[j] - s * ey[j], 0.0), xmax)
+            fy = min(max(gy + s * ex[j] + c * ey[j], 0.0), ymax)
+            acc += padded[int(fy) * wp + int(fx)]
         out[p] = acc
 
 
@@ -228,20 +230,28 @@ def score_particles(
     far: float,
     resolution_m: float,
     origin_xy_m: tuple[float, float],
+    padded: NDArray[np.float32] | None = None,
 ) -> NDArray[np.float64]:
     """Sum of beam log-likelihoods ``(N,)`` of ``particles`` ``(N, 3)`` for valid beams
-    ``ranges_m``/``angles_rad`` ``(K,)`` (robot frame) on ``field`` from :func:`likelihood_field`.
+    ``ranges_m``/``angles_rad`` ``(K,)`` (robot frame) on ``field`` from :func:`likelihood_field`
+    (``padded``: a cached :func:`pad_field` of it).
     """
-    h, w = field.shape
+    padded = pad_field(field, far) if padded is None else padded
+    hp, wp = padded.shape
     inv_res = 1.0 / resolution_m
     ex, ey = _beam_endpoints(np.asarray(ranges_m, float), np.asarray(angles_rad, float), inv_res)
     out = np.empty(particles.shape[0])
-    p = np.ascontiguousarray(particles, dtype=float)
+    p = np.asarray(particles, dtype=float)
     _score_kernel(np.ascontiguousarray(p[:, 0]), np.ascontiguousarray(p[:, 1]),
-                  np.ascontiguousarray(p[:, 2]), ex, ey, float(mount_x_m),
-                  field.reshape(-1), h, w, inv_res, float(origin_xy_m[0]), float(origin_xy_m[1]),
-                  float(far), out)
+                  np.cos(p[:, 2]), np.sin(p[:, 2]), ex, ey, float(mount_x_m),
+                  padded.reshape(-1), hp, wp, inv_res, float(origin_xy_m[0]),
+                  float(origin_xy_m[1]), out)
     return out
+
+
+def pad_field(field: NDArray[np.float32], far: float) -> NDArray[np.float32]:
+    """``field`` ``(H, W)`` with a one-cell border of ``far`` ``(H + 2, W + 2)``."""
+    return np.ascontiguousarray(np.pad(field, 1, constant_values=np.float32(far)))
 
 
 def score_particles_reference(particles, ranges_m, angles_rad, mount_x_m, field, far,
@@ -308,7 +318,7 @@ class ParticleFilter:
         self.n_resamples_ = 0
         self._map: Grid | None = None
         self._occupied: NDArray[np.bool_] | None = None
-        self._field: tuple[float, NDArray[np.float32], float] | None = None
+        self._field: tuple[float, NDArray[np.float32], float, NDArray[np.float32]] | None = None
 
     # -- map
     def set_map(self, grid: Grid) -> None:
@@ -337,7 +347,7 @@ class ParticleFilter:
             c = self.config
             f, far = likelihood_field(self._occupied, self._map.resolution_m, c.sigma_hit_m,
                                       c.z_hit, c.z_rand, range_max_m, c.max_dist_m)
-            self._field = (range_max_m, f, far)
+            self._field = (range_max_m, f, far, pad_field(f, far))
         return self._field[1], self._field[2]
 
     # -- initialisation
@@ -416,8 +426,9 @@ class ParticleFilter:
         if r.size == 0:
             return
         assert self._map is not None
+        assert self._field is not None
         score = score_particles(self.particles_, r, a, mount_x_m, field, far,
-                                self._map.resolution_m, self._map.origin_xy_m)
+                                self._map.resolution_m, self._map.origin_xy_m, self._field[3])
         with np.errstate(divide="ignore"):
             logw = np.log(self.weights_) + score
         logw -= logw.max()
