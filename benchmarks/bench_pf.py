@@ -99,10 +99,15 @@ def main() -> int:
     res = {"machine": machine_info(), "jit_warmup_s": warmup_s, "set_map_plus_update_s": set_map_s,
            "beams_used": 60, "map": "rooms 512x512 @ 0.05 m", "max_rel_err_vs_reference": err,
            "sizes": {str(k): {str(t): v for t, v in d.items()} for k, d in out.items()}}
+    note = (f"JIT warm-up {warmup_s:.2f} s, set_map (EDT 512x512) + one update "
+            f"{set_map_s * 1e3:.1f} ms (both excluded); scores vs numpy reference: max rel err "
+            f"{err:.1e}; no peer")
+    table = markdown_table(rows, ["particles", "threads", "update ms", "updates/s", "predict ms"])
+    res["benchmark"] = "particle filter likelihood-field update, 60 beams. " + note
+    res["table"] = table
     path = write_result("pf", res)
-    print(f"JIT warm-up {warmup_s:.2f} s, set_map (EDT 512x512) + one update {set_map_s * 1e3:.1f}"
-          f" ms (both excluded); scores vs numpy reference: max rel err {err:.1e}")
-    print(markdown_table(rows, ["particles", "threads", "update ms", "updates/s", "predict ms"]))
+    print(note)
+    print(table)
     print(f"wrote {path}")
     return 0
 

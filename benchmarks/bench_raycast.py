@@ -3,8 +3,9 @@
     python benchmarks/bench_raycast.py [--quick]
 
 Compared in one process, interleaved per query (one pose = one 360-beam scan): ftnav
-``cast_rays_grid`` on a prepared grid (distance-skip DDA) and on the raw bool grid (plain DDA), per scan through ``GridRayCaster.scan``
-(prepared once, as a simulator holds it) and through the validating ``cast_rays_grid``,
+``cast_rays_grid`` on a prepared grid (distance-skip DDA) and on the raw bool grid (plain DDA),
+per scan through ``GridRayCaster.scan`` (prepared once, as a simulator holds it) and through the
+validating ``cast_rays_grid``,
 and irsim-x's C++ LiDAR ray caster (``cpp._core.SimWorld.raycast_at``). irsim-x has no ray
 caster over an occupancy raster: it turns a map into axis-aligned rectangles (greedy merge of
 occupied cells, as ``irsim/env/_cpp_sim.py`` does for ``shape: map`` obstacles) and casts
@@ -220,14 +221,18 @@ def main() -> int:
                      entry["mrays_per_s_1core"].get("irsim_x"), ratio,
                      entry["batch_mrays_per_s"].get("1"), entry["batch_mrays_per_s"].get("2"),
                      err_ref, err_irsim])
+    note = (f"JIT warm-up {warmup_s:.2f} s (excluded); per-scan figures are medians over "
+            f"{n_poses} poses, 360 beams each, ratio = median per-scan ftnav time / irsim-x time")
+    table = markdown_table(rows, ["map", "mean range m", "ftnav Mrays/s", "ftnav fn Mrays/s",
+                                  "ftnav plain Mrays/s", "irsim-x Mrays/s",
+                                  "ratio (<1 = ftnav faster)", "batch 1 thr Mrays/s",
+                                  "batch 2 thr Mrays/s", "err vs ref m", "|irsim-ftnav| m"])
+    results["benchmark"] = ("grid ray casting, 512x512 @ 0.05 m, 360 beams, 10 m: ftnav exact DDA "
+                            "vs irsim-x C++ (map as merged rectangles). " + note)
+    results["table"] = table
     path = write_result("raycast", results)
-    print(f"JIT warm-up {warmup_s:.2f} s (excluded); per-scan figures are medians over "
-          f"{n_poses} poses, 360 beams each, ratio = ftnav time / irsim-x time per scan")
-    print(markdown_table(rows, ["map", "mean range m", "ftnav Mrays/s", "ftnav fn Mrays/s",
-                                "ftnav plain Mrays/s",
-                                "irsim-x Mrays/s", "ratio (<1 = ftnav faster)",
-                                "batch 1 thr", "batch 2 thr", "err vs ref m",
-                                "|irsim-ftnav| m"]))
+    print(note)
+    print(table)
     print(f"wrote {path}")
     return 0
 
