@@ -206,7 +206,7 @@ def _update_kernel(flat, h, w, res, x0, y0, sx, sy, ca, sa, ranges, hit, l_free,
 def _sensor_rays(pose: ArrayLike, mount_x_m: float, angles_rad: NDArray[np.float64]):
     p = np.asarray(pose, dtype=float).reshape(-1)
     if p.shape != (3,) or not np.all(np.isfinite(p)):
-        raise InputError("OccupancyMapper", "pose", f"must be 3 finite numbers, got {pose}")
+        raise InputError("OccupancyMapper", "pose", f"must be 3 finite numbers, got {pose!r}")
     sx = p[0] + mount_x_m * math.cos(p[2])
     sy = p[1] + mount_x_m * math.sin(p[2])
     a = p[2] + angles_rad

@@ -20,10 +20,18 @@ every boundary crossing afresh as ``(boundary - o) / u`` so the returned distanc
 accumulated error. A ray through a cell corner reads the same distance whichever of the two
 cells it is said to visit first (both are entered at the corner).
 
-``cast_rays_grid`` is the public entry: serial numba kernel for small batches, a ``prange``
-kernel over poses for batches (the particle filter's case). ``cast_rays_grid_reference`` is the
-brute-force numpy version (slab test of every occupied cell) the kernels are tested against.
-``cells_along_ray`` returns the cells a segment visits (used by the occupancy mapper).
+Speed: on a raster prepared once (:func:`prepare_raycast_grid`, a :class:`RaycastGrid`), open
+space is crossed by sphere tracing on a precomputed lower bound of the distance to the nearest
+occupied cell (exact square-to-square distance), and the exact DDA takes over within a cell of
+obstacles, so results are identical to the plain DDA; rays from one origin are traced in
+interleaved pairs so that their dependent memory loads overlap. :class:`GridRayCaster` holds a
+prepared raster and the beam trigonometry for a simulated laser.
+
+``cast_rays_grid`` is the public function: a serial numba kernel for small batches, a ``prange``
+kernel over poses for large ones (the particle filter's case). ``cast_rays_grid_reference`` is
+the brute-force numpy version (slab test of every occupied cell) the kernels are tested against.
+``cells_along_ray`` / ``ray_cells_kernel`` give the cells a segment visits (the occupancy
+mapper's traversal).
 """
 
 from __future__ import annotations
@@ -369,7 +377,7 @@ def prepare_raycast_grid(occupied: ArrayLike) -> RaycastGrid:
 
 
 def _check_common(occupied: ArrayLike | RaycastGrid, resolution_m: float, origin_xy_m: ArrayLike,
-                  range_max_m: float) -> tuple[NDArray[np.uint8], bool, int, int, float, float]:
+                  range_max_m: float) -> tuple[NDArray, bool, int, int, float, float]:
     if isinstance(occupied, RaycastGrid):
         occ = occupied.skip
         skip = True
@@ -388,7 +396,7 @@ def _check_common(occupied: ArrayLike | RaycastGrid, resolution_m: float, origin
         raise InputError(_FILE, "range_max_m", f"must be a positive number, got {range_max_m}")
     org = np.asarray(origin_xy_m, dtype=float).reshape(-1)
     if org.shape != (2,) or not np.all(np.isfinite(org)):
-        raise InputError(_FILE, "origin_xy_m", f"must be 2 finite numbers, got {origin_xy_m}")
+        raise InputError(_FILE, "origin_xy_m", f"must be 2 finite numbers, got {origin_xy_m!r}")
     h, w = occ.shape
     flat = np.ascontiguousarray(occ).reshape(-1)
     if not skip:
@@ -397,7 +405,7 @@ def _check_common(occupied: ArrayLike | RaycastGrid, resolution_m: float, origin
 
 
 def cast_rays_grid(
-    occupied: ArrayLike,
+    occupied: ArrayLike | RaycastGrid,
     resolution_m: float,
     origin_xy_m: ArrayLike,
     origins: ArrayLike,
@@ -518,7 +526,7 @@ class GridRayCaster:
         """Ranges ``(M,)`` (m) from one robot ``pose`` ``(3,)``."""
         x, y, th = (float(v) for v in np.asarray(pose, dtype=float).reshape(3))
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(th)):
-            raise InputError("GridRayCaster", "pose", f"must be finite, got {pose}")
+            raise InputError("GridRayCaster", "pose", f"must be finite, got {pose!r}")
         c, s = math.cos(th), math.sin(th)
         out = np.empty((1, self._ca.shape[1]))
         h, w = self.prepared.shape
