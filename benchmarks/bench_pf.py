@@ -5,7 +5,8 @@
 Map: the 512x512 "rooms" map of bench_raycast (0.05 m); scans simulated with ftnav's grid ray
 caster from a true pose, 360 beams of which the filter uses 60. Timed: ``ParticleFilter.update``
 (beam selection, numba ``prange`` scoring, normalisation, N_eff, low-variance resampling when
-due) and ``predict`` (odometry motion model), with 1 and 2 numba threads; JIT warm-up reported
+due) and ``predict`` (odometry motion model), with the serial kernel (1 thread) and the ``prange``
+kernel on 2 numba threads; JIT warm-up reported
 separately. Correctness in the same run: the numba scores equal the numpy reference. No peer:
 no pip-installable particle filter with a likelihood-field model was found to compare against
 (AMCL is ROS C++, not on PyPI). Writes benchmarks/results/pf.json and prints a markdown table.
@@ -82,7 +83,8 @@ def main() -> int:
         out[n] = {}
         for nt in threads:
             numba.set_num_threads(nt)
-            pf = ParticleFilter(ParticleFilterConfig(n_particles=n), np.random.default_rng(2))
+            cfg = ParticleFilterConfig(n_particles=n, parallel=nt > 1)
+            pf = ParticleFilter(cfg, np.random.default_rng(2))
             pf.set_map(grid)
             pf.reset(true, [0.3, 0.3, 0.2])
             pf.update(scan, ang, 0.0, 10.0)

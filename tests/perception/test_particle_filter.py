@@ -150,3 +150,15 @@ def test_global_init_over_free_cells_and_errors() -> None:
         ParticleFilterConfig(n_particles=0)
     with pytest.raises(InputError, match="rng"):
         ParticleFilter(ParticleFilterConfig(), 3)  # type: ignore[arg-type]
+
+
+def test_serial_and_parallel_scores_agree() -> None:
+    g = _room()
+    field, far = likelihood_field(g.data, RES, 0.1, 0.9, 0.1, 8.0, 2.0)
+    rng = np.random.default_rng(12)
+    parts = np.column_stack([rng.uniform(0, 6, 500), rng.uniform(0, 5, 500),
+                             rng.uniform(-np.pi, np.pi, 500)])
+    r, a = rng.uniform(0.1, 5, 30), rng.uniform(-np.pi, np.pi, 30)
+    s1 = score_particles(parts, r, a, 0.0, field, far, RES, (0.0, 0.0), parallel=True)
+    s2 = score_particles(parts, r, a, 0.0, field, far, RES, (0.0, 0.0), parallel=False)
+    np.testing.assert_allclose(s1, s2, rtol=1e-12)

@@ -70,6 +70,9 @@ class ParticleFilterConfig:
         Resample when ``N_eff < resample_threshold * n_particles``.
     min_trans_for_rot1_m : float
         Below this translation the motion counts as a pure rotation (m).
+    parallel : bool
+        Score particles over all numba threads (``prange``); False keeps one thread (better on
+        a machine whose cores are already busy, where a parallel region can stall).
     """
 
     n_particles: int = 2000
@@ -81,6 +84,7 @@ class ParticleFilterConfig:
     max_dist_m: float = 2.0
     resample_threshold: float = 0.5
     min_trans_for_rot1_m: float = 1e-3
+    parallel: bool = True
 
     def __post_init__(self) -> None:
         if self.n_particles < 1:
@@ -193,8 +197,7 @@ def likelihood_field(
     return np.ascontiguousarray(f(d), dtype=np.float32), float(np.float32(f(max_dist_m)))
 
 
-@njit(cache=True, parallel=True, fastmath=True)
-def _score_kernel(px, py, pc, ps, ex, ey, mount, padded, hp, wp, inv_res, x0, y0, out):
+def _score_py(px, py, pc, ps, ex, ey, mount, padded, hp, wp, inv_res, x0, y0, out):
     """``padded`` is the ``(H + 2, W + 2)`` field flattened, its border holding the
     outside-the-map value: coordinates are shifted by one cell and clamped into it, so the
     inner loop has no branch and vectorises (``fastmath`` lets the sum be reassociated; the
@@ -216,6 +219,10 @@ def _score_kernel(px, py, pc, ps, ex, ey, mount, padded, hp, wp, inv_res, x0, y0
         out[p] = acc
 
 
+_score_parallel = njit(cache=True, parallel=True, fastmath=True)(_score_py)
+_score_serial = njit(cache=True, fastmath=True)(_score_py)
+
+
 def _beam_endpoints(ranges_m: NDArray, angles_rad: NDArray, inv_res: float):
     return (np.ascontiguousarray(ranges_m * np.cos(angles_rad) * inv_res),
             np.ascontiguousarray(ranges_m * np.sin(angles_rad) * inv_res))
@@ -231,10 +238,11 @@ def score_particles(
     resolution_m: float,
     origin_xy_m: tuple[float, float],
     padded: NDArray[np.float32] | None = None,
+    parallel: bool = True,
 ) -> NDArray[np.float64]:
     """Sum of beam log-likelihoods ``(N,)`` of ``particles`` ``(N, 3)`` for valid beams
     ``ranges_m``/``angles_rad`` ``(K,)`` (robot frame) on ``field`` from :func:`likelihood_field`
-    (``padded``: a cached :func:`pad_field` of it).
+    (``padded``: a cached :func:`pad_field` of it; ``parallel``: ``prange`` over particles).
     """
     padded = pad_field(field, far) if padded is None else padded
     hp, wp = padded.shape
@@ -242,7 +250,8 @@ def score_particles(
     ex, ey = _beam_endpoints(np.asarray(ranges_m, float), np.asarray(angles_rad, float), inv_res)
     out = np.empty(particles.shape[0])
     p = np.asarray(particles, dtype=float)
-    _score_kernel(np.ascontiguousarray(p[:, 0]), np.ascontiguousarray(p[:, 1]),
+    kern = _score_parallel if parallel else _score_serial
+    kern(np.ascontiguousarray(p[:, 0]), np.ascontiguousarray(p[:, 1]),
                   np.cos(p[:, 2]), np.sin(p[:, 2]), ex, ey, float(mount_x_m),
                   padded.reshape(-1), hp, wp, inv_res, float(origin_xy_m[0]),
                   float(origin_xy_m[1]), out)
@@ -428,7 +437,8 @@ class ParticleFilter:
         assert self._map is not None
         assert self._field is not None
         score = score_particles(self.particles_, r, a, mount_x_m, field, far,
-                                self._map.resolution_m, self._map.origin_xy_m, self._field[3])
+                                self._map.resolution_m, self._map.origin_xy_m, self._field[3],
+                                self.config.parallel)
         with np.errstate(divide="ignore"):
             logw = np.log(self.weights_) + score
         logw -= logw.max()
