@@ -69,6 +69,15 @@ def build_scenario(spec: WorldSpec, barn_dir: str | None = None) -> Any:
 
         seed, density, dyn = spec.arg
         return scenario_from_dict(random_world_dict(seed, density, dyn), f"random:{seed}")
+    if spec.kind == "random_noise":  # a random world with the sensor and actuator noise scaled
+        from ftnav.experiments.random_worlds import random_world_dict
+
+        seed, density, dyn, factor = spec.arg
+        d = random_world_dict(seed, density, dyn)
+        d["sensors"] = {"laser": {"noise_std_m": 0.005 * factor}, "heading": {"noise_std_deg": 0.3 * factor},
+                        "encoders": {"slip_std": 0.002 * factor}}
+        d["actuator"] = {"noise_std_mps": 0.002 * factor}
+        return scenario_from_dict(d, f"random:{seed}:noise-x{factor}")
     if spec.kind == "barn":
         from ftnav.experiments.barn_suite import barn_scenario
 

@@ -1,0 +1,98 @@
+"""Scale checks: every navigator over many generated and benchmark worlds, and a sensor-noise
+sweep. Reports success, collision, timeout (and other) rates with their reasons; a run that
+raises is counted and listed, never hidden.
+
+* seeded random worlds: densities 0.05-0.20, with and without a dynamic obstacle;
+* the 300 BARN worlds (when the data folder is found: ``--barn DIR``, ``FTNAV_BARN_DIR`` or
+  ``../shared/data/barn``);
+* laser and wheel noise at 1x, 2x, 4x and 8x the defaults on random worlds.
+
+Runs go through :mod:`ftnav.experiments.batch` (resumable, results under
+``benchmarks/results/scale_runs/``) on a process pool. ``--quick`` runs a small subset.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import RESULTS_DIR, machine_info, markdown_table, write_result  # noqa: E402
+
+from ftnav.experiments.batch import FaultSpec, Job, run_batch, summarize  # noqa: E402
+from ftnav.experiments.suites import WorldSpec, suite_worlds  # noqa: E402
+
+NAVIGATORS = ("goto", "gap", "neural", "dwa", "planned")
+
+
+def random_specs(n: int, densities=(0.05, 0.1, 0.15, 0.2)) -> list[WorldSpec]:
+    out = []
+    for i in range(n):
+        d = densities[i % len(densities)]
+        dyn = (i // len(densities)) % 2
+        out.append(WorldSpec("random", f"rand-d{d:.2f}-dyn{dyn}-{i:03d}", "random", (5000 + i, d, dyn)))
+    return out
+
+
+def noise_jobs(n: int, navigators, factors=(1, 2, 4, 8)) -> list[Job]:
+    jobs = []
+    for f in factors:
+        for i in range(n):
+            w = WorldSpec("noise", f"noise-x{f}-{i:03d}", "random_noise", (7000 + i, 0.1, 0, f))
+            jobs += [Job(w, nav, 0, FaultSpec()) for nav in navigators]
+    return jobs
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--barn", default=None)
+    ap.add_argument("--navigators", default=",".join(NAVIGATORS))
+    args = ap.parse_args()
+    navs = [n for n in args.navigators.split(",") if n]
+    n_random = 8 if args.quick else 80
+    n_noise = 3 if args.quick else 20
+    barn = args.barn or os.environ.get("FTNAV_BARN_DIR")
+    if barn is None:
+        cand = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "barn"
+        barn = str(cand) if cand.exists() else None
+    jobs = [Job(w, nav, 0, FaultSpec()) for w in random_specs(n_random) for nav in navs]
+    jobs += noise_jobs(n_noise, navs)
+    barn_worlds = []
+    if barn:
+        barn_worlds = suite_worlds("barn", 10 if args.quick else None, barn)
+        jobs += [Job(w, nav, 0, FaultSpec(), barn) for w in barn_worlds for nav in navs]
+    out = RESULTS_DIR / ("scale_runs_quick" if args.quick else "scale_runs")
+    t0 = time.perf_counter()
+    recs = run_batch(jobs, out, workers=args.workers, progress=sys.stderr.isatty())
+    wall = time.perf_counter() - t0
+    groups = {}
+    for r in recs:
+        suite = r["suite"]
+        if suite == "noise":
+            suite = "noise x" + r["world"].split("-x")[1].split("-")[0]
+        elif suite == "random":
+            suite = "random dyn" if "dyn1" in r["world"] else "random static"
+        groups.setdefault(suite, []).append(r)
+    rows = []
+    for suite, rs in sorted(groups.items()):
+        for s in summarize(rs):
+            rows.append([suite, s["navigator"], s["runs"], s["success"], s["collision"], s["timeout"], s["other"],
+                         s["path_length_m"], s["outcomes"]])
+    exceptions = [{"key": r["key"], "reason": r.get("reason")} for r in recs if r["outcome"] == "exception"]
+    table = markdown_table(rows, ["suite", "navigator", "runs", "success", "collision", "timeout", "other",
+                                  "mean path (m, successes)", "outcomes"])
+    write_result("scale", {"benchmark": "scale checks: navigators x worlds, outcome rates", "machine": machine_info(),
+                           "runs": len(recs), "wall_s": wall, "exceptions": exceptions, "barn_dir_found": bool(barn),
+                           "table": table, "rows": rows})
+    print(table)
+    print(f"{len(recs)} runs in {wall:.0f} s; {len(exceptions)} raised")
+    return 0 if not exceptions else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
