@@ -286,12 +286,17 @@ def polyline_length(points: ArrayLike) -> float:
 
 def polyline_cells(points: ArrayLike, grid_shape: tuple[int, int], resolution_m: float,
                    origin_xy_m: tuple[float, float], skip_m: float = 0.0) -> NDArray[np.int64]:
-    """Cells ``(M, 2)`` ``(ix, iy)`` visited by a polyline ``(N, 2)`` (m), sampled every quarter
-    cell, in order of first visit, inside the grid only; the first ``skip_m`` metres are left
-    out.
+    """Cells ``(M, 2)`` ``(ix, iy)`` a polyline ``(N, 2)`` (m) touches, in order of first
+    visit, inside the grid only; the first ``skip_m`` metres are left out.
+
+    The polyline is sampled every quarter cell; where two consecutive samples lie in
+    diagonal neighbours both cells beside that corner are added, so the result contains every
+    cell the polyline crosses (a conservative supercover: at most one extra cell per corner).
 
     >>> polyline_cells([[0.05, 0.05], [0.35, 0.05]], (2, 4), 0.1, (0.0, 0.0)).tolist()
     [[0, 0], [1, 0], [2, 0], [3, 0]]
+    >>> polyline_cells([[0.05, 0.05], [0.15, 0.15]], (2, 2), 0.1, (0.0, 0.0)).tolist()
+    [[0, 0], [1, 0], [0, 1], [1, 1]]
     """
     p = np.asarray(points, dtype=float).reshape(-1, 2)
     if len(p) == 0:
@@ -301,8 +306,9 @@ def polyline_cells(points: ArrayLike, grid_shape: tuple[int, int], resolution_m:
     seg_len = np.hypot(seg[:, 0], seg[:, 1]) if len(p) > 1 else np.zeros(0)
     cum = np.concatenate([[0.0], np.cumsum(seg_len)])
     total = float(cum[-1])
-    s = np.arange(min(skip_m, total), total, step) if total > 0 else np.zeros(0)
-    s = np.append(s, total)
+    s0 = min(skip_m, total)
+    s = np.arange(s0, total, step) if total > 0 else np.zeros(0)
+    s = np.unique(np.concatenate([s, cum[cum >= s0], [total]]))  # every vertex is a sample
     k = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, max(len(seg) - 1, 0))
     if len(seg):
         frac = np.where(seg_len[k] > 0, (s - cum[k]) / np.where(seg_len[k] > 0, seg_len[k], 1), 0)
@@ -311,6 +317,14 @@ def polyline_cells(points: ArrayLike, grid_shape: tuple[int, int], resolution_m:
         xy = p[:1].copy()
     ix = np.floor((xy[:, 0] - origin_xy_m[0]) / resolution_m).astype(np.int64)
     iy = np.floor((xy[:, 1] - origin_xy_m[1]) / resolution_m).astype(np.int64)
+    diag = np.flatnonzero((np.abs(np.diff(ix)) == 1) & (np.abs(np.diff(iy)) == 1))
+    if diag.size:
+        # insert (ix[i+1], iy[i]) and (ix[i], iy[i+1]) between samples i and i + 1
+        pos = np.repeat(diag + 1, 2)
+        add_x = np.column_stack([ix[diag + 1], ix[diag]]).ravel()
+        add_y = np.column_stack([iy[diag], iy[diag + 1]]).ravel()
+        ix = np.insert(ix, pos, add_x)
+        iy = np.insert(iy, pos, add_y)
     h, w = grid_shape
     ok = (ix >= 0) & (iy >= 0) & (ix < w) & (iy < h)
     flat = (iy * w + ix)[ok]
@@ -545,7 +559,8 @@ class PlannedNavigator:
         if src == "depth" and context.depth is None:
             raise ValueError(f"{_SRC}: pf_sensor='depth' but the scenario has no depth sensor")
         self._pf_rays = src
-        pcfg = ParticleFilterConfig(n_particles=cfg.pf_n_particles, alphas=tuple(cfg.pf_alphas),
+        a1, a2, a3, a4 = (float(v) for v in cfg.pf_alphas)  # a list when read from YAML
+        pcfg = ParticleFilterConfig(n_particles=cfg.pf_n_particles, alphas=(a1, a2, a3, a4),
                                     sigma_hit_m=cfg.pf_sigma_hit_m, max_beams=cfg.pf_max_beams)
         self.pf_ = ParticleFilter(pcfg, rng)
         self._pf_last_map_t = -math.inf
@@ -591,7 +606,8 @@ class PlannedNavigator:
         return list(self._maps)
 
     def plan_history(self) -> list[tuple[float, NDArray[np.float64]]]:
-        """``(t_s, way points (N, 2) m)`` of every plan and replan, in order."""
+        """``(t_s, path (N, 2) m)`` of every plan and replan, in order: the estimated robot
+        position at planning time followed by the way points handed to the follower."""
         return [(t, p.copy()) for t, p in self._plans]
 
     def _snapshot(self, t_s: float) -> None:
@@ -802,7 +818,7 @@ class PlannedNavigator:
             self.path_ = wp
             self.path_optimistic_ = not strict
             self.goto_.set_waypoints(wp)
-            self._plans.append((t, wp.copy()))
+            self._plans.append((t, np.vstack([pose[None, :2], wp])))
             self.n_plans_ += 1
             if mode == "replan":
                 self.n_replans_ += 1
