@@ -504,3 +504,48 @@ def test_safe_curvature_interval_blocks_straight_and_clamps():
     assert free.safe.all() and free.clamp(1.3) == 1.3
     inside = safe_curvature_interval(_sectors(np.full(20, 0.05)), R)
     assert not inside.any_safe and math.isnan(inside.clamp(0.0))
+
+
+def test_follow_strategy_contours_then_leaves_closer_to_goal():
+    nav = GapNavigator(GapConfig(trap_strategy="follow"))
+    nav.reset(_context(goal=(2.0, 0.0)), np.random.default_rng(0))
+    d0 = np.full(20, 0.15)
+    d0[:10] = 0.3  # more room on the right
+    cmd = nav.step(_obs(_laser_scan_from_sectors(_sectors(d0))))
+    assert cmd.mode == "escape" and cmd.w_radps < 0
+    # a wall on the left (sensor frame y = +0.3 m, x from 0 to 0.4 m) after rotating by -150 deg:
+    # the escape ends, the robot follows with the obstacle kept on its left (rotated right)
+    d = np.full(20, 4.0)
+    bear = sector_edges(20, np.deg2rad(200.0))[:-1] + np.deg2rad(5.0)
+    for j in range(20):
+        if 0.3 < bear[j] < 1.6:
+            d[j] = 0.3 / math.sin(bear[j])
+    d = np.where(d <= 0.5, d, 4.0)
+    wall = _laser_scan_from_sectors(_sectors(d, bearings=bear))
+    pose = (0.0, 0.0, np.deg2rad(-150.0))
+    cmd = nav.step(_obs(wall, pose=pose, t=1.0))
+    t = nav.telemetry
+    assert t["following"] and t["follow_side"] == 1.0 and cmd.mode == "follow"
+    assert not t["goal_behind"] and cmd.v_mps > 0  # the goal is behind, yet it drives on
+    # the reference is the tangent of the nearest point seen (ahead-left: the laser is R ahead),
+    # turned toward it by 2 rad/m times its distance beyond 0.35 m
+    seen = (d <= 0.5) & (np.abs(bear) <= np.deg2rad(100.0))
+    px, py = R + d[seen] * np.cos(bear[seen]), d[seen] * np.sin(bear[seen])
+    j = int(np.argmin(np.hypot(px, py)))
+    want = math.atan2(py[j], px[j]) - math.pi / 2 + 2.0 * (math.hypot(px[j], py[j]) - 0.35)
+    assert t["gamma_ref_rad"] == pytest.approx(want, abs=1e-9)
+    # still following while no closer to the goal than at entry (2.0 m)
+    free = _laser_scan_from_sectors(_sectors(np.full(20, 4.0)))
+    nav.step(_obs(free, pose=(0.0, 0.5, 0.0), t=2.0))
+    assert nav.telemetry["following"]
+    assert nav.telemetry["gamma_ref_rad"] == pytest.approx(np.deg2rad(45.0))  # lost wall: arc left
+    # closer than at entry and the goal ray free: back to the goal
+    cmd = nav.step(_obs(free, pose=(0.5, 0.0, 0.0), t=3.0))
+    assert not nav.telemetry["following"] and cmd.mode == "straight_to_goal"
+
+
+def test_trap_strategy_is_validated():
+    with pytest.raises(InputError):
+        GapConfig(trap_strategy="wander")
+    with pytest.raises(InputError):
+        GapConfig(follow_angle_rad=0.0)
