@@ -146,6 +146,9 @@ class PlannedConfig:
         map weigh the particles (m); see :meth:`PlannedNavigator._gate_beams`.
     pf_min_beams : int
         Fewer usable beams than this skip the update (the filter only predicts).
+    pf_parallel : bool
+        Score particles in a numba parallel region (worth it only for thousands of particles;
+        a few hundred score faster serially, and a busy machine can stall a parallel region).
     spin : bool
         Turn once in place before the first plan (thesis).
     spin_angle_rad, spin_w_radps : float
@@ -202,6 +205,7 @@ class PlannedConfig:
     pf_map_period_s: float = 1.0
     pf_gate_m: float = 0.15
     pf_min_beams: int = 8
+    pf_parallel: bool = False
     spin: bool = True
     spin_angle_rad: float = 2.0 * math.pi
     spin_w_radps: float = 0.3
@@ -561,7 +565,8 @@ class PlannedNavigator:
         self._pf_rays = src
         a1, a2, a3, a4 = (float(v) for v in cfg.pf_alphas)  # a list when read from YAML
         pcfg = ParticleFilterConfig(n_particles=cfg.pf_n_particles, alphas=(a1, a2, a3, a4),
-                                    sigma_hit_m=cfg.pf_sigma_hit_m, max_beams=cfg.pf_max_beams)
+                                    sigma_hit_m=cfg.pf_sigma_hit_m, max_beams=cfg.pf_max_beams,
+                                    parallel=cfg.pf_parallel)
         self.pf_ = ParticleFilter(pcfg, rng)
         self._pf_last_map_t = -math.inf
         self._pf_last_map_version = -1
