@@ -210,3 +210,28 @@ def test_train_cli_writes_weights_and_curve(tmp_path, capsys):
     net = load_network(out)
     assert net.metadata_["dataset"]["seed"] == 1
     assert DrnnDataset.load(ds_path).n_episodes == 3
+
+
+# ----------------------------------------------------------------------------- evaluation
+
+
+def test_quick_comparison_and_learning_curve(tmp_path):
+    from ftnav.experiments.neural_eval import (
+        compare_on_random_suite,
+        learning_curve,
+        save_neural_figures,
+    )
+
+    rows = compare_on_random_suite(2, (0,), quick=True)
+    assert [r["navigator"] for r in rows] == ["gap", "neural", "neural_online"]
+    for r in rows:
+        assert r["runs"] == 2
+        assert r["success"] + r["collisions"] <= 2
+        assert r["path_length_m"] > 0 and math.isfinite(r["sm1_m"])
+    curve = learning_curve(None, 5, quick=True)
+    assert [c["episode"] for c in curve] == [0, 1]
+    for c in curve:
+        assert c["n_updates"] > 0 and c["max_dV_lin"] <= 0.0
+        assert math.isfinite(c["J_int"])
+    paths = save_neural_figures(curve, tmp_path)
+    assert all(p.stat().st_size > 1000 for p in paths)

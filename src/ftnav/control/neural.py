@@ -188,7 +188,9 @@ class NeuralConfig:
     shield_lookahead_m : float or None
         Arc length checked by the shield (m); None = ``gap.r_safe_m``.
     shield_clearance_m : float
-        Clearance an arc needs beyond the C-obstacle boundary to count as safe (m).
+        Clearance an arc needs beyond the C-obstacle boundary to count as safe (m). The discs
+        of one nearest point per 10 deg sector under-cover a real obstacle between the points,
+        and the laser is noisy: with 0 the shield let an arc hug the disc boundary into a wall.
     shield_grid_n : int
         Curvatures on the shield's grid over ``+-kappa_max_1pm``.
     kappa_max_1pm : float
@@ -205,7 +207,7 @@ class NeuralConfig:
     carry_weights: bool = False
     shield: bool = True
     shield_lookahead_m: float | None = None
-    shield_clearance_m: float = 0.0
+    shield_clearance_m: float = 0.02
     shield_grid_n: int = 161
     kappa_max_1pm: float = KAPPA_MAX_1PM
     gap: GapConfig = field(default_factory=GapConfig)

@@ -247,7 +247,8 @@ def learning_curve(
 
 def save_neural_figures(curve: list[dict[str, Any]], out_dir: str | os.PathLike[str],
                         history: Any = None) -> list[Path]:
-    """Write the learning curve, ``eta(k)`` vs bound and ``V(k)`` of the last episode (and the
+    """Write the learning curve, ``eta(k)`` vs bound (steps with an update) and ``V(k)`` of the
+    last episode (and the
     offline training curve when ``history`` is given) into ``out_dir``; returns the paths."""
     from ftnav.viz.neural import save_learning_curve, save_online_figures, save_training_curve
 
@@ -255,7 +256,9 @@ def save_neural_figures(curve: list[dict[str, Any]], out_dir: str | os.PathLike[
     paths = [save_learning_curve([r["episode"] for r in curve], [r["J_int"] for r in curve],
                                  d / "neural_learning_curve.png", "J_int (m^2 s)")]
     tr = curve[-1]["trace"]
-    paths.append(save_online_figures(tr["t_s"], tr["eta"], tr["eta_bound"], tr["V"],
+    upd = tr["online_update"] == 1.0  # eta of steps that changed the weights
+    paths.append(save_online_figures(tr["t_s"], np.where(upd, tr["eta"], np.nan),
+                                     np.where(upd, tr["eta_bound"], np.nan), tr["V"],
                                      d / "neural_online_eta_V.png"))
     if history is not None:
         paths.append(save_training_curve(history, d / "neural_training_curve.png"))
