@@ -160,6 +160,11 @@ class PlannedConfig:
     check_skip_m : float
         Path points closer than this to the robot are not checked (m); None = robot radius.
         The robot stands there, so the cells cannot hold an obstacle it could avoid.
+    block_margin_m : float or None
+        Hysteresis of the blocked-path check (m): the remaining path counts as blocked when an
+        obstacle lies within ``robot radius + buffer_m - block_margin_m`` of it, so a path
+        planned along the border of the inflated zone is not dropped for every new cell seen
+        at that border. None = half the buffer; 0 = the planning radius exactly.
     unreachable_patience_s : float or None
         How long the robot keeps turning and retrying before giving up (s); None = one full
         turn at ``spin_w_radps``.
@@ -212,6 +217,7 @@ class PlannedConfig:
     replan_on_block: bool = True
     replan_period_s: float = 0.0
     check_skip_m: float | None = None
+    block_margin_m: float | None = None
     unreachable_patience_s: float | None = None
     k_rho: float = 0.5
     k_alpha: float = 1.5
@@ -239,7 +245,7 @@ class PlannedConfig:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise bad(name, "must be a finite number >= 0")
-        for name in ("check_skip_m", "unreachable_patience_s", "v_max_mps"):
+        for name in ("check_skip_m", "block_margin_m", "unreachable_patience_s", "v_max_mps"):
             v = getattr(self, name)
             lo = 1e-12 if name == "v_max_mps" else 0.0
             if v is not None and not (math.isfinite(v) and v >= lo):
@@ -514,7 +520,8 @@ class PlannedNavigator:
         self.costmap_config_ = CostmapConfig(
             robot_radius_m=radius, buffer_m=cfg.buffer_m, unknown_is_obstacle=True,
             cost_radius_m=cfg.cost_radius_m, cost_scaling_factor=cfg.cost_scaling_factor)
-        self._offsets = disk_offsets(radius + cfg.buffer_m, res)
+        margin = 0.5 * cfg.buffer_m if cfg.block_margin_m is None else cfg.block_margin_m
+        self._offsets = disk_offsets(max(radius + cfg.buffer_m - margin, 0.0), res)
         self._foot = disk_offsets(radius, res)
         self._skip_m = radius if cfg.check_skip_m is None else cfg.check_skip_m
         self._goal_snap_m = float(context.goal_tolerance_m)
