@@ -226,7 +226,7 @@ def test_wall_on_the_left_turns_right_with_eq11_radius():
     # independent clearances
     L_hand = np.array([min(_ray_hit(b, p, R) for p in pts) for b in CENTRES])
     L_hand = np.minimum(L_hand, 4.0)
-    nav = GapNavigator()
+    nav = GapNavigator(GapConfig(v_mps=0.03))
     nav.reset(_context(goal=(math.cos(0.349066), math.sin(0.349066))), np.random.default_rng(0))
     cmd = nav.step(_obs(_laser_scan_from_sectors(sec)))
     t = nav.telemetry
@@ -363,8 +363,11 @@ def test_bad_readings_never_crash(ranges, heading, rule, k):
     nav.reset(_context(), np.random.default_rng(0))
     cmd = nav.step(_obs(scan, pose=(0.0, 0.0, heading)))
     assert math.isfinite(cmd.v_mps) and math.isfinite(cmd.w_radps)
-    assert cmd.mode in ("gap", "straight_to_goal", "escape")
-    assert np.all(np.isfinite(nav.telemetry["L_m"]))
+    assert cmd.mode in ("gap", "straight_to_goal", "escape", "invalid_scan")
+    if cmd.mode == "invalid_scan":  # nothing valid anywhere: turn in place, never drive blind
+        assert cmd.v_mps == 0.0 and "reason" in nav.telemetry
+    else:
+        assert np.all(np.isfinite(nav.telemetry["L_m"]))
 
 
 def test_check_navigator_contract():

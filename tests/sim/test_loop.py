@@ -96,3 +96,20 @@ def test_telemetry_is_logged_for_every_row():
     assert "tel/nav/mode" in keys and len(keys) > 5
     for k in keys:
         assert res.log[k].shape[0] == res.log.n_steps, k
+
+
+def test_recorder_fills_keys_missing_on_some_steps():
+    from ftnav.sim.loop import _Recorder
+
+    r = _Recorder()
+    for k in range(4):
+        r.add("t_s", float(k))
+        if k != 2:
+            r.add("tel/nav/x", float(k))
+        if k == 1:
+            r.add("tel/nav/only_once", np.array([1.0, 2.0]))
+        r.add("tel/nav/mode", "a" if k % 2 else "b")
+    a = r.arrays()
+    assert a["tel/nav/x"].tolist()[:2] == [0.0, 1.0] and np.isnan(a["tel/nav/x"][2]) and a["tel/nav/x"][3] == 3.0
+    assert a["tel/nav/only_once"].shape == (4, 2) and np.isnan(a["tel/nav/only_once"][0]).all()
+    assert a["tel/nav/mode"].tolist() == ["b", "a", "b", "a"]

@@ -105,9 +105,10 @@ class GapConfig:
     wide_factor, medium_factor : float
         A gap is wide when its opening is ``>= wide_factor`` robot diameters, medium when
         ``>= medium_factor`` diameters, narrow otherwise.
-    v_mps : float
-        Forward speed along the arc (m/s); clipped to ``NavContext.v_max_mps``. The default is
-        the paper's average speed (about 0.03 m/s).
+    v_mps : float or None
+        Forward speed along the arc (m/s); clipped to ``NavContext.v_max_mps``. None (the
+        default) drives at the scenario's ``v_max_mps``; the paper scenarios set 0.03 m/s, the
+        paper's average speed.
     w_escape_radps : float
         Turn rate when rotating in place (rad/s).
     invalid_rule : {"free", "occupied"}
@@ -179,7 +180,7 @@ class GapConfig:
     c2: float = 0.2
     wide_factor: float = 2.0
     medium_factor: float = 1.2
-    v_mps: float = 0.03
+    v_mps: float | None = None
     w_escape_radps: float = 0.3
     invalid_rule: str = "free"
     rays_per_sector: int = 1
@@ -205,7 +206,9 @@ class GapConfig:
         def bad(name: str, reason: str) -> InputError:
             return InputError("GapConfig", name, reason)
 
-        for name in ("r_safe_m", "r_large_m", "v_mps", "w_escape_radps", "c1",
+        if self.v_mps is not None and not (np.isfinite(self.v_mps) and self.v_mps > 0):
+            raise bad("v_mps", f"must be finite and > 0 (or null for the scenario's v_max_mps), got {self.v_mps}")
+        for name in ("r_safe_m", "r_large_m", "w_escape_radps", "c1",
                      "no_progress_window_s"):
             val = getattr(self, name)
             if not (np.isfinite(val) and val > 0):
@@ -985,7 +988,7 @@ class GapNavigator:
     >>> lc = LaserConfig(mount_x_m=0.175)
     >>> ctx = NavContext(preset("paper"), lc, None, 1.0, np.array([[1.5, -1.5]]), 0.1,
     ...                  np.zeros(3), 0.3)
-    >>> nav = GapNavigator()
+    >>> nav = GapNavigator(GapConfig(v_mps=0.03))
     >>> nav.reset(ctx, np.random.default_rng(0))
     >>> n = lc.n_beams
     >>> scan = LaserScan(np.full(n, 4.0), lc.angles_rad, np.ones(n, bool), 0.02, 4.0, 0.175)
@@ -1035,7 +1038,7 @@ class GapNavigator:
         rays = (centres[:, None] + sub[None, :]).reshape(-1)
         rob = context.robot
         radius = rob.radius_m + cfg.margin_m
-        v = min(cfg.v_mps, context.v_max_mps, rob.v_wheel_max_mps)
+        v = min(cfg.v_mps if cfg.v_mps is not None else math.inf, context.v_max_mps, rob.v_wheel_max_mps)
         self.geom_ = _Geometry(
             n=n, fov=fov, edges=edges, centres=centres, rays=rays, radius=radius,
             diameter=2.0 * rob.radius_m, half_base=rob.wheel_base_m / 2.0,
@@ -1171,8 +1174,18 @@ class GapNavigator:
         return ref
 
     # -- the step ------------------------------------------------------------------------
+    def _safe_stop(self, mode: str, reason: str, w_radps: float = 0.0) -> Command:
+        """Stop (or turn in place at ``w_radps``) and say why in telemetry: hostile input never
+        raises inside the loop."""
+        self.telemetry = {"mode": mode, "reason": reason}
+        return Command(0.0, w_radps, mode)
+
     def step(self, obs: Observation) -> Command:
-        """One control step: sectors -> C-space -> gaps -> direction -> arc (or escape)."""
+        """One control step: sectors -> C-space -> gaps -> direction -> arc (or escape).
+
+        A non-finite pose stops the robot (mode ``invalid_pose``); a scan without any valid
+        sector turns it in place (mode ``invalid_scan``); the reason is in
+        ``telemetry["reason"]``."""
         g, cfg = self.geom_, self.config
         if g is None:
             raise InputError("GapNavigator", "reset", "step() called before reset()")
@@ -1183,7 +1196,7 @@ class GapNavigator:
             raise InputError("Observation", "pose", f"must be a (3,) array, got {pose.shape}")
         px, py, pth = float(pose[0]), float(pose[1]), float(pose[2])
         if not (math.isfinite(px) and math.isfinite(py) and math.isfinite(pth)):
-            raise InputError("Observation", "pose", f"must be finite, got {pose}")
+            return self._safe_stop("invalid_pose", f"pose estimate not finite: {pose.tolist()}")
         xy = pose[:2]
         if self.last_xy_ is not None:
             self.travelled_m_ += math.hypot(px - self.last_xy_[0], py - self.last_xy_[1])
@@ -1193,6 +1206,9 @@ class GapNavigator:
 
         # steps 2-5 (they do not depend on the goal)
         sec = sectorize(obs.laser, g.n, g.fov)
+        if not sec.valid.any():
+            # nothing valid in the whole view: do not drive blind, turn in place to look around
+            return self._safe_stop("invalid_scan", "no valid laser return in any sector", g.w_escape)
         offset = sec.mount_x_m if cfg.sensor_offset_m is None else cfg.sensor_offset_m
         # obstacle_points + cspace_circles, fused (tests check they agree)
         pts, rho, phi = _points_kernel(sec.distances_m, sec.bearings_rad, sec.valid,

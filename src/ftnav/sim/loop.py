@@ -205,36 +205,55 @@ class Simulator:
 
 
 class _Recorder:
+    """Collects per-step values; a key published on only some steps is filled with NaN (or "")
+    on the others, so every array has one row per logged step."""
+
     def __init__(self) -> None:
         self.rows: dict[str, list[Any]] = {}
+        self.at: dict[str, list[int]] = {}
 
     def add(self, key: str, value: Any) -> None:
+        row = len(self.rows.get("t_s", [])) - (0 if key == "t_s" else 1)
         self.rows.setdefault(key, []).append(value)
+        self.at.setdefault(key, []).append(row)
 
     def repeat_last(self, prefix: str) -> None:
         n = len(self.rows.get("t_s", []))
         for k, vals in self.rows.items():
-            if k.startswith(prefix) and len(vals) == n - 1 and vals:
+            if k.startswith(prefix) and vals and self.at[k][-1] == n - 2:
                 vals.append(vals[-1])
+                self.at[k].append(n - 1)
 
     def arrays(self) -> dict[str, np.ndarray]:
         out = {}
         n = len(self.rows.get("t_s", []))
         for k, vals in self.rows.items():
-            if len(vals) != n:
+            a = self._stack(vals)
+            if a is None:
                 continue
-            try:
-                a = np.asarray(vals)
-            except ValueError:
-                # ragged telemetry (e.g. a variable number of gaps): pad with NaN
-                a = _pad([np.atleast_1d(np.asarray(v, dtype=float)) for v in vals])
-            if a.dtype == object:
-                try:
-                    a = _pad([np.atleast_1d(np.asarray(v, dtype=float)) for v in vals])
-                except (TypeError, ValueError):
-                    a = np.asarray([str(v) for v in vals])
-            out[k] = a
+            rows = np.asarray(self.at[k])
+            if len(vals) == n and np.array_equal(rows, np.arange(n)):
+                out[k] = a
+                continue
+            full = np.full((n,) + a.shape[1:], "" if a.dtype.kind in "US" else np.nan,
+                           dtype=a.dtype if a.dtype.kind in "US" else float)
+            ok = (rows >= 0) & (rows < n)
+            full[rows[ok]] = a[ok]
+            out[k] = full
         return out
+
+    @staticmethod
+    def _stack(vals: list[Any]) -> np.ndarray | None:
+        try:
+            a = np.asarray(vals)
+        except ValueError:
+            a = None
+        if a is None or a.dtype == object:
+            try:
+                return _pad([np.atleast_1d(np.asarray(v, dtype=float)) for v in vals])
+            except (TypeError, ValueError):
+                return np.asarray([str(v) for v in vals])
+        return a
 
 
 def _pad(rows: list[np.ndarray]) -> np.ndarray:
@@ -283,7 +302,8 @@ def run(
     else:
         nav_name = getattr(navigator, "name", type(navigator).__name__)
     if diagnoser is None:
-        diagnoser = make_diagnoser(m.diagnosis.enabled, m.diagnosis.accommodate, m.diagnosis.params, scenario.source)
+        diagnoser = make_diagnoser(m.diagnosis.enabled, m.diagnosis.accommodate, m.diagnosis.params,
+                                   scenario.source, scenario)
     sim = Simulator(scenario, diagnoser)
     obs = sim.reset(seed)
     navigator.reset(sim.context(), sim.rngs["navigator"])
