@@ -6,8 +6,9 @@ and its proposed turning radius ``r_c``. The diagonal recurrent network
 (:class:`ftnav.control.drnn.DRNN`) maps those to a signed curvature ``kappa`` (1/m); a safety
 shield clamps it into the set of arcs that stay clear of the C-obstacles the geometric layer
 computed (:func:`shield_curvature`); the robot drives ``v`` from the gap navigator's speed rule
-and ``w = v * kappa``. When the gap navigator escapes (no free sector, goal behind), turns in
-place or has reached the goal, its command is used unchanged.
+and ``w = v * kappa``. The network is used only in the gap navigator's arc modes (``gap``,
+``straight_to_goal``); when it escapes (no free sector, goal behind), follows a boundary, turns
+in place or has reached the goal, its command is used unchanged.
 
 Phase 2 (optional, ``NeuralConfig.online``): every step, before the new forward pass, the
 weights are updated with the previous step's output and the position now reached (the robot's
@@ -56,7 +57,9 @@ __all__ = [
 DEFAULT_WEIGHTS = "drnn_default.npz"
 """File name of the packaged default weights in ``ftnav/data``."""
 
-_DEFER_MODES = ("escape", "goal_reached")
+_ARC_MODES = ("gap", "straight_to_goal")
+"""Gap navigator modes in which the network chooses the arc; in every other mode (escape,
+boundary following, goal reached, ...) the gap navigator's command is used unchanged."""
 
 
 def default_weights_path() -> Path:
@@ -366,8 +369,8 @@ class NeuralNavigator:
                       "dV_lin": rec.dV_lin, "online_update": rec.update_norm > 0.0,
                       "online_drive_m": rec.drive}
 
-        # escape, goal reached, turn in place: the gap navigator's command as it is
-        defer = gap_mode in _DEFER_MODES or math.isnan(r_c) or cmd_gap.v_mps == 0.0
+        # escape, following, goal reached, turn in place: the gap navigator's command as it is
+        defer = gap_mode not in _ARC_MODES or math.isnan(r_c) or cmd_gap.v_mps == 0.0
         kappa_geo = radius_to_curvature(r_c, cfg.kappa_max_1pm) if not math.isnan(r_c) else _NAN
         kappa_nn = kappa_cmd = lo = hi = clear = _NAN
         shield_active = no_safe = False
