@@ -11,7 +11,7 @@ from ftnav.diagnosis.diagnoser import (
     FaultDiagnoser,
     NullDiagnoser,
 )
-from ftnav.diagnosis.observer import NoiseModel, eta_bar_from_noise
+from ftnav.diagnosis.observer import MotorModel, NoiseModel, eta_bar_from_noise
 
 __all__ = [
     "Diagnoser",
@@ -21,6 +21,7 @@ __all__ = [
     "EstimationConfig",
     "FaultDiagnoser",
     "NullDiagnoser",
+    "MotorModel",
     "NoiseModel",
     "eta_bar_from_noise",
 ]

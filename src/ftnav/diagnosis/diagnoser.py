@@ -9,7 +9,9 @@ Per ``step(t, X(k), u_nom(k))``:
 
 1. propagate the observer, threshold and (once a fault is declared) estimator from the previous
    sample to ``X(k)`` with the command *sent* in the previous period (so the models see what the
-   actuators got, accommodated or not);
+   actuators got, accommodated or not); with a :class:`~ftnav.diagnosis.observer.MotorModel`
+   the models use the wheel speeds that command produced (acceleration limit, lag), telemetry
+   ``wheel_model_mps``;
 2. declare a fault when any ``|X~_i| > V_i`` for ``n_consecutive`` samples in a row (latched);
    start the estimator at that sample with ``theta^ = 0``;
 3. return ``u_nom(k)`` minus the estimated bias when accommodation is on and the estimator is
@@ -45,10 +47,12 @@ from ftnav.diagnosis.estimator import (
 )
 from ftnav.diagnosis.observer import (
     Hold,
+    MotorModel,
     NoiseModel,
     eta_bar_from_noise,
     hold_noise_gain,
     measurement_noise_std,
+    motor_period,
     nominal_rates,
     observer_step,
     residual,
@@ -193,12 +197,19 @@ class DiagnoserConfig:
         Subtract the estimate from the wheel commands (thesis 4.7).
     v_wheel_max_mps : float or None
         When given, sent commands are clipped to ``[-v, v]`` (m/s).
+    motor : MotorModel or None
+        The actuators' deterministic response (saturation, lag, acceleration limit). When
+        given, the nominal dynamics ``phi`` and the regressors use the modelled mean wheel
+        speeds over each period instead of the sent commands, so command steps that the
+        motors cannot follow at once are not mistaken for faults. ``None``: the sent command
+        is assumed to act at once (the thesis' model).
     """
 
     detection: DetectionConfig = field(default_factory=DetectionConfig)
     estimation: EstimationConfig = field(default_factory=EstimationConfig)
     accommodate: bool = True
     v_wheel_max_mps: float | None = None
+    motor: MotorModel | None = None
 
 
 def _as_state(x: Any) -> NDArray[np.float64] | None:
@@ -263,6 +274,9 @@ class FaultDiagnoser:
         self.n_held_ = 0
         self.stale_count_ = 0
         self.resync_ = True
+        self.motor_speed_ = np.zeros(2)
+        self.u_last_: NDArray[np.float64] | None = None
+        self.u_eff_ = np.zeros(2)
 
     def reset(self, t0_s: float, measured_state: NDArray[np.float64], wheel_base_m: float,
               control_dt_s: float) -> None:
@@ -321,6 +335,11 @@ class FaultDiagnoser:
         except (TypeError, ValueError):
             t = math.nan
         x = _as_state(measured_state)
+        motor = self.config.motor
+        if motor is not None and self.u_last_ is not None and self.control_dt_s_ > 0:
+            # what the wheels did over the period that just ended, under the command sent then
+            self.motor_speed_, self.u_eff_ = motor_period(self.motor_speed_, self.u_last_, motor,
+                                                          self.control_dt_s_)
         hold = self._update(t, x)
         if hold:
             self.n_held_ += 1
@@ -328,6 +347,7 @@ class FaultDiagnoser:
         u_out = self._output(u_nom)
         if hold not in ("bad_state", "bad_time", "time_not_increasing"):
             self.u_prev_ = u_out.copy()
+        self.u_last_ = u_out.copy()
         self._telemetry(u_nom, u_out, reason)
         return u_out
 
@@ -376,7 +396,8 @@ class FaultDiagnoser:
         est = self.config.estimation
         b = self.wheel_base_m_
         assert self.x_prev_ is not None and self.u_prev_ is not None
-        x_prev, u = self.x_prev_, self.u_prev_
+        x_prev = self.x_prev_
+        u = self.u_eff_ if self.config.motor is not None else self.u_prev_
         phi = nominal_rates(float(x_prev[2]), float(u[0]), float(u[1]), b, dt, det.arc_phi)
         # detection observer and threshold
         self.x_hat_ = observer_step(self.x_hat_, x_prev, x, phi, det.a_m_per_s, dt, det.hold)
@@ -459,6 +480,7 @@ class FaultDiagnoser:
             "isolated": self.isolated_,
             "wheel_cmd_nominal": np.asarray(u_nom, dtype=float).copy(),
             "wheel_cmd_sent": np.asarray(u_out, dtype=float).copy(),
+            "wheel_model_mps": self.u_eff_.copy(),
             "hold_reason": reason,
             "n_held": int(self.n_held_),
         }

@@ -28,8 +28,8 @@ import math
 from typing import Literal
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
-from scipy.linalg import expm
 
 __all__ = [
     "Mode",
@@ -41,6 +41,8 @@ __all__ = [
     "wheel_bias",
     "accommodate",
     "isolate",
+    "expm_small",
+    "expm_small_reference",
 ]
 
 Mode = Literal["symmetric", "per_wheel", "gain"]
@@ -120,7 +122,7 @@ def estimator_step(eps: ArrayLike, theta: ArrayLike, d: ArrayLike, B: NDArray[np
     M[:3, -1] = np.asarray(d, dtype=float)
     M[3:3 + P, :3] = Gamma @ B.T
     z = np.concatenate([eps, th, [1.0]])
-    z = expm(M * dt_s) @ z
+    z = expm_small(M * dt_s) @ z
     e_new = z[:3]
     if jump is not None:
         e_new = e_new + np.asarray(jump, dtype=float)
@@ -185,3 +187,46 @@ def isolate(theta_lr: ArrayLike, level_mps: float) -> str:
         return "right"
     return "none"
 
+
+
+@njit(cache=True)
+def expm_small(A: NDArray[np.float64]) -> NDArray[np.float64]:  # pragma: no cover - numba
+    """Matrix exponential of a small square matrix ``(n, n)``: scaling and squaring with a
+    degree-18 Taylor polynomial (relative error near machine precision for the scaled
+    ``||A||_1 <= 0.5``). Compiled, without BLAS threads, so it costs a few microseconds for
+    the estimator's ``(6, 6)`` system; :func:`expm_small_reference` is the reference.
+
+    >>> expm_small(np.array([[0.0, 1.0], [-1.0, 0.0]])).round(6).tolist()
+    [[0.540302, 0.841471], [-0.841471, 0.540302]]
+    """
+    n = A.shape[0]
+    norm = 0.0
+    for j in range(n):
+        c = 0.0
+        for i in range(n):
+            c += abs(A[i, j])
+        norm = max(norm, c)
+    s = 0
+    while norm > 0.5 and s < 60:
+        norm *= 0.5
+        s += 1
+    X = A / (2.0**s)
+    E = np.eye(n)
+    term = np.eye(n)
+    for k in range(1, 19):
+        term = (term @ X) / k
+        E = E + term
+    for _ in range(s):
+        E = E @ E
+    return E
+
+
+def expm_small_reference(A: ArrayLike) -> NDArray[np.float64]:
+    """Reference for :func:`expm_small`: :func:`scipy.linalg.expm`.
+
+    >>> expm_small_reference([[0.0, 1.0], [-1.0, 0.0]]).round(6).tolist()
+    [[0.540302, 0.841471], [-0.841471, 0.540302]]
+    """
+    from scipy.linalg import expm
+
+    return np.asarray(expm(np.asarray(A, dtype=float)), dtype=np.float64)

@@ -60,6 +60,9 @@ __all__ = [
     "velocity_noise_std",
     "measurement_noise_std",
     "eta_bar_from_noise",
+    "MotorModel",
+    "motor_period",
+    "motor_period_reference",
 ]
 
 Hold = Literal["foh", "zoh"]
@@ -82,7 +85,11 @@ class NoiseModel:
     heading_std_rad : float
         White noise on the measured heading of each sample (rad).
     v_wheel_max_mps : float
-        Largest wheel rim speed (m/s); bounds the deterministic model mismatch terms.
+        Largest chassis speed of a fault-free run (m/s; the wheel rim speed bounds it); bounds
+        the deterministic model-mismatch terms that scale with the speed.
+    heading_rate_std_radps : float
+        Extra white turn-rate noise of the measured heading per period (rad/s), e.g. a heading
+        sensor's drifting bias: a random walk of ``s_d`` rad/sqrt(s) gives ``s_d/sqrt(T)``.
     """
 
     wheel_speed_std_mps: float = 0.01
@@ -90,10 +97,11 @@ class NoiseModel:
     position_std_m: float = 0.002
     heading_std_rad: float = 0.002
     v_wheel_max_mps: float = 0.7
+    heading_rate_std_radps: float = 0.0
 
     def __post_init__(self) -> None:
         for f in ("wheel_speed_std_mps", "encoder_speed_std_mps", "position_std_m",
-                  "heading_std_rad"):
+                  "heading_std_rad", "heading_rate_std_radps"):
             v = getattr(self, f)
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"NoiseModel.{f} must be finite and >= 0, got {v}")
@@ -259,14 +267,15 @@ def velocity_noise_std(noise: NoiseModel, wheel_base_m: float) -> NDArray[np.flo
 
     ``x, y``: chassis-speed noise ``sqrt((s_w^2 + s_e^2)/2)`` (its projection on an axis is
     smaller) and the direction error of the modelled velocity from the heading noise,
-    ``v_max s_psi``, in quadrature. ``psi``: turn-rate noise ``sqrt(2 (s_w^2 + s_e^2))/b``.
+    ``v_max s_psi``, in quadrature. ``psi``: turn-rate noise ``sqrt(2 (s_w^2 + s_e^2))/b`` and
+    ``heading_rate_std_radps`` in quadrature.
 
     >>> velocity_noise_std(NoiseModel(0.01, 0.0, 0.0, 0.0), 0.2).round(6).tolist()
     [0.007071, 0.007071, 0.070711]
     """
     s2 = noise.wheel_speed_std_mps**2 + noise.encoder_speed_std_mps**2
     sxy = math.sqrt(s2 / 2.0 + (noise.v_wheel_max_mps * noise.heading_std_rad) ** 2)
-    spsi = math.sqrt(2.0 * s2) / wheel_base_m
+    spsi = math.sqrt(2.0 * s2 / wheel_base_m**2 + noise.heading_rate_std_radps**2)
     return np.array([sxy, sxy, spsi])
 
 
@@ -320,3 +329,93 @@ def eta_bar_from_noise(noise: NoiseModel, wheel_base_m: float, control_dt_s: flo
         eta[:2] += lag * v
         eta[2] += lag * 2.0 * v / b
     return eta
+
+
+@dataclass(frozen=True, slots=True)
+class MotorModel:
+    """The actuators' deterministic response to the sent wheel commands, as the diagnoser
+    predicts it (the same law as :class:`ftnav.robot.actuator.Actuators`, without fault and
+    noise): per wheel, saturation to ``+-v_wheel_max_mps``, a first-order lag ``tau_s``
+    (0 = none) integrated exactly over each sub-step, then the acceleration limit
+    ``a_wheel_max_mps2`` (``inf`` = none). The control period is split into sub-steps of
+    ``substep_s`` (the simulator's physics step; ``None`` = one sub-step per period).
+    """
+
+    v_wheel_max_mps: float = math.inf
+    a_wheel_max_mps2: float = math.inf
+    tau_s: float = 0.0
+    substep_s: float | None = None
+
+    def __post_init__(self) -> None:
+        if not (self.v_wheel_max_mps > 0 and self.a_wheel_max_mps2 > 0):
+            raise ValueError("MotorModel: v_wheel_max_mps and a_wheel_max_mps2 must be > 0")
+        if not (math.isfinite(self.tau_s) and self.tau_s >= 0):
+            raise ValueError(f"MotorModel.tau_s must be finite and >= 0, got {self.tau_s}")
+        sub = self.substep_s
+        if sub is not None and not (math.isfinite(sub) and sub > 0):
+            raise ValueError(f"MotorModel.substep_s must be finite and > 0, got {self.substep_s}")
+
+
+def _n_sub(model: MotorModel, period_s: float) -> tuple[int, float]:
+    if model.substep_s is None:
+        return 1, period_s
+    n = max(1, int(round(period_s / model.substep_s)))
+    return n, period_s / n
+
+
+def motor_period(speed_mps: ArrayLike, cmd_mps: ArrayLike, model: MotorModel,
+                 period_s: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Motor speeds over one control period of constant commands ``cmd_mps`` ``(2,)`` (m/s),
+    starting from ``speed_mps`` ``(2,)``.
+
+    Returns ``(speed_end (2,), speed_mean (2,))``: the speeds at the end of the period and
+    their mean over its sub-steps (what the wheels travel divided by the period, m/s).
+
+    >>> m = MotorModel(v_wheel_max_mps=0.7, a_wheel_max_mps2=2.0, substep_s=0.01)
+    >>> end, mean = motor_period([0.0, 0.0], [0.5, -0.1], m, 0.1)
+    >>> end.round(6).tolist(), mean.round(6).tolist()
+    ([0.2, -0.1], [0.11, -0.08])
+    """
+    n, h = _n_sub(model, period_s)
+    lag = -math.expm1(-h / model.tau_s) if model.tau_s > 0 else 1.0
+    dv = model.a_wheel_max_mps2 * h
+    vmax = model.v_wheel_max_mps
+    s0 = np.asarray(speed_mps, dtype=float)
+    u0 = np.asarray(cmd_mps, dtype=float)
+    end = [0.0, 0.0]
+    mean = [0.0, 0.0]
+    for i in range(2):
+        s = float(s0[i])
+        u = min(max(float(u0[i]), -vmax), vmax)
+        acc = 0.0
+        for _ in range(n):
+            step = (u - s) * lag
+            s += min(max(step, -dv), dv)
+            acc += s
+        end[i] = s
+        mean[i] = acc / n
+    return np.array(end), np.array(mean)
+
+
+def motor_period_reference(speed_mps: ArrayLike, cmd_mps: ArrayLike, model: MotorModel,
+                           period_s: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Reference for :func:`motor_period`: the simulator's own
+    :class:`ftnav.robot.actuator.Actuators` (no fault, no noise) stepped over the period.
+
+    >>> m = MotorModel(v_wheel_max_mps=0.7, a_wheel_max_mps2=2.0, substep_s=0.01)
+    >>> end, mean = motor_period_reference([0.0, 0.0], [0.5, -0.1], m, 0.1)
+    >>> end.round(6).tolist(), mean.round(6).tolist()
+    ([0.2, -0.1], [0.11, -0.08])
+    """
+    from ftnav.robot.actuator import ActuatorConfig, Actuators
+    from ftnav.robot.diffdrive import RobotParams
+
+    n, h = _n_sub(model, period_s)
+    robot = RobotParams(v_wheel_max_mps=model.v_wheel_max_mps,
+                        a_wheel_max_mps2=model.a_wheel_max_mps2)
+    act = Actuators(robot, ActuatorConfig(tau_s=model.tau_s), [], np.random.default_rng(0))
+    act.speed_mps = np.asarray(speed_mps, dtype=float).copy()
+    total = np.zeros(2)
+    for _ in range(n):
+        total += act.step(np.asarray(cmd_mps, dtype=float), 0.0, h)
+    return act.speed_mps.copy(), total / n

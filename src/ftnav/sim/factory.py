@@ -52,12 +52,18 @@ def make_navigator(name: str, params: dict[str, Any] | None = None, source: str 
     raise ScenarioError(source, "navigator.name", f"unknown navigator {name!r}; choose one of {', '.join(NAVIGATORS)}")
 
 
-def make_diagnoser(enabled: bool, accommodate: bool, params: dict[str, Any] | None, source: str = "<args>") -> Any:
-    """The diagnosis layer, or None (commands pass straight to the wheels) when disabled."""
+def make_diagnoser(enabled: bool, accommodate: bool, params: dict[str, Any] | None,
+                   source: str = "<args>", scenario: Any = None) -> Any:
+    """The diagnosis layer, or None (commands pass straight to the wheels) when disabled.
+
+    ``params`` is the scenario's ``diagnosis.params`` (flat or nested, see
+    :func:`ftnav.diagnosis.config.diagnoser_config`). With ``scenario`` given, the noise model
+    behind the threshold (``eta_bar``) and the motor model (acceleration limit, lag) are derived
+    from its actuator, encoder, heading and robot settings.
+    """
     if not enabled:
         return None
-    from ftnav.diagnosis.diagnoser import DiagnoserConfig, FaultDiagnoser
+    from ftnav.diagnosis.config import diagnoser_config
+    from ftnav.diagnosis.diagnoser import FaultDiagnoser
 
-    p = dict(params or {})
-    p["accommodate"] = accommodate
-    return FaultDiagnoser(_config(DiagnoserConfig, p, source, "diagnosis.params"))
+    return FaultDiagnoser(diagnoser_config(params, accommodate, scenario, source))
