@@ -10,9 +10,11 @@ Definitions (paper section 3, metrics of Munoz et al. 2007):
 * **T_A** (s): time to the end of the mission.
 * **TB_E**: eq. 30, the sum of squared curvatures at the samples. Eq. 31 writes curvature as
   ``f''/(1+f'^2)^(3/2)`` for ``y = f(x)``, which fails on vertical segments; we use the
-  parametric curvature ``(x'y'' - y'x'')/(x'^2 + y'^2)^(3/2)`` (the same quantity) with
-  derivatives by central differences over the arc-length-free sample index. Samples where the
-  robot did not move (speed below 1e-9 m/step) contribute 0.
+  parametric curvature ``(x'y'' - y'x'')/(x'^2 + y'^2)^(3/2)`` (the same quantity) in its
+  discrete form, turning angle over mean segment length (:func:`curvature`), after merging
+  samples less than 5 mm apart (rotation in place has no path curvature). A reversal of
+  direction is a cusp and counts with its large curvature, as it should for an energy
+  measure.
 
 Sector distances come from the logged laser, reduced with :func:`ftnav.sensors.sectors.sectorize`
 (the paper's 20 sectors over 200 deg when the laser is configured so).
@@ -62,10 +64,16 @@ def path_length(xy: ArrayLike) -> float:
     return float(np.sum(np.hypot(np.diff(p[:, 0]), np.diff(p[:, 1]))))
 
 
-def curvature(xy: ArrayLike) -> NDArray[np.float64]:
-    """Parametric curvature ``(N,)`` (1/m) at each sample of a path ``(N, 2)``.
+def curvature(xy: ArrayLike, min_step_m: float = 0.005) -> NDArray[np.float64]:
+    """Signed curvature ``(N,)`` (1/m) at each sample of a path ``(N, 2)``.
 
-    Signed (positive turning left); 0 at the end points and where the path does not move.
+    The discrete form of ``(x'y'' - y'x'')/(x'^2 + y'^2)^(3/2)``: the turning angle between the
+    segments into and out of a sample divided by the mean of their lengths (exact on a
+    polygon inscribed in a circle up to ``O(dtheta^2)``, and independent of how the samples are
+    spaced). Samples closer than ``min_step_m`` to the previous kept sample are merged first:
+    turning in place has no defined path curvature, and sensor jitter while standing still
+    would otherwise dominate the sum. 0 at the end points and at merged samples. Positive
+    turns left.
 
     >>> t = np.linspace(0, np.pi, 200); k = curvature(np.column_stack([2 * np.cos(t), 2 * np.sin(t)]))
     >>> bool(np.allclose(k[1:-1], 0.5, rtol=1e-3))
@@ -76,12 +84,19 @@ def curvature(xy: ArrayLike) -> NDArray[np.float64]:
     k = np.zeros(n)
     if n < 3:
         return k
-    d1 = (p[2:] - p[:-2]) / 2.0
-    d2 = p[2:] - 2.0 * p[1:-1] + p[:-2]
-    speed2 = np.sum(d1**2, axis=1)
-    num = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
-    ok = speed2 > 1e-18
-    k[1:-1][ok] = num[ok] / speed2[ok] ** 1.5
+    keep = [0]
+    for i in range(1, n):
+        if np.hypot(*(p[i] - p[keep[-1]])) >= min_step_m:
+            keep.append(i)
+    idx = np.asarray(keep)
+    if idx.size < 3:
+        return k
+    q = p[idx]
+    d = np.diff(q, axis=0)
+    seg = np.hypot(d[:, 0], d[:, 1])
+    heading = np.arctan2(d[:, 1], d[:, 0])
+    turn = np.mod(np.diff(heading) + np.pi, 2 * np.pi) - np.pi
+    k[idx[1:-1]] = turn / (0.5 * (seg[:-1] + seg[1:]))
     return k
 
 
@@ -130,7 +145,8 @@ def compute_metrics(result: Any, view_threshold_m: float = 0.5) -> dict[str, Any
     """The ``metrics.json`` dictionary of a :class:`~ftnav.sim.loop.RunResult`.
 
     Keys: ``success``, ``collided``, ``outcome``, ``reason``, ``time_s``, ``path_length_m``,
-    ``sm1_m``, ``sm2_m``, ``tbe``, ``min_clearance_m``, ``goal_error_m``, ``steps``.
+    ``sm1_m``, ``sm2_m``, ``tbe``, ``min_clearance_m``, ``goal_error_m``, ``steps``,
+    ``pose_rmse_m`` and ``heading_rmse_rad`` (the navigator's pose estimate against the truth).
     """
     log = result.log
     xy = log["pose_true"][:, :2]
@@ -152,4 +168,9 @@ def compute_metrics(result: Any, view_threshold_m: float = 0.5) -> dict[str, Any
         "goal_error_m": float(np.hypot(*(xy[-1] - goal))),
         "steps": int(log.n_steps - 1),
     }
+    from ftnav.perception.pose_error import pose_errors
+
+    pe = pose_errors(log)
+    out["pose_rmse_m"] = pe.get("pose_rmse_m", math.nan)
+    out["heading_rmse_rad"] = pe.get("heading_rmse_rad", math.nan)
     return out

@@ -166,6 +166,8 @@ class PointModel(_M):
 class NavigatorModel(_M):
     name: Literal["goto", "gap", "neural", "dwa", "planned"] = "gap"
     params: dict[str, Any] = {}
+    known_map: bool = False  # give the navigator the true static world as a map (AMCL-like use)
+    known_map_resolution_m: Pos = 0.05
 
 
 class FaultModel(_M):
@@ -249,9 +251,9 @@ class Scenario:
     def with_navigator(self, name: str, params: dict[str, Any] | None = None) -> Scenario:
         """The same scenario with another navigator (validated like a file value)."""
         m = self.model.model_dump()
-        m["navigator"] = {"name": name, "params": params if params is not None else {}}
-        if name != self.model.navigator.name and params is None:
-            m["navigator"]["params"] = {}
+        same = name == self.model.navigator.name
+        keep = self.model.navigator.params if same and params is None else (params or {})
+        m["navigator"] = dict(m["navigator"], name=name, params=keep)
         return scenario_from_dict(m, self.source)
 
     def with_overrides(self, **top: Any) -> Scenario:

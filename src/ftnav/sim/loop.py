@@ -123,10 +123,15 @@ class Simulator:
 
     def context(self) -> NavContext:
         sc = self.scenario
+        known = None
+        if sc.model.navigator.known_map:
+            from ftnav.world.rasterize import world_occupancy
+
+            known = world_occupancy(sc.world, sc.model.navigator.known_map_resolution_m)
         return NavContext(
             robot=sc.robot, laser=sc.laser, depth=sc.depth, control_dt_s=sc.model.control_dt_s,
             waypoints_xy_m=sc.waypoints_xy_m.copy(), goal_tolerance_m=sc.model.goal_tolerance_m,
-            start_pose=sc.start_pose.copy(), v_max_mps=sc.v_max_mps, known_map=None,
+            start_pose=sc.start_pose.copy(), v_max_mps=sc.v_max_mps, known_map=known,
         )
 
     def _clearance(self, pose: NDArray[np.float64], t_s: float) -> float:
