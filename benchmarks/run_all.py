@@ -33,6 +33,7 @@ PLAN = [
     ("bench_mapping.py", "mapping", ".venv"),
     ("bench_inflation.py", "inflation", ".venv"),
     ("bench_faults.py", "faults", ".venv"),
+    ("bench_batch.py", "batch", ".venv"),
     ("bench_scale.py", "scale", ".venv"),
 ]
 

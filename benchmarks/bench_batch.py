@@ -1,0 +1,53 @@
+"""Batch evaluation speed-up from 1 to 2 worker processes on this machine.
+
+The same CPU-bound jobs (seeded random worlds x gap and DWA navigators) run once with one
+worker and once with two, each into a fresh results folder (so nothing is skipped as already
+done). Reports runs/s and the speed-up; >= 1.8x is expected on 2 idle cores.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import machine_info, markdown_table, write_result  # noqa: E402
+
+from ftnav.experiments.batch import make_jobs, parse_faults, run_batch  # noqa: E402
+from ftnav.experiments.suites import suite_worlds  # noqa: E402
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true")
+    args = ap.parse_args()
+    worlds = suite_worlds("random", 6 if args.quick else 16)
+    jobs = make_jobs(worlds, ["gap", "dwa"], [0], parse_faults("none"))
+    # warm the numba cache in this process's children once
+    tmp0 = Path(tempfile.mkdtemp())
+    run_batch(jobs[:2], tmp0, workers=1, progress=False)
+    rows, res = [], {}
+    for workers in (1, 2):
+        out = Path(tempfile.mkdtemp())
+        t0 = time.perf_counter()
+        recs = run_batch(jobs, out, workers=workers, progress=False)
+        wall = time.perf_counter() - t0
+        res[workers] = {"wall_s": wall, "runs": len(recs), "runs_per_s": len(recs) / wall,
+                        "exceptions": sum(r["outcome"] == "exception" for r in recs)}
+        shutil.rmtree(out, ignore_errors=True)
+    speedup = res[1]["wall_s"] / res[2]["wall_s"]
+    for w in (1, 2):
+        rows.append([w, res[w]["runs"], res[w]["wall_s"], res[w]["runs_per_s"], speedup if w == 2 else 1.0])
+    table = markdown_table(rows, ["workers", "runs", "wall (s)", "runs/s", "speed-up vs 1 worker"])
+    write_result("batch", {"benchmark": "batch speed-up, 1 -> 2 worker processes (random worlds, gap + dwa)",
+                           "machine": machine_info(), "results": res, "speedup": speedup, "table": table})
+    print(table)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
