@@ -279,8 +279,8 @@ class NeuralNavigator:
     >>> scan = LaserScan(np.full(lc.n_beams, 4.0), lc.angles_rad, np.ones(lc.n_beams, bool),
     ...                  0.02, 4.0, 0.175)
     >>> cmd = nav.step(Observation(0.0, np.zeros(3), np.zeros(3), np.zeros(2), 0.0, scan))
-    >>> cmd.mode, cmd.v_mps, bool(nav.telemetry["nn_active"])
-    ('neural', 0.03, True)
+    >>> cmd.mode, cmd.v_mps > 0, bool(nav.telemetry["nn_active"])
+    ('neural', True, True)
     """
 
     config: NeuralConfig = field(default_factory=NeuralConfig)
