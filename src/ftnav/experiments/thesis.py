@@ -145,7 +145,7 @@ def fault_metrics(result: RunResult, n_consecutive: int | None = None) -> dict[s
     if res is None:
         return out
     k = res.shape[0]
-    thr = log.telemetry("diag", "threshold")
+    thr = log["tel/diag/threshold"]
     if n_consecutive is None:
         from ftnav.diagnosis.config import diagnoser_config
 
@@ -154,7 +154,7 @@ def fault_metrics(result: RunResult, n_consecutive: int | None = None) -> dict[s
         n_consecutive = cfg.detection.n_consecutive
     out["false_alarms"] = count_false_alarms(t[:k], res, thr, n_consecutive,
                                              onset if onset is not None else math.inf)
-    det = float(log.telemetry("diag", "detection_time_s")[-1])
+    det = float(log["tel/diag/detection_time_s"][-1])
     if math.isfinite(det):
         out["detection_time_s"] = det
         if onset is not None and det >= onset:
