@@ -354,6 +354,10 @@ class NeuralNavigator:
         cfg = self.config
         cmd_gap = gap.step(obs)
         tel = dict(gap.telemetry)
+        if "r_c_m" not in tel:  # the gap navigator's safe stop on hostile input: pass it through
+            self._forget_previous()
+            self.telemetry = dict(tel, nn_active=False)
+            return cmd_gap
         gap_mode = str(tel["mode"])
         r_c = float(tel["r_c_m"])
         target = np.asarray(ctx.waypoints_xy_m[int(tel["waypoint_index"])], dtype=float)

@@ -636,7 +636,17 @@ class PlannedNavigator:
             raise RuntimeError("PlannedNavigator.step() called before reset()")
         cfg = self.config
         t = float(obs.t_s)
+        raw = np.asarray(obs.pose, dtype=float)
+        if raw.shape != (3,) or not np.all(np.isfinite(raw)) or not math.isfinite(t):
+            # hostile input never raises inside the loop: stop and say why
+            self.telemetry = {"mode": "invalid_pose", "reason": f"pose estimate not finite: {raw.tolist()}",
+                              "n_plans": int(self.n_plans_), "n_replans": int(self.n_replans_)}
+            return Command.stop("invalid_pose")
         pose = self._localize(obs)
+        if not np.all(np.isfinite(pose)):
+            self.telemetry = {"mode": "invalid_pose", "reason": "localization returned a non-finite pose",
+                              "n_plans": int(self.n_plans_), "n_replans": int(self.n_replans_)}
+            return Command.stop("invalid_pose")
         self.pose_ = pose
         self._map(pose, obs)
         if t >= self._next_snap_t:
