@@ -136,7 +136,9 @@ def sector_history(log: Any) -> NDArray[np.float64] | None:
     angles = np.asarray(meta["angles_rad"])
     rows = []
     for r in log["laser_ranges_m"]:
-        scan = LaserScan(r, angles, r >= meta["range_max_m"], meta["range_min_m"], meta["range_max_m"], meta["mount_x_m"])
+        scan = LaserScan(
+            r, angles, r >= meta["range_max_m"], meta["range_min_m"], meta["range_max_m"], meta["mount_x_m"]
+        )
         rows.append(sectorize(scan, meta["n_sectors"], meta["fov_rad"]).distances_m)
     return np.asarray(rows)
 

@@ -329,27 +329,43 @@ def scenario_from_dict(raw: Any, source: str = "<dict>") -> Scenario:
         if lm.range_min_m >= lm.range_max_m:
             raise ScenarioError(source, "sensors.laser.range_min_m", "must be smaller than range_max_m")
         laser = LaserConfig(
-            fov_rad=math.radians(lm.fov_deg), n_beams=lm.n_beams, range_min_m=lm.range_min_m,
-            range_max_m=lm.range_max_m, noise_std_m=lm.noise_std_m,
-            mount_x_m=robot.radius_m if lm.mount_x_m is None else lm.mount_x_m, n_sectors=lm.n_sectors,
+            fov_rad=math.radians(lm.fov_deg),
+            n_beams=lm.n_beams,
+            range_min_m=lm.range_min_m,
+            range_max_m=lm.range_max_m,
+            noise_std_m=lm.noise_std_m,
+            mount_x_m=robot.radius_m if lm.mount_x_m is None else lm.mount_x_m,
+            n_sectors=lm.n_sectors,
         )
     depth = None
     if m.sensors.depth is not None:
         dm = m.sensors.depth
         if dm.range_min_m >= dm.range_max_m:
             raise ScenarioError(source, "sensors.depth.range_min_m", "must be smaller than range_max_m")
-        depth = DepthConfig(dm.n_cols, math.radians(dm.fov_deg), dm.range_min_m, dm.range_max_m,
-                            dm.noise_std_m, dm.mount_x_m)
+        depth = DepthConfig(
+            dm.n_cols, math.radians(dm.fov_deg), dm.range_min_m, dm.range_max_m, dm.noise_std_m, dm.mount_x_m
+        )
     shapes = [_shape(s) for s in m.world.obstacles]
     if m.world.walls_around:
         if m.world.bounds is None:
             raise ScenarioError(source, "world.walls_around", "needs world.bounds")
         x0, x1, y0, y1 = m.world.bounds
-        shapes += [Wall((x0, y0), (x1, y0)), Wall((x1, y0), (x1, y1)), Wall((x1, y1), (x0, y1)), Wall((x0, y1), (x0, y0))]
+        shapes += [
+            Wall((x0, y0), (x1, y0)),
+            Wall((x1, y0), (x1, y1)),
+            Wall((x1, y1), (x0, y1)),
+            Wall((x0, y1), (x0, y0)),
+        ]
     raster = _load_map(m.world.map, source) if m.world.map is not None else None
     dyn = [
-        DynamicObstacle(_shape(d.shape), d.appear_s, d.disappear_s if d.disappear_s is not None else math.inf,
-                        tuple((p[0], p[1]) for p in d.path), d.speed_mps, d.loop)
+        DynamicObstacle(
+            _shape(d.shape),
+            d.appear_s,
+            d.disappear_s if d.disappear_s is not None else math.inf,
+            tuple((p[0], p[1]) for p in d.path),
+            d.speed_mps,
+            d.loop,
+        )
         for d in m.dynamic_obstacles
     ]
     bounds = m.world.bounds
@@ -373,15 +389,32 @@ def scenario_from_dict(raw: Any, source: str = "<dict>") -> Scenario:
     for i, f in enumerate(m.faults):
         if f.end_s is not None and f.end_s <= f.onset_s:
             raise ScenarioError(source, f"faults[{i}].end_s", "must be after onset_s")
-    faults = [WheelFault(f.onset_s, f.bias_left_mps, f.bias_right_mps, f.gain_left, f.gain_right,
-                         f.end_s if f.end_s is not None else math.inf) for f in m.faults]
+    faults = [
+        WheelFault(
+            f.onset_s,
+            f.bias_left_mps,
+            f.bias_right_mps,
+            f.gain_left,
+            f.gain_right,
+            f.end_s if f.end_s is not None else math.inf,
+        )
+        for f in m.faults
+    ]
     return Scenario(
-        model=m, source=source, robot=robot,
+        model=m,
+        source=source,
+        robot=robot,
         actuator=ActuatorConfig(m.actuator.tau_s, m.actuator.noise_std_mps),
-        laser=laser, depth=depth,
+        laser=laser,
+        depth=depth,
         encoders=EncoderConfig(m.sensors.encoders.ticks_per_rev, m.sensors.encoders.slip_std),
-        heading=HeadingConfig(math.radians(m.sensors.heading.noise_std_deg), math.radians(m.sensors.heading.drift_std_degps)),
-        world=world, start_pose=start, waypoints_xy_m=wps, faults=faults,
+        heading=HeadingConfig(
+            math.radians(m.sensors.heading.noise_std_deg), math.radians(m.sensors.heading.drift_std_degps)
+        ),
+        world=world,
+        start_pose=start,
+        waypoints_xy_m=wps,
+        faults=faults,
     )
 
 
@@ -427,7 +460,9 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     else:
         f = _builtin_dir() / f"{s}.yaml"
         if not f.is_file():
-            raise ScenarioError(s, "", f"no such file and no built-in scenario of that name; built-ins: {', '.join(builtin_names())}")
+            raise ScenarioError(
+                s, "", f"no such file and no built-in scenario of that name; built-ins: {', '.join(builtin_names())}"
+            )
         source = f"builtin:{s}"
         text = f.read_text(encoding="utf-8")
     try:

@@ -10,7 +10,14 @@ from pathlib import Path
 import pytest
 
 from ftnav.errors import InputError
-from ftnav.experiments.batch import make_jobs, parse_faults, parse_seeds, run_batch, run_job, summarize
+from ftnav.experiments.batch import (
+    make_jobs,
+    parse_faults,
+    parse_seeds,
+    run_batch,
+    run_job,
+    summarize,
+)
 from ftnav.experiments.suites import suite_worlds
 
 
@@ -65,12 +72,32 @@ def test_run_job_records_exceptions_instead_of_raising():
 
 def test_killed_batch_resumes_and_loses_nothing(tmp_path):
     out = tmp_path / "b"
-    cmd = [sys.executable, "-m", "ftnav.cli", "batch", "random", "--limit", "4", "--navigators", "goto,dwa",
-           "--seeds", "0:3", "--workers", "1", "--out", str(out), "--no-progress"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "ftnav.cli",
+        "batch",
+        "random",
+        "--limit",
+        "4",
+        "--navigators",
+        "goto,dwa",
+        "--seeds",
+        "0:3",
+        "--workers",
+        "1",
+        "--out",
+        str(out),
+        "--no-progress",
+    ]
     env = dict(os.environ, PYTHONWARNINGS="ignore")
     p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
     deadline = time.time() + 120
-    while time.time() < deadline and len(list((out / "runs").glob("*.json"))) < 3 if out.exists() else time.time() < deadline:
+    while (
+        time.time() < deadline and len(list((out / "runs").glob("*.json"))) < 3
+        if out.exists()
+        else time.time() < deadline
+    ):
         time.sleep(0.2)
         if p.poll() is not None:
             break
@@ -90,8 +117,9 @@ def test_killed_batch_resumes_and_loses_nothing(tmp_path):
 
 def test_dask_local_cluster(tmp_path):
     distributed = pytest.importorskip("dask.distributed")
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  dashboard_address=None) as cluster:
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    ) as cluster:
         recs = run_batch(_jobs(1, "0:1"), tmp_path, scheduler=cluster.scheduler_address, progress=False)
     assert len(recs) == 2 and all(r["outcome"] != "exception" for r in recs)
     assert Path(tmp_path / "summary.csv").exists()

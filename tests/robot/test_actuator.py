@@ -35,7 +35,9 @@ def test_gain_fault():
 
 
 def test_first_order_lag_reaches_63_percent_after_tau():
-    a = Actuators(preset("qbot2").with_overrides(a_wheel_max_mps2=1e9), ActuatorConfig(tau_s=0.5), [], np.random.default_rng(0))
+    a = Actuators(
+        preset("qbot2").with_overrides(a_wheel_max_mps2=1e9), ActuatorConfig(tau_s=0.5), [], np.random.default_rng(0)
+    )
     for _ in range(50):
         v = a.step(np.array([0.5, 0.5]), 0.0, 0.01)
     assert np.allclose(v, 0.5 * (1 - np.exp(-1.0)), atol=1e-9)

@@ -5,7 +5,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ftnav.geometry import wrap_to_pi
-from ftnav.robot.diffdrive import integrate_arc, preset, turning_radius, twist_to_wheels, wheels_to_twist
+from ftnav.robot.diffdrive import (
+    integrate_arc,
+    preset,
+    turning_radius,
+    twist_to_wheels,
+    wheels_to_twist,
+)
 
 speeds = st.floats(-1.0, 1.0, allow_nan=False)
 

@@ -24,10 +24,14 @@ GOOD_SCENARIO = {
     "time_limit_s": 10,
 }
 
-scalars = st.one_of(st.none(), st.booleans(), st.integers(-10**6, 10**6), st.floats(allow_nan=True),
-                    st.text(max_size=8))
-values = st.recursive(scalars, lambda c: st.one_of(st.lists(c, max_size=4), st.dictionaries(st.text(max_size=6), c, max_size=4)),
-                      max_leaves=10)
+scalars = st.one_of(
+    st.none(), st.booleans(), st.integers(-(10**6), 10**6), st.floats(allow_nan=True), st.text(max_size=8)
+)
+values = st.recursive(
+    scalars,
+    lambda c: st.one_of(st.lists(c, max_size=4), st.dictionaries(st.text(max_size=6), c, max_size=4)),
+    max_leaves=10,
+)
 
 
 def _mutate(d, path, value):
@@ -40,9 +44,25 @@ def _mutate(d, path, value):
     return d
 
 
-FIELDS = [("name",), ("start",), ("start", "x_m"), ("goal",), ("goal", "y_m"), ("world",), ("world", "obstacles"),
-          ("time_limit_s",), ("control_dt_s",), ("physics_dt_s",), ("robot",), ("sensors",), ("navigator",),
-          ("faults",), ("seed",), ("dynamic_obstacles",), ("bogus_key",)]
+FIELDS = [
+    ("name",),
+    ("start",),
+    ("start", "x_m"),
+    ("goal",),
+    ("goal", "y_m"),
+    ("world",),
+    ("world", "obstacles"),
+    ("time_limit_s",),
+    ("control_dt_s",),
+    ("physics_dt_s",),
+    ("robot",),
+    ("sensors",),
+    ("navigator",),
+    ("faults",),
+    ("seed",),
+    ("dynamic_obstacles",),
+    ("bogus_key",),
+]
 
 
 def _check_one_line(e: Exception, file_hint: str) -> None:
@@ -105,14 +125,24 @@ def test_movingai_truncated_maps(tmp_path, h, w, body):
 
 
 @SETTINGS
-@given(st.binary(max_size=200), values, st.sampled_from(["image", "resolution", "origin", "negate", "occupied_thresh",
-                                                          "free_thresh", "mode"]))
+@given(
+    st.binary(max_size=200),
+    values,
+    st.sampled_from(["image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh", "mode"]),
+)
 def test_ros_map_fuzzed(tmp_path, pgm, value, field):
     from ftnav.world.rosmap import load_ros_map
 
     (tmp_path / "m.pgm").write_bytes(b"P5\n4 3\n255\n" + bytes(12) if len(pgm) % 3 else pgm)
-    doc = {"image": "m.pgm", "resolution": 0.05, "origin": [0.0, 0.0, 0.0], "negate": 0,
-           "occupied_thresh": 0.65, "free_thresh": 0.196, "mode": "trinary"}
+    doc = {
+        "image": "m.pgm",
+        "resolution": 0.05,
+        "origin": [0.0, 0.0, 0.0],
+        "negate": 0,
+        "occupied_thresh": 0.65,
+        "free_thresh": 0.196,
+        "mode": "trinary",
+    }
     doc[field] = value
     y = tmp_path / "m.yaml"
     y.write_text(yaml.safe_dump(doc))
@@ -193,6 +223,7 @@ def test_cli_bad_inputs_exit_2_one_line_no_traceback(tmp_path):
         assert r.returncode == 2, (args, r.returncode, r.stderr)
         lines = [ln for ln in r.stderr.strip().splitlines() if ln.strip()]
         assert len(lines) == 1 and "Traceback" not in r.stderr, (args, r.stderr)
-    r = subprocess.run([sys.executable, "-m", "ftnav.cli", "--debug", "run", str(bad)], capture_output=True, text=True,
-                       timeout=120)
+    r = subprocess.run(
+        [sys.executable, "-m", "ftnav.cli", "--debug", "run", str(bad)], capture_output=True, text=True, timeout=120
+    )
     assert r.returncode != 0 and "Traceback" in r.stderr

@@ -17,9 +17,16 @@ DEPTH = DepthConfig()
 
 
 def _context():
-    return NavContext(robot=preset("qbot2"), laser=LASER, depth=DEPTH, control_dt_s=0.1,
-                      waypoints_xy_m=np.array([[2.0, 0.0]]), goal_tolerance_m=0.1, start_pose=np.zeros(3),
-                      v_max_mps=0.3)
+    return NavContext(
+        robot=preset("qbot2"),
+        laser=LASER,
+        depth=DEPTH,
+        control_dt_s=0.1,
+        waypoints_xy_m=np.array([[2.0, 0.0]]),
+        goal_tolerance_m=0.1,
+        start_pose=np.zeros(3),
+        v_max_mps=0.3,
+    )
 
 
 def _scan(r):
@@ -29,7 +36,9 @@ def _scan(r):
 
 def _obs(t, pose, ranges, depth=None):
     d = DepthRow(np.zeros(640) if depth is None else depth, DEPTH.angles_rad, 0.5, 6.0)
-    return Observation(t, np.asarray(pose, float), np.asarray(pose, float), np.zeros(2), float(pose[2]), _scan(ranges), d)
+    return Observation(
+        t, np.asarray(pose, float), np.asarray(pose, float), np.zeros(2), float(pose[2]), _scan(ranges), d
+    )
 
 
 n = LASER.n_beams
@@ -97,8 +106,16 @@ def test_diagnoser_survives_hostile_states():
 
     d = FaultDiagnoser()
     d.reset(0.0, np.zeros(3), 0.235, 0.1)
-    states = [np.zeros(3), np.array([np.nan, 0, 0]), np.array([0, 0, math.pi - 1e-3]), np.array([0, 0, -math.pi + 1e-3]),
-              np.array([np.inf, 1, 1]), np.zeros(3), np.zeros(3), np.zeros(3)]
+    states = [
+        np.zeros(3),
+        np.array([np.nan, 0, 0]),
+        np.array([0, 0, math.pi - 1e-3]),
+        np.array([0, 0, -math.pi + 1e-3]),
+        np.array([np.inf, 1, 1]),
+        np.zeros(3),
+        np.zeros(3),
+        np.zeros(3),
+    ]
     for k, s in enumerate(states):
         u = d.step(0.1 * (k + 1), s, np.array([0.2, 0.2]))
         assert np.all(np.isfinite(u))

@@ -2,7 +2,11 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ftnav.sensors.raycast_shapes import cast_rays_shapes, cast_rays_shapes_batch, cast_rays_shapes_reference
+from ftnav.sensors.raycast_shapes import (
+    cast_rays_shapes,
+    cast_rays_shapes_batch,
+    cast_rays_shapes_reference,
+)
 
 
 def _brute(ox, oy, a, circles, segments, rmax, step=1e-4):
@@ -72,7 +76,10 @@ def test_grouped_culling_equals_unculled(seed):
 
     rng = np.random.default_rng(seed)
     shapes = [Rect(rng.uniform(-4, 4, 2), rng.uniform(0.1, 2, 2), rng.uniform(-3, 3)) for _ in range(6)]
-    shapes += [Circle(tuple(rng.uniform(-4, 4, 2)), 0.3), Wall(tuple(rng.uniform(-4, 4, 2)), tuple(rng.uniform(-4, 4, 2)))]
+    shapes += [
+        Circle(tuple(rng.uniform(-4, 4, 2)), 0.3),
+        Wall(tuple(rng.uniform(-4, 4, 2)), tuple(rng.uniform(-4, 4, 2))),
+    ]
     p = primitives_of(shapes)
     o = rng.uniform(-4, 4, 2)
     a = rng.uniform(-np.pi, np.pi, 100)

@@ -26,8 +26,12 @@ def test_goto_reaches_goal_in_empty_world():
 
 
 def test_collision_is_detected_and_ends_the_run():
-    d = dict(EMPTY, world={"obstacles": [{"type": "rect", "center": [1.0, 0.5], "size": [0.2, 3.0]}]},
-             start={"x_m": 0, "y_m": 0.5, "theta_deg": 0}, goal={"x_m": 2.0, "y_m": 0.5})
+    d = dict(
+        EMPTY,
+        world={"obstacles": [{"type": "rect", "center": [1.0, 0.5], "size": [0.2, 3.0]}]},
+        start={"x_m": 0, "y_m": 0.5, "theta_deg": 0},
+        goal={"x_m": 2.0, "y_m": 0.5},
+    )
     res = run(scenario_from_dict(d), seed=0)
     assert res.outcome == "collision"
     m = compute_metrics(res)
@@ -80,10 +84,23 @@ def test_simulator_gym_like_interface():
 
 
 def test_boxed_in_robot_ends_stuck_with_reason():
-    walls = [{"type": "wall", "start": a, "end": b} for a, b in
-             [([-0.5, -0.5], [0.5, -0.5]), ([0.5, -0.5], [0.5, 0.5]), ([0.5, 0.5], [-0.5, 0.5]), ([-0.5, 0.5], [-0.5, -0.5])]]
-    d = dict(EMPTY, world={"obstacles": walls}, navigator={"name": "gap"}, time_limit_s=300,
-             start={"x_m": 0, "y_m": 0, "theta_deg": 0}, goal={"x_m": 2.0, "y_m": 0.0})
+    walls = [
+        {"type": "wall", "start": a, "end": b}
+        for a, b in [
+            ([-0.5, -0.5], [0.5, -0.5]),
+            ([0.5, -0.5], [0.5, 0.5]),
+            ([0.5, 0.5], [-0.5, 0.5]),
+            ([-0.5, 0.5], [-0.5, -0.5]),
+        ]
+    ]
+    d = dict(
+        EMPTY,
+        world={"obstacles": walls},
+        navigator={"name": "gap"},
+        time_limit_s=300,
+        start={"x_m": 0, "y_m": 0, "theta_deg": 0},
+        goal={"x_m": 2.0, "y_m": 0.0},
+    )
     res = run(scenario_from_dict(d), seed=0)
     assert res.outcome == "stuck", (res.outcome, res.reason)
     assert "moved less than" in res.reason

@@ -38,7 +38,9 @@ def test_circle_and_wall_distance(px, py):
 
 
 def test_dynamic_obstacle_moves_and_appears():
-    d = DynamicObstacle(Circle((0.0, 0.0), 0.2), appear_s=10.0, disappear_s=30.0, path_m=((0, 0), (2, 0)), speed_mps=0.1)
+    d = DynamicObstacle(
+        Circle((0.0, 0.0), 0.2), appear_s=10.0, disappear_s=30.0, path_m=((0, 0), (2, 0)), speed_mps=0.1
+    )
     w = World([], [d])
     assert np.isinf(w.clearance([[0.0, 0.0]], 5.0)[0])
     assert abs(w.clearance([[1.0, 0.0]], 20.0)[0] - (-0.2)) < 1e-9  # at (1, 0) after 10 s

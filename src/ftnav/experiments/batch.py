@@ -27,11 +27,32 @@ from ftnav.errors import InputError
 from ftnav.experiments.suites import WorldSpec
 from ftnav.sim.log import atomic_write_bytes, atomic_write_text
 
-__all__ = ["FaultSpec", "Job", "parse_faults", "parse_seeds", "make_jobs", "run_job", "run_batch", "summarize",
-           "load_records"]
+__all__ = [
+    "FaultSpec",
+    "Job",
+    "parse_faults",
+    "parse_seeds",
+    "make_jobs",
+    "run_job",
+    "run_batch",
+    "summarize",
+    "load_records",
+]
 
-RESULT_KEYS = ("success", "collided", "outcome", "reason", "time_s", "path_length_m", "sm1_m", "sm2_m", "tbe",
-               "min_clearance_m", "goal_error_m", "steps")
+RESULT_KEYS = (
+    "success",
+    "collided",
+    "outcome",
+    "reason",
+    "time_s",
+    "path_length_m",
+    "sm1_m",
+    "sm2_m",
+    "tbe",
+    "min_clearance_m",
+    "goal_error_m",
+    "steps",
+)
 
 
 @dataclass(frozen=True, slots=True)
@@ -109,12 +130,21 @@ class Job:
     def key(self) -> str:
         raw = f"{self.world.suite}|{self.world.world_id}|{self.navigator}|{self.seed}|{self.fault.label}"
         h = hashlib.sha1(raw.encode()).hexdigest()[:10]
-        safe = f"{self.world.world_id}__{self.navigator}__s{self.seed}__{self.fault.label}".replace(":", "-").replace("@", "at").replace("+", "p")
+        safe = (
+            f"{self.world.world_id}__{self.navigator}__s{self.seed}__{self.fault.label}".replace(":", "-")
+            .replace("@", "at")
+            .replace("+", "p")
+        )
         return f"{safe}__{h}"
 
 
-def make_jobs(worlds: list[WorldSpec], navigators: list[str], seeds: list[int], faults: list[FaultSpec],
-              barn_dir: str | None = None) -> list[Job]:
+def make_jobs(
+    worlds: list[WorldSpec],
+    navigators: list[str],
+    seeds: list[int],
+    faults: list[FaultSpec],
+    barn_dir: str | None = None,
+) -> list[Job]:
     return [Job(w, n, s, f, barn_dir) for w in worlds for n in navigators for s in seeds for f in faults]
 
 
@@ -135,8 +165,12 @@ def run_job(job: Job) -> dict[str, Any]:
     """Run one job and return its tidy record (never raises)."""
     t0 = time.perf_counter()
     rec: dict[str, Any] = {
-        "suite": job.world.suite, "world": job.world.world_id, "navigator": job.navigator, "seed": job.seed,
-        "fault": job.fault.label, "key": job.key,
+        "suite": job.world.suite,
+        "world": job.world.world_id,
+        "navigator": job.navigator,
+        "seed": job.seed,
+        "fault": job.fault.label,
+        "key": job.key,
     }
     try:
         from ftnav.metrics import compute_metrics
@@ -156,9 +190,15 @@ def run_job(job: Job) -> dict[str, Any]:
 
             rec.update(barn_record_score(job.world.arg, m, job.barn_dir))
     except Exception as e:  # noqa: BLE001 - a batch records every failure and goes on
-        rec.update({"success": False, "collided": False, "outcome": "exception",
-                    "reason": f"{type(e).__name__}: {e}".splitlines()[0][:300],
-                    "traceback": traceback.format_exc(limit=6)})
+        rec.update(
+            {
+                "success": False,
+                "collided": False,
+                "outcome": "exception",
+                "reason": f"{type(e).__name__}: {e}".splitlines()[0][:300],
+                "traceback": traceback.format_exc(limit=6),
+            }
+        )
     rec["wall_time_s"] = time.perf_counter() - t0
     return rec
 
@@ -196,8 +236,12 @@ def run_batch(
     (out / "runs").mkdir(parents=True, exist_ok=True)
     done = {r["key"] for r in load_records(out)}
     todo = [j for j in jobs if j.key not in done]
-    atomic_write_text(out / "batch.json", json.dumps({"jobs": len(jobs), "todo_at_start": len(todo),
-                                                       "workers": workers, "scheduler": scheduler}, indent=2))
+    atomic_write_text(
+        out / "batch.json",
+        json.dumps(
+            {"jobs": len(jobs), "todo_at_start": len(todo), "workers": workers, "scheduler": scheduler}, indent=2
+        ),
+    )
     bar = None
     if progress:
         from tqdm import tqdm
@@ -206,7 +250,9 @@ def run_batch(
 
     def store(rec: dict[str, Any]) -> None:
         job_key = rec["key"]
-        atomic_write_text(out / "runs" / f"{job_key}.json", json.dumps({k: _clean(v) for k, v in rec.items()}, indent=1))
+        atomic_write_text(
+            out / "runs" / f"{job_key}.json", json.dumps({k: _clean(v) for k, v in rec.items()}, indent=1)
+        )
         if bar is not None:
             bar.update(1)
         if on_record is not None:
@@ -242,7 +288,8 @@ def _execute(todo: list[Job], workers: int, scheduler: str | None) -> Iterable[d
             yield run_job(j)
         return
     import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, as_completed as fut_done
+    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures import as_completed as fut_done
 
     ctx = mp.get_context("spawn")
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
@@ -263,21 +310,33 @@ def summarize(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
         ok = [r for r in rs if r.get("success")]
 
         def mean(key: str, pool: list[dict[str, Any]] = ok) -> float:
-            vals = [r[key] for r in pool if isinstance(r.get(key), (int, float)) and r.get(key) is not None
-                    and math.isfinite(r[key])]
+            vals = [
+                r[key]
+                for r in pool
+                if isinstance(r.get(key), (int, float)) and r.get(key) is not None and math.isfinite(r[key])
+            ]
             return sum(vals) / len(vals) if vals else math.nan
 
         outcomes: dict[str, int] = {}
         for r in rs:
             outcomes[r["outcome"]] = outcomes.get(r["outcome"], 0) + 1
-        rows.append({
-            "navigator": nav, "fault": fault, "runs": n,
-            "success": len(ok) / n, "collision": outcomes.get("collision", 0) / n,
-            "timeout": outcomes.get("timeout", 0) / n, "other": (n - len(ok) - outcomes.get("collision", 0) - outcomes.get("timeout", 0)) / n,
-            "path_length_m": mean("path_length_m"), "sm1_m": mean("sm1_m"), "sm2_m": mean("sm2_m"),
-            "tbe": mean("tbe"), "time_s": mean("time_s"),
-            "outcomes": ";".join(f"{k}={v}" for k, v in sorted(outcomes.items())),
-        })
+        rows.append(
+            {
+                "navigator": nav,
+                "fault": fault,
+                "runs": n,
+                "success": len(ok) / n,
+                "collision": outcomes.get("collision", 0) / n,
+                "timeout": outcomes.get("timeout", 0) / n,
+                "other": (n - len(ok) - outcomes.get("collision", 0) - outcomes.get("timeout", 0)) / n,
+                "path_length_m": mean("path_length_m"),
+                "sm1_m": mean("sm1_m"),
+                "sm2_m": mean("sm2_m"),
+                "tbe": mean("tbe"),
+                "time_s": mean("time_s"),
+                "outcomes": ";".join(f"{k}={v}" for k, v in sorted(outcomes.items())),
+            }
+        )
     return rows
 
 
@@ -308,9 +367,12 @@ def write_tables(records: list[dict[str, Any]], out: Path) -> None:
     keys = sorted({k for r in records for k in r if k != "traceback"})
     for k in keys:
         cols[k] = [r.get(k) for r in records]
-    table = pa.table({k: pa.array([None if v is None else (str(v) if k in ("reason",) else v) for v in vals])
-                      for k, vals in cols.items()})
+    table = pa.table(
+        {
+            k: pa.array([None if v is None else (str(v) if k in ("reason",) else v) for v in vals])
+            for k, vals in cols.items()
+        }
+    )
     buf = pa.BufferOutputStream()
     pq.write_table(table, buf)
     atomic_write_bytes(out / "results.parquet", buf.getvalue().to_pybytes())
-

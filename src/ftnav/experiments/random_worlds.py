@@ -61,8 +61,12 @@ def random_world_dict(
         else:
             lx, ly = rng.uniform(0.15, 0.8), rng.uniform(0.1, 0.4)
             bound = 0.5 * math.hypot(lx, ly)
-            shape = {"type": "rect", "center": [float(c[0]), float(c[1])], "size": [float(lx), float(ly)],
-                     "yaw_deg": float(rng.uniform(-90, 90))}
+            shape = {
+                "type": "rect",
+                "center": [float(c[0]), float(c[1])],
+                "size": [float(lx), float(ly)],
+                "yaw_deg": float(rng.uniform(-90, 90)),
+            }
             a = lx * ly
         if np.hypot(*(c - start)) < clear_radius_m + bound or np.hypot(*(c - goal)) < clear_radius_m + bound:
             continue
@@ -78,11 +82,16 @@ def random_world_dict(
         n = np.array([-(goal - start)[1], (goal - start)[0]])
         n /= np.linalg.norm(n)
         a0, a1 = p + 1.5 * n, p - 1.5 * n
-        dyn.append({
-            "shape": {"type": "circle", "center": [float(a0[0]), float(a0[1])], "radius": 0.15},
-            "appear_s": float(rng.uniform(2.0, 10.0)), "path": [[float(a0[0]), float(a0[1])], [float(a1[0]), float(a1[1])]],
-            "speed_mps": float(rng.uniform(0.05, 0.15)), "loop": True, "_i": i,
-        })
+        dyn.append(
+            {
+                "shape": {"type": "circle", "center": [float(a0[0]), float(a0[1])], "radius": 0.15},
+                "appear_s": float(rng.uniform(2.0, 10.0)),
+                "path": [[float(a0[0]), float(a0[1])], [float(a1[0]), float(a1[1])]],
+                "speed_mps": float(rng.uniform(0.05, 0.15)),
+                "loop": True,
+                "_i": i,
+            }
+        )
         dyn[-1].pop("_i")
     return {
         "name": f"random-s{seed}-d{density:.2f}" + (f"-dyn{dynamic}" if dynamic else ""),

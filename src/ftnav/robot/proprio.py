@@ -64,7 +64,11 @@ class Odometry:
         advances the odometry pose by the arc they imply.
         """
         m_per_tick = 2 * np.pi * self.robot.wheel_radius_m / self.config.ticks_per_rev
-        d = self._dist * (1.0 + self.rng.normal(0.0, self.config.slip_std, 2)) if self.config.slip_std > 0 else self._dist
+        d = (
+            self._dist * (1.0 + self.rng.normal(0.0, self.config.slip_std, 2))
+            if self.config.slip_std > 0
+            else self._dist
+        )
         ticks = d / m_per_tick + self._residual_ticks
         whole = np.floor(ticks)
         self._residual_ticks = ticks - whole

@@ -100,7 +100,13 @@ class Simulator:
     def reset(self, seed: int | None = None) -> Observation:
         sc = self.scenario
         self.seed = sc.model.seed if seed is None else int(seed)
-        rngs = dict(zip(_STREAMS, (np.random.default_rng(s) for s in np.random.SeedSequence(self.seed).spawn(len(_STREAMS))), strict=True))
+        rngs = dict(
+            zip(
+                _STREAMS,
+                (np.random.default_rng(s) for s in np.random.SeedSequence(self.seed).spawn(len(_STREAMS))),
+                strict=True,
+            )
+        )
         self.rngs = rngs
         self.t_s = 0.0
         self.k = 0
@@ -129,9 +135,15 @@ class Simulator:
 
             known = world_occupancy(sc.world, sc.model.navigator.known_map_resolution_m)
         return NavContext(
-            robot=sc.robot, laser=sc.laser, depth=sc.depth, control_dt_s=sc.model.control_dt_s,
-            waypoints_xy_m=sc.waypoints_xy_m.copy(), goal_tolerance_m=sc.model.goal_tolerance_m,
-            start_pose=sc.start_pose.copy(), v_max_mps=sc.v_max_mps, known_map=known,
+            robot=sc.robot,
+            laser=sc.laser,
+            depth=sc.depth,
+            control_dt_s=sc.model.control_dt_s,
+            waypoints_xy_m=sc.waypoints_xy_m.copy(),
+            goal_tolerance_m=sc.model.goal_tolerance_m,
+            start_pose=sc.start_pose.copy(),
+            v_max_mps=sc.v_max_mps,
+            known_map=known,
         )
 
     def _clearance(self, pose: NDArray[np.float64], t_s: float) -> float:
@@ -147,8 +159,13 @@ class Simulator:
         laser = scan_laser(sc.world, self.pose, self.t_s, sc.laser, self.rngs["laser"]) if sc.laser else None
         depth = scan_depth(sc.world, self.pose, self.t_s, sc.depth, self.rngs["depth"]) if sc.depth else None
         return Observation(
-            t_s=self.t_s, pose=self.est_pose.copy(), odom_pose=self.odometry.pose.copy(),
-            wheel_speeds_mps=self.wheel_meas.copy(), heading_rad=float(self.est_pose[2]), laser=laser, depth=depth,
+            t_s=self.t_s,
+            pose=self.est_pose.copy(),
+            odom_pose=self.odometry.pose.copy(),
+            wheel_speeds_mps=self.wheel_meas.copy(),
+            heading_rad=float(self.est_pose[2]),
+            laser=laser,
+            depth=depth,
         )
 
     # -- one control period --------------------------------------------------------------------
@@ -170,8 +187,9 @@ class Simulator:
             wheels = self.actuators.step(sent, self.t_s, dt)
             actual_sum += wheels
             vl, vr = float(wheels[0]), float(wheels[1])
-            self.pose = np.array(arc_step(self.pose[0], self.pose[1], self.pose[2], 0.5 * (vr + vl),
-                                          (vr - vl) / r.wheel_base_m, dt))
+            self.pose = np.array(
+                arc_step(self.pose[0], self.pose[1], self.pose[2], 0.5 * (vr + vl), (vr - vl) / r.wheel_base_m, dt)
+            )
             self.odometry.accumulate(wheels, dt)
             self.t_s += dt
             c = self._clearance(self.pose, self.t_s)
@@ -240,8 +258,11 @@ class _Recorder:
             if len(vals) == n and np.array_equal(rows, np.arange(n)):
                 out[k] = a
                 continue
-            full = np.full((n,) + a.shape[1:], "" if a.dtype.kind in "US" else np.nan,
-                           dtype=a.dtype if a.dtype.kind in "US" else float)
+            full = np.full(
+                (n,) + a.shape[1:],
+                "" if a.dtype.kind in "US" else np.nan,
+                dtype=a.dtype if a.dtype.kind in "US" else float,
+            )
             ok = (rows >= 0) & (rows < n)
             full[rows[ok]] = a[ok]
             out[k] = full
@@ -307,8 +328,9 @@ def run(
     else:
         nav_name = getattr(navigator, "name", type(navigator).__name__)
     if diagnoser is None:
-        diagnoser = make_diagnoser(m.diagnosis.enabled, m.diagnosis.accommodate, m.diagnosis.params,
-                                   scenario.source, scenario)
+        diagnoser = make_diagnoser(
+            m.diagnosis.enabled, m.diagnosis.accommodate, m.diagnosis.params, scenario.source, scenario
+        )
     sim = Simulator(scenario, diagnoser)
     obs = sim.reset(seed)
     navigator.reset(sim.context(), sim.rngs["navigator"])
@@ -396,17 +418,35 @@ def run(
         "reason": reason,
         "control_dt_s": m.control_dt_s,
         "physics_dt_s": m.physics_dt_s,
-        "robot": {"name": scenario.robot.name, "radius_m": scenario.robot.radius_m, "wheel_base_m": scenario.robot.wheel_base_m},
+        "robot": {
+            "name": scenario.robot.name,
+            "radius_m": scenario.robot.radius_m,
+            "wheel_base_m": scenario.robot.wheel_base_m,
+        },
         "goal_xy_m": scenario.goal_xy_m.tolist(),
         "goal_tolerance_m": m.goal_tolerance_m,
-        "laser": None if scenario.laser is None else {
-            "fov_rad": scenario.laser.fov_rad, "n_beams": scenario.laser.n_beams, "range_min_m": scenario.laser.range_min_m,
-            "range_max_m": scenario.laser.range_max_m, "mount_x_m": scenario.laser.mount_x_m, "n_sectors": scenario.laser.n_sectors,
+        "laser": None
+        if scenario.laser is None
+        else {
+            "fov_rad": scenario.laser.fov_rad,
+            "n_beams": scenario.laser.n_beams,
+            "range_min_m": scenario.laser.range_min_m,
+            "range_max_m": scenario.laser.range_max_m,
+            "mount_x_m": scenario.laser.mount_x_m,
+            "n_sectors": scenario.laser.n_sectors,
             "angles_rad": scenario.laser.angles_rad.tolist(),
         },
-        "faults": [dict(onset_s=f.onset_s, bias_left_mps=f.bias_left_mps, bias_right_mps=f.bias_right_mps,
-                        gain_left=f.gain_left, gain_right=f.gain_right, end_s=None if math.isinf(f.end_s) else f.end_s)
-                   for f in scenario.faults],
+        "faults": [
+            dict(
+                onset_s=f.onset_s,
+                bias_left_mps=f.bias_left_mps,
+                bias_right_mps=f.bias_right_mps,
+                gain_left=f.gain_left,
+                gain_right=f.gain_right,
+                end_s=None if math.isinf(f.end_s) else f.end_s,
+            )
+            for f in scenario.faults
+        ],
         **extra_meta,
     }
     return RunResult(RunLog(arrays, meta), outcome, reason, scenario, nav_name, sim.seed)
@@ -416,7 +456,6 @@ def _diag_telemetry(rec: _Recorder, diagnoser: Any, on: bool) -> None:
     if on and diagnoser is not None:
         for k, v in getattr(diagnoser, "telemetry", {}).items():
             rec.add(f"tel/diag/{k}", _telemetry_value(v))
-
 
 
 def _sparse_histories(navigator: Any, arrays: dict[str, np.ndarray]) -> dict[str, Any]:
