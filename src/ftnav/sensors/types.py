@@ -51,8 +51,8 @@ class LaserConfig:
         if self.n_beams == 1:
             return np.zeros(1)
         if self.fov_rad >= 2 * np.pi - 1e-12:  # full circle: do not repeat the end beam
-            return -np.pi + np.arange(self.n_beams) * (2 * np.pi / self.n_beams)
-        return np.linspace(-self.fov_rad / 2, self.fov_rad / 2, self.n_beams)
+            return np.asarray(-np.pi + np.arange(self.n_beams) * (2 * np.pi / self.n_beams), dtype=np.float64)
+        return np.linspace(-self.fov_rad / 2, self.fov_rad / 2, self.n_beams, dtype=np.float64)
 
     @property
     def angle_increment_rad(self) -> float:
@@ -68,7 +68,7 @@ class LaserConfig:
         """Centre bearing ``beta_j`` of each sector ``(n_sectors,)`` (rad), right to left."""
         n = self.n_sectors
         w = self.sector_width_rad
-        return -self.fov_rad / 2 + (np.arange(n) + 0.5) * w
+        return np.asarray(-self.fov_rad / 2 + (np.arange(n) + 0.5) * w, dtype=np.float64)
 
 
 @dataclass(frozen=True, slots=True)

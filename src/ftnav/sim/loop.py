@@ -324,9 +324,9 @@ def run(
     m = scenario.model
     if navigator is None:
         navigator = make_navigator(m.navigator.name, m.navigator.params, scenario.source)
-        nav_name = m.navigator.name
+        nav_name: str = m.navigator.name
     else:
-        nav_name = getattr(navigator, "name", type(navigator).__name__)
+        nav_name = str(getattr(navigator, "name", type(navigator).__name__))
     if diagnoser is None:
         diagnoser = make_diagnoser(
             m.diagnosis.enabled, m.diagnosis.accommodate, m.diagnosis.params, scenario.source, scenario

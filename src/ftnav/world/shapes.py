@@ -58,8 +58,8 @@ def Rect(center_m: ArrayLike, size_m: ArrayLike, yaw_rad: float = 0.0) -> Polygo
     >>> Rect((0, 0), (2, 1)).points_m[0]
     (-1.0, -0.5)
     """
-    cx, cy = (float(v) for v in center_m)
-    lx, ly = (float(v) / 2 for v in size_m)
+    cx, cy = (float(v) for v in np.asarray(center_m, dtype=float).reshape(2))
+    lx, ly = (float(v) / 2 for v in np.asarray(size_m, dtype=float).reshape(2))
     c, s = np.cos(yaw_rad), np.sin(yaw_rad)
     corners = [(-lx, -ly), (lx, -ly), (lx, ly), (-lx, ly)]
     return Polygon(tuple((float(cx + c * x - s * y), float(cy + s * x + c * y)) for x, y in corners))
@@ -105,7 +105,12 @@ def primitives_of(shapes: list[Shape]) -> Primitives:
     >>> p.circles.shape, p.segments.shape, p.poly_ranges.tolist()
     ((1, 3), (5, 4), [[0, 4]])
     """
-    circles, c_own, segs, s_own, ranges, p_own = [], [], [], [], [], []
+    circles: list[tuple[float, float, float]] = []
+    segs: list[tuple[float, float, float, float]] = []
+    c_own: list[int] = []
+    s_own: list[int] = []
+    ranges: list[tuple[int, int]] = []
+    p_own: list[int] = []
     for i, sh in enumerate(shapes):
         if isinstance(sh, Circle):
             circles.append((sh.center_m[0], sh.center_m[1], sh.radius_m))

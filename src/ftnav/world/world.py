@@ -54,7 +54,7 @@ class DynamicObstacle:
                 s = 2 * total - s
         s = min(s, total)
         cum = np.concatenate([[0.0], np.cumsum(seg)])
-        i = int(min(np.searchsorted(cum, s, side="right") - 1, len(seg) - 1))
+        i = min(int(np.searchsorted(cum, s, side="right")) - 1, len(seg) - 1)
         f = (s - cum[i]) / seg[i] if seg[i] > 0 else 0.0
         pos = p[i] + f * (p[i + 1] - p[i])
         return (float(pos[0] - p[0, 0]), float(pos[1] - p[0, 1]))
