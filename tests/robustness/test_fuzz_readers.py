@@ -149,8 +149,7 @@ def test_ros_map_fuzzed(tmp_path, pgm, value, field):
     try:
         load_ros_map(y)
     except FtnavError as e:
-        _check_one_line(e, "")
-        assert "m.yaml" in str(e) or "m.pgm" in str(e) or "value" in str(e)
+        _check_one_line(e, str(tmp_path))  # names the yaml or the image file it points at
 
 
 @SETTINGS

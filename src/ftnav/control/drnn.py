@@ -796,7 +796,7 @@ def linearised_dv(eta: float, e_xy: ArrayLike, j_x: float, j_y: float,
     g = ex * j_x + ey * j_y
     A = grad_sq_norm * g * g
     e2 = ex * ex + ey * ey
-    if A == 0.0:
+    if A == 0.0 or e2 == 0.0:  # no drive, or at the target (e^2 may underflow before A does)
         return 0.0
     return eta * A * (-1.0 + eta * A / (2.0 * e2))
 
