@@ -259,7 +259,7 @@ def test_all_sectors_occupied_rotates_toward_more_space():
 
 
 def test_leaves_along_escape_heading_after_blocked_front():
-    cfg = GapConfig(escape_commit_m=0.5)
+    cfg = GapConfig(escape_commit_m=0.5, trap_strategy="commit")
     nav = GapNavigator(cfg)
     nav.reset(_context(goal=(2.0, 0.0)), np.random.default_rng(0))
     nav.step(_obs(_laser_scan_from_sectors(_sectors(np.full(20, 0.15)))))

@@ -96,7 +96,7 @@ def test_boxed_in_robot_ends_stuck_with_reason():
     d = dict(
         EMPTY,
         world={"obstacles": walls},
-        navigator={"name": "gap"},
+        navigator={"name": "gap", "params": {"trap_strategy": "commit"}},
         time_limit_s=300,
         start={"x_m": 0, "y_m": 0, "theta_deg": 0},
         goal={"x_m": 2.0, "y_m": 0.0},

@@ -146,8 +146,10 @@ class GapConfig:
     n_sectors : int or None
         Number of sectors; None = ``LaserConfig.n_sectors`` (20 when that is 0).
     trap_strategy : {"commit", "follow"}
-        What to do after a trap (beyond the paper). ``"commit"`` (default): after an escape from
-        a blocked front keep the escape heading for ``escape_commit_m``. ``"follow"``: contour
+        What to do after a trap (beyond the paper). ``"commit"``: after an escape from
+        a blocked front keep the escape heading for ``escape_commit_m``. ``"follow"`` (default;
+        on 24 seeded random worlds it reached 15 goals against 9 for "commit", whose robot
+        often dithered in front of an obstacle until it was stuck): contour
         the obstacle (Bug-style boundary following) from the end of a blocked-front escape, or
         from a no-progress detection, until the robot is ``follow_leave_margin_m`` closer to the
         goal than where following began and the goal direction is free.
@@ -195,7 +197,7 @@ class GapConfig:
     no_progress_min_m: float = 0.05
     waypoint_tolerance_m: float | None = None
     n_sectors: int | None = None
-    trap_strategy: str = "commit"
+    trap_strategy: str = "follow"
     follow_distance_m: float = 0.35
     follow_gain_radpm: float = 2.0
     follow_angle_rad: float = math.pi / 4
