@@ -106,8 +106,9 @@ class PlannedConfig:
         Cell side (m).
     map_margin_m : float
         Minimum distance from any way point to the map border (m).
-    mapping_sensor : {"depth", "laser", "both"}
-        What updates the map: the thesis' Kinect row, the laser, or both.
+    mapping_sensor : {"auto", "depth", "laser", "both"}
+        What updates the map: the thesis' Kinect row, the laser, or both; ``auto`` (default)
+        takes the depth row when the robot has one (the thesis), else the laser.
     p_hit, p_miss, p_min, p_max, occupied_thresh, free_thresh : float
         Log-odds model, passed to :class:`~ftnav.perception.occupancy.OccupancyConfig`.
     clear_footprint : bool
@@ -182,7 +183,7 @@ class PlannedConfig:
     map_size_m: float = 12.0
     map_resolution_m: float = 0.05
     map_margin_m: float = 2.0
-    mapping_sensor: str = "depth"
+    mapping_sensor: str = "auto"
     p_hit: float = 0.7
     p_miss: float = 0.4
     p_min: float = 0.12
@@ -250,8 +251,8 @@ class PlannedConfig:
             lo = 1e-12 if name == "v_max_mps" else 0.0
             if v is not None and not (math.isfinite(v) and v >= lo):
                 raise bad(name, "must be None or a finite number >= 0 (> 0 for v_max_mps)")
-        if self.mapping_sensor not in ("depth", "laser", "both"):
-            raise bad("mapping_sensor", "must be 'depth', 'laser' or 'both'")
+        if self.mapping_sensor not in ("auto", "depth", "laser", "both"):
+            raise bad("mapping_sensor", "must be 'auto', 'depth', 'laser' or 'both'")
         if self.localization not in ("odometry", "pf", "pf_known_map"):
             raise bad("localization", "must be 'odometry', 'pf' or 'pf_known_map'")
         if self.pf_sensor not in ("auto", "laser", "depth"):
@@ -496,11 +497,15 @@ class PlannedNavigator:
         cfg = self.config
         self.context_ = context
         self.rng_ = rng
-        if cfg.mapping_sensor in ("depth", "both") and context.depth is None:
-            raise ValueError(f"{_SRC}: mapping_sensor={cfg.mapping_sensor!r} needs a depth sensor "
+        sensor = cfg.mapping_sensor
+        if sensor == "auto":
+            sensor = "depth" if context.depth is not None else "laser"
+        if sensor in ("depth", "both") and context.depth is None:
+            raise ValueError(f"{_SRC}: mapping_sensor={sensor!r} needs a depth sensor "
                              "(sensors.depth in the scenario)")
-        if cfg.mapping_sensor in ("laser", "both") and context.laser is None:
-            raise ValueError(f"{_SRC}: mapping_sensor={cfg.mapping_sensor!r} needs a laser")
+        if sensor in ("laser", "both") and context.laser is None:
+            raise ValueError(f"{_SRC}: mapping_sensor={sensor!r} needs a laser")
+        self.mapping_sensor_ = sensor
         start = np.asarray(context.start_pose, dtype=float).reshape(3)
         wps = np.asarray(context.waypoints_xy_m, dtype=float).reshape(-1, 2)
         self.goals_ = wps
@@ -769,9 +774,9 @@ class PlannedNavigator:
     def _map(self, pose: NDArray[np.float64], obs: Observation) -> None:
         cfg = self.config
         m = self.mapper_
-        if cfg.mapping_sensor in ("depth", "both") and obs.depth is not None:
+        if self.mapping_sensor_ in ("depth", "both") and obs.depth is not None:
             m.update_depth(pose, obs.depth)
-        if cfg.mapping_sensor in ("laser", "both") and obs.laser is not None:
+        if self.mapping_sensor_ in ("laser", "both") and obs.laser is not None:
             m.update_scan(pose, obs.laser)
         if cfg.clear_footprint:
             ix, iy, ok = self._cell(pose[:2])

@@ -3,7 +3,8 @@
 Each world becomes a scenario with the cylinders as circles, the ``jackal`` robot preset (the
 Jackal's padded 0.62 x 0.53 m footprint approximated by its circumscribed circle, r = 0.408 m,
 which is conservative: some narrow BARN worlds become impassable for our circular robot),
-a 270-degree 720-beam laser with 30 m range, the challenge's start and goal, 1 m goal
+a 270-degree 720-beam laser with 30 m range (reduced to 20 sectors of 13.5 degrees for the
+gap and neural navigators, whose network takes 20 sector inputs), the challenge's start and goal, 1 m goal
 tolerance and 100 s limit. Our clock starts at t = 0 (the challenge starts it once the robot
 has moved 0.1 m; the difference is the time to move 0.1 m).
 """
@@ -27,7 +28,7 @@ def barn_scenario_dict(index: int, data_dir: Any = None, navigator: str = "gap")
         "description": f"BARN world {index} (cylinders, Jackal approximated by its circumscribed circle).",
         "robot": {"preset": "jackal"},
         "sensors": {"laser": {"fov_deg": 270, "n_beams": 720, "range_max_m": 30.0, "noise_std_m": 0.01,
-                              "mount_x_m": 0.12, "n_sectors": 27}},
+                              "mount_x_m": 0.12, "n_sectors": 20}},
         "world": {"bounds": list(BARN_VIEW_BOUNDS_M),
                   "obstacles": [{"type": "circle", "center": [float(c[0]), float(c[1])], "radius": float(c[2])}
                                 for c in bw.cylinders]},
