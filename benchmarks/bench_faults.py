@@ -27,7 +27,8 @@ Sections:
    delay, estimation error, success.
 
 Usage: ``python benchmarks/bench_faults.py [--quick] [--workers 2]``. Writes
-``benchmarks/results/faults.json`` and prints markdown tables.
+``benchmarks/results/faults.json`` (``faults_quick.json`` with ``--quick``) and prints markdown
+tables.
 """
 
 from __future__ import annotations
@@ -293,7 +294,7 @@ def main() -> int:
                           _rate(rs, "success"), _rate(rs, "collided"), ",".join(outcomes)])
     out["success"] = succ_out
     out["exceptions"] = [{k: r.get(k) for k in ("world", "seed", "bias_lr", "reason")} for r in exc]
-    path = write_result("faults", out)
+    path = write_result("faults_quick" if q else "faults", out)
 
     print(f"## Fault benchmark ({'quick' if q else 'full'}): {len(recs)} runs, {wall:.0f} s wall, "
           f"{a.workers} workers, {len(exc)} exceptions\n")
