@@ -38,7 +38,8 @@ def suite_worlds(suite: str, n: int | None = None, barn_dir: str | None = None,
     if suite == "paper":
         out = [WorldSpec("paper", n_, "builtin", n_) for n_ in builtin_names() if n_.startswith("paper_exp")]
     elif suite == "thesis":
-        out = [WorldSpec("thesis", n_, "builtin", n_) for n_ in builtin_names() if n_.startswith("thesis_")]
+        # the two navigation worlds; the fault variants come from --faults, not from the built-ins
+        out = [WorldSpec("thesis", n_, "builtin", n_) for n_ in ("thesis_static", "thesis_dynamic")]
     elif suite == "random":
         count = n or 30
         out = []
