@@ -47,3 +47,14 @@ def test_curvature_independent_of_sample_spacing():
     t = np.sort(np.random.default_rng(1).uniform(0, np.pi, 300))
     k = curvature(np.column_stack([3 * np.cos(t), 3 * np.sin(t)]), min_step_m=0.0)
     assert np.allclose(k[1:-1], 1 / 3, rtol=5e-3)
+
+
+def test_compute_metrics_has_exactly_the_documented_keys():
+    from ftnav.metrics import METRIC_KEYS, compute_metrics
+    from ftnav.scenario import scenario_from_dict
+    from ftnav.sim.loop import run
+
+    d = {"start": {"x_m": 0, "y_m": 0}, "goal": {"x_m": 0.5, "y_m": 0}, "navigator": {"name": "goto"},
+         "time_limit_s": 20}
+    m = compute_metrics(run(scenario_from_dict(d), seed=0))
+    assert tuple(m) == METRIC_KEYS

@@ -56,8 +56,8 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
 
 def write_run_outputs(result: Any, out: Path, figures: bool = True) -> dict[str, Any]:
     """Write ``metrics.json``, ``log.npz`` and the figures of one run into ``out``."""
+    from ftnav.fileio import atomic_write_text
     from ftnav.metrics import compute_metrics
-    from ftnav.sim.log import atomic_write_text
 
     metrics = compute_metrics(result)
     out.mkdir(parents=True, exist_ok=True)

@@ -37,10 +37,12 @@ __all__ = [
     "METRIC_KEYS",
 ]
 
+#: The keys of ``metrics.json`` (and of every batch result row), in order.
 METRIC_KEYS = (
     "success",
     "collided",
     "outcome",
+    "reason",
     "time_s",
     "path_length_m",
     "sm1_m",
@@ -49,6 +51,8 @@ METRIC_KEYS = (
     "min_clearance_m",
     "goal_error_m",
     "steps",
+    "pose_rmse_m",
+    "heading_rmse_rad",
 )
 
 

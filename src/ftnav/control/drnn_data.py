@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,6 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ftnav.errors import InputError
+from ftnav.fileio import atomic_path
 
 __all__ = ["DrnnDataset", "save_npz_atomic", "load_npz_checked", "DATASET_FORMAT"]
 
@@ -61,20 +61,13 @@ def save_npz_atomic(
     payload: dict[str, Any] = dict(arrays)
     payload["metadata"] = np.array(json.dumps(metadata, sort_keys=True, allow_nan=False))
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            if compressed:
-                np.savez_compressed(f, **payload)
-            else:
-                np.savez(f, **payload)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_path(path) as tmp, open(tmp, "wb") as f:
+        if compressed:
+            np.savez_compressed(f, **payload)
+        else:
+            np.savez(f, **payload)
+        f.flush()
+        os.fsync(f.fileno())
     return path
 
 

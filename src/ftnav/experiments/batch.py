@@ -25,7 +25,8 @@ from typing import Any
 
 from ftnav.errors import InputError
 from ftnav.experiments.suites import WorldSpec
-from ftnav.sim.log import atomic_write_bytes, atomic_write_text
+from ftnav.fileio import atomic_write_bytes, atomic_write_text
+from ftnav.metrics import METRIC_KEYS
 
 __all__ = [
     "FaultSpec",
@@ -39,20 +40,7 @@ __all__ = [
     "load_records",
 ]
 
-RESULT_KEYS = (
-    "success",
-    "collided",
-    "outcome",
-    "reason",
-    "time_s",
-    "path_length_m",
-    "sm1_m",
-    "sm2_m",
-    "tbe",
-    "min_clearance_m",
-    "goal_error_m",
-    "steps",
-)
+RESULT_KEYS = METRIC_KEYS
 
 
 @dataclass(frozen=True, slots=True)

@@ -24,9 +24,9 @@ from pathlib import Path
 from typing import Any
 
 from ftnav.errors import FtnavError
+from ftnav.fileio import atomic_write_text
 from ftnav.metrics import compute_metrics
 from ftnav.scenario import Scenario, load_scenario
-from ftnav.sim.log import atomic_write_text
 
 __all__ = [
     "PAPER_SCENARIOS",

@@ -39,9 +39,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ftnav.fileio import atomic_write_text
 from ftnav.metrics import compute_metrics
 from ftnav.scenario import Scenario, load_scenario, scenario_from_dict
-from ftnav.sim.log import atomic_write_text
 from ftnav.sim.loop import RunResult, run
 
 __all__ = [

@@ -48,7 +48,6 @@ from __future__ import annotations
 
 import io
 import math
-import os
 from pathlib import Path
 from typing import Any
 
@@ -56,10 +55,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ftnav.errors import InputError
+from ftnav.fileio import atomic_write_bytes
 from ftnav.io import MissingExtraError
 from ftnav.io.ros2_msgdefs import full_name, msgdef_text
 from ftnav.robot.diffdrive import wheels_to_twist
-from ftnav.sim.log import RunLog, atomic_write_bytes
+from ftnav.sim.log import RunLog
 from ftnav.world.rasterize import world_occupancy
 
 __all__ = ["write_mcap",  "map_to_odom", "yaw_quaternion", "stamp", "qos_yaml"]
@@ -522,7 +522,4 @@ def write_mcap(
     out.flush()
     writer.finish()
     atomic_write_bytes(path, buf.getvalue())
-    mask = os.umask(0)  # the temp file was created 0600: give the usual permissions
-    os.umask(mask)
-    os.chmod(path, 0o666 & ~mask)
     return dict(out.counts)

@@ -28,8 +28,6 @@ during a simulation, so a run that does not ask for an animation pays nothing.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ftnav.errors import FtnavError, InputError
+from ftnav.fileio import atomic_path
 from ftnav.viz.trajectory import draw_world
 
 __all__ = [
@@ -480,13 +479,6 @@ def _ffmpeg_writer(fps: int) -> Any:
     return FFMpegWriter(fps=fps, codec="libx264", extra_args=["-pix_fmt", "yuv420p"])
 
 
-def _chmod_default(path: str) -> None:
-    """Give a temp file (mkstemp makes it 0600) the permissions a plain ``open`` would."""
-    mask = os.umask(0)
-    os.umask(mask)
-    os.chmod(path, 0o666 & ~mask)
-
-
 def write_animation(
     result: Any,
     path: str | Path,
@@ -541,20 +533,13 @@ def write_animation(
         writer = _ffmpeg_writer(fps)
     idx = frame_indices(result.log.n_steps, max_frames)
     scene = _Scene(result, dpi, size_in)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=suffix)
-    os.close(fd)
     try:
-        with writer.saving(scene.fig, tmp, dpi):
+        with atomic_path(path, suffix=suffix) as tmp, writer.saving(scene.fig, str(tmp), dpi):
             for k in idx:
                 scene.frame(int(k))
                 writer.grab_frame()
-        _chmod_default(tmp)
-        os.replace(tmp, path)
     finally:
         scene.close()
-        if os.path.exists(tmp):
-            os.unlink(tmp)
     return int(idx.size)
 
 

@@ -7,12 +7,13 @@ figure with the Agg backend and write it atomically.
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
+
+from ftnav.fileio import atomic_path
 
 __all__ = [
     "plot_training_curve",
@@ -39,15 +40,8 @@ def _figure(ncols: int = 1, size: tuple[float, float] = (6.0, 4.0)) -> tuple[Any
 def _save(fig: Any, path: str | os.PathLike[str]) -> Path:
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            fig.savefig(f, format="png", dpi=100)
-        os.replace(tmp, p)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_path(p) as tmp, open(tmp, "wb") as f:
+        fig.savefig(f, format="png", dpi=100)
     return p
 
 

@@ -40,7 +40,6 @@ import json
 import math
 import os
 import re
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -49,6 +48,7 @@ import yaml
 from numpy.typing import NDArray
 
 from ftnav.errors import InputError, MapFormatError
+from ftnav.fileio import atomic_write_bytes
 from ftnav.world.grid import Grid
 
 __all__ = [
@@ -510,20 +510,6 @@ def _yaml_float(x: float) -> str:
     return s
 
 
-def _atomic_write(path: Path, payload: bytes) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(payload)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def save_ros_map(
     grid: Grid,
     yaml_path: str | os.PathLike[str],
@@ -634,8 +620,8 @@ def save_ros_map(
         f"free_thresh: {_yaml_float(free_thresh)}\n"
     )
     image_path = ypath.parent / name
-    _atomic_write(image_path, payload)  # image first: a YAML never names a missing image
-    _atomic_write(ypath, text.encode("utf-8"))
+    atomic_write_bytes(image_path, payload)  # image first: a YAML never names a missing image
+    atomic_write_bytes(ypath, text.encode("utf-8"))
     out = occupancy_lut(mode, bool(negate), occupied_thresh, free_thresh)[grey[::-1]]
     if transparent is not None:
         out = np.where(transparent, -1, out).astype(np.int8)
