@@ -9,7 +9,6 @@ import json
 import os
 import platform
 import subprocess
-import tempfile
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -32,17 +31,10 @@ def time_call(fn: Callable[[], Any], repeat: int = 3) -> list[float]:
 
 def write_result(name: str, payload: dict[str, Any]) -> Path:
     """Write ``payload`` to ``benchmarks/results/<name>.json`` atomically; returns the path."""
-    RESULTS_DIR.mkdir(parents=True, exist_ok=True)
+    from ftnav.fileio import atomic_write_text
+
     path = RESULTS_DIR / f"{name}.json"
-    fd, tmp = tempfile.mkstemp(dir=RESULTS_DIR, prefix=f".{name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(payload, f, indent=1, sort_keys=False, default=float)
-            f.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    atomic_write_text(path, json.dumps(payload, indent=1, sort_keys=False, default=float) + "\n")
     return path
 
 
