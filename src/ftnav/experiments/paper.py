@@ -23,6 +23,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ftnav.errors import FtnavError
 from ftnav.fileio import atomic_write_text
 from ftnav.metrics import compute_metrics
@@ -277,5 +279,50 @@ def reproduce_paper(
         results = [r for r in runs.results if not quick or r.navigator_name == "gap"]
         paths = save_paper_figures(results, d, quick=quick)
         print(f"wrote {d / 'table.json'} and {len(paths)} figures in {d}")
+    if "neural" in navigators and "neural" not in runs.unavailable:
+        _neural_comparison(out, quick)
     ok = all(r["success"] and not r["collided"] for r in runs.rows)
     return 0 if ok else 1
+
+
+def _neural_comparison(out: str | Path | None, quick: bool) -> None:
+    """The neural navigator against the geometric one on the seeded random suite (mean path
+    length, success, collisions, SM1, SM2, TB_E) and its online learning curve (J per episode,
+    eta(k) against the eq. 28 bound, V(k))."""
+    from ftnav.experiments.neural_eval import compare_runs, learning_curve, summarize_comparison
+
+    n_worlds = 30
+    print(f"\nGeometric against neural navigator on {2 if quick else n_worlds} seeded random worlds "
+          "(same worlds, same noise seed; paired = worlds both finished)")
+    recs = compare_runs(n_worlds, (0,), quick=quick)
+    rows = summarize_comparison(recs)
+    keys = ["navigator", "runs", "success", "collisions", "timeouts", "paired_runs", "path_length_paired_m",
+            "sm1_m", "sm2_m", "tbe"]
+    print("  ".join(f"{k:>20s}" if i else f"{k:14s}" for i, k in enumerate(keys)))
+    for r in rows:
+        cells = [f"{r[k]:.4g}" if isinstance(r[k], float) else str(r[k]) for k in keys]
+        print("  ".join(f"{c:>20s}" if i else f"{c:14s}" for i, c in enumerate(cells)))
+    curve = learning_curve(None, 8, quick=quick)
+    print("online learning, J per episode (m^2 s):", ", ".join(f"{c['J_int']:.1f}" for c in curve))
+    print("largest linearised dV over updates (eq. 27, must be <= 0):",
+          f"{float(np.nanmax([float(c['max_dV_lin']) for c in curve] + [-np.inf])):.3g}")
+    if out is not None:
+        from ftnav.experiments.neural_eval import save_neural_figures
+
+        d = Path(out)
+        atomic_write_text(d / "neural_comparison.json",
+                          json.dumps(_jsonable(rows), indent=2, allow_nan=True) + "\n")
+        paths = save_neural_figures(curve, d)
+        print(f"wrote {d / 'neural_comparison.json'} and {len(paths)} neural figures")
+
+
+def _jsonable(v: Any) -> Any:
+    if isinstance(v, dict):
+        return {k: _jsonable(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_jsonable(x) for x in v]
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    if hasattr(v, "item"):
+        return _jsonable(v.item())
+    return v
