@@ -151,7 +151,7 @@ class Simulator:
         prim = w.primitives_at(t_s)
         d = point_distance_kernel(float(pose[0]), float(pose[1]), prim.circles, prim.segments, prim.poly_ranges)[0]
         if w.raster is not None:
-            d = min(d, float(w.clearance(pose[None, :2], t_s)[0]))
+            d = min(d, w.raster_distance(float(pose[0]), float(pose[1])))
         return float(d) - self.scenario.robot.radius_m
 
     def _sense(self) -> Observation:
@@ -234,6 +234,22 @@ class _Recorder:
     def __init__(self) -> None:
         self.rows: dict[str, list[Any]] = {}
         self.at: dict[str, list[int]] = {}
+        self.groups: dict[str, list[tuple[int, dict[str, Any]]]] = {}
+
+    def add_group(self, prefix: str, values: dict[str, Any]) -> None:
+        """A whole telemetry dict for the current row, expanded into ``prefix + key`` arrays at
+        the end (one append per step instead of one per key)."""
+        if values:
+            self.groups.setdefault(prefix, []).append((len(self.rows.get("t_s", [])) - 1, dict(values)))
+
+    def _expand_groups(self) -> None:
+        for prefix, entries in self.groups.items():
+            for row, d in entries:
+                for k, v in d.items():
+                    key = prefix + k
+                    self.rows.setdefault(key, []).append(_telemetry_value(v))
+                    self.at.setdefault(key, []).append(row)
+        self.groups = {}
 
     def add(self, key: str, value: Any) -> None:
         row = len(self.rows.get("t_s", [])) - (0 if key == "t_s" else 1)
@@ -242,12 +258,16 @@ class _Recorder:
 
     def repeat_last(self, prefix: str) -> None:
         n = len(self.rows.get("t_s", []))
+        for g, entries in self.groups.items():
+            if g.startswith(prefix) and entries and entries[-1][0] == n - 2:
+                entries.append((n - 1, entries[-1][1]))
         for k, vals in self.rows.items():
             if k.startswith(prefix) and vals and self.at[k][-1] == n - 2:
                 vals.append(vals[-1])
                 self.at[k].append(n - 1)
 
     def arrays(self) -> dict[str, np.ndarray]:
+        self._expand_groups()
         out = {}
         n = len(self.rows.get("t_s", []))
         for k, vals in self.rows.items():
@@ -364,8 +384,7 @@ def run(
             if obs.depth is not None:
                 rec.add("depth_m", obs.depth.depth_m)
             if record_telemetry:
-                for k, v in getattr(navigator, "telemetry", {}).items():
-                    rec.add(f"tel/nav/{k}", _telemetry_value(v))
+                rec.add_group("tel/nav/", getattr(navigator, "telemetry", {}))
             if outcome:
                 for key in ("wheel_cmd_mps", "wheel_sent_mps", "wheel_actual_mps"):
                     rec.add(key, np.zeros(2))
@@ -454,8 +473,7 @@ def run(
 
 def _diag_telemetry(rec: _Recorder, diagnoser: Any, on: bool) -> None:
     if on and diagnoser is not None:
-        for k, v in getattr(diagnoser, "telemetry", {}).items():
-            rec.add(f"tel/diag/{k}", _telemetry_value(v))
+        rec.add_group("tel/diag/", getattr(diagnoser, "telemetry", {}))
 
 
 def _sparse_histories(navigator: Any, arrays: dict[str, np.ndarray]) -> dict[str, Any]:

@@ -132,6 +132,16 @@ class World:
             d = np.minimum(d, self._raster_distance(p))
         return d
 
+    def raster_distance(self, x: float, y: float) -> float:
+        """Distance (m) from one point to the raster's nearest occupied cell (see ``clearance``)."""
+        g = self.raster
+        if g is None:
+            return float("inf")
+        return float(_raster_point_distance(
+            self._raster_occ, self._raster_edt, g.resolution_m,  # type: ignore[attr-defined]
+            g.origin_xy_m[0], g.origin_xy_m[1], x, y, self.exact_raster_within_m,
+        ))
+
     def _raster_distance(self, p: NDArray[np.float64]) -> NDArray[np.float64]:
         g = self.raster
         assert g is not None
