@@ -152,3 +152,16 @@ def test_grid_ray_caster_matches_function() -> None:
         np.testing.assert_allclose(one, cast_scan_grid(g, p, ang, 3.0, mount_x_m=0.2), atol=1e-12)
     with pytest.raises(InputError, match="pose"):
         rc.scan([0.0, np.nan, 0.0])
+
+
+@pytest.mark.parametrize("a", [5e-324, -5e-324, 2.2250738585072014e-308, -1e-300, np.pi / 2 + 1e-17])
+def test_subnormal_direction_components_do_not_hang(a: float) -> None:
+    """A ray on a cell boundary whose direction has a subnormal component once looped forever
+    (1/d = inf, 0 * inf = NaN); it must equal the axis-aligned ray."""
+    rng = np.random.default_rng(1)
+    occ = rng.random((20, 25)) < 0.08
+    for g in (occ, prepare_raycast_grid(occ)):
+        r = cast_rays_grid(g, 0.2, (0.0, 0.0), np.array([[0.0, 0.2], [1.0, 1.0]]), np.array([a, a + 1.0]), 4.0)
+        ref = cast_rays_grid_reference(occ, 0.2, (0.0, 0.0), np.array([[0.0, 0.2], [1.0, 1.0]]),
+                                       np.array([a, a + 1.0]), 4.0)
+        np.testing.assert_allclose(r, ref, atol=1e-9)

@@ -63,6 +63,20 @@ _FILE = "cast_rays_grid"
 PARALLEL_MIN_RAYS = 4096
 
 
+#: Non-zero direction components smaller than this are raised to it, sign kept: ``1/d`` of a
+#: subnormal ``d`` overflows to inf and ``0 * inf`` is NaN, which stalled the traversal (a hang
+#: found by the property test). The step direction (which side of a boundary the ray is on) is
+#: kept; the position error is below 1e-12 cells per cell travelled.
+_TINY = 1e-12
+
+
+@njit(cache=True, inline="always")
+def _clean(d):
+    if d == 0.0 or d >= _TINY or d <= -_TINY:
+        return d
+    return _TINY if d > 0.0 else -_TINY
+
+
 @njit(cache=True, inline="always")
 def _entry(h, w, gx, gy, dx, dy, tlim):
     """Clip the ray to the raster box. Returns ``(t0, t1, inv_dx, inv_dy)`` in cell units;
@@ -113,6 +127,8 @@ def _start_cell(h, w, gx, gy, dx, dy, t0):
 def _cast_one(occ, h, w, gx, gy, dx, dy, tlim):
     """First occupied-cell entry distance (cell units) of one ray, or -1 when none before
     ``tlim``. ``occ`` is the flattened ``(H * W,)`` uint8 raster."""
+    dx = _clean(dx)
+    dy = _clean(dy)
     t0, t1, inv_dx, inv_dy = _entry(h, w, gx, gy, dx, dy, tlim)
     if t0 >= t1 and not (t0 == 0.0 and t1 == 0.0):
         return -1.0
@@ -235,6 +251,8 @@ def _cast_one_skip(q, h, w, gx, gy, dx, dy, tlim):
     else a lower bound (cells) on the distance from any point of the cell to any occupied cell.
     Open space is crossed in jumps of that length (sphere tracing); near obstacles it falls back
     to exact DDA steps, so the result is the plain DDA's."""
+    dx = _clean(dx)
+    dy = _clean(dy)
     t0, t1, inv_dx, inv_dy = _entry(h, w, gx, gy, dx, dy, tlim)
     if t0 >= t1 and not (t0 == 0.0 and t1 == 0.0):
         return -1.0
@@ -247,6 +265,10 @@ def _cast_pair_skip(q, h, w, gx, gy, dxa, dya, dxb, dyb, tlim):
     """Two rays from one origin: their open-space jumps are interleaved so that the two
     dependent load chains overlap in the CPU, then each finishes alone. Same results as two
     :func:`_cast_one_skip` calls."""
+    dxa = _clean(dxa)
+    dya = _clean(dya)
+    dxb = _clean(dxb)
+    dyb = _clean(dyb)
     a0, a1, ia_x, ia_y = _entry(h, w, gx, gy, dxa, dya, tlim)
     b0, b1, ib_x, ib_y = _entry(h, w, gx, gy, dxb, dyb, tlim)
     if (a0 >= a1 and not (a0 == 0.0 and a1 == 0.0)) or (
@@ -643,6 +665,8 @@ def ray_cells_kernel(h, w, gx, gy, dx, dy, tlen, out_ix, out_iy):
     ``tlen`` (then the last cell is a border cell, not the end cell). Only in-raster cells are
     written; a ray starting outside is traced from its entry point.
     """
+    dx = _clean(dx)
+    dy = _clean(dy)
     t0, t1, inv_dx, inv_dy = _entry(h, w, gx, gy, dx, dy, tlen)
     if t0 >= t1:
         return 0, False
