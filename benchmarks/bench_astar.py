@@ -341,7 +341,6 @@ def main() -> int:
         "summary": summary,
         "queries": records,
     }
-    path = write_result("astar", payload)
     headers = [
         "set",
         "engine",
@@ -365,6 +364,8 @@ def main() -> int:
         ]
         for r in summary
     ]
+    payload["table"] = markdown_table(rows, headers)
+    path = write_result("astar", payload)
     print(markdown_table(rows, headers))
     print(f"\nwarm-up (first call, s): {warm}")
     print(f"machine: {payload['machine']}")

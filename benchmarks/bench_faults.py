@@ -294,31 +294,39 @@ def main() -> int:
                           _rate(rs, "success"), _rate(rs, "collided"), ",".join(outcomes)])
     out["success"] = succ_out
     out["exceptions"] = [{k: r.get(k) for k in ("world", "seed", "bias_lr", "reason")} for r in exc]
-    path = write_result("faults_quick" if q else "faults", out)
 
-    print(f"## Fault benchmark ({'quick' if q else 'full'}): {len(recs)} runs, {wall:.0f} s wall, "
-          f"{a.workers} workers, {len(exc)} exceptions\n")
-    print("### 1. False alarms in fault-free runs\n")
-    print(markdown_table(fa_rows, ["world", "motor model", "runs", "runs with alarm",
-                                   "alarm episodes", "success"]))
-    print("\n### 2. Detection (room sweep, all onsets and accommodation settings)\n")
-    print(markdown_table(det_rows, ["bias m/s", "wheel", "runs", "missed", "delay median s",
-                                    "delay max s"]))
-    print("\n### 3. Estimation, thesis_static, fault at 60 s, accommodated\n")
-    print(markdown_table(est_rows, ["bias L/R", "mode", "runs", "settle median s", "settle max s",
-                                    "not settled", "final error max m/s", "success"]))
-    print("\n### 4. Goal success with and without accommodation (fault at 60 s)\n")
-    print(markdown_table(succ_rows, ["world", "bias L/R", "accommodation", "runs", "success",
-                                     "collision", "outcomes"]))
-    print("\n### 5. Sweep summary (room, go-to-goal at 0.03 m/s; all onsets and seeds)\n")
-    print(markdown_table(summ_rows, ["bias m/s", "wheel", "runs", "runs with false alarm",
-                                     "missed", "delay med s", "delay max s", "success no acc",
-                                     "collision no acc", "success acc", "collision acc"]))
-    print("\n### 5. Sweep cells (room, go-to-goal at 0.03 m/s)\n")
-    print(markdown_table(sweep_rows, ["bias", "wheel", "onset s", "acc", "runs", "false alarm",
-                                      "missed", "delay med", "delay max", "est err max (end)",
-                                      f"est err max, runs >= {EST_MIN_S:g} s after onset (n)",
-                                      "success", "collision"]))
+    import contextlib
+    import io
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        print(f"## Fault benchmark ({'quick' if q else 'full'}): {len(recs)} runs, {wall:.0f} s wall, "
+              f"{a.workers} workers, {len(exc)} exceptions\n")
+        print("### 1. False alarms in fault-free runs\n")
+        print(markdown_table(fa_rows, ["world", "motor model", "runs", "runs with alarm",
+                                       "alarm episodes", "success"]))
+        print("\n### 2. Detection (room sweep, all onsets and accommodation settings)\n")
+        print(markdown_table(det_rows, ["bias m/s", "wheel", "runs", "missed", "delay median s",
+                                        "delay max s"]))
+        print("\n### 3. Estimation, thesis_static, fault at 60 s, accommodated\n")
+        print(markdown_table(est_rows, ["bias L/R", "mode", "runs", "settle median s", "settle max s",
+                                        "not settled", "final error max m/s", "success"]))
+        print("\n### 4. Goal success with and without accommodation (fault at 60 s)\n")
+        print(markdown_table(succ_rows, ["world", "bias L/R", "accommodation", "runs", "success",
+                                         "collision", "outcomes"]))
+        print("\n### 5. Sweep summary (room, go-to-goal at 0.03 m/s; all onsets and seeds)\n")
+        print(markdown_table(summ_rows, ["bias m/s", "wheel", "runs", "runs with false alarm",
+                                         "missed", "delay med s", "delay max s", "success no acc",
+                                         "collision no acc", "success acc", "collision acc"]))
+        print("\n### 5. Sweep cells (room, go-to-goal at 0.03 m/s)\n")
+        print(markdown_table(sweep_rows, ["bias", "wheel", "onset s", "acc", "runs", "false alarm",
+                                          "missed", "delay med", "delay max", "est err max (end)",
+                                          f"est err max, runs >= {EST_MIN_S:g} s after onset (n)",
+                                          "success", "collision"]))
+    out["table"] = buf.getvalue()
+    out["benchmark"] = "actuator-fault detection, estimation and accommodation (thesis ch. 3, 4.7)"
+    path = write_result("faults_quick" if q else "faults", out)
+    print(buf.getvalue())
     print(f"\nwrote {path}")
     return 0
 

@@ -21,10 +21,12 @@ def true_ranges(
 ) -> NDArray[np.float64]:
     """Noise-free ranges ``(M,)`` (m) from ``origin_xy`` ``(2,)`` along world angles ``(M,)``."""
     prim = world.primitives_at(t_s)
-    r = cast_rays_grouped(
-        float(origin_xy[0]), float(origin_xy[1]), np.asarray(angles_world_rad, dtype=float), prim.circles,
-        prim.segments, prim.groups, prim.group_bounds, float(range_max_m),
-    )
+    r = np.full(np.shape(angles_world_rad), float(range_max_m))
+    if prim.circles.shape[0] or prim.segments.shape[0]:
+        r = cast_rays_grouped(
+            float(origin_xy[0]), float(origin_xy[1]), np.asarray(angles_world_rad, dtype=float), prim.circles,
+            prim.segments, prim.groups, prim.group_bounds, float(range_max_m),
+        )
     cast_grid = getattr(world, "_raster_cast", None)
     if world.raster is not None and cast_grid is not None:
         from ftnav.sensors.raycast_grid import cast_rays_grid
@@ -42,6 +44,23 @@ def true_ranges(
     return r
 
 
+def _ranges_from_pose(
+    world: World, pose: NDArray[np.float64], angles_rel: NDArray[np.float64], mount_x_m: float, range_max_m: float,
+    t_s: float,
+) -> NDArray[np.float64]:
+    """Noise-free ranges along robot-frame bearings from a sensor ``mount_x_m`` ahead of
+    ``pose``: shapes analytically, a raster through its prepared per-sensor caster."""
+    if world.raster is None or getattr(world, "_raster_cast", None) is None:
+        return true_ranges(world, _mount(pose, mount_x_m), pose[2] + angles_rel, range_max_m, t_s)
+    r = world.raster_caster(angles_rel, range_max_m, mount_x_m).scan(pose)
+    prim = world.primitives_at(t_s)
+    if prim.circles.shape[0] or prim.segments.shape[0]:
+        o = _mount(pose, mount_x_m)
+        r = np.minimum(r, cast_rays_grouped(float(o[0]), float(o[1]), pose[2] + angles_rel, prim.circles,
+                                            prim.segments, prim.groups, prim.group_bounds, float(range_max_m)))
+    return np.asarray(r, dtype=float).reshape(-1)
+
+
 def _mount(pose: NDArray[np.float64], mount_x_m: float) -> NDArray[np.float64]:
     return np.array([pose[0] + mount_x_m * np.cos(pose[2]), pose[1] + mount_x_m * np.sin(pose[2])])
 
@@ -55,7 +74,7 @@ def scan_laser(
     ``[range_min_m, range_max_m]``; a beam with no hit reads ``range_max_m`` (``no_return``).
     """
     angles = config.angles_rad
-    r = true_ranges(world, _mount(pose, config.mount_x_m), pose[2] + angles, config.range_max_m, t_s)
+    r = _ranges_from_pose(world, pose, angles, config.mount_x_m, config.range_max_m, t_s)
     no_ret = r >= config.range_max_m
     if config.noise_std_m > 0 and rng is not None:
         r = r + rng.normal(0.0, config.noise_std_m, r.shape)
@@ -70,7 +89,7 @@ def scan_depth(
     """One depth row: depth along the optical axis (m), 0 where invalid (Kinect convention)."""
     alpha = config.angles_rad
     far = config.range_max_m / max(np.cos(config.fov_rad / 2), 1e-6) + 1.0
-    r = true_ranges(world, _mount(pose, config.mount_x_m), pose[2] + alpha, far, t_s)
+    r = _ranges_from_pose(world, pose, alpha, config.mount_x_m, far, t_s)
     depth = r * np.cos(alpha)
     if config.noise_std_m > 0 and rng is not None:
         depth = depth + rng.normal(0.0, config.noise_std_m, depth.shape)

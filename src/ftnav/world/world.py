@@ -7,6 +7,7 @@ navigators never see it.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -102,6 +103,20 @@ class World:
             object.__setattr__(self, "_raster_occ", np.ascontiguousarray(occ))
             object.__setattr__(self, "_raster_edt", edt)
             object.__setattr__(self, "_raster_cast", prepare_raycast_grid(occ) if occ.any() else None)
+
+    def raster_caster(self, angles_rad: NDArray[np.float64], range_max_m: float, mount_x_m: float) -> Any:
+        """A :class:`~ftnav.sensors.raycast_grid.GridRayCaster` over the raster for one sensor
+        (robot-frame beam bearings, range, mount offset), prepared once and reused."""
+        cache: dict[Any, Any] = self.__dict__.setdefault("_casters", {})
+        key = (np.asarray(angles_rad, dtype=float).tobytes(), float(range_max_m), float(mount_x_m))
+        if key not in cache:
+            from ftnav.sensors.raycast_grid import GridRayCaster
+
+            assert self.raster is not None
+            g = self.raster
+            grid = Grid(self._raster_occ, g.resolution_m, g.origin_xy_m)  # type: ignore[attr-defined]
+            cache[key] = GridRayCaster(grid, angles_rad, range_max_m, mount_x_m)
+        return cache[key]
 
     @property
     def static_primitives(self) -> Primitives:
