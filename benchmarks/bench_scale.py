@@ -67,6 +67,9 @@ def main() -> int:
         barn_worlds = suite_worlds("barn", 10 if args.quick else None, barn)
         jobs += [Job(w, nav, 0, FaultSpec(), barn) for w in barn_worlds for nav in navs]
     out = RESULTS_DIR / ("scale_runs_quick" if args.quick else "scale_runs")
+    from ftnav.experiments.batch import load_records
+
+    already = len({r["key"] for r in load_records(out)} & {j.key for j in jobs})
     t0 = time.perf_counter()
     recs = run_batch(jobs, out, workers=args.workers, progress=sys.stderr.isatty())
     wall = time.perf_counter() - t0
@@ -80,17 +83,22 @@ def main() -> int:
         groups.setdefault(suite, []).append(r)
     rows = []
     for suite, rs in sorted(groups.items()):
-        for s in summarize(rs):
+        summ = summarize(rs)
+        if suite == "barn":
+            from ftnav.experiments.barn_suite import barn_summary
+
+            summ = barn_summary(rs, summ)
+        for s in summ:
             rows.append([suite, s["navigator"], s["runs"], s["success"], s["collision"], s["timeout"], s["other"],
-                         s["path_length_m"], s["outcomes"]])
+                         s["path_length_m"], s.get("barn_score"), s["outcomes"]])
     exceptions = [{"key": r["key"], "reason": r.get("reason")} for r in recs if r["outcome"] == "exception"]
     table = markdown_table(rows, ["suite", "navigator", "runs", "success", "collision", "timeout", "other",
-                                  "mean path (m, successes)", "outcomes"])
+                                  "mean path (m, successes)", "BARN score", "outcomes"])
     write_result("scale", {"benchmark": "scale checks: navigators x worlds, outcome rates", "machine": machine_info(),
-                           "runs": len(recs), "wall_s": wall, "exceptions": exceptions, "barn_dir_found": bool(barn),
+                           "runs": len(recs), "wall_s": wall, "resumed_runs": already, "exceptions": exceptions, "barn_dir_found": bool(barn),
                            "table": table, "rows": rows})
     print(table)
-    print(f"{len(recs)} runs in {wall:.0f} s; {len(exceptions)} raised")
+    print(f"{len(recs)} runs ({already} resumed from earlier records) in {wall:.0f} s; {len(exceptions)} raised")
     return 0 if not exceptions else 1
 
 
