@@ -89,14 +89,50 @@ def main() -> int:
 
             summ = barn_summary(rs, summ)
         for s in summ:
-            rows.append([suite, s["navigator"], s["runs"], s["success"], s["collision"], s["timeout"], s["other"],
-                         s["path_length_m"], s.get("barn_score"), s["outcomes"]])
+            rows.append(
+                [
+                    suite,
+                    s["navigator"],
+                    s["runs"],
+                    s["success"],
+                    s["collision"],
+                    s["timeout"],
+                    s["other"],
+                    s["path_length_m"],
+                    s.get("barn_score"),
+                    s["outcomes"],
+                ]
+            )
     exceptions = [{"key": r["key"], "reason": r.get("reason")} for r in recs if r["outcome"] == "exception"]
-    table = markdown_table(rows, ["suite", "navigator", "runs", "success", "collision", "timeout", "other",
-                                  "mean path (m, successes)", "BARN score", "outcomes"])
-    write_result("scale", {"benchmark": "scale checks: navigators x worlds, outcome rates", "machine": machine_info(),
-                           "runs": len(recs), "wall_s": wall, "resumed_runs": already, "exceptions": exceptions, "barn_dir_found": bool(barn),
-                           "table": table, "rows": rows})
+    table = markdown_table(
+        rows,
+        [
+            "suite",
+            "navigator",
+            "runs",
+            "success",
+            "collision",
+            "timeout",
+            "other",
+            "mean path (m, successes)",
+            "BARN score",
+            "outcomes",
+        ],
+    )
+    write_result(
+        "scale",
+        {
+            "benchmark": "scale checks: navigators x worlds, outcome rates",
+            "machine": machine_info(),
+            "runs": len(recs),
+            "wall_s": wall,
+            "resumed_runs": already,
+            "exceptions": exceptions,
+            "barn_dir_found": bool(barn),
+            "table": table,
+            "rows": rows,
+        },
+    )
     print(table)
     print(f"{len(recs)} runs ({already} resumed from earlier records) in {wall:.0f} s; {len(exceptions)} raised")
     return 0 if not exceptions else 1
