@@ -83,3 +83,26 @@ def test_unknown_navigator_param_is_named(tmp_path):
 
     with pytest.raises(ScenarioError, match=r"navigator\.params\.bogus"):
         make_navigator("goto", {"bogus": 1}, "x.yaml")
+
+
+def test_ros_map_as_scenario_world_is_seen_by_the_laser(tmp_path):
+    import numpy as np
+
+    from ftnav.sim.loop import Simulator
+    from ftnav.world.grid import Grid
+    from ftnav.world.rosmap import save_ros_map
+
+    data = np.zeros((60, 80), dtype=np.int8)
+    data[:, 50:52] = 100  # a wall at x in [2.5, 2.6) m
+    data[:2, :] = -1  # unknown border counts as solid in the true world
+    save_ros_map(Grid(data, 0.05, (0.0, 0.0)), tmp_path / "room.yaml")
+    p = tmp_path / "s.yaml"
+    p.write_text(
+        "start: {x_m: 1.0, y_m: 1.5, theta_deg: 0}\ngoal: {x_m: 2.0, y_m: 1.5}\n"
+        "world: {map: {file: room.yaml}}\n"
+        "sensors: {laser: {fov_deg: 20, n_beams: 3, range_max_m: 4.0, noise_std_m: 0.0, mount_x_m: 0.0}}\n"
+    )
+    sc = load_scenario(p)
+    assert sc.world.raster is not None and sc.world.raster.data.dtype == bool
+    obs = Simulator(sc).reset(seed=0)
+    assert abs(obs.laser.ranges_m[1] - 1.5) < 1e-9  # straight ahead to the wall face at x = 2.5
