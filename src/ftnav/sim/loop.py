@@ -217,8 +217,11 @@ class Simulator:
         while len(self._trail) > 1 and self._trail[1][0] <= self.t_s - window:
             self._trail.popleft()
         if not self.done and self._trail[0][0] <= self.t_s - window + 1e-9:
-            moved = max(math.hypot(x - self.pose[0], y - self.pose[1]) for _, x, y in self._trail)
-            if moved < STUCK_DISTANCE_M:
+            px, py = float(self.pose[0]), float(self.pose[1])
+            # oldest first: a moving robot is far from where it was a window ago, so this stops
+            # at the first sample (a max over the whole window cost ~25 % of a control step)
+            moved_away = any(math.hypot(x - px, y - py) >= STUCK_DISTANCE_M for _, x, y in self._trail)
+            if not moved_away:
                 self.done, self.outcome = True, "stuck"
                 self.reason = f"moved less than {STUCK_DISTANCE_M} m in the last {window:g} s"
         if not self.done and self.t_s >= sc.model.time_limit_s - 1e-9:
