@@ -120,7 +120,7 @@ def main() -> int:
         ],
     )
     write_result(
-        "scale",
+        "scale_quick" if args.quick else "scale",
         {
             "benchmark": "scale checks: navigators x worlds, outcome rates",
             "machine": machine_info(),
