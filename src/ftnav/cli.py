@@ -67,6 +67,10 @@ def write_run_outputs(result: Any, out: Path, figures: bool = True) -> dict[str,
         from ftnav.viz.trajectory import save_run_figures
 
         save_run_figures(result, out)
+        if result.navigator_name == "planned" and "maps" in result.log:
+            from ftnav.viz.planned import save_planned_figures
+
+            save_planned_figures(result, out)  # the robot's map, the plans, true vs estimated path
     return metrics
 
 
@@ -110,7 +114,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     if result.reason and not result.success:
         print(f"reason: {result.reason}")
     if args.out:
-        print(f"wrote {args.out}/metrics.json, log.npz, trajectory.png, velocities.png")
+        pngs = ", ".join(sorted(p.name for p in Path(args.out).glob("*.png")))
+        print(f"wrote {args.out}/metrics.json, log.npz, {pngs}")
     return 0
 
 
