@@ -104,11 +104,10 @@ def binarize(grid: Grid, unknown_is_obstacle: bool = True, occupied_threshold: i
 
 
 @nb.njit(cache=True)
-def _windowed_d2(occ, R):
-    """Exact squared distance (cells^2) to the nearest occupied cell, capped at (R+1)^2."""
+def _row_distance(occ, cap, hd):
+    """Fill ``hd[y, x]`` with the distance (cells) along row ``y`` to the nearest occupied
+    cell, capped at ``cap`` (both directions; ``hd`` gives the dtype)."""
     H, W = occ.shape
-    cap = R + 1
-    hd = np.empty((H, W), dtype=np.int32)
     for y in range(H):
         last = -cap - 1
         for x in range(W):
@@ -122,6 +121,15 @@ def _windowed_d2(occ, R):
             d = last - x
             if d < hd[y, x]:
                 hd[y, x] = d
+
+
+@nb.njit(cache=True)
+def _windowed_d2(occ, R):
+    """Exact squared distance (cells^2) to the nearest occupied cell, capped at (R+1)^2."""
+    H, W = occ.shape
+    cap = R + 1
+    hd = np.empty((H, W), dtype=np.int32)
+    _row_distance(occ, cap, hd)
     capsq = cap * cap
     out = np.full((H, W), capsq, dtype=np.int32)
     for y in range(H):
@@ -148,19 +156,7 @@ def _inflate_kernel(occ, wdy):
     R = (len(wdy) - 1) // 2
     cap = R + 1
     hd = np.empty((H, W), dtype=np.uint8)
-    for y in range(H):
-        last = -cap - 1
-        for x in range(W):
-            if occ[y, x]:
-                last = x
-            hd[y, x] = min(x - last, cap)
-        last = W + cap + 1
-        for x in range(W - 1, -1, -1):
-            if occ[y, x]:
-                last = x
-            d = last - x
-            if d < hd[y, x]:
-                hd[y, x] = d
+    _row_distance(occ, cap, hd)
     out = np.zeros((H, W), dtype=np.bool_)
     for y in range(H):
         row = out[y]
