@@ -123,6 +123,19 @@ def _start_cell(h, w, gx, gy, dx, dy, t0):
     return ix, iy
 
 
+@njit(cache=True, inline="always")
+def _axis_step(i, g, d, inv_d):
+    """DDA state along one axis from cell ``i`` at coordinate ``g`` (cells) with direction
+    component ``d``: ``(step, next boundary, ray distance to it)``."""
+    if d > 0.0:
+        b = float(i + 1)
+        return 1, b, (b - g) * inv_d
+    if d < 0.0:
+        b = float(i)
+        return -1, b, (b - g) * inv_d
+    return 0, 0.0, np.inf
+
+
 @njit(cache=True)
 def _cast_one(occ, h, w, gx, gy, dx, dy, tlim):
     """First occupied-cell entry distance (cell units) of one ray, or -1 when none before
@@ -133,30 +146,8 @@ def _cast_one(occ, h, w, gx, gy, dx, dy, tlim):
     if t0 >= t1 and not (t0 == 0.0 and t1 == 0.0):
         return -1.0
     ix, iy = _start_cell(h, w, gx, gy, dx, dy, t0)
-    if dx > 0.0:
-        sx = 1
-        bx = float(ix + 1)
-        tx = (bx - gx) * inv_dx
-    elif dx < 0.0:
-        sx = -1
-        bx = float(ix)
-        tx = (bx - gx) * inv_dx
-    else:
-        sx = 0
-        bx = 0.0
-        tx = np.inf
-    if dy > 0.0:
-        sy = 1
-        by = float(iy + 1)
-        ty = (by - gy) * inv_dy
-    elif dy < 0.0:
-        sy = -1
-        by = float(iy)
-        ty = (by - gy) * inv_dy
-    else:
-        sy = 0
-        by = 0.0
-        ty = np.inf
+    sx, bx, tx = _axis_step(ix, gx, dx, inv_dx)
+    sy, by, ty = _axis_step(iy, gy, dy, inv_dy)
     idx = iy * w + ix
     t = t0
     while True:
@@ -201,24 +192,8 @@ def _skip_continue(q, h, w, gx, gy, dx, dy, inv_dx, inv_dy, t0, t1, t, ix, iy):
             iy = min(int(gy + t * dy), h - 1)
             idx = iy * w + ix
             v = q[idx]
-        if sx > 0:
-            bx = float(ix + 1)
-            tx = (bx - gx) * inv_dx
-        elif sx < 0:
-            bx = float(ix)
-            tx = (bx - gx) * inv_dx
-        else:
-            bx = 0.0
-            tx = np.inf
-        if sy > 0:
-            by = float(iy + 1)
-            ty = (by - gy) * inv_dy
-        elif sy < 0:
-            by = float(iy)
-            ty = (by - gy) * inv_dy
-        else:
-            by = 0.0
-            ty = np.inf
+        _, bx, tx = _axis_step(ix, gx, dx, inv_dx)  # sx, sy are the signs of dx, dy
+        _, by, ty = _axis_step(iy, gy, dy, inv_dy)
         while True:
             if v < 0.0:
                 return max(t, t0)
@@ -671,30 +646,8 @@ def ray_cells_kernel(h, w, gx, gy, dx, dy, tlen, out_ix, out_iy):
     if t0 >= t1:
         return 0, False
     ix, iy = _start_cell(h, w, gx, gy, dx, dy, t0)
-    if dx > 0.0:
-        sx = 1
-        bx = float(ix + 1)
-        tx = (bx - gx) * inv_dx
-    elif dx < 0.0:
-        sx = -1
-        bx = float(ix)
-        tx = (bx - gx) * inv_dx
-    else:
-        sx = 0
-        bx = 0.0
-        tx = np.inf
-    if dy > 0.0:
-        sy = 1
-        by = float(iy + 1)
-        ty = (by - gy) * inv_dy
-    elif dy < 0.0:
-        sy = -1
-        by = float(iy)
-        ty = (by - gy) * inv_dy
-    else:
-        sy = 0
-        by = 0.0
-        ty = np.inf
+    sx, bx, tx = _axis_step(ix, gx, dx, inv_dx)
+    sy, by, ty = _axis_step(iy, gy, dy, inv_dy)
     k = 0
     cap = out_ix.shape[0]
     while k < cap:
