@@ -4,7 +4,10 @@ One control step = physics (exact arcs), a 360-beam 360-degree laser (10 m), the
 navigator, collision checking and logging. Worlds: 20 circular obstacles in a 10 x 10 m room,
 and a 512 x 512 occupancy grid at 0.05 m. The peer (``irsim-x``, IR-SIM with its C++ LiDAR,
 collision and kinematics, or the pure-Python ``ir-sim``) runs the same worlds with the same beam
-count and step time, interleaved block by block with ftnav in this one process.
+count and step time, interleaved block by block with ftnav in this one process. The gap
+navigator runs with its speed modulation on: at 0.5 m/s without it the robot cannot brake in time
+(the actuators' acceleration limit) and the run ends in a collision after a few seconds, which
+would time a short run instead of the whole block.
 
 ``irsim-x`` and ``ir-sim`` install the same ``irsim`` package, so they cannot share an
 environment: ``make bench`` runs this script once in ``.venv`` (with irsim-x) and once in
@@ -66,7 +69,7 @@ def ftnav_scenario(kind: str, circles: np.ndarray, grid_file: str | None) -> obj
         "physics_dt_s": 0.1,
         "control_dt_s": 0.1,
         "v_max_mps": 0.5,
-        "navigator": {"name": "gap"},
+        "navigator": {"name": "gap", "params": {"speed_modulation": True}},
     }
     if kind == "circles":
         d["world"] = {"obstacles": [{"type": "circle", "center": [float(c[0]), float(c[1])], "radius": float(c[2])}

@@ -7,6 +7,8 @@ defines :func:`wrap_to_pi` and :func:`angle_diff`.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -19,6 +21,8 @@ __all__ = [
     "to_world",
 ]
 
+_SCALARS = (float, int, np.float64)
+
 
 def wrap_to_pi(angle: ArrayLike) -> NDArray[np.float64] | float:
     """Wrap angles (rad) to ``[-pi, pi)``.
@@ -28,6 +32,8 @@ def wrap_to_pi(angle: ArrayLike) -> NDArray[np.float64] | float:
     >>> float(wrap_to_pi(np.pi))
     -3.141592653589793
     """
+    if type(angle) is float or type(angle) is np.float64:  # scalar fast path, same arithmetic as np.mod
+        return float((angle + math.pi) % (2.0 * math.pi) - math.pi)
     a = np.asarray(angle, dtype=float)
     w = np.mod(a + np.pi, 2.0 * np.pi) - np.pi
     if w.ndim == 0:
@@ -41,6 +47,8 @@ def angle_diff(a: ArrayLike, b: ArrayLike) -> NDArray[np.float64] | float:
     >>> round(float(angle_diff(np.deg2rad(179), np.deg2rad(-179))), 6)
     -0.034907
     """
+    if type(a) in _SCALARS and type(b) in _SCALARS:
+        return wrap_to_pi(float(a) - float(b))  # type: ignore[arg-type]
     return wrap_to_pi(np.asarray(a, dtype=float) - np.asarray(b, dtype=float))
 
 

@@ -18,6 +18,7 @@ from ftnav.control.gap import (
     GapConfig,
     GapNavigator,
     Gaps,
+    _front_kernel,
     _points_kernel,
     arc_clearance,
     candidates_and_costs,
@@ -36,7 +37,7 @@ from ftnav.control.gap import (
 )
 from ftnav.errors import InputError
 from ftnav.robot.diffdrive import preset
-from ftnav.sensors.sectors import sector_edges
+from ftnav.sensors.sectors import sector_edges, sectorize
 from ftnav.sensors.types import LaserConfig, LaserScan, SectorScan
 
 R = 0.175  # the paper's robot radius (35 cm diameter)
@@ -552,3 +553,47 @@ def test_trap_strategy_is_validated():
         GapConfig(trap_strategy="wander")
     with pytest.raises(InputError):
         GapConfig(follow_angle_rad=0.0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    ranges=st.lists(st.one_of(st.floats(0.0, 5.0), st.just(float("nan")), st.just(float("inf")), st.just(-1.0)),
+                    min_size=45, max_size=45),
+    k=st.sampled_from([1, 3]),
+    rule=st.sampled_from(["free", "occupied"]),
+    offset=st.sampled_from([0.0, 0.175]),
+)
+def test_front_kernel_equals_the_public_stages(ranges, k, rule, offset):
+    """The navigator's fused steps 2-5 give what the public functions give one by one."""
+    n, fov, r_safe, radius, diameter = 20, np.deg2rad(200.0), 0.5, 0.2, 0.35
+    angles = np.linspace(-fov / 2, fov / 2, 45)
+    scan = LaserScan(np.array(ranges), angles, np.zeros(45, bool), 0.02, 4.0, offset)
+    edges = sector_edges(n, fov)
+    w = fov / n
+    centres = edges[:-1] + w / 2
+    sub = (np.arange(k) + 0.5) / k * w - w / 2 if k > 1 else np.zeros(1)
+    rays = (centres[:, None] + sub[None, :]).reshape(-1)
+    got = _front_kernel(scan.ranges_m, angles, 0.02, 4.0, n, fov, r_safe, offset, rays, k, centres, radius,
+                        rule == "occupied", diameter, 2.0, 1.2)
+    d, b, valid, pts, rho, phi, L, blk, occ, st_, en, wd, cl = got
+    sec = sectorize(scan, n, fov)
+    np.testing.assert_array_equal(d, sec.distances_m)
+    np.testing.assert_array_equal(b, sec.bearings_rad)
+    np.testing.assert_array_equal(valid, sec.valid)
+    ref_pts, _ = obstacle_points(sec, r_safe, offset)
+    np.testing.assert_allclose(pts, ref_pts, atol=1e-12)
+    L_all, blk_all = sector_clearance(rays, rho, phi, radius, 4.0)
+    j = np.argmin(L_all.reshape(n, k), axis=1)
+    L_ref = L_all.reshape(n, k)[np.arange(n), j]
+    blk_ref = blk_all.reshape(n, k)[np.arange(n), j]
+    if rule == "occupied":
+        L_ref = np.where(sec.valid, L_ref, 0.0)
+    np.testing.assert_array_equal(L, L_ref)
+    np.testing.assert_array_equal(blk, blk_ref)
+    occ_ref = occupied_sectors(L_ref, r_safe, sec.valid, rule)
+    np.testing.assert_array_equal(occ, occ_ref)
+    blk_xy = np.full((n, 2), np.nan)
+    blk_xy[blk_ref >= 0] = ref_pts[blk_ref[blk_ref >= 0]]
+    gaps = find_gaps(occ_ref, blk_xy, centres, diameter, 2.0, 1.2, r_safe)
+    for a, b_ in zip((st_, en, wd, cl), (gaps.start, gaps.end, gaps.width_m, gaps.cls), strict=True):
+        np.testing.assert_array_equal(a, b_)

@@ -42,7 +42,7 @@ from numpy.typing import ArrayLike, NDArray
 from ftnav.control.base import Command, NavContext, Observation
 from ftnav.errors import InputError
 from ftnav.geometry import angle_diff, wrap_to_pi
-from ftnav.sensors.sectors import sector_edges, sectorize
+from ftnav.sensors.sectors import _sectorize_kernel, sector_edges
 from ftnav.sensors.types import SectorScan
 
 __all__ = [
@@ -295,8 +295,10 @@ def reference_angle(pose: ArrayLike, goal_xy_m: ArrayLike) -> float:
     >>> round(float(np.rad2deg(reference_angle([1.0, 1.0, np.pi / 2], [0.0, 1.0]))), 6)
     90.0
     """
-    x, y, th = (float(v) for v in np.asarray(pose, dtype=float)[:3])
-    gx, gy = (float(v) for v in np.asarray(goal_xy_m, dtype=float)[:2])
+    p = pose if isinstance(pose, np.ndarray) else np.asarray(pose, dtype=float)
+    q = goal_xy_m if isinstance(goal_xy_m, np.ndarray) else np.asarray(goal_xy_m, dtype=float)
+    x, y, th = float(p[0]), float(p[1]), float(p[2])
+    gx, gy = float(q[0]), float(q[1])
     return float(wrap_to_pi(math.atan2(gy - y, gx - x) - th))
 
 
@@ -651,6 +653,37 @@ def find_gaps(
     return Gaps(st, en, wd, cl)
 
 
+@njit(cache=True)
+def _front_kernel(ranges, angles, range_min, range_max, n, fov, r_safe, offset, rays, k, centres, radius,
+                  invalid_occupied, diameter, wide_f, medium_f):  # pragma: no cover
+    """Steps 2-5 in one call, composed of the kernels above (the navigator's per-step path;
+    each stage is also public and tested on its own): sectors, obstacle points and C-space
+    circles, ``L_i`` (the smallest of each sector's ``k`` rays), occupied flags, gaps."""
+    d, bearing, valid = _sectorize_kernel(ranges, angles, range_min, range_max, n, fov)
+    pts, rho, phi = _points_kernel(d, bearing, valid, r_safe, offset)
+    L_all, blk_all = _clearance_kernel(rays, rho, phi, radius, range_max)
+    if k > 1:
+        L = np.empty(n)
+        blk = np.empty(n, dtype=blk_all.dtype)
+        for i in range(n):
+            best = i * k
+            for q in range(i * k + 1, (i + 1) * k):
+                if L_all[q] < L_all[best]:
+                    best = q
+            L[i] = L_all[best]
+            blk[i] = blk_all[best]
+    else:
+        L, blk = L_all, blk_all
+    occ = np.empty(n, dtype=np.bool_)
+    for i in range(n):
+        if invalid_occupied and not valid[i]:
+            L[i] = 0.0
+        occ[i] = not (L[i] > r_safe) or (invalid_occupied and not valid[i])
+    blk_xy = _blocker_points(blk, pts)
+    st, en, wd, cl = _gaps_kernel(occ, blk_xy, centres, diameter, wide_f, medium_f, r_safe)
+    return d, bearing, valid, pts, rho, phi, L, blk, occ, st, en, wd, cl
+
+
 def candidates_and_costs_reference(
     gaps: Gaps,
     directions_rad: ArrayLike,
@@ -766,11 +799,15 @@ def select_direction(candidates: Candidates) -> int:
     >>> select_direction(c)
     1
     """
-    if candidates.cost.size == 0:
+    cls, cost = candidates.cls, candidates.cost
+    if cost.size == 0:
         return -1
-    best = int(candidates.cls.min())
-    cost = np.where(candidates.cls == best, candidates.cost, np.inf)
-    return int(np.argmin(cost))
+    best_i, best_cls, best_cost = -1, 0, math.inf
+    for i in range(cost.size):  # a handful of candidates: plain loop, first of equal minima
+        c, k = int(cls[i]), float(cost[i])
+        if best_i < 0 or c < best_cls or (c == best_cls and k < best_cost):
+            best_i, best_cls, best_cost = i, c, k
+    return best_i
 
 
 def turning_radius(
@@ -1206,30 +1243,27 @@ class GapNavigator:
         target, dist, reached = self._waypoint(xy)
         no_progress = self._no_progress(float(obs.t_s), dist, px, py)
 
-        # steps 2-5 (they do not depend on the goal)
-        sec = sectorize(obs.laser, g.n, g.fov)
-        if not sec.valid.any():
+        # steps 2-5 (they do not depend on the goal): sectorize, obstacle_points + cspace_circles,
+        # sector_clearance, occupied_sectors, find_gaps, composed in one kernel call (the stages
+        # are public and tested one by one; a test checks the composition against them)
+        scan = obs.laser
+        if np.shape(scan.ranges_m) != np.shape(scan.angles_rad):
+            raise InputError("sectorize", "ranges_m", f"shape {np.shape(scan.ranges_m)} differs from "
+                             f"angles_rad {np.shape(scan.angles_rad)}")
+        range_max = float(scan.range_max_m)
+        offset = float(scan.mount_x_m) if cfg.sensor_offset_m is None else cfg.sensor_offset_m
+        d_s, b_s, valid, pts, rho, phi, L, blk, occ, g_st, g_en, g_wd, g_cl = _front_kernel(
+            np.ascontiguousarray(scan.ranges_m, dtype=np.float64).reshape(-1),
+            np.ascontiguousarray(scan.angles_rad, dtype=np.float64).reshape(-1),
+            float(scan.range_min_m), range_max, g.n, g.fov, cfg.r_safe_m, offset, g.rays,
+            cfg.rays_per_sector, g.centres, g.radius, cfg.invalid_rule == "occupied", g.diameter,
+            cfg.wide_factor, cfg.medium_factor)
+        sec = SectorScan(d_s, b_s, valid, range_max, float(scan.mount_x_m))
+        if not valid.any():
             # nothing valid in the whole view: do not drive blind, turn in place to look around
             return self._safe_stop("invalid_scan", "no valid laser return in any sector", g.w_escape)
-        offset = sec.mount_x_m if cfg.sensor_offset_m is None else cfg.sensor_offset_m
-        # obstacle_points + cspace_circles, fused (tests check they agree)
-        pts, rho, phi = _points_kernel(sec.distances_m, sec.bearings_rad, sec.valid,
-                                       cfg.r_safe_m, offset)
-        L_all, blk_all = sector_clearance(g.rays, rho, phi, g.radius, sec.range_max_m)
-        k = cfg.rays_per_sector
-        if k > 1:
-            j = np.argmin(L_all.reshape(g.n, k), axis=1)
-            L = L_all.reshape(g.n, k)[np.arange(g.n), j]
-            blk = blk_all.reshape(g.n, k)[np.arange(g.n), j]
-        else:
-            L, blk = L_all, blk_all
-        if cfg.invalid_rule == "occupied":
-            L = np.where(sec.valid, L, 0.0)
-        occ = occupied_sectors(L, cfg.r_safe_m, sec.valid, cfg.invalid_rule)
-        blk_xy = _blocker_points(blk, pts)
-        gaps = find_gaps(occ, blk_xy, g.centres, g.diameter, cfg.wide_factor, cfg.medium_factor,
-                         cfg.r_safe_m)
-        blocked = gaps.start.size == 0
+        gaps = Gaps(g_st, g_en, g_wd, g_cl)
+        blocked = g_st.size == 0
 
         # step 1, or the trap-leaving heading right after an escape from a blocked front
         gamma_goal = reference_angle(pose, target)

@@ -14,6 +14,7 @@ Per wheel, with ``u`` the commanded rim speed (m/s):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -88,17 +89,23 @@ class Actuators:
 
     def step(self, cmd_mps: NDArray[np.float64], t_s: float, dt_s: float) -> NDArray[np.float64]:
         """Advance ``dt_s`` under command ``(vL, vR)``; returns the actual wheel speeds (m/s)."""
+        # two wheels in scalar arithmetic (a control step's worth of tiny numpy calls cost more
+        # than the physics); the operations are the element-wise ones of the array form
         r = self.robot
-        u = np.asarray(cmd_mps, dtype=float)
-        if not np.isfinite(u).all():
-            u = np.nan_to_num(u, nan=0.0, posinf=0.0, neginf=0.0)
-        u = np.minimum(np.maximum(u, -r.v_wheel_max_mps), r.v_wheel_max_mps)
-        if self.config.tau_s > 0:
-            target = self.speed_mps + (u - self.speed_mps) * (1.0 - np.exp(-dt_s / self.config.tau_s))
-        else:
-            target = u
+        vmax = r.v_wheel_max_mps
         dv_max = r.a_wheel_max_mps2 * dt_s
-        self.speed_mps = self.speed_mps + np.minimum(np.maximum(target - self.speed_mps, -dv_max), dv_max)
+        tau = self.config.tau_s
+        alpha = 1.0 - float(np.exp(-dt_s / tau)) if tau > 0 else 1.0
+        new = []
+        for i in (0, 1):
+            u = float(cmd_mps[i])
+            if not math.isfinite(u):
+                u = 0.0
+            u = min(max(u, -vmax), vmax)
+            s = float(self.speed_mps[i])
+            target = s + (u - s) * alpha if tau > 0 else u
+            new.append(s + min(max(target - s, -dv_max), dv_max))
+        self.speed_mps = np.array(new)
         v = self.speed_mps.copy()
         for f in self.faults:
             if f.active(t_s):

@@ -8,6 +8,7 @@ plus white noise and a slowly drifting bias (random walk).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -69,14 +70,20 @@ class Odometry:
             if self.config.slip_std > 0
             else self._dist
         )
-        ticks = d / m_per_tick + self._residual_ticks
-        whole = np.floor(ticks)
-        self._residual_ticks = ticks - whole
-        travel = whole * m_per_tick
+        # per wheel in scalar arithmetic (same operations as the array form, cheaper for two)
+        travel_lr, resid = [], []
+        for i in (0, 1):
+            ticks = float(d[i]) / m_per_tick + float(self._residual_ticks[i])
+            whole = math.floor(ticks)
+            resid.append(ticks - whole)
+            travel_lr.append(whole * m_per_tick)
+        self._residual_ticks = np.array(resid)
+        travel = np.array(travel_lr)
         self._dist = np.zeros(2)
-        speeds = travel / dt_s
-        v = 0.5 * float(speeds[0] + speeds[1])
-        w = float(speeds[1] - speeds[0]) / self.robot.wheel_base_m
+        s0, s1 = travel_lr[0] / dt_s, travel_lr[1] / dt_s
+        speeds = np.array([s0, s1])
+        v = 0.5 * (s0 + s1)
+        w = (s1 - s0) / self.robot.wheel_base_m
         self.pose = np.array(arc_step(self.pose[0], self.pose[1], self.pose[2], v, w, dt_s))
         return speeds, travel
 

@@ -521,7 +521,10 @@ class GridRayCaster:
 
     def scan(self, pose: ArrayLike) -> NDArray[np.float64]:
         """Ranges ``(M,)`` (m) from one robot ``pose`` ``(3,)``."""
-        x, y, th = (float(v) for v in np.asarray(pose, dtype=float).reshape(3))
+        if isinstance(pose, np.ndarray) and pose.shape == (3,):
+            x, y, th = float(pose[0]), float(pose[1]), float(pose[2])
+        else:
+            x, y, th = (float(v) for v in np.asarray(pose, dtype=float).reshape(3))
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(th)):
             raise InputError("GridRayCaster", "pose", f"must be finite, got {pose!r}")
         c, s = math.cos(th), math.sin(th)
@@ -616,8 +619,10 @@ def cast_rays_grid_reference(
             tx2 = (hi_x[None, :] - o[p, 0]) / dx
             ty1 = (lo_y[None, :] - o[p, 1]) / dy
             ty2 = (hi_y[None, :] - o[p, 1]) / dy
-        inside_x = (o[p, 0] >= lo_x) & (o[p, 0] <= hi_x)
-        inside_y = (o[p, 1] >= lo_y) & (o[p, 1] <= hi_y)
+        # a ray parallel to an axis and exactly on a cell edge runs in the cell above (right of)
+        # the edge: cells are half-open [lo, hi), the DDA's floor convention
+        inside_x = (o[p, 0] >= lo_x) & (o[p, 0] < hi_x)
+        inside_y = (o[p, 1] >= lo_y) & (o[p, 1] < hi_y)
         txn = np.where(dx == 0, np.where(inside_x, -np.inf, np.inf), np.minimum(tx1, tx2))
         txf = np.where(dx == 0, np.where(inside_x, np.inf, -np.inf), np.maximum(tx1, tx2))
         tyn = np.where(dy == 0, np.where(inside_y, -np.inf, np.inf), np.minimum(ty1, ty2))

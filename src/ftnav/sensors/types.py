@@ -6,6 +6,7 @@ mounted ``mount_x_m`` ahead of the reference point measures ranges from its own 
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,12 +48,9 @@ class LaserConfig:
 
     @property
     def angles_rad(self) -> NDArray[np.float64]:
-        """Beam bearings ``(n_beams,)`` in the robot frame (rad)."""
-        if self.n_beams == 1:
-            return np.zeros(1)
-        if self.fov_rad >= 2 * np.pi - 1e-12:  # full circle: do not repeat the end beam
-            return np.asarray(-np.pi + np.arange(self.n_beams) * (2 * np.pi / self.n_beams), dtype=np.float64)
-        return np.linspace(-self.fov_rad / 2, self.fov_rad / 2, self.n_beams, dtype=np.float64)
+        """Beam bearings ``(n_beams,)`` in the robot frame (rad); a read-only array shared by
+        every call (the simulator asks for it every scan)."""
+        return _beam_angles(self.n_beams, self.fov_rad)
 
     @property
     def angle_increment_rad(self) -> float:
@@ -69,6 +67,18 @@ class LaserConfig:
         n = self.n_sectors
         w = self.sector_width_rad
         return np.asarray(-self.fov_rad / 2 + (np.arange(n) + 0.5) * w, dtype=np.float64)
+
+
+@functools.lru_cache(maxsize=64)
+def _beam_angles(n_beams: int, fov_rad: float) -> NDArray[np.float64]:
+    if n_beams == 1:
+        a = np.zeros(1)
+    elif fov_rad >= 2 * np.pi - 1e-12:  # full circle: do not repeat the end beam
+        a = np.asarray(-np.pi + np.arange(n_beams) * (2 * np.pi / n_beams), dtype=np.float64)
+    else:
+        a = np.linspace(-fov_rad / 2, fov_rad / 2, n_beams, dtype=np.float64)
+    a.flags.writeable = False
+    return a
 
 
 @dataclass(frozen=True, slots=True)

@@ -24,7 +24,7 @@ from ftnav.control.base import Command, NavContext, Observation
 from ftnav.errors import FtnavError
 from ftnav.geometry import angle_diff
 from ftnav.robot.actuator import Actuators
-from ftnav.robot.diffdrive import arc_step, twist_to_wheels
+from ftnav.robot.diffdrive import arc_step
 from ftnav.robot.proprio import HeadingSensor, Odometry
 from ftnav.scenario import Scenario
 from ftnav.sensors.simulate import scan_depth, scan_laser
@@ -53,11 +53,12 @@ def limit_wheels(v_mps: float, w_radps: float, v_max: float, wheel_max: float, b
     if abs(v_mps) > v_max:
         s = v_max / abs(v_mps)
         v_mps, w_radps = v_mps * s, w_radps * s
-    wl = np.array(twist_to_wheels(v_mps, w_radps, b))
-    m = float(np.max(np.abs(wl)))
+    wl, wr = v_mps - w_radps * b / 2.0, v_mps + w_radps * b / 2.0  # twist_to_wheels, in scalars
+    m = max(abs(wl), abs(wr))
     if m > wheel_max:
-        wl *= wheel_max / m
-    return wl
+        s = wheel_max / m
+        wl, wr = wl * s, wr * s
+    return np.array([wl, wr])
 
 
 @dataclass
@@ -210,7 +211,7 @@ class Simulator:
         self.wheel_meas, travel = self.odometry.read(period)
         heading = self.heading.read(float(self.pose[2]), period)
         mid = self.est_pose[2] + 0.5 * float(angle_diff(heading, self.est_pose[2]))
-        d = float(np.mean(travel))
+        d = 0.5 * (float(travel[0]) + float(travel[1]))  # = np.mean of the two
         self.est_pose = np.array([self.est_pose[0] + d * math.cos(mid), self.est_pose[1] + d * math.sin(mid), heading])
         self._trail.append((self.t_s, float(self.pose[0]), float(self.pose[1])))
         window = max(STUCK_WINDOW_S, 20 * sc.model.control_dt_s)
@@ -232,9 +233,13 @@ class Simulator:
 
 class _Recorder:
     """Collects per-step values; a key published on only some steps is filled with NaN (or "")
-    on the others, so every array has one row per logged step."""
+    on the others, so every array has one row per logged step.
+
+    A row starts with ``add("t_s", ...)``. Telemetry dicts are kept whole (one append per step)
+    and turned into one column per key only at the end, by :meth:`arrays`."""
 
     def __init__(self) -> None:
+        self.n = 0  # rows started
         self.rows: dict[str, list[Any]] = {}
         self.at: dict[str, list[int]] = {}
         self.groups: dict[str, list[tuple[int, dict[str, Any]]]] = {}
@@ -243,24 +248,20 @@ class _Recorder:
         """A whole telemetry dict for the current row, expanded into ``prefix + key`` arrays at
         the end (one append per step instead of one per key)."""
         if values:
-            self.groups.setdefault(prefix, []).append((len(self.rows.get("t_s", [])) - 1, dict(values)))
-
-    def _expand_groups(self) -> None:
-        for prefix, entries in self.groups.items():
-            for row, d in entries:
-                for k, v in d.items():
-                    key = prefix + k
-                    self.rows.setdefault(key, []).append(_telemetry_value(v))
-                    self.at.setdefault(key, []).append(row)
-        self.groups = {}
+            self.groups.setdefault(prefix, []).append((self.n - 1, dict(values)))
 
     def add(self, key: str, value: Any) -> None:
-        row = len(self.rows.get("t_s", [])) - (0 if key == "t_s" else 1)
-        self.rows.setdefault(key, []).append(value)
-        self.at.setdefault(key, []).append(row)
+        if key == "t_s":
+            self.n += 1
+        vals = self.rows.get(key)
+        if vals is None:
+            vals = self.rows[key] = []
+            self.at[key] = []
+        vals.append(value)
+        self.at[key].append(self.n - 1)
 
     def repeat_last(self, prefix: str) -> None:
-        n = len(self.rows.get("t_s", []))
+        n = self.n
         for g, entries in self.groups.items():
             if g.startswith(prefix) and entries and entries[-1][0] == n - 2:
                 entries.append((n - 1, entries[-1][1]))
@@ -270,26 +271,44 @@ class _Recorder:
                 self.at[k].append(n - 1)
 
     def arrays(self) -> dict[str, np.ndarray]:
-        self._expand_groups()
-        out = {}
-        n = len(self.rows.get("t_s", []))
+        out: dict[str, np.ndarray] = {}
         for k, vals in self.rows.items():
             a = self._stack(vals)
-            if a is None:
-                continue
-            rows = np.asarray(self.at[k])
-            if len(vals) == n and np.array_equal(rows, np.arange(n)):
-                out[k] = a
-                continue
-            full = np.full(
-                (n,) + a.shape[1:],
-                "" if a.dtype.kind in "US" else np.nan,
-                dtype=a.dtype if a.dtype.kind in "US" else float,
-            )
-            ok = (rows >= 0) & (rows < n)
-            full[rows[ok]] = a[ok]
-            out[k] = full
+            if a is not None:
+                out[k] = self._place(a, self.at[k])
+        for prefix, entries in self.groups.items():
+            first = entries[0][1].keys()
+            uniform = all(d.keys() == first for _, d in entries)  # the usual case: same keys every step
+            keys: dict[str, None] = dict.fromkeys(first)
+            if not uniform:
+                for _, d in entries:
+                    keys.update(dict.fromkeys(d))
+            all_rows = [row for row, _ in entries]
+            for k in keys:
+                if uniform or all(k in d for _, d in entries):
+                    rows, vals = all_rows, [d[k] for _, d in entries]
+                else:
+                    rows = [row for row, d in entries if k in d]
+                    vals = [d[k] for _, d in entries if k in d]
+                a = _telemetry_column(vals)
+                if a is not None:
+                    out[prefix + k] = self._place(a, rows)
         return out
+
+    def _place(self, a: np.ndarray, at: list[int]) -> np.ndarray:
+        """``a`` (one entry per recorded row ``at``) as ``(n, ...)`` rows, NaN or "" elsewhere."""
+        n = self.n
+        rows = np.asarray(at)
+        if a.shape[0] == n and np.array_equal(rows, np.arange(n)):
+            return a
+        full = np.full(
+            (n,) + a.shape[1:],
+            "" if a.dtype.kind in "US" else np.nan,
+            dtype=a.dtype if a.dtype.kind in "US" else float,
+        )
+        ok = (rows >= 0) & (rows < n)
+        full[rows[ok]] = a[ok]
+        return full
 
     @staticmethod
     def _stack(vals: list[Any]) -> np.ndarray | None:
@@ -303,6 +322,33 @@ class _Recorder:
             except (TypeError, ValueError):
                 return np.asarray([str(v) for v in vals])
         return a
+
+
+def _telemetry_column(vals: list[Any]) -> np.ndarray | None:
+    """One telemetry key's values as an array: bools stay bool, numbers become float64,
+    strings stay strings, array values are stacked (ragged ones NaN-padded)."""
+    try:
+        a = np.asarray(vals)
+    except ValueError:
+        a = None
+    if a is not None and a.dtype != object:
+        kind = a.dtype.kind
+        if a.ndim > 1 and kind in "biuf":
+            return a
+        if a.ndim == 1:
+            if kind == "b" or a.dtype == np.float64:
+                return a
+            if kind in "iuf":
+                return a.astype(np.float64)
+            if kind == "U" and all(isinstance(v, str) for v in vals):
+                return a
+    elif a is None and all(isinstance(v, np.ndarray) and v.ndim == 1 and v.dtype.kind in "biuf" for v in vals):
+        # ragged 1-D numeric arrays (e.g. one entry per gap): NaN-padded rows, as _pad does
+        lengths = np.array([v.shape[0] for v in vals])
+        out = np.full((len(vals), int(lengths.max())), np.nan)
+        out[np.arange(out.shape[1]) < lengths[:, None]] = np.concatenate(vals).astype(np.float64)
+        return out
+    return _Recorder._stack([_telemetry_value(v) for v in vals])
 
 
 def _pad(rows: list[np.ndarray]) -> np.ndarray:

@@ -107,6 +107,9 @@ class World:
     def raster_caster(self, angles_rad: NDArray[np.float64], range_max_m: float, mount_x_m: float) -> Any:
         """A :class:`~ftnav.sensors.raycast_grid.GridRayCaster` over the raster for one sensor
         (robot-frame beam bearings, range, mount offset), prepared once and reused."""
+        last = self.__dict__.get("_last_caster")
+        if last is not None and last[0] is angles_rad and last[1] == range_max_m and last[2] == mount_x_m:
+            return last[3]  # the same sensor as the previous scan (its bearings are one cached array)
         cache: dict[Any, Any] = self.__dict__.setdefault("_casters", {})
         key = (np.asarray(angles_rad, dtype=float).tobytes(), float(range_max_m), float(mount_x_m))
         if key not in cache:
@@ -116,6 +119,8 @@ class World:
             g = self.raster
             grid = Grid(self._raster_occ, g.resolution_m, g.origin_xy_m)  # type: ignore[attr-defined]
             cache[key] = GridRayCaster(grid, angles_rad, range_max_m, mount_x_m)
+        if isinstance(angles_rad, np.ndarray) and not angles_rad.flags.writeable:
+            self.__dict__["_last_caster"] = (angles_rad, range_max_m, mount_x_m, cache[key])
         return cache[key]
 
     @property
