@@ -45,6 +45,14 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.ndimage import binary_dilation, distance_transform_edt
 
 from ftnav.errors import InputError
+from ftnav.sensors.raycast_sweep import (
+    TILE,
+    SweepIndex,
+    cells_in_range_per_tile,
+    prepare_sweep,
+    sweep_kernel,
+    uniform_beams,
+)
 from ftnav.world.grid import Grid
 
 __all__ = [
@@ -478,9 +486,25 @@ def cast_rays_grid(
     return out
 
 
+#: A scan uses the angular sweep (:mod:`ftnav.sensors.raycast_sweep`) instead of the DDA when
+#: the boundary cells within range number at most this many per beam. The crossover measured on
+#: the benchmark's maps (rooms, boxes, 0.2 / 1 / 5 % clutter, an empty hall, the simulator's
+#: grid world; 360 beams, 10 m at 0.05 m): the sweep costs about 14 us per 360 such cells, the
+#: skip DDA 30-120 us per scan.
+SWEEP_MAX_CELLS_PER_BEAM = 5.0
+
+
 class GridRayCaster:
-    """A laser in a static bool grid world: the skip raster and the beam trigonometry are
-    prepared once, so a scan costs the kernel and little else (the simulator's case).
+    """A laser in a static bool grid world: the skip raster, the sweep index and the beam
+    trigonometry are prepared once, so a scan costs the kernel and little else (the
+    simulator's case).
+
+    Each scan is cast by the distance-skip DDA or, for uniformly spaced beams where few obstacle
+    cells lie within range (sparse clutter, open halls), by the angular sweep of
+    :mod:`ftnav.sensors.raycast_sweep`; both give the exact first-entry distance (identical
+    except where a ray grazes a cell corner or edge, decided by rounding). ``method`` forces one:
+    ``"auto"`` (default; by the boundary cells within range of the origin's tile, see
+    ``SWEEP_MAX_CELLS_PER_BEAM``), ``"dda"`` or ``"sweep"``.
 
     Parameters
     ----------
@@ -492,6 +516,8 @@ class GridRayCaster:
         Range limit (m).
     mount_x_m : float
         Sensor offset ahead of the pose along its heading (m).
+    method : {"auto", "dda", "sweep"}
+        How scans are cast (``"sweep"`` needs uniformly spaced bearings).
 
     Examples
     --------
@@ -501,7 +527,7 @@ class GridRayCaster:
     """
 
     def __init__(self, grid: Grid, angles_rad: ArrayLike, range_max_m: float,
-                 mount_x_m: float = 0.0) -> None:
+                 mount_x_m: float = 0.0, method: str = "auto") -> None:
         if grid.data.dtype != np.bool_:
             raise InputError("GridRayCaster", "grid.data",
                              f"must be bool (True = occupied), got {grid.data.dtype}")
@@ -514,10 +540,26 @@ class GridRayCaster:
         self.angles_rad = a
         self.range_max_m = float(range_max_m)
         self.mount_x_m = float(mount_x_m)
+        if method not in ("auto", "dda", "sweep"):
+            raise InputError("GridRayCaster", "method", f"must be auto, dda or sweep, got {method!r}")
+        beams = uniform_beams(a)
+        if method == "sweep" and beams is None:
+            raise InputError("GridRayCaster", "angles_rad", "the sweep needs uniformly spaced bearings")
         self.prepared = prepare_raycast_grid(grid.data)
         self._q = self.prepared.skip.reshape(-1)
         self._ca = np.ascontiguousarray(np.cos(a)[None, :])
         self._sa = np.ascontiguousarray(np.sin(a)[None, :])
+        self.method = method
+        self._beams = beams
+        self._sweep: SweepIndex | None = None
+        self._use_sweep: NDArray[np.bool_] | None = None
+        if beams is not None and method != "dda":
+            self._sweep = prepare_sweep(grid.data)
+            k = cells_in_range_per_tile(self._sweep, self.range_max_m / grid.resolution_m)
+            if method == "sweep":
+                self._use_sweep = np.ones(k.shape, dtype=bool)
+            else:
+                self._use_sweep = k <= SWEEP_MAX_CELLS_PER_BEAM * a.size
 
     def scan(self, pose: ArrayLike) -> NDArray[np.float64]:
         """Ranges ``(M,)`` (m) from one robot ``pose`` ``(3,)``."""
@@ -530,9 +572,21 @@ class GridRayCaster:
         c, s = math.cos(th), math.sin(th)
         out = np.empty((1, self._ca.shape[1]))
         h, w = self.prepared.shape
-        _cast_one_pose(self._q, h, w, self.grid.resolution_m, self.grid.origin_xy_m[0],
-                       self.grid.origin_xy_m[1], x + self.mount_x_m * c, y + self.mount_x_m * s,
-                       c, s, self._ca, self._sa, self.range_max_m, out)
+        res = self.grid.resolution_m
+        ox, oy = x + self.mount_x_m * c, y + self.mount_x_m * s
+        if self._use_sweep is not None and self._beams is not None and self._sweep is not None:
+            inv_res = 1.0 / res
+            gx = (ox - self.grid.origin_xy_m[0]) * inv_res
+            gy = (oy - self.grid.origin_xy_m[1]) * inv_res
+            if 0.0 <= gx < w and 0.0 <= gy < h and self._use_sweep[int(gy) // TILE, int(gx) // TILE]:
+                ix = self._sweep
+                a0, step, full = self._beams
+                sweep_kernel(ix.tile_start, ix.cell_ix, ix.cell_iy, ix.occupied, h, w, ix.tiles_x, ix.tiles_y,
+                             gx, gy, c, s, self._ca[0], self._sa[0], a0, step, full,
+                             self.range_max_m * inv_res, res, self.range_max_m, out[0])
+                return out[0]
+        _cast_one_pose(self._q, h, w, res, self.grid.origin_xy_m[0],
+                       self.grid.origin_xy_m[1], ox, oy, c, s, self._ca, self._sa, self.range_max_m, out)
         return out[0]
 
     def scan_batch(self, poses: ArrayLike, parallel: bool | None = None) -> NDArray[np.float64]:
