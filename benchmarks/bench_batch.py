@@ -1,8 +1,11 @@
 """Batch evaluation speed-up from 1 to 2 worker processes on this machine.
 
-The same CPU-bound jobs (seeded random worlds x gap and DWA navigators) run once with one
-worker and once with two, each into a fresh results folder (so nothing is skipped as already
-done). Reports runs/s and the speed-up; >= 1.8x is expected on 2 idle cores.
+The same CPU-bound jobs (seeded random worlds x gap and DWA navigators) run with a pool of one
+worker process and with a pool of two, each into a fresh results folder (so nothing is skipped as
+already done); both pools start their processes the same way (spawn, import, numba cache load),
+so the ratio is the scaling of the pool. The in-process run (``--workers 1``, no pool: what
+``ftnav batch`` does with one worker) is reported beside them. Reports runs/s and the speed-up;
+>= 1.8x is expected on 2 idle cores.
 """
 
 from __future__ import annotations
@@ -31,19 +34,20 @@ def main() -> int:
     tmp0 = Path(tempfile.mkdtemp())
     run_batch(jobs[:2], tmp0, workers=1, progress=False)
     rows, res = [], {}
-    for workers in (1, 2):
+    for label, workers, in_process in (("in process", 1, True), ("1", 1, False), ("2", 2, False)):
         out = Path(tempfile.mkdtemp())
         t0 = time.perf_counter()
-        recs = run_batch(jobs, out, workers=workers, progress=False)
+        recs = run_batch(jobs, out, workers=workers, progress=False, in_process=in_process)
         wall = time.perf_counter() - t0
-        res[workers] = {"wall_s": wall, "runs": len(recs), "runs_per_s": len(recs) / wall,
-                        "exceptions": sum(r["outcome"] == "exception" for r in recs)}
+        res[label] = {"wall_s": wall, "runs": len(recs), "runs_per_s": len(recs) / wall, "pool": not in_process,
+                      "exceptions": sum(r["outcome"] == "exception" for r in recs)}
         shutil.rmtree(out, ignore_errors=True)
-    speedup = res[1]["wall_s"] / res[2]["wall_s"]
-    for w in (1, 2):
-        rows.append([w, res[w]["runs"], res[w]["wall_s"], res[w]["runs_per_s"], speedup if w == 2 else 1.0])
-    table = markdown_table(rows, ["workers", "runs", "wall (s)", "runs/s", "speed-up vs 1 worker"])
-    write_result("batch", {"benchmark": "batch speed-up, 1 -> 2 worker processes (random worlds, gap + dwa)",
+    speedup = res["1"]["wall_s"] / res["2"]["wall_s"]
+    for label in ("in process", "1", "2"):
+        rows.append([label, res[label]["runs"], res[label]["wall_s"], res[label]["runs_per_s"],
+                     res["1"]["wall_s"] / res[label]["wall_s"]])
+    table = markdown_table(rows, ["workers", "runs", "wall (s)", "runs/s", "speed-up vs 1 worker process"])
+    write_result("batch", {"benchmark": "batch speed-up, pool of 1 -> 2 worker processes (random worlds, gap + dwa)",
                            "machine": machine_info(), "results": res, "speedup": speedup, "table": table})
     print(table)
     return 0

@@ -123,3 +123,14 @@ def test_dask_local_cluster(tmp_path):
         recs = run_batch(_jobs(1, "0:1"), tmp_path, scheduler=cluster.scheduler_address, progress=False)
     assert len(recs) == 2 and all(r["outcome"] != "exception" for r in recs)
     assert Path(tmp_path / "summary.csv").exists()
+
+
+def test_a_process_pool_gives_the_in_process_records(tmp_path):
+    """Two spawned worker processes compute what one in-process loop computes (same seeds)."""
+    jobs = _jobs(1, "0:2")
+    here = {r["key"]: r for r in run_batch(jobs, tmp_path / "a", workers=1, progress=False)}
+    pool = {r["key"]: r for r in run_batch(jobs, tmp_path / "b", workers=2, progress=False, in_process=False)}
+    assert here.keys() == pool.keys()
+    for k, r in here.items():
+        for m in ("outcome", "path_length_m", "time_s", "sm1_m"):
+            assert pool[k][m] == r[m], (k, m)

@@ -218,8 +218,12 @@ def run_batch(
     scheduler: str | None = None,
     progress: bool = True,
     on_record: Callable[[dict[str, Any]], None] | None = None,
+    in_process: bool | None = None,
 ) -> list[dict[str, Any]]:
-    """Run ``jobs`` not yet recorded under ``out``; returns every record of these jobs."""
+    """Run ``jobs`` not yet recorded under ``out``; returns every record of these jobs.
+
+    Without a scheduler the runs go to a pool of ``workers`` processes, or, when ``in_process``
+    (default: ``workers <= 1``), one after another in this process."""
     out = Path(out)
     (out / "runs").mkdir(parents=True, exist_ok=True)
     done = {r["key"] for r in load_records(out)}
@@ -247,7 +251,7 @@ def run_batch(
             on_record(rec)
 
     try:
-        for rec in _execute(todo, workers, scheduler):
+        for rec in _execute(todo, workers, scheduler, workers <= 1 if in_process is None else in_process):
             store(rec)
     finally:
         if bar is not None:
@@ -258,7 +262,7 @@ def run_batch(
     return records
 
 
-def _execute(todo: list[Job], workers: int, scheduler: str | None) -> Iterable[dict[str, Any]]:
+def _execute(todo: list[Job], workers: int, scheduler: str | None, in_process: bool) -> Iterable[dict[str, Any]]:
     if not todo:
         return
     if scheduler:
@@ -271,7 +275,7 @@ def _execute(todo: list[Job], workers: int, scheduler: str | None) -> Iterable[d
             for fut in as_completed(futures):
                 yield fut.result()
         return
-    if workers <= 1:
+    if in_process:
         for j in todo:
             yield run_job(j)
         return
@@ -280,7 +284,7 @@ def _execute(todo: list[Job], workers: int, scheduler: str | None) -> Iterable[d
     from concurrent.futures import as_completed as fut_done
 
     ctx = mp.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
+    with ProcessPoolExecutor(max_workers=max(1, workers), mp_context=ctx) as ex:
         futs = [ex.submit(run_job, j) for j in todo]
         for f in fut_done(futs):
             yield f.result()
