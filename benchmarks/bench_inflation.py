@@ -2,7 +2,7 @@
 
     python benchmarks/bench_inflation.py [--quick]
 
-Compared in one process, interleaved: ftnav ``inflate`` (numba windowed kernel), scipy's exact
+Compared in one process, interleaved: ftnav ``inflate`` (numba disk dilation on 64-cell bit words), scipy's exact
 Euclidean distance transform thresholded, OpenCV ``dilate`` with the exact disk kernel
 (``i^2 + j^2 <= R^2``), and OpenCV's ``distanceTransform`` (DIST_L2, DIST_MASK_PRECISE)
 thresholded. Every result is compared cell by cell with scipy's in the same run. Writes
@@ -107,6 +107,8 @@ def main() -> int:
                         base / med,
                     ]
                 )
+    table = markdown_table(rows, ["map", "radius m", "R cells", "engine", "median ms", "min-max ms", "exact",
+                                  "ftnav/engine"])
     payload = {
         "benchmark": "inflation of a 1024x1024 grid (0.05 m) by a radius, exact disk",
         "machine": machine_info(),
@@ -116,23 +118,10 @@ def main() -> int:
         "notes": "ftnav_ratio = ftnav time / engine time (< 1: ftnav faster); exact = equal to "
         "scipy's EDT thresholded, cell by cell.",
         "results": out,
+        "table": table,
     }
     path = write_result("inflation", payload)
-    print(
-        markdown_table(
-            rows,
-            [
-                "map",
-                "radius m",
-                "R cells",
-                "engine",
-                "median ms",
-                "min-max ms",
-                "exact",
-                "ftnav/engine",
-            ],
-        )
-    )
+    print(table)
     print(f"\nwarm-up: {warm}\nmachine: {payload['machine']}\nwritten {path}")
     return 0 if all(r["exact"] for r in out if r["engine"] == "ftnav") else 1
 

@@ -149,26 +149,69 @@ def _windowed_d2(occ, R):
 
 
 @nb.njit(cache=True)
-def _inflate_kernel(occ, wdy):
-    """Disk dilation: a cell is set when, for some row offset dy, the nearest obstacle in row
-    ``y + dy`` is at most ``wdy[dy + R]`` columns away (``wdy = floor(sqrt(R^2 - dy^2))``)."""
-    H, W = occ.shape
-    R = (len(wdy) - 1) // 2
-    cap = R + 1
-    hd = np.empty((H, W), dtype=np.uint8)
-    _row_distance(occ, cap, hd)
-    out = np.zeros((H, W), dtype=np.bool_)
+def _shifted_or(dst, src, s):
+    """``dst |= src`` moved by ``s`` columns (``s > 0``: toward higher x, ``s < 0``: lower), on
+    rows of 64-column words ``(H, n_words)`` uint64 (bit ``b`` of word ``i`` = column
+    ``64 i + b``)."""
+    H, nw = src.shape
+    a = abs(s)
+    q = a >> 6
+    r = np.uint64(a & 63)
+    r_back = np.uint64(64) - r
     for y in range(H):
-        row = out[y]
+        for i in range(nw):
+            if s > 0:
+                j = i - q  # the word that moves into word i
+                v = np.uint64(0)
+                if j >= 0:
+                    v = src[y, j] << r
+                    if r != 0 and j >= 1:
+                        v |= src[y, j - 1] >> r_back
+            else:
+                j = i + q
+                v = np.uint64(0)
+                if j < nw:
+                    v = src[y, j] >> r
+                    if r != 0 and j + 1 < nw:
+                        v |= src[y, j + 1] << r_back
+            dst[y, i] |= v
+
+
+@nb.njit(cache=True)
+def _inflate_bits(bits, wdy):
+    """Disk dilation on bit rows ``bits`` ``(H, n_words)`` uint64: cell ``(y, x)`` is set when
+    some row ``y + dy`` has an obstacle within ``wdy[dy + R]`` columns of ``x``
+    (``wdy = floor(sqrt(R^2 - dy^2))``). Each row is dilated horizontally once per width (two
+    shifted ORs of the original row per width step), then the rows are ORed vertically: about
+    ``3 R + 1`` word operations per 64 cells."""
+    H, nw = bits.shape
+    R = (len(wdy) - 1) // 2
+    horiz = np.empty((R + 1, H, nw), dtype=np.uint64)
+    horiz[0] = bits
+    for w in range(1, R + 1):
+        horiz[w] = horiz[w - 1]
+        _shifted_or(horiz[w], bits, w)
+        _shifted_or(horiz[w], bits, -w)
+    out = np.zeros((H, nw), dtype=np.uint64)
+    for y in range(H):
         for dy in range(-R, R + 1):
             yy = y + dy
             if yy < 0 or yy >= H:
                 continue
-            src = hd[yy]
-            w = wdy[dy + R]
-            for x in range(W):
-                row[x] |= src[x] <= w
+            src = horiz[wdy[dy + R], yy]
+            for i in range(nw):
+                out[y, i] |= src[i]
     return out
+
+
+def _disk_dilate(occ: NDArray[np.bool_], wdy: NDArray[np.intp]) -> NDArray[np.bool_]:
+    """Disk dilation of a bool raster with half-widths ``wdy`` (see :func:`_inflate_bits`)."""
+    H, W = occ.shape
+    nbytes = -(-W // 64) * 8
+    packed = np.zeros((H, nbytes), dtype=np.uint8)
+    packed[:, : -(-W // 8)] = np.packbits(occ, axis=1, bitorder="little")
+    out = _inflate_bits(packed.view("<u8"), wdy)
+    return np.unpackbits(out.view(np.uint8), axis=1, count=W, bitorder="little").view(np.bool_)
 
 
 def distance_to_obstacles(
@@ -247,10 +290,8 @@ def inflate(grid: Grid, radius_m: float) -> Grid:
     if R == 0 or not occ.any():
         out = occ.copy()
     elif R <= _WINDOW_MAX_CELLS:
-        wdy = np.array(
-            [math.floor(math.sqrt(R2 - dy * dy)) for dy in range(-R, R + 1)], dtype=np.uint8
-        )
-        out = _inflate_kernel(occ, wdy)
+        wdy = np.array([math.floor(math.sqrt(R2 - dy * dy)) for dy in range(-R, R + 1)], dtype=np.intp)
+        out = _disk_dilate(np.ascontiguousarray(occ), wdy)
     else:
         out = ndimage.distance_transform_edt(~occ) ** 2 <= R2
     return Grid(out, grid.resolution_m, grid.origin_xy_m, grid.origin_yaw_rad)
