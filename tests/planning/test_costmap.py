@@ -93,3 +93,19 @@ def test_build_costmap_with_cost_layer():
     assert not cm2.data[0, 0]
     with pytest.raises(ValueError):
         CostmapConfig(robot_radius_m=-1.0)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_inflate_across_64_cell_words_matches_edt(seed):
+    """The bit-word dilation on maps wider than a word, radii up to two words (shifts crossing
+    word boundaries, a last word only partly used)."""
+    from scipy import ndimage
+
+    rng = np.random.default_rng(seed)
+    H, W = int(rng.integers(3, 40)), int(rng.integers(60, 300))
+    occ = rng.random((H, W)) < rng.choice([0.002, 0.02, 0.2])
+    occ[rng.integers(H), [0, W - 1]] = True  # obstacles at both ends of a row
+    for r_cells in (1, 3, 7.5, 63, 64, 70, 130):
+        radius_m = r_cells * 0.05
+        ref = ndimage.distance_transform_edt(~occ) ** 2 <= (r_cells**2) * (1 + 1e-9)
+        assert np.array_equal(inflate(Grid(occ, 0.05), radius_m).data, ref), (W, r_cells)

@@ -39,6 +39,7 @@ __all__ = [
 _EPS = 1e-9
 # Above this radius (cells) the windowed kernel's O(H W R) work loses to scipy's O(H W) EDT.
 _WINDOW_MAX_CELLS = 64
+_BITS_MAX_CELLS = 256  # inflation radii (cells) done by the bit-word dilation, beyond: EDT
 
 
 @dataclass(frozen=True, slots=True)
@@ -186,21 +187,19 @@ def _inflate_bits(bits, wdy):
     ``3 R + 1`` word operations per 64 cells."""
     H, nw = bits.shape
     R = (len(wdy) - 1) // 2
-    horiz = np.empty((R + 1, H, nw), dtype=np.uint64)
-    horiz[0] = bits
-    for w in range(1, R + 1):
-        horiz[w] = horiz[w - 1]
-        _shifted_or(horiz[w], bits, w)
-        _shifted_or(horiz[w], bits, -w)
+    horiz = bits.copy()  # the rows dilated by the current width w
     out = np.zeros((H, nw), dtype=np.uint64)
-    for y in range(H):
+    for w in range(R + 1):
+        if w > 0:
+            _shifted_or(horiz, bits, w)
+            _shifted_or(horiz, bits, -w)
         for dy in range(-R, R + 1):
-            yy = y + dy
-            if yy < 0 or yy >= H:
+            if wdy[dy + R] != w:
                 continue
-            src = horiz[wdy[dy + R], yy]
-            for i in range(nw):
-                out[y, i] |= src[i]
+            for y in range(max(0, -dy), min(H, H - dy)):
+                src = horiz[y + dy]
+                for i in range(nw):
+                    out[y, i] |= src[i]
     return out
 
 
@@ -289,7 +288,7 @@ def inflate(grid: Grid, radius_m: float) -> Grid:
     R = int(math.floor(math.sqrt(R2)))
     if R == 0 or not occ.any():
         out = occ.copy()
-    elif R <= _WINDOW_MAX_CELLS:
+    elif R <= _BITS_MAX_CELLS:
         wdy = np.array([math.floor(math.sqrt(R2 - dy * dy)) for dy in range(-R, R + 1)], dtype=np.intp)
         out = _disk_dilate(np.ascontiguousarray(occ), wdy)
     else:
