@@ -75,7 +75,7 @@ def test_hand_cases() -> None:
     occ = np.zeros((20, 20), dtype=bool)
     occ[5:15, 10:18] = True
     idx = prepare_sweep(occ)
-    assert idx.tile_start[-1] == 2 * 10 + 2 * 6
+    assert idx.cell_start[-1] == 0 and idx.seg_start[-1] == 6  # 4 sides, top and bottom split at x = 16
     r = sweep_scan(idx, 0.1, (0.0, 0.0), (0.5, 1.0), 0.0, [0.0, 0.1], 5.0)
     ref = cast_rays_grid_reference(occ, 0.1, (0.0, 0.0), np.array([[0.5, 1.0, 0.0]]), [0.0, 0.1], 5.0)[0]
     np.testing.assert_allclose(r, ref, atol=1e-12)

@@ -48,7 +48,8 @@ from ftnav.errors import InputError
 from ftnav.sensors.raycast_sweep import (
     TILE,
     SweepIndex,
-    cells_in_range_per_tile,
+    items_in_range_per_tile,
+    index_arrays,
     prepare_sweep,
     sweep_kernel,
     uniform_beams,
@@ -486,12 +487,13 @@ def cast_rays_grid(
     return out
 
 
-#: A scan uses the angular sweep (:mod:`ftnav.sensors.raycast_sweep`) instead of the DDA when
-#: the boundary cells within range number at most this many per beam. The crossover measured on
-#: the benchmark's maps (rooms, boxes, 0.2 / 1 / 5 % clutter, an empty hall, the simulator's
-#: grid world; 360 beams, 10 m at 0.05 m): the sweep costs about 14 us per 360 such cells, the
-#: skip DDA 30-120 us per scan.
-SWEEP_MAX_CELLS_PER_BEAM = 5.0
+#: A scan uses the angular sweep (:mod:`ftnav.sensors.raycast_sweep`) instead of the DDA when the
+#: sweep's items (face segments and isolated cells) within range number at most this many per
+#: beam. Measured on the benchmark's maps (rooms, boxes, 0.2 / 1 / 5 % clutter, an empty hall,
+#: the simulator's grid world; 360 beams, 10 m at 0.05 m): the sweep costs about 13-18 us per
+#: item per beam, the skip DDA 40-130 us per scan; items per beam are 0.2-0.8 on the maps of
+#: rooms and boxes, 2.7 in 1 % clutter (sweep 3x faster), 14.5 in 5 % clutter (DDA 3.5x faster).
+SWEEP_MAX_ITEMS_PER_BEAM = 4.0
 
 
 class GridRayCaster:
@@ -503,8 +505,8 @@ class GridRayCaster:
     cells lie within range (sparse clutter, open halls), by the angular sweep of
     :mod:`ftnav.sensors.raycast_sweep`; both give the exact first-entry distance (identical
     except where a ray grazes a cell corner or edge, decided by rounding). ``method`` forces one:
-    ``"auto"`` (default; by the boundary cells within range of the origin's tile, see
-    ``SWEEP_MAX_CELLS_PER_BEAM``), ``"dda"`` or ``"sweep"``.
+    ``"auto"`` (default; by the sweep's items within range of the origin's tile, see
+    ``SWEEP_MAX_ITEMS_PER_BEAM``), ``"dda"`` or ``"sweep"``.
 
     Parameters
     ----------
@@ -555,11 +557,12 @@ class GridRayCaster:
         self._use_sweep: NDArray[np.bool_] | None = None
         if beams is not None and method != "dda":
             self._sweep = prepare_sweep(grid.data)
-            k = cells_in_range_per_tile(self._sweep, self.range_max_m / grid.resolution_m)
+            self._sweep_arrays = index_arrays(self._sweep)
+            k = items_in_range_per_tile(self._sweep, self.range_max_m / grid.resolution_m)
             if method == "sweep":
                 self._use_sweep = np.ones(k.shape, dtype=bool)
             else:
-                self._use_sweep = k <= SWEEP_MAX_CELLS_PER_BEAM * a.size
+                self._use_sweep = k <= SWEEP_MAX_ITEMS_PER_BEAM * a.size
 
     def scan(self, pose: ArrayLike) -> NDArray[np.float64]:
         """Ranges ``(M,)`` (m) from one robot ``pose`` ``(3,)``."""
@@ -581,9 +584,8 @@ class GridRayCaster:
             if 0.0 <= gx < w and 0.0 <= gy < h and self._use_sweep[int(gy) // TILE, int(gx) // TILE]:
                 ix = self._sweep
                 a0, step, full = self._beams
-                sweep_kernel(ix.tile_start, ix.cell_ix, ix.cell_iy, ix.occupied, h, w, ix.tiles_x, ix.tiles_y,
-                             gx, gy, c, s, self._ca[0], self._sa[0], a0, step, full,
-                             self.range_max_m * inv_res, res, self.range_max_m, out[0])
+                sweep_kernel(self._sweep_arrays, h, w, ix.tiles_x, ix.tiles_y, gx, gy, c, s, self._ca[0],
+                             self._sa[0], a0, step, full, self.range_max_m * inv_res, res, self.range_max_m, out[0])
                 return out[0]
         _cast_one_pose(self._q, h, w, res, self.grid.origin_xy_m[0],
                        self.grid.origin_xy_m[1], ox, oy, c, s, self._ca, self._sa, self.range_max_m, out)
