@@ -48,8 +48,8 @@ from ftnav.errors import InputError
 from ftnav.sensors.raycast_sweep import (
     TILE,
     SweepIndex,
-    items_in_range_per_tile,
     index_arrays,
+    items_in_range_per_tile,
     prepare_sweep,
     sweep_kernel,
     uniform_beams,
