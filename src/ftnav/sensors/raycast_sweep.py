@@ -213,6 +213,20 @@ def _clean(d):  # pragma: no cover
 
 
 @njit(cache=True, inline="always")
+def _slab(lo, g, d, inv_d):  # pragma: no cover
+    """Entry and exit distances (cell units) of a ray from ``g`` with direction component ``d``
+    across the cell slab ``[lo, lo + 1]``; empty (``inf, -inf``) when parallel outside it. A ray
+    parallel to the axis exactly on a cell edge runs in the cell above / right of it."""
+    if d != 0.0:
+        ta = (lo - g) * inv_d
+        tb = (lo + 1.0 - g) * inv_d
+        return min(ta, tb), max(ta, tb)
+    if lo <= g < lo + 1.0:
+        return -np.inf, np.inf
+    return np.inf, -np.inf
+
+
+@njit(cache=True, inline="always")
 def _beam_range(lo, hi, th0, inv_step, m, full):  # pragma: no cover
     """Beam indices ``k`` whose world bearing ``th0 + k step`` lies in ``[lo, hi]`` (rad, an
     arc shorter than 2 pi): ``(k_lo, k_hi, k_lo2, k_hi2)``; with ``full`` the indices may run
@@ -363,30 +377,8 @@ def sweep_kernel(arrays, h, w, tiles_x, tiles_y, gx, gy, c, s, ca, sa, a0, step,
                     ka, kb = (k1, k2) if rng_i == 0 else (k3, k4)
                     for k in range(ka, kb + 1):
                         kk = k % m if full else k
-                        # slab test in cell units; a ray parallel to an axis and exactly on a
-                        # cell edge runs in the cell above / right of it
-                        dx = dxs[kk]
-                        if dx != 0.0:
-                            ta = (lx - gx) * ixs[kk]
-                            tb = (lx + 1.0 - gx) * ixs[kk]
-                            txn = min(ta, tb)
-                            txf = max(ta, tb)
-                        elif lx <= gx < lx + 1.0:
-                            txn = -np.inf
-                            txf = np.inf
-                        else:
-                            continue
-                        dy = dys[kk]
-                        if dy != 0.0:
-                            ta = (ly - gy) * iys[kk]
-                            tb = (ly + 1.0 - gy) * iys[kk]
-                            tyn = min(ta, tb)
-                            tyf = max(ta, tb)
-                        elif ly <= gy < ly + 1.0:
-                            tyn = -np.inf
-                            tyf = np.inf
-                        else:
-                            continue
+                        txn, txf = _slab(lx, gx, dxs[kk], ixs[kk])
+                        tyn, tyf = _slab(ly, gy, dys[kk], iys[kk])
                         tn = max(txn, tyn, 0.0)
                         if tn <= min(txf, tyf) and tn < tlim and tn < best[kk]:
                             best[kk] = tn
