@@ -1288,9 +1288,12 @@ class GapNavigator:
         # step 6
         goal_free = False
         if abs(gamma_ref) <= g.fov / 2:
-            L_goal, _ = sector_clearance([gamma_ref], rho, phi, g.radius, sec.range_max_m)
+            # sector_clearance and candidates_and_costs without their argument conversions (the
+            # arrays come from _front_kernel with the kernels' dtypes)
+            L_goal, _ = _clearance_kernel(np.array([float(gamma_ref)]), rho, phi, g.radius, range_max)
             goal_free = bool(L_goal[0] > cfg.r_safe_m)
-        cands = candidates_and_costs(gaps, g.centres, gamma_ref, cfg.c1, cfg.c2, goal_free)
+        cands = Candidates(*_candidates_kernel(g_st, g_en, g_cl, g.centres, float(gamma_ref), float(cfg.c1),
+                                               float(cfg.c2), goal_free))
 
         gamma_desired = float("nan")
         r_c = float("nan")

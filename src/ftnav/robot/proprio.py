@@ -65,15 +65,14 @@ class Odometry:
         advances the odometry pose by the arc they imply.
         """
         m_per_tick = 2 * np.pi * self.robot.wheel_radius_m / self.config.ticks_per_rev
-        d = (
-            self._dist * (1.0 + self.rng.normal(0.0, self.config.slip_std, 2))
-            if self.config.slip_std > 0
-            else self._dist
-        )
+        d0, d1 = float(self._dist[0]), float(self._dist[1])
+        if self.config.slip_std > 0:
+            slip = self.rng.normal(0.0, self.config.slip_std, 2)
+            d0, d1 = d0 * (1.0 + float(slip[0])), d1 * (1.0 + float(slip[1]))
         # per wheel in scalar arithmetic (same operations as the array form, cheaper for two)
         travel_lr, resid = [], []
-        for i in (0, 1):
-            ticks = float(d[i]) / m_per_tick + float(self._residual_ticks[i])
+        for i, di in ((0, d0), (1, d1)):
+            ticks = di / m_per_tick + float(self._residual_ticks[i])
             whole = math.floor(ticks)
             resid.append(ticks - whole)
             travel_lr.append(whole * m_per_tick)

@@ -78,7 +78,8 @@ def scan_laser(
     no_ret = r >= config.range_max_m
     if config.noise_std_m > 0 and rng is not None:
         r = r + rng.normal(0.0, config.noise_std_m, r.shape)
-    r = np.clip(r, config.range_min_m, config.range_max_m)
+    r = np.maximum(r, config.range_min_m)  # = np.clip, cheaper on one scan
+    np.minimum(r, config.range_max_m, out=r)
     r[no_ret] = config.range_max_m
     return LaserScan(r, angles, no_ret, config.range_min_m, config.range_max_m, config.mount_x_m)
 
