@@ -2,10 +2,11 @@
 
     python benchmarks/bench_raycast.py [--quick]
 
-Compared in one process, interleaved per query (one pose = one 360-beam scan): ftnav
-``cast_rays_grid`` on a prepared grid (distance-skip DDA) and on the raw bool grid (plain DDA),
-per scan through ``GridRayCaster.scan`` (prepared once, as a simulator holds it) and through the
-validating ``cast_rays_grid``,
+Compared in one process, interleaved per query (one pose = one 360-beam scan): ftnav's
+``GridRayCaster.scan`` (prepared once, as a simulator holds it) as the simulator uses it
+(``method="auto"``: the angular sweep over face segments or the distance-skip DDA, chosen per
+origin tile), forced to the sweep and forced to the skip DDA; the validating
+``cast_rays_grid`` on a prepared grid (skip DDA) and on the raw bool grid (plain DDA);
 and irsim-x's C++ LiDAR ray caster (``cpp._core.SimWorld.raycast_at``). irsim-x has no ray
 caster over an occupancy raster: it turns a map into axis-aligned rectangles (greedy merge of
 occupied cells, as ``irsim/env/_cpp_sim.py`` does for ``shape: map`` obstacles) and casts
@@ -158,11 +159,20 @@ def main() -> int:
 
         # per-query (one scan), interleaved
         caster = GridRayCaster(Grid(occ, RES), ang, RANGE)
-        err_caster = float(np.abs(np.array([caster.scan(p) for p in poses]) - fast_all).max())
-        t_fast, t_func, t_plain, t_ir = [], [], [], []
+        sweeper = GridRayCaster(Grid(occ, RES), ang, RANGE, method="sweep")
+        dda = GridRayCaster(Grid(occ, RES), ang, RANGE, method="dda")
+        err_caster = float(max(np.abs(np.array([c.scan(p) for p in poses]) - fast_all).max()
+                               for c in (caster, sweeper, dda)))
+        err_ref = max(err_ref, float(np.abs(np.array([sweeper.scan(p) for p in sub]) - ref).max()))
+        use = caster._use_sweep
+        sweep_share = float(np.mean([use is not None and bool(use[int(p[1] / RES) // 16, int(p[0] / RES) // 16])
+                                     for p in poses]))
+        t_fast, t_sweep, t_dda, t_func, t_plain, t_ir = [], [], [], [], [], []
         for p in poses:
             pp = p[None, :]
             t_fast.append(min(time_call(lambda p=p, c=caster: c.scan(p), 3)))
+            t_sweep.append(min(time_call(lambda p=p, c=sweeper: c.scan(p), 3)))
+            t_dda.append(min(time_call(lambda p=p, c=dda: c.scan(p), 3)))
             t_func.append(min(time_call(lambda pp=pp, g=prep: cast_rays_grid(
                 g, RES, (0, 0), pp, ang, RANGE, parallel=False), 3)))
             t_plain.append(min(time_call(lambda pp=pp, g=occ: cast_rays_grid(
@@ -171,7 +181,7 @@ def main() -> int:
                 x, y, th = float(p[0]), float(p[1]), float(p[2])
                 t_ir.append(min(time_call(lambda x=x, y=y, th=th, w=iw: w.raycast_at(
                     x, y, th, ang32, RANGE), 3)))
-        t_func = np.array(t_func)
+        t_func, t_sweep, t_dda = np.array(t_func), np.array(t_sweep), np.array(t_dda)
         t_fast, t_plain = np.array(t_fast), np.array(t_plain)
 
         # batched, 1 and 2 threads
@@ -195,14 +205,18 @@ def main() -> int:
             "max_abs_err_vs_reference_m": err_ref,
             "max_abs_diff_skip_vs_plain_m": err_plain,
             "max_abs_diff_caster_vs_function_m": err_caster,
+            "share_of_scans_by_sweep": sweep_share,
             "max_abs_diff_irsim_vs_ftnav_m": err_irsim,
-            "scan_us_median": {"ftnav_skip": float(np.median(t_fast)) * 1e6,
+            "scan_us_median": {"ftnav_scan": float(np.median(t_fast)) * 1e6,
+                               "ftnav_sweep": float(np.median(t_sweep)) * 1e6,
+                               "ftnav_skip": float(np.median(t_dda)) * 1e6,
                                "ftnav_skip_function": float(np.median(t_func)) * 1e6,
                                "ftnav_plain": float(np.median(t_plain)) * 1e6},
-            "scan_us_minmax": {"ftnav_skip": [float(t_fast.min()) * 1e6, float(t_fast.max()) * 1e6],
+            "scan_us_minmax": {"ftnav_scan": [float(t_fast.min()) * 1e6, float(t_fast.max()) * 1e6],
                                "ftnav_plain": [float(t_plain.min()) * 1e6,
                                                float(t_plain.max()) * 1e6]},
-            "mrays_per_s_1core": {"ftnav_skip": mrays(t_fast),
+            "mrays_per_s_1core": {"ftnav_scan": mrays(t_fast), "ftnav_sweep": mrays(t_sweep),
+                                  "ftnav_skip": mrays(t_dda),
                                   "ftnav_skip_function": mrays(t_func),
                                   "ftnav_plain": mrays(t_plain)},
             "batch_mrays_per_s": {str(k): v / 1e6 for k, v in batch.items()},
@@ -214,20 +228,21 @@ def main() -> int:
             entry["scan_us_minmax"]["irsim_x"] = [float(t_ir.min()) * 1e6, float(t_ir.max()) * 1e6]
             entry["mrays_per_s_1core"]["irsim_x"] = mrays(t_ir)
             ratio = float(np.median(t_fast / t_ir))
-            entry["ratio_ftnav_skip_over_irsim_median"] = ratio
+            entry["ratio_ftnav_scan_over_irsim_median"] = ratio
+            entry["ratio_ftnav_skip_over_irsim_median"] = float(np.median(t_dda / t_ir))
             entry["ratio_ftnav_plain_over_irsim_median"] = float(np.median(t_plain / t_ir))
         results["maps"][kind] = entry
-        rows.append([kind, entry["mean_range_m"], mrays(t_fast), mrays(t_func), mrays(t_plain),
-                     entry["mrays_per_s_1core"].get("irsim_x"), ratio,
+        rows.append([kind, entry["mean_range_m"], mrays(t_fast), sweep_share, mrays(t_sweep), mrays(t_dda),
+                     mrays(t_func), mrays(t_plain), entry["mrays_per_s_1core"].get("irsim_x"), ratio,
                      entry["batch_mrays_per_s"].get("1"), entry["batch_mrays_per_s"].get("2"),
                      err_ref, err_irsim])
     note = (f"JIT warm-up {warmup_s:.2f} s (excluded); per-scan figures are medians over "
             f"{n_poses} poses, 360 beams each, ratio = median per-scan ftnav time / irsim-x time")
-    table = markdown_table(rows, ["map", "mean range m", "ftnav Mrays/s", "ftnav fn Mrays/s",
-                                  "ftnav plain Mrays/s", "irsim-x Mrays/s",
+    table = markdown_table(rows, ["map", "mean range m", "ftnav Mrays/s", "share by sweep", "sweep Mrays/s",
+                                  "skip DDA Mrays/s", "fn (skip) Mrays/s", "plain DDA Mrays/s", "irsim-x Mrays/s",
                                   "ratio (<1 = ftnav faster)", "batch 1 thr Mrays/s",
                                   "batch 2 thr Mrays/s", "err vs ref m", "|irsim-ftnav| m"])
-    results["benchmark"] = ("grid ray casting, 512x512 @ 0.05 m, 360 beams, 10 m: ftnav exact DDA "
+    results["benchmark"] = ("grid ray casting, 512x512 @ 0.05 m, 360 beams, 10 m: ftnav exact (sweep / DDA) "
                             "vs irsim-x C++ (map as merged rectangles). " + note)
     results["table"] = table
     path = write_result("raycast", results)
