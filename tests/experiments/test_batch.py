@@ -134,3 +134,21 @@ def test_a_process_pool_gives_the_in_process_records(tmp_path):
     for k, r in here.items():
         for m in ("outcome", "path_length_m", "time_s", "sm1_m"):
             assert pool[k][m] == r[m], (k, m)
+
+
+def test_records_of_another_build_are_recomputed(tmp_path, capsys):
+    jobs = _jobs(1, "0:1")
+    run_batch(jobs, tmp_path, progress=False)
+    files = sorted((tmp_path / "runs").glob("*.json"))
+    assert all(json.loads(p.read_text())["build"] for p in files)
+    victim = files[0]
+    rec = json.loads(victim.read_text())
+    rec["build"], rec["path_length_m"] = "0123456789ab", -1.0  # as if an older ftnav had made it
+    victim.write_text(json.dumps(rec))
+    seen = []
+    run_batch(jobs, tmp_path, progress=False, accept_other_builds=True, on_record=seen.append)
+    assert seen == []  # accepted as it is
+    recs = run_batch(jobs, tmp_path, progress=False, on_record=seen.append)
+    assert [r["key"] for r in seen] == [rec["key"]]
+    assert "another ftnav build" in capsys.readouterr().err
+    assert all(r["path_length_m"] != -1.0 for r in recs)

@@ -12,10 +12,12 @@ batch never dies because one run did.
 from __future__ import annotations
 
 import csv
+import functools
 import hashlib
 import io
 import json
 import math
+import sys
 import time
 import traceback
 from collections.abc import Callable, Iterable
@@ -149,10 +151,27 @@ def _apply_fault(sc: Any, f: FaultSpec) -> Any:
     return scenario_from_dict(m, sc.source)
 
 
+@functools.lru_cache(maxsize=1)
+def build_id() -> str:
+    """Fingerprint (12 hex digits) of the installed ftnav: a SHA-1 over the package's code,
+    packaged weights and scenarios. Every run record carries it; a batch resumed with another
+    build recomputes the records of the old one (their numbers could differ)."""
+    import ftnav
+
+    root = Path(ftnav.__file__).resolve().parent
+    h = hashlib.sha1()
+    for p in sorted(root.rglob("*")):
+        if p.is_file() and p.suffix in (".py", ".npz", ".yaml", ".yml", ".json") and "__pycache__" not in p.parts:
+            h.update(p.relative_to(root).as_posix().encode())
+            h.update(p.read_bytes())
+    return h.hexdigest()[:12]
+
+
 def run_job(job: Job) -> dict[str, Any]:
     """Run one job and return its tidy record (never raises)."""
     t0 = time.perf_counter()
     rec: dict[str, Any] = {
+        "build": build_id(),
         "suite": job.world.suite,
         "world": job.world.world_id,
         "navigator": job.navigator,
@@ -219,19 +238,30 @@ def run_batch(
     progress: bool = True,
     on_record: Callable[[dict[str, Any]], None] | None = None,
     in_process: bool | None = None,
+    accept_other_builds: bool = False,
 ) -> list[dict[str, Any]]:
     """Run ``jobs`` not yet recorded under ``out``; returns every record of these jobs.
 
-    Without a scheduler the runs go to a pool of ``workers`` processes, or, when ``in_process``
-    (default: ``workers <= 1``), one after another in this process."""
+    A record counts as done only when it was made by this ftnav build (:func:`build_id`),
+    unless ``accept_other_builds``. Without a scheduler the runs go to a pool of ``workers``
+    processes, or, when ``in_process`` (default: ``workers <= 1``), one after another in this
+    process."""
     out = Path(out)
     (out / "runs").mkdir(parents=True, exist_ok=True)
-    done = {r["key"] for r in load_records(out)}
+    build = build_id()
+    old = load_records(out)
+    done = {r["key"] for r in old if accept_other_builds or r.get("build") == build}
+    keys = {j.key for j in jobs}
+    stale = sum(1 for r in old if r["key"] in keys and r["key"] not in done)
+    if stale:
+        print(f"batch: {stale} record(s) in {out} were made by another ftnav build and are recomputed "
+              "(accept them with --accept-other-builds)", file=sys.stderr)
     todo = [j for j in jobs if j.key not in done]
     atomic_write_text(
         out / "batch.json",
         json.dumps(
-            {"jobs": len(jobs), "todo_at_start": len(todo), "workers": workers, "scheduler": scheduler}, indent=2
+            {"jobs": len(jobs), "todo_at_start": len(todo), "workers": workers, "scheduler": scheduler,
+             "build": build}, indent=2
         ),
     )
     bar = None
@@ -256,7 +286,6 @@ def run_batch(
     finally:
         if bar is not None:
             bar.close()
-    keys = {j.key for j in jobs}
     records = [r for r in load_records(out) if r["key"] in keys]
     write_tables(records, out)
     return records

@@ -32,7 +32,8 @@ def cmd_batch(args: argparse.Namespace) -> int:
     worlds = suite_worlds(args.suite, args.limit, barn_dir)
     jobs = make_jobs(worlds, _nav_list(args.navigators), parse_seeds(args.seeds), parse_faults(args.faults), barn_dir)
     recs = run_batch(jobs, args.out, workers=args.workers, scheduler=args.scheduler,
-                     progress=not args.no_progress and sys.stderr.isatty())
+                     progress=not args.no_progress and sys.stderr.isatty(),
+                     accept_other_builds=args.accept_other_builds)
     rows = summarize(recs)
     keys = ["navigator", "fault", "runs", "success", "collision", "timeout", "other", "path_length_m", "sm1_m",
             "sm2_m", "tbe", "time_s"]
@@ -56,6 +57,8 @@ def _add_batch_args(b: argparse.ArgumentParser, default_navs: str) -> None:
     b.add_argument("--scheduler", default=None, help="a Dask scheduler address tcp://HOST:PORT")
     b.add_argument("--out", required=True, help="results folder (resumable)")
     b.add_argument("--no-progress", action="store_true")
+    b.add_argument("--accept-other-builds", action="store_true",
+                   help="resume with run records made by another ftnav build (default: recompute them)")
     b.set_defaults(func=cmd_batch)
 
 
