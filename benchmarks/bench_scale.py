@@ -17,6 +17,7 @@ import argparse
 import os
 import sys
 import time
+from collections import Counter
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -52,6 +53,8 @@ def main() -> int:
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--barn", default=None)
     ap.add_argument("--navigators", default=",".join(NAVIGATORS))
+    ap.add_argument("--accept-other-builds", action="store_true",
+                    help="keep run records made by another ftnav build (the builds are listed in the result)")
     args = ap.parse_args()
     navs = [n for n in args.navigators.split(",") if n]
     n_random = 8 if args.quick else 80
@@ -67,11 +70,14 @@ def main() -> int:
         barn_worlds = suite_worlds("barn", 10 if args.quick else None, barn)
         jobs += [Job(w, nav, 0, FaultSpec(), barn) for w in barn_worlds for nav in navs]
     out = RESULTS_DIR / ("scale_runs_quick" if args.quick else "scale_runs")
-    from ftnav.experiments.batch import load_records
+    from ftnav.experiments.batch import build_id, load_records
 
-    already = len({r["key"] for r in load_records(out)} & {j.key for j in jobs})
+    keys = {j.key for j in jobs}
+    already = len({r["key"] for r in load_records(out)
+                   if args.accept_other_builds or r.get("build") == build_id()} & keys)
     t0 = time.perf_counter()
-    recs = run_batch(jobs, out, workers=args.workers, progress=sys.stderr.isatty())
+    recs = run_batch(jobs, out, workers=args.workers, progress=sys.stderr.isatty(),
+                     accept_other_builds=args.accept_other_builds)
     wall = time.perf_counter() - t0
     groups = {}
     for r in recs:
@@ -127,6 +133,8 @@ def main() -> int:
             "runs": len(recs),
             "wall_s": wall,
             "resumed_runs": already,
+            "builds": dict(sorted(Counter(str(r.get("build")) for r in recs).items())),
+            "build_of_this_run": build_id(),
             "exceptions": exceptions,
             "barn_dir_found": bool(barn),
             "table": table,
