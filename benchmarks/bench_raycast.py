@@ -164,9 +164,7 @@ def main() -> int:
         err_caster = float(max(np.abs(np.array([c.scan(p) for p in poses]) - fast_all).max()
                                for c in (caster, sweeper, dda)))
         err_ref = max(err_ref, float(np.abs(np.array([sweeper.scan(p) for p in sub]) - ref).max()))
-        use = caster._use_sweep
-        sweep_share = float(np.mean([use is not None and bool(use[int(p[1] / RES) // 16, int(p[0] / RES) // 16])
-                                     for p in poses]))
+        sweep_share = float(np.mean([caster.uses_sweep(p) for p in poses]))
         t_fast, t_sweep, t_dda, t_func, t_plain, t_ir = [], [], [], [], [], []
         for p in poses:
             pp = p[None, :]

@@ -117,5 +117,7 @@ def test_auto_picks_sweep_in_sparse_clutter_and_dda_in_dense() -> None:
     rng = np.random.default_rng(0)
     sparse = GridRayCaster(Grid(rng.random((256, 256)) < 0.005, 0.05), ang, 10.0)
     dense = GridRayCaster(Grid(rng.random((256, 256)) < 0.2, 0.05), ang, 10.0)
-    assert sparse._use_sweep is not None and sparse._use_sweep.all()
-    assert dense._use_sweep is not None and not dense._use_sweep.any()
+    poses = [(x, y, 0.3) for x in (1.0, 6.0, 11.0) for y in (1.0, 6.0, 11.0)]
+    assert all(sparse.uses_sweep(p) for p in poses)
+    assert not any(dense.uses_sweep(p) for p in poses)
+    assert not GridRayCaster(Grid(np.zeros((8, 8), bool), 0.05), [0.0, 0.1, 0.5], 1.0).uses_sweep((0.1, 0.1, 0.0))

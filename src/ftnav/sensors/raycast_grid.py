@@ -564,6 +564,16 @@ class GridRayCaster:
             else:
                 self._use_sweep = k <= SWEEP_MAX_ITEMS_PER_BEAM * a.size
 
+    def uses_sweep(self, pose: ArrayLike) -> bool:
+        """Whether a scan from ``pose`` ``(3,)`` is cast by the sweep (else by the skip DDA)."""
+        if self._use_sweep is None:
+            return False
+        x, y, th = (float(v) for v in np.asarray(pose, dtype=float).reshape(3))
+        gx = (x + self.mount_x_m * math.cos(th) - self.grid.origin_xy_m[0]) / self.grid.resolution_m
+        gy = (y + self.mount_x_m * math.sin(th) - self.grid.origin_xy_m[1]) / self.grid.resolution_m
+        h, w = self.prepared.shape
+        return bool(0.0 <= gx < w and 0.0 <= gy < h and self._use_sweep[int(gy) // TILE, int(gx) // TILE])
+
     def scan(self, pose: ArrayLike) -> NDArray[np.float64]:
         """Ranges ``(M,)`` (m) from one robot ``pose`` ``(3,)``."""
         if isinstance(pose, np.ndarray) and pose.shape == (3,):
