@@ -569,8 +569,9 @@ class GridRayCaster:
         if self._use_sweep is None:
             return False
         x, y, th = (float(v) for v in np.asarray(pose, dtype=float).reshape(3))
-        gx = (x + self.mount_x_m * math.cos(th) - self.grid.origin_xy_m[0]) / self.grid.resolution_m
-        gy = (y + self.mount_x_m * math.sin(th) - self.grid.origin_xy_m[1]) / self.grid.resolution_m
+        inv_res = 1.0 / self.grid.resolution_m  # as scan() forms the cell coordinates
+        gx = (x + self.mount_x_m * math.cos(th) - self.grid.origin_xy_m[0]) * inv_res
+        gy = (y + self.mount_x_m * math.sin(th) - self.grid.origin_xy_m[1]) * inv_res
         h, w = self.prepared.shape
         return bool(0.0 <= gx < w and 0.0 <= gy < h and self._use_sweep[int(gy) // TILE, int(gx) // TILE])
 
