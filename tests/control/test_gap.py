@@ -597,3 +597,19 @@ def test_front_kernel_equals_the_public_stages(ranges, k, rule, offset):
     gaps = find_gaps(occ_ref, blk_xy, centres, diameter, 2.0, 1.2, r_safe)
     for a, b_ in zip((st_, en, wd, cl), (gaps.start, gaps.end, gaps.width_m, gaps.cls), strict=True):
         np.testing.assert_array_equal(a, b_)
+
+
+@settings(max_examples=200, deadline=None)
+@given(gamma=st.floats(-3.2, 3.2), seed=st.integers(0, 2**16), la=st.sampled_from([0.5, 2.0, np.inf]))
+def test_l_min_equals_the_searchsorted_definition(gamma, seed, la):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 30))
+    edges = np.sort(rng.uniform(-np.pi, np.pi, n + 1))
+    if rng.random() < 0.3:
+        edges[int(rng.integers(n + 1))] = gamma  # gamma on an edge
+    L = rng.uniform(0.0, 5.0, n)
+    lo, hi = min(0.0, gamma), max(0.0, gamma)
+    i0 = max(int(np.searchsorted(edges, lo, side="left")) - 1, 0)
+    i1 = min(int(np.searchsorted(edges, hi, side="right")), n)
+    expected = float(min(L[i0:i1].min(initial=np.inf), la))
+    assert turning_radius(gamma, L, np.sort(edges), 0.05, 10.0, la)[1] == expected

@@ -810,6 +810,27 @@ def select_direction(candidates: Candidates) -> int:
     return best_i
 
 
+@njit(cache=True)
+def _l_min_kernel(L, e, lo, hi, lookahead):  # pragma: no cover
+    """``min(L_i)`` over the sectors whose closed interval ``[e[i], e[i + 1]]`` meets
+    ``[lo, hi]`` (edges ascending), capped at ``lookahead``; NaN if one of them is NaN."""
+    n = e.shape[0]
+    a = 0
+    while a < n and e[a] < lo:  # searchsorted(e, lo, "left")
+        a += 1
+    b = 0
+    while b < n and e[b] <= hi:  # searchsorted(e, hi, "right")
+        b += 1
+    m = np.inf
+    for i in range(max(a - 1, 0), min(b, L.shape[0])):
+        v = L[i]
+        if v != v:
+            return np.nan
+        if v < m:
+            m = v
+    return min(m, lookahead)
+
+
 def turning_radius(
     gamma_desired_rad: float,
     L_m: ArrayLike,
@@ -844,13 +865,12 @@ def turning_radius(
     >>> round(r, 4), lmin
     (0.8873, 0.8)
     """
-    L = np.asarray(L_m, dtype=float).reshape(-1)
-    e = np.asarray(edges_rad, dtype=float).reshape(-1)
+    L = L_m if isinstance(L_m, np.ndarray) and L_m.dtype == np.float64 and L_m.ndim == 1 else \
+        np.asarray(L_m, dtype=float).reshape(-1)
+    e = edges_rad if isinstance(edges_rad, np.ndarray) and edges_rad.dtype == np.float64 and edges_rad.ndim == 1 \
+        else np.asarray(edges_rad, dtype=float).reshape(-1)
     g = float(gamma_desired_rad)
-    lo, hi = min(0.0, g), max(0.0, g)
-    i0 = max(int(np.searchsorted(e, lo, side="left")) - 1, 0)  # first sector with hi edge >= lo
-    i1 = min(int(np.searchsorted(e, hi, side="right")), L.size)  # past last with lo edge <= hi
-    l_min = float(min(L[i0:i1].min(initial=np.inf), lookahead_m))
+    l_min = float(_l_min_kernel(L, e, min(0.0, g), max(0.0, g), float(lookahead_m)))
     if abs(g) < straight_tol_rad:
         return math.inf, l_min
     num = l_min - d_safe2_m
