@@ -607,9 +607,10 @@ def test_l_min_equals_the_searchsorted_definition(gamma, seed, la):
     edges = np.sort(rng.uniform(-np.pi, np.pi, n + 1))
     if rng.random() < 0.3:
         edges[int(rng.integers(n + 1))] = gamma  # gamma on an edge
+        edges.sort()
     L = rng.uniform(0.0, 5.0, n)
     lo, hi = min(0.0, gamma), max(0.0, gamma)
     i0 = max(int(np.searchsorted(edges, lo, side="left")) - 1, 0)
     i1 = min(int(np.searchsorted(edges, hi, side="right")), n)
     expected = float(min(L[i0:i1].min(initial=np.inf), la))
-    assert turning_radius(gamma, L, np.sort(edges), 0.05, 10.0, la)[1] == expected
+    assert turning_radius(gamma, L, edges, 0.05, 10.0, la)[1] == expected
