@@ -127,6 +127,7 @@ def main() -> int:
                    parallel=False)
     cast_rays_grid(prepare_raycast_grid(tiny), 1.0, (0, 0), np.ones((2, 3)), [0.0], 2.0,
                    parallel=True)
+    GridRayCaster(Grid(tiny, 1.0), ang, 2.0, method="sweep").scan([1.0, 1.0, 0.0])
     warmup_s = time.perf_counter() - t0
 
     results = {"machine": machine_info(), "jit_warmup_s": warmup_s, "n_beams": N_BEAMS,
