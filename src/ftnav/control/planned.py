@@ -324,6 +324,11 @@ def polyline_cells(points: ArrayLike, grid_shape: tuple[int, int], resolution_m:
     if len(seg):
         frac = np.where(seg_len[k] > 0, (s - cum[k]) / np.where(seg_len[k] > 0, seg_len[k], 1), 0)
         xy = p[k] + frac[:, None] * seg[k]
+        # a sample at a vertex is the vertex itself (cum[k] + seg_len[k] need not round back to
+        # the next vertex: an end exactly on a cell edge would fall into the cell before it)
+        v = np.minimum(np.searchsorted(cum, s, side="left"), len(cum) - 1)
+        at_vertex = cum[v] == s
+        xy[at_vertex] = p[v[at_vertex]]
     else:
         xy = p[:1].copy()
     ix = np.floor((xy[:, 0] - origin_xy_m[0]) / resolution_m).astype(np.int64)
