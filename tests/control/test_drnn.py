@@ -19,6 +19,7 @@ from ftnav.control.drnn import (
     Normalizer,
     OnlineConfig,
     OnlineLearner,
+    arc_sensitivity,
     build_input,
     curvature_to_radius,
     learning_rate_bound,
@@ -202,20 +203,28 @@ def test_online_step_direction_and_cap():
     assert capped.eta == pytest.approx(0.5e-4)
 
 
-@settings(max_examples=300, deadline=None)
+_J = st.one_of(st.sampled_from([-1.0, 0.0, 1.0]), st.floats(-2.0, 2.0))  # sign or arc sensitivity
+
+
+@settings(max_examples=400, deadline=None)
 @given(
     e=st.tuples(st.floats(-50, 50), st.floats(-50, 50)),
-    jx=st.sampled_from([-1.0, 0.0, 1.0]),
-    jy=st.sampled_from([-1.0, 0.0, 1.0]),
+    jx=_J,
+    jy=_J,
     grad=st.lists(st.floats(-1e3, 1e3), min_size=1, max_size=8),
     fraction=st.floats(1e-6, 1.0),
     cap_exp=st.floats(-8, 8),
     quad=st.booleans(),
+    step_max=st.one_of(st.just(math.inf), st.floats(1e-3, 10.0)),
 )
-def test_linearised_dv_never_positive_under_bound(e, jx, jy, grad, fraction, cap_exp, quad):
-    cfg = OnlineConfig(fraction=fraction, eta_cap=10.0**cap_exp, quadratic_guard=quad)
+def test_linearised_dv_never_positive_under_bound(e, jx, jy, grad, fraction, cap_exp, quad,
+                                                  step_max):
+    cfg = OnlineConfig(fraction=fraction, eta_cap=10.0**cap_exp, quadratic_guard=quad,
+                       output_step_max=step_max)
     _, rec = online_step(e, jx, jy, grad, cfg)
     assert rec.eta <= rec.eta_bound
+    # the output-step cap: first-order change of this output eta |drive| ||grad||^2
+    assert rec.eta * abs(rec.drive) * float(np.dot(grad, grad)) <= step_max * (1 + 1e-9)
     A = float(np.dot(grad, grad)) * rec.drive**2
     assert rec.dV_lin <= 1e-12 * max(1.0, rec.eta * A)  # exactly <= 0 up to rounding
     if fraction < 0.999 and rec.update_norm > 0 and rec.eta * A > 1e-200:
@@ -249,6 +258,49 @@ def test_sign_sensitivity():
     assert sign_sensitivity(-0.3, -0.1) == 1.0
     assert sign_sensitivity(0.3, 0.0) == 0.0
     assert sign_sensitivity(0.0, 0.4) == 0.0
+
+
+@pytest.mark.parametrize("theta", [0.0, 0.7, -2.0, 3.0])
+@pytest.mark.parametrize("kappa", [0.0, 1e-7, 0.3, -4.0, 15.0])
+@pytest.mark.parametrize("s", [0.01, 0.1, 0.5])
+def test_arc_sensitivity_matches_finite_differences_of_the_arc(theta, kappa, s):
+    def end(k: float) -> np.ndarray:
+        u = np.linspace(0.0, s, 4001)  # the arc's end point by quadrature of its heading
+        return np.array([np.trapezoid(np.cos(theta + k * u), u),
+                         np.trapezoid(np.sin(theta + k * u), u)])
+
+    h = 1e-4
+    fd = (end(kappa + h) - end(kappa - h)) / (2 * h)
+    np.testing.assert_allclose(arc_sensitivity(theta, kappa, s), fd, rtol=1e-5, atol=1e-9)
+    assert arc_sensitivity(theta, kappa, 0.0) == (0.0, 0.0)
+
+
+def test_online_learner_arc_sensitivity_turns_towards_the_target():
+    """Heading +x, target ahead and to the left: the update must raise kappa (turn left)."""
+    net = _net(n_in=3, n_hidden=4, seed=5, normalised=False)
+    u = np.array([0.2, -0.4, 0.3])
+    cfg = OnlineConfig(fraction=0.5, eta_cap=1.0, sensitivity="arc", output_step_max=0.2)
+    learner = OnlineLearner(cfg)
+    with pytest.raises(ValueError, match="heading_rad"):
+        learner.step(net, [0.0, 0.0], [2.0, 1.0], 0.0, np.zeros(net.config.n_params))
+    net.reset_state()
+    k0 = net.forward(u)
+    learner.step(net, [0.0, 0.0], [2.0, 1.0], k0, net.gradient(), 0.0)  # first sample: no update
+    assert learner.records_[-1].update_norm == 0.0
+    rec = learner.step(net, [0.1, 0.0], [2.0, 1.0], k0, net.gradient(), 0.0)
+    # a nearly straight step: J ~ (-2 kappa s / 3, 1)
+    assert rec.j_x == pytest.approx(-2 * k0 * 0.1 / 3, abs=1e-3) and rec.j_y == pytest.approx(1.0, abs=1e-3)
+    assert rec.drive == pytest.approx(1.0, abs=0.05)  # about e_y * J_y: the lateral error
+    net.reset_state()
+    k1 = net.forward(u)
+    assert k1 > k0
+    assert k1 - k0 == pytest.approx(0.5 * 0.2, rel=0.1)  # fraction x output-step cap, 1st order
+    # "samples" gives J = 0 here: kappa did not change between the samples
+    samples = OnlineLearner(OnlineConfig(sensitivity="samples"))
+    samples.step(net, [0.0, 0.0], [2.0, 1.0], k0, net.gradient())
+    assert samples.step(net, [0.1, 0.0], [2.0, 1.0], k0, net.gradient()).drive == 0.0
+    with pytest.raises(ValueError, match="sensitivity"):
+        OnlineConfig(sensitivity="finite")
 
 
 def test_online_learner_drives_a_toy_plant_to_the_target():

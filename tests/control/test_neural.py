@@ -12,17 +12,19 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ftnav.control.base import NavContext, Observation, check_navigator
+from ftnav.control.drnn import DRNN
 from ftnav.control.drnn_data import DrnnDataset
 from ftnav.control.gap import GapConfig, GapNavigator, arc_clearance, obstacle_points
 from ftnav.control.neural import (
     NeuralConfig,
     NeuralNavigator,
+    beam_points,
     default_weights_path,
     load_network,
     shield_curvature,
 )
 from ftnav.errors import InputError, ScenarioError
-from ftnav.experiments.drnn_training import generate_dataset, train_drnn_cli
+from ftnav.experiments.drnn_training import generate_dataset, online_phase, train_drnn_cli
 from ftnav.experiments.random_worlds import random_world_dict
 from ftnav.robot.diffdrive import preset
 from ftnav.scenario import scenario_from_dict
@@ -78,6 +80,55 @@ def test_shield_never_enters_a_c_obstacle(d, jitter, valid, kappa, look, cmin):
     else:
         assert res.active
     assert res.lo_1pm <= res.kappa_1pm <= res.hi_1pm
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.floats(0.05, 4.0), min_size=LASER.n_beams, max_size=LASER.n_beams),
+       st.floats(-20.0, 20.0))
+def test_beam_shield_is_safe_for_every_return_and_the_sector_points(ranges, kappa):
+    r = np.asarray(ranges)
+    scan = LaserScan(r, LASER.angles_rad, r >= 4.0, 0.02, 4.0, R)
+    beams = beam_points(scan)
+    sec = GapNavigator()
+    sec.reset(_context(), np.random.default_rng(0))
+    sec.step(Observation(0.0, np.zeros(3), np.zeros(3), np.zeros(2), 0.0, scan))
+    tel = sec.telemetry
+    sectors = SectorScan(np.asarray(tel["sector_d_m"]), np.asarray(tel["sector_bearing_rad"]),
+                         np.asarray(tel["sector_valid"]), 4.0, R)
+    res = shield_curvature(kappa, beams, R, lookahead_m=0.5, clearance_min_m=0.02)
+    if not res.any_safe:
+        return
+    # safe against every laser return, hence against the gap navigator's sector points
+    assert _oracle_clearance(res.kappa_1pm, beams, 0.5) > 0.02 - 1e-12
+    assert _oracle_clearance(res.kappa_1pm, sectors, 0.5) > 0.02 - 1e-12
+
+
+def test_shield_memory_keeps_an_obstacle_that_left_the_field_of_view():
+    nav = NeuralNavigator(NeuralConfig(shield_memory_s=3.0))
+    nav.reset(_context(), np.random.default_rng(0))
+    # t = 0: a point 0.4 m ahead and 0.25 m to the right of the centre (seen by the laser)
+    p_sensor = np.array([0.4 - R, -0.25])
+    seen = SectorScan(np.array([np.hypot(*p_sensor)]), np.array([np.arctan2(p_sensor[1],
+                      p_sensor[0])]), np.array([True]), 4.0, R)
+    empty = SectorScan(np.array([4.0]), np.array([0.0]), np.array([False]), 4.0, R)
+    nav._with_memory(seen, 0.0, np.zeros(3))
+    # t = 2 s, 0.3 m further on: the point is beside the robot, outside the 200 deg view
+    mem = nav._with_memory(empty, 2.0, np.array([0.3, 0.0, 0.0]))
+    assert mem.distances_m.size == 2 and mem.valid[1]
+    b = mem.bearings_rad[1]
+    assert abs(b) > np.deg2rad(100)
+    np.testing.assert_allclose(mem.mount_x_m + mem.distances_m[1] * np.cos(b), 0.1, atol=0.01)
+    np.testing.assert_allclose(mem.distances_m[1] * np.sin(b), -0.25, atol=0.01)
+    # a hard right turn would sweep through it: unsafe with the memory, "safe" without
+    assert shield_curvature(-4.0, mem, R, lookahead_m=0.5, clearance_min_m=0.02).active
+    assert not shield_curvature(-4.0, empty, R, lookahead_m=0.5, clearance_min_m=0.02).active
+    # after shield_memory_s it is forgotten
+    later = nav._with_memory(empty, 5.5, np.array([0.3, 0.0, 0.0]))
+    assert later.distances_m.size == 1
+    with pytest.raises(InputError, match="shield_memory_s"):
+        NeuralConfig(shield_memory_s=-1.0)
+    with pytest.raises(InputError, match="online_sensitivity"):
+        NeuralConfig(online_sensitivity="finite")
 
 
 def test_shield_no_safe_arc_and_bad_input():
@@ -210,6 +261,30 @@ def test_train_cli_writes_weights_and_curve(tmp_path, capsys):
     net = load_network(out)
     assert net.metadata_["dataset"]["seed"] == 1
     assert DrnnDataset.load(ds_path).n_episodes == 3
+
+
+def test_online_phase_learns_and_is_deterministic():
+    base = load_network()
+    a, b = DRNN.load(default_weights_path()), DRNN.load(default_weights_path())
+    ra = online_phase(a, 1, seed=7, time_limit_s=15.0)
+    rb = online_phase(b, 1, seed=7, time_limit_s=15.0)
+    assert ra == rb and ra.n_updates[0] > 0
+    assert 2 * 10**6 <= ra.world_seeds[0] < 3 * 10**6  # disjoint from data set and evaluation
+    np.testing.assert_array_equal(a.get_params(), b.get_params())
+    assert not np.array_equal(a.get_params(), base.get_params())
+    with pytest.raises(InputError, match="n_worlds"):
+        online_phase(a, -1)
+
+
+def test_train_cli_with_phase2_records_it(tmp_path, capsys):
+    ds = generate_dataset(2, seed=1, time_limit_s=6.0)
+    out = tmp_path / "w.npz"
+    args = argparse.Namespace(seed=2, out=str(out), episodes=None, epochs=2, dataset=ds.save(
+        tmp_path / "ds.npz"), online_worlds=1)
+    assert train_drnn_cli(args) == 0
+    assert "phase 2" in capsys.readouterr().out
+    p2 = load_network(out).metadata_["training"]["phase2"]
+    assert p2["n_worlds"] == 1 and len(p2["outcomes"]) == 1 and p2["n_updates"][0] >= 0
 
 
 # ----------------------------------------------------------------------------- evaluation

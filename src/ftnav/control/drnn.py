@@ -58,6 +58,8 @@ __all__ = [
     "curvature_to_radius",
     "drnn_step",
     "sign_sensitivity",
+    "arc_sensitivity",
+    "SENSITIVITY_MODES",
     "learning_rate_bound",
     "linearised_dv",
     "online_step",
@@ -766,6 +768,47 @@ def sign_sensitivity(d_pos: float, d_out: float) -> float:
     return float(np.sign(d_pos) * np.sign(d_out))
 
 
+SENSITIVITY_MODES = ("samples", "arc_sign", "arc")
+"""How :class:`OnlineLearner` estimates ``J_x = dx/dkappa``, ``J_y = dy/dkappa`` (eqs. 14-15):
+
+- ``"samples"``: the paper's ``sign(Delta x / Delta kappa)`` from successive samples;
+- ``"arc_sign"``: the sign of the derivative of the step's arc end point with respect to the
+  curvature (:func:`arc_sensitivity`), from the heading at the step's start and its length;
+- ``"arc"``: that derivative divided by ``s^2 / 2`` (a continuous unit-gain sensitivity:
+  ``(-sin theta, cos theta)`` for a straight step).
+"""
+
+
+def arc_sensitivity(theta0_rad: float, kappa_1pm: float, s_m: float) -> tuple[float, float]:
+    """``(dx/dkappa, dy/dkappa)`` (m^2) of the end point of an arc of length ``s_m``.
+
+    The arc starts at heading ``theta0_rad`` with curvature ``kappa_1pm`` (a differential
+    drive robot driving ``v`` and ``w = v kappa`` over one control step):
+    ``x(kappa) = int_0^s cos(theta0 + kappa u) du``, so ``dx/dkappa = -int_0^s u sin(theta0 +
+    kappa u) du`` and ``dy/dkappa = int_0^s u cos(theta0 + kappa u) du``. For a straight step
+    these are ``-s^2/2 sin theta0`` and ``s^2/2 cos theta0``; a series is used for
+    ``|kappa s| < 1e-4``.
+
+    >>> [round(v, 6) for v in arc_sensitivity(0.0, 0.0, 0.2)]
+    [-0.0, 0.02]
+    >>> [round(v, 6) for v in arc_sensitivity(math.pi / 2, 0.0, 0.2)]
+    [-0.02, 0.0]
+    """
+    th, k, s = float(theta0_rad), float(kappa_1pm), float(s_m)
+    if s <= 0.0:
+        return 0.0, 0.0
+    c0, s0 = math.cos(th), math.sin(th)
+    ks = k * s
+    if abs(ks) < 1e-4:
+        dx = -0.5 * s * s * s0 - k * s**3 / 3.0 * c0 + k * k * s**4 / 8.0 * s0
+        dy = 0.5 * s * s * c0 - k * s**3 / 3.0 * s0 - k * k * s**4 / 8.0 * c0
+        return dx, dy
+    c1, s1 = math.cos(th + ks), math.sin(th + ks)
+    dx = (s * k * c1 - s1 + s0) / (k * k)
+    dy = (s * k * s1 + c1 - c0) / (k * k)
+    return dx, dy
+
+
 def learning_rate_bound(e_xy: ArrayLike, j_x: float, j_y: float, grad_sq_norm: float) -> float:
     """Eq. 28: ``eta_max = 2 e^2 / (||dr/dW||^2 (e_x J_x + e_y J_y)^2)``, ``e^2 = e_x^2 + e_y^2``.
 
@@ -829,12 +872,24 @@ class OnlineConfig:
     eta_cap: float = 0.05
     quadratic_guard: bool = False
     """Also cap eta by :func:`quadratic_model_bound` (see docs/neural_navigator.md)."""
+    sensitivity: str = "samples"
+    """One of :data:`SENSITIVITY_MODES` (``"samples"`` = the paper's eqs. 14-15)."""
+    output_step_max: float = math.inf
+    """Cap on the change of this step's output the update makes to first order,
+    ``eta |e_x J_x + e_y J_y| ||dkappa/dW||^2`` (1/m): a further cap of eta, so it never
+    exceeds eq. 28's bound. ``inf`` = off."""
 
     def __post_init__(self) -> None:
         if not 0 < self.fraction <= 1:
             raise ValueError(f"OnlineConfig.fraction must be in (0, 1], got {self.fraction}")
         if not self.eta_cap > 0:
             raise ValueError(f"OnlineConfig.eta_cap must be > 0, got {self.eta_cap}")
+        if self.sensitivity not in SENSITIVITY_MODES:
+            raise ValueError(f"OnlineConfig.sensitivity must be one of {SENSITIVITY_MODES}, "
+                             f"got {self.sensitivity!r}")
+        if not self.output_step_max > 0:
+            raise ValueError(f"OnlineConfig.output_step_max must be > 0, got "
+                             f"{self.output_step_max}")
 
 
 @dataclass(frozen=True, slots=True)
@@ -880,7 +935,10 @@ def online_step(
     bound = learning_rate_bound(e, j_x, j_y, gsq)
     if config.quadratic_guard:
         bound = min(bound, quadratic_model_bound(j_x, j_y, gsq))
-    eta = config.fraction * min(bound, config.eta_cap)
+    cap = config.eta_cap
+    if math.isfinite(config.output_step_max) and gsq * abs(drive) > 0.0:
+        cap = min(cap, config.output_step_max / (gsq * abs(drive)))
+    eta = config.fraction * min(bound, cap)
     dJ_dW = -drive * grad
     dW = -eta * dJ_dW
     rec = OnlineRecord(
@@ -912,29 +970,54 @@ class OnlineLearner:
     config: OnlineConfig = field(default_factory=OnlineConfig)
     prev_xy_: NDArray[np.float64] | None = None
     prev_out_: float | None = None
+    prev_heading_: float | None = None
     records_: list[OnlineRecord] = field(default_factory=list)
 
     def reset(self) -> None:
         """Forget the previous sample and the log (start of an episode)."""
-        self.prev_xy_ = None
-        self.prev_out_ = None
+        self.forget()
         self.records_ = []
 
+    def forget(self) -> None:
+        """Forget the previous sample only (its motion was not caused by the network)."""
+        self.prev_xy_ = None
+        self.prev_out_ = None
+        self.prev_heading_ = None
+
     def step(self, net: DRNN, position_xy_m: ArrayLike, target_xy_m: ArrayLike, kappa: float,
-             dr_dW: ArrayLike) -> OnlineRecord:
-        """Update ``net``'s weights in place by eqs. 12-16 / 28 and return the step's record."""
+             dr_dW: ArrayLike, heading_rad: float | None = None) -> OnlineRecord:
+        """Update ``net``'s weights in place by eqs. 12-16 / 28 and return the step's record.
+
+        ``heading_rad`` (the heading at ``position_xy_m``) is needed by the ``"arc"`` and
+        ``"arc_sign"`` sensitivities: the step from the previous sample started at the previous
+        call's heading; its length is the distance between the two positions.
+        """
         p = np.asarray(position_xy_m, dtype=float).reshape(2)
         e = np.asarray(target_xy_m, dtype=float).reshape(2) - p
+        mode = self.config.sensitivity
+        if mode != "samples" and heading_rad is None:
+            raise ValueError(f"OnlineLearner.step: sensitivity {mode!r} needs heading_rad")
         if self.prev_xy_ is None or self.prev_out_ is None:
             j_x = j_y = 0.0
-        else:
+        elif mode == "samples":
             d_out = float(kappa) - self.prev_out_
             j_x = sign_sensitivity(float(p[0] - self.prev_xy_[0]), d_out)
             j_y = sign_sensitivity(float(p[1] - self.prev_xy_[1]), d_out)
+        elif self.prev_heading_ is None:
+            j_x = j_y = 0.0
+        else:
+            s = float(np.hypot(*(p - self.prev_xy_)))
+            dx, dy = arc_sensitivity(self.prev_heading_, float(kappa), s)
+            if mode == "arc_sign":
+                j_x, j_y = float(np.sign(dx)), float(np.sign(dy))
+            else:
+                half = 0.5 * s * s
+                j_x, j_y = (dx / half, dy / half) if half > 0.0 else (0.0, 0.0)
         dW, rec = online_step(e, j_x, j_y, dr_dW, self.config)
         if rec.update_norm > 0.0:
             net.set_params(net.get_params() + dW)
         self.prev_xy_ = p.copy()
         self.prev_out_ = float(kappa)
+        self.prev_heading_ = None if heading_rad is None else float(heading_rad)
         self.records_.append(rec)
         return rec

@@ -34,6 +34,7 @@ from ftnav.control.drnn import (
     KAPPA_MAX_1PM,
     N_INPUTS,
     N_SECTORS,
+    SENSITIVITY_MODES,
     OnlineConfig,
     OnlineLearner,
     OnlineRecord,
@@ -42,13 +43,14 @@ from ftnav.control.drnn import (
 )
 from ftnav.control.gap import GapConfig, GapNavigator, safe_curvature_interval
 from ftnav.errors import InputError
-from ftnav.sensors.types import SectorScan
+from ftnav.sensors.types import LaserScan, SectorScan
 
 __all__ = [
     "DEFAULT_WEIGHTS",
     "NeuralConfig",
     "NeuralNavigator",
     "ShieldResult",
+    "beam_points",
     "default_weights_path",
     "load_network",
     "shield_curvature",
@@ -93,6 +95,25 @@ def load_network(weights_path: str | os.PathLike[str] | None = None) -> DRNN:
 
 
 # ----------------------------------------------------------------------------- safety shield
+
+
+def beam_points(scan: LaserScan) -> SectorScan:
+    """Every valid return of ``scan`` as a one-beam "sector" (for the shield's obstacle points).
+
+    Valid: finite, ``>= range_min_m`` and not a no-return beam. Each sector distance of the
+    gap navigator is one of these returns, so the points are a superset of the sector points.
+
+    >>> from ftnav.sensors.types import LaserScan
+    >>> sc = LaserScan(np.array([0.4, 4.0, np.nan]), np.array([-0.1, 0.0, 0.1]),
+    ...                np.array([False, True, False]), 0.02, 4.0, 0.175)
+    >>> beam_points(sc).valid.tolist()
+    [True, False, False]
+    """
+    r = np.asarray(scan.ranges_m, dtype=float)
+    with np.errstate(invalid="ignore"):
+        valid = np.isfinite(r) & (r >= scan.range_min_m) & ~np.asarray(scan.no_return, bool)
+    return SectorScan(np.where(valid, r, scan.range_max_m), np.asarray(scan.angles_rad, float),
+                      valid, scan.range_max_m, scan.mount_x_m)
 
 
 @dataclass(frozen=True, slots=True)
@@ -183,6 +204,16 @@ class NeuralConfig:
         Upper cap of the learning rate (see :class:`ftnav.control.drnn.OnlineConfig`).
     online_quadratic_guard : bool
         Also cap eta by the sign model's exact bound (off = the paper's eq. 28 only).
+    online_sensitivity : {"arc", "arc_sign", "samples"}
+        How ``J_x``, ``J_y`` of eqs. 13-15 are estimated (:data:`ftnav.control.drnn.
+        SENSITIVITY_MODES`): ``"samples"`` is the paper's ``sign(Delta x / Delta kappa)`` from
+        successive samples; the default ``"arc"`` is the derivative of the step's arc end point
+        with respect to the curvature, divided by ``s^2/2`` (see docs/neural_navigator.md for
+        why: on the random suite the sample signs lengthened the paths and made learning
+        diverge over repeated episodes).
+    online_output_step_max : float
+        Cap (1/m) on how much one update changes this step's output to first order (a further
+        cap of eta below eq. 28's bound); ``inf`` = off.
     carry_weights : bool
         Keep the (online-updated) weights across ``reset`` calls instead of reloading the file:
         repeated episodes then continue learning (the learning curve).
@@ -194,8 +225,20 @@ class NeuralConfig:
         Clearance an arc needs beyond the C-obstacle boundary to count as safe (m). The discs
         of one nearest point per 10 deg sector under-cover a real obstacle between the points,
         and the laser is noisy: with 0 the shield let an arc hug the disc boundary into a wall.
+    shield_memory_s : float
+        The shield also checks the obstacle points of the scans of the last ``shield_memory_s``
+        seconds (kept in the odometry frame of the pose estimate and moved into the current
+        robot frame), 0 = off. The laser sits at the front edge with a 200 deg field of view, so
+        an obstacle beside the robot's centre is out of view; an output pushed against the
+        shield turned into such obstacles without memory.
     shield_grid_n : int
         Curvatures on the shield's grid over ``+-kappa_max_1pm``.
+    shield_points : {"beams", "sectors"}
+        Obstacle points the shield checks arcs against: every valid laser return (``"beams"``,
+        the default: a superset of the sector points, so an arc safe for it is safe for the
+        geometric layer's C-obstacles too) or only the 20 sector points (``"sectors"``, one
+        nearest return per 10 deg, which leaves the sides of an obstacle between the points
+        uncovered: with it, outputs pushed against the shield drove into rectangles' corners).
     kappa_max_1pm : float
         Bound on ``|kappa|`` (1/m) for the network input and the shield grid.
     gap : GapConfig or dict
@@ -207,11 +250,15 @@ class NeuralConfig:
     online_fraction: float = 0.5
     online_eta_cap: float = 0.05
     online_quadratic_guard: bool = False
+    online_sensitivity: str = "arc"
+    online_output_step_max: float = 0.5
     carry_weights: bool = False
     shield: bool = True
     shield_lookahead_m: float | None = None
     shield_clearance_m: float = 0.02
     shield_grid_n: int = 161
+    shield_points: str = "beams"
+    shield_memory_s: float = 3.0
     kappa_max_1pm: float = KAPPA_MAX_1PM
     gap: GapConfig = field(default_factory=GapConfig)
 
@@ -235,17 +282,30 @@ class NeuralConfig:
         if not (math.isfinite(self.shield_clearance_m) and self.shield_clearance_m >= 0):
             raise bad("shield_clearance_m", f"must be finite and >= 0, got "
                       f"{self.shield_clearance_m}")
+        if not (math.isfinite(self.shield_memory_s) and self.shield_memory_s >= 0):
+            raise bad("shield_memory_s", f"must be finite and >= 0, got {self.shield_memory_s}")
+        if self.shield_points not in ("beams", "sectors"):
+            raise bad("shield_points", f"must be 'beams' or 'sectors', got {self.shield_points!r}")
         if self.shield_grid_n < 3:
             raise bad("shield_grid_n", f"must be >= 3, got {self.shield_grid_n}")
         if not (math.isfinite(self.kappa_max_1pm) and self.kappa_max_1pm > 0):
             raise bad("kappa_max_1pm", f"must be finite and > 0, got {self.kappa_max_1pm}")
+        if self.online_sensitivity not in SENSITIVITY_MODES:
+            raise bad("online_sensitivity", f"must be one of {SENSITIVITY_MODES}, got "
+                      f"{self.online_sensitivity!r}")
+        if not self.online_output_step_max > 0:
+            raise bad("online_output_step_max", f"must be > 0, got {self.online_output_step_max}")
         if self.gap.n_sectors not in (None, N_SECTORS):
             raise bad("gap.n_sectors", f"the network takes {N_SECTORS} sectors")
 
     @property
     def online_config(self) -> OnlineConfig:
-        return OnlineConfig(self.online_fraction, self.online_eta_cap,
-                            self.online_quadratic_guard)
+        try:
+            return OnlineConfig(self.online_fraction, self.online_eta_cap,
+                                self.online_quadratic_guard, self.online_sensitivity,
+                                self.online_output_step_max)
+        except ValueError as exc:
+            raise InputError("NeuralConfig", "online", str(exc)) from None
 
 
 _NAN = float("nan")
@@ -293,6 +353,8 @@ class NeuralNavigator:
     prev_kappa_: float | None = field(default=None, init=False)
     prev_grad_: NDArray[np.float64] | None = field(default=None, init=False, repr=False)
     prev_target_: NDArray[np.float64] | None = field(default=None, init=False, repr=False)
+    memory_: list[tuple[float, NDArray[np.float64]]] = field(default_factory=list, init=False,
+                                                              repr=False)
 
     @property
     def online_records(self) -> list[OnlineRecord]:
@@ -316,6 +378,7 @@ class NeuralNavigator:
         self.prev_kappa_ = None
         self.prev_grad_ = None
         self.prev_target_ = None
+        self.memory_ = []
         self.telemetry = {}
 
     def _speed(self, l_min_m: float) -> float:
@@ -339,12 +402,50 @@ class NeuralNavigator:
             return v * s, w * s
         return v, w
 
+    def _with_memory(self, sec: SectorScan, t_s: float, pose: NDArray[np.float64]) -> SectorScan:
+        """``sec`` plus the remembered points of the last ``shield_memory_s`` seconds.
+
+        The current points near the robot (within the shield's reach) are stored in the frame
+        of the pose estimate; the remembered ones are moved into the current sensor frame and
+        appended as extra one-point "sectors" (valid, at their distance and bearing).
+        """
+        cfg = self.config
+        look = cfg.gap.r_safe_m if cfg.shield_lookahead_m is None else cfg.shield_lookahead_m
+        assert self.context_ is not None
+        reach = look + 2.0 * (self.context_.robot.radius_m + cfg.gap.margin_m)
+        d = np.asarray(sec.distances_m, dtype=float)
+        b = np.asarray(sec.bearings_rad, dtype=float)
+        m = sec.mount_x_m
+        keep = np.asarray(sec.valid, bool) & np.isfinite(d) & (d <= reach + abs(m))
+        x, y, th = float(pose[0]), float(pose[1]), float(pose[2])
+        c, s_ = math.cos(th), math.sin(th)
+        lx, ly = m + d[keep] * np.cos(b[keep]), d[keep] * np.sin(b[keep])  # robot frame
+        self.memory_ = [(t, p) for t, p in self.memory_ if t_s - t <= cfg.shield_memory_s]
+        old = [p for _, p in self.memory_]
+        self.memory_.append((t_s, np.column_stack([x + c * lx - s_ * ly, y + s_ * lx + c * ly])))
+        if not old:
+            return sec
+        w = np.concatenate(old)
+        dx, dy = w[:, 0] - x, w[:, 1] - y
+        rx, ry = c * dx + s_ * dy - m, -s_ * dx + c * dy  # sensor frame
+        dm, bm = np.hypot(rx, ry), np.arctan2(ry, rx)
+        # only what the laser cannot see now (inside its field of view it is measured again),
+        # thinned to one point per 1 cm cell
+        fov_half = float(np.max(np.abs(b))) if b.size else math.pi
+        near = (dm <= reach + abs(m)) & (np.abs(bm) > fov_half)
+        if not near.any():
+            return sec
+        cells = np.unique(np.round(np.column_stack([rx[near], ry[near]]) / 0.01), axis=0) * 0.01
+        dm, bm = np.hypot(cells[:, 0], cells[:, 1]), np.arctan2(cells[:, 1], cells[:, 0])
+        return SectorScan(np.concatenate([d, dm]), np.concatenate([b, bm]),
+                          np.concatenate([np.asarray(sec.valid, bool), np.ones(dm.size, bool)]),
+                          sec.range_max_m, m)
+
     def _forget_previous(self) -> None:
         self.prev_kappa_ = None
         self.prev_grad_ = None
         if self.learner_ is not None:
-            self.learner_.prev_xy_ = None
-            self.learner_.prev_out_ = None
+            self.learner_.forget()
 
     def step(self, obs: Observation) -> Command:
         """One control step: gap geometry -> DRNN curvature -> shield -> ``(v, v * kappa)``."""
@@ -368,7 +469,7 @@ class NeuralNavigator:
         if (self.learner_ is not None and self.prev_kappa_ is not None
                 and self.prev_grad_ is not None and self.prev_target_ is not None):
             rec = self.learner_.step(net, pose[:2], self.prev_target_, self.prev_kappa_,
-                                     self.prev_grad_)
+                                     self.prev_grad_, float(pose[2]))
             online = {"eta": rec.eta, "eta_bound": rec.eta_bound, "V": rec.V,
                       "dV_lin": rec.dV_lin, "online_update": rec.update_norm > 0.0,
                       "online_drive_m": rec.drive}
@@ -389,11 +490,16 @@ class NeuralNavigator:
             kappa_cmd = float(np.clip(kappa_nn, -cfg.kappa_max_1pm, cfg.kappa_max_1pm))
             shield_active = kappa_cmd != kappa_nn
             if cfg.shield:
-                sec = SectorScan(np.asarray(tel["sector_d_m"], float),
-                                 np.asarray(tel["sector_bearing_rad"], float),
-                                 np.asarray(tel["sector_valid"], bool), obs.laser.range_max_m
-                                 if obs.laser is not None else 4.0,
-                                 obs.laser.mount_x_m if obs.laser is not None else 0.0)
+                if cfg.shield_points == "beams" and obs.laser is not None:
+                    sec = beam_points(obs.laser)
+                else:
+                    sec = SectorScan(np.asarray(tel["sector_d_m"], float),
+                                     np.asarray(tel["sector_bearing_rad"], float),
+                                     np.asarray(tel["sector_valid"], bool), obs.laser.range_max_m
+                                     if obs.laser is not None else 4.0,
+                                     obs.laser.mount_x_m if obs.laser is not None else 0.0)
+                if cfg.shield_memory_s > 0:
+                    sec = self._with_memory(sec, float(obs.t_s), pose)
                 sh = shield_curvature(kappa_cmd, sec, ctx.robot.radius_m, cfg.gap,
                                       cfg.shield_lookahead_m, cfg.shield_clearance_m,
                                       cfg.kappa_max_1pm, cfg.shield_grid_n, (kappa_geo,))

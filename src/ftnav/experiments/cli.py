@@ -92,6 +92,8 @@ def add_experiment_parsers(sub: Any) -> None:
     t.add_argument("--episodes", type=int, default=None, help="number of random worlds for the data set")
     t.add_argument("--epochs", type=int, default=None)
     t.add_argument("--dataset", default=None, help="reuse a data set file instead of generating one")
+    t.add_argument("--online-worlds", type=int, default=None,
+                   help="phase-2 (online learning) training worlds after the offline fit; 0 = none")
     t.set_defaults(func=cmd_train)
 
     b = sub.add_parser("batch", help="run a suite over navigators x seeds x faults (resumable)")

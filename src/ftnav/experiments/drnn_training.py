@@ -1,4 +1,5 @@
-"""Phase 1 of the neural navigator: data from the geometric navigator, offline DRNN training.
+"""Training the neural navigator: phase 1 (data from the geometric navigator, offline DRNN fit)
+and phase 2 (online learning while driving over training worlds).
 
 :func:`generate_dataset` runs the gap navigator (:class:`ftnav.control.gap.GapNavigator`)
 through :func:`ftnav.sim.loop.run` over seeded random worlds
@@ -8,8 +9,10 @@ distances, goal distance, ``gamma_ref`` and proposed curvature) and the target: 
 curvature ``1 / r_c``. Steps where it rotates in place (escape, goal behind, ``|r_c| < r_min``)
 are left out because the neural navigator does not use the network there either.
 
-:func:`train_default` fits :class:`ftnav.control.drnn.DRNN` on it and writes the weights;
-``ftnav train drnn`` calls :func:`train_drnn_cli`. Everything is deterministic for a seed.
+:func:`train_default` fits :class:`ftnav.control.drnn.DRNN` on it, then (phase 2,
+:func:`online_phase`) drives the neural navigator with online learning over other seeded
+training worlds, and writes the weights; ``ftnav train drnn`` calls :func:`train_drnn_cli`.
+Everything is deterministic for a seed.
 """
 
 from __future__ import annotations
@@ -34,6 +37,10 @@ __all__ = [
     "DATA_GAP_PARAMS",
     "DEFAULT_N_WORLDS",
     "DEFAULT_EPOCHS",
+    "DEFAULT_ONLINE_WORLDS",
+    "ONLINE_TRAINING_PARAMS",
+    "OnlinePhaseResult",
+    "online_phase",
     "TrainResult",
     "generate_dataset",
     "train_default",
@@ -46,6 +53,11 @@ paper's 0.03 m/s cannot cross a 6 m random world within its time limit."""
 
 DEFAULT_N_WORLDS = 40
 DEFAULT_EPOCHS = 40
+DEFAULT_ONLINE_WORLDS = 30
+"""Phase-2 training worlds of the packaged weights (``ftnav train drnn --online-worlds``)."""
+ONLINE_TRAINING_PARAMS: dict[str, Any] = {"online_sensitivity": "arc",
+                                          "online_output_step_max": 0.5}
+"""Neural navigator settings of phase 2 while training (beyond its defaults)."""
 _DRIVE_MODES = ("gap", "straight_to_goal")
 
 
@@ -144,6 +156,68 @@ def generate_dataset(
 
 
 @dataclass(frozen=True, slots=True)
+class OnlinePhaseResult:
+    """What :func:`online_phase` did: world seeds, outcomes, online updates per world."""
+
+    world_seeds: list[int]
+    outcomes: list[str]
+    n_updates: list[int]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"world_seeds": self.world_seeds, "outcomes": self.outcomes,
+                "n_updates": self.n_updates}
+
+
+def online_phase(
+    net: DRNN,
+    n_worlds: int = DEFAULT_ONLINE_WORLDS,
+    seed: int = 0,
+    *,
+    densities: tuple[float, ...] = (0.05, 0.1, 0.15),
+    dynamic_every: int = 3,
+    time_limit_s: float = 100.0,
+    size_m: float = 6.0,
+    gap_params: dict[str, Any] | None = None,
+    neural_params: dict[str, Any] | None = None,
+) -> OnlinePhaseResult:
+    """Phase 2 over training worlds: drive the neural navigator with online learning on.
+
+    ``net`` (phase-1 weights) is updated in place: the navigator runs with ``online=True`` and
+    ``carry_weights=True`` over ``n_worlds`` random worlds, one after the other, so the weights
+    learned in one world carry into the next. World ``i`` has seed ``world_seeds[i]`` drawn from
+    ``SeedSequence([seed, 2])`` in ``[2 * 10**6, 3 * 10**6)`` (disjoint from the phase-1 data
+    set's ``[10**6, 2 * 10**6)`` and from the evaluation suite's ``1000 + i``), density
+    ``densities[i % len]``, one dynamic obstacle every ``dynamic_every``-th world; the run's
+    noise seed is the world seed. ``neural_params`` default to :data:`ONLINE_TRAINING_PARAMS`.
+    Deterministic for a seed and phase-1 weights.
+    """
+    if n_worlds < 0:
+        raise InputError("online_phase", "n_worlds", f"must be >= 0, got {n_worlds}")
+    from ftnav.control.neural import NeuralConfig, NeuralNavigator
+    from ftnav.experiments.random_worlds import random_world_dict
+    from ftnav.scenario import scenario_from_dict
+    from ftnav.sim.loop import run
+
+    gp = dict(DATA_GAP_PARAMS if gap_params is None else gap_params)
+    p = dict(ONLINE_TRAINING_PARAMS if neural_params is None else neural_params)
+    p.update(online=True, carry_weights=True)
+    nav = NeuralNavigator(NeuralConfig(gap=GapConfig(**gp), **p))
+    nav.net_ = net  # reset() keeps it (carry_weights) instead of loading a file
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 2]))
+    world_seeds = [int(v) for v in rng.integers(2 * 10**6, 3 * 10**6, size=n_worlds)]
+    outcomes, n_updates = [], []
+    for i, ws in enumerate(world_seeds):
+        dens = densities[i % len(densities)]
+        dyn = 1 if dynamic_every > 0 and i % dynamic_every == dynamic_every - 1 else 0
+        d = random_world_dict(ws, dens, dyn, size_m=size_m, time_limit_s=time_limit_s)
+        res = run(scenario_from_dict(d, f"random:{ws}"), nav, seed=ws, record_telemetry=False)
+        outcomes.append(res.outcome)
+        n_updates.append(sum(r.update_norm > 0.0 for r in nav.online_records))
+    net.reset_state()
+    return OnlinePhaseResult(world_seeds, outcomes, n_updates)
+
+
+@dataclass(frozen=True, slots=True)
 class TrainResult:
     """What :func:`train_default` produced: the network, its history, the data, the files."""
 
@@ -152,6 +226,7 @@ class TrainResult:
     dataset: DrnnDataset
     weights_path: Path
     figure_path: Path | None
+    online: OnlinePhaseResult | None = None
 
 
 def train_default(
@@ -165,8 +240,11 @@ def train_default(
     lr: float = 1e-3,
     chunk_len: int | None = 64,
     figure: bool = True,
+    online_worlds: int | None = None,
 ) -> TrainResult:
-    """Generate (or load) the data set, fit the DRNN, write the weights (and a training curve).
+    """Generate (or load) the data set, fit the DRNN (phase 1), run phase 2 over
+    ``online_worlds`` training worlds (:func:`online_phase`, default
+    :data:`DEFAULT_ONLINE_WORLDS`, 0 = phase 1 only), write the weights (and a training curve).
 
     ``out`` None writes the packaged default ``ftnav/data/drnn_default.npz``. A ``dataset``
     path that exists is loaded; one that does not exist is generated and saved there. The
@@ -191,6 +269,15 @@ def train_default(
     seqs: list[Any] = list(ds.sequences())
     hist = net.fit(seqs, epochs=epochs, lr=lr, seed=seed, chunk_len=chunk_len,
                    dataset_meta=meta)
+    n_online = DEFAULT_ONLINE_WORLDS if online_worlds is None else int(online_worlds)
+    online = None
+    if n_online > 0:
+        online = online_phase(net, n_online, seed)
+        net.metadata_["training"]["phase2"] = {
+            "method": "online eqs. 12-16 with the eq. 28 bound, while driving",
+            "generator": "ftnav.experiments.drnn_training.online_phase",
+            "n_worlds": n_online, "seed": int(seed), "gap_params": dict(DATA_GAP_PARAMS),
+            "neural_params": dict(ONLINE_TRAINING_PARAMS), **online.to_dict()}
     path = default_weights_path() if out is None else Path(out)
     net.save(path)
     fig_path = None
@@ -198,17 +285,19 @@ def train_default(
         from ftnav.viz.neural import save_training_curve
 
         fig_path = save_training_curve(hist, path.with_name(path.stem + "_training.png"))
-    return TrainResult(net, hist, ds, path, fig_path)
+    return TrainResult(net, hist, ds, path, fig_path, online)
 
 
 def train_drnn_cli(args: argparse.Namespace) -> int:
-    """``ftnav train drnn [--seed N] [--out FILE] [--episodes N] [--epochs N] [--dataset FILE]``.
+    """``ftnav train drnn [--seed N] [--out FILE] [--episodes N] [--epochs N] [--dataset FILE]
+    [--online-worlds N]``.
 
     Prints the training and validation error (RMSE of the curvature, 1/m) per epoch and the
     files written. Returns the exit code.
     """
     res = train_default(int(args.seed), args.out, n_worlds=args.episodes, epochs=args.epochs,
-                        dataset=args.dataset)
+                        dataset=args.dataset,
+                        online_worlds=getattr(args, "online_worlds", None))
     ds, h = res.dataset, res.history
     print(f"data set: {ds.targets.shape[0]} control steps from {ds.n_episodes} random worlds "
           f"(seed {ds.seed}); train episodes {h.train_episodes.size}, "
@@ -217,6 +306,11 @@ def train_drnn_cli(args: argparse.Namespace) -> int:
     for e, (tr, va) in enumerate(zip(h.train_mse, h.val_mse, strict=True)):
         mark = "  *best" if e == h.best_epoch else ""
         print(f"{e:5d}  {math.sqrt(tr):14.5f}  {math.sqrt(va):12.5f}{mark}")
+    if res.online is not None:
+        oc = res.online.outcomes
+        print(f"phase 2 (online learning while driving): {len(oc)} training worlds, "
+              f"{oc.count('goal_reached')} goals, {oc.count('collision')} collisions, "
+              f"{sum(res.online.n_updates)} weight updates")
     print(f"wrote {res.weights_path}")
     if res.figure_path is not None:
         print(f"wrote {res.figure_path}")

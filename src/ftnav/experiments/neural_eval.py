@@ -32,6 +32,7 @@ __all__ = [
     "summarize_comparison",
     "compare_on_random_suite",
     "learning_curve",
+    "learning_curves",
     "save_neural_figures",
 ]
 
@@ -77,11 +78,14 @@ def make_variant(name: str, gap_params: dict[str, Any] | None = None,
     gcfg = GapConfig(**(DATA_GAP_PARAMS if gap_params is None else gap_params))
     if name == "gap":
         return GapNavigator(gcfg)
-    if name in ("neural", "neural_online"):
+    if name in ("neural", "neural_online", "neural_online_samples"):
         p = dict(neural_params)
-        p.setdefault("online", name == "neural_online")
+        p.setdefault("online", name != "neural")
+        if name == "neural_online_samples":  # the paper's sample sensitivities (eqs. 14-15)
+            p.setdefault("online_sensitivity", "samples")
         return NeuralNavigator(NeuralConfig(weights_path=weights_path, gap=gcfg, **p))
-    raise ValueError(f"unknown variant {name!r}; choose one of {NAVIGATOR_VARIANTS}")
+    raise ValueError(f"unknown variant {name!r}; choose one of "
+                     f"{(*NAVIGATOR_VARIANTS, 'neural_online_samples')}")
 
 
 def compare_runs(
@@ -245,11 +249,47 @@ def learning_curve(
     return out
 
 
+def learning_curves(
+    worlds: tuple[int, ...] | list[int] = tuple(range(0, 30, 2)),
+    episodes: int = 8,
+    *,
+    sensitivities: tuple[str, ...] = ("arc", "samples"),
+    seed: int = 0,
+    weights_path: str | None = None,
+    time_limit_s: float | None = None,
+) -> dict[str, Any]:
+    """:func:`learning_curve` on several worlds of the ``random`` suite, per sensitivity mode.
+
+    ``worlds`` are suite indices (default the 15 static ones of the first 30, seeds 1000 + i);
+    each world starts from the same weights. Returns ``{"worlds": [...], "episodes": n,
+    <mode>: {"J_int": (n_worlds, episodes), "path_length_m": ..., "goal": ...}}``.
+    """
+    from ftnav.experiments.random_worlds import random_world_dict
+    from ftnav.experiments.suites import suite_worlds
+    from ftnav.scenario import scenario_from_dict
+
+    specs = suite_worlds("random", max(worlds) + 1)
+    out: dict[str, Any] = {"worlds": [specs[w].world_id for w in worlds], "episodes": episodes}
+    for mode in sensitivities:
+        J, L, G = [], [], []
+        for w in worlds:
+            d = random_world_dict(*specs[w].arg)
+            if time_limit_s is not None:
+                d["time_limit_s"] = float(time_limit_s)
+            rs = learning_curve(scenario_from_dict(d, specs[w].world_id), episodes, seed=seed,
+                                weights_path=weights_path, online_sensitivity=mode)
+            J.append([r["J_int"] for r in rs])
+            L.append([r["path_length_m"] for r in rs])
+            G.append([r["outcome"] == "goal_reached" for r in rs])
+        out[mode] = {"J_int": np.array(J), "path_length_m": np.array(L), "goal": np.array(G)}
+    return out
+
+
 def save_neural_figures(curve: list[dict[str, Any]], out_dir: str | os.PathLike[str],
-                        history: Any = None) -> list[Path]:
+                        history: Any = None, curves: dict[str, Any] | None = None) -> list[Path]:
     """Write the learning curve, ``eta(k)`` vs bound (steps with an update) and ``V(k)`` of the
-    last episode (and the
-    offline training curve when ``history`` is given) into ``out_dir``; returns the paths."""
+    last episode (the offline training curve when ``history`` is given, the multi-world curves of
+    :func:`learning_curves` when ``curves`` is given) into ``out_dir``; returns the paths."""
     from ftnav.viz.neural import save_learning_curve, save_online_figures, save_training_curve
 
     d = Path(out_dir)
@@ -262,4 +302,11 @@ def save_neural_figures(curve: list[dict[str, Any]], out_dir: str | os.PathLike[
                                      d / "neural_online_eta_V.png"))
     if history is not None:
         paths.append(save_training_curve(history, d / "neural_training_curve.png"))
+    if curves is not None:
+        from ftnav.viz.neural import save_learning_curves
+
+        modes = {m: v["J_int"] for m, v in curves.items() if isinstance(v, dict)}
+        paths.append(save_learning_curves(
+            modes, d / "neural_learning_curves.png",
+            title=f"online learning, {len(curves['worlds'])} static random worlds"))
     return paths

@@ -23,6 +23,7 @@ __all__ = [
     "save_training_curve",
     "save_online_figures",
     "save_learning_curve",
+    "save_learning_curves",
 ]
 
 
@@ -121,5 +122,23 @@ def save_learning_curve(episodes: ArrayLike, J: ArrayLike, path: str | os.PathLi
     plot_learning_curve(ax, episodes, J)
     ax.set_ylabel(ylabel)
     ax.set_title("online learning over repeated episodes")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def save_learning_curves(curves: dict[str, ArrayLike], path: str | os.PathLike[str],
+                         ylabel: str = "J_int (m^2 s)", title: str | None = None) -> Path:
+    """Write several learning curves, ``{label: J (n_worlds, n_episodes)}``: the mean over the
+    worlds (thick) and the median (dashed) per label."""
+    fig, ax = _figure(1, (7.0, 4.5))
+    for label, J in curves.items():
+        a = np.atleast_2d(np.asarray(J, dtype=float))
+        e = np.arange(a.shape[1])
+        (line,) = ax.plot(e, a.mean(axis=0), "o-", lw=2, label=f"{label}: mean of {a.shape[0]}")
+        ax.plot(e, np.median(a, axis=0), "--", color=line.get_color(), label=f"{label}: median")
+    ax.set_xlabel("episode")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title or "online learning over repeated episodes")
+    ax.legend(fontsize=8)
     fig.tight_layout()
     return _save(fig, path)
