@@ -310,3 +310,22 @@ def test_quick_comparison_and_learning_curve(tmp_path):
         assert math.isfinite(c["J_int"])
     paths = save_neural_figures(curve, tmp_path)
     assert all(p.stat().st_size > 1000 for p in paths)
+
+
+def test_variants_and_multi_world_learning_curves(tmp_path):
+    from ftnav.experiments.neural_eval import learning_curves, make_variant, save_neural_figures
+
+    assert make_variant("neural_online_samples").config.online_sensitivity == "samples"
+    assert make_variant("neural_online").config.online_sensitivity == "arc"
+    assert make_variant("neural").config.online is False
+    with pytest.raises(ValueError, match="unknown variant"):
+        make_variant("neural_offline")
+    c = learning_curves((0, 2), 2, time_limit_s=8.0)
+    assert c["worlds"] == ["random-000", "random-002"] and c["episodes"] == 2
+    for mode in ("arc", "samples"):
+        assert c[mode]["J_int"].shape == (2, 2) and np.all(np.isfinite(c[mode]["J_int"]))
+        assert c[mode]["goal"].dtype == bool
+    curve = [{"episode": 0, "J_int": 1.0, "trace": {"t_s": np.arange(3.0), "eta": np.ones(3),
+              "eta_bound": np.ones(3), "V": np.ones(3), "online_update": np.ones(3)}}]
+    paths = save_neural_figures(curve, tmp_path, curves=c)
+    assert (tmp_path / "neural_learning_curves.png").stat().st_size > 1000 and len(paths) == 3

@@ -8,7 +8,10 @@ SM1, SM2 and TB_E. Path lengths are compared on the runs that *both* navigators 
 (paired), since a run that stops early has a short path for the wrong reason.
 
 :func:`learning_curve` repeats one world with online learning whose weights carry over from
-episode to episode and records the episode criterion ``J`` (see the function) per episode.
+episode to episode and records the episode criterion ``J`` (see the function) per episode;
+:func:`learning_curves` does so over several worlds for each sensitivity mode. The variant
+``neural_online_samples`` (not in the default set) learns online with the paper's sample signs
+(eqs. 14-15) instead of the default arc sensitivities. Measured results: docs/neural_navigator.md.
 """
 
 from __future__ import annotations
