@@ -790,7 +790,7 @@ def arc_sensitivity(theta0_rad: float, kappa_1pm: float, s_m: float) -> tuple[fl
     ``|kappa s| < 1e-4``.
 
     >>> [round(v, 6) for v in arc_sensitivity(0.0, 0.0, 0.2)]
-    [-0.0, 0.02]
+    [0.0, 0.02]
     >>> [round(v, 6) for v in arc_sensitivity(math.pi / 2, 0.0, 0.2)]
     [-0.02, 0.0]
     """
