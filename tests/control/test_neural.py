@@ -329,3 +329,32 @@ def test_variants_and_multi_world_learning_curves(tmp_path):
               "eta_bound": np.ones(3), "V": np.ones(3), "online_update": np.ones(3)}}]
     paths = save_neural_figures(curve, tmp_path, curves=c)
     assert (tmp_path / "neural_learning_curves.png").stat().st_size > 1000 and len(paths) == 3
+
+
+def _run_neural(d, input_range_m):
+    from ftnav.sim.loop import run
+
+    nav = NeuralNavigator(NeuralConfig(input_range_m=input_range_m, gap={"v_mps": 0.1}))
+    return run(scenario_from_dict(d, "test"), navigator=nav, seed=0).log
+
+
+def test_input_range_changes_nothing_within_the_training_lasers_range():
+    d = random_world_dict(1000, 0.1)
+    d["time_limit_s"] = 15.0
+    a, b = _run_neural(d, 4.0), _run_neural(d, None)
+    assert a.arrays.keys() == b.arrays.keys()
+    for k in a.arrays:
+        assert np.array_equal(a[k], b[k], equal_nan=a[k].dtype.kind == "f"), k
+
+
+def test_a_long_range_laser_is_read_at_most_input_range_m_by_the_network():
+    d = random_world_dict(1000, 0.05)
+    d["time_limit_s"] = 15.0
+    d["sensors"] = {"laser": {"range_max_m": 30.0}}
+    clipped, raw = _run_neural(d, 4.0), _run_neural(d, None)
+    assert np.nanmax(clipped["tel/nav/sector_d_m"]) > 4.0  # the geometric layer sees the far returns
+    k1, k2 = clipped["tel/nav/kappa_nn_1pm"], raw["tel/nav/kappa_nn_1pm"]
+    n = min(len(k1), len(k2))
+    assert not np.allclose(k1[:n], k2[:n], equal_nan=True)  # the network's input differs
+    with pytest.raises(InputError, match="input_range_m"):
+        NeuralConfig(input_range_m=0.0)

@@ -241,6 +241,13 @@ class NeuralConfig:
         uncovered: with it, outputs pushed against the shield drove into rectangles' corners).
     kappa_max_1pm : float
         Bound on ``|kappa|`` (1/m) for the network input and the shield grid.
+    input_range_m : float or None
+        The network reads the 20 sector distances at most this far (m); None = as measured.
+        The training data come from the default 4 m laser, so a longer-range laser (BARN's 30 m)
+        would feed it distances it never saw (a 30 m reading is 32 standard deviations out);
+        beyond 4 m the network reads "free up to the range it knows". Within 4 m nothing
+        changes (the paper's and the random suite's lasers reach 4 m). The geometric layer and
+        the shield still use the measured ranges.
     gap : GapConfig or dict
         The wrapped geometric navigator (a dict is turned into a :class:`GapConfig`).
     """
@@ -260,6 +267,7 @@ class NeuralConfig:
     shield_points: str = "beams"
     shield_memory_s: float = 3.0
     kappa_max_1pm: float = KAPPA_MAX_1PM
+    input_range_m: float | None = 4.0
     gap: GapConfig = field(default_factory=GapConfig)
 
     def __post_init__(self) -> None:
@@ -290,6 +298,8 @@ class NeuralConfig:
             raise bad("shield_grid_n", f"must be >= 3, got {self.shield_grid_n}")
         if not (math.isfinite(self.kappa_max_1pm) and self.kappa_max_1pm > 0):
             raise bad("kappa_max_1pm", f"must be finite and > 0, got {self.kappa_max_1pm}")
+        if self.input_range_m is not None and not (math.isfinite(self.input_range_m) and self.input_range_m > 0):
+            raise bad("input_range_m", f"must be > 0 or None, got {self.input_range_m}")
         if self.online_sensitivity not in SENSITIVITY_MODES:
             raise bad("online_sensitivity", f"must be one of {SENSITIVITY_MODES}, got "
                       f"{self.online_sensitivity!r}")
@@ -483,7 +493,10 @@ class NeuralNavigator:
             cmd = cmd_gap
             self._forget_previous()
         else:
-            u = build_input(tel["sector_d_m"], float(tel["dist_to_waypoint_m"]),
+            d_in = np.asarray(tel["sector_d_m"], dtype=float)
+            if cfg.input_range_m is not None:
+                d_in = np.minimum(d_in, cfg.input_range_m)
+            u = build_input(d_in, float(tel["dist_to_waypoint_m"]),
                             float(tel["gamma_ref_rad"]), kappa_geo, cfg.kappa_max_1pm)
             kappa_nn = net.forward(u)
             grad = net.gradient()
