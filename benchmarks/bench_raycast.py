@@ -12,7 +12,8 @@ caster over an occupancy raster: it turns a map into axis-aligned rectangles (gr
 occupied cells, as ``irsim/env/_cpp_sim.py`` does for ``shape: map`` obstacles) and casts
 against them through its spatial hash grid (``rebuild_lidar_grid``); we give it the same map that
 way. Batched throughput (200 poses in one call, the particle filter's case) is measured with 1
-and 2 numba threads. Correctness in the same run: ftnav against the brute-force reference on a
+and 2 numba threads, through ``GridRayCaster.scan_batch`` (each pose cast as ``scan`` casts it) and
+through ``cast_rays_grid`` (skip DDA). Correctness in the same run: ftnav against the brute-force reference on a
 subset of poses (difference must be float rounding), and irsim-x (float32) against ftnav.
 Writes benchmarks/results/raycast.json and prints a markdown table.
 """
@@ -184,14 +185,17 @@ def main() -> int:
         t_fast, t_plain = np.array(t_fast), np.array(t_plain)
 
         # batched, 1 and 2 threads
-        batch = {}
+        batch, batch_dda = {}, {}
+        err_caster = max(err_caster, float(np.abs(caster.scan_batch(poses, parallel=True) - fast_all).max()))
         for nt in (1, 2):
             if nt > numba.config.NUMBA_NUM_THREADS:
                 continue
             numba.set_num_threads(nt)
+            ts = time_call(lambda c=caster, pp=poses: c.scan_batch(pp, parallel=True), 7)
+            batch[nt] = n_poses * N_BEAMS / float(np.median(ts))
             ts = time_call(lambda g=prep, pp=poses: cast_rays_grid(
                 g, RES, (0, 0), pp, ang, RANGE, parallel=True), 7)
-            batch[nt] = n_poses * N_BEAMS / float(np.median(ts))
+            batch_dda[nt] = n_poses * N_BEAMS / float(np.median(ts))
         numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
 
         def mrays(t: np.ndarray) -> float:
@@ -219,6 +223,7 @@ def main() -> int:
                                   "ftnav_skip_function": mrays(t_func),
                                   "ftnav_plain": mrays(t_plain)},
             "batch_mrays_per_s": {str(k): v / 1e6 for k, v in batch.items()},
+            "batch_skip_dda_function_mrays_per_s": {str(k): v / 1e6 for k, v in batch_dda.items()},
         }
         ratio = None
         if have_irsim:
@@ -241,6 +246,11 @@ def main() -> int:
                                   "skip DDA Mrays/s", "fn (skip) Mrays/s", "plain DDA Mrays/s", "irsim-x Mrays/s",
                                   "ratio (<1 = ftnav faster)", "batch 1 thr Mrays/s",
                                   "batch 2 thr Mrays/s", "err vs ref m", "|irsim-ftnav| m"])
+    table += ("\n\nbatch = 200 poses in one `GridRayCaster.scan_batch` call (each pose as `scan` casts it), "
+              "1 and 2 numba threads; the validating `cast_rays_grid` (skip DDA) on the same batch: "
+              + "; ".join(f"{k} {v['batch_skip_dda_function_mrays_per_s'].get('1', 0):.3g} / "
+                          f"{v['batch_skip_dda_function_mrays_per_s'].get('2', 0):.3g} M rays/s"
+                          for k, v in results["maps"].items()))
     results["benchmark"] = ("grid ray casting, 512x512 @ 0.05 m, 360 beams, 10 m: ftnav exact (sweep / DDA) "
                             "vs irsim-x C++ (map as merged rectangles). " + note)
     results["table"] = table

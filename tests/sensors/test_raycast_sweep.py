@@ -121,3 +121,20 @@ def test_auto_picks_sweep_in_sparse_clutter_and_dda_in_dense() -> None:
     assert all(sparse.uses_sweep(p) for p in poses)
     assert not any(dense.uses_sweep(p) for p in poses)
     assert not GridRayCaster(Grid(np.zeros((8, 8), bool), 0.05), [0.0, 0.1, 0.5], 1.0).uses_sweep((0.1, 0.1, 0.0))
+
+
+@pytest.mark.parametrize("method", ["auto", "sweep", "dda"])
+@pytest.mark.parametrize("parallel", [False, True])
+def test_scan_batch_rows_equal_single_scans(method: str, parallel: bool) -> None:
+    rng = np.random.default_rng(5)
+    occ = rng.random((120, 150)) < 0.01
+    occ[40:60, 30:90] = True
+    g = Grid(occ, 0.05, (-1.0, 0.5))
+    ang = -np.pi + np.arange(180) * (2 * np.pi / 180)
+    rc = GridRayCaster(g, ang, 4.0, mount_x_m=0.15, method=method)
+    poses = np.array([_random_pose(rng, 120, 150, 0.05, np.array([-1.0, 0.5]), outside=True) for _ in range(40)])
+    batch = rc.scan_batch(poses, parallel=parallel)
+    for p, row in zip(poses, batch, strict=True):
+        np.testing.assert_array_equal(rc.scan(p), row)
+    with pytest.raises(InputError, match="poses"):
+        rc.scan_batch([[0.0, np.nan, 0.0]])

@@ -603,16 +603,54 @@ class GridRayCaster:
         return out[0]
 
     def scan_batch(self, poses: ArrayLike, parallel: bool | None = None) -> NDArray[np.float64]:
-        """Ranges ``(N, M)`` (m) from robot poses ``(N, 3)``, over both cores for large N."""
-        p = np.atleast_2d(np.asarray(poses, dtype=float))
+        """Ranges ``(N, M)`` (m) from robot poses ``(N, 3)``: row ``i`` equals ``scan(poses[i])``
+        (the same method per pose, the same arithmetic), over both cores for large N
+        (``parallel`` None: from ``PARALLEL_MIN_RAYS`` rays)."""
+        p = np.ascontiguousarray(np.atleast_2d(np.asarray(poses, dtype=float)))
         if p.ndim != 2 or p.shape[1] != 3:
             raise InputError("GridRayCaster", "poses", f"must be (N, 3), got {p.shape}")
-        c, s = np.cos(p[:, 2]), np.sin(p[:, 2])
-        org = p.copy()
-        org[:, 0] += self.mount_x_m * c
-        org[:, 1] += self.mount_x_m * s
-        return cast_rays_grid(self.prepared, self.grid.resolution_m, self.grid.origin_xy_m,
-                              org, self.angles_rad, self.range_max_m, parallel=parallel)
+        if not np.all(np.isfinite(p)):
+            raise InputError("GridRayCaster", "poses", "must be finite")
+        m = self._ca.shape[1]
+        out = np.empty((p.shape[0], m))
+        if parallel is None:
+            parallel = p.shape[0] > 1 and p.shape[0] * m >= PARALLEL_MIN_RAYS
+        use = self._use_sweep
+        beams = self._beams if self._beams is not None else (0.0, 1.0, False)
+        h, w = self.prepared.shape
+        (_scan_many_parallel if parallel else _scan_many_serial)(
+            self._sweep_arrays if self._sweep is not None else _NO_SWEEP,
+            use if use is not None else np.zeros((1, 1), dtype=np.bool_), use is not None,
+            self._sweep.tiles_x if self._sweep is not None else 1,
+            self._sweep.tiles_y if self._sweep is not None else 1,
+            self._q, h, w, self.grid.resolution_m, float(self.grid.origin_xy_m[0]),
+            float(self.grid.origin_xy_m[1]), p, self.mount_x_m, self._ca, self._sa, beams[0], beams[1],
+            beams[2], self.range_max_m, out)
+        return out
+
+
+def _scan_many(arrays, use, sweep_ok, tiles_x, tiles_y, q, h, w, res, x0, y0, poses, mount, ca, sa, a0, step,
+               full, range_max, out):  # pragma: no cover
+    """``GridRayCaster.scan`` for each pose ``(N, 3)`` into ``out`` ``(N, M)``, the same
+    arithmetic and choice of method per pose (compiled twice: serial and over ``prange``)."""
+    inv_res = 1.0 / res
+    tlim = range_max * inv_res
+    for i in prange(poses.shape[0]):
+        c = math.cos(poses[i, 2])
+        s = math.sin(poses[i, 2])
+        gx = (poses[i, 0] + mount * c - x0) * inv_res
+        gy = (poses[i, 1] + mount * s - y0) * inv_res
+        if sweep_ok and 0.0 <= gx < w and 0.0 <= gy < h and use[int(gy) // TILE, int(gx) // TILE]:
+            sweep_kernel(arrays, h, w, tiles_x, tiles_y, gx, gy, c, s, ca[0], sa[0], a0, step, full, tlim, res,
+                         range_max, out[i])
+        else:
+            _rays_from(q, True, h, w, res, gx, gy, c, s, ca, sa, 0, tlim, range_max, out, i)
+
+
+_scan_many_serial = njit(cache=True)(_scan_many)
+_scan_many_parallel = njit(cache=True, parallel=True)(_scan_many)
+_NO_SWEEP = (np.zeros(2, np.int64), np.zeros(0, np.int32), np.zeros(0, np.int32), np.zeros(2, np.int64),
+             np.zeros(0, np.uint8), np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(1, np.uint8))
 
 
 @njit(cache=True)
