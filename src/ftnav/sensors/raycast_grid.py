@@ -47,7 +47,6 @@ from scipy.ndimage import binary_dilation, distance_transform_edt
 from ftnav.errors import InputError
 from ftnav.sensors.raycast_sweep import (
     TILE,
-    SweepIndex,
     index_arrays,
     items_in_range_per_tile,
     prepare_sweep,
@@ -552,28 +551,25 @@ class GridRayCaster:
         self._ca = np.ascontiguousarray(np.cos(a)[None, :])
         self._sa = np.ascontiguousarray(np.sin(a)[None, :])
         self.method = method
-        self._beams = beams
-        self._sweep: SweepIndex | None = None
-        self._use_sweep: NDArray[np.bool_] | None = None
-        if beams is not None and method != "dda":
-            self._sweep = prepare_sweep(grid.data)
-            self._sweep_arrays = index_arrays(self._sweep)
-            k = items_in_range_per_tile(self._sweep, self.range_max_m / grid.resolution_m)
-            if method == "sweep":
-                self._use_sweep = np.ones(k.shape, dtype=bool)
-            else:
-                self._use_sweep = k <= SWEEP_MAX_ITEMS_PER_BEAM * a.size
+        sweep = prepare_sweep(grid.data) if beams is not None and method != "dda" else None
+        use = np.zeros((1, 1), dtype=np.bool_)
+        if sweep is not None:
+            k = items_in_range_per_tile(sweep, self.range_max_m / grid.resolution_m)
+            use = np.ones(k.shape, dtype=np.bool_) if method == "sweep" else k <= SWEEP_MAX_ITEMS_PER_BEAM * a.size
+        # the arguments every scan passes to _scan_many, fixed at construction
+        self._grid_args = (
+            index_arrays(sweep) if sweep is not None else _NO_SWEEP, use, sweep is not None,
+            sweep.tiles_x if sweep is not None else 1, sweep.tiles_y if sweep is not None else 1,
+            self._q, self.prepared.shape[0], self.prepared.shape[1], float(grid.resolution_m),
+            float(grid.origin_xy_m[0]), float(grid.origin_xy_m[1]))
+        self._beam_args = beams if beams is not None else (0.0, 1.0, False)
 
     def uses_sweep(self, pose: ArrayLike) -> bool:
         """Whether a scan from ``pose`` ``(3,)`` is cast by the sweep (else by the skip DDA)."""
-        if self._use_sweep is None:
-            return False
         x, y, th = (float(v) for v in np.asarray(pose, dtype=float).reshape(3))
-        inv_res = 1.0 / self.grid.resolution_m  # as scan() forms the cell coordinates
-        gx = (x + self.mount_x_m * math.cos(th) - self.grid.origin_xy_m[0]) * inv_res
-        gy = (y + self.mount_x_m * math.sin(th) - self.grid.origin_xy_m[1]) * inv_res
-        h, w = self.prepared.shape
-        return bool(0.0 <= gx < w and 0.0 <= gy < h and self._use_sweep[int(gy) // TILE, int(gx) // TILE])
+        _, use, sweep_ok, _, _, _, h, w, res, x0, y0 = self._grid_args
+        _, _, gx, gy = _sensor_cell(x, y, th, self.mount_x_m, x0, y0, 1.0 / res)
+        return bool(_tile_uses_sweep(use, sweep_ok, h, w, gx, gy))
 
     def scan(self, pose: ArrayLike) -> NDArray[np.float64]:
         """Ranges ``(M,)`` (m) from one robot ``pose`` ``(3,)``."""
@@ -583,29 +579,15 @@ class GridRayCaster:
             x, y, th = (float(v) for v in np.asarray(pose, dtype=float).reshape(3))
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(th)):
             raise InputError("GridRayCaster", "pose", f"must be finite, got {pose!r}")
-        c, s = math.cos(th), math.sin(th)
         out = np.empty((1, self._ca.shape[1]))
-        h, w = self.prepared.shape
-        res = self.grid.resolution_m
-        ox, oy = x + self.mount_x_m * c, y + self.mount_x_m * s
-        if self._use_sweep is not None and self._beams is not None and self._sweep is not None:
-            inv_res = 1.0 / res
-            gx = (ox - self.grid.origin_xy_m[0]) * inv_res
-            gy = (oy - self.grid.origin_xy_m[1]) * inv_res
-            if 0.0 <= gx < w and 0.0 <= gy < h and self._use_sweep[int(gy) // TILE, int(gx) // TILE]:
-                ix = self._sweep
-                a0, step, full = self._beams
-                sweep_kernel(self._sweep_arrays, h, w, ix.tiles_x, ix.tiles_y, gx, gy, c, s, self._ca[0],
-                             self._sa[0], a0, step, full, self.range_max_m * inv_res, res, self.range_max_m, out[0])
-                return out[0]
-        _cast_one_pose(self._q, h, w, res, self.grid.origin_xy_m[0],
-                       self.grid.origin_xy_m[1], ox, oy, c, s, self._ca, self._sa, self.range_max_m, out)
+        _scan_many_serial(*self._grid_args, np.array([[x, y, th]]), self.mount_x_m, self._ca, self._sa,
+                          *self._beam_args, self.range_max_m, out)
         return out[0]
 
     def scan_batch(self, poses: ArrayLike, parallel: bool | None = None) -> NDArray[np.float64]:
         """Ranges ``(N, M)`` (m) from robot poses ``(N, 3)``: row ``i`` equals ``scan(poses[i])``
-        (the same method per pose, the same arithmetic), over both cores for large N
-        (``parallel`` None: from ``PARALLEL_MIN_RAYS`` rays)."""
+        (the same kernel), over both cores for large N (``parallel`` None: from
+        ``PARALLEL_MIN_RAYS`` rays)."""
         p = np.ascontiguousarray(np.atleast_2d(np.asarray(poses, dtype=float)))
         if p.ndim != 2 or p.shape[1] != 3:
             raise InputError("GridRayCaster", "poses", f"must be (N, 3), got {p.shape}")
@@ -615,32 +597,35 @@ class GridRayCaster:
         out = np.empty((p.shape[0], m))
         if parallel is None:
             parallel = p.shape[0] > 1 and p.shape[0] * m >= PARALLEL_MIN_RAYS
-        use = self._use_sweep
-        beams = self._beams if self._beams is not None else (0.0, 1.0, False)
-        h, w = self.prepared.shape
         (_scan_many_parallel if parallel else _scan_many_serial)(
-            self._sweep_arrays if self._sweep is not None else _NO_SWEEP,
-            use if use is not None else np.zeros((1, 1), dtype=np.bool_), use is not None,
-            self._sweep.tiles_x if self._sweep is not None else 1,
-            self._sweep.tiles_y if self._sweep is not None else 1,
-            self._q, h, w, self.grid.resolution_m, float(self.grid.origin_xy_m[0]),
-            float(self.grid.origin_xy_m[1]), p, self.mount_x_m, self._ca, self._sa, beams[0], beams[1],
-            beams[2], self.range_max_m, out)
+            *self._grid_args, p, self.mount_x_m, self._ca, self._sa, *self._beam_args, self.range_max_m, out)
         return out
+
+
+@njit(cache=True)
+def _sensor_cell(px, py, th, mount, x0, y0, inv_res):  # pragma: no cover
+    """``(cos th, sin th, gx, gy)``: the sensor ``mount`` ahead of pose ``(px, py, th)``, in cell
+    coordinates."""
+    c = math.cos(th)
+    s = math.sin(th)
+    return c, s, (px + mount * c - x0) * inv_res, (py + mount * s - y0) * inv_res
+
+
+@njit(cache=True)
+def _tile_uses_sweep(use, sweep_ok, h, w, gx, gy):  # pragma: no cover
+    """The caster's method choice for a sensor at cell coordinates ``(gx, gy)``."""
+    return sweep_ok and 0.0 <= gx < w and 0.0 <= gy < h and use[int(gy) // TILE, int(gx) // TILE]
 
 
 def _scan_many(arrays, use, sweep_ok, tiles_x, tiles_y, q, h, w, res, x0, y0, poses, mount, ca, sa, a0, step,
                full, range_max, out):  # pragma: no cover
-    """``GridRayCaster.scan`` for each pose ``(N, 3)`` into ``out`` ``(N, M)``, the same
-    arithmetic and choice of method per pose (compiled twice: serial and over ``prange``)."""
+    """``GridRayCaster`` scans for each pose ``(N, 3)`` into ``out`` ``(N, M)``, the method chosen
+    per pose (compiled twice: serial and over ``prange``)."""
     inv_res = 1.0 / res
     tlim = range_max * inv_res
     for i in prange(poses.shape[0]):
-        c = math.cos(poses[i, 2])
-        s = math.sin(poses[i, 2])
-        gx = (poses[i, 0] + mount * c - x0) * inv_res
-        gy = (poses[i, 1] + mount * s - y0) * inv_res
-        if sweep_ok and 0.0 <= gx < w and 0.0 <= gy < h and use[int(gy) // TILE, int(gx) // TILE]:
+        c, s, gx, gy = _sensor_cell(poses[i, 0], poses[i, 1], poses[i, 2], mount, x0, y0, inv_res)
+        if _tile_uses_sweep(use, sweep_ok, h, w, gx, gy):
             sweep_kernel(arrays, h, w, tiles_x, tiles_y, gx, gy, c, s, ca[0], sa[0], a0, step, full, tlim, res,
                          range_max, out[i])
         else:
@@ -651,13 +636,6 @@ _scan_many_serial = njit(cache=True)(_scan_many)
 _scan_many_parallel = njit(cache=True, parallel=True)(_scan_many)
 _NO_SWEEP = (np.zeros(2, np.int64), np.zeros(0, np.int32), np.zeros(0, np.int32), np.zeros(2, np.int64),
              np.zeros(0, np.uint8), np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(1, np.uint8))
-
-
-@njit(cache=True)
-def _cast_one_pose(q, h, w, res, x0, y0, sx, sy, c, s, ca, sa, range_max, out):
-    inv_res = 1.0 / res
-    _rays_from(q, True, h, w, res, (sx - x0) * inv_res, (sy - y0) * inv_res, c, s, ca, sa, 0,
-               range_max * inv_res, range_max, out, 0)
 
 
 def cast_scan_grid(
