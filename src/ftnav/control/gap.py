@@ -42,7 +42,7 @@ from numpy.typing import ArrayLike, NDArray
 from ftnav.control.base import Command, NavContext, Observation
 from ftnav.errors import InputError
 from ftnav.geometry import angle_diff, wrap_to_pi
-from ftnav.sensors.sectors import _sectorize_kernel, sector_edges
+from ftnav.sensors.sectors import _sectorize_kernel, check_scan, sector_edges
 from ftnav.sensors.types import SectorScan
 
 __all__ = [
@@ -865,10 +865,8 @@ def turning_radius(
     >>> round(r, 4), lmin
     (0.8873, 0.8)
     """
-    L = L_m if isinstance(L_m, np.ndarray) and L_m.dtype == np.float64 and L_m.ndim == 1 else \
-        np.asarray(L_m, dtype=float).reshape(-1)
-    e = edges_rad if isinstance(edges_rad, np.ndarray) and edges_rad.dtype == np.float64 and edges_rad.ndim == 1 \
-        else np.asarray(edges_rad, dtype=float).reshape(-1)
+    L = np.asarray(L_m, dtype=float).reshape(-1)
+    e = np.asarray(edges_rad, dtype=float).reshape(-1)
     g = float(gamma_desired_rad)
     l_min = float(_l_min_kernel(L, e, min(0.0, g), max(0.0, g), float(lookahead_m)))
     if abs(g) < straight_tol_rad:
@@ -1267,9 +1265,7 @@ class GapNavigator:
         # sector_clearance, occupied_sectors, find_gaps, composed in one kernel call (the stages
         # are public and tested one by one; a test checks the composition against them)
         scan = obs.laser
-        if np.shape(scan.ranges_m) != np.shape(scan.angles_rad):
-            raise InputError("sectorize", "ranges_m", f"shape {np.shape(scan.ranges_m)} differs from "
-                             f"angles_rad {np.shape(scan.angles_rad)}")
+        check_scan(scan, g.n, g.fov)
         range_max = float(scan.range_max_m)
         offset = float(scan.mount_x_m) if cfg.sensor_offset_m is None else cfg.sensor_offset_m
         d_s, b_s, valid, pts, rho, phi, L, blk, occ, g_st, g_en, g_wd, g_cl = _front_kernel(
@@ -1308,12 +1304,9 @@ class GapNavigator:
         # step 6
         goal_free = False
         if abs(gamma_ref) <= g.fov / 2:
-            # sector_clearance and candidates_and_costs without their argument conversions (the
-            # arrays come from _front_kernel with the kernels' dtypes)
-            L_goal, _ = _clearance_kernel(np.array([float(gamma_ref)]), rho, phi, g.radius, range_max)
+            L_goal, _ = sector_clearance([gamma_ref], rho, phi, g.radius, range_max)
             goal_free = bool(L_goal[0] > cfg.r_safe_m)
-        cands = Candidates(*_candidates_kernel(g_st, g_en, g_cl, g.centres, float(gamma_ref), float(cfg.c1),
-                                               float(cfg.c2), goal_free))
+        cands = candidates_and_costs(gaps, g.centres, gamma_ref, cfg.c1, cfg.c2, goal_free)
 
         gamma_desired = float("nan")
         r_c = float("nan")

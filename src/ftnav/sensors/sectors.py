@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 from ftnav.errors import InputError
 from ftnav.sensors.types import LaserScan, SectorScan
 
-__all__ = ["sectorize", "sectorize_reference", "sector_edges"]
+__all__ = ["check_scan", "sectorize", "sectorize_reference", "sector_edges"]
 
 
 def sector_edges(n_sectors: int, fov_rad: float) -> NDArray[np.float64]:
@@ -33,7 +33,8 @@ def sector_edges(n_sectors: int, fov_rad: float) -> NDArray[np.float64]:
     return -fov_rad / 2.0 + np.arange(n_sectors + 1, dtype=np.float64) * (fov_rad / n_sectors)
 
 
-def _check(scan: LaserScan, n_sectors: int, fov_rad: float) -> None:
+def check_scan(scan: LaserScan, n_sectors: int, fov_rad: float) -> None:
+    """The arguments :func:`sectorize` accepts (raises :class:`InputError` naming the field)."""
     if n_sectors < 1:
         raise InputError("sectorize", "n_sectors", f"must be >= 1, got {n_sectors}")
     if not (0.0 < fov_rad <= 2.0 * np.pi):
@@ -112,7 +113,7 @@ def sectorize(
     >>> round(float(np.rad2deg(s.bearings_rad[10])), 6)
     4.0
     """
-    _check(scan, n_sectors, fov_rad)
+    check_scan(scan, n_sectors, fov_rad)
     r = np.ascontiguousarray(scan.ranges_m, dtype=np.float64).reshape(-1)
     a = np.ascontiguousarray(scan.angles_rad, dtype=np.float64).reshape(-1)
     d, b, v = _sectorize_kernel(r, a, float(scan.range_min_m), float(scan.range_max_m),
@@ -130,7 +131,7 @@ def sectorize_reference(
     >>> float(sectorize_reference(scan).distances_m[10])
     0.6
     """
-    _check(scan, n_sectors, fov_rad)
+    check_scan(scan, n_sectors, fov_rad)
     r = np.asarray(scan.ranges_m, dtype=float).reshape(-1)
     a = np.asarray(scan.angles_rad, dtype=float).reshape(-1)
     width = fov_rad / n_sectors
