@@ -343,17 +343,18 @@ def _telemetry_column(vals: list[Any]) -> np.ndarray | None:
             if kind == "U" and all(isinstance(v, str) for v in vals):
                 return a
     elif a is None and all(isinstance(v, np.ndarray) and v.ndim == 1 and v.dtype.kind in "biuf" for v in vals):
-        # ragged 1-D numeric arrays (e.g. one entry per gap): NaN-padded rows, as _pad does
-        lengths = np.array([v.shape[0] for v in vals])
-        out = np.full((len(vals), int(lengths.max())), np.nan)
-        out[np.arange(out.shape[1]) < lengths[:, None]] = np.concatenate(vals).astype(np.float64)
-        return out
+        return _pad(vals)  # ragged 1-D numeric arrays (e.g. one entry per gap)
     return _Recorder._stack([_telemetry_value(v) for v in vals])
 
 
 def _pad(rows: list[np.ndarray]) -> np.ndarray:
+    """Rows of different lengths as one float ``(len(rows), longest)`` array, NaN-padded."""
     m = max((r.shape[0] for r in rows), default=0)
     out = np.full((len(rows), m), np.nan)
+    if rows and all(r.ndim == 1 for r in rows):  # the usual case, in one assignment
+        lengths = np.array([r.shape[0] for r in rows])
+        out[np.arange(m) < lengths[:, None]] = np.concatenate(rows)
+        return out
     for i, r in enumerate(rows):
         out[i, : r.shape[0]] = r.reshape(-1)[:m]
     return out
