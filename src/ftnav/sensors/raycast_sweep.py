@@ -298,26 +298,23 @@ def sweep_kernel(arrays, h, w, tiles_x, tiles_y, gx, gy, c, s, ca, sa, a0, step,
             # face segments: the ray enters a cell through a face toward its origin
             for q in range(seg_start[t], seg_start[t + 1]):
                 kind = seg_kind[q]
-                line = seg_line[q]
                 lo = seg_lo[q]
                 hi = seg_hi[q]
-                if kind < 2:
-                    off = line - gx  # the face line, relative to the origin
-                    if (kind == 0 and off < 0.0) or (kind == 1 and off > 0.0):
-                        continue  # seen from behind
-                    e = max(lo - gy, 0.0, gy - hi)
-                    if off * off + e * e >= tl2:
-                        continue
+                vertical = kind < 2  # a face on a line x = const (else y = const)
+                entering = 1.0 if kind == 0 or kind == 2 else -1.0  # sign of the direction that enters it
+                # "across" is the axis the face line crosses, "along" the axis it runs on
+                g_across, g_along = (gx, gy) if vertical else (gy, gx)
+                off = seg_line[q] - g_across  # the face line, relative to the origin
+                if off * entering < 0.0:
+                    continue  # seen from behind
+                e = max(lo - g_along, 0.0, g_along - hi)
+                if off * off + e * e >= tl2:
+                    continue
+                if vertical:
                     pa = _atan2_fast(lo - gy, off)
                     pb = _atan2_fast(hi - gy, off)
                     centre = 0.0 if kind == 0 else math.pi
                 else:
-                    off = line - gy
-                    if (kind == 2 and off < 0.0) or (kind == 3 and off > 0.0):
-                        continue
-                    e = max(lo - gx, 0.0, gx - hi)
-                    if off * off + e * e >= tl2:
-                        continue
                     pa = _atan2_fast(off, lo - gx)
                     pb = _atan2_fast(off, hi - gx)
                     centre = half_pi if kind == 2 else -half_pi
@@ -327,28 +324,18 @@ def sweep_kernel(arrays, h, w, tiles_x, tiles_y, gx, gy, c, s, ca, sa, a0, step,
                 db = (pb - centre + math.pi) % two_pi - math.pi
                 k1, k2, k3, k4 = _beam_range(centre + min(da, db) - 1e-4, centre + max(da, db) + 1e-4, th0,
                                              inv_step, m, full)
+                d_across, inv_across, d_along = (dxs, ixs, dys) if vertical else (dys, iys, dxs)
                 for rng_i in range(2):
                     ka, kb = (k1, k2) if rng_i == 0 else (k3, k4)
                     for k in range(ka, kb + 1):
                         kk = k % m if full else k
-                        if kind < 2:
-                            dx = dxs[kk]
-                            if (kind == 0 and not dx > 0.0) or (kind == 1 and not dx < 0.0):
-                                continue
-                            tt = off * ixs[kk]  # = (line - gx) / dx, the DDA's boundary crossing
-                            if tt < tlim and tt < best[kk]:
-                                yy = gy + tt * dys[kk]
-                                if lo <= yy <= hi:
-                                    best[kk] = tt
-                        else:
-                            dy = dys[kk]
-                            if (kind == 2 and not dy > 0.0) or (kind == 3 and not dy < 0.0):
-                                continue
-                            tt = off * iys[kk]
-                            if tt < tlim and tt < best[kk]:
-                                xx = gx + tt * dxs[kk]
-                                if lo <= xx <= hi:
-                                    best[kk] = tt
+                        if not d_across[kk] * entering > 0.0:
+                            continue
+                        tt = off * inv_across[kk]  # = (line - g) / d, the DDA's boundary crossing
+                        if tt < tlim and tt < best[kk]:
+                            u = g_along + tt * d_along[kk]
+                            if lo <= u <= hi:
+                                best[kk] = tt
             # isolated cells: a slab test of the closed square
             for q in range(cell_start[t], cell_start[t + 1]):
                 lx = float(cell_ix[q])
