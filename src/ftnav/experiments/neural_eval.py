@@ -103,7 +103,9 @@ def compare_runs(
 ) -> list[dict[str, Any]]:
     """One record per (world, seed, variant) with :func:`ftnav.metrics.compute_metrics` keys,
     ``world``, ``seed``, ``navigator``, ``dynamic`` (obstacles), ``last_mode`` (the last
-    command's mode, e.g. what drove into a collision) and the share of arc steps the shield changed.
+    command's mode, e.g. what drove into a collision), the share of arc steps the shield changed
+    and ``straight_m``, the straight-line distance from the start to the goal's tolerance circle
+    (a lower bound on any path length).
 
     ``quick``: 2 worlds, 40 s time limit (for tests).
     """
@@ -122,6 +124,8 @@ def compare_runs(
         if time_limit_s is not None:
             d["time_limit_s"] = float(time_limit_s)
         sc = scenario_from_dict(d, f"random:{wseed}")
+        straight = float(np.hypot(d["goal"]["x_m"] - d["start"]["x_m"], d["goal"]["y_m"] - d["start"]["y_m"])
+                         - sc.model.goal_tolerance_m)
         for s in seeds:
             for v in variants:
                 nav = _Traced(make_variant(v, gap_params, weights_path))
@@ -130,7 +134,7 @@ def compare_runs(
                 tr = nav.arrays()
                 nn = tr["nn_active"] == 1.0
                 m.update({"world": spec.world_id, "seed": int(s), "navigator": v,
-                          "last_mode": nav.last_mode, "dynamic": int(dyn),
+                          "last_mode": nav.last_mode, "dynamic": int(dyn), "straight_m": straight,
                           "shield_share": float(np.mean(tr["shield_active"][nn] == 1.0))
                           if nn.any() else math.nan})
                 out.append(m)
@@ -141,13 +145,18 @@ def summarize_comparison(records: list[dict[str, Any]],
                          reference: str = "gap") -> list[dict[str, Any]]:
     """Per navigator: runs, success, collision and timeout counts, means of path length over
     all runs and over the runs that the navigator *and* ``reference`` both finished
-    (``path_length_paired_m``, with ``paired_runs``), SM1, SM2, TB_E, time.
+    (``path_length_paired_m``, with ``paired_runs``), SM1, SM2, TB_E, time. On those pairs also
+    the reference's mean (``ref_path_length_paired_m``), the median per-pair difference
+    ``(L - L_ref) / L_ref`` in % (``paired_median_diff_pct``), the pairs where the navigator was
+    shorter (``paired_shorter``) and, where records carry ``straight_m``, the median excess of the
+    navigator's path over that lower bound in % (``paired_median_excess_pct``).
 
     >>> recs = [dict(world="a", seed=0, navigator=n, success=True, collided=False,
     ...              outcome="goal_reached", path_length_m=L, sm1_m=0.4, sm2_m=0.2, tbe=1.0,
     ...              time_s=10.0, shield_share=0.0) for n, L in (("gap", 5.0), ("neural", 4.5))]
-    >>> [(r["navigator"], r["path_length_paired_m"]) for r in summarize_comparison(recs)]
-    [('gap', 5.0), ('neural', 4.5)]
+    >>> [(r["navigator"], r["path_length_paired_m"], r["paired_median_diff_pct"], r["paired_shorter"])
+    ...  for r in summarize_comparison(recs)]
+    [('gap', 5.0, 0.0, 0), ('neural', 4.5, -10.0, 1)]
     """
     by: dict[str, list[dict[str, Any]]] = {}
     for r in records:
@@ -166,6 +175,7 @@ def summarize_comparison(records: list[dict[str, Any]],
             "navigator": nav, "runs": len(rs),
             "success": sum(bool(r["success"]) for r in rs),
             "collisions": sum(bool(r["collided"]) for r in rs),
+            "collisions_static": sum(bool(r["collided"]) and not r.get("dynamic") for r in rs),
             "timeouts": sum(r["outcome"] == "timeout" for r in rs),
             "path_length_m": mean("path_length_m", rs),
             "path_length_success_m": mean("path_length_m", [r for r in rs if r["success"]]),
@@ -175,12 +185,19 @@ def summarize_comparison(records: list[dict[str, Any]],
             "time_s": mean("time_s", rs), "shield_share": mean("shield_share", rs),
         })
     # paired with the reference's own runs on the same pairs
+    ref_by = {(r["world"], r["seed"]): r for r in by.get(reference, []) if r["success"]}
     for row in rows:
-        nav_ok = {(r["world"], r["seed"]) for r in by[row["navigator"]] if r["success"]}
-        both = nav_ok & ok_ref
-        ref_len = [float(r["path_length_m"]) for r in by.get(reference, [])
-                   if (r["world"], r["seed"]) in both]
+        pairs = [(r, ref_by[(r["world"], r["seed"])]) for r in by[row["navigator"]]
+                 if r["success"] and (r["world"], r["seed"]) in ref_by]
+        ref_len = [float(q["path_length_m"]) for _, q in pairs]
+        diff = [100.0 * (float(r["path_length_m"]) - float(q["path_length_m"])) / float(q["path_length_m"])
+                for r, q in pairs]
+        excess = [100.0 * (float(r["path_length_m"]) / float(r["straight_m"]) - 1.0) for r, _ in pairs
+                  if r.get("straight_m")]
         row["ref_path_length_paired_m"] = float(np.mean(ref_len)) if ref_len else math.nan
+        row["paired_median_diff_pct"] = float(np.median(diff)) if diff else math.nan
+        row["paired_shorter"] = sum(d < 0.0 for d in diff)
+        row["paired_median_excess_pct"] = float(np.median(excess)) if excess else math.nan
     return rows
 
 
