@@ -284,6 +284,7 @@ def test_train_cli_with_phase2_records_it(tmp_path, capsys):
     assert train_drnn_cli(args) == 0
     assert "phase 2" in capsys.readouterr().out
     p2 = load_network(out).metadata_["training"]["phase2"]
+    assert "phase2" not in load_network(tmp_path / "w_phase1.npz").metadata_["training"]
     assert p2["n_worlds"] == 1 and len(p2["outcomes"]) == 1 and p2["n_updates"][0] >= 0
 
 
@@ -358,3 +359,67 @@ def test_a_long_range_laser_is_read_at_most_input_range_m_by_the_network():
     assert not np.allclose(k1[:n], k2[:n], equal_nan=True)  # the network's input differs
     with pytest.raises(InputError, match="input_range_m"):
         NeuralConfig(input_range_m=0.0)
+
+
+# ----------------------------------------------------------------------------- paper-scenario evaluation
+
+
+def test_phase1_weights_are_packaged_beside_the_default():
+    from ftnav.control.neural import phase1_weights_path
+    from ftnav.experiments.neural_eval import make_variant
+
+    p1 = phase1_weights_path()
+    assert p1.is_file() and p1.parent == default_weights_path().parent
+    a, b = load_network(p1), load_network()
+    assert "phase2" not in a.metadata_["training"] and "phase2" in b.metadata_["training"]
+    assert not np.array_equal(a.get_params(), b.get_params())  # phase 2 moved the weights
+    # same phase 1: same data set and normalisers
+    assert a.metadata_["dataset"] == b.metadata_["dataset"]
+    nav = make_variant("neural_phase1_online")
+    assert nav.config.online and nav.config.weights_path == str(p1)
+    assert make_variant("neural_phase1").config.online is False
+
+
+def test_sign_test_and_curve_summary_on_hand_values():
+    from ftnav.experiments.neural_eval import curve_summary, sign_test_p
+
+    assert sign_test_p(5, 5) == pytest.approx(1.0)
+    assert sign_test_p(10, 0) == pytest.approx(2 * 0.5**10)
+    assert sign_test_p(0, 10) == sign_test_p(10, 0)
+    s = curve_summary(np.array([[[10.0, 9.0, 8.0], [10.0, 10.2, 9.0]], [[5.0, 5.5, 6.0], [5.0, 5.0, 5.0]]]))
+    assert s["median_change_pct"] == pytest.approx(-5.0)  # changes -20, -10, +20, 0 %
+    assert {k: v for k, v in s.items() if k != "median_change_pct"} == {"curves": 4, "fell": 2, "rose": 1,
+                                                                         "monotone": 2}
+
+
+def test_summary_reports_shortest_path_excess_and_sign_test():
+    from ftnav.experiments.neural_eval import summarize_comparison
+
+    recs = []
+    for w, (lg, ln) in enumerate([(5.0, 4.9), (5.0, 4.8), (5.0, 5.1)]):
+        for nav, L in (("gap", lg), ("neural", ln)):
+            recs.append(dict(world=w, seed=0, navigator=nav, success=True, collided=False, outcome="goal_reached",
+                             path_length_m=L, sm1_m=0.4, sm2_m=0.2, tbe=1.0, time_s=1.0, straight_m=4.0,
+                             shortest_m=4.5))
+    row = {r["navigator"]: r for r in summarize_comparison(recs)}["neural"]
+    assert (row["paired_shorter"], row["paired_longer"]) == (2, 1)
+    assert row["paired_sign_p"] == pytest.approx(1.0)
+    assert row["paired_median_excess_shortest_pct"] == pytest.approx(100 * (4.9 / 4.5 - 1))
+    assert row["paired_median_excess_pct"] == pytest.approx(100 * (4.9 / 4.0 - 1))
+
+
+def test_compare_on_paper_and_paper_learning_curves(tmp_path):
+    from ftnav.experiments.neural_eval import compare_on_paper, paper_learning_curves, save_neural_figures
+
+    rows = compare_on_paper((0,), ("gap", "neural_phase1_online"), scenarios=("paper_exp2",))
+    assert [r["navigator"] for r in rows] == ["gap", "neural_phase1_online"]
+    gap, nn = rows
+    assert gap["success"] == 1 and gap["median_diff_pct"] == 0.0
+    assert nn["pairs"] == nn["shorter"] + nn["longer"] or nn["pairs"] == 0
+    assert nn["median_path_m"] > 2.0  # at least the straight line of 2.12 m minus the 0.1 m tolerance
+    c = paper_learning_curves(2, (0,), scenarios=("paper_exp2",))
+    assert c["J_int"].shape == (1, 1, 2) and np.all(np.isfinite(c["J_int"]))
+    assert c["max_dV_lin"] <= 0.0 and c["summary"]["paper_exp2"]["curves"] == 1
+    assert c["weights"].endswith("drnn_default_phase1.npz")
+    paths = save_neural_figures(c["first_curve"], tmp_path, paper_curves=c)
+    assert (tmp_path / "neural_learning_curves_paper.png").stat().st_size > 1000 and len(paths) == 3

@@ -52,12 +52,15 @@ __all__ = [
     "ShieldResult",
     "beam_points",
     "default_weights_path",
+    "phase1_weights_path",
     "load_network",
     "shield_curvature",
 ]
 
 DEFAULT_WEIGHTS = "drnn_default.npz"
 """File name of the packaged default weights in ``ftnav/data``."""
+PHASE1_SUFFIX = "_phase1"
+"""``ftnav train drnn`` also writes the network before phase 2 as ``<stem>_phase1.npz``."""
 
 _ARC_MODES = ("gap", "straight_to_goal")
 """Gap navigator modes in which the network chooses the arc; in every other mode (escape,
@@ -71,6 +74,18 @@ def default_weights_path() -> Path:
     'drnn_default.npz'
     """
     return Path(str(resources.files("ftnav") / "data" / DEFAULT_WEIGHTS))
+
+
+def phase1_weights_path(weights_path: str | os.PathLike[str] | None = None) -> Path:
+    """The phase-1 (offline only) weights written beside ``weights_path`` (default: the packaged
+    weights), ``<stem>_phase1.npz``: the network before any online learning, from which the
+    learning curves start (docs/neural_navigator.md).
+
+    >>> phase1_weights_path().name
+    'drnn_default_phase1.npz'
+    """
+    p = default_weights_path() if weights_path is None else Path(weights_path)
+    return p.with_name(p.stem + PHASE1_SUFFIX + p.suffix)
 
 
 def load_network(weights_path: str | os.PathLike[str] | None = None) -> DRNN:

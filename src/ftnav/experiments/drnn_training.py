@@ -227,6 +227,7 @@ class TrainResult:
     weights_path: Path
     figure_path: Path | None
     online: OnlinePhaseResult | None = None
+    phase1_path: Path | None = None
 
 
 def train_default(
@@ -245,12 +246,15 @@ def train_default(
     """Generate (or load) the data set, fit the DRNN (phase 1), run phase 2 over
     ``online_worlds`` training worlds (:func:`online_phase`, default
     :data:`DEFAULT_ONLINE_WORLDS`, 0 = phase 1 only), write the weights (and a training curve).
+    With phase 2, the phase-1 weights are written first beside them as ``<stem>_phase1.npz``
+    (:func:`ftnav.control.neural.phase1_weights_path`): the network before online learning,
+    where the learning curves start.
 
     ``out`` None writes the packaged default ``ftnav/data/drnn_default.npz``. A ``dataset``
     path that exists is loaded; one that does not exist is generated and saved there. The
     training-curve PNG goes next to the weights (``<stem>_training.png``) when ``figure``.
     """
-    from ftnav.control.neural import default_weights_path
+    from ftnav.control.neural import default_weights_path, phase1_weights_path
 
     n_worlds = DEFAULT_N_WORLDS if n_worlds is None else int(n_worlds)
     epochs = DEFAULT_EPOCHS if epochs is None else int(epochs)
@@ -271,21 +275,25 @@ def train_default(
                    dataset_meta=meta)
     n_online = DEFAULT_ONLINE_WORLDS if online_worlds is None else int(online_worlds)
     online = None
+    path = default_weights_path() if out is None else Path(out)
+    phase1_path = None
     if n_online > 0:
+        # the network before any online learning: where the learning curves start
+        phase1_path = phase1_weights_path(path)
+        net.save(phase1_path)
         online = online_phase(net, n_online, seed)
         net.metadata_["training"]["phase2"] = {
             "method": "online eqs. 12-16 with the eq. 28 bound, while driving",
             "generator": "ftnav.experiments.drnn_training.online_phase",
             "n_worlds": n_online, "seed": int(seed), "gap_params": dict(DATA_GAP_PARAMS),
             "neural_params": dict(ONLINE_TRAINING_PARAMS), **online.to_dict()}
-    path = default_weights_path() if out is None else Path(out)
     net.save(path)
     fig_path = None
     if figure:
         from ftnav.viz.neural import save_training_curve
 
         fig_path = save_training_curve(hist, path.with_name(path.stem + "_training.png"))
-    return TrainResult(net, hist, ds, path, fig_path, online)
+    return TrainResult(net, hist, ds, path, fig_path, online, phase1_path)
 
 
 def train_drnn_cli(args: argparse.Namespace) -> int:
@@ -311,6 +319,8 @@ def train_drnn_cli(args: argparse.Namespace) -> int:
         print(f"phase 2 (online learning while driving): {len(oc)} training worlds, "
               f"{oc.count('goal_reached')} goals, {oc.count('collision')} collisions, "
               f"{sum(res.online.n_updates)} weight updates")
+    if res.phase1_path is not None:
+        print(f"wrote {res.phase1_path} (phase 1 only: the start of the learning curves)")
     print(f"wrote {res.weights_path}")
     if res.figure_path is not None:
         print(f"wrote {res.figure_path}")

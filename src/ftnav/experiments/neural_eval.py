@@ -18,14 +18,16 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ftnav.control.base import Command, NavContext, Observation
 from ftnav.control.gap import GapConfig, GapNavigator
-from ftnav.control.neural import NeuralConfig, NeuralNavigator
+from ftnav.control.neural import NeuralConfig, NeuralNavigator, phase1_weights_path
 from ftnav.experiments.drnn_training import DATA_GAP_PARAMS
 
 __all__ = [
@@ -33,6 +35,10 @@ __all__ = [
     "make_variant",
     "compare_runs",
     "summarize_comparison",
+    "sign_test_p",
+    "curve_summary",
+    "compare_on_paper",
+    "paper_learning_curves",
     "compare_on_random_suite",
     "learning_curve",
     "learning_curves",
@@ -40,6 +46,10 @@ __all__ = [
 ]
 
 NAVIGATOR_VARIANTS = ("gap", "neural", "neural_online")
+_NEURAL_VARIANTS = ("neural", "neural_online", "neural_online_samples", "neural_phase1",
+                    "neural_phase1_online")
+"""``neural_phase1*``: the phase-1 weights beside the chosen file (offline training only), as the
+network is before any online learning; ``*_online``: learning online during the run."""
 
 _TRACE_KEYS = ("eta", "eta_bound", "V", "dV_lin", "online_update", "shield_active", "nn_active")
 
@@ -73,7 +83,8 @@ class _Traced:
 
 def make_variant(name: str, gap_params: dict[str, Any] | None = None,
                  weights_path: str | None = None, **neural_params: Any) -> Any:
-    """A navigator of :data:`NAVIGATOR_VARIANTS` around the same gap parameters.
+    """A navigator of :data:`NAVIGATOR_VARIANTS` (or ``neural_online_samples``,
+    ``neural_phase1``, ``neural_phase1_online``) around the same gap parameters.
 
     >>> type(make_variant("neural_online")).__name__
     'NeuralNavigator'
@@ -81,14 +92,15 @@ def make_variant(name: str, gap_params: dict[str, Any] | None = None,
     gcfg = GapConfig(**(DATA_GAP_PARAMS if gap_params is None else gap_params))
     if name == "gap":
         return GapNavigator(gcfg)
-    if name in ("neural", "neural_online", "neural_online_samples"):
+    if name in _NEURAL_VARIANTS:
         p = dict(neural_params)
-        p.setdefault("online", name != "neural")
+        p.setdefault("online", name not in ("neural", "neural_phase1"))
         if name == "neural_online_samples":  # the paper's sample sensitivities (eqs. 14-15)
             p.setdefault("online_sensitivity", "samples")
+        if name.startswith("neural_phase1"):  # the network before phase 2 (offline training only)
+            weights_path = str(phase1_weights_path(weights_path))
         return NeuralNavigator(NeuralConfig(weights_path=weights_path, gap=gcfg, **p))
-    raise ValueError(f"unknown variant {name!r}; choose one of "
-                     f"{(*NAVIGATOR_VARIANTS, 'neural_online_samples')}")
+    raise ValueError(f"unknown variant {name!r}; choose one of {('gap', *_NEURAL_VARIANTS)}")
 
 
 def compare_runs(
@@ -103,15 +115,19 @@ def compare_runs(
 ) -> list[dict[str, Any]]:
     """One record per (world, seed, variant) with :func:`ftnav.metrics.compute_metrics` keys,
     ``world``, ``seed``, ``navigator``, ``dynamic`` (obstacles), ``last_mode`` (the last
-    command's mode, e.g. what drove into a collision), the share of arc steps the shield changed
-    and ``straight_m``, the straight-line distance from the start to the goal's tolerance circle
-    (a lower bound on any path length).
+    command's mode, e.g. what drove into a collision), the share of arc steps the shield changed,
+    ``straight_m``, the straight-line distance from the start to the goal's tolerance circle
+    (a lower bound on any path length) and ``shortest_m``, the length of a short collision-free
+    path among the static obstacles to that circle
+    (:func:`ftnav.planning.reference.reference_path_length`, an upper estimate of the shortest:
+    what a navigator that knew the map could get).
 
     ``quick``: 2 worlds, 40 s time limit (for tests).
     """
     from ftnav.experiments.random_worlds import random_world_dict
     from ftnav.experiments.suites import suite_worlds
     from ftnav.metrics import compute_metrics
+    from ftnav.planning.reference import reference_path_length
     from ftnav.scenario import scenario_from_dict
     from ftnav.sim.loop import run
 
@@ -124,8 +140,10 @@ def compare_runs(
         if time_limit_s is not None:
             d["time_limit_s"] = float(time_limit_s)
         sc = scenario_from_dict(d, f"random:{wseed}")
-        straight = float(np.hypot(d["goal"]["x_m"] - d["start"]["x_m"], d["goal"]["y_m"] - d["start"]["y_m"])
-                         - sc.model.goal_tolerance_m)
+        start_xy, goal_xy = (d["start"]["x_m"], d["start"]["y_m"]), (d["goal"]["x_m"], d["goal"]["y_m"])
+        tol = sc.model.goal_tolerance_m
+        straight = float(np.hypot(goal_xy[0] - start_xy[0], goal_xy[1] - start_xy[1]) - tol)
+        shortest = reference_path_length(sc.world, start_xy, goal_xy, sc.robot.radius_m) - tol
         for s in seeds:
             for v in variants:
                 nav = _Traced(make_variant(v, gap_params, weights_path))
@@ -135,6 +153,7 @@ def compare_runs(
                 nn = tr["nn_active"] == 1.0
                 m.update({"world": spec.world_id, "seed": int(s), "navigator": v,
                           "last_mode": nav.last_mode, "dynamic": int(dyn), "straight_m": straight,
+                          "shortest_m": shortest,
                           "shield_share": float(np.mean(tr["shield_active"][nn] == 1.0))
                           if nn.any() else math.nan})
                 out.append(m)
@@ -149,7 +168,11 @@ def summarize_comparison(records: list[dict[str, Any]],
     the reference's mean (``ref_path_length_paired_m``), the median per-pair difference
     ``(L - L_ref) / L_ref`` in % (``paired_median_diff_pct``), the pairs where the navigator was
     shorter (``paired_shorter``) and, where records carry ``straight_m``, the median excess of the
-    navigator's path over that lower bound in % (``paired_median_excess_pct``).
+    navigator's path over that lower bound in % (``paired_median_excess_pct``) and, with
+    ``shortest_m``, over the map-aware reference path (``paired_median_excess_shortest_pct``).
+    ``paired_longer`` counts the pairs where it was longer and ``paired_sign_p`` is the two-sided
+    sign-test p-value of shorter against longer (:func:`sign_test_p`): small when one navigator
+    is shorter on clearly more pairs than chance would give.
 
     >>> recs = [dict(world="a", seed=0, navigator=n, success=True, collided=False,
     ...              outcome="goal_reached", path_length_m=L, sm1_m=0.4, sm2_m=0.2, tbe=1.0,
@@ -192,13 +215,32 @@ def summarize_comparison(records: list[dict[str, Any]],
         ref_len = [float(q["path_length_m"]) for _, q in pairs]
         diff = [100.0 * (float(r["path_length_m"]) - float(q["path_length_m"])) / float(q["path_length_m"])
                 for r, q in pairs]
-        excess = [100.0 * (float(r["path_length_m"]) / float(r["straight_m"]) - 1.0) for r, _ in pairs
-                  if r.get("straight_m")]
         row["ref_path_length_paired_m"] = float(np.mean(ref_len)) if ref_len else math.nan
         row["paired_median_diff_pct"] = float(np.median(diff)) if diff else math.nan
         row["paired_shorter"] = sum(d < 0.0 for d in diff)
-        row["paired_median_excess_pct"] = float(np.median(excess)) if excess else math.nan
+        row["paired_longer"] = sum(d > 0.0 for d in diff)
+        row["paired_sign_p"] = sign_test_p(row["paired_shorter"], row["paired_longer"])
+        for key, bound in (("paired_median_excess_pct", "straight_m"),
+                           ("paired_median_excess_shortest_pct", "shortest_m")):
+            ex = [100.0 * (float(r["path_length_m"]) / float(r[bound]) - 1.0) for r, _ in pairs
+                  if r.get(bound) and math.isfinite(float(r[bound]))]
+            row[key] = float(np.median(ex)) if ex else math.nan
     return rows
+
+
+def sign_test_p(n_less: int, n_greater: int) -> float:
+    """Two-sided exact sign-test p-value for ``n_less`` pairs below and ``n_greater`` above
+    (ties left out); 1.0 without pairs.
+
+    >>> round(sign_test_p(14, 30), 4), sign_test_p(0, 0)
+    (0.0226, 1.0)
+    """
+    n = int(n_less) + int(n_greater)
+    if n == 0:
+        return 1.0
+    from scipy.stats import binomtest
+
+    return float(binomtest(int(n_less), n, 0.5).pvalue)
 
 
 def compare_on_random_suite(
@@ -269,6 +311,48 @@ def learning_curve(
     return out
 
 
+def _curve_matrix(entries: Sequence[tuple[str, Any, dict[str, Any] | None]], episodes: int,
+                  seeds: tuple[int, ...], weights_path: str | None, sensitivity: str) -> dict[str, Any]:
+    """:func:`learning_curve` for every ``(id, scenario, gap_params)`` and noise seed, each curve
+    from the same weights: ``J_int``, ``path_length_m``, ``goal`` ``(n_entries, n_seeds,
+    episodes)``, the largest ``max_dV_lin`` and the first curve's records (for the figures)."""
+    J, L, G, dv = [], [], [], [-math.inf]
+    first: list[dict[str, Any]] = []
+    for _, sc, gp in entries:
+        Js, Ls, Gs = [], [], []
+        for s in seeds:
+            rs = learning_curve(sc, episodes, seed=int(s), gap_params=gp, weights_path=weights_path,
+                                online_sensitivity=sensitivity)
+            Js.append([r["J_int"] for r in rs])
+            Ls.append([r["path_length_m"] for r in rs])
+            Gs.append([r["outcome"] == "goal_reached" for r in rs])
+            dv += [float(r["max_dV_lin"]) for r in rs if math.isfinite(float(r["max_dV_lin"]))]
+            first = first or rs
+        J.append(Js)
+        L.append(Ls)
+        G.append(Gs)
+    return {"J_int": np.array(J), "path_length_m": np.array(L), "goal": np.array(G),
+            "max_dV_lin": max(dv), "first_curve": first}
+
+
+def curve_summary(J_int: ArrayLike) -> dict[str, Any]:
+    """How the curves ``(..., episodes)`` moved from the first episode to the last: the number
+    of curves, how many ended below their first episode (``fell``) and above it (``rose``),
+    the median relative change in % (``median_change_pct``) and the number of curves that never
+    rose from one episode to the next by more than 0.5 % (``monotone``).
+
+    >>> curve_summary([[10.0, 9.0, 8.5], [10.0, 11.0, 10.5]])["fell"]
+    1
+    """
+    J = np.asarray(J_int, dtype=float)
+    J = J.reshape(-1, J.shape[-1])
+    ch = 100.0 * (J[:, -1] / J[:, 0] - 1.0)
+    step = J[:, 1:] / J[:, :-1] - 1.0
+    return {"curves": int(J.shape[0]), "fell": int(np.sum(ch < 0)), "rose": int(np.sum(ch > 0)),
+            "median_change_pct": float(np.median(ch)),
+            "monotone": int(np.sum(np.all(step <= 0.005, axis=1)))}
+
+
 def learning_curves(
     worlds: tuple[int, ...] | list[int] = tuple(range(0, 30, 2)),
     episodes: int = 8,
@@ -289,27 +373,104 @@ def learning_curves(
     from ftnav.scenario import scenario_from_dict
 
     specs = suite_worlds("random", max(worlds) + 1)
-    out: dict[str, Any] = {"worlds": [specs[w].world_id for w in worlds], "episodes": episodes}
+    entries = []
+    for w in worlds:
+        d = random_world_dict(*specs[w].arg)
+        if time_limit_s is not None:
+            d["time_limit_s"] = float(time_limit_s)
+        entries.append((specs[w].world_id, scenario_from_dict(d, specs[w].world_id), None))
+    out: dict[str, Any] = {"worlds": [e[0] for e in entries], "episodes": episodes}
     for mode in sensitivities:
-        J, L, G = [], [], []
-        for w in worlds:
-            d = random_world_dict(*specs[w].arg)
-            if time_limit_s is not None:
-                d["time_limit_s"] = float(time_limit_s)
-            rs = learning_curve(scenario_from_dict(d, specs[w].world_id), episodes, seed=seed,
-                                weights_path=weights_path, online_sensitivity=mode)
-            J.append([r["J_int"] for r in rs])
-            L.append([r["path_length_m"] for r in rs])
-            G.append([r["outcome"] == "goal_reached" for r in rs])
-        out[mode] = {"J_int": np.array(J), "path_length_m": np.array(L), "goal": np.array(G)}
+        m = _curve_matrix(entries, episodes, (seed,), weights_path, mode)
+        out[mode] = {k: m[k][:, 0] for k in ("J_int", "path_length_m", "goal")}
     return out
 
 
+def paper_learning_curves(
+    episodes: int = 15,
+    seeds: tuple[int, ...] | list[int] = (0,),
+    *,
+    scenarios: tuple[str, ...] | None = None,
+    weights_path: str | None = None,
+    sensitivity: str = "arc",
+) -> dict[str, Any]:
+    """Online learning over repeated episodes of the paper's scenarios, from the network as
+    offline training left it (the paper's order: phase 1, then learning while driving).
+
+    Each scenario and noise seed is one curve: ``episodes`` runs of the scenario with online
+    learning, the weights carried from one episode to the next, starting every curve from the
+    phase-1 weights beside ``weights_path`` (default: the packaged ``drnn_default_phase1.npz``)
+    with the scenario's own gap parameters. Returns ``{"scenarios", "seeds", "episodes",
+    "J_int", "path_length_m", "goal" (n_scenarios, n_seeds, episodes), "max_dV_lin",
+    "summary": {scenario: curve_summary(...)}, "first_curve"}`` (the records of the first
+    scenario's first seed, for :func:`save_neural_figures`).
+    """
+    from ftnav.experiments.paper import PAPER_SCENARIOS, _gap_params
+    from ftnav.scenario import load_scenario
+
+    names = tuple(PAPER_SCENARIOS if scenarios is None else scenarios)
+    entries = []
+    for n in names:
+        sc = load_scenario(n)
+        entries.append((n, sc, _gap_params(sc)))
+    w = str(phase1_weights_path(weights_path))
+    m = _curve_matrix(entries, episodes, tuple(int(s) for s in seeds), w, sensitivity)
+    m.update(scenarios=list(names), seeds=[int(s) for s in seeds], episodes=episodes, weights=w,
+             summary={n: curve_summary(m["J_int"][i]) for i, n in enumerate(names)})
+    return m
+
+
+def compare_on_paper(
+    seeds: tuple[int, ...] | list[int] = (0, 1, 2, 3, 4),
+    variants: tuple[str, ...] = ("gap", "neural", "neural_online", "neural_phase1_online"),
+    *,
+    scenarios: tuple[str, ...] | None = None,
+    weights_path: str | None = None,
+) -> list[dict[str, Any]]:
+    """Path lengths on the paper's scenarios over several noise seeds, each navigator against
+    ``gap`` on the same scenario and seed. One row per scenario and navigator: ``runs``,
+    ``success``, ``collisions``, ``median_path_m`` (of its successful runs), and on the seeds
+    both finished ``pairs``, ``median_diff_pct`` (``(L - L_gap) / L_gap``), ``shorter`` and
+    ``longer`` (pairs)."""
+    from ftnav.experiments.paper import PAPER_SCENARIOS, _gap_params
+    from ftnav.metrics import compute_metrics
+    from ftnav.scenario import load_scenario
+    from ftnav.sim.loop import run
+
+    names = tuple(PAPER_SCENARIOS if scenarios is None else scenarios)
+    rows = []
+    for n in names:
+        sc = load_scenario(n)
+        gp = _gap_params(sc)
+        res: dict[str, list[dict[str, Any]]] = {}
+        for v in variants:
+            res[v] = [compute_metrics(run(sc, make_variant(v, gp, weights_path), seed=int(s),
+                                          record_telemetry=False)) for s in seeds]
+        ref = res.get("gap")
+        for v in variants:
+            ms = res[v]
+            ok = [float(m["path_length_m"]) for m in ms if m["success"]]
+            diff = ([100.0 * (float(m["path_length_m"]) / float(q["path_length_m"]) - 1.0)
+                     for m, q in zip(ms, ref, strict=True) if m["success"] and q["success"]]
+                    if ref is not None else [])
+            rows.append({"scenario": n, "navigator": v, "runs": len(ms),
+                         "success": sum(bool(m["success"]) for m in ms),
+                         "collisions": sum(bool(m["collided"]) for m in ms),
+                         "median_path_m": float(np.median(ok)) if ok else math.nan,
+                         "pairs": len(diff),
+                         "median_diff_pct": float(np.median(diff)) if diff else math.nan,
+                         "shorter": sum(d < 0 for d in diff), "longer": sum(d > 0 for d in diff)})
+    return rows
+
+
 def save_neural_figures(curve: list[dict[str, Any]], out_dir: str | os.PathLike[str],
-                        history: Any = None, curves: dict[str, Any] | None = None) -> list[Path]:
+                        history: Any = None, curves: dict[str, Any] | None = None,
+                        paper_curves: dict[str, Any] | None = None) -> list[Path]:
     """Write the learning curve, ``eta(k)`` vs bound (steps with an update) and ``V(k)`` of the
     last episode (the offline training curve when ``history`` is given, the multi-world curves of
-    :func:`learning_curves` when ``curves`` is given) into ``out_dir``; returns the paths."""
+    :func:`learning_curves` when ``curves`` is given, those of :func:`paper_learning_curves`
+    as changes from episode 0 when ``paper_curves`` is given) into ``out_dir``; returns the
+    paths."""
     from ftnav.viz.neural import save_learning_curve, save_online_figures, save_training_curve
 
     d = Path(out_dir)
@@ -329,4 +490,12 @@ def save_neural_figures(curve: list[dict[str, Any]], out_dir: str | os.PathLike[
         paths.append(save_learning_curves(
             modes, d / "neural_learning_curves.png",
             title=f"online learning, {len(curves['worlds'])} static random worlds"))
+    if paper_curves is not None:
+        from ftnav.viz.neural import save_relative_learning_curves
+
+        J = paper_curves["J_int"]
+        paths.append(save_relative_learning_curves(
+            {n.replace("paper_", ""): J[i] for i, n in enumerate(paper_curves["scenarios"])},
+            d / "neural_learning_curves_paper.png",
+            title=f"online learning from the phase-1 weights, noise seeds {paper_curves['seeds']}"))
     return paths

@@ -285,34 +285,60 @@ def reproduce_paper(
     return 0 if ok else 1
 
 
+def _print_table(rows: list[dict[str, Any]], keys: list[str]) -> None:
+    print("  ".join(f"{k:>14s}" if i else f"{k:22s}" for i, k in enumerate(keys)))
+    for r in rows:
+        cells = [f"{r[k]:.4g}" if isinstance(r[k], float) else str(r[k]) for k in keys]
+        print("  ".join(f"{c:>14s}" if i else f"{c:22s}" for i, c in enumerate(cells)))
+
+
 def _neural_comparison(out: str | Path | None, quick: bool) -> None:
-    """The neural navigator against the geometric one on the seeded random suite (mean path
-    length, success, collisions, SM1, SM2, TB_E) and its online learning curve (J per episode,
-    eta(k) against the eq. 28 bound, V(k))."""
-    from ftnav.experiments.neural_eval import compare_runs, learning_curve, summarize_comparison
+    """The neural navigator against the geometric one: on the paper's scenarios over noise
+    seeds 0-4, on the seeded random suite (mean path length, success, collisions, SM1, SM2,
+    TB_E, paired path statistics), and its online learning curves on the paper's scenarios
+    from the phase-1 weights (J per episode, eta(k) against the eq. 28 bound, V(k))."""
+    from ftnav.experiments.neural_eval import (
+        compare_on_paper,
+        compare_runs,
+        paper_learning_curves,
+        summarize_comparison,
+    )
+
+    scen = ("paper_exp2",) if quick else PAPER_SCENARIOS
+    seeds = (0,) if quick else (0, 1, 2, 3, 4)
+    print(f"\nPath length on the paper's scenarios over noise seeds {list(seeds)} (pairs = seeds both "
+          "finished; neural_phase1_online = the offline network learning online during the run)")
+    paper_rows = compare_on_paper(seeds, scenarios=scen)
+    _print_table(paper_rows, ["scenario", "navigator", "success", "collisions", "median_path_m", "pairs",
+                              "median_diff_pct", "shorter", "longer"])
 
     n_worlds = 30
     print(f"\nGeometric against neural navigator on {2 if quick else n_worlds} seeded random worlds "
           "(same worlds, same noise seed; paired = worlds both finished)")
     recs = compare_runs(n_worlds, (0,), quick=quick)
     rows = summarize_comparison(recs)
-    keys = ["navigator", "runs", "success", "collisions", "timeouts", "paired_runs", "path_length_paired_m",
-            "sm1_m", "sm2_m", "tbe"]
-    print("  ".join(f"{k:>20s}" if i else f"{k:14s}" for i, k in enumerate(keys)))
-    for r in rows:
-        cells = [f"{r[k]:.4g}" if isinstance(r[k], float) else str(r[k]) for k in keys]
-        print("  ".join(f"{c:>20s}" if i else f"{c:14s}" for i, c in enumerate(cells)))
-    curve = learning_curve(None, 8, quick=quick)
-    print("online learning, J per episode (m^2 s):", ", ".join(f"{c['J_int']:.1f}" for c in curve))
-    print("largest linearised dV over updates (eq. 27, must be <= 0):",
-          f"{float(np.nanmax([float(c['max_dV_lin']) for c in curve] + [-np.inf])):.3g}")
+    _print_table(rows, ["navigator", "runs", "success", "collisions", "timeouts", "paired_runs",
+                        "path_length_paired_m", "paired_median_diff_pct", "paired_shorter", "paired_longer",
+                        "paired_sign_p", "paired_median_excess_shortest_pct", "sm1_m", "sm2_m", "tbe"])
+
+    episodes = 2 if quick else 15
+    curves = paper_learning_curves(episodes, (0,), scenarios=scen)
+    print(f"\nOnline learning from the phase-1 weights, {episodes} episodes of each paper scenario "
+          "(noise seed 0), J_int per episode (m^2 s):")
+    for i, n in enumerate(curves["scenarios"]):
+        J = curves["J_int"][i, 0]
+        print(f"  {n}: " + ", ".join(f"{x:.1f}" for x in J) + f"  ({100.0 * (J[-1] / J[0] - 1.0):+.1f} %)")
+    print("largest linearised dV over updates (eq. 27, must be <= 0):", f"{curves['max_dV_lin']:.3g}")
     if out is not None:
         from ftnav.experiments.neural_eval import save_neural_figures
 
         d = Path(out)
+        summary = {"paper": paper_rows, "random": rows,
+                   "learning_curves": {k: curves[k] for k in ("scenarios", "seeds", "episodes", "J_int",
+                                                              "path_length_m", "summary", "max_dV_lin")}}
         atomic_write_text(d / "neural_comparison.json",
-                          json.dumps(_jsonable(rows), indent=2, allow_nan=True) + "\n")
-        paths = save_neural_figures(curve, d)
+                          json.dumps(_jsonable(summary), indent=2, allow_nan=True) + "\n")
+        paths = save_neural_figures(curves["first_curve"], d, paper_curves=curves)
         print(f"wrote {d / 'neural_comparison.json'} and {len(paths)} neural figures")
 
 
@@ -323,6 +349,8 @@ def _jsonable(v: Any) -> Any:
         return [_jsonable(x) for x in v]
     if isinstance(v, float) and not math.isfinite(v):
         return None
+    if isinstance(v, np.ndarray):
+        return _jsonable(v.tolist())
     if hasattr(v, "item"):
         return _jsonable(v.item())
     return v

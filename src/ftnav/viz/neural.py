@@ -142,3 +142,29 @@ def save_learning_curves(curves: dict[str, ArrayLike], path: str | os.PathLike[s
     ax.legend(fontsize=8)
     fig.tight_layout()
     return _save(fig, path)
+
+
+def save_relative_learning_curves(curves: dict[str, ArrayLike], path: str | os.PathLike[str],
+                                  title: str | None = None) -> Path:
+    """Write learning curves of different scales, ``{label: J (n_curves, n_episodes)}``, one
+    panel per label (each with its own scale): every curve as the change of J from its own
+    first episode in % (thin) and their median (thick)."""
+    n = max(1, len(curves))
+    fig, axes = _figure(n, (3.2 * n, 3.6))
+    for ax, (label, J) in zip(np.atleast_1d(axes), curves.items(), strict=False):
+        a = np.atleast_2d(np.asarray(J, dtype=float))
+        rel = 100.0 * (a / a[:, :1] - 1.0)
+        e = np.arange(a.shape[1])
+        for r in rel:
+            ax.plot(e, r, "-", lw=0.8, alpha=0.6, color="tab:blue")
+        ax.plot(e, np.median(rel, axis=0), "o-", lw=2, ms=3, color="tab:red",
+                label=f"median of {a.shape[0]}")
+        ax.axhline(0.0, color="0.5", lw=0.8)
+        ax.set_title(label)
+        ax.set_xlabel("episode")
+        ax.legend(fontsize=7)
+    np.atleast_1d(axes)[0].set_ylabel("J_int change from episode 0 (%)")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return _save(fig, path)
