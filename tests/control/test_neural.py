@@ -401,7 +401,14 @@ def test_summary_reports_shortest_path_excess_and_sign_test():
             recs.append(dict(world=w, seed=0, navigator=nav, success=True, collided=False, outcome="goal_reached",
                              path_length_m=L, sm1_m=0.4, sm2_m=0.2, tbe=1.0, time_s=1.0, straight_m=4.0,
                              shortest_m=4.5))
+    common = dict(seed=0, collided=False, sm1_m=0.4, sm2_m=0.2, tbe=1.0, time_s=1.0, straight_m=4.0, shortest_m=4.5)
+    recs += [dict(world=9, navigator="gap", success=False, outcome="timeout", path_length_m=9.0, **common),
+             dict(world=9, navigator="neural", success=True, outcome="goal_reached", path_length_m=5.0, **common),
+             dict(world=8, navigator="gap", success=True, outcome="goal_reached", path_length_m=5.0, **common),
+             dict(world=8, navigator="neural", success=False, outcome="timeout", path_length_m=4.0, **common)]
     row = {r["navigator"]: r for r in summarize_comparison(recs)}["neural"]
+    assert row["arrived_where_ref_timed_out_farther"] == 1  # world 9
+    assert row["timed_out_farther_where_ref_arrived"] == 0  # world 8: it had driven less than gap's path
     assert (row["paired_shorter"], row["paired_longer"]) == (2, 1)
     assert row["paired_sign_p"] == pytest.approx(1.0)
     assert row["paired_median_excess_shortest_pct"] == pytest.approx(100 * (4.9 / 4.5 - 1))

@@ -172,7 +172,10 @@ def summarize_comparison(records: list[dict[str, Any]],
     ``shortest_m``, over the map-aware reference path (``paired_median_excess_shortest_pct``).
     ``paired_longer`` counts the pairs where it was longer and ``paired_sign_p`` is the two-sided
     sign-test p-value of shorter against longer (:func:`sign_test_p`): small when one navigator
-    is shorter on clearly more pairs than chance would give.
+    is shorter on clearly more pairs than chance would give. Unpaired runs that still compare:
+    ``arrived_where_ref_timed_out_farther`` counts the runs the navigator finished where the
+    reference timed out after driving farther than the navigator's whole path (its path to the
+    goal was certainly shorter), ``timed_out_farther_where_ref_arrived`` the converse.
 
     >>> recs = [dict(world="a", seed=0, navigator=n, success=True, collided=False,
     ...              outcome="goal_reached", path_length_m=L, sm1_m=0.4, sm2_m=0.2, tbe=1.0,
@@ -220,6 +223,16 @@ def summarize_comparison(records: list[dict[str, Any]],
         row["paired_shorter"] = sum(d < 0.0 for d in diff)
         row["paired_longer"] = sum(d > 0.0 for d in diff)
         row["paired_sign_p"] = sign_test_p(row["paired_shorter"], row["paired_longer"])
+        # runs one navigator finished and the other timed out after driving farther than the
+        # whole finished path: its path to the goal was certainly shorter
+        mine = by[row["navigator"]]
+        ref_all = {(r["world"], r["seed"]): r for r in by.get(reference, [])}
+        row["arrived_where_ref_timed_out_farther"] = sum(
+            1 for r in mine if r["success"] and (q := ref_all.get((r["world"], r["seed"]))) is not None
+            and q["outcome"] == "timeout" and float(q["path_length_m"]) > float(r["path_length_m"]))
+        row["timed_out_farther_where_ref_arrived"] = sum(
+            1 for r in mine if r["outcome"] == "timeout" and (q := ref_by.get((r["world"], r["seed"]))) is not None
+            and float(r["path_length_m"]) > float(q["path_length_m"]))
         for key, bound in (("paired_median_excess_pct", "straight_m"),
                            ("paired_median_excess_shortest_pct", "shortest_m")):
             ex = [100.0 * (float(r["path_length_m"]) / float(r[bound]) - 1.0) for r, _ in pairs
