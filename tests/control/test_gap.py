@@ -293,8 +293,15 @@ def test_goal_reached_and_waypoints_advance():
     nav.step(_obs(free, pose=(0.45, 0.0, 0.0), t=1.0))
     assert nav.telemetry["waypoint_index"] == 1
     assert nav.telemetry["gamma_ref_rad"] == pytest.approx(math.atan2(1.0, 0.05))
-    cmd = nav.step(_obs(free, pose=(0.5, 0.95, 0.0), t=2.0))
+    # the robot stops within half the scenario's tolerance by its estimate (odometry may drift)
+    assert nav.step(_obs(free, pose=(0.5, 0.93, 0.0), t=2.0)).mode != "goal_reached"
+    cmd = nav.step(_obs(free, pose=(0.5, 0.96, 0.0), t=3.0))
     assert cmd == Command(0.0, 0.0, "goal_reached")
+    own = GapNavigator(GapConfig(goal_tolerance_m=0.1))
+    own.reset(_context(waypoints=[[0.5, 1.0]], tol=0.1), np.random.default_rng(0))
+    assert own.step(_obs(free, pose=(0.5, 0.93, 0.0))).mode == "goal_reached"
+    with pytest.raises(InputError, match="goal_tolerance_m"):
+        GapConfig(goal_tolerance_m=0.0)
 
 
 def test_no_progress_flag():

@@ -140,3 +140,13 @@ def test_reproduce_paper_quick_writes_table_and_figures(tmp_path, capsys):
     assert any(p.name.endswith("_snapshots.png") for p in pngs)
     if not any(r["navigator"] == "neural" for r in rows):
         assert "not available" in out
+
+
+def test_dead_end_run_that_stopped_outside_the_tolerance_now_arrives():
+    # noise seed 2: the gap navigator used to stop at 0.1 m by its pose estimate, 0.103 m from
+    # the goal in truth, and stand there until the time limit
+    sc = load_scenario("paper_exp5")
+    res = run(sc, seed=2)
+    assert res.outcome == "goal_reached", res.reason
+    est = res.log["pose_est"][-1, :2]
+    assert math.hypot(*(est - np.asarray(sc.goal_xy_m))) <= 0.1

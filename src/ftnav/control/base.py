@@ -18,7 +18,13 @@ from numpy.typing import NDArray
 from ftnav.robot.diffdrive import RobotParams
 from ftnav.sensors.types import DepthConfig, DepthRow, LaserConfig, LaserScan
 
-__all__ = ["Observation", "Command", "NavContext", "Navigator", "check_navigator"]
+__all__ = ["Observation", "Command", "NavContext", "Navigator", "check_navigator", "GOAL_STOP_FRACTION",
+           "goal_stop_tolerance"]
+
+GOAL_STOP_FRACTION = 0.5
+"""Unless configured otherwise, a navigator stops within this fraction of the scenario's goal
+tolerance by its own pose estimate, so that the loop's goal test on the true pose also passes
+when odometry has drifted by up to the rest of the tolerance."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -56,6 +62,12 @@ class NavContext:
     @property
     def goal_xy_m(self) -> NDArray[np.float64]:
         return self.waypoints_xy_m[-1]
+
+
+def goal_stop_tolerance(configured_m: float | None, context: NavContext) -> float:
+    """Distance to the goal (m) at which a navigator stops: ``configured_m``, or when None
+    :data:`GOAL_STOP_FRACTION` of ``context.goal_tolerance_m``."""
+    return float(configured_m if configured_m is not None else GOAL_STOP_FRACTION * context.goal_tolerance_m)
 
 
 @dataclass(frozen=True, slots=True)

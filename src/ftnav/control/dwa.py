@@ -49,7 +49,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
-from ftnav.control.base import Command, NavContext, Observation
+from ftnav.control.base import Command, NavContext, Observation, goal_stop_tolerance
 from ftnav.control.goto import saturate_wheels, validate_waypoints
 from ftnav.geometry import angle_diff, to_local, wrap_to_pi
 from ftnav.robot.diffdrive import wheels_to_twist
@@ -425,8 +425,7 @@ class DWANavigator:
         self.a_w_ = float(cfg.a_w_radps2 if cfg.a_w_radps2 is not None
                           else 2.0 * a_wheel / rb.wheel_base_m)
         self.dt_ = float(cfg.dt_s if cfg.dt_s is not None else context.control_dt_s)
-        gt = cfg.goal_tolerance_m
-        self.goal_tol_ = float(gt if gt is not None else 0.5 * context.goal_tolerance_m)
+        self.goal_tol_ = goal_stop_tolerance(cfg.goal_tolerance_m, context)
         self.radius_ = float(rb.radius_m + cfg.safety_margin_m)
         # inside the margin only its inner half counts, which keeps a reserve for the laser's
         # angular sampling (the true surface bulges between beams) and for small noise

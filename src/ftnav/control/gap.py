@@ -39,7 +39,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
-from ftnav.control.base import Command, NavContext, Observation
+from ftnav.control.base import Command, NavContext, Observation, goal_stop_tolerance
 from ftnav.errors import InputError
 from ftnav.geometry import angle_diff, wrap_to_pi
 from ftnav.sensors.sectors import _sectorize_kernel, check_scan, sector_edges
@@ -142,7 +142,14 @@ class GapConfig:
         The distance to the current waypoint must shrink by at least this over the window (m).
     waypoint_tolerance_m : float or None
         Distance at which an intermediate waypoint counts as reached (m); None = the context's
-        ``goal_tolerance_m`` (which always applies to the last waypoint).
+        ``goal_tolerance_m``.
+    goal_tolerance_m : float or None
+        Distance to the final goal, by the pose estimate, at which the robot stops (m); None =
+        half the scenario's ``goal_tolerance_m`` (:func:`ftnav.control.base.goal_stop_tolerance`,
+        as for ``goto`` and ``dwa``), so that the loop's goal test on the true pose also passes
+        when odometry has drifted: with the full tolerance the robot stopped on the edge of the
+        circle by its estimate and a few millimetres outside it in truth, then waited for the
+        time limit (paper scenario 5, noise seeds 2 and 3).
     n_sectors : int or None
         Number of sectors; None = ``LaserConfig.n_sectors`` (20 when that is 0).
     trap_strategy : {"commit", "follow"}
@@ -196,6 +203,7 @@ class GapConfig:
     no_progress_window_s: float = 30.0
     no_progress_min_m: float = 0.05
     waypoint_tolerance_m: float | None = None
+    goal_tolerance_m: float | None = None
     n_sectors: int | None = None
     trap_strategy: str = "follow"
     follow_distance_m: float = 0.35
@@ -221,7 +229,7 @@ class GapConfig:
             if not (np.isfinite(val) and val >= 0):
                 raise bad(name, f"must be finite and >= 0, got {val}")
         for name in ("sensor_offset_m", "lookahead_m", "goal_behind_rad", "slow_down_m",
-                     "waypoint_tolerance_m"):
+                     "waypoint_tolerance_m", "goal_tolerance_m"):
             val = getattr(self, name)
             if val is not None and not np.isfinite(val):
                 raise bad(name, f"must be finite or None, got {val}")
@@ -1148,7 +1156,7 @@ class GapNavigator:
             self.history_.clear()
         target = wps[self.waypoint_index_]
         dist = math.hypot(float(target[0]) - x, float(target[1]) - y)
-        reached = self.waypoint_index_ == last and dist <= ctx.goal_tolerance_m
+        reached = self.waypoint_index_ == last and dist <= goal_stop_tolerance(self.config.goal_tolerance_m, ctx)
         return target, dist, reached
 
     def _no_progress(self, t: float, dist: float, x: float = 0.0, y: float = 0.0) -> bool:

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ftnav.control.base import Command, NavContext, Observation
+from ftnav.control.base import Command, NavContext, Observation, goal_stop_tolerance
 from ftnav.errors import InputError
 from ftnav.geometry import wrap_to_pi
 
@@ -173,8 +173,7 @@ class GotoNavigator:
             v_max = min(v_max, self.config.v_max_mps)
         self.v_max_ = float(v_max)
         self.w_max_ = float(min(self.config.w_max_radps, robot.w_max_radps))
-        gt = self.config.goal_tolerance_m
-        self.goal_tol_ = float(gt if gt is not None else 0.5 * context.goal_tolerance_m)
+        self.goal_tol_ = goal_stop_tolerance(self.config.goal_tolerance_m, context)
         self.telemetry = {}
         self.set_waypoints(context.waypoints_xy_m)
 
