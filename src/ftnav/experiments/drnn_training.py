@@ -96,6 +96,19 @@ def _episode_rows(rows: list[tuple[dict[str, Any], Command]]
     return np.asarray(X), np.asarray(Y)
 
 
+def _training_scenario(i: int, world_seed: int, densities: tuple[float, ...], dynamic_every: int,
+                       size_m: float, time_limit_s: float) -> Any:
+    """Training world ``i`` (phase 1 and phase 2 alike): density ``densities[i % len]``, one
+    dynamic obstacle when ``i % dynamic_every == dynamic_every - 1``."""
+    from ftnav.experiments.random_worlds import random_world_dict
+    from ftnav.scenario import scenario_from_dict
+
+    dens = densities[i % len(densities)]
+    dyn = 1 if dynamic_every > 0 and i % dynamic_every == dynamic_every - 1 else 0
+    d = random_world_dict(world_seed, dens, dyn, size_m=size_m, time_limit_s=time_limit_s)
+    return scenario_from_dict(d, f"random:{world_seed}")
+
+
 def generate_dataset(
     n_worlds: int = DEFAULT_N_WORLDS,
     seed: int = 0,
@@ -120,8 +133,6 @@ def generate_dataset(
     """
     if n_worlds < 1:
         raise InputError("generate_dataset", "n_worlds", f"must be >= 1, got {n_worlds}")
-    from ftnav.experiments.random_worlds import random_world_dict
-    from ftnav.scenario import scenario_from_dict
     from ftnav.sim.loop import run
 
     gp = dict(DATA_GAP_PARAMS if gap_params is None else gap_params)
@@ -131,10 +142,7 @@ def generate_dataset(
     inputs, targets, episode = [], [], []
     outcomes = []
     for i, ws in enumerate(world_seeds):
-        dens = densities[i % len(densities)]
-        dyn = 1 if dynamic_every > 0 and i % dynamic_every == dynamic_every - 1 else 0
-        d = random_world_dict(int(ws), dens, dyn, size_m=size_m, time_limit_s=time_limit_s)
-        sc = scenario_from_dict(d, f"random:{int(ws)}")
+        sc = _training_scenario(i, int(ws), densities, dynamic_every, size_m, time_limit_s)
         nav = _Recording(GapNavigator(gcfg))
         res = run(sc, nav, seed=int(ws), record_telemetry=False)
         outcomes.append(res.outcome)
@@ -194,8 +202,6 @@ def online_phase(
     if n_worlds < 0:
         raise InputError("online_phase", "n_worlds", f"must be >= 0, got {n_worlds}")
     from ftnav.control.neural import NeuralConfig, NeuralNavigator
-    from ftnav.experiments.random_worlds import random_world_dict
-    from ftnav.scenario import scenario_from_dict
     from ftnav.sim.loop import run
 
     gp = dict(DATA_GAP_PARAMS if gap_params is None else gap_params)
@@ -207,10 +213,8 @@ def online_phase(
     world_seeds = [int(v) for v in rng.integers(2 * 10**6, 3 * 10**6, size=n_worlds)]
     outcomes, n_updates = [], []
     for i, ws in enumerate(world_seeds):
-        dens = densities[i % len(densities)]
-        dyn = 1 if dynamic_every > 0 and i % dynamic_every == dynamic_every - 1 else 0
-        d = random_world_dict(ws, dens, dyn, size_m=size_m, time_limit_s=time_limit_s)
-        res = run(scenario_from_dict(d, f"random:{ws}"), nav, seed=ws, record_telemetry=False)
+        sc = _training_scenario(i, ws, densities, dynamic_every, size_m, time_limit_s)
+        res = run(sc, nav, seed=ws, record_telemetry=False)
         outcomes.append(res.outcome)
         n_updates.append(sum(r.update_norm > 0.0 for r in nav.online_records))
     net.reset_state()

@@ -211,7 +211,8 @@ def summarize_comparison(records: list[dict[str, Any]],
             "time_s": mean("time_s", rs), "shield_share": mean("shield_share", rs),
         })
     # paired with the reference's own runs on the same pairs
-    ref_by = {(r["world"], r["seed"]): r for r in by.get(reference, []) if r["success"]}
+    ref_all = {(r["world"], r["seed"]): r for r in by.get(reference, [])}
+    ref_by = {k: r for k, r in ref_all.items() if r["success"]}
     for row in rows:
         pairs = [(r, ref_by[(r["world"], r["seed"])]) for r in by[row["navigator"]]
                  if r["success"] and (r["world"], r["seed"]) in ref_by]
@@ -226,7 +227,6 @@ def summarize_comparison(records: list[dict[str, Any]],
         # runs one navigator finished and the other timed out after driving farther than the
         # whole finished path: its path to the goal was certainly shorter
         mine = by[row["navigator"]]
-        ref_all = {(r["world"], r["seed"]): r for r in by.get(reference, [])}
         row["arrived_where_ref_timed_out_farther"] = sum(
             1 for r in mine if r["success"] and (q := ref_all.get((r["world"], r["seed"]))) is not None
             and q["outcome"] == "timeout" and float(q["path_length_m"]) > float(r["path_length_m"]))
@@ -455,24 +455,18 @@ def compare_on_paper(
     for n in names:
         sc = load_scenario(n)
         gp = _gap_params(sc)
-        res: dict[str, list[dict[str, Any]]] = {}
+        recs = []
         for v in variants:
-            res[v] = [compute_metrics(run(sc, make_variant(v, gp, weights_path), seed=int(s),
-                                          record_telemetry=False)) for s in seeds]
-        ref = res.get("gap")
-        for v in variants:
-            ms = res[v]
-            ok = [float(m["path_length_m"]) for m in ms if m["success"]]
-            diff = ([100.0 * (float(m["path_length_m"]) / float(q["path_length_m"]) - 1.0)
-                     for m, q in zip(ms, ref, strict=True) if m["success"] and q["success"]]
-                    if ref is not None else [])
-            rows.append({"scenario": n, "navigator": v, "runs": len(ms),
-                         "success": sum(bool(m["success"]) for m in ms),
-                         "collisions": sum(bool(m["collided"]) for m in ms),
-                         "median_path_m": float(np.median(ok)) if ok else math.nan,
-                         "pairs": len(diff),
-                         "median_diff_pct": float(np.median(diff)) if diff else math.nan,
-                         "shorter": sum(d < 0 for d in diff), "longer": sum(d > 0 for d in diff)})
+            for s in seeds:
+                m = compute_metrics(run(sc, make_variant(v, gp, weights_path), seed=int(s), record_telemetry=False))
+                m.update(world=n, seed=int(s), navigator=v)
+                recs.append(m)
+        for r in summarize_comparison(recs):
+            ok = [float(m["path_length_m"]) for m in recs if m["navigator"] == r["navigator"] and m["success"]]
+            rows.append({"scenario": n, "navigator": r["navigator"], "runs": r["runs"], "success": r["success"],
+                         "collisions": r["collisions"], "median_path_m": float(np.median(ok)) if ok else math.nan,
+                         "pairs": r["paired_runs"], "median_diff_pct": r["paired_median_diff_pct"],
+                         "shorter": r["paired_shorter"], "longer": r["paired_longer"]})
     return rows
 
 
