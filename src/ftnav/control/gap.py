@@ -1038,6 +1038,7 @@ class _Geometry:
     lookahead: float
     behind: float
     slow_down: float
+    goal_tol: float  # stop distance to the final goal by the pose estimate (m)
 
 
 @dataclass
@@ -1112,6 +1113,7 @@ class GapNavigator:
             lookahead=cfg.r_safe_m if cfg.lookahead_m is None else cfg.lookahead_m,
             behind=fov / 2.0 if cfg.goal_behind_rad is None else cfg.goal_behind_rad,
             slow_down=cfg.r_safe_m if cfg.slow_down_m is None else cfg.slow_down_m,
+            goal_tol=goal_stop_tolerance(cfg.goal_tolerance_m, context),
         )
         self.context_ = context
         self.waypoint_index_ = 0
@@ -1156,7 +1158,8 @@ class GapNavigator:
             self.history_.clear()
         target = wps[self.waypoint_index_]
         dist = math.hypot(float(target[0]) - x, float(target[1]) - y)
-        reached = self.waypoint_index_ == last and dist <= goal_stop_tolerance(self.config.goal_tolerance_m, ctx)
+        assert self.geom_ is not None
+        reached = self.waypoint_index_ == last and dist <= self.geom_.goal_tol
         return target, dist, reached
 
     def _no_progress(self, t: float, dist: float, x: float = 0.0, y: float = 0.0) -> bool:
