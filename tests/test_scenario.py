@@ -106,3 +106,28 @@ def test_ros_map_as_scenario_world_is_seen_by_the_laser(tmp_path):
     assert sc.world.raster is not None and sc.world.raster.data.dtype == bool
     obs = Simulator(sc).reset(seed=0)
     assert abs(obs.laser.ranges_m[1] - 1.5) < 1e-9  # straight ahead to the wall face at x = 2.5
+
+
+@pytest.mark.parametrize(
+    "start, goal, field",
+    [((5.0, 0.0), (2.0, 0.0), "start"), ((0.0, 0.0), (2.0, 3.5), "goal"), ((0.0, 0.0), (-1.5, 0.0), "goal")],
+)
+def test_start_or_goal_outside_the_walls_is_an_error(tmp_path, start, goal, field):
+    text = BASE.replace("start: {x_m: 0, y_m: 0}", f"start: {{x_m: {start[0]}, y_m: {start[1]}}}").replace(
+        "goal: {x_m: 2, y_m: 0}", f"goal: {{x_m: {goal[0]}, y_m: {goal[1]}}}"
+    ).replace("world:\n", "world:\n  bounds: [-1, 3, -2, 2]\n  walls_around: true\n")
+    p = _write(tmp_path, text)
+    with pytest.raises(ScenarioError) as e:
+        load_scenario(p)
+    assert str(e.value).startswith(f"{p}: {field}: ") and "outside the walls" in str(e.value)
+    # the same points without walls are a valid (open) world
+    load_scenario(_write(tmp_path, text.replace("walls_around: true", "walls_around: false"), "open.yaml"))
+
+
+def test_builtin_summaries_are_one_short_line():
+    from ftnav.scenario import builtin_descriptions
+
+    short = builtin_descriptions()
+    assert set(short) == set(builtin_names())
+    assert all(0 < len(s) <= 80 and "\n" not in s for s in short.values())
+    assert all(len(long) >= len(short[n]) for n, long in builtin_descriptions(short=False).items())

@@ -49,8 +49,12 @@ def _parse_seed(s: str) -> int:
 def cmd_scenarios(args: argparse.Namespace) -> int:
     from ftnav.scenario import builtin_descriptions
 
-    for name, desc in builtin_descriptions().items():
-        print(f"{name:24s} {desc}")
+    desc = builtin_descriptions(short=not args.long)
+    width = max(len(n) for n in desc)
+    for name, text in desc.items():
+        print(f"{name:{width}s}  {text}")
+    if not args.long:
+        print("(ftnav scenarios --long: the whole descriptions; ftnav run NAME runs one)")
     return 0
 
 
@@ -94,7 +98,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     sc = load_scenario(args.scenario)
     if args.navigator:
         sc = sc.with_navigator(args.navigator)
-    result = run(sc, seed=args.seed, progress=not args.no_progress and sys.stderr.isatty())
+    result = run(sc, seed=args.seed, progress=not args.no_progress)
     if args.mcap:
         from ftnav.io.mcap_log import write_mcap
 
@@ -135,7 +139,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.set_defaults(func=cmd_run)
 
-    s = sub.add_parser("scenarios", help="list the built-in scenarios")
+    s = sub.add_parser("scenarios", help="list the built-in scenarios",
+                       description="List the scenarios shipped with ftnav, one line each.")
+    s.add_argument("--long", action="store_true", help="print each scenario's whole description")
     s.set_defaults(func=cmd_scenarios)
 
     _optional_commands(sub)

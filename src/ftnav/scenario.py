@@ -189,6 +189,7 @@ class ScenarioModel(_M):
     """The scenario file schema (see README, "Scenario format")."""
 
     name: str = "unnamed"
+    summary: Annotated[str, Field(max_length=80)] = ""
     description: str = ""
     reproduces: str = ""
     robot: RobotModel = RobotModel()
@@ -376,6 +377,17 @@ def scenario_from_dict(raw: Any, source: str = "<dict>") -> Scenario:
     wps = np.array([[p.x_m, p.y_m] for p in m.waypoints] + [[m.goal.x_m, m.goal.y_m]], dtype=float)
 
     # semantic checks, with the obstacle named
+    if m.world.walls_around and m.world.bounds is not None:
+        x0, x1, y0, y1 = m.world.bounds
+        named = [("start", start[:2])] + [
+            ("goal" if i == len(wps) - 1 else f"waypoints[{i}]", wp) for i, wp in enumerate(wps)
+        ]
+        for fld, p in named:
+            if not (x0 < p[0] < x1 and y0 < p[1] < y1):
+                raise ScenarioError(
+                    source, fld, f"({p[0]:g}, {p[1]:g}) is outside the walls of world.bounds "
+                    f"[{x0:g}, {x1:g}, {y0:g}, {y1:g}] (walls_around is on): no navigator can get there"
+                )
     hit = world.obstacle_containing(start[:2], robot.radius_m)
     if hit is not None:
         what = "the map" if hit == -1 else f"obstacle {hit}"
@@ -427,11 +439,34 @@ def builtin_names() -> list[str]:
     return sorted(p.name[:-5] for p in _builtin_dir().iterdir() if p.name.endswith(".yaml"))
 
 
-def builtin_descriptions() -> dict[str, str]:
+def short_description(text: str, width: int = 72) -> str:
+    """The first sentence of a scenario's description, cut to ``width`` characters at a word.
+
+    >>> short_description("A room with one box. The robot drives around it to the goal.")
+    'A room with one box.'
+    >>> short_description("word " * 30, width=20)
+    'word word word...'
+    """
+    flat = " ".join(str(text).split())
+    end = flat.find(". ")
+    first = flat if end < 0 else flat[: end + 1]
+    if len(first) <= width:
+        return first
+    cut = first[: width - 3].rsplit(" ", 1)[0]
+    return cut.rstrip(" ,;:") + "..."
+
+
+def builtin_descriptions(short: bool = True) -> dict[str, str]:
+    """``{name: description}`` of the built-in scenarios: one line each (``short``: the file's
+    ``summary``, else the description's first sentence), or the whole description."""
     out = {}
     for n in builtin_names():
         raw = yaml.safe_load((_builtin_dir() / f"{n}.yaml").read_text())
-        out[n] = str(raw.get("description", "")).strip().splitlines()[0] if raw.get("description") else ""
+        text = str(raw.get("description", "") or "")
+        if short:
+            out[n] = str(raw.get("summary") or "") or short_description(text)
+        else:
+            out[n] = " ".join(text.split())
     return out
 
 

@@ -253,7 +253,7 @@ def test_train_cli_writes_weights_and_curve(tmp_path, capsys):
     ds_path = ds.save(tmp_path / "ds.npz")
     out = tmp_path / "w.npz"
     args = argparse.Namespace(seed=2, out=str(out), episodes=None, epochs=3,
-                              dataset=str(ds_path))
+                              dataset=str(ds_path), online_worlds=0)  # phase 2 has its own test
     assert train_drnn_cli(args) == 0
     text = capsys.readouterr().out
     assert "train_rmse_1pm" in text and text.count("\n") >= 6

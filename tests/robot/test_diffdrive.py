@@ -1,7 +1,7 @@
 import math
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from ftnav.geometry import wrap_to_pi
@@ -35,16 +35,24 @@ def test_turning_radius_is_v_over_w(vl, vr, b):
 
 @settings(max_examples=200)
 @given(st.floats(-2, 2), st.floats(-3, 3), st.floats(0.01, 3.0), st.floats(-math.pi, math.pi))
+@example(v=2.0, w=1e-06, dt=2.0, th0=1.75)  # found by exploration: the old straight-line expectation was 4e-6 m off
+@example(v=2.0, w=-1e-9, dt=3.0, th0=-3.0)
+@example(v=-2.0, w=3.0, dt=3.0, th0=math.pi)
 def test_arc_matches_closed_form_circle(v, w, dt, th0):
     p = integrate_arc([1.0, -2.0, th0], v, w, dt)
-    if abs(w) > 1e-6:
+    dth = w * dt
+    if abs(dth) > 1e-3:
+        # centre of the circle, then the point at the new heading
         r = v / w
         cx, cy = 1.0 - r * math.sin(th0), -2.0 + r * math.cos(th0)
-        th1 = th0 + w * dt
+        th1 = th0 + dth
         expect = [cx + r * math.sin(th1), cy - r * math.cos(th1)]
     else:
-        expect = [1.0 + v * dt * math.cos(th0), -2.0 + v * dt * math.sin(th0)]
-    assert np.allclose(p[:2], expect, atol=1e-6)
+        # the chord of the same arc: length v dt sinc(dth / 2), direction th0 + dth / 2
+        # (exact for every w, and free of the cancellation of r = v / w when w -> 0)
+        chord = v * dt * float(np.sinc(dth / 2.0 / math.pi))
+        expect = [1.0 + chord * math.cos(th0 + dth / 2.0), -2.0 + chord * math.sin(th0 + dth / 2.0)]
+    assert np.allclose(p[:2], expect, atol=1e-9)
     assert math.isclose(float(wrap_to_pi(p[2] - th0 - w * dt)), 0.0, abs_tol=1e-9)
 
 

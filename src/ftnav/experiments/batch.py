@@ -266,9 +266,9 @@ def run_batch(
     )
     bar = None
     if progress:
-        from tqdm import tqdm
+        from ftnav.progress import Progress
 
-        bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), unit="run", desc="batch")
+        bar = Progress(len(jobs), "batch", initial=len(jobs) - len(todo), unit="run")
 
     def store(rec: dict[str, Any]) -> None:
         job_key = rec["key"]

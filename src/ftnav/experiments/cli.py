@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -32,7 +31,7 @@ def cmd_batch(args: argparse.Namespace) -> int:
     worlds = suite_worlds(args.suite, args.limit, barn_dir)
     jobs = make_jobs(worlds, _nav_list(args.navigators), parse_seeds(args.seeds), parse_faults(args.faults), barn_dir)
     recs = run_batch(jobs, args.out, workers=args.workers, scheduler=args.scheduler,
-                     progress=not args.no_progress and sys.stderr.isatty(),
+                     progress=not args.no_progress,
                      accept_other_builds=args.accept_other_builds)
     rows = summarize(recs)
     keys = ["navigator", "fault", "runs", "success", "collision", "timeout", "other", "path_length_m", "sm1_m",
@@ -85,15 +84,31 @@ def add_experiment_parsers(sub: Any) -> None:
     r.add_argument("--quick", action="store_true", help="fewer figures (for tests)")
     r.set_defaults(func=cmd_reproduce)
 
-    t = sub.add_parser("train", help="train a learned navigator")
-    t.add_argument("model", choices=["drnn"])
-    t.add_argument("--seed", type=int, default=0)
-    t.add_argument("--out", default=None, help="weights file (.npz); default: the packaged weights")
-    t.add_argument("--episodes", type=int, default=None, help="number of random worlds for the data set")
-    t.add_argument("--epochs", type=int, default=None)
-    t.add_argument("--dataset", default=None, help="reuse a data set file instead of generating one")
-    t.add_argument("--online-worlds", type=int, default=None,
-                   help="phase-2 (online learning) training worlds after the offline fit; 0 = none")
+    from ftnav.experiments.drnn_defaults import (
+        DEFAULT_EPOCHS,
+        DEFAULT_N_WORLDS,
+        DEFAULT_ONLINE_WORLDS,
+        DEFAULT_WEIGHTS_OUT,
+    )
+
+    t = sub.add_parser(
+        "train", help="train a learned navigator",
+        description="Train the DRNN navigator: phase 1 fits it offline on arcs the geometric navigator "
+                    "drives in seeded random worlds; phase 2 lets it learn online (RTRL, eq. 28 bound) while "
+                    "driving further worlds. Writes the weights, the phase-1 weights beside them "
+                    "(<stem>_phase1.npz) and a training-curve figure (<stem>_training.png).",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    t.add_argument("model", choices=["drnn"], help="the model to train")
+    t.add_argument("--seed", type=int, default=0, help="seed of the worlds, the noise and the fit")
+    t.add_argument("--out", default=DEFAULT_WEIGHTS_OUT,
+                   help="weights file (.npz) to write; the packaged weights change only if you name them")
+    t.add_argument("--episodes", type=int, default=DEFAULT_N_WORLDS,
+                   help="random worlds the geometric navigator drives for the phase-1 data set")
+    t.add_argument("--epochs", type=int, default=DEFAULT_EPOCHS, help="phase-1 training epochs")
+    t.add_argument("--dataset", default=None,
+                   help="data set file: read it if it exists, else generate the data set and save it there")
+    t.add_argument("--online-worlds", type=int, default=DEFAULT_ONLINE_WORLDS,
+                   help="phase-2 (online learning) training worlds after the offline fit; 0 = phase 1 only")
     t.set_defaults(func=cmd_train)
 
     b = sub.add_parser("batch", help="run a suite over navigators x seeds x faults (resumable)")

@@ -32,6 +32,13 @@ from ftnav.control.drnn import DRNN, DRNNConfig, TrainingHistory, build_input, r
 from ftnav.control.drnn_data import DrnnDataset
 from ftnav.control.gap import GapConfig, GapNavigator
 from ftnav.errors import InputError
+from ftnav.experiments.drnn_defaults import (  # noqa: F401 - re-exported
+    DEFAULT_EPOCHS,
+    DEFAULT_N_WORLDS,
+    DEFAULT_ONLINE_WORLDS,
+    DEFAULT_WEIGHTS_OUT,
+)
+from ftnav.progress import Progress, stage
 
 __all__ = [
     "DATA_GAP_PARAMS",
@@ -51,10 +58,6 @@ DATA_GAP_PARAMS: dict[str, Any] = {"v_mps": 0.1}
 """Gap navigator parameters for data generation and the random-suite evaluation (m/s): the
 paper's 0.03 m/s cannot cross a 6 m random world within its time limit."""
 
-DEFAULT_N_WORLDS = 40
-DEFAULT_EPOCHS = 40
-DEFAULT_ONLINE_WORLDS = 30
-"""Phase-2 training worlds of the packaged weights (``ftnav train drnn --online-worlds``)."""
 ONLINE_TRAINING_PARAMS: dict[str, Any] = {"online_sensitivity": "arc",
                                           "online_output_step_max": 0.5}
 """Neural navigator settings of phase 2 while training (beyond its defaults)."""
@@ -118,6 +121,7 @@ def generate_dataset(
     time_limit_s: float = 100.0,
     size_m: float = 6.0,
     gap_params: dict[str, Any] | None = None,
+    progress: bool = False,
 ) -> DrnnDataset:
     """Run the gap navigator over ``n_worlds`` seeded random worlds and collect its arcs.
 
@@ -125,7 +129,8 @@ def generate_dataset(
     ``[10**6, 2 * 10**6)``, away from the evaluation suite's seeds), density
     ``densities[i % len]`` and one dynamic obstacle when ``i % dynamic_every == dynamic_every -
     1``; the run's noise seed is the world seed. Returns a :class:`DrnnDataset` whose ``params``
-    record all of this; the same arguments give the same arrays.
+    record all of this; the same arguments give the same arrays. ``progress`` reports the
+    worlds done on standard error (:class:`ftnav.progress.Progress`).
 
     >>> ds = generate_dataset(1, seed=5, time_limit_s=3.0)
     >>> ds.inputs.shape[1], ds.n_episodes, ds.seed
@@ -141,6 +146,7 @@ def generate_dataset(
     world_seeds = rng.integers(10**6, 2 * 10**6, size=n_worlds).astype(np.int64)
     inputs, targets, episode = [], [], []
     outcomes = []
+    bar = Progress(n_worlds, "data set (gap navigator)", unit="world") if progress else None
     for i, ws in enumerate(world_seeds):
         sc = _training_scenario(i, int(ws), densities, dynamic_every, size_m, time_limit_s)
         nav = _Recording(GapNavigator(gcfg))
@@ -150,6 +156,10 @@ def generate_dataset(
         inputs.append(X)
         targets.append(Y)
         episode.append(np.full(Y.shape[0], i, dtype=np.int64))
+        if bar is not None:
+            bar.update()
+    if bar is not None:
+        bar.close()
     params = {
         "generator": "ftnav.experiments.drnn_training.generate_dataset",
         "n_worlds": int(n_worlds), "densities": [float(x) for x in densities],
@@ -187,6 +197,7 @@ def online_phase(
     size_m: float = 6.0,
     gap_params: dict[str, Any] | None = None,
     neural_params: dict[str, Any] | None = None,
+    progress: bool = False,
 ) -> OnlinePhaseResult:
     """Phase 2 over training worlds: drive the neural navigator with online learning on.
 
@@ -212,11 +223,16 @@ def online_phase(
     rng = np.random.default_rng(np.random.SeedSequence([seed, 2]))
     world_seeds = [int(v) for v in rng.integers(2 * 10**6, 3 * 10**6, size=n_worlds)]
     outcomes, n_updates = [], []
+    bar = Progress(n_worlds, "phase 2 (online learning)", unit="world") if progress else None
     for i, ws in enumerate(world_seeds):
         sc = _training_scenario(i, ws, densities, dynamic_every, size_m, time_limit_s)
         res = run(sc, nav, seed=ws, record_telemetry=False)
         outcomes.append(res.outcome)
         n_updates.append(sum(r.update_norm > 0.0 for r in nav.online_records))
+        if bar is not None:
+            bar.update()
+    if bar is not None:
+        bar.close()
     net.reset_state()
     return OnlinePhaseResult(world_seeds, outcomes, n_updates)
 
@@ -236,7 +252,7 @@ class TrainResult:
 
 def train_default(
     seed: int = 0,
-    out: str | os.PathLike[str] | None = None,
+    out: str | os.PathLike[str] = DEFAULT_WEIGHTS_OUT,
     *,
     n_worlds: int | None = None,
     epochs: int | None = None,
@@ -246,6 +262,7 @@ def train_default(
     chunk_len: int | None = 64,
     figure: bool = True,
     online_worlds: int | None = None,
+    progress: bool = False,
 ) -> TrainResult:
     """Generate (or load) the data set, fit the DRNN (phase 1), run phase 2 over
     ``online_worlds`` training worlds (:func:`online_phase`, default
@@ -254,20 +271,32 @@ def train_default(
     (:func:`ftnav.control.neural.phase1_weights_path`): the network before online learning,
     where the learning curves start.
 
-    ``out`` None writes the packaged default ``ftnav/data/drnn_default.npz``. A ``dataset``
+    ``out`` is the weights file (default ``drnn_weights.npz`` in the current folder; the
+    packaged weights are refreshed only by naming them, ``--out
+    src/ftnav/data/drnn_default.npz`` in a source checkout). A ``dataset``
     path that exists is loaded; one that does not exist is generated and saved there. The
     training-curve PNG goes next to the weights (``<stem>_training.png``) when ``figure``.
     """
-    from ftnav.control.neural import default_weights_path, phase1_weights_path
+    from ftnav.control.neural import phase1_weights_path
 
+    if out is None:
+        raise InputError("train_default", "out", "name the weights file to write")
+    path = Path(out)
+    if path.is_dir():
+        raise InputError(str(path), "--out", "is a folder; name the .npz file to write")
+    if path.parent.exists() and not path.parent.is_dir():
+        raise InputError(str(path), "--out", f"{path.parent} is not a folder")
+    path.parent.mkdir(parents=True, exist_ok=True)  # checked before the minutes of training
     n_worlds = DEFAULT_N_WORLDS if n_worlds is None else int(n_worlds)
     epochs = DEFAULT_EPOCHS if epochs is None else int(epochs)
     if isinstance(dataset, DrnnDataset):
         ds = dataset
     elif dataset is not None and Path(dataset).is_file():
         ds = DrnnDataset.load(dataset)
+        if progress:
+            stage(f"data set: read {dataset} ({ds.n_episodes} episodes)")
     else:
-        ds = generate_dataset(n_worlds, seed)
+        ds = generate_dataset(n_worlds, seed, progress=progress)
         if dataset is not None:
             ds.save(dataset)
     meta = {"seed": int(ds.seed), "params": ds.params, "n_rows": int(ds.targets.shape[0]),
@@ -275,17 +304,18 @@ def train_default(
             "world_seeds": [int(s) for s in ds.world_seeds]}
     net = DRNN(DRNNConfig(n_hidden=n_hidden))
     seqs: list[Any] = list(ds.sequences())
+    if progress:
+        stage(f"phase 1: fitting the DRNN on {ds.targets.shape[0]} control steps ({epochs} epochs)")
     hist = net.fit(seqs, epochs=epochs, lr=lr, seed=seed, chunk_len=chunk_len,
                    dataset_meta=meta)
     n_online = DEFAULT_ONLINE_WORLDS if online_worlds is None else int(online_worlds)
     online = None
-    path = default_weights_path() if out is None else Path(out)
     phase1_path = None
     if n_online > 0:
         # the network before any online learning: where the learning curves start
         phase1_path = phase1_weights_path(path)
         net.save(phase1_path)
-        online = online_phase(net, n_online, seed)
+        online = online_phase(net, n_online, seed, progress=progress)
         net.metadata_["training"]["phase2"] = {
             "method": "online eqs. 12-16 with the eq. 28 bound, while driving",
             "generator": "ftnav.experiments.drnn_training.online_phase",
@@ -307,9 +337,10 @@ def train_drnn_cli(args: argparse.Namespace) -> int:
     Prints the training and validation error (RMSE of the curvature, 1/m) per epoch and the
     files written. Returns the exit code.
     """
-    res = train_default(int(args.seed), args.out, n_worlds=args.episodes, epochs=args.epochs,
-                        dataset=args.dataset,
-                        online_worlds=getattr(args, "online_worlds", None))
+    res = train_default(int(args.seed), args.out or DEFAULT_WEIGHTS_OUT, n_worlds=args.episodes,
+                        epochs=args.epochs, dataset=args.dataset,
+                        online_worlds=getattr(args, "online_worlds", None),
+                        progress=getattr(args, "progress", True))
     ds, h = res.dataset, res.history
     print(f"data set: {ds.targets.shape[0]} control steps from {ds.n_episodes} random worlds "
           f"(seed {ds.seed}); train episodes {h.train_episodes.size}, "

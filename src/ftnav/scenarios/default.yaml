@@ -1,7 +1,8 @@
 name: default
+summary: "Demo: the paper's robot crosses a 4 x 3.2 m room past 3 obstacles (gap)"
 description: >-
-  The demo: the paper's robot and laser cross a 4 m x 4 m room past three obstacles to a goal
-  2.5 m ahead, with the gap navigator at a 0.1 s control period.
+  The demo: the paper's robot and laser cross a walled 4 m x 3.2 m room past three obstacles to
+  a goal 2.8 m ahead, with the gap navigator at a 0.1 s control period.
 robot: {preset: paper}
 sensors:
   laser: {fov_deg: 200, n_beams: 200, range_max_m: 4.0, noise_std_m: 0.005, n_sectors: 20}

@@ -1,4 +1,5 @@
 name: paper_exp1
+summary: "Paper exp. 1: an obstacle on the straight line to the goal (gap)"
 description: >-
   Paper experiment 1 (text and Table 1 row 1): an obstacle (circle r 0.15 m) on the straight
   line from the start (0,0) to the goal (1.5,-1.5), with four other obstacles around the robot.

@@ -1,4 +1,5 @@
 name: paper_exp2
+summary: "Paper exp. 2: through a 0.9 m opening between two obstacles (gap)"
 description: >-
   Paper experiment 2 (text and Table 1 row 2): two obstacles (circles r 0.15 m) either side of
   the straight line to the goal with a 0.9 m opening between them; the robot passes between them

@@ -1,4 +1,5 @@
 name: paper_exp3
+summary: "Paper exp. 3: through a 0.72 m opening, the narrowest 'wide' gap (gap)"
 description: >-
   Paper experiment 3 (text and Table 1 row 3): the two obstacles of experiment 2 moved closer,
   a 0.72 m opening (2.06 robot diameters, the narrowest the gap navigator's default classes call

@@ -1,4 +1,5 @@
 name: paper_exp4
+summary: "Paper exp. 4: a slotted wall, a blocked path, a reversal (gap, follow)"
 description: >-
   Paper experiment 4 as the TEXT numbers it (Fig. 11; Table 1 row 5, P_L 7.4458 m, 227 s): a
   wall across the direct path with a 0.2 m slot (narrower than the robot) whose lower part runs

@@ -1,4 +1,5 @@
 name: paper_exp5
+summary: "Paper exp. 5: a U-shaped dead end on the direct path (gap, follow)"
 description: >-
   Paper experiment 5 as the TEXT numbers it (Fig. 12; Table 1 row 4, P_L 5.4778 m, 169 s): a
   U-shaped dead end (0.7 m wide, 0.8 m deep) open toward the robot on the direct path, the goal

@@ -1,4 +1,5 @@
 name: thesis_dynamic
+summary: "Thesis (b): an obstacle appears, A* replans around it (planned)"
 description: >-
   Thesis experiment (b), dynamic obstacle: after the initial mapping turn a square obstacle
   appears on the straight path to the target (2.6, 0); the Qbot2 sees it with its Kinect depth

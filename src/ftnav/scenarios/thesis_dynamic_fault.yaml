@@ -1,4 +1,5 @@
 name: thesis_dynamic_fault
+summary: "Thesis ch. 5, dynamic: 0.2 m/s bias at 60 s, not accommodated (planned)"
 description: >-
   Thesis chapter 5, a dynamic obstacle: bias 0.2 m/s on both wheels at 60 s, detected but not
   accommodated. The QBot 2 maps the room with one turn, plans with A* and follows the path to

@@ -1,4 +1,5 @@
 name: thesis_dynamic_nofault
+summary: "Thesis ch. 5, dynamic obstacle, no fault (planned)"
 description: >-
   Thesis chapter 5, a dynamic obstacle: no fault. The QBot 2 maps the room with one turn, plans
   with A* and follows the path to the target (2.6, 0).

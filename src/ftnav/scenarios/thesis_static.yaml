@@ -1,4 +1,5 @@
 name: thesis_static
+summary: "Thesis (a): map with one turn, A* to the target 2.6 m ahead (planned)"
 description: >-
   Thesis experiment (a), static obstacles: the Qbot2 spins once in place to map the room with
   its Kinect depth row, plans with A* and drives to the target 2.6 m straight ahead.

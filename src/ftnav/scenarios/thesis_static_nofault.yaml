@@ -1,4 +1,5 @@
 name: thesis_static_nofault
+summary: "Thesis ch. 5, static obstacles, no fault (planned)"
 description: >-
   Thesis chapter 5, static obstacles: no fault. The QBot 2 maps the room with one turn, plans
   with A* and follows the path to the target (2.6, 0).

@@ -408,9 +408,9 @@ def run(
     n_max = int(math.ceil(m.time_limit_s / m.control_dt_s)) + 1
     bar = None
     if progress:
-        from tqdm import tqdm
+        from ftnav.progress import Progress
 
-        bar = tqdm(total=n_max, desc=scenario.name, unit="step", leave=False)
+        bar = Progress(n_max, scenario.name, unit="step", leave=False)
     outcome, reason = "", ""
     try:
         for _ in range(n_max):
