@@ -99,14 +99,17 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.navigator:
         sc = sc.with_navigator(args.navigator)
     result = run(sc, seed=args.seed, progress=not args.no_progress)
+    written: list[str] = []
     if args.mcap:
         from ftnav.io.mcap_log import write_mcap
 
         write_mcap(result, args.mcap)
+        written.append(str(args.mcap))
     if args.animate:
         from ftnav.viz.animate import write_animation
 
-        write_animation(result, args.animate)
+        n_frames = write_animation(result, args.animate, progress=not args.no_progress)
+        written.append(f"{args.animate} ({n_frames} frames)")
     if args.out:
         metrics = write_run_outputs(result, Path(args.out))
     else:
@@ -119,7 +122,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"reason: {result.reason}")
     if args.out:
         pngs = ", ".join(sorted(p.name for p in Path(args.out).glob("*.png")))
-        print(f"wrote {args.out}/metrics.json, log.npz, {pngs}")
+        written.insert(0, f"{args.out}/metrics.json, log.npz, {pngs}")
+    if written:
+        print("wrote " + "; ".join(written))
     return 0
 
 

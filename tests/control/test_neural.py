@@ -291,12 +291,8 @@ def test_train_cli_with_phase2_records_it(tmp_path, capsys):
 # ----------------------------------------------------------------------------- evaluation
 
 
-def test_quick_comparison_and_learning_curve(tmp_path):
-    from ftnav.experiments.neural_eval import (
-        compare_on_random_suite,
-        learning_curve,
-        save_neural_figures,
-    )
+def test_quick_comparison_on_the_random_suite():
+    from ftnav.experiments.neural_eval import compare_on_random_suite
 
     rows = compare_on_random_suite(2, (0,), quick=True)
     assert [r["navigator"] for r in rows] == ["gap", "neural", "neural_online"]
@@ -304,6 +300,11 @@ def test_quick_comparison_and_learning_curve(tmp_path):
         assert r["runs"] == 2
         assert r["success"] + r["collisions"] <= 2
         assert r["path_length_m"] > 0 and math.isfinite(r["sm1_m"])
+
+
+def test_quick_learning_curve_and_its_figures(tmp_path):
+    from ftnav.experiments.neural_eval import learning_curve, save_neural_figures
+
     curve = learning_curve(None, 5, quick=True)
     assert [c["episode"] for c in curve] == [0, 1]
     for c in curve:

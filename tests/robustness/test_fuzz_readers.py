@@ -205,23 +205,28 @@ def test_barn_files_corrupted(tmp_path, data, victim):
         _check_one_line(e, "")
 
 
-def test_cli_bad_inputs_exit_2_one_line_no_traceback(tmp_path):
+@pytest.mark.parametrize(
+    "case",
+    [["run", "{bad}"], ["run", "no_such_scenario_name"], ["run", "{tmp}/missing.yaml"],
+     ["plan", "{bad_map}", "--start", "0,0", "--goal", "1,1"],
+     ["batch", "random", "--seeds", "x", "--out", "{tmp}/o"]],
+    ids=["bad-field", "unknown-name", "missing-file", "bad-map", "bad-seeds"],
+)
+def test_cli_bad_inputs_exit_2_one_line_no_traceback(tmp_path, case):
     bad = tmp_path / "bad.yaml"
     bad.write_text("start: {x_m: 0, y_m: 0}\ngoal: {x_m: 1, y_m: 0}\ntime_limit_s: -3\n")
     bad_map = tmp_path / "bad.map"
     bad_map.write_text("type octile\nheight 2\nwidth 3\nmap\n..\n")
-    cases = [
-        ["run", str(bad)],
-        ["run", "no_such_scenario_name"],
-        ["run", str(tmp_path / "missing.yaml")],
-        ["plan", str(bad_map), "--start", "0,0", "--goal", "1,1"],
-        ["batch", "random", "--seeds", "x", "--out", str(tmp_path / "o")],
-    ]
-    for args in cases:
-        r = subprocess.run([sys.executable, "-m", "ftnav.cli", *args], capture_output=True, text=True, timeout=120)
-        assert r.returncode == 2, (args, r.returncode, r.stderr)
-        lines = [ln for ln in r.stderr.strip().splitlines() if ln.strip()]
-        assert len(lines) == 1 and "Traceback" not in r.stderr, (args, r.stderr)
+    args = [a.format(bad=bad, bad_map=bad_map, tmp=tmp_path) for a in case]
+    r = subprocess.run([sys.executable, "-m", "ftnav.cli", *args], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2, (args, r.returncode, r.stderr)
+    lines = [ln for ln in r.stderr.strip().splitlines() if ln.strip()]
+    assert len(lines) == 1 and "Traceback" not in r.stderr, (args, r.stderr)
+
+
+def test_cli_debug_shows_the_traceback(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("start: {x_m: 0, y_m: 0}\ngoal: {x_m: 1, y_m: 0}\ntime_limit_s: -3\n")
     r = subprocess.run(
         [sys.executable, "-m", "ftnav.cli", "--debug", "run", str(bad)], capture_output=True, text=True, timeout=120
     )

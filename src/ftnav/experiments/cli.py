@@ -65,10 +65,10 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     if args.document == "paper":
         from ftnav.experiments.paper import reproduce_paper
 
-        return reproduce_paper(args.out, quick=args.quick)
+        return reproduce_paper(args.out, quick=args.quick, progress=True)
     from ftnav.experiments.thesis import reproduce_thesis
 
-    return reproduce_thesis(args.out, quick=args.quick)
+    return reproduce_thesis(args.out, quick=args.quick, progress=True)
 
 
 def cmd_train(args: argparse.Namespace) -> int:
@@ -78,10 +78,20 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 
 def add_experiment_parsers(sub: Any) -> None:
-    r = sub.add_parser("reproduce", help="reproduce a source document's experiments")
-    r.add_argument("document", choices=["paper", "thesis"])
-    r.add_argument("--out", default=None, help="write table.json and the figures here")
-    r.add_argument("--quick", action="store_true", help="fewer figures (for tests)")
+    r = sub.add_parser(
+        "reproduce", help="reproduce a source document's experiments",
+        description="paper: the five reactive-navigation experiments with the gap and neural navigators "
+                    "(Table 1 beside the paper's), then the neural comparison over noise seeds, 30 random "
+                    "worlds and online learning curves. thesis: the six chapter-5 scenarios (mapping, A*, "
+                    "fault diagnosis) and the equal/unequal bias variants. Stages and progress go to stderr.")
+    r.add_argument("document", choices=["paper", "thesis"], help="which source document")
+    r.add_argument("--out", default=None,
+                   help="write table.json and the figures into this folder (default: print the tables only)")
+    r.add_argument("--quick", action="store_true",
+                   help="a short check: paper: Table 1 runs as usual, but only the gap navigator's figures, "
+                        "and the neural comparison on 1 scenario, 1 seed, 2 random worlds and 2 learning "
+                        "episodes instead of 5, 5, 30 and 15; thesis: shortened scenarios, fewer variants "
+                        "(the numbers are then not the reproduction's)")
     r.set_defaults(func=cmd_reproduce)
 
     from ftnav.experiments.drnn_defaults import (

@@ -161,8 +161,11 @@ def run_paper_suite(
     navigators: tuple[str, ...] = ("gap", "neural"),
     seeds: tuple[int, ...] = (0,),
     scenarios: tuple[str, ...] = PAPER_SCENARIOS,
+    progress: bool = False,
 ) -> PaperRuns:
-    """Run every scenario with every available navigator and seed; see :class:`PaperRuns`."""
+    """Run every scenario with every available navigator and seed; see :class:`PaperRuns`.
+    ``progress`` reports the runs done on standard error."""
+    from ftnav.progress import Progress
     from ftnav.sim.loop import run
 
     out = PaperRuns()
@@ -174,6 +177,7 @@ def run_paper_suite(
                 out.unavailable[n] = why
                 continue
         navs.append(n)
+    bar = Progress(len(scenarios) * len(navs) * len(seeds), "paper scenarios", unit="run") if progress else None
     for name in scenarios:
         sc = load_scenario(name)
         exp = int(name[-1]) if name.startswith("paper_exp") and name[-1].isdigit() else 0
@@ -192,6 +196,10 @@ def run_paper_suite(
                 row.update(scenario=name, navigator=nav_name, seed=int(seed), experiment=exp)
                 out.rows.append(row)
                 out.results.append(res)
+                if bar is not None:
+                    bar.update()
+    if bar is not None:
+        bar.close()
     return out
 
 
@@ -257,13 +265,19 @@ def reproduce_paper(
     quick: bool = False,
     scenarios: tuple[str, ...] = PAPER_SCENARIOS,
     navigators: tuple[str, ...] = ("gap", "neural"),
+    progress: bool = False,
 ) -> int:
     """CLI hook of ``ftnav reproduce paper``: run the five scenarios, print our Table 1 beside
     the paper's, and with ``out`` write ``out/table.json`` and the figures (``quick``: the
-    geometric navigator's trajectories and one snapshot panel only). Returns the exit status
-    (0 when every run reached the goal without collision, 1 otherwise). ``scenarios`` and
-    ``navigators`` narrow the run (tests)."""
-    runs = run_paper_suite(navigators, scenarios=scenarios)
+    geometric navigator's trajectories and one snapshot panel only, and the neural comparison
+    on one scenario, one seed, two random worlds and two learning episodes). Returns the exit
+    status (0 when every run reached the goal without collision, 1 otherwise). ``scenarios``
+    and ``navigators`` narrow the run (tests); ``progress`` prints each stage on standard error."""
+    from ftnav.progress import stage
+
+    if progress:
+        stage(f"Table 1: {len(scenarios)} paper scenarios x {', '.join(navigators)}")
+    runs = run_paper_suite(navigators, scenarios=scenarios, progress=progress)
     for nav, why in runs.unavailable.items():
         print(f"navigator {nav!r} not available, its rows are left out: {why}")
     print("Table 1 (ours: simulator and our layouts; paper: real robot, neural navigator)")
@@ -277,10 +291,13 @@ def reproduce_paper(
         from ftnav.viz.paper import save_paper_figures
 
         results = [r for r in runs.results if not quick or r.navigator_name == "gap"]
+        if progress:
+            stage(f"writing the Table 1 figures into {d}")
         paths = save_paper_figures(results, d, quick=quick)
-        print(f"wrote {d / 'table.json'} and {len(paths)} figures in {d}")
+        print(f"wrote {d / 'table.json'} and {len(paths)} figures in {d}: "
+              + ", ".join(sorted(Path(p).name for p in paths)))
     if "neural" in navigators and "neural" not in runs.unavailable:
-        _neural_comparison(out, quick)
+        _neural_comparison(out, quick, progress)
     ok = all(r["success"] and not r["collided"] for r in runs.rows)
     return 0 if ok else 1
 
@@ -292,7 +309,7 @@ def _print_table(rows: list[dict[str, Any]], keys: list[str]) -> None:
         print("  ".join(f"{c:>14s}" if i else f"{c:22s}" for i, c in enumerate(cells)))
 
 
-def _neural_comparison(out: str | Path | None, quick: bool) -> None:
+def _neural_comparison(out: str | Path | None, quick: bool, progress: bool = False) -> None:
     """The neural navigator against the geometric one: on the paper's scenarios over noise
     seeds 0-4, on the seeded random suite (mean path length, success, collisions, SM1, SM2,
     TB_E, paired path statistics), and its online learning curves on the paper's scenarios
@@ -303,9 +320,12 @@ def _neural_comparison(out: str | Path | None, quick: bool) -> None:
         paper_learning_curves,
         summarize_comparison,
     )
+    from ftnav.progress import stage
 
     scen = ("paper_exp2",) if quick else PAPER_SCENARIOS
     seeds = (0,) if quick else (0, 1, 2, 3, 4)
+    if progress:
+        stage(f"neural comparison 1/3: {len(scen)} paper scenario(s) x noise seeds {list(seeds)} x 3 navigators")
     print(f"\nPath length on the paper's scenarios over noise seeds {list(seeds)} (pairs = seeds both "
           "finished; neural_phase1_online = the offline network learning online during the run)")
     paper_rows = compare_on_paper(seeds, scenarios=scen)
@@ -313,6 +333,8 @@ def _neural_comparison(out: str | Path | None, quick: bool) -> None:
                               "median_diff_pct", "shorter", "longer"])
 
     n_worlds = 30
+    if progress:
+        stage(f"neural comparison 2/3: {2 if quick else n_worlds} seeded random worlds x 3 navigators")
     print(f"\nGeometric against neural navigator on {2 if quick else n_worlds} seeded random worlds "
           "(same worlds, same noise seed; paired = worlds both finished)")
     recs = compare_runs(n_worlds, (0,), quick=quick)
@@ -322,6 +344,8 @@ def _neural_comparison(out: str | Path | None, quick: bool) -> None:
                         "paired_sign_p", "paired_median_excess_shortest_pct", "sm1_m", "sm2_m", "tbe"])
 
     episodes = 2 if quick else 15
+    if progress:
+        stage(f"neural comparison 3/3: online learning curves, {episodes} episodes x {len(scen)} scenario(s)")
     curves = paper_learning_curves(episodes, (0,), scenarios=scen)
     print(f"\nOnline learning from the phase-1 weights, {episodes} episodes of each paper scenario "
           "(noise seed 0), J_int per episode (m^2 s):")
@@ -339,7 +363,8 @@ def _neural_comparison(out: str | Path | None, quick: bool) -> None:
         atomic_write_text(d / "neural_comparison.json",
                           json.dumps(_jsonable(summary), indent=2, allow_nan=True) + "\n")
         paths = save_neural_figures(curves["first_curve"], d, paper_curves=curves)
-        print(f"wrote {d / 'neural_comparison.json'} and {len(paths)} neural figures")
+        print(f"wrote {d / 'neural_comparison.json'} and {len(paths)} neural figures: "
+              + ", ".join(sorted(Path(p).name for p in paths)))
 
 
 def _jsonable(v: Any) -> Any:

@@ -271,12 +271,17 @@ def _print_rows(rows: list[dict[str, Any]], cols: list[tuple[str, str]]) -> None
     print_table([{h: _fmt(r.get(k)) for k, h in cols} for r in rows], [h for _, h in cols])
 
 
-def reproduce_thesis(out: str | Path | None = None, quick: bool = False) -> int:
+def reproduce_thesis(out: str | Path | None = None, quick: bool = False, progress: bool = False) -> int:
     """Run the six thesis scenarios and the bias variants, print the tables, write
     ``table.json``, ``variants.json`` and the figures into ``out`` (when given). Returns 0.
+    ``quick`` shortens the scenarios and runs fewer variants; ``progress`` prints each stage on
+    standard error.
     """
+    from ftnav.progress import Progress, stage
+
     results: dict[str, RunResult] = {}
     rows = []
+    bar = Progress(len(THESIS_SCENARIOS), "thesis scenarios", unit="run") if progress else None
     for name in THESIS_SCENARIOS:
         sc = load_scenario(name)
         if quick:
@@ -284,12 +289,18 @@ def reproduce_thesis(out: str | Path | None = None, quick: bool = False) -> int:
         res = run(sc)
         results[name] = res
         rows.append(thesis_row(name, res))
+        if bar is not None:
+            bar.update()
+    if bar is not None:
+        bar.close()
     print("Thesis chapter 5" + (" (quick: shortened scenarios)" if quick else "") + ":")
     _print_rows(rows, [("scenario", "scenario"), ("success", "goal"), ("collided", "collision"),
                        ("goal_error_m", "final_dist_m"), ("time_s", "time_s"),
                        ("detection_delay_s", "detect_delay_s"), ("settle_time_s", "settle_5%_s"),
                        ("theta_final", "theta_final_LR"), ("false_alarms", "false_alarms")])
     bases = ("thesis_static_fault",) if quick else ("thesis_static_fault", "thesis_dynamic_fault")
+    if progress:
+        stage(f"bias variants on {', '.join(bases)}")
     vrows, vres = run_variants(bases, quick=quick)
     print("\nEqual vs unequal bias (onset as in the base scenario):")
     _print_rows(vrows, [("base", "base"), ("variant", "variant"), ("outcome", "outcome"),
@@ -304,6 +315,9 @@ def reproduce_thesis(out: str | Path | None = None, quick: bool = False) -> int:
         atomic_write_text(outp / "variants.json", json.dumps(vrows, indent=1) + "\n")
         from ftnav.viz.thesis import save_thesis_figures
 
+        if progress:
+            stage(f"writing the figures into {outp}")
         paths = save_thesis_figures(results, outp, variants=vres, quick=quick)
-        print(f"\nwrote {outp / 'table.json'}, {outp / 'variants.json'} and {len(paths)} figures")
+        print(f"\nwrote {outp / 'table.json'}, {outp / 'variants.json'} and {len(paths)} figures in {outp}: "
+              + ", ".join(sorted(Path(p).name for p in paths)))
     return 0

@@ -42,16 +42,18 @@ def add_plan_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--scen", help="MovingAI .map.scen with the queries (MovingAI maps only)")
     p.add_argument(
         "--start",
-        help="X,Y: MovingAI cell for .map, world metres for .yaml (--start=-1,2 if negative)",
+        help="X,Y: MovingAI cell for .map, world metres for .yaml (write --start=-1,2 if negative)",
     )
     p.add_argument(
         "--goal",
-        help="X,Y: MovingAI cell for .map, world metres for .yaml (--start=-1,2 if negative)",
+        help="X,Y: MovingAI cell for .map, world metres for .yaml (write --goal=-1,2 if negative)",
     )
-    p.add_argument("--limit", type=int, default=None, help="run only the first N scenarios")
-    p.add_argument("--json", action="store_true", help="one JSON object per query")
+    p.add_argument("--limit", type=int, default=None, help="run only the first N queries of --scen (default: all)")
+    p.add_argument("--json", action="store_true",
+                   help="one JSON object per query on stdout, the summary line on stderr (default: a table)")
     p.add_argument(
-        "--method", choices=("auto", "jps", "astar"), default="auto", help="search kernel"
+        "--method", choices=("auto", "jps", "astar"), default="auto",
+        help="search kernel: auto picks JPS on uniform-cost grids (default auto)"
     )
     p.add_argument(
         "--radius-m", type=float, default=0.0, help="ROS maps: inflation radius (m), default 0"
@@ -166,6 +168,8 @@ def run_plan(args: argparse.Namespace) -> int:
     astar(np.zeros((2, 2), bool), (0, 0), (1, 1), method=args.method)
     single = len(queries) == 1 and queries[0]["optimal"] is None
     header = not args.json
+    times_ms: list[float] = []
+    n_listed = n_optimal = n_nopath = 0
     for q in queries:
         rec: dict[str, Any] = {"id": q["id"], "cost": None, "optimal": q["optimal"]}
         t0 = time.perf_counter()
@@ -182,6 +186,12 @@ def run_plan(args: argparse.Namespace) -> int:
                 given = f"--start {args.start} --goal {args.goal}"
                 print(f"ftnav: error: {args.map}: {given}: {exc.reason}: {exc}", file=sys.stderr)
                 return 2
+        times_ms.append(rec["time_ms"])
+        n_nopath += rec["cost"] is None
+        if rec["optimal"] is not None:
+            n_listed += 1
+            n_optimal += rec["cost"] is not None and abs(rec["cost"] - rec["optimal"]) <= 1e-4 * max(
+                1.0, rec["optimal"])
         if header:
             print(f"{'id':>6} {'cost':>12} {'optimal':>12} {'time_ms':>9} {'expanded':>9}")
             header = False
@@ -193,4 +203,9 @@ def run_plan(args: argparse.Namespace) -> int:
             exp = "-" if rec["expanded"] is None else str(rec["expanded"])
             err = f"  {rec['error']}" if "error" in rec else ""
             print(f"{rec['id']:>6} {cost:>12} {opt:>12} {rec['time_ms']:>9.3f} {exp:>9}{err}")
+    if queries:
+        listed = f", {n_optimal}/{n_listed} optimal (the listed length within 1e-4)" if n_listed else ""
+        line = (f"{len(queries)} queries{listed}, {n_nopath} without a path, median {np.median(times_ms):.3f} ms, "
+                f"total {sum(times_ms) / 1e3:.2f} s")
+        print(line, file=sys.stderr if args.json else sys.stdout)
     return 0

@@ -486,8 +486,10 @@ def write_animation(
     max_frames: int = 300,
     dpi: int = 80,
     size_in: float = 6.0,
+    progress: bool = False,
 ) -> int:
-    """Write an animation of a finished run (``.gif`` or ``.mp4``) at ``path``, atomically.
+    """Write an animation of a finished run (``.gif`` or ``.mp4``) at ``path``, atomically
+    (``progress``: the frames rendered, on standard error).
 
     Parameters
     ----------
@@ -533,13 +535,22 @@ def write_animation(
         writer = _ffmpeg_writer(fps)
     idx = frame_indices(result.log.n_steps, max_frames)
     scene = _Scene(result, dpi, size_in)
+    bar = None
+    if progress:
+        from ftnav.progress import Progress
+
+        bar = Progress(int(idx.size), f"animation {Path(path).name}", unit="frame")
     try:
         with atomic_path(path, suffix=suffix) as tmp, writer.saving(scene.fig, str(tmp), dpi):
             for k in idx:
                 scene.frame(int(k))
                 writer.grab_frame()
+                if bar is not None:
+                    bar.update()
     finally:
         scene.close()
+        if bar is not None:
+            bar.close()
     return int(idx.size)
 
 

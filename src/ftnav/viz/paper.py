@@ -166,8 +166,13 @@ def save_paper_figures(
             fig.suptitle(f"{stem}: snapshots (Fig. 8c-e style)", fontsize=10)
             save(fig, f"{stem}_snapshots.png")
     if results:
-        fig, axes = plt.subplots(1, len(results), figsize=(4.2 * len(results), 4.4), squeeze=False)
-        for ax, res in zip(axes[0], results, strict=True):
+        # a grid of panels (ten in one row were 3672 x 449 px): gap and neural side by side
+        ncols = min(len(results), 4)
+        nrows = -(-len(results) // ncols)
+        fig, axes = plt.subplots(nrows, ncols, figsize=(4.2 * ncols, 4.4 * nrows), squeeze=False)
+        for ax in axes.flat[len(results):]:
+            ax.set_visible(False)
+        for ax, res in zip(axes.flat, results, strict=False):
             plot_trajectory(
                 ax,
                 res,

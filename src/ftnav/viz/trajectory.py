@@ -6,6 +6,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ftnav.world.shapes import Circle, Polygon, Wall
 from ftnav.world.world import World
@@ -41,6 +42,43 @@ def draw_world(ax: Any, world: World, t_s: float = 0.0, color: str = "0.25", dyn
     return arts
 
 
+def view_extent(scenario: Any, xy: NDArray[np.float64] | None = None, margin_m: float = 0.5
+                ) -> tuple[float, float, float, float] | None:
+    """``(x0, x1, y0, y1)`` (m) worth showing of a scenario: its bounds, cropped on a raster
+    world to the free region the robot starts in (a ROS map's arena, not the whole map's unknown
+    surroundings), grown to include ``xy`` ``(N, 2)`` (the trajectory), start and goal, plus
+    ``margin_m``; None when nothing bounds the world."""
+    w = scenario.world
+    pts = [np.asarray(scenario.start_pose[:2], dtype=float)[None, :], np.asarray(scenario.waypoints_xy_m, float)]
+    if xy is not None and len(xy):
+        pts.append(np.asarray(xy, dtype=float)[:, :2])
+    p = np.concatenate(pts)
+    box = [float(p[:, 0].min()), float(p[:, 0].max()), float(p[:, 1].min()), float(p[:, 1].max())]
+    bounds = w.bounds_m
+    if w.raster is not None:
+        from scipy import ndimage
+
+        g = w.raster
+        free = ~np.asarray(g.data, dtype=bool)
+        lab, _ = ndimage.label(free)
+        x0, x1, y0, y1 = g.extent_m
+        ix = int((scenario.start_pose[0] - x0) / g.resolution_m)
+        iy = int((scenario.start_pose[1] - y0) / g.resolution_m)
+        if 0 <= iy < lab.shape[0] and 0 <= ix < lab.shape[1] and lab[iy, ix] > 0:
+            rows, cols = np.nonzero(lab == lab[iy, ix])
+            res = g.resolution_m
+            box = [min(box[0], x0 + cols.min() * res), max(box[1], x0 + (cols.max() + 1) * res),
+                   min(box[2], y0 + rows.min() * res), max(box[3], y0 + (rows.max() + 1) * res)]
+            bounds = None  # the arena replaces the map's full extent
+    if bounds is not None:
+        bx0, bx1, by0, by1 = bounds  # grown, side by side, only where something lies outside
+        return (bx0 if box[0] >= bx0 else box[0] - margin_m, bx1 if box[1] <= bx1 else box[1] + margin_m,
+                by0 if box[2] >= by0 else box[2] - margin_m, by1 if box[3] <= by1 else box[3] + margin_m)
+    if w.raster is None and xy is None:
+        return None
+    return (box[0] - margin_m, box[1] + margin_m, box[2] - margin_m, box[3] + margin_m)
+
+
 def plot_trajectory(ax: Any, result: Any, footprint_every: int = 1, title: str | None = None) -> list[Any]:
     """Paper Fig. 9b: the area the robot occupied at each control step (red circles), the
     reference-point trajectory (blue), obstacles, start and goal."""
@@ -60,10 +98,10 @@ def plot_trajectory(ax: Any, result: Any, footprint_every: int = 1, title: str |
     arts.extend(ax.plot(*sc.start_pose[:2], "ks", label="start"))
     g = sc.goal_xy_m
     arts.extend(ax.plot(g[0], g[1], "g*", ms=14, label="goal"))
-    if sc.world.bounds_m is not None:
-        x0, x1, y0, y1 = sc.world.bounds_m
-        ax.set_xlim(x0, x1)
-        ax.set_ylim(y0, y1)
+    view = view_extent(sc, xy)
+    if view is not None:
+        ax.set_xlim(view[0], view[1])
+        ax.set_ylim(view[2], view[3])
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
