@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from ftnav import __version__
+from ftnav.cli_format import DefaultsHelpFormatter
 from ftnav.errors import FtnavError
 
 __all__ = ["main", "build_parser"]
@@ -134,14 +135,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = p.add_subparsers(dest="command", required=True)
 
-    r = sub.add_parser("run", help="run one scenario and print its metrics")
+    r = sub.add_parser("run", help="run one scenario and print its metrics", formatter_class=DefaultsHelpFormatter,
+                       description="Run one scenario (a built-in name, a YAML file, or barn:N with "
+                                   "$FTNAV_BARN_DIR set) to its end and print its metrics; optionally write the "
+                                   "run's files. Progress goes to stderr.")
     r.add_argument("scenario", help="built-in scenario name (see `ftnav scenarios`) or a YAML file")
     r.add_argument("--navigator", choices=["goto", "gap", "neural", "dwa", "planned"], help="override the navigator")
     r.add_argument("--seed", type=_parse_seed, default=None, help="random seed (default: the scenario's)")
     r.add_argument("--out", help="write metrics.json, log.npz and figures to this folder")
     r.add_argument("--mcap", help="also write the run as an MCAP file (ROS 2 schemas)")
     r.add_argument("--animate", help="also write an animation (.gif or .mp4)")
-    r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.add_argument("--no-progress", action="store_true", help="no progress bar or progress lines")
     r.set_defaults(func=cmd_run)
 
     s = sub.add_parser("scenarios", help="list the built-in scenarios",

@@ -7,6 +7,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+from ftnav.cli_format import DefaultsHelpFormatter
 from ftnav.errors import InputError
 
 __all__ = ["add_experiment_parsers"]
@@ -48,14 +49,21 @@ def cmd_batch(args: argparse.Namespace) -> int:
 
 
 def _add_batch_args(b: argparse.ArgumentParser, default_navs: str) -> None:
-    b.add_argument("--navigators", default=default_navs, help="comma list, e.g. gap,neural,dwa,planned,goto")
-    b.add_argument("--seeds", default="0:1", help="A:B (B exclusive) or a comma list")
-    b.add_argument("--faults", default=None, help="e.g. none,both:0.2@60,left:0.1@30+acc")
-    b.add_argument("--limit", type=int, default=None, help="only the first N worlds")
-    b.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="local worker processes")
-    b.add_argument("--scheduler", default=None, help="a Dask scheduler address tcp://HOST:PORT")
-    b.add_argument("--out", required=True, help="results folder (resumable)")
-    b.add_argument("--no-progress", action="store_true")
+    b.add_argument("--navigators", default=default_navs,
+                   help="comma list of navigators, e.g. gap,neural,dwa,planned,goto")
+    b.add_argument("--seeds", default="0:1", help="noise seeds: A:B (B exclusive) or a comma list")
+    b.add_argument("--faults", default=None,
+                   help="comma list of WHEEL:BIAS_MPS@ONSET_S[+acc] or none, e.g. none,both:0.2@60,left:0.1@30+acc "
+                        "(+acc: accommodation on; default: none)")
+    b.add_argument("--limit", type=int, default=None, help="only the first N worlds of the suite (default: all)")
+    b.add_argument("--workers", type=int, default=os.cpu_count() or 1,
+                   help="local worker processes (1 runs in this process)")
+    b.add_argument("--scheduler", default=None,
+                   help="a Dask scheduler address tcp://HOST:PORT instead of local workers (extra dask)")
+    b.add_argument("--out", required=True,
+                   help="results folder: runs/ (one JSON record per run, resumable), results.csv, "
+                        "results.parquet, summary.csv")
+    b.add_argument("--no-progress", action="store_true", help="no progress bar or progress lines")
     b.add_argument("--accept-other-builds", action="store_true",
                    help="resume with run records made by another ftnav build (default: recompute them)")
     b.set_defaults(func=cmd_batch)
@@ -79,7 +87,7 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 def add_experiment_parsers(sub: Any) -> None:
     r = sub.add_parser(
-        "reproduce", help="reproduce a source document's experiments",
+        "reproduce", help="reproduce a source document's experiments", formatter_class=DefaultsHelpFormatter,
         description="paper: the five reactive-navigation experiments with the gap and neural navigators "
                     "(Table 1 beside the paper's), then the neural comparison over noise seeds, 30 random "
                     "worlds and online learning curves. thesis: the six chapter-5 scenarios (mapping, A*, "
@@ -107,7 +115,7 @@ def add_experiment_parsers(sub: Any) -> None:
                     "drives in seeded random worlds; phase 2 lets it learn online (RTRL, eq. 28 bound) while "
                     "driving further worlds. Writes the weights, the phase-1 weights beside them "
                     "(<stem>_phase1.npz) and a training-curve figure (<stem>_training.png).",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+        formatter_class=DefaultsHelpFormatter)
     t.add_argument("model", choices=["drnn"], help="the model to train")
     t.add_argument("--seed", type=int, default=0, help="seed of the worlds, the noise and the fit")
     t.add_argument("--out", default=DEFAULT_WEIGHTS_OUT,
@@ -121,12 +129,23 @@ def add_experiment_parsers(sub: Any) -> None:
                    help="phase-2 (online learning) training worlds after the offline fit; 0 = phase 1 only")
     t.set_defaults(func=cmd_train)
 
-    b = sub.add_parser("batch", help="run a suite over navigators x seeds x faults (resumable)")
-    b.add_argument("suite", choices=["paper", "thesis", "random", "barn"])
-    b.add_argument("--data", default=None, help="BARN data folder (or FTNAV_BARN_DIR)")
+    fmt = DefaultsHelpFormatter
+    b = sub.add_parser(
+        "batch", help="run a suite over navigators x seeds x faults (resumable)", formatter_class=fmt,
+        description="Run every world of a suite (paper: the five paper scenarios; thesis: the six chapter-5 "
+                    "scenarios; random: 80 seeded random worlds, half with a moving obstacle; barn: the 300 BARN "
+                    "worlds) with every navigator, seed and fault, on a process pool or a Dask cluster. Each "
+                    "finished run is one record under OUT/runs/, so a rerun resumes; prints a summary table.")
+    b.add_argument("suite", choices=["paper", "thesis", "random", "barn"], help="which worlds")
+    b.add_argument("--data", default=None, help="BARN data folder (default: $FTNAV_BARN_DIR)")
     _add_batch_args(b, "gap")
 
-    s = sub.add_parser("suite", help="run a benchmark suite (BARN) and print its score")
-    s.add_argument("suite", choices=["barn"])
-    s.add_argument("--data", default=None, help="BARN data folder (or FTNAV_BARN_DIR)")
+    s = sub.add_parser(
+        "suite", help="run a benchmark suite (BARN) and print its score", formatter_class=fmt,
+        description="barn: the BARN challenge's 300 worlds (Perille et al. 2020) with its start, goal, 1 m "
+                    "goal tolerance and 100 s limit; prints success, collisions and the challenge score per "
+                    "navigator and writes OUT/summary.csv. Needs the BARN data folder (--data or "
+                    "$FTNAV_BARN_DIR, with cylinders/, grids/ and path_files/).")
+    s.add_argument("suite", choices=["barn"], help="which benchmark")
+    s.add_argument("--data", default=None, help="BARN data folder (default: $FTNAV_BARN_DIR)")
     _add_batch_args(s, "gap")

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from ftnav.cli_format import DefaultsHelpFormatter
 from ftnav.errors import FtnavError, InputError, PlanningError
 
 __all__ = ["add_plan_parser", "run_plan"]
@@ -37,6 +38,7 @@ def add_plan_parser(subparsers: Any) -> argparse.ArgumentParser:
         "plan",
         help="run A*/JPS on a MovingAI .map (with a .scen) or a ROS map .yaml",
         description=__doc__.split("::")[0].strip() if __doc__ else None,
+        formatter_class=DefaultsHelpFormatter,
     )
     p.add_argument("map", help="a MovingAI .map file or a ROS map_server .yaml")
     p.add_argument("--scen", help="MovingAI .map.scen with the queries (MovingAI maps only)")
