@@ -101,7 +101,7 @@ def load_network(weights_path: str | os.PathLike[str] | None = None) -> DRNN:
     path = default_weights_path() if weights_path is None else Path(weights_path)
     if weights_path is None and not path.is_file():
         raise InputError(str(path), "", "packaged DRNN weights missing; make them with "
-                         "`ftnav train drnn --seed 0`")
+                         "`ftnav train drnn --seed 0 --out src/ftnav/data/drnn_default.npz`")
     net = DRNN.load(path)
     if net.config.n_inputs != N_INPUTS:
         raise InputError(str(path), "metadata.architecture.n_inputs",

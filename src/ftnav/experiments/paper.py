@@ -150,7 +150,8 @@ def neural_available() -> tuple[bool, str]:
         if path_fn is not None and not Path(path_fn()).is_file():
             return (
                 False,
-                f"packaged weights missing ({path_fn()}); make them with `ftnav train drnn`",
+                f"packaged weights missing ({path_fn()}); make them with "
+                f"`ftnav train drnn --seed 0 --out {path_fn()}`",
             )
     except (ImportError, AttributeError, FtnavError, OSError, TypeError, ValueError) as e:
         return False, f"{type(e).__name__}: {e}"
