@@ -1,7 +1,8 @@
 """Scenario files (YAML): schema, validation and the built-in library.
 
 A scenario describes one run completely: robot, sensors, world, dynamic obstacles, task,
-timing, navigator, faults, diagnosis and seed. Files are read with ``yaml.safe_load`` and
+timing, navigator, faults, diagnosis and seed. Files are read with the safe C loader
+(:func:`ftnav.fileio.load_yaml`: duplicate keys, aliases, depth and size refused) and
 validated by pydantic models with ``extra="forbid"``; every error becomes a one-line
 :class:`~ftnav.errors.ScenarioError` ``file: field: reason``. Angles are degrees at the file
 boundary (``*_deg``) and radians everywhere inside.
@@ -16,10 +17,10 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from ftnav.errors import ScenarioError
+from ftnav.fileio import MAX_YAML_BYTES, load_yaml, read_input_bytes
 from ftnav.robot.actuator import ActuatorConfig, WheelFault
 from ftnav.robot.diffdrive import PRESETS, RobotParams
 from ftnav.robot.proprio import EncoderConfig, HeadingConfig
@@ -293,6 +294,8 @@ def _load_map(m: MapModel, source: str):
     fmt = m.format or ("ros" if path.suffix in (".yaml", ".yml") else "movingai")
     if not path.exists():
         raise ScenarioError(source, "world.map.file", f"map file {str(path)!r} does not exist")
+    if not path.is_file():
+        raise ScenarioError(source, "world.map.file", f"{str(path)!r} is not a regular file")
     from ftnav.world.grid import Grid
 
     if fmt == "ros":
@@ -461,7 +464,7 @@ def builtin_descriptions(short: bool = True) -> dict[str, str]:
     ``summary``, else the description's first sentence), or the whole description."""
     out = {}
     for n in builtin_names():
-        raw = yaml.safe_load((_builtin_dir() / f"{n}.yaml").read_text())
+        raw = load_yaml((_builtin_dir() / f"{n}.yaml").read_text(), f"builtin:{n}", error=ScenarioError)
         text = str(raw.get("description", "") or "")
         if short:
             out[n] = str(raw.get("summary") or "") or short_description(text)
@@ -488,10 +491,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         if not p.exists():
             raise ScenarioError(s, "", "file not found")
         source = s
-        try:
-            text = p.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as e:
-            raise ScenarioError(s, "", f"cannot read: {e}") from None
+        text = read_input_bytes(p, "", MAX_YAML_BYTES, ScenarioError, "scenario file")
     else:
         f = _builtin_dir() / f"{s}.yaml"
         if not f.is_file():
@@ -500,10 +500,5 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
             )
         source = f"builtin:{s}"
         text = f.read_text(encoding="utf-8")
-    try:
-        raw = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f"line {mark.line + 1}" if mark is not None else ""
-        raise ScenarioError(source, where, f"invalid YAML: {getattr(e, 'problem', e)}") from None
+    raw = load_yaml(text, source, error=ScenarioError)
     return scenario_from_dict(raw, source)

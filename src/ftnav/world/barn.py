@@ -39,6 +39,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ftnav.errors import InputError, MapFormatError, ScenarioError
+from ftnav.fileio import read_input_bytes
 from ftnav.world.grid import Grid
 from ftnav.world.shapes import Circle
 
@@ -230,20 +231,21 @@ def find_barn_dir(explicit: str | os.PathLike[str] | None = None) -> Path:
 
 
 def _read_text(path: Path) -> str:
+    raw = read_input_bytes(path, "file", 64 * 2**20, MapFormatError)
     try:
-        return path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise MapFormatError(str(path), "file", "not found") from None
+        text = raw.decode("utf-8")
     except UnicodeDecodeError:
         raise MapFormatError(str(path), "file", "not UTF-8 text") from None
-    except OSError as exc:
-        raise MapFormatError(str(path), "file", f"cannot read: {exc.strerror}") from None
+    return text.replace("\r\n", "\n").replace("\r", "\n")  # universal newlines, as text mode reads
 
 
 def _read_cylinders(path: Path) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
     """``x,y,radius,kind`` CSV -> ``(K, 3)`` [x, y, r] and ``(K,)`` is-wall."""
     fname = str(path)
-    rows = list(csv.reader(io.StringIO(_read_text(path))))
+    try:
+        rows = list(csv.reader(io.StringIO(_read_text(path))))
+    except csv.Error as exc:
+        raise MapFormatError(fname, "file", f"not a CSV file ({exc})") from None
     if not rows or [h.strip() for h in rows[0]] != ["x", "y", "radius", "kind"]:
         raise MapFormatError(fname, "line 1", "expected header 'x,y,radius,kind'")
     xyr: list[tuple[float, float, float]] = []

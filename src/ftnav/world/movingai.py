@@ -42,6 +42,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ftnav.errors import MapFormatError
+from ftnav.fileio import read_input_bytes
 from ftnav.world.grid import Grid
 
 __all__ = [
@@ -55,6 +56,9 @@ __all__ = [
     "movingai_to_cell",
     "cell_to_movingai",
 ]
+
+MAX_MAP_BYTES = 256 * 2**20
+"""Largest MovingAI file read (bytes): 16k x 16k cells."""
 
 PASSABLE = frozenset(".GS")
 BLOCKED = frozenset("@OTW")
@@ -194,10 +198,7 @@ def load_map(
 ) -> Grid:
     """Read a MovingAI ``.map`` file into a boolean :class:`Grid` (see :func:`parse_map`)."""
     p = Path(path)
-    try:
-        raw = p.read_bytes()
-    except OSError as exc:
-        raise MapFormatError(str(p), "", f"cannot read: {exc.strerror}") from None
+    raw = read_input_bytes(p, "file", MAX_MAP_BYTES, MapFormatError, "map file")
     return parse_map(raw, file=str(p), resolution_m=resolution_m, origin_xy_m=origin_xy_m)
 
 
@@ -249,8 +250,5 @@ def parse_scen(text: str | bytes, file: str = "<string>") -> list[Scenario]:
 def load_scen(path: str | os.PathLike[str]) -> list[Scenario]:
     """Read a MovingAI ``.map.scen`` file (see :func:`parse_scen`)."""
     p = Path(path)
-    try:
-        raw = p.read_bytes()
-    except OSError as exc:
-        raise MapFormatError(str(p), "", f"cannot read: {exc.strerror}") from None
+    raw = read_input_bytes(p, "file", MAX_MAP_BYTES, MapFormatError, "scenario file")
     return parse_scen(raw, file=str(p))

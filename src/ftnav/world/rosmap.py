@@ -44,11 +44,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 from numpy.typing import NDArray
 
 from ftnav.errors import InputError, MapFormatError
-from ftnav.fileio import atomic_write_bytes
+from ftnav.fileio import atomic_write_bytes, load_yaml, read_input_bytes
 from ftnav.world.grid import Grid
 
 __all__ = [
@@ -332,15 +331,15 @@ def _pil_to_grey(im) -> tuple[NDArray[np.uint8], NDArray[np.uint8] | None]:
 # YAML
 
 
+MAX_IMAGE_BYTES = 256 * 2**20
+"""Largest map image read (bytes)."""
+MAX_MAP_YAML_BYTES = 2**20
+"""Largest map YAML read (bytes): it holds six fields."""
+
+
 def _read_bytes(path: str | os.PathLike[str], field: str) -> bytes:
-    try:
-        return Path(path).read_bytes()
-    except FileNotFoundError:
-        raise MapFormatError(str(path), field, "file not found") from None
-    except IsADirectoryError:
-        raise MapFormatError(str(path), field, "is a directory, not a file") from None
-    except OSError as exc:
-        raise MapFormatError(str(path), field, f"cannot read: {exc.strerror}") from None
+    limit = MAX_MAP_YAML_BYTES if field == "yaml" else MAX_IMAGE_BYTES
+    return read_input_bytes(path, field, limit, MapFormatError)
 
 
 def _number(doc: dict, key: str, fname: str) -> float:
@@ -359,15 +358,7 @@ def _number(doc: dict, key: str, fname: str) -> float:
 def _parse_yaml(yaml_path: Path) -> tuple[dict, Path]:
     fname = str(yaml_path)
     raw = _read_bytes(yaml_path, "yaml")
-    try:
-        doc = yaml.safe_load(raw.decode("utf-8"))
-    except UnicodeDecodeError:
-        raise MapFormatError(fname, "yaml", "not UTF-8 text") from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        problem = getattr(exc, "problem", None) or "syntax error"
-        raise MapFormatError(fname, "yaml", f"invalid YAML{where}: {problem}") from None
+    doc = load_yaml(raw, fname, "yaml", error=MapFormatError)
     if not isinstance(doc, dict):
         raise MapFormatError(
             fname, "yaml", f"expected a mapping of map fields, got {type(doc).__name__}"

@@ -1,0 +1,88 @@
+"""Readers refuse what is not a file of the claimed kind and size, before reading it, with one
+line that names file and field and never quotes the file's content."""
+
+import os
+import textwrap
+
+import pytest
+
+from ftnav.errors import InputError, MapFormatError, ScenarioError
+from ftnav.fileio import load_yaml, read_input_bytes
+from ftnav.scenario import load_scenario
+
+SECRET = "root:x:0:0:SECRET-CONTENT-7731:/root:/bin/bash"
+
+
+def _scenario_with_map(tmp_path, map_file):
+    p = tmp_path / "s.yaml"
+    p.write_text(textwrap.dedent(f"""
+        start: {{x_m: 0.5, y_m: 0.5}}
+        goal: {{x_m: 1.0, y_m: 1.0}}
+        world:
+          map: {{file: {map_file}}}
+    """))
+    return p
+
+
+@pytest.mark.parametrize("target", ["/dev/zero", "/dev/null"])
+def test_a_device_as_map_is_refused_without_reading_it(tmp_path, target):
+    for name in (f"{target}", ):
+        with pytest.raises(InputError) as e:
+            load_scenario(_scenario_with_map(tmp_path, name))
+        assert "not a regular file" in str(e.value) and "\n" not in str(e.value)
+
+
+def test_a_fifo_and_a_folder_are_refused(tmp_path):
+    fifo = tmp_path / "pipe.map"
+    os.mkfifo(fifo)
+    with pytest.raises(InputError, match="not a regular file"):
+        read_input_bytes(fifo, "world.map.file", 1024)  # would block forever if opened
+    with pytest.raises(InputError, match="is a folder"):
+        read_input_bytes(tmp_path, "world.map.file", 1024)
+
+
+def test_size_is_checked_before_reading(tmp_path):
+    big = tmp_path / "big.map"
+    with open(big, "wb") as f:
+        f.truncate(3 * 2**30)  # 3 GiB sparse file: reading it would need 3 GiB of memory
+    with pytest.raises(MapFormatError, match="more than the"):
+        from ftnav.world.movingai import load_map
+
+        load_map(big)
+
+
+@pytest.mark.parametrize("suffix", [".map", ".yaml"])
+def test_file_content_is_never_echoed(tmp_path, suffix):
+    f = tmp_path / f"passwd{suffix}"
+    f.write_text(SECRET + "\n" + SECRET + "\n")
+    with pytest.raises(InputError) as e:
+        load_scenario(_scenario_with_map(tmp_path, f))
+    assert "SECRET" not in str(e.value) and str(f) in str(e.value)
+
+
+def test_scenario_yaml_limits(tmp_path):
+    deep = tmp_path / "deep.yaml"
+    deep.write_text("start: " + "[" * 20000 + "]" * 20000 + "\n")
+    with pytest.raises(ScenarioError, match="nested more than"):
+        load_scenario(deep)
+    dup = tmp_path / "dup.yaml"
+    dup.write_text("start: {x_m: 0, y_m: 0}\ngoal: {x_m: 1, y_m: 0}\ngoal: {x_m: 2, y_m: 0}\n")
+    with pytest.raises(ScenarioError) as e:
+        load_scenario(dup)
+    assert str(e.value) == f"{dup}: line 3: duplicate key 'goal' (the earlier value would be silently replaced)"
+    alias = tmp_path / "alias.yaml"
+    alias.write_text("a: &x [1, 2]\nb: *x\n")
+    with pytest.raises(ScenarioError, match="aliases"):
+        load_scenario(alias)
+
+
+def test_billion_laughs_is_refused_fast():
+    lol = "a: &a [x, x, x, x, x, x, x, x, x]\n" + "".join(
+        f"{c}: &{c} [" + ", ".join([f"*{p}"] * 9) + "]\n" for p, c in zip("abcdefgh", "bcdefghi", strict=True))
+    with pytest.raises(InputError, match="aliases"):
+        load_yaml(lol, "lol.yaml")
+
+
+def test_node_limit():
+    with pytest.raises(InputError, match="more than 100 YAML nodes"):
+        load_yaml("[" + ", ".join(["1"] * 200) + "]", "many.yaml", max_nodes=100)
