@@ -152,3 +152,88 @@ def test_records_of_another_build_are_recomputed(tmp_path, capsys):
     assert [r["key"] for r in seen] == [rec["key"]]
     assert "another ftnav build" in capsys.readouterr().err
     assert all(r["path_length_m"] != -1.0 for r in recs)
+
+
+def _barn_copy(tmp_path, n=2):
+    import shutil
+
+    src = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "barn"
+    if not src.exists():
+        pytest.skip("shared BARN data not found at ../shared/data/barn")
+    dst = tmp_path / "barn"
+    for sub in ("cylinders", "grids", "path_files"):
+        (dst / sub).mkdir(parents=True)
+    for i in range(n):
+        for rel in (f"cylinders/world_{i}.csv", f"grids/grid_{i}.txt", f"path_files/path_{i}.npy"):
+            shutil.copy(src / rel, dst / rel)
+    for f in src.iterdir():
+        if f.is_file():
+            shutil.copy(f, dst / f.name)
+    return dst
+
+
+def test_error_records_are_retried_and_a_data_fix_recomputes(tmp_path):
+    data = _barn_copy(tmp_path, 1)
+    good = (data / "cylinders" / "world_0.csv").read_bytes()
+    (data / "cylinders" / "world_0.csv").write_text("this is not a cylinder file\n")
+    jobs = make_jobs(suite_worlds("barn", 1, str(data)), ["goto"], [0], parse_faults("none"), str(data))
+    out = tmp_path / "out"
+    recs = run_batch(jobs, out, progress=False)
+    assert [r["outcome"] for r in recs] == ["exception"]
+    seen = []
+    run_batch(jobs, out, progress=False, on_record=seen.append, keep_errors=True)
+    assert seen == []  # kept on request
+    run_batch(jobs, out, progress=False, on_record=seen.append)
+    assert len(seen) == 1 and seen[0]["outcome"] == "exception"  # retried by default
+    broken_key = jobs[0].key
+    # the data is fixed: the same command recomputes, because the key includes the data
+    (data / "cylinders" / "world_0.csv").write_bytes(good)
+    fixed = make_jobs(suite_worlds("barn", 1, str(data)), ["goto"], [0], parse_faults("none"), str(data))
+    assert fixed[0].key != broken_key
+    recs = run_batch(fixed, out, progress=False)
+    assert recs[0]["outcome"] != "exception"
+
+
+def test_cli_exits_nonzero_when_runs_raised(tmp_path, capsys):
+    from ftnav.cli import main
+
+    data = _barn_copy(tmp_path, 1)
+    (data / "grids" / "grid_0.txt").write_text("garbage\n")
+    code = main(["suite", "barn", "--data", str(data), "--limit", "1", "--navigators", "goto", "--workers", "1",
+                 "--out", str(tmp_path / "o"), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 1 and "1 of 1 runs raised" in err
+
+
+def test_a_second_batch_on_the_same_folder_is_refused(tmp_path):
+    from ftnav.experiments.batch import BatchLocked, _FolderLock
+
+    out = tmp_path / "o"
+    (out / "runs").mkdir(parents=True)
+    with _FolderLock(out):
+        # a second process (a real second writer, not this one's own lock)
+        code = (
+            "import sys; from ftnav.experiments.batch import run_batch, make_jobs, parse_faults, parse_seeds;"
+            "from ftnav.experiments.suites import suite_worlds;"
+            "from ftnav.errors import InputError\n"
+            "try:\n"
+            f"    run_batch(make_jobs(suite_worlds('random', 1), ['goto'], [0], parse_faults('none')), {str(out)!r},"
+            " progress=False)\n"
+            "except InputError as e:\n"
+            "    print(e); sys.exit(3)\n"
+        )
+        r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+        assert r.returncode == 3 and "another batch (pid" in r.stdout, (r.stdout, r.stderr)
+        assert list((out / "runs").glob("*.json")) == []  # it computed nothing
+    assert issubclass(BatchLocked, InputError)
+    run_batch(make_jobs(suite_worlds("random", 1), ["goto"], [0], parse_faults("none")), out, progress=False)
+    assert len(list((out / "runs").glob("*.json"))) == 1  # free again once the first ended
+
+
+def test_out_under_a_file_fails_before_any_run(tmp_path):
+    f = tmp_path / "file"
+    f.write_text("x")
+    with pytest.raises((InputError, OSError)):
+        run_batch(_jobs(1, "0:1"), f / "sub", progress=False)
+    with pytest.raises(InputError, match="is a file"):
+        run_batch(_jobs(1, "0:1"), f, progress=False)

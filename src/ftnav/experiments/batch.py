@@ -6,7 +6,13 @@ happens, so a batch killed mid-way loses nothing already finished, and re-runnin
 command skips those runs. The tidy table ``OUT/results.csv`` (and ``results.parquet`` when
 pyarrow is installed) and ``OUT/summary.csv`` are rebuilt from the run records at the end,
 atomically. A run that raises is recorded with outcome ``exception`` and its message: the
-batch never dies because one run did.
+batch never dies because one run did, but such a record is retried by the next run of the
+batch (unless ``keep_errors``), and the CLI exits with status 1 while any remains.
+
+A record's key names the world, navigator, seed and fault, and for a world built from a data
+folder (BARN) a fingerprint of the files the world was built from: fixing or replacing
+``--data`` recomputes those runs. One batch at a time writes a results folder: a second one on
+the same folder is refused (``OUT/.lock``, released when the first ends or dies).
 """
 
 from __future__ import annotations
@@ -119,6 +125,9 @@ class Job:
     @property
     def key(self) -> str:
         raw = f"{self.world.suite}|{self.world.world_id}|{self.navigator}|{self.seed}|{self.fault.label}"
+        data = world_data_fingerprint(self.world, self.barn_dir)
+        if data:
+            raw += f"|data:{data}"
         h = hashlib.sha1(raw.encode()).hexdigest()[:10]
         safe = (
             f"{self.world.world_id}__{self.navigator}__s{self.seed}__{self.fault.label}".replace(":", "-")
@@ -126,6 +135,82 @@ class Job:
             .replace("+", "p")
         )
         return f"{safe}__{h}"
+
+
+@functools.lru_cache(maxsize=4096)
+def _files_fingerprint(stamped: tuple[tuple[str, int, int], ...]) -> str:
+    # keyed on (path, size, mtime) so that a file changed in place is read again
+    h = hashlib.sha1()
+    for p, _, _ in stamped:
+        try:
+            h.update(Path(p).read_bytes())
+        except OSError:
+            h.update(b"<missing>")
+    return h.hexdigest()[:10]
+
+
+def _stamp(p: Path) -> tuple[str, int, int]:
+    try:
+        st = p.stat()
+        return (str(p), st.st_size, st.st_mtime_ns)
+    except OSError:
+        return (str(p), -1, -1)
+
+
+def world_data_fingerprint(world: WorldSpec, barn_dir: str | None) -> str:
+    """A fingerprint of the data files a world is built from ("" for worlds built from the
+    package alone, which the build id covers): for BARN world N, its cylinder, grid and path
+    files in the data folder."""
+    if world.kind != "barn":
+        return ""
+    import os
+
+    root = Path(barn_dir or os.environ.get("FTNAV_BARN_DIR") or ".").resolve()
+    n = int(world.arg)
+    files = (root / "cylinders" / f"world_{n}.csv", root / "grids" / f"grid_{n}.txt",
+             root / "path_files" / f"path_{n}.npy")
+    return _files_fingerprint(tuple(_stamp(f) for f in files))
+
+
+class BatchLocked(InputError):
+    """Another batch is writing the same results folder."""
+
+
+class _FolderLock:
+    """An exclusive ``flock`` on ``OUT/.lock`` for the life of one batch (the kernel releases
+    it when the process ends, also when it is killed)."""
+
+    def __init__(self, out: Path) -> None:
+        self.path = out / ".lock"
+        self._f: Any = None
+
+    def __enter__(self) -> _FolderLock:
+        import fcntl
+        import os
+
+        self._f = open(self.path, "a+")  # noqa: SIM115 - held open for the batch's life
+        try:
+            fcntl.flock(self._f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            self._f.seek(0)
+            holder = self._f.read().strip() or "another process"
+            self._f.close()
+            raise BatchLocked(str(self.path.parent), "--out",
+                              f"another batch ({holder}) is writing this folder; wait for it to end "
+                              "or use another --out") from None
+        self._f.seek(0)
+        self._f.truncate()
+        self._f.write(f"pid {os.getpid()}")
+        self._f.flush()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        import fcntl
+
+        if self._f is not None:
+            self._f.truncate(0)
+            fcntl.flock(self._f.fileno(), fcntl.LOCK_UN)
+            self._f.close()
 
 
 def make_jobs(
@@ -239,20 +324,37 @@ def run_batch(
     on_record: Callable[[dict[str, Any]], None] | None = None,
     in_process: bool | None = None,
     accept_other_builds: bool = False,
+    keep_errors: bool = False,
 ) -> list[dict[str, Any]]:
     """Run ``jobs`` not yet recorded under ``out``; returns every record of these jobs.
 
     A record counts as done only when it was made by this ftnav build (:func:`build_id`),
-    unless ``accept_other_builds``. Without a scheduler the runs go to a pool of ``workers``
-    processes, or, when ``in_process`` (default: ``workers <= 1``), one after another in this
-    process."""
+    unless ``accept_other_builds``, and when its run did not raise, unless ``keep_errors``.
+    Without a scheduler the runs go to a pool of ``workers`` processes, or, when ``in_process``
+    (default: ``workers <= 1``), one after another in this process. Raises
+    :class:`BatchLocked` when another batch holds ``out``."""
     out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InputError(str(out), "--out", "is a file, not a folder")
     (out / "runs").mkdir(parents=True, exist_ok=True)
+    with _FolderLock(out):
+        return _run_batch_locked(jobs, out, workers, scheduler, progress, on_record, in_process,
+                                 accept_other_builds, keep_errors)
+
+
+def _run_batch_locked(jobs: list[Job], out: Path, workers: int, scheduler: str | None, progress: bool,
+                      on_record: Callable[[dict[str, Any]], None] | None, in_process: bool | None,
+                      accept_other_builds: bool, keep_errors: bool) -> list[dict[str, Any]]:
     build = build_id()
     old = load_records(out)
-    done = {r["key"] for r in old if accept_other_builds or r.get("build") == build}
+    done = {r["key"] for r in old if (accept_other_builds or r.get("build") == build)
+            and (keep_errors or r.get("outcome") != "exception")}
+    retried = sum(1 for r in old if r.get("outcome") == "exception" and r["key"] not in done)
+    if retried:
+        print(f"batch: {retried} run(s) recorded as raising are retried (keep them with --keep-errors)",
+              file=sys.stderr)
     keys = {j.key for j in jobs}
-    stale = sum(1 for r in old if r["key"] in keys and r["key"] not in done)
+    stale = sum(1 for r in old if r["key"] in keys and r["key"] not in done and r.get("outcome") != "exception")
     if stale:
         print(f"batch: {stale} record(s) in {out} were made by another ftnav build and are recomputed "
               "(accept them with --accept-other-builds)", file=sys.stderr)

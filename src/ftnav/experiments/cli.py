@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -33,7 +34,7 @@ def cmd_batch(args: argparse.Namespace) -> int:
     jobs = make_jobs(worlds, _nav_list(args.navigators), parse_seeds(args.seeds), parse_faults(args.faults), barn_dir)
     recs = run_batch(jobs, args.out, workers=args.workers, scheduler=args.scheduler,
                      progress=not args.no_progress,
-                     accept_other_builds=args.accept_other_builds)
+                     accept_other_builds=args.accept_other_builds, keep_errors=args.keep_errors)
     rows = summarize(recs)
     keys = ["navigator", "fault", "runs", "success", "collision", "timeout", "other", "path_length_m", "sm1_m",
             "sm2_m", "tbe", "time_s"]
@@ -45,6 +46,11 @@ def cmd_batch(args: argparse.Namespace) -> int:
     print_table(rows, keys)
     exc = sum(r["outcome"] == "exception" for r in recs)
     print(f"{len(recs)} runs ({exc} raised); wrote {Path(args.out) / 'results.csv'}, results.parquet, summary.csv")
+    if exc:
+        first = next(r for r in recs if r["outcome"] == "exception")
+        print(f"ftnav: error: {exc} of {len(recs)} runs raised (first: {first['world']} {first['navigator']} "
+              f"seed {first['seed']}: {first.get('reason', '')}); they are retried on the next run", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -66,6 +72,8 @@ def _add_batch_args(b: argparse.ArgumentParser, default_navs: str) -> None:
     b.add_argument("--no-progress", action="store_true", help="no progress bar or progress lines")
     b.add_argument("--accept-other-builds", action="store_true",
                    help="resume with run records made by another ftnav build (default: recompute them)")
+    b.add_argument("--keep-errors", action="store_true",
+                   help="keep the records of runs that raised instead of retrying them (default: retry)")
     b.set_defaults(func=cmd_batch)
 
 
