@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from ftnav import __version__
-from ftnav.cli_format import DefaultsHelpFormatter
+from ftnav.cli_format import ArgumentParser, DefaultsHelpFormatter
 from ftnav.errors import FtnavError
 
 __all__ = ["main", "build_parser"]
@@ -41,9 +41,12 @@ def print_table(rows: list[dict[str, Any]], keys: list[str], file: Any = None) -
 
 
 def _parse_seed(s: str) -> int:
-    v = int(s)
-    if v < 0:
-        raise argparse.ArgumentTypeError("seed must be >= 0")
+    try:
+        v = int(s) if len(s) <= 20 else -1
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {s[:40]!r}") from None
+    if not 0 <= v <= 2**63 - 1:
+        raise argparse.ArgumentTypeError("seed must be a whole number in [0, 2**63 - 1]")
     return v
 
 
@@ -130,7 +133,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="ftnav", description="Fault-tolerant navigation for differential-drive robots.")
+    p = ArgumentParser(prog="ftnav", description="Fault-tolerant navigation for differential-drive robots.")
     p.add_argument("--version", action="version", version=f"ftnav {__version__}")
     p.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = p.add_subparsers(dest="command", required=True)

@@ -4,8 +4,9 @@ unless the text already says it or there is none to say."""
 from __future__ import annotations
 
 import argparse
+from typing import NoReturn
 
-__all__ = ["DefaultsHelpFormatter"]
+__all__ = ["DefaultsHelpFormatter", "ArgumentParser"]
 
 
 class DefaultsHelpFormatter(argparse.HelpFormatter):
@@ -27,3 +28,15 @@ class DefaultsHelpFormatter(argparse.HelpFormatter):
         if action.option_strings or action.nargs in (argparse.OPTIONAL, argparse.ZERO_OR_MORE):
             return text + " (default: %(default)s)"
         return text
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse's parser whose usage errors are the one ftnav error line,
+    ``ftnav: error: <command line>: REASON`` (exit status 2), like every other input error."""
+
+    def error(self, message: str) -> NoReturn:
+        import sys
+
+        print(f"ftnav: error: <command line>: {' '.join(message.split())} (see {self.prog} --help)",
+              file=sys.stderr)
+        raise SystemExit(2)

@@ -157,6 +157,8 @@ def load_yaml(text: str | bytes, source: str, field: str = "", *, error: type[In
         raise fail(mark, problem) from None
     except (RecursionError, MemoryError):
         raise error(source, field, "YAML too large or too deeply nested to read") from None
+    except ValueError as exc:  # e.g. an integer of more digits than Python converts
+        raise error(source, field, f"invalid value: {str(exc).splitlines()[0][:120]}") from None
 
 
 @contextmanager

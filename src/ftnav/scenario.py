@@ -30,10 +30,21 @@ from ftnav.world.world import DynamicObstacle, World
 
 __all__ = ["ScenarioModel", "Scenario", "load_scenario", "builtin_names", "scenario_from_dict"]
 
-Pos = Annotated[float, Field(gt=0, allow_inf_nan=False)]
-NonNeg = Annotated[float, Field(ge=0, allow_inf_nan=False)]
-Finite = Annotated[float, Field(allow_inf_nan=False)]
+# Physical ranges: every number that loads is one the simulator can integrate without overflow or
+# NaN (1e6 m / 1e6 s is far beyond any robot scene; speeds and biases are robot-sized).
+LIMIT = 1e6
+Pos = Annotated[float, Field(gt=0, le=LIMIT, allow_inf_nan=False)]
+NonNeg = Annotated[float, Field(ge=0, le=LIMIT, allow_inf_nan=False)]
+Finite = Annotated[float, Field(ge=-LIMIT, le=LIMIT, allow_inf_nan=False)]
+Speed = Annotated[float, Field(ge=0, le=100.0, allow_inf_nan=False)]
+"""m/s: up to 100 (a robot, not a projectile)."""
+Bias = Annotated[float, Field(ge=-10.0, le=10.0, allow_inf_nan=False)]
+"""m/s: a wheel-speed bias up to 10 in magnitude."""
+Resolution = Annotated[float, Field(ge=1e-4, le=1e3, allow_inf_nan=False)]
+"""m per cell."""
 XY = tuple[Finite, Finite]
+MAX_ITEMS = 100_000
+"""Most obstacles, polygon points, path points or waypoints in one list."""
 
 
 class _M(BaseModel):
@@ -74,7 +85,7 @@ class DepthModel(_M):
 
 
 class EncoderModel(_M):
-    ticks_per_rev: Annotated[int, Field(ge=1)] = 2578
+    ticks_per_rev: Annotated[int, Field(ge=1, le=10**8)] = 2578
     slip_std: NonNeg = 0.002
 
 
@@ -105,7 +116,7 @@ class RectModel(_M):
 
 class PolygonModel(_M):
     type: Literal["polygon"]
-    points: list[XY] = Field(min_length=3)
+    points: list[XY] = Field(min_length=3, max_length=MAX_ITEMS)
 
 
 class WallModel(_M):
@@ -124,16 +135,16 @@ ShapeModel = Annotated[CircleModel | RectModel | PolygonModel | WallModel, Field
 
 
 class MapModel(_M):
-    file: str
+    file: Annotated[str, Field(min_length=1, max_length=4096)]
     format: Literal["ros", "movingai"] | None = None  # default: from the extension
-    resolution_m: Pos = 1.0  # MovingAI maps carry no resolution
+    resolution_m: Resolution = 1.0  # MovingAI maps carry no resolution
     origin: XY = (0.0, 0.0)  # MovingAI only: world position of the map's lower-left corner
 
 
 class WorldModel(_M):
     bounds: tuple[Finite, Finite, Finite, Finite] | None = None
     walls_around: bool = False
-    obstacles: list[ShapeModel] = []
+    obstacles: Annotated[list[ShapeModel], Field(max_length=MAX_ITEMS)] = []
     map: MapModel | None = None
 
     @field_validator("bounds")
@@ -148,8 +159,8 @@ class DynamicModel(_M):
     shape: ShapeModel
     appear_s: NonNeg = 0.0
     disappear_s: Pos | None = None
-    path: list[XY] = []
-    speed_mps: NonNeg = 0.0
+    path: Annotated[list[XY], Field(max_length=MAX_ITEMS)] = []
+    speed_mps: Speed = 0.0
     loop: bool = False
 
 
@@ -168,14 +179,14 @@ class NavigatorModel(_M):
     name: Literal["goto", "gap", "neural", "dwa", "planned"] = "gap"
     params: dict[str, Any] = {}
     known_map: bool = False  # give the navigator the true static world as a map (AMCL-like use)
-    known_map_resolution_m: Pos = 0.05
+    known_map_resolution_m: Resolution = 0.05
 
 
 class FaultModel(_M):
     onset_s: NonNeg
     end_s: Pos | None = None
-    bias_left_mps: Finite = 0.0
-    bias_right_mps: Finite = 0.0
+    bias_left_mps: Bias = 0.0
+    bias_right_mps: Bias = 0.0
     gain_left: Annotated[float, Field(ge=0, le=2)] = 1.0
     gain_right: Annotated[float, Field(ge=0, le=2)] = 1.0
 
@@ -197,19 +208,19 @@ class ScenarioModel(_M):
     actuator: ActuatorModel = ActuatorModel()
     sensors: SensorsModel = SensorsModel()
     world: WorldModel = WorldModel()
-    dynamic_obstacles: list[DynamicModel] = []
+    dynamic_obstacles: Annotated[list[DynamicModel], Field(max_length=10_000)] = []
     start: PoseModel
     goal: PointModel
-    waypoints: list[PointModel] = []
+    waypoints: Annotated[list[PointModel], Field(max_length=MAX_ITEMS)] = []
     goal_tolerance_m: Pos = 0.1
     time_limit_s: Annotated[float, Field(gt=0, le=1e6)] = 300.0
     physics_dt_s: Annotated[float, Field(gt=0, le=1.0)] = 0.01
     control_dt_s: Annotated[float, Field(gt=0, le=10.0)] = 0.1
-    v_max_mps: Pos | None = None
+    v_max_mps: Annotated[float, Field(gt=0, le=100.0, allow_inf_nan=False)] | None = None
     navigator: NavigatorModel = NavigatorModel()
-    faults: list[FaultModel] = []
+    faults: Annotated[list[FaultModel], Field(max_length=1000)] = []
     diagnosis: DiagnosisModel = DiagnosisModel()
-    seed: Annotated[int, Field(ge=0)] = 0
+    seed: Annotated[int, Field(ge=0, le=2**63 - 1)] = 0
 
     @model_validator(mode="after")
     def _timing(self) -> ScenarioModel:

@@ -86,3 +86,38 @@ def test_billion_laughs_is_refused_fast():
 def test_node_limit():
     with pytest.raises(InputError, match="more than 100 YAML nodes"):
         load_yaml("[" + ", ".join(["1"] * 200) + "]", "many.yaml", max_nodes=100)
+
+
+@pytest.mark.parametrize(
+    "patch, field",
+    [("faults: [{onset_s: 1, bias_left_mps: 1e308}]", "faults[0].bias_left_mps"),
+     ("dynamic_obstacles: [{shape: {type: circle, center: [1, 1], radius: 0.1}, speed_mps: 1e308}]",
+      "dynamic_obstacles[0].speed_mps"),
+     ("seed: " + "9" * 5000, ""),
+     ("seed: 99999999999999999999", "seed"),
+     ("world: {map: {file: x.map, resolution_m: 1e308}}", "world.map.resolution_m"),
+     ("waypoints: [{x_m: 1e20, y_m: 0}]", "waypoints[0].x_m")],
+)
+def test_numbers_that_would_break_the_simulator_fail_at_load(tmp_path, patch, field):
+    p = tmp_path / "s.yaml"
+    p.write_text("start: {x_m: 0, y_m: 0}\ngoal: {x_m: 1, y_m: 0}\n" + patch + "\n")
+    with pytest.raises(ScenarioError) as e:
+        load_scenario(p)
+    msg = str(e.value)
+    assert msg.startswith(f"{p}: {field}") and "\n" not in msg and len(msg) < 400
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["run", "default", "--seed", "9" * 5000], "--seed"),
+    (["run", "default", "--seed", "-1"], "--seed"),
+    (["plan", "x.yaml", "--start=-1,0", "--goal", "1e20,0"], ""),
+])
+def test_cli_numbers_give_the_one_line_error(args, needle, capsys):
+    from ftnav.cli import main
+
+    try:
+        code = main(args)
+    except SystemExit as e:
+        code = e.code
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and err[0].startswith("ftnav: error: ") and needle in err[0]

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -79,8 +80,8 @@ def _pair(text: str, field: str, as_int: bool) -> tuple[float, float]:
     except ValueError:
         kind = "integers" if as_int else "numbers"
         raise InputError("<command line>", field, f"expected X,Y {kind}, got {text!r}") from None
-    if not all(np.isfinite(vals)):
-        raise InputError("<command line>", field, f"not finite: {text!r}")
+    if not all(np.isfinite(vals)) or max(abs(v) for v in vals) > 1e7:
+        raise InputError("<command line>", field, f"must be finite and within +-1e7, got {text!r}")
     return vals[0], vals[1]
 
 
@@ -132,6 +133,9 @@ def _ros_queries(args: argparse.Namespace, path: Path) -> tuple[np.ndarray, list
         raise InputError(str(path), "map", "ROS map support is not available") from None
     from ftnav.planning.costmap import binarize, inflate
 
+    r = args.radius_m
+    if not (math.isfinite(r) and 0.0 <= r <= 100.0):
+        raise InputError("<command line>", "--radius-m", f"must be in [0, 100] m, got {r}")
     if args.scen:
         raise InputError("<command line>", "--scen", "scenario files apply to MovingAI maps only")
     if not (args.start and args.goal):
