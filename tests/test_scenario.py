@@ -39,10 +39,10 @@ def test_hand_written_file_loads(tmp_path):
     [
         ("goal: {x_m: 1.0, y_m: 1.0}", "goal", "inside obstacle 0"),
         ("start: {x_m: 1.0, y_m: 0.75}", "start", "overlaps obstacle 0"),
-        ("goal_tolerance_m: -1", "goal_tolerance_m", "greater than 0"),
-        ("control_dt_s: 0.015", "(top level)", "whole multiple"),
-        ("navigator: {name: nope}", "navigator.name", "Input should be"),
-        ("robot: {preset: paper, radius_mm: 3}", "robot.radius_mm", "Extra inputs"),
+        ("goal_tolerance_m: -1", "goal_tolerance_m", "must be > 0, got -1"),
+        ("control_dt_s: 0.015", "control_dt_s", "whole multiple"),
+        ("navigator: {name: nope}", "navigator.name", "unknown navigator 'nope'"),
+        ("robot: {preset: paper, radius_mm: 3}", "robot.radius_mm", "unknown key; did you mean 'radius_m'?"),
         ("sensors: {laser: {range_min_m: 5, range_max_m: 4}}", "sensors.laser.range_min_m", "smaller"),
     ],
 )

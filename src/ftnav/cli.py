@@ -8,35 +8,23 @@ shown only with ``--debug``.
 from __future__ import annotations
 
 import argparse
-import json
-import math
 import sys
 from pathlib import Path
 from typing import Any
 
 from ftnav import __version__
+from ftnav.control.registry import navigator_names
 from ftnav.errors import FtnavError
 
 __all__ = ["main", "build_parser"]
 
 
-def _fmt(v: Any) -> str:
-    if isinstance(v, bool):
-        return "yes" if v else "no"
-    if isinstance(v, float):
-        if math.isnan(v):
-            return "-"
-        return f"{v:.4g}" if abs(v) < 1e4 else f"{v:.0f}"
-    return str(v)
+def _navigator_name(s: str) -> str:
+    from ftnav.config import did_you_mean
 
-
-def print_table(rows: list[dict[str, Any]], keys: list[str], file: Any = None) -> None:
-    """A plain aligned text table of ``rows`` over ``keys``."""
-    file = file or sys.stdout
-    cells = [[k for k in keys]] + [[_fmt(r.get(k, "")) for k in keys] for r in rows]
-    widths = [max(len(c[i]) for c in cells) for i in range(len(keys))]
-    for j, c in enumerate(cells):
-        print("  ".join(x.rjust(w) if j else x.ljust(w) for x, w in zip(c, widths, strict=True)), file=file)
+    if s not in navigator_names():
+        raise argparse.ArgumentTypeError(f"unknown navigator {s!r}{did_you_mean(s, navigator_names())}")
+    return s
 
 
 def _parse_seed(s: str) -> int:
@@ -47,47 +35,20 @@ def _parse_seed(s: str) -> int:
 
 
 def cmd_scenarios(args: argparse.Namespace) -> int:
+    from ftnav.control.registry import navigator_descriptions
     from ftnav.scenario import builtin_descriptions
 
     for name, desc in builtin_descriptions().items():
         print(f"{name:24s} {desc}")
+    print("\nnavigators (navigator.name, --navigator):")
+    for name, desc in navigator_descriptions().items():
+        print(f"  {name:22s} {desc}")
     return 0
-
-
-def write_run_outputs(result: Any, out: Path, figures: bool = True) -> dict[str, Any]:
-    """Write ``metrics.json``, ``log.npz`` and the figures of one run into ``out``."""
-    from ftnav.fileio import atomic_write_text
-    from ftnav.metrics import compute_metrics
-
-    metrics = compute_metrics(result)
-    out.mkdir(parents=True, exist_ok=True)
-    result.log.save(out / "log.npz")
-    atomic_write_text(out / "metrics.json", json.dumps(_jsonable(metrics), indent=2) + "\n")
-    if figures:
-        from ftnav.viz.trajectory import save_run_figures
-
-        save_run_figures(result, out)
-        if result.navigator_name == "planned" and "maps" in result.log:
-            from ftnav.viz.planned import save_planned_figures
-
-            save_planned_figures(result, out)  # the robot's map, the plans, true vs estimated path
-    return metrics
-
-
-def _jsonable(d: Any) -> Any:
-    if isinstance(d, dict):
-        return {k: _jsonable(v) for k, v in d.items()}
-    if isinstance(d, (list, tuple)):
-        return [_jsonable(v) for v in d]
-    if isinstance(d, float) and not math.isfinite(d):
-        return None
-    if hasattr(d, "item"):
-        return _jsonable(d.item())
-    return d
 
 
 def cmd_run(args: argparse.Namespace) -> int:
     from ftnav.metrics import compute_metrics
+    from ftnav.report import print_table, write_run_outputs
     from ftnav.scenario import load_scenario
     from ftnav.sim.loop import run
 
@@ -127,7 +88,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("run", help="run one scenario and print its metrics")
     r.add_argument("scenario", help="built-in scenario name (see `ftnav scenarios`) or a YAML file")
-    r.add_argument("--navigator", choices=["goto", "gap", "neural", "dwa", "planned"], help="override the navigator")
+    r.add_argument("--navigator", type=_navigator_name, metavar="NAME",
+                   help=f"override the navigator: {', '.join(navigator_names())}")
     r.add_argument("--seed", type=_parse_seed, default=None, help="random seed (default: the scenario's)")
     r.add_argument("--out", help="write metrics.json, log.npz and figures to this folder")
     r.add_argument("--mcap", help="also write the run as an MCAP file (ROS 2 schemas)")

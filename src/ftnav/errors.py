@@ -17,6 +17,7 @@ __all__ = [
     "GoalOccupied",
     "OutOfMap",
     "NoPath",
+    "GoalUnreachable",
 ]
 
 
@@ -66,3 +67,10 @@ class OutOfMap(PlanningError):
 
 class NoPath(PlanningError):
     reason = "no_path"
+
+
+class GoalUnreachable(PlanningError):
+    """Raised by a navigator's ``step`` when it gives up on the goal; the loop ends the run
+    with outcome ``unreachable`` and the error's message as the reason."""
+
+    reason = "unreachable"

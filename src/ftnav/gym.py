@@ -64,6 +64,7 @@ from ftnav.scenario import Scenario, load_scenario
 from ftnav.sensors.sectors import sectorize
 from ftnav.sim.log import RunLog
 from ftnav.sim.loop import RunResult, Simulator
+from ftnav.sim.record import EpisodeRecorder, run_metadata
 
 __all__ = [
     "ENV_ID",
@@ -171,7 +172,7 @@ class NavigateEnv(gymnasium.Env):  # type: ignore[misc]
             self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
         self.sim = Simulator(sc, self._diagnoser())
         self.sim_obs: Observation | None = None
-        self._rows: dict[str, list[Any]] = {}
+        self._recorder = EpisodeRecorder(telemetry=True)
 
     # -- helpers ----------------------------------------------------------------------------------
     def _diagnoser(self) -> Any:
@@ -235,41 +236,6 @@ class NavigateEnv(gymnasium.Env):  # type: ignore[misc]
             a = np.array([math.copysign(1.0, cmd.w_radps) if cmd.w_radps else 0.0])
         return np.clip(a, self.action_space.low, self.action_space.high).astype(np.float32)
 
-    def _record(self, o: Observation, cmd: Command | None) -> None:
-        if not self.record:
-            return
-        s = self.sim
-        add = self._rows.setdefault
-        add("t_s", []).append(o.t_s)
-        add("pose_true", []).append(s.pose.copy())
-        add("pose_odom", []).append(o.odom_pose.copy())
-        add("pose_est", []).append(o.pose.copy())
-        add("cmd_v_mps", []).append(cmd.v_mps if cmd else 0.0)
-        add("cmd_w_radps", []).append(cmd.w_radps if cmd else 0.0)
-        add("mode", []).append(cmd.mode if cmd else "end")
-        add("wheel_meas_mps", []).append(o.wheel_speeds_mps.copy())
-        if o.laser is not None:
-            add("laser_ranges_m", []).append(o.laser.ranges_m.copy())
-
-    def _record_after(self, ended: bool) -> None:
-        if not self.record:
-            return
-        s = self.sim
-        add = self._rows.setdefault
-        for key, val in (
-            ("wheel_cmd_mps", s.last_nominal),
-            ("wheel_sent_mps", s.last_sent),
-            ("wheel_actual_mps", s.last_actual),
-        ):
-            add(key, []).append(np.asarray(val, dtype=float).copy())
-        add("min_clearance_m", []).append(float(s.last_clearance))
-        if ended:
-            assert self.sim_obs is not None
-            self._record(self.sim_obs, None)
-            for key in ("wheel_cmd_mps", "wheel_sent_mps", "wheel_actual_mps"):
-                add(key, []).append(np.zeros(2))
-            add("min_clearance_m", []).append(float(s.last_clearance))
-
     # -- Gymnasium API ----------------------------------------------------------------------------
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -277,7 +243,7 @@ class NavigateEnv(gymnasium.Env):  # type: ignore[misc]
         super().reset(seed=seed)
         sim_seed = int(seed) if seed is not None else int(self.np_random.integers(0, 2**31 - 1))
         self.sim_obs = self.sim.reset(sim_seed)
-        self._rows = {}
+        self._recorder = EpisodeRecorder(telemetry=True)
         self._d_prev = self._goal_distance_true()
         return self._observe(self.sim_obs), self._info()
 
@@ -287,9 +253,16 @@ class NavigateEnv(gymnasium.Env):  # type: ignore[misc]
         if self.sim.done:
             raise RuntimeError("the episode has ended: call reset()")
         cmd = action if isinstance(action, Command) else self.action_to_command(action)
-        self._record(self.sim_obs, cmd)
-        self.sim_obs, done = self.sim.step(cmd)
-        self._record_after(done)
+        rec = self._recorder if self.record else None
+        if rec is not None:
+            rec.command(self.sim_obs, self.sim.pose, cmd)
+        self.sim_obs, step = self.sim.step(cmd)
+        done = step.done
+        if rec is not None:
+            diag = self.sim.diagnoser
+            rec.stepped(step, getattr(diag, "telemetry", {}) if diag is not None else None)
+            if done:
+                rec.end(self.sim_obs, self.sim.pose, step.min_clearance_m)
         d = self._goal_distance_true()
         rc = self.reward_config
         reward = rc.progress_weight * (self._d_prev - d) - rc.time_penalty
@@ -319,38 +292,10 @@ class NavigateEnv(gymnasium.Env):  # type: ignore[misc]
         records them), for :func:`ftnav.metrics.compute_metrics`, MCAP and animations."""
         if not self.record:
             raise RuntimeError("NavigateEnv(record=False) keeps no episode log")
-        n = len(self._rows.get("t_s", []))
-        arrays = {k: np.asarray(v) for k, v in self._rows.items() if len(v) == n}
+        arrays = self._recorder.arrays()
         sc = self.scenario
         outcome = self.sim.outcome or "stopped"
-        lz = sc.laser
-        assert lz is not None
-        meta = {
-            "scenario": sc.name,
-            "source": sc.source,
-            "navigator": navigator_name,
-            "seed": int(self.sim.seed),
-            "outcome": outcome,
-            "reason": self.sim.reason,
-            "control_dt_s": sc.model.control_dt_s,
-            "physics_dt_s": sc.model.physics_dt_s,
-            "robot": {
-                "name": sc.robot.name,
-                "radius_m": sc.robot.radius_m,
-                "wheel_base_m": sc.robot.wheel_base_m,
-            },
-            "goal_xy_m": sc.goal_xy_m.tolist(),
-            "goal_tolerance_m": sc.model.goal_tolerance_m,
-            "laser": {
-                "fov_rad": lz.fov_rad,
-                "n_beams": lz.n_beams,
-                "range_min_m": lz.range_min_m,
-                "range_max_m": lz.range_max_m,
-                "mount_x_m": lz.mount_x_m,
-                "n_sectors": lz.n_sectors,
-                "angles_rad": lz.angles_rad.tolist(),
-            },
-        }
+        meta = run_metadata(sc, navigator_name, int(self.sim.seed), outcome, self.sim.reason)
         return RunResult(
             RunLog(arrays, meta), outcome, self.sim.reason, sc, navigator_name, int(self.sim.seed)
         )

@@ -17,8 +17,10 @@ from typing import Annotated, Any, Literal
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from ftnav.config import ConfigError, build_config, did_you_mean
+from ftnav.control.registry import navigator_config, navigator_names
 from ftnav.errors import ScenarioError
 from ftnav.robot.actuator import ActuatorConfig, WheelFault
 from ftnav.robot.diffdrive import PRESETS, RobotParams
@@ -164,10 +166,17 @@ class PointModel(_M):
 
 
 class NavigatorModel(_M):
-    name: Literal["goto", "gap", "neural", "dwa", "planned"] = "gap"
-    params: dict[str, Any] = {}
+    name: str = "gap"  # one of ftnav.control.registry.navigator_names()
+    params: dict[str, Any] = {}  # validated against the navigator's registered config
     known_map: bool = False  # give the navigator the true static world as a map (AMCL-like use)
     known_map_resolution_m: Pos = 0.05
+
+    @field_validator("name")
+    @classmethod
+    def _registered(cls, name: str) -> str:
+        if name not in navigator_names():
+            raise ValueError(f"unknown navigator {name!r}{did_you_mean(name, navigator_names())}")
+        return name
 
 
 class FaultModel(_M):
@@ -213,7 +222,9 @@ class ScenarioModel(_M):
     def _timing(self) -> ScenarioModel:
         ratio = self.control_dt_s / self.physics_dt_s
         if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
-            raise ValueError(
+            raise ConfigError(
+                "",
+                "control_dt_s",
                 f"control_dt_s ({self.control_dt_s}) must be a whole multiple of physics_dt_s ({self.physics_dt_s})"
             )
         return self
@@ -235,6 +246,8 @@ class Scenario:
     start_pose: np.ndarray
     waypoints_xy_m: np.ndarray
     faults: list[WheelFault] = field(default_factory=list)
+    navigator_config: Any = None
+    """``navigator.params`` validated into the registered navigator's config (at load)."""
 
     @property
     def name(self) -> str:
@@ -273,16 +286,6 @@ def _shape(s: BaseModel) -> Shape:
     return Wall((s.start[0], s.start[1]), (s.end[0], s.end[1]))
 
 
-def _fmt_loc(loc: tuple[Any, ...]) -> str:
-    out = ""
-    for part in loc:
-        if isinstance(part, int):
-            out += f"[{part}]"
-        elif part in ("circle", "rect", "polygon", "wall"):
-            continue  # discriminator tag
-        else:
-            out += ("." if out else "") + str(part)
-    return out or "(top level)"
 
 
 def _load_map(m: MapModel, source: str):
@@ -313,12 +316,8 @@ def scenario_from_dict(raw: Any, source: str = "<dict>") -> Scenario:
     """Validate a parsed scenario mapping and build the runtime :class:`Scenario`."""
     if not isinstance(raw, dict):
         raise ScenarioError(source, "", f"a scenario must be a mapping, got {type(raw).__name__}")
-    try:
-        m = ScenarioModel.model_validate(raw)
-    except ValidationError as e:
-        err = e.errors()[0]
-        more = f" (+{len(e.errors()) - 1} more)" if len(e.errors()) > 1 else ""
-        raise ScenarioError(source, _fmt_loc(tuple(err["loc"])), err["msg"] + more) from None
+    m = build_config(ScenarioModel, raw, source, "")
+    nav_config = navigator_config(m.navigator.name, m.navigator.params, source)
 
     r = PRESETS[m.robot.preset]
     over = {k: v for k, v in m.robot.model_dump().items() if k != "preset" and v is not None}
@@ -415,6 +414,7 @@ def scenario_from_dict(raw: Any, source: str = "<dict>") -> Scenario:
         start_pose=start,
         waypoints_xy_m=wps,
         faults=faults,
+        navigator_config=nav_config,
     )
 
 
@@ -444,8 +444,8 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     """
     s = str(name_or_path)
     if s.startswith("barn:"):
-        from ftnav.experiments.barn_suite import barn_scenario_dict
         from ftnav.world.barn import parse_barn_ref
+        from ftnav.world.barn_scenario import barn_scenario_dict
 
         return scenario_from_dict(barn_scenario_dict(parse_barn_ref(s)), s)
     p = Path(s)

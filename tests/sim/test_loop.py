@@ -116,7 +116,7 @@ def test_telemetry_is_logged_for_every_row():
 
 
 def test_recorder_fills_keys_missing_on_some_steps():
-    from ftnav.sim.loop import _Recorder
+    from ftnav.sim.record import EpisodeRecorder as _Recorder
 
     r = _Recorder()
     for k in range(4):

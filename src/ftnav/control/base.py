@@ -19,7 +19,7 @@ from ftnav.robot.diffdrive import RobotParams
 from ftnav.sensors.types import DepthConfig, DepthRow, LaserConfig, LaserScan
 
 __all__ = ["Observation", "Command", "NavContext", "Navigator", "check_navigator", "GOAL_STOP_FRACTION",
-           "goal_stop_tolerance"]
+           "goal_stop_tolerance", "MapHistory", "PlanHistory", "WaypointTarget"]
 
 GOAL_STOP_FRACTION = 0.5
 """Unless configured otherwise, a navigator stops within this fraction of the scenario's goal
@@ -109,6 +109,32 @@ class Navigator(Protocol):
     def reset(self, context: NavContext, rng: np.random.Generator) -> None: ...
 
     def step(self, obs: Observation) -> Command: ...
+
+
+@runtime_checkable
+class MapHistory(Protocol):
+    """Optional capability: a navigator that builds a map keeps snapshots of it.
+
+    ``map_history()`` returns ``[(t_s, Grid)]`` (int8 occupancy, -1 unknown); the loop stores
+    them in the log as ``maps_t_s`` and ``maps``."""
+
+    def map_history(self) -> list[tuple[float, Any]]: ...
+
+
+@runtime_checkable
+class PlanHistory(Protocol):
+    """Optional capability: a navigator that plans keeps its plans, ``[(t_s, (N, 2) m)]``;
+    the loop stores them in the log as ``plans_t_s`` and ``plans/<i>``."""
+
+    def plan_history(self) -> list[tuple[float, NDArray[np.float64]]]: ...
+
+
+@runtime_checkable
+class WaypointTarget(Protocol):
+    """Optional capability: the way points can be replaced while driving (``(K, 2)`` m, the
+    last one the goal)."""
+
+    def set_waypoints(self, waypoints_xy_m: NDArray[np.float64]) -> None: ...
 
 
 def check_navigator(nav: Navigator, context: NavContext, observations: list[Observation]) -> None:

@@ -42,13 +42,13 @@ robot can stop on it; within the goal tolerance it returns ``Command.stop("goal"
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
+from ftnav.config import config_dataclass
 from ftnav.control.base import Command, NavContext, Observation, goal_stop_tolerance
 from ftnav.control.goto import saturate_wheels, validate_waypoints
 from ftnav.geometry import angle_diff, to_local, wrap_to_pi
@@ -68,7 +68,7 @@ _STRAIGHT = 1e-9  # |w| <= _STRAIGHT * |v|: the arc is a straight line (radius >
 _TWO_PI = 2.0 * np.pi
 
 
-@dataclass(frozen=True, slots=True)
+@config_dataclass
 class DWAConfig:
     """Parameters of the Dynamic Window Approach.
 

@@ -33,16 +33,17 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
+from ftnav.config import ConfigError, config_dataclass
 from ftnav.control.base import Command, NavContext, Observation, goal_stop_tolerance
 from ftnav.errors import InputError
 from ftnav.geometry import angle_diff, wrap_to_pi
-from ftnav.sensors.sectors import _sectorize_kernel, check_scan, sector_edges
+from ftnav.sensors.sectors import check_scan, sector_edges, sectorize_kernel
 from ftnav.sensors.types import SectorScan
 
 __all__ = [
@@ -77,7 +78,7 @@ _INVALID_RULES = ("free", "occupied")
 _TRAP_STRATEGIES = ("commit", "follow")
 
 
-@dataclass(frozen=True, slots=True)
+@config_dataclass
 class GapConfig:
     """Parameters of the gap navigator (the paper gives none of their values; see the docs).
 
@@ -191,7 +192,7 @@ class GapConfig:
     medium_factor: float = 1.2
     v_mps: float | None = None
     w_escape_radps: float = 0.3
-    invalid_rule: str = "free"
+    invalid_rule: Literal["free", "occupied"] = "free"
     rays_per_sector: int = 1
     lookahead_m: float | None = None
     straight_tol_rad: float = 1e-3
@@ -205,7 +206,7 @@ class GapConfig:
     waypoint_tolerance_m: float | None = None
     goal_tolerance_m: float | None = None
     n_sectors: int | None = None
-    trap_strategy: str = "follow"
+    trap_strategy: Literal["commit", "follow"] = "follow"
     follow_distance_m: float = 0.35
     follow_gain_radpm: float = 2.0
     follow_angle_rad: float = math.pi / 4
@@ -213,8 +214,8 @@ class GapConfig:
     follow_max_m: float = 12.0
 
     def __post_init__(self) -> None:
-        def bad(name: str, reason: str) -> InputError:
-            return InputError("GapConfig", name, reason)
+        def bad(name: str, reason: str) -> ConfigError:
+            return ConfigError("GapConfig", name, reason)
 
         if self.v_mps is not None and not (np.isfinite(self.v_mps) and self.v_mps > 0):
             raise bad("v_mps", f"must be finite and > 0 (or null for the scenario's v_max_mps), got {self.v_mps}")
@@ -667,7 +668,7 @@ def _front_kernel(ranges, angles, range_min, range_max, n, fov, r_safe, offset, 
     """Steps 2-5 in one call, composed of the kernels above (the navigator's per-step path;
     each stage is also public and tested on its own): sectors, obstacle points and C-space
     circles, ``L_i`` (the smallest of each sector's ``k`` rays), occupied flags, gaps."""
-    d, bearing, valid = _sectorize_kernel(ranges, angles, range_min, range_max, n, fov)
+    d, bearing, valid = sectorize_kernel(ranges, angles, range_min, range_max, n, fov)
     pts, rho, phi = _points_kernel(d, bearing, valid, r_safe, offset)
     L_all, blk_all = _clearance_kernel(rays, rho, phi, radius, range_max)
     if k > 1:

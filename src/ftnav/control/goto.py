@@ -24,12 +24,14 @@ last one the navigator returns ``Command.stop("goal")``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any
+import math
+from typing import Annotated, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from pydantic import Field
 
+from ftnav.config import PosFloat, config_dataclass
 from ftnav.control.base import Command, NavContext, Observation, goal_stop_tolerance
 from ftnav.errors import InputError
 from ftnav.geometry import wrap_to_pi
@@ -39,7 +41,7 @@ __all__ = ["GotoConfig", "GotoNavigator", "p_control", "saturate_wheels", "valid
 _SRC = "navigator goto"
 
 
-@dataclass(frozen=True, slots=True)
+@config_dataclass
 class GotoConfig:
     """Gains and limits of the proportional go-to-goal controller.
 
@@ -65,27 +67,14 @@ class GotoConfig:
         waypoint only (False, the thesis' literal form).
     """
 
-    k_rho: float = 0.5
-    k_alpha: float = 1.5
-    v_max_mps: float | None = None
-    w_max_radps: float = 1.5
-    waypoint_tolerance_m: float = 0.15
-    goal_tolerance_m: float | None = None
-    rotate_threshold_rad: float = np.pi / 3
+    k_rho: PosFloat = 0.5
+    k_alpha: PosFloat = 1.5
+    v_max_mps: PosFloat | None = None
+    w_max_radps: PosFloat = 1.5
+    waypoint_tolerance_m: PosFloat = 0.15
+    goal_tolerance_m: PosFloat | None = None
+    rotate_threshold_rad: Annotated[float, Field(gt=0, le=math.pi)] = np.pi / 3
     speed_on_path_length: bool = True
-
-    def __post_init__(self) -> None:
-        for f in ("k_rho", "k_alpha", "w_max_radps", "waypoint_tolerance_m"):
-            v = getattr(self, f)
-            if not (np.isfinite(v) and v > 0):
-                raise ValueError(f"{_SRC}: {f} must be a finite number > 0, got {v}")
-        for f in ("v_max_mps", "goal_tolerance_m"):
-            v = getattr(self, f)
-            if v is not None and not (np.isfinite(v) and v > 0):
-                raise ValueError(f"{_SRC}: {f} must be None or a finite number > 0, got {v}")
-        if not (0 < self.rotate_threshold_rad <= np.pi):
-            raise ValueError(f"{_SRC}: rotate_threshold_rad must be in (0, pi], "
-                             f"got {self.rotate_threshold_rad}")
 
 
 def validate_waypoints(waypoints: ArrayLike, source: str = _SRC) -> NDArray[np.float64]:

@@ -23,11 +23,12 @@ import os
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
+from ftnav.config import ConfigError, config_dataclass
 from ftnav.control.base import Command, NavContext, Observation
 from ftnav.control.drnn import (
     DRNN,
@@ -203,7 +204,7 @@ def shield_curvature(
 # ----------------------------------------------------------------------------- navigator
 
 
-@dataclass(frozen=True, slots=True)
+@config_dataclass
 class NeuralConfig:
     """Parameters of the neural navigator.
 
@@ -267,27 +268,27 @@ class NeuralConfig:
         The wrapped geometric navigator (a dict is turned into a :class:`GapConfig`).
     """
 
-    weights_path: str | None = None
+    weights_path: str | Path | None = None
     online: bool = False
     online_fraction: float = 0.5
     online_eta_cap: float = 0.05
     online_quadratic_guard: bool = False
-    online_sensitivity: str = "arc"
+    online_sensitivity: Literal["samples", "arc_sign", "arc"] = "arc"
     online_output_step_max: float = 0.5
     carry_weights: bool = False
     shield: bool = True
     shield_lookahead_m: float | None = None
     shield_clearance_m: float = 0.02
     shield_grid_n: int = 161
-    shield_points: str = "beams"
+    shield_points: Literal["beams", "sectors"] = "beams"
     shield_memory_s: float = 3.0
     kappa_max_1pm: float = KAPPA_MAX_1PM
     input_range_m: float | None = 4.0
     gap: GapConfig = field(default_factory=GapConfig)
 
     def __post_init__(self) -> None:
-        def bad(name: str, reason: str) -> InputError:
-            return InputError("NeuralConfig", name, reason)
+        def bad(name: str, reason: str) -> ConfigError:
+            return ConfigError("NeuralConfig", name, reason)
 
         if isinstance(self.gap, dict):
             object.__setattr__(self, "gap", GapConfig(**self.gap))

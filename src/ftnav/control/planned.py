@@ -34,8 +34,8 @@ Pipeline of one control step (:meth:`PlannedNavigator.step`)
    * ``replan`` — the step on which a new path was computed from the current pose;
    * ``unreachable`` — no path even with the fallback (below): the robot stops and turns in
      place for ``unreachable_patience_s`` while mapping, retrying every step; if it still finds
-     none it returns ``Command.stop("abort:unreachable: <reason>")`` and the loop ends the run
-     with outcome ``unreachable``;
+     none it raises :class:`~ftnav.errors.GoalUnreachable` and the loop ends the run with
+     outcome ``unreachable``;
    * ``goal`` — stopped at the goal.
 
 Fallback rule ("a fair chance")
@@ -61,15 +61,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ftnav.config import ConfigError, config_dataclass
 from ftnav.control.base import Command, NavContext, Observation
 from ftnav.control.goto import GotoConfig, GotoNavigator
-from ftnav.errors import GoalOccupied, InputError, NoPath, OutOfMap, PlanningError, StartOccupied
+from ftnav.errors import GoalOccupied, GoalUnreachable, InputError, NoPath, OutOfMap, PlanningError, StartOccupied
 from ftnav.geometry import angle_diff
 from ftnav.perception.occupancy import OccupancyConfig, OccupancyMapper, depth_row_rays
 from ftnav.planning.astar import astar, prune_line_of_sight, snap_to_free
@@ -93,7 +93,7 @@ _EPS = 1e-9  # same slack as ftnav.planning.costmap.inflate
 MODES = ("spin", "plan", "follow", "replan", "unreachable", "goal")
 
 
-@dataclass(frozen=True, slots=True)
+@config_dataclass
 class PlannedConfig:
     """Parameters of the planned navigator (see the module docstring for the pipeline).
 
@@ -183,7 +183,7 @@ class PlannedConfig:
     map_size_m: float = 12.0
     map_resolution_m: float = 0.05
     map_margin_m: float = 2.0
-    mapping_sensor: str = "auto"
+    mapping_sensor: Literal["auto", "depth", "laser", "both"] = "auto"
     p_hit: float = 0.7
     p_miss: float = 0.4
     p_min: float = 0.12
@@ -199,9 +199,9 @@ class PlannedConfig:
     cost_scaling_factor: float = 3.0
     prune: bool = True
     start_snap_radius_m: float = 0.5
-    localization: str = "odometry"
+    localization: Literal["odometry", "pf", "pf_known_map"] = "odometry"
     pf_n_particles: int = 300
-    pf_sensor: str = "auto"
+    pf_sensor: Literal["auto", "laser", "depth"] = "auto"
     pf_alphas: tuple[float, float, float, float] = (0.02, 0.02, 0.02, 0.02)
     pf_sigma_hit_m: float = 0.08
     pf_max_beams: int = 40
@@ -230,8 +230,8 @@ class PlannedConfig:
     max_map_snapshots: int = 40
 
     def __post_init__(self) -> None:
-        def bad(name: str, why: str) -> ValueError:
-            return ValueError(f"{_SRC}: {name} {why}, got {getattr(self, name)!r}")
+        def bad(name: str, why: str) -> ConfigError:
+            return ConfigError("PlannedConfig", name, f"{why}, got {getattr(self, name)!r}")
 
         for name in ("map_size_m", "map_resolution_m", "spin_w_radps", "pf_sigma_hit_m",
                      "k_rho", "k_alpha", "w_max_radps", "waypoint_tolerance_m",
@@ -273,7 +273,7 @@ class PlannedConfig:
         try:
             self.occupancy()
         except InputError as e:
-            raise ValueError(f"{_SRC}: {e}") from None
+            raise ConfigError("PlannedConfig", e.field, e.reason) from None
 
     def occupancy(self) -> OccupancyConfig:
         """The log-odds model these parameters describe."""
@@ -873,9 +873,8 @@ class PlannedNavigator:
         if patience is None:
             patience = 2 * math.pi / cfg.spin_w_radps
         if t - self.unreachable_since_ >= patience - 1e-9:
-            mode = f"abort:unreachable: {self.unreachable_reason_}"
             self._tele("unreachable", obs)
-            return Command.stop(mode)
+            raise GoalUnreachable(str(self.unreachable_reason_))
         w = min(cfg.spin_w_radps, self.context_.robot.w_max_radps) if self.context_ else 0.0
         self._tele("unreachable", obs)
         return Command(0.0, w, "unreachable")

@@ -14,34 +14,9 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from ftnav.world.barn_scenario import barn_scenario_dict
+
 __all__ = ["barn_scenario_dict", "barn_scenario", "barn_record_score", "barn_summary"]
-
-
-def barn_scenario_dict(index: int, data_dir: Any = None, navigator: str = "gap") -> dict[str, Any]:
-    from ftnav.world.barn import BARN_VIEW_BOUNDS_M, barn_world
-
-    bw = barn_world(index, data_dir)
-    x, y, yaw = bw.rules.start_pose
-    gx, gy = bw.rules.goal_xy_m
-    return {
-        "name": f"barn-{index:03d}",
-        "description": f"BARN world {index} (cylinders, Jackal approximated by its circumscribed circle).",
-        "robot": {"preset": "jackal"},
-        "sensors": {"laser": {"fov_deg": 270, "n_beams": 720, "range_max_m": 30.0, "noise_std_m": 0.01,
-                              "mount_x_m": 0.12, "n_sectors": 20}},
-        "world": {"bounds": list(BARN_VIEW_BOUNDS_M),
-                  "obstacles": [{"type": "circle", "center": [float(c[0]), float(c[1])], "radius": float(c[2])}
-                                for c in bw.cylinders]},
-        "start": {"x_m": x, "y_m": y, "theta_deg": math.degrees(yaw)},
-        "goal": {"x_m": gx, "y_m": gy},
-        "goal_tolerance_m": bw.rules.goal_tolerance_m,
-        "time_limit_s": bw.rules.time_limit_s,
-        "control_dt_s": 0.1,
-        "physics_dt_s": 0.02,
-        "v_max_mps": 0.5,
-        "navigator": {"name": navigator},
-        "seed": 0,
-    }
 
 
 def barn_scenario(index: int, data_dir: Any = None) -> Any:

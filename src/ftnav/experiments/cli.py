@@ -14,19 +14,22 @@ __all__ = ["add_experiment_parsers"]
 
 
 def _nav_list(text: str) -> list[str]:
-    from ftnav.sim.factory import NAVIGATORS
+    from ftnav.config import did_you_mean
+    from ftnav.control.registry import navigator_names
 
+    names = navigator_names()
     navs = [n.strip() for n in text.split(",") if n.strip()]
-    bad = [n for n in navs if n not in NAVIGATORS]
+    bad = [n for n in navs if n not in names]
     if bad or not navs:
-        raise InputError("--navigators", text, f"choose from {', '.join(NAVIGATORS)}")
+        hint = did_you_mean(bad[0], names) if bad else f"; choose from {', '.join(names)}"
+        raise InputError("--navigators", text, f"unknown navigator {bad[0]!r}{hint}" if bad else hint[2:])
     return navs
 
 
 def cmd_batch(args: argparse.Namespace) -> int:
-    from ftnav.cli import print_table
     from ftnav.experiments.batch import make_jobs, parse_faults, parse_seeds, run_batch, summarize
     from ftnav.experiments.suites import suite_worlds
+    from ftnav.report import print_table
 
     barn_dir = getattr(args, "data", None) or os.environ.get("FTNAV_BARN_DIR")
     worlds = suite_worlds(args.suite, args.limit, barn_dir)

@@ -418,14 +418,14 @@ def paper_learning_curves(
     "summary": {scenario: curve_summary(...)}, "first_curve"}`` (the records of the first
     scenario's first seed, for :func:`save_neural_figures`).
     """
-    from ftnav.experiments.paper import PAPER_SCENARIOS, _gap_params
+    from ftnav.experiments.suites import PAPER_SCENARIOS, gap_params
     from ftnav.scenario import load_scenario
 
     names = tuple(PAPER_SCENARIOS if scenarios is None else scenarios)
     entries = []
     for n in names:
         sc = load_scenario(n)
-        entries.append((n, sc, _gap_params(sc)))
+        entries.append((n, sc, gap_params(sc)))
     w = str(phase1_weights_path(weights_path))
     m = _curve_matrix(entries, episodes, tuple(int(s) for s in seeds), w, sensitivity)
     m.update(scenarios=list(names), seeds=[int(s) for s in seeds], episodes=episodes, weights=w,
@@ -445,7 +445,7 @@ def compare_on_paper(
     ``success``, ``collisions``, ``median_path_m`` (of its successful runs), and on the seeds
     both finished ``pairs``, ``median_diff_pct`` (``(L - L_gap) / L_gap``), ``shorter`` and
     ``longer`` (pairs)."""
-    from ftnav.experiments.paper import PAPER_SCENARIOS, _gap_params
+    from ftnav.experiments.suites import PAPER_SCENARIOS, gap_params
     from ftnav.metrics import compute_metrics
     from ftnav.scenario import load_scenario
     from ftnav.sim.loop import run
@@ -454,7 +454,7 @@ def compare_on_paper(
     rows = []
     for n in names:
         sc = load_scenario(n)
-        gp = _gap_params(sc)
+        gp = gap_params(sc)
         recs = []
         for v in variants:
             for s in seeds:

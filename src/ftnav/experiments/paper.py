@@ -23,11 +23,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from ftnav.errors import FtnavError
+from ftnav.experiments.suites import PAPER_SCENARIOS, gap_params
 from ftnav.fileio import atomic_write_text
 from ftnav.metrics import compute_metrics
+from ftnav.report import to_jsonable
 from ftnav.scenario import Scenario, load_scenario
 
 __all__ = [
@@ -43,9 +43,6 @@ __all__ = [
     "format_table",
     "reproduce_paper",
 ]
-
-PAPER_SCENARIOS = tuple(f"paper_exp{i}" for i in range(1, 6))
-"""Our five built-in scenarios, in the numbering of the paper's text."""
 
 PAPER_TABLE1: dict[int, dict[str, float]] = {
     1: {
@@ -124,18 +121,14 @@ class PaperRuns:
     unavailable: dict[str, str] = field(default_factory=dict)
 
 
-def _gap_params(sc: Scenario) -> dict[str, Any]:
-    return dict(sc.model.navigator.params) if sc.model.navigator.name == "gap" else {}
-
-
 def _navigator_for(name: str, sc: Scenario) -> Any:
     from ftnav.sim.factory import make_navigator
 
     if name == "neural":
         # the neural navigator wraps the geometric one: give it the scenario's gap parameters
-        return make_navigator("neural", {"gap": _gap_params(sc)}, sc.source)
+        return make_navigator("neural", {"gap": gap_params(sc)}, sc.source)
     if name == "gap":
-        return make_navigator("gap", _gap_params(sc), sc.source)
+        return make_navigator("gap", gap_params(sc), sc.source)
     return make_navigator(name, {}, sc.source)
 
 
@@ -286,10 +279,10 @@ def reproduce_paper(
 
 
 def _print_table(rows: list[dict[str, Any]], keys: list[str]) -> None:
-    print("  ".join(f"{k:>14s}" if i else f"{k:22s}" for i, k in enumerate(keys)))
-    for r in rows:
-        cells = [f"{r[k]:.4g}" if isinstance(r[k], float) else str(r[k]) for k in keys]
-        print("  ".join(f"{c:>14s}" if i else f"{c:22s}" for i, c in enumerate(cells)))
+    from ftnav.report import print_table
+
+    print_table(rows, keys, fmt=lambda v: f"{v:.4g}" if isinstance(v, float) else str(v),
+                min_widths=[22] + [14] * (len(keys) - 1), first_column_left=True)
 
 
 def _neural_comparison(out: str | Path | None, quick: bool) -> None:
@@ -337,20 +330,6 @@ def _neural_comparison(out: str | Path | None, quick: bool) -> None:
                    "learning_curves": {k: curves[k] for k in ("scenarios", "seeds", "episodes", "J_int",
                                                               "path_length_m", "summary", "max_dV_lin")}}
         atomic_write_text(d / "neural_comparison.json",
-                          json.dumps(_jsonable(summary), indent=2, allow_nan=True) + "\n")
+                          json.dumps(to_jsonable(summary), indent=2, allow_nan=True) + "\n")
         paths = save_neural_figures(curves["first_curve"], d, paper_curves=curves)
         print(f"wrote {d / 'neural_comparison.json'} and {len(paths)} neural figures")
-
-
-def _jsonable(v: Any) -> Any:
-    if isinstance(v, dict):
-        return {k: _jsonable(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_jsonable(x) for x in v]
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    if isinstance(v, np.ndarray):
-        return _jsonable(v.tolist())
-    if hasattr(v, "item"):
-        return _jsonable(v.item())
-    return v

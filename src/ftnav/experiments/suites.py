@@ -12,6 +12,15 @@ from typing import Any
 
 from ftnav.errors import InputError
 
+PAPER_SCENARIOS = tuple(f"paper_exp{i}" for i in range(1, 6))
+"""The paper's five experiments, as built-in scenario names."""
+
+
+def gap_params(sc: Any) -> dict[str, Any]:
+    """The scenario's own gap-navigator parameters (``{}`` when it runs another navigator), which
+    the neural navigator's wrapped geometric layer takes too."""
+    return dict(sc.model.navigator.params) if sc.model.navigator.name == "gap" else {}
+
 __all__ = ["WorldSpec", "suite_worlds", "build_scenario", "SUITES"]
 
 SUITES = ("paper", "thesis", "random", "barn")

@@ -266,7 +266,7 @@ def _fmt(v: Any, spec: str = ".2f") -> str:
 
 
 def _print_rows(rows: list[dict[str, Any]], cols: list[tuple[str, str]]) -> None:
-    from ftnav.cli import print_table
+    from ftnav.report import print_table
 
     print_table([{h: _fmt(r.get(k)) for k, h in cols} for r in rows], [h for _, h in cols])
 

@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 from ftnav.errors import InputError
 from ftnav.sensors.types import LaserScan, SectorScan
 
-__all__ = ["check_scan", "sectorize", "sectorize_reference", "sector_edges"]
+__all__ = ["check_scan", "sectorize", "sectorize_kernel", "sectorize_reference", "sector_edges"]
 
 
 def sector_edges(n_sectors: int, fov_rad: float) -> NDArray[np.float64]:
@@ -47,7 +47,7 @@ def check_scan(scan: LaserScan, n_sectors: int, fov_rad: float) -> None:
 
 
 @njit(cache=True)
-def _sectorize_kernel(ranges, angles, range_min, range_max, n_sectors, fov):  # pragma: no cover
+def sectorize_kernel(ranges, angles, range_min, range_max, n_sectors, fov):  # pragma: no cover
     width = fov / n_sectors
     half = fov / 2.0
     d = np.full(n_sectors, np.inf)
@@ -116,7 +116,7 @@ def sectorize(
     check_scan(scan, n_sectors, fov_rad)
     r = np.ascontiguousarray(scan.ranges_m, dtype=np.float64).reshape(-1)
     a = np.ascontiguousarray(scan.angles_rad, dtype=np.float64).reshape(-1)
-    d, b, v = _sectorize_kernel(r, a, float(scan.range_min_m), float(scan.range_max_m),
+    d, b, v = sectorize_kernel(r, a, float(scan.range_min_m), float(scan.range_max_m),
                                 int(n_sectors), float(fov_rad))
     return SectorScan(d, b, v, float(scan.range_max_m), float(scan.mount_x_m))
 

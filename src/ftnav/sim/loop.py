@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ftnav.control.base import Command, NavContext, Observation
-from ftnav.errors import FtnavError
+from ftnav.errors import FtnavError, PlanningError
 from ftnav.geometry import angle_diff
 from ftnav.robot.actuator import Actuators
 from ftnav.robot.diffdrive import arc_step
@@ -29,6 +29,7 @@ from ftnav.robot.proprio import HeadingSensor, Odometry
 from ftnav.scenario import Scenario
 from ftnav.sensors.simulate import scan_depth, scan_laser
 from ftnav.sim.log import RunLog
+from ftnav.sim.record import EpisodeRecorder, StepRecord, record_histories, run_metadata
 from ftnav.world.shapes import point_distance_kernel
 
 __all__ = ["Simulator", "RunResult", "run", "OUTCOMES"]
@@ -170,8 +171,9 @@ class Simulator:
         )
 
     # -- one control period --------------------------------------------------------------------
-    def step(self, cmd: Command) -> tuple[Observation, bool]:
-        """Apply ``cmd`` for one control period; returns the next observation and ``done``."""
+    def step(self, cmd: Command) -> tuple[Observation, StepRecord]:
+        """Apply ``cmd`` for one control period; returns the next observation and the period's
+        :class:`~ftnav.sim.record.StepRecord` (truthy when the run ended: ``done``)."""
         sc = self.scenario
         r = sc.robot
         dt = sc.model.physics_dt_s
@@ -228,146 +230,9 @@ class Simulator:
         if not self.done and self.t_s >= sc.model.time_limit_s - 1e-9:
             self.done, self.outcome, self.reason = True, "timeout", f"time limit {sc.model.time_limit_s:g} s"
         self._obs = self._sense()
-        return self._obs, self.done
-
-
-class _Recorder:
-    """Collects per-step values; a key published on only some steps is filled with NaN (or "")
-    on the others, so every array has one row per logged step.
-
-    A row starts with ``add("t_s", ...)``. Telemetry dicts are kept whole (one append per step)
-    and turned into one column per key only at the end, by :meth:`arrays`."""
-
-    def __init__(self) -> None:
-        self.n = 0  # rows started
-        self.rows: dict[str, list[Any]] = {}
-        self.at: dict[str, list[int]] = {}
-        self.groups: dict[str, list[tuple[int, dict[str, Any]]]] = {}
-
-    def add_group(self, prefix: str, values: dict[str, Any]) -> None:
-        """A whole telemetry dict for the current row, expanded into ``prefix + key`` arrays at
-        the end (one append per step instead of one per key)."""
-        if values:
-            self.groups.setdefault(prefix, []).append((self.n - 1, dict(values)))
-
-    def add(self, key: str, value: Any) -> None:
-        if key == "t_s":
-            self.n += 1
-        vals = self.rows.get(key)
-        if vals is None:
-            vals = self.rows[key] = []
-            self.at[key] = []
-        vals.append(value)
-        self.at[key].append(self.n - 1)
-
-    def repeat_last(self, prefix: str) -> None:
-        n = self.n
-        for g, entries in self.groups.items():
-            if g.startswith(prefix) and entries and entries[-1][0] == n - 2:
-                entries.append((n - 1, entries[-1][1]))
-        for k, vals in self.rows.items():
-            if k.startswith(prefix) and vals and self.at[k][-1] == n - 2:
-                vals.append(vals[-1])
-                self.at[k].append(n - 1)
-
-    def arrays(self) -> dict[str, np.ndarray]:
-        out: dict[str, np.ndarray] = {}
-        for k, vals in self.rows.items():
-            a = self._stack(vals)
-            if a is not None:
-                out[k] = self._place(a, self.at[k])
-        for prefix, entries in self.groups.items():
-            first = entries[0][1].keys()
-            uniform = all(d.keys() == first for _, d in entries)  # the usual case: same keys every step
-            keys: dict[str, None] = dict.fromkeys(first)
-            if not uniform:
-                for _, d in entries:
-                    keys.update(dict.fromkeys(d))
-            all_rows = [row for row, _ in entries]
-            for k in keys:
-                if uniform or all(k in d for _, d in entries):
-                    rows, vals = all_rows, [d[k] for _, d in entries]
-                else:
-                    rows = [row for row, d in entries if k in d]
-                    vals = [d[k] for _, d in entries if k in d]
-                a = _telemetry_column(vals)
-                if a is not None:
-                    out[prefix + k] = self._place(a, rows)
-        return out
-
-    def _place(self, a: np.ndarray, at: list[int]) -> np.ndarray:
-        """``a`` (one entry per recorded row ``at``) as ``(n, ...)`` rows, NaN or "" elsewhere."""
-        n = self.n
-        rows = np.asarray(at)
-        if a.shape[0] == n and np.array_equal(rows, np.arange(n)):
-            return a
-        full = np.full(
-            (n,) + a.shape[1:],
-            "" if a.dtype.kind in "US" else np.nan,
-            dtype=a.dtype if a.dtype.kind in "US" else float,
-        )
-        ok = (rows >= 0) & (rows < n)
-        full[rows[ok]] = a[ok]
-        return full
-
-    @staticmethod
-    def _stack(vals: list[Any]) -> np.ndarray | None:
-        try:
-            a = np.asarray(vals)
-        except ValueError:
-            a = None
-        if a is None or a.dtype == object:
-            try:
-                return _pad([np.atleast_1d(np.asarray(v, dtype=float)) for v in vals])
-            except (TypeError, ValueError):
-                return np.asarray([str(v) for v in vals])
-        return a
-
-
-def _telemetry_column(vals: list[Any]) -> np.ndarray | None:
-    """One telemetry key's values as an array: bools stay bool, numbers become float64,
-    strings stay strings, array values are stacked (ragged ones NaN-padded)."""
-    try:
-        a = np.asarray(vals)
-    except ValueError:
-        a = None
-    if a is not None and a.dtype != object:
-        kind = a.dtype.kind
-        if a.ndim > 1 and kind in "biuf":
-            return a
-        if a.ndim == 1:
-            if kind == "b" or a.dtype == np.float64:
-                return a
-            if kind in "iuf":
-                return a.astype(np.float64)
-            if kind == "U" and all(isinstance(v, str) for v in vals):
-                return a
-    elif a is None and all(isinstance(v, np.ndarray) and v.ndim == 1 and v.dtype.kind in "biuf" for v in vals):
-        return _pad(vals)  # ragged 1-D numeric arrays (e.g. one entry per gap)
-    return _Recorder._stack([_telemetry_value(v) for v in vals])
-
-
-def _pad(rows: list[np.ndarray]) -> np.ndarray:
-    """Rows of different lengths as one float ``(len(rows), longest)`` array, NaN-padded."""
-    m = max((r.shape[0] for r in rows), default=0)
-    out = np.full((len(rows), m), np.nan)
-    if rows and all(r.ndim == 1 for r in rows):  # the usual case, in one assignment
-        lengths = np.array([r.shape[0] for r in rows])
-        out[np.arange(m) < lengths[:, None]] = np.concatenate(rows)
-        return out
-    for i, r in enumerate(rows):
-        out[i, : r.shape[0]] = r.reshape(-1)[:m]
-    return out
-
-
-def _telemetry_value(v: Any) -> Any:
-    if isinstance(v, (bool, np.bool_)):
-        return bool(v)
-    if isinstance(v, (int, float, np.integer, np.floating)):
-        return float(v)
-    if isinstance(v, str):
-        return v
-    return np.asarray(v)
+        record = StepRecord(self.t_s, self.pose.copy(), nominal, sent, self.last_actual, min_clear, self.done,
+                            self.outcome, self.reason)
+        return self._obs, record
 
 
 def run(
@@ -393,7 +258,8 @@ def run(
 
     m = scenario.model
     if navigator is None:
-        navigator = make_navigator(m.navigator.name, m.navigator.params, scenario.source)
+        params = scenario.navigator_config if scenario.navigator_config is not None else m.navigator.params
+        navigator = make_navigator(m.navigator.name, params, scenario.source)
         nav_name: str = m.navigator.name
     else:
         nav_name = str(getattr(navigator, "name", type(navigator).__name__))
@@ -404,7 +270,7 @@ def run(
     sim = Simulator(scenario, diagnoser)
     obs = sim.reset(seed)
     navigator.reset(sim.context(), sim.rngs["navigator"])
-    rec = _Recorder()
+    rec = EpisodeRecorder(telemetry=record_telemetry)
     n_max = int(math.ceil(m.time_limit_s / m.control_dt_s)) + 1
     bar = None
     if progress:
@@ -416,60 +282,27 @@ def run(
         for _ in range(n_max):
             try:
                 cmd = navigator.step(obs)
+            except PlanningError as e:  # the navigator gave up on the goal
+                outcome, reason = "unreachable", f"{e.reason}: {e}"
+                cmd = Command.stop(f"abort:{reason}")
             except FtnavError as e:
                 cmd, outcome, reason = Command.stop("error"), "navigator_error", str(e)
-            if cmd.mode.startswith("abort"):
-                outcome = "unreachable" if "unreachable" in cmd.mode else "stopped"
-                reason = cmd.mode.partition(":")[2] or cmd.mode
-            rec.add("t_s", obs.t_s)
-            rec.add("pose_true", sim.pose.copy())
-            rec.add("pose_odom", obs.odom_pose)
-            rec.add("pose_est", obs.pose)
-            rec.add("cmd_v_mps", float(cmd.v_mps) if math.isfinite(cmd.v_mps) else 0.0)
-            rec.add("cmd_w_radps", float(cmd.w_radps) if math.isfinite(cmd.w_radps) else 0.0)
-            rec.add("mode", cmd.mode)
-            rec.add("wheel_meas_mps", obs.wheel_speeds_mps)
-            if obs.laser is not None:
-                rec.add("laser_ranges_m", obs.laser.ranges_m)
-            if obs.depth is not None:
-                rec.add("depth_m", obs.depth.depth_m)
-            if record_telemetry:
-                rec.add_group("tel/nav/", getattr(navigator, "telemetry", {}))
+            if cmd.mode.startswith("abort") and not outcome:  # a navigator that stops the run
+                outcome, reason = "stopped", cmd.mode.partition(":")[2] or cmd.mode
+            rec.command(obs, sim.pose, cmd, getattr(navigator, "telemetry", {}))
+            diag_tel = getattr(diagnoser, "telemetry", {}) if diagnoser is not None else None
             if outcome:
-                for key in ("wheel_cmd_mps", "wheel_sent_mps", "wheel_actual_mps"):
-                    rec.add(key, np.zeros(2))
-                rec.add("min_clearance_m", sim.last_clearance)
-                _diag_telemetry(rec, diagnoser, record_telemetry)
+                rec.stopped(sim.last_clearance, diag_tel)
                 break
-            obs, done = sim.step(cmd)
-            rec.add("wheel_cmd_mps", sim.last_nominal)
-            rec.add("wheel_sent_mps", sim.last_sent)
-            rec.add("wheel_actual_mps", sim.last_actual)
-            rec.add("min_clearance_m", sim.last_clearance)
-            _diag_telemetry(rec, diagnoser, record_telemetry)
+            obs, step = sim.step(cmd)
+            rec.stepped(step, getattr(diagnoser, "telemetry", {}) if diagnoser is not None else None)
             if callback is not None:
                 callback(sim, obs, cmd)
             if bar is not None:
                 bar.update(1)
-            if done:
-                outcome, reason = sim.outcome, sim.reason
-                # final sample: where the robot ended
-                rec.add("t_s", obs.t_s)
-                rec.add("pose_true", sim.pose.copy())
-                rec.add("pose_odom", obs.odom_pose)
-                rec.add("pose_est", obs.pose)
-                rec.add("cmd_v_mps", 0.0)
-                rec.add("cmd_w_radps", 0.0)
-                rec.add("mode", "end")
-                rec.add("wheel_meas_mps", obs.wheel_speeds_mps)
-                if obs.laser is not None:
-                    rec.add("laser_ranges_m", obs.laser.ranges_m)
-                if obs.depth is not None:
-                    rec.add("depth_m", obs.depth.depth_m)
-                for key in ("wheel_cmd_mps", "wheel_sent_mps", "wheel_actual_mps"):
-                    rec.add(key, np.zeros(2))
-                rec.add("min_clearance_m", sim.last_clearance)
-                rec.repeat_last("tel/")  # the end row carries the last published telemetry
+            if step.done:
+                outcome, reason = step.outcome, step.reason
+                rec.end(obs, sim.pose, step.min_clearance_m)
                 break
     finally:
         if bar is not None:
@@ -477,72 +310,5 @@ def run(
     if not outcome:
         outcome, reason = "timeout", f"time limit {m.time_limit_s:g} s"
     arrays = rec.arrays()
-    extra_meta = _sparse_histories(navigator, arrays)
-    meta = {
-        "scenario": scenario.name,
-        "source": scenario.source,
-        "navigator": nav_name,
-        "seed": sim.seed,
-        "outcome": outcome,
-        "reason": reason,
-        "control_dt_s": m.control_dt_s,
-        "physics_dt_s": m.physics_dt_s,
-        "robot": {
-            "name": scenario.robot.name,
-            "radius_m": scenario.robot.radius_m,
-            "wheel_base_m": scenario.robot.wheel_base_m,
-        },
-        "goal_xy_m": scenario.goal_xy_m.tolist(),
-        "goal_tolerance_m": m.goal_tolerance_m,
-        "laser": None
-        if scenario.laser is None
-        else {
-            "fov_rad": scenario.laser.fov_rad,
-            "n_beams": scenario.laser.n_beams,
-            "range_min_m": scenario.laser.range_min_m,
-            "range_max_m": scenario.laser.range_max_m,
-            "mount_x_m": scenario.laser.mount_x_m,
-            "n_sectors": scenario.laser.n_sectors,
-            "angles_rad": scenario.laser.angles_rad.tolist(),
-        },
-        "faults": [
-            dict(
-                onset_s=f.onset_s,
-                bias_left_mps=f.bias_left_mps,
-                bias_right_mps=f.bias_right_mps,
-                gain_left=f.gain_left,
-                gain_right=f.gain_right,
-                end_s=None if math.isinf(f.end_s) else f.end_s,
-            )
-            for f in scenario.faults
-        ],
-        **extra_meta,
-    }
+    meta = run_metadata(scenario, nav_name, sim.seed, outcome, reason, record_histories(navigator, arrays))
     return RunResult(RunLog(arrays, meta), outcome, reason, scenario, nav_name, sim.seed)
-
-
-def _diag_telemetry(rec: _Recorder, diagnoser: Any, on: bool) -> None:
-    if on and diagnoser is not None:
-        rec.add_group("tel/diag/", getattr(diagnoser, "telemetry", {}))
-
-
-def _sparse_histories(navigator: Any, arrays: dict[str, np.ndarray]) -> dict[str, Any]:
-    """Store a navigator's sparse histories in the log: its own map snapshots
-    (``map_history() -> [(t_s, Grid int8)]`` as ``maps_t_s (M,)`` and ``maps (M, H, W)``) and
-    its plans (``plan_history() -> [(t_s, (N, 2) m)]`` as ``plans_t_s (P,)`` and
-    ``plans/<i>``)."""
-    meta: dict[str, Any] = {}
-    if hasattr(navigator, "map_history"):
-        hist = list(navigator.map_history())
-        if hist:
-            g0 = hist[0][1]
-            same = [h for h in hist if h[1].data.shape == g0.data.shape]
-            arrays["maps_t_s"] = np.array([h[0] for h in same], dtype=float)
-            arrays["maps"] = np.stack([np.asarray(h[1].data, dtype=np.int8) for h in same])
-            meta["map_grid"] = {"resolution_m": g0.resolution_m, "origin_xy_m": list(g0.origin_xy_m)}
-    if hasattr(navigator, "plan_history"):
-        plans = list(navigator.plan_history())
-        arrays["plans_t_s"] = np.array([p[0] for p in plans], dtype=float)
-        for i, (_, path) in enumerate(plans):
-            arrays[f"plans/{i}"] = np.asarray(path, dtype=float).reshape(-1, 2)
-    return meta
