@@ -13,13 +13,13 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from ftnav.robot.diffdrive import RobotParams
 from ftnav.sensors.types import DepthConfig, DepthRow, LaserConfig, LaserScan
 
 __all__ = ["Observation", "Command", "NavContext", "Navigator", "check_navigator", "GOAL_STOP_FRACTION",
-           "goal_stop_tolerance", "MapHistory", "PlanHistory", "WaypointTarget"]
+           "goal_stop_tolerance", "MapHistory", "PlanHistory", "WaypointTarget", "PathFollower", "PathProgress"]
 
 GOAL_STOP_FRACTION = 0.5
 """Unless configured otherwise, a navigator stops within this fraction of the scenario's goal
@@ -135,6 +135,31 @@ class WaypointTarget(Protocol):
     last one the goal)."""
 
     def set_waypoints(self, waypoints_xy_m: NDArray[np.float64]) -> None: ...
+
+
+@dataclass(frozen=True, slots=True)
+class PathProgress:
+    """Where a follower is on its plan: ``index`` of the way point it drives to and the
+    ``remaining_xy_m`` ``(M, 2)`` way points from it to the end (m)."""
+
+    index: int
+    remaining_xy_m: NDArray[np.float64]
+
+
+@runtime_checkable
+class PathFollower(Protocol):
+    """Follows a plan (see :mod:`ftnav.control.follower`): ``set_plan`` on every new plan
+    ``(K, 2)`` m, ``step`` every control period, ``progress`` for what is left of the plan."""
+
+    telemetry: dict[str, Any]
+
+    def reset(self, context: NavContext, rng: np.random.Generator) -> None: ...
+
+    def set_plan(self, path_xy_m: ArrayLike) -> None: ...
+
+    def step(self, obs: Observation) -> Command: ...
+
+    def progress(self) -> PathProgress: ...
 
 
 def check_navigator(nav: Navigator, context: NavContext, observations: list[Observation]) -> None:

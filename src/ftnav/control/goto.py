@@ -32,7 +32,7 @@ from numpy.typing import ArrayLike, NDArray
 from pydantic import Field
 
 from ftnav.config import PosFloat, config_dataclass
-from ftnav.control.base import Command, NavContext, Observation, goal_stop_tolerance
+from ftnav.control.base import Command, NavContext, Observation, PathProgress, goal_stop_tolerance
 from ftnav.errors import InputError
 from ftnav.geometry import wrap_to_pi
 
@@ -174,6 +174,15 @@ class GotoNavigator:
         # rest_length_[k]: path length from waypoint k to the goal
         self.rest_length_ = np.concatenate([np.cumsum(seg[::-1])[::-1], [0.0]])
         self.index_ = 0
+
+    def set_plan(self, path_xy_m: ArrayLike) -> None:
+        """:class:`~ftnav.control.follower.PathFollower`: follow a new plan ``(K, 2)`` (m)."""
+        self.set_waypoints(path_xy_m)
+
+    def progress(self) -> PathProgress:
+        """:class:`~ftnav.control.follower.PathFollower`: the way point driven to and the rest."""
+        k = min(self.index_, len(self.waypoints_) - 1)
+        return PathProgress(k, self.waypoints_[k:])
 
     def step(self, obs: Observation) -> Command:
         if self.context_ is None:

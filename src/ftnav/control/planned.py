@@ -66,9 +66,9 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ftnav.config import ConfigError, config_dataclass
+from ftnav.config import ConfigError, config_dataclass, did_you_mean
 from ftnav.control.base import Command, NavContext, Observation
-from ftnav.control.goto import GotoConfig, GotoNavigator
+from ftnav.control.follower import follower_config, follower_names, make_follower
 from ftnav.errors import GoalOccupied, GoalUnreachable, InputError, NoPath, OutOfMap, PlanningError, StartOccupied
 from ftnav.geometry import angle_diff
 from ftnav.perception.occupancy import OccupancyConfig, OccupancyMapper, depth_row_rays
@@ -178,6 +178,12 @@ class PlannedConfig:
         per plan.
     max_map_snapshots : int
         Bound on the number of snapshots kept (when full, every other one is dropped).
+    follower : str
+        The path follower (:mod:`ftnav.control.follower`): ``"p"`` (default, the thesis'
+        proportional controller with the gains above) or ``"dwa"``, or any registered one.
+    follower_params : dict
+        Parameters of the follower, validated against its registered config (``dwa``:
+        :class:`~ftnav.control.dwa.DWAConfig`; ``p`` takes none).
     """
 
     map_size_m: float = 12.0
@@ -228,6 +234,8 @@ class PlannedConfig:
     v_max_mps: float | None = None
     map_snapshot_period_s: float = 5.0
     max_map_snapshots: int = 40
+    follower: str = "p"
+    follower_params: dict[str, Any] = dataclasses.field(default_factory=dict)
 
     def __post_init__(self) -> None:
         def bad(name: str, why: str) -> ConfigError:
@@ -269,6 +277,13 @@ class PlannedConfig:
             raise bad("pf_alphas", "must be 4 numbers >= 0")
         if len(tuple(self.pf_init_spread)) != 3 or any(not (s >= 0) for s in self.pf_init_spread):
             raise bad("pf_init_spread", "must be 3 numbers >= 0")
+        if self.follower not in follower_names():
+            raise ConfigError("PlannedConfig", "follower", f"unknown follower {self.follower!r}"
+                              f"{did_you_mean(self.follower, follower_names())}")
+        try:
+            follower_config(self.follower, self.follower_params)
+        except InputError as e:
+            raise ConfigError("PlannedConfig", e.field, e.reason) from None
         # the log-odds model validates itself (InputError); surface it as a ValueError here
         try:
             self.occupancy()
@@ -535,13 +550,9 @@ class PlannedNavigator:
         self._foot = disk_offsets(radius, res)
         self._skip_m = radius if cfg.check_skip_m is None else cfg.check_skip_m
         self._goal_snap_m = float(context.goal_tolerance_m)
-        # follower
-        gcfg = GotoConfig(k_rho=cfg.k_rho, k_alpha=cfg.k_alpha, v_max_mps=cfg.v_max_mps,
-                          w_max_radps=cfg.w_max_radps,
-                          waypoint_tolerance_m=cfg.waypoint_tolerance_m,
-                          rotate_threshold_rad=cfg.rotate_threshold_rad)
-        self.goto_ = GotoNavigator(gcfg)
-        self.goto_.reset(context, rng)
+        # follower (cfg.follower, registered in ftnav.control.follower; "p" = the thesis')
+        self.follower_ = make_follower(cfg)
+        self.follower_.reset(context, rng)
         # localization
         self.pf_: Any = None
         self._pf_rays: str = ""
@@ -807,9 +818,7 @@ class PlannedNavigator:
         return L >= self._l_free_thresh  # occupied or unknown
 
     def _remaining(self, pose: NDArray[np.float64]) -> NDArray[np.float64]:
-        wp = self.goto_.waypoints_
-        k = min(self.goto_.index_, len(wp) - 1)
-        return np.vstack([pose[None, :2], wp[k:]])
+        return np.vstack([pose[None, :2], self.follower_.progress().remaining_xy_m])
 
     def _blocked(self, pose: NDArray[np.float64]) -> bool:
         if self.path_ is None:
@@ -849,7 +858,7 @@ class PlannedNavigator:
                 wp = wp[1:]
             self.path_ = wp
             self.path_optimistic_ = not strict
-            self.goto_.set_waypoints(wp)
+            self.follower_.set_plan(wp)
             self._plans.append((t, np.vstack([pose[None, :2], wp])))
             self.n_plans_ += 1
             if mode == "replan":
@@ -882,7 +891,7 @@ class PlannedNavigator:
     def _follow(self, obs: Observation, pose: NDArray[np.float64]) -> Command:
         o = obs if self.pf_ is None else dataclasses.replace(obs, pose=pose,
                                                              heading_rad=float(pose[2]))
-        cmd = self.goto_.step(o)
+        cmd = self.follower_.step(o)
         if cmd.mode == "goal":
             return cmd
         return Command(cmd.v_mps, cmd.w_radps, "follow")
