@@ -42,7 +42,8 @@ def test_planned_with_the_dwa_follower_reaches_the_goal():
 
 def test_follower_choice_and_params_are_validated_at_load():
     sc = load_scenario("default")
-    with pytest.raises(ScenarioError, match=r"navigator\.params\.follower: unknown follower 'dwaa'; did you mean 'dwa'\?"):
+    with pytest.raises(ScenarioError,
+                       match=r"navigator\.params\.follower: unknown follower 'dwaa'; did you mean 'dwa'\?"):
         sc.with_navigator("planned", {"follower": "dwaa"})
     with pytest.raises(ScenarioError, match=r"navigator\.params\.follower_params\.n_v: must be >= 2, got 1"):
         sc.with_navigator("planned", {"follower": "dwa", "follower_params": {"n_v": 1}})

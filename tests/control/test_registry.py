@@ -193,3 +193,12 @@ def test_register_rejects_duplicates_and_bad_names(toy):
         register_navigator("toy", ToyConfig, ToyNavigator)
     with pytest.raises(ValueError, match="identifier"):
         register_navigator("my nav", ToyConfig, ToyNavigator)
+
+
+def test_readme_lists_the_registered_navigators():
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text(encoding="utf-8")
+    line = next(x for x in readme.splitlines() if x.startswith("navigator: {name: gap"))
+    listed = [n.strip() for n in line.split("#", 1)[1].split("|")]
+    assert listed == list(navigator_names())

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from ftnav.sensors.raster_cache import raster_cast_grid, raster_caster
 from ftnav.sensors.raycast_shapes import cast_rays_grouped
 from ftnav.sensors.types import DepthConfig, DepthRow, LaserConfig, LaserScan
 from ftnav.world.world import World
@@ -27,7 +28,7 @@ def true_ranges(
             float(origin_xy[0]), float(origin_xy[1]), np.asarray(angles_world_rad, dtype=float), prim.circles,
             prim.segments, prim.groups, prim.group_bounds, float(range_max_m),
         )
-    cast_grid = getattr(world, "_raster_cast", None)
+    cast_grid = raster_cast_grid(world)
     if world.raster is not None and cast_grid is not None:
         from ftnav.sensors.raycast_grid import cast_rays_grid
 
@@ -50,9 +51,9 @@ def _ranges_from_pose(
 ) -> NDArray[np.float64]:
     """Noise-free ranges along robot-frame bearings from a sensor ``mount_x_m`` ahead of
     ``pose``: shapes analytically, a raster through its prepared per-sensor caster."""
-    if world.raster is None or getattr(world, "_raster_cast", None) is None:
+    if world.raster is None or raster_cast_grid(world) is None:
         return true_ranges(world, _mount(pose, mount_x_m), pose[2] + angles_rel, range_max_m, t_s)
-    r = world.raster_caster(angles_rel, range_max_m, mount_x_m).scan(pose)
+    r = raster_caster(world, angles_rel, range_max_m, mount_x_m).scan(pose)
     prim = world.primitives_at(t_s)
     if prim.circles.shape[0] or prim.segments.shape[0]:
         o = _mount(pose, mount_x_m)

@@ -7,7 +7,6 @@ navigators never see it.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 from numba import njit
@@ -98,30 +97,13 @@ class World:
             occ = np.asarray(self.raster.data, dtype=bool)
             # distance (m) from each cell centre to the nearest occupied cell centre
             edt = distance_transform_edt(~occ) * self.raster.resolution_m if occ.any() else np.full(occ.shape, np.inf)
-            from ftnav.sensors.raycast_grid import prepare_raycast_grid
-
             object.__setattr__(self, "_raster_occ", np.ascontiguousarray(occ))
             object.__setattr__(self, "_raster_edt", edt)
-            object.__setattr__(self, "_raster_cast", prepare_raycast_grid(occ) if occ.any() else None)
 
-    def raster_caster(self, angles_rad: NDArray[np.float64], range_max_m: float, mount_x_m: float) -> Any:
-        """A :class:`~ftnav.sensors.raycast_grid.GridRayCaster` over the raster for one sensor
-        (robot-frame beam bearings, range, mount offset), prepared once and reused."""
-        last = self.__dict__.get("_last_caster")
-        if last is not None and last[0] is angles_rad and last[1] == range_max_m and last[2] == mount_x_m:
-            return last[3]  # the same sensor as the previous scan (its bearings are one cached array)
-        cache: dict[Any, Any] = self.__dict__.setdefault("_casters", {})
-        key = (np.asarray(angles_rad, dtype=float).tobytes(), float(range_max_m), float(mount_x_m))
-        if key not in cache:
-            from ftnav.sensors.raycast_grid import GridRayCaster
-
-            assert self.raster is not None
-            g = self.raster
-            grid = Grid(self._raster_occ, g.resolution_m, g.origin_xy_m)  # type: ignore[attr-defined]
-            cache[key] = GridRayCaster(grid, angles_rad, range_max_m, mount_x_m)
-        if isinstance(angles_rad, np.ndarray) and not angles_rad.flags.writeable:
-            self.__dict__["_last_caster"] = (angles_rad, range_max_m, mount_x_m, cache[key])
-        return cache[key]
+    @property
+    def raster_occupancy(self) -> NDArray[np.bool_] | None:
+        """The raster as a C-contiguous bool array ``(H, W)`` (``grid[iy, ix]``), or None."""
+        return self.__dict__.get("_raster_occ")
 
     @property
     def static_primitives(self) -> Primitives:
