@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
+    "polyline_length",
     "wrap_to_pi",
     "angle_diff",
     "circular_mean",
@@ -94,3 +95,13 @@ def to_world(points: ArrayLike, pose: ArrayLike) -> NDArray[np.float64]:
     x, y, th = np.asarray(pose, dtype=float)
     c, s = np.cos(th), np.sin(th)
     return np.column_stack([x + c * p[:, 0] - s * p[:, 1], y + s * p[:, 0] + c * p[:, 1]])
+
+
+def polyline_length(points: ArrayLike) -> float:
+    """Length (m) of a polyline ``(N, 2)``: the sum of its segment lengths (0 for N < 2).
+
+    >>> polyline_length([[0, 0], [3, 4], [3, 5]])
+    6.0
+    """
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    return float(np.hypot(*np.diff(p, axis=0).T).sum()) if len(p) > 1 else 0.0

@@ -28,6 +28,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ftnav.geometry import polyline_length
+
 __all__ = [
     "path_length",
     "curvature",
@@ -57,15 +59,12 @@ METRIC_KEYS = (
 
 
 def path_length(xy: ArrayLike) -> float:
-    """Eq. 29: sum of segment lengths of a path ``(N, 2)`` (m).
+    """Eq. 29: sum of segment lengths of a path ``(N, 2)`` (m); :func:`ftnav.geometry.polyline_length`.
 
     >>> path_length([[0, 0], [3, 4], [3, 5]])
     6.0
     """
-    p = np.asarray(xy, dtype=float)
-    if p.shape[0] < 2:
-        return 0.0
-    return float(np.sum(np.hypot(np.diff(p[:, 0]), np.diff(p[:, 1]))))
+    return polyline_length(xy)
 
 
 def curvature(xy: ArrayLike, min_step_m: float = 0.005) -> NDArray[np.float64]:

@@ -43,6 +43,7 @@ from ftnav.config import ConfigError, config_dataclass
 from ftnav.control.base import Command, NavContext, Observation, goal_stop_tolerance
 from ftnav.errors import InputError
 from ftnav.geometry import angle_diff, wrap_to_pi
+from ftnav.robot.wheel_limits import scale_to_wheel_limit
 from ftnav.sensors.sectors import check_scan, sector_edges, sectorize_kernel
 from ftnav.sensors.types import SectorScan
 
@@ -69,6 +70,8 @@ __all__ = [
     "arc_clearance",
     "safe_curvature_interval",
     "GapNavigator",
+    "GapFrame",
+    "GapGeometry",
 ]
 
 WIDE, MEDIUM, NARROW = 0, 1, 2
@@ -1022,7 +1025,7 @@ def safe_curvature_interval(
 
 
 @dataclass(frozen=True, slots=True)
-class _Geometry:
+class GapGeometry:
     """Per-reset constants: sector layout and robot numbers."""
 
     n: int
@@ -1040,6 +1043,26 @@ class _Geometry:
     behind: float
     slow_down: float
     goal_tol: float  # stop distance to the final goal by the pose estimate (m)
+
+
+@dataclass(frozen=True, slots=True)
+class GapFrame:
+    """What the gap navigator computed in one step, for a navigator built on it (the neural
+    navigator): the sectors ``(n,)`` (distance m, bearing rad, valid), the reference direction
+    ``gamma_ref_rad``, the nearest obstacle distance ``L_min_m`` toward the desired direction,
+    the turning radius ``r_c_m`` (NaN when it turns in place), the current way point and its
+    distance, the step's ``mode``, and the per-run constants ``n_sectors``, ``v_mps`` (the
+    drive speed), ``slow_down_m``, ``half_base_m`` and ``v_wheel_max_mps``."""
+
+    mode: str
+    sector_d_m: NDArray[np.float64]
+    sector_bearing_rad: NDArray[np.float64]
+    sector_valid: NDArray[np.bool_]
+    gamma_ref_rad: float
+    L_min_m: float
+    r_c_m: float
+    waypoint_index: int
+    dist_to_waypoint_m: float
 
 
 @dataclass
@@ -1070,7 +1093,7 @@ class GapNavigator:
 
     # state (set by reset)
     context_: NavContext | None = field(default=None, init=False, repr=False)
-    geom_: _Geometry | None = field(default=None, init=False, repr=False)
+    geom_: GapGeometry | None = field(default=None, init=False, repr=False)
     waypoint_index_: int = field(default=0, init=False)
     escape_dir_: float = field(default=0.0, init=False)
     escape_blocked_: bool = field(default=False, init=False)
@@ -1084,6 +1107,15 @@ class GapNavigator:
     follow_start_m_: float = field(default=0.0, init=False)
     follow_tangent_: float = field(default=float("nan"), init=False)
     spin_dir_: float = field(default=0.0, init=False)
+    frame_: GapFrame | None = field(default=None, init=False, repr=False)
+    """The last step's :class:`GapFrame`; None before the first step and after a safe stop."""
+
+    @property
+    def geometry(self) -> GapGeometry:
+        """The per-run constants set by ``reset`` (sector layout, robot numbers, speeds)."""
+        if self.geom_ is None:
+            raise InputError("GapNavigator", "reset", "geometry read before reset()")
+        return self.geom_
 
     def reset(self, context: NavContext, rng: np.random.Generator) -> None:
         """Take the robot, laser and waypoints of a new run (``rng`` is unused: deterministic)."""
@@ -1106,7 +1138,7 @@ class GapNavigator:
         rob = context.robot
         radius = rob.radius_m + cfg.margin_m
         v = min(cfg.v_mps if cfg.v_mps is not None else math.inf, context.v_max_mps, rob.v_wheel_max_mps)
-        self.geom_ = _Geometry(
+        self.geom_ = GapGeometry(
             n=n, fov=fov, edges=edges, centres=centres, rays=rays, radius=radius,
             diameter=2.0 * rob.radius_m, half_base=rob.wheel_base_m / 2.0,
             v_wheel_max=rob.v_wheel_max_mps, v=v,
@@ -1130,6 +1162,7 @@ class GapNavigator:
         self.follow_start_m_ = 0.0
         self.follow_tangent_ = float("nan")
         self.spin_dir_ = 0.0
+        self.frame_ = None
         self.telemetry = {}
 
     # -- helpers -------------------------------------------------------------------------
@@ -1137,11 +1170,7 @@ class GapNavigator:
         """Scale ``(v, w)`` together so both wheel speeds stay within the limit (same radius)."""
         g = self.geom_
         assert g is not None
-        peak = abs(v) + abs(w) * g.half_base
-        if peak > g.v_wheel_max:
-            s = g.v_wheel_max / peak
-            return v * s, w * s
-        return v, w
+        return scale_to_wheel_limit(v, w, g.half_base, g.v_wheel_max)
 
     def _waypoint(self, xy: NDArray[np.float64]) -> tuple[NDArray[np.float64], float, bool]:
         ctx = self.context_
@@ -1247,6 +1276,7 @@ class GapNavigator:
         """Stop (or turn in place at ``w_radps``) and say why in telemetry: hostile input never
         raises inside the loop."""
         self.telemetry = {"mode": mode, "reason": reason}
+        self.frame_ = None
         return Command(0.0, w_radps, mode)
 
     def step(self, obs: Observation) -> Command:
@@ -1400,4 +1430,6 @@ class GapNavigator:
             "waypoint_index": int(self.waypoint_index_),
             "dist_to_waypoint_m": dist,
         }
+        self.frame_ = GapFrame(mode, sec.distances_m, sec.bearings_rad, sec.valid, float(gamma_ref), float(l_min),
+                               float(r_c), int(self.waypoint_index_), dist)
         return Command(float(v), float(w), mode)

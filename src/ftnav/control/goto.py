@@ -35,6 +35,7 @@ from ftnav.config import PosFloat, config_dataclass
 from ftnav.control.base import Command, NavContext, Observation, PathProgress, goal_stop_tolerance
 from ftnav.errors import InputError
 from ftnav.geometry import wrap_to_pi
+from ftnav.robot.wheel_limits import saturate_wheels
 
 __all__ = ["GotoConfig", "GotoNavigator", "p_control", "saturate_wheels", "validate_waypoints"]
 
@@ -92,23 +93,6 @@ def validate_waypoints(waypoints: ArrayLike, source: str = _SRC) -> NDArray[np.f
     if not np.all(np.isfinite(wp)):
         raise InputError(source, "waypoints_xy_m", "must be finite")
     return np.ascontiguousarray(wp)
-
-
-def saturate_wheels(v_mps: float, w_radps: float, wheel_base_m: float,
-                    v_wheel_max_mps: float) -> tuple[float, float]:
-    """Clip ``(v, w)`` so that both wheel speeds stay within ``+-v_wheel_max_mps``.
-
-    The turn rate keeps priority: ``w`` is clipped to ``2 v_wheel_max / b`` and ``|v|`` is reduced
-    to ``v_wheel_max - |w| b / 2``.
-
-    >>> saturate_wheels(0.7, 2.0, 0.2, 0.5)
-    (0.3, 2.0)
-    """
-    half = 0.5 * wheel_base_m
-    w = float(np.clip(w_radps, -v_wheel_max_mps / half, v_wheel_max_mps / half))
-    v_lim = max(v_wheel_max_mps - abs(w) * half, 0.0)
-    v = float(np.clip(v_mps, -v_lim, v_lim))
-    return v, w
 
 
 def p_control(pose: ArrayLike, target_xy: ArrayLike, speed_error_m: float, cfg: GotoConfig,

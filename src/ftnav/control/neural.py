@@ -44,6 +44,7 @@ from ftnav.control.drnn import (
 )
 from ftnav.control.gap import GapConfig, GapNavigator, safe_curvature_interval
 from ftnav.errors import InputError
+from ftnav.robot.wheel_limits import scale_to_wheel_limit
 from ftnav.sensors.types import LaserScan, SectorScan
 
 __all__ = [
@@ -392,10 +393,9 @@ class NeuralNavigator:
         cfg = self.config
         self.gap_ = GapNavigator(cfg.gap)
         self.gap_.reset(context, rng)
-        assert self.gap_.geom_ is not None
-        if self.gap_.geom_.n != N_SECTORS:
-            raise InputError("NavContext", "laser.n_sectors",
-                             f"the network takes {N_SECTORS} sectors, got {self.gap_.geom_.n}")
+        n = self.gap_.geometry.n
+        if n != N_SECTORS:
+            raise InputError("NavContext", "laser.n_sectors", f"the network takes {N_SECTORS} sectors, got {n}")
         if self.net_ is None or not cfg.carry_weights:
             self.net_ = load_network(cfg.weights_path)
         self.net_.reset_state()
@@ -409,24 +409,20 @@ class NeuralNavigator:
 
     def _speed(self, l_min_m: float) -> float:
         """The gap navigator's speed rule (its ``v_mps``, optional speed modulation)."""
-        g, cfg = self.gap_, self.config.gap
-        assert g is not None and g.geom_ is not None
-        v = g.geom_.v
+        assert self.gap_ is not None
+        g, cfg = self.gap_.geometry, self.config.gap
+        v = g.v
         if cfg.speed_modulation:
-            span = max(g.geom_.slow_down - cfg.d_safe2_m, 1e-9)
+            span = max(g.slow_down - cfg.d_safe2_m, 1e-9)
             frac = (l_min_m - cfg.d_safe2_m) / span
             v *= min(max(frac, cfg.v_min_frac), 1.0)
         return v
 
     def _limit(self, v: float, w: float) -> tuple[float, float]:
         """Scale ``(v, w)`` together so both wheels stay within their limit (same curvature)."""
-        g = self.gap_
-        assert g is not None and g.geom_ is not None
-        peak = abs(v) + abs(w) * g.geom_.half_base
-        if peak > g.geom_.v_wheel_max:
-            s = g.geom_.v_wheel_max / peak
-            return v * s, w * s
-        return v, w
+        assert self.gap_ is not None
+        g = self.gap_.geometry
+        return scale_to_wheel_limit(v, w, g.half_base, g.v_wheel_max)
 
     def _with_memory(self, sec: SectorScan, t_s: float, pose: NDArray[np.float64]) -> SectorScan:
         """``sec`` plus the remembered points of the last ``shield_memory_s`` seconds.
@@ -481,13 +477,14 @@ class NeuralNavigator:
         cfg = self.config
         cmd_gap = gap.step(obs)
         tel = dict(gap.telemetry)
-        if "r_c_m" not in tel:  # the gap navigator's safe stop on hostile input: pass it through
+        frame = gap.frame_
+        if frame is None:  # the gap navigator's safe stop on hostile input: pass it through
             self._forget_previous()
             self.telemetry = dict(tel, nn_active=False)
             return cmd_gap
-        gap_mode = str(tel["mode"])
-        r_c = float(tel["r_c_m"])
-        target = np.asarray(ctx.waypoints_xy_m[int(tel["waypoint_index"])], dtype=float)
+        gap_mode = frame.mode
+        r_c = frame.r_c_m
+        target = np.asarray(ctx.waypoints_xy_m[frame.waypoint_index], dtype=float)
         pose = np.asarray(obs.pose, dtype=float)
 
         # phase 2: learn from the previous network step and the position it led to
@@ -509,11 +506,11 @@ class NeuralNavigator:
             cmd = cmd_gap
             self._forget_previous()
         else:
-            d_in = np.asarray(tel["sector_d_m"], dtype=float)
+            d_in = np.asarray(frame.sector_d_m, dtype=float)
             if cfg.input_range_m is not None:
                 d_in = np.minimum(d_in, cfg.input_range_m)
-            u = build_input(d_in, float(tel["dist_to_waypoint_m"]),
-                            float(tel["gamma_ref_rad"]), kappa_geo, cfg.kappa_max_1pm)
+            u = build_input(d_in, float(frame.dist_to_waypoint_m),
+                            frame.gamma_ref_rad, kappa_geo, cfg.kappa_max_1pm)
             kappa_nn = net.forward(u)
             grad = net.gradient()
             kappa_cmd = float(np.clip(kappa_nn, -cfg.kappa_max_1pm, cfg.kappa_max_1pm))
@@ -522,9 +519,9 @@ class NeuralNavigator:
                 if cfg.shield_points == "beams" and obs.laser is not None:
                     sec = beam_points(obs.laser)
                 else:
-                    sec = SectorScan(np.asarray(tel["sector_d_m"], float),
-                                     np.asarray(tel["sector_bearing_rad"], float),
-                                     np.asarray(tel["sector_valid"], bool), obs.laser.range_max_m
+                    sec = SectorScan(np.asarray(frame.sector_d_m, float),
+                                     np.asarray(frame.sector_bearing_rad, float),
+                                     np.asarray(frame.sector_valid, bool), obs.laser.range_max_m
                                      if obs.laser is not None else 4.0,
                                      obs.laser.mount_x_m if obs.laser is not None else 0.0)
                 if cfg.shield_memory_s > 0:
@@ -541,7 +538,7 @@ class NeuralNavigator:
                 cmd = cmd_gap
                 self._forget_previous()
             else:
-                v = self._speed(float(tel["L_min_m"]))
+                v = self._speed(frame.L_min_m)
                 v, w = self._limit(v, v * kappa_cmd)
                 cmd = Command(float(v), float(w), "neural_shielded" if shield_active else "neural")
                 # a clamped output does not depend on the weights: its gradient is 0

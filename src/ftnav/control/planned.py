@@ -70,7 +70,7 @@ from ftnav.config import ConfigError, config_dataclass, did_you_mean
 from ftnav.control.base import Command, NavContext, Observation
 from ftnav.control.follower import follower_config, follower_names, make_follower
 from ftnav.errors import GoalOccupied, GoalUnreachable, InputError, NoPath, OutOfMap, PlanningError, StartOccupied
-from ftnav.geometry import angle_diff
+from ftnav.geometry import angle_diff, polyline_length
 from ftnav.perception.occupancy import OccupancyConfig, OccupancyMapper, depth_row_rays
 from ftnav.planning.astar import astar, prune_line_of_sight, snap_to_free
 from ftnav.planning.costmap import CostmapConfig, build_costmap
@@ -298,16 +298,6 @@ class PlannedConfig:
 
 
 # ------------------------------------------------------------------------- pure functions
-
-
-def polyline_length(points: ArrayLike) -> float:
-    """Length (m) of a polyline ``(N, 2)``.
-
-    >>> polyline_length([[0, 0], [3, 4], [3, 5]])
-    6.0
-    """
-    p = np.asarray(points, dtype=float).reshape(-1, 2)
-    return float(np.hypot(*np.diff(p, axis=0).T).sum()) if len(p) > 1 else 0.0
 
 
 def polyline_cells(points: ArrayLike, grid_shape: tuple[int, int], resolution_m: float,

@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ftnav.errors import InputError, PlanningError
+from ftnav.geometry import polyline_length
 from ftnav.planning.astar import plan_path
 from ftnav.planning.costmap import binarize, inflate
 from ftnav.world.rasterize import world_occupancy
@@ -59,4 +60,4 @@ def reference_path_length(
     # the path runs between cell centres: put the exact start and goal back at its ends
     pts = np.asarray(pts, dtype=float).copy()
     pts[0], pts[-1] = np.asarray(start_xy_m, float), np.asarray(goal_xy_m, float)
-    return float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
+    return polyline_length(pts)

@@ -26,6 +26,7 @@ from ftnav.geometry import angle_diff
 from ftnav.robot.actuator import Actuators
 from ftnav.robot.diffdrive import arc_step
 from ftnav.robot.proprio import HeadingSensor, Odometry
+from ftnav.robot.wheel_limits import limit_wheels
 from ftnav.scenario import Scenario
 from ftnav.sensors.simulate import scan_depth, scan_laser
 from ftnav.sim.log import RunLog
@@ -44,22 +45,6 @@ STUCK_WINDOW_S = 60.0
 STUCK_DISTANCE_M = 0.05
 
 _STREAMS = ("actuators", "laser", "depth", "encoders", "heading", "navigator", "diagnoser")
-
-
-def limit_wheels(v_mps: float, w_radps: float, v_max: float, wheel_max: float, b: float) -> NDArray[np.float64]:
-    """Wheel speeds for ``(v, w)`` with ``|v| <= v_max`` and each wheel within ``+-wheel_max``,
-    scaled down together so the turning radius is kept. NaN commands become a stop."""
-    if not (math.isfinite(v_mps) and math.isfinite(w_radps)):
-        return np.zeros(2)
-    if abs(v_mps) > v_max:
-        s = v_max / abs(v_mps)
-        v_mps, w_radps = v_mps * s, w_radps * s
-    wl, wr = v_mps - w_radps * b / 2.0, v_mps + w_radps * b / 2.0  # twist_to_wheels, in scalars
-    m = max(abs(wl), abs(wr))
-    if m > wheel_max:
-        s = wheel_max / m
-        wl, wr = wl * s, wr * s
-    return np.array([wl, wr])
 
 
 @dataclass

@@ -39,6 +39,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ftnav.errors import InputError, MapFormatError, ScenarioError
+from ftnav.geometry import polyline_length
 from ftnav.world.grid import Grid
 from ftnav.world.shapes import Circle
 
@@ -339,7 +340,7 @@ def barn_path_length(path_rc: ArrayLike, rules: BarnRules | None = None) -> floa
     """
     rules = rules or BarnRules()
     pts = np.vstack([rules.start_pose[:2], barn_path_xy(path_rc), rules.goal_xy_m])
-    return float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
+    return polyline_length(pts)
 
 
 def barn_score(
