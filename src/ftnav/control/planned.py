@@ -34,8 +34,8 @@ Pipeline of one control step (:meth:`PlannedNavigator.step`)
    * ``replan`` — the step on which a new path was computed from the current pose;
    * ``unreachable`` — no path even with the fallback (below): the robot stops and turns in
      place for ``unreachable_patience_s`` while mapping, retrying every step; if it still finds
-     none it returns ``Command.stop("abort:unreachable: <reason>")`` and the loop ends the run
-     with outcome ``unreachable``;
+     none it raises :class:`~ftnav.errors.GoalUnreachable` and the loop ends the run with
+     outcome ``unreachable``;
    * ``goal`` — stopped at the goal.
 
 Fallback rule ("a fair chance")
@@ -61,16 +61,16 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ftnav.config import ConfigError, config_dataclass, did_you_mean
 from ftnav.control.base import Command, NavContext, Observation
-from ftnav.control.goto import GotoConfig, GotoNavigator
-from ftnav.errors import GoalOccupied, InputError, NoPath, OutOfMap, PlanningError, StartOccupied
-from ftnav.geometry import angle_diff
+from ftnav.control.follower import follower_config, follower_names, make_follower
+from ftnav.errors import GoalOccupied, GoalUnreachable, InputError, NoPath, OutOfMap, PlanningError, StartOccupied
+from ftnav.geometry import angle_diff, polyline_length
 from ftnav.perception.occupancy import OccupancyConfig, OccupancyMapper, depth_row_rays
 from ftnav.planning.astar import astar, prune_line_of_sight, snap_to_free
 from ftnav.planning.costmap import CostmapConfig, build_costmap
@@ -93,7 +93,7 @@ _EPS = 1e-9  # same slack as ftnav.planning.costmap.inflate
 MODES = ("spin", "plan", "follow", "replan", "unreachable", "goal")
 
 
-@dataclass(frozen=True, slots=True)
+@config_dataclass
 class PlannedConfig:
     """Parameters of the planned navigator (see the module docstring for the pipeline).
 
@@ -178,12 +178,18 @@ class PlannedConfig:
         per plan.
     max_map_snapshots : int
         Bound on the number of snapshots kept (when full, every other one is dropped).
+    follower : str
+        The path follower (:mod:`ftnav.control.follower`): ``"p"`` (default, the thesis'
+        proportional controller with the gains above) or ``"dwa"``, or any registered one.
+    follower_params : dict
+        Parameters of the follower, validated against its registered config (``dwa``:
+        :class:`~ftnav.control.dwa.DWAConfig`; ``p`` takes none).
     """
 
     map_size_m: float = 12.0
     map_resolution_m: float = 0.05
     map_margin_m: float = 2.0
-    mapping_sensor: str = "auto"
+    mapping_sensor: Literal["auto", "depth", "laser", "both"] = "auto"
     p_hit: float = 0.7
     p_miss: float = 0.4
     p_min: float = 0.12
@@ -199,9 +205,9 @@ class PlannedConfig:
     cost_scaling_factor: float = 3.0
     prune: bool = True
     start_snap_radius_m: float = 0.5
-    localization: str = "odometry"
+    localization: Literal["odometry", "pf", "pf_known_map"] = "odometry"
     pf_n_particles: int = 300
-    pf_sensor: str = "auto"
+    pf_sensor: Literal["auto", "laser", "depth"] = "auto"
     pf_alphas: tuple[float, float, float, float] = (0.02, 0.02, 0.02, 0.02)
     pf_sigma_hit_m: float = 0.08
     pf_max_beams: int = 40
@@ -228,10 +234,12 @@ class PlannedConfig:
     v_max_mps: float | None = None
     map_snapshot_period_s: float = 5.0
     max_map_snapshots: int = 40
+    follower: str = "p"
+    follower_params: dict[str, Any] = dataclasses.field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        def bad(name: str, why: str) -> ValueError:
-            return ValueError(f"{_SRC}: {name} {why}, got {getattr(self, name)!r}")
+        def bad(name: str, why: str) -> ConfigError:
+            return ConfigError("PlannedConfig", name, f"{why}, got {getattr(self, name)!r}")
 
         for name in ("map_size_m", "map_resolution_m", "spin_w_radps", "pf_sigma_hit_m",
                      "k_rho", "k_alpha", "w_max_radps", "waypoint_tolerance_m",
@@ -269,11 +277,18 @@ class PlannedConfig:
             raise bad("pf_alphas", "must be 4 numbers >= 0")
         if len(tuple(self.pf_init_spread)) != 3 or any(not (s >= 0) for s in self.pf_init_spread):
             raise bad("pf_init_spread", "must be 3 numbers >= 0")
+        if self.follower not in follower_names():
+            raise ConfigError("PlannedConfig", "follower", f"unknown follower {self.follower!r}"
+                              f"{did_you_mean(self.follower, follower_names())}")
+        try:
+            follower_config(self.follower, self.follower_params)
+        except InputError as e:
+            raise ConfigError("PlannedConfig", e.field, e.reason) from None
         # the log-odds model validates itself (InputError); surface it as a ValueError here
         try:
             self.occupancy()
         except InputError as e:
-            raise ValueError(f"{_SRC}: {e}") from None
+            raise ConfigError("PlannedConfig", e.field, e.reason) from None
 
     def occupancy(self) -> OccupancyConfig:
         """The log-odds model these parameters describe."""
@@ -283,16 +298,6 @@ class PlannedConfig:
 
 
 # ------------------------------------------------------------------------- pure functions
-
-
-def polyline_length(points: ArrayLike) -> float:
-    """Length (m) of a polyline ``(N, 2)``.
-
-    >>> polyline_length([[0, 0], [3, 4], [3, 5]])
-    6.0
-    """
-    p = np.asarray(points, dtype=float).reshape(-1, 2)
-    return float(np.hypot(*np.diff(p, axis=0).T).sum()) if len(p) > 1 else 0.0
 
 
 def polyline_cells(points: ArrayLike, grid_shape: tuple[int, int], resolution_m: float,
@@ -535,13 +540,9 @@ class PlannedNavigator:
         self._foot = disk_offsets(radius, res)
         self._skip_m = radius if cfg.check_skip_m is None else cfg.check_skip_m
         self._goal_snap_m = float(context.goal_tolerance_m)
-        # follower
-        gcfg = GotoConfig(k_rho=cfg.k_rho, k_alpha=cfg.k_alpha, v_max_mps=cfg.v_max_mps,
-                          w_max_radps=cfg.w_max_radps,
-                          waypoint_tolerance_m=cfg.waypoint_tolerance_m,
-                          rotate_threshold_rad=cfg.rotate_threshold_rad)
-        self.goto_ = GotoNavigator(gcfg)
-        self.goto_.reset(context, rng)
+        # follower (cfg.follower, registered in ftnav.control.follower; "p" = the thesis')
+        self.follower_ = make_follower(cfg)
+        self.follower_.reset(context, rng)
         # localization
         self.pf_: Any = None
         self._pf_rays: str = ""
@@ -807,9 +808,7 @@ class PlannedNavigator:
         return L >= self._l_free_thresh  # occupied or unknown
 
     def _remaining(self, pose: NDArray[np.float64]) -> NDArray[np.float64]:
-        wp = self.goto_.waypoints_
-        k = min(self.goto_.index_, len(wp) - 1)
-        return np.vstack([pose[None, :2], wp[k:]])
+        return np.vstack([pose[None, :2], self.follower_.progress().remaining_xy_m])
 
     def _blocked(self, pose: NDArray[np.float64]) -> bool:
         if self.path_ is None:
@@ -849,7 +848,7 @@ class PlannedNavigator:
                 wp = wp[1:]
             self.path_ = wp
             self.path_optimistic_ = not strict
-            self.goto_.set_waypoints(wp)
+            self.follower_.set_plan(wp)
             self._plans.append((t, np.vstack([pose[None, :2], wp])))
             self.n_plans_ += 1
             if mode == "replan":
@@ -873,9 +872,8 @@ class PlannedNavigator:
         if patience is None:
             patience = 2 * math.pi / cfg.spin_w_radps
         if t - self.unreachable_since_ >= patience - 1e-9:
-            mode = f"abort:unreachable: {self.unreachable_reason_}"
             self._tele("unreachable", obs)
-            return Command.stop(mode)
+            raise GoalUnreachable(str(self.unreachable_reason_))
         w = min(cfg.spin_w_radps, self.context_.robot.w_max_radps) if self.context_ else 0.0
         self._tele("unreachable", obs)
         return Command(0.0, w, "unreachable")
@@ -883,7 +881,7 @@ class PlannedNavigator:
     def _follow(self, obs: Observation, pose: NDArray[np.float64]) -> Command:
         o = obs if self.pf_ is None else dataclasses.replace(obs, pose=pose,
                                                              heading_rad=float(pose[2]))
-        cmd = self.goto_.step(o)
+        cmd = self.follower_.step(o)
         if cmd.mode == "goal":
             return cmd
         return Command(cmd.v_mps, cmd.w_radps, "follow")
