@@ -44,6 +44,7 @@ class RobotModel(_M):
     wheel_base_m: Pos | None = None
     wheel_radius_m: Pos | None = None
     radius_m: Pos | None = None
+    footprint_m: list[tuple[float, float]] | None = None  # polygon [[x, y], ...] in the base frame (m)
     v_wheel_max_mps: Pos | None = None
     a_wheel_max_mps2: Pos | None = None
 
@@ -59,7 +60,7 @@ class LaserModel(_M):
     range_min_m: NonNeg = 0.02
     range_max_m: Pos = 4.0
     noise_std_m: NonNeg = 0.005
-    mount_x_m: Finite | None = None  # default: the robot radius (front-mounted, as in the paper)
+    mount_x_m: Finite | None = None  # default: the robot's front (its radius for a disc, as in the paper)
     n_sectors: Annotated[int, Field(ge=0, le=3600)] = 20
 
 
@@ -309,6 +310,29 @@ def _load_map(m: MapModel, source: str):
     return load_map(path, resolution_m=m.resolution_m, origin_xy_m=m.origin)
 
 
+def _robot(rm: RobotModel, source: str) -> RobotParams:
+    """The preset with the file's overrides; ``footprint_m`` (checked to be a simple polygon)
+    and ``radius_m`` each replace the preset's footprint and cannot be given together."""
+    over: dict[str, Any] = {k: v for k, v in rm.model_dump().items() if k != "preset" and v is not None}
+    pts = over.pop("footprint_m", None)
+    if pts is not None:
+        if "radius_m" in over:
+            raise ScenarioError(source, "robot.footprint_m", "give either footprint_m or radius_m, not both")
+        from ftnav.robot.footprint import Footprint, footprint_problem
+
+        problem = footprint_problem(np.asarray(pts, dtype=float).reshape(-1, 2))
+        if problem is not None:
+            raise ScenarioError(source, "robot.footprint_m", problem)
+        over["footprint"] = Footprint.polygon(pts)
+    return PRESETS[rm.preset].with_overrides(**over)
+
+
+def _default_mount_x(robot: RobotParams) -> float:
+    """The laser's default mount: the front of the footprint (its radius for a circle)."""
+    fp = robot.footprint
+    return robot.radius_m if fp is None or fp.is_circle else fp.front_m
+
+
 def scenario_from_dict(raw: Any, source: str = "<dict>") -> Scenario:
     """Validate a parsed scenario mapping and build the runtime :class:`Scenario`."""
     if not isinstance(raw, dict):
@@ -320,9 +344,7 @@ def scenario_from_dict(raw: Any, source: str = "<dict>") -> Scenario:
         more = f" (+{len(e.errors()) - 1} more)" if len(e.errors()) > 1 else ""
         raise ScenarioError(source, _fmt_loc(tuple(err["loc"])), err["msg"] + more) from None
 
-    r = PRESETS[m.robot.preset]
-    over = {k: v for k, v in m.robot.model_dump().items() if k != "preset" and v is not None}
-    robot = r.with_overrides(**over)
+    robot = _robot(m.robot, source)
     laser = None
     if m.sensors.laser is not None:
         lm = m.sensors.laser
@@ -334,7 +356,7 @@ def scenario_from_dict(raw: Any, source: str = "<dict>") -> Scenario:
             range_min_m=lm.range_min_m,
             range_max_m=lm.range_max_m,
             noise_std_m=lm.noise_std_m,
-            mount_x_m=robot.radius_m if lm.mount_x_m is None else lm.mount_x_m,
+            mount_x_m=_default_mount_x(robot) if lm.mount_x_m is None else lm.mount_x_m,
             n_sectors=lm.n_sectors,
         )
     depth = None
@@ -376,7 +398,11 @@ def scenario_from_dict(raw: Any, source: str = "<dict>") -> Scenario:
     wps = np.array([[p.x_m, p.y_m] for p in m.waypoints] + [[m.goal.x_m, m.goal.y_m]], dtype=float)
 
     # semantic checks, with the obstacle named
-    hit = world.obstacle_containing(start[:2], robot.radius_m)
+    fp = robot.footprint
+    if fp is not None and not fp.is_circle:
+        hit = world.footprint_obstacle(fp.points_m, start)
+    else:
+        hit = world.obstacle_containing(start[:2], robot.radius_m)
     if hit is not None:
         what = "the map" if hit == -1 else f"obstacle {hit}"
         raise ScenarioError(source, "start", f"robot footprint at start overlaps {what}")

@@ -28,6 +28,8 @@ topic                  type                              messages
 ``/odom``              nav_msgs/msg/Odometry             K: odometry pose, measured twist
 ``/tf``                tf2_msgs/msg/TFMessage            K: map -> odom, odom -> base_link
 ``/ground_truth``      geometry_msgs/msg/PoseStamped     K: true pose in map
+``/footprint``         geometry_msgs/msg/PolygonStamped  K: the robot's footprint at the true pose,
+                                                         in map (a circle as a 32-gon)
 ``/pose_estimate``     geometry_msgs/msg/PoseStamped     K: the robot's own fused estimate
 ``/cmd_vel``           geometry_msgs/msg/Twist           K
 ``/robot_map``         nav_msgs/msg/OccupancyGrid        one per ``maps_t_s`` entry
@@ -245,6 +247,21 @@ def _scan_geometry(meta: dict[str, Any], path: str) -> tuple[float, float, float
     return float(a[0]), float(a[-1]), float(inc)
 
 
+def _footprint(scenario: Any, meta: dict[str, Any]) -> Any:
+    """The robot's :class:`~ftnav.robot.footprint.Footprint`: the scenario's, else from the log
+    metadata (``robot.footprint_m`` or ``robot.radius_m``), else None."""
+    from ftnav.robot.footprint import Footprint
+
+    if scenario is not None:
+        return scenario.robot.footprint
+    robot = meta.get("robot") or {}
+    if robot.get("footprint_m"):
+        return Footprint.polygon(robot["footprint_m"])
+    if robot.get("radius_m"):
+        return Footprint.circle(float(robot["radius_m"]))
+    return None
+
+
 def _numeric_topic(key: str) -> str:
     if key.startswith("tel/"):
         key = key[4:]
@@ -376,6 +393,7 @@ def write_mcap(
         else None
     )
     wheel_base = float(meta.get("robot", {}).get("wheel_base_m", 0.0) or 0.0)
+    footprint = _footprint(scenario, meta)
     meas = np.asarray(log["wheel_meas_mps"], dtype=float) if "wheel_meas_mps" in log else None
     dt = float(meta.get("control_dt_s", 0.0) or 0.0)
     cov = [0.0] * 36
@@ -435,6 +453,15 @@ def write_mcap(
                 "/ground_truth",
                 "geometry_msgs/PoseStamped",
                 {"header": _header(tk, "map"), "pose": _pose(*pose_true[k])},
+                tk,
+            )
+        if pose_true is not None and footprint is not None:
+            poly = footprint.at(pose_true[k], n_circle=32)
+            out.write(
+                "/footprint",
+                "geometry_msgs/PolygonStamped",
+                {"header": _header(tk, "map"),
+                 "polygon": {"points": [{"x": float(x), "y": float(y), "z": 0.0} for x, y in poly]}},
                 tk,
             )
         if pose_est is not None:

@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ftnav.geometry import wrap_to_pi
+from ftnav.robot.footprint import Footprint, jackal_footprint
 
 __all__ = [
     "RobotParams",
@@ -33,7 +34,7 @@ __all__ = [
 
 @dataclass(frozen=True, slots=True)
 class RobotParams:
-    """Geometry and limits of a differential-drive robot with a circular footprint.
+    """Geometry and limits of a differential-drive robot with a circular or polygonal footprint.
 
     Attributes
     ----------
@@ -43,11 +44,20 @@ class RobotParams:
     wheel_radius_m : float
         Wheel radius (m), used by the encoders.
     radius_m : float
-        Radius of the circular footprint ``R`` (m).
+        Radius of the circular footprint ``R`` (m); for a polygon footprint its circumscribed
+        radius (set from ``footprint``), so that circle-based code stays conservative.
     v_wheel_max_mps : float
         Largest wheel rim speed, either direction (m/s).
     a_wheel_max_mps2 : float
         Largest wheel acceleration (m/s^2); ``inf`` means none.
+    footprint : Footprint or None
+        The body in the base frame. None (the default) means the disc of ``radius_m``; after
+        construction it is always set. ``with_overrides(radius_m=r)`` makes it the disc of ``r``.
+
+    >>> preset("jackal").radius_m == preset("jackal").footprint.circumscribed_radius_m
+    True
+    >>> preset("jackal").with_overrides(radius_m=0.3).footprint
+    Footprint.circle(0.3)
     """
 
     name: str = "custom"
@@ -56,8 +66,16 @@ class RobotParams:
     radius_m: float = 0.175
     v_wheel_max_mps: float = 0.5
     a_wheel_max_mps2: float = 2.0
+    footprint: Footprint | None = None
 
     def __post_init__(self) -> None:
+        fp = self.footprint
+        if fp is None or fp.is_circle:
+            if fp is not None and fp.radius_m != self.radius_m:
+                raise ValueError(f"RobotParams.radius_m ({self.radius_m}) differs from its circle's ({fp.radius_m})")
+            object.__setattr__(self, "footprint", Footprint.circle(self.radius_m) if self.radius_m > 0 else None)
+        else:
+            object.__setattr__(self, "radius_m", fp.circumscribed_radius_m)
         for f in ("wheel_base_m", "wheel_radius_m", "radius_m", "v_wheel_max_mps", "a_wheel_max_mps2"):
             v = getattr(self, f)
             if not v > 0:
@@ -72,7 +90,14 @@ class RobotParams:
         """Turn rate when the wheels run at +-max in opposite directions (rad/s)."""
         return 2.0 * self.v_wheel_max_mps / self.wheel_base_m
 
-    def with_overrides(self, **kw: float | str) -> RobotParams:
+    def with_overrides(self, **kw: float | str | Footprint) -> RobotParams:
+        """A copy with fields replaced; ``radius_m`` alone makes the footprint that disc, a
+        polygon ``footprint`` sets ``radius_m`` to its circumscribed radius."""
+        if "footprint" not in kw:
+            kw["footprint"] = Footprint.circle(float(kw["radius_m"])) if "radius_m" in kw else self.footprint  # type: ignore[arg-type]
+        fp = kw["footprint"]
+        if isinstance(fp, Footprint) and "radius_m" not in kw:
+            kw["radius_m"] = fp.radius_m
         return replace(self, **kw)  # type: ignore[arg-type]
 
 
@@ -84,10 +109,11 @@ PRESETS: dict[str, RobotParams] = {
     # The thesis: Quanser QBot 2 on a Kobuki base.
     "qbot2": RobotParams("qbot2", wheel_base_m=0.235, wheel_radius_m=0.035, radius_m=0.175,
                          v_wheel_max_mps=0.7, a_wheel_max_mps2=2.0),
-    # BARN's Clearpath Jackal: footprint 0.42 x 0.33 m with 0.1 m padding, approximated by the
-    # circumscribed circle of the padded rectangle: sqrt(0.62^2 + 0.53^2)/2 = 0.408 m.
-    "jackal": RobotParams("jackal", wheel_base_m=0.37, wheel_radius_m=0.098, radius_m=0.408,
-                          v_wheel_max_mps=2.0, a_wheel_max_mps2=4.0),
+    # BARN's Clearpath Jackal: its Gazebo collision geometry (chassis box and four wheels)
+    # projected to the ground, 0.458 x 0.416 m (ftnav.robot.footprint.jackal_footprint);
+    # radius_m becomes its circumscribed radius, 0.309 m.
+    "jackal": RobotParams("jackal", wheel_base_m=0.37, wheel_radius_m=0.098, radius_m=0.309,
+                          v_wheel_max_mps=2.0, a_wheel_max_mps2=4.0, footprint=jackal_footprint()),
 }
 
 

@@ -149,6 +149,9 @@ class Simulator:
 
     def _clearance(self, pose: NDArray[np.float64], t_s: float) -> float:
         w = self.scenario.world
+        fp = self.scenario.robot.footprint
+        if fp is not None and not fp.is_circle:  # exact polygon distance to every obstacle
+            return w.footprint_clearance(fp.points_m, pose, t_s)
         prim = w.primitives_at(t_s)
         d = point_distance_kernel(float(pose[0]), float(pose[1]), prim.circles, prim.segments, prim.poly_ranges)[0]
         if w.raster is not None:
@@ -490,6 +493,7 @@ def run(
         "robot": {
             "name": scenario.robot.name,
             "radius_m": scenario.robot.radius_m,
+            **_footprint_metadata(scenario.robot),
             "wheel_base_m": scenario.robot.wheel_base_m,
         },
         "goal_xy_m": scenario.goal_xy_m.tolist(),
@@ -519,6 +523,13 @@ def run(
         **extra_meta,
     }
     return RunResult(RunLog(arrays, meta), outcome, reason, scenario, nav_name, sim.seed)
+
+
+def _footprint_metadata(robot: Any) -> dict[str, Any]:
+    """``{"footprint_m": [[x, y], ...]}`` for a polygon footprint, nothing for a circle (whose
+    logs stay as they were)."""
+    fp = robot.footprint
+    return {} if fp is None or fp.is_circle else {"footprint_m": fp.points_m.tolist()}
 
 
 def _diag_telemetry(rec: _Recorder, diagnoser: Any, on: bool) -> None:

@@ -4,7 +4,7 @@
 
 * the world at ``t_s[k]`` (static obstacles grey, dynamic obstacles orange at their position),
   the start and the goal;
-* the robot's true footprint (circle of ``radius_m``) with a heading tick, and its trail;
+* the robot's true footprint (its polygon, or the circle of ``radius_m``) with a heading tick, and its trail;
 * the laser rays from the laser origin (``mount_x_m`` ahead) to each return, faint where a
   beam saw nothing within ``range_max_m``;
 * when the log has ``tel/nav/occupied`` ``(K, n_sectors)``: the sectors as wedges out to the
@@ -76,13 +76,20 @@ def frame_indices(n_steps: int, max_frames: int) -> NDArray[np.intp]:
 
 # -- plot functions (Axes + data -> artists) ---------------------------------------------------
 def draw_robot(
-    ax: Any, pose: NDArray[np.float64], radius_m: float, color: str = "tab:blue"
+    ax: Any, pose: NDArray[np.float64], radius_m: float, color: str = "tab:blue", footprint: Any = None
 ) -> list[Any]:
-    """The footprint circle of ``radius_m`` at ``pose`` ``(3,)`` with a heading tick."""
+    """The footprint at ``pose`` ``(3,)`` with a heading tick of ``radius_m``: the circle of
+    ``radius_m``, or the polygon of ``footprint`` (a :class:`~ftnav.robot.footprint.Footprint`)
+    when it is one."""
     from matplotlib.patches import Circle
+    from matplotlib.patches import Polygon as PolygonP
 
     x, y, th = (float(v) for v in pose[:3])
-    arts = [ax.add_patch(Circle((x, y), radius_m, fill=False, ec=color, lw=1.8, zorder=5))]
+    if footprint is not None and not footprint.is_circle:
+        poly = footprint.at(np.asarray(pose[:3], dtype=float))
+        arts = [ax.add_patch(PolygonP(poly, closed=True, fill=False, ec=color, lw=1.8, zorder=5))]
+    else:
+        arts = [ax.add_patch(Circle((x, y), radius_m, fill=False, ec=color, lw=1.8, zorder=5))]
     arts += ax.plot(
         [x, x + radius_m * np.cos(th)],
         [y, y + radius_m * np.sin(th)],
@@ -380,7 +387,7 @@ class _Scene:
             )
         alarm = _row(self.alarm, k)
         alarmed = alarm is not None and float(alarm) > 0
-        add(draw_robot(ax, pose, sc.robot.radius_m, "tab:red" if alarmed else "tab:blue"))
+        add(draw_robot(ax, pose, sc.robot.radius_m, "tab:red" if alarmed else "tab:blue", sc.robot.footprint))
         L = 3.0 * sc.robot.radius_m
         gd = _row(self.gamma_des, k)
         if gd is not None and np.isfinite(gd):
@@ -574,7 +581,7 @@ def render_state(
         draw_rays(
             ax, np.asarray(pose, dtype=float), ranges_m, lz.angles_rad, lz.mount_x_m, lz.range_max_m
         )
-    draw_robot(ax, np.asarray(pose, dtype=float), scenario.robot.radius_m)
+    draw_robot(ax, np.asarray(pose, dtype=float), scenario.robot.radius_m, footprint=scenario.robot.footprint)
     if scenario.world.bounds_m is not None:
         x0, x1, y0, y1 = scenario.world.bounds_m
         ax.set_xlim(x0, x1)

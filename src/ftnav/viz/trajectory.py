@@ -42,7 +42,8 @@ def draw_world(ax: Any, world: World, t_s: float = 0.0, color: str = "0.25", dyn
 
 
 def plot_trajectory(ax: Any, result: Any, footprint_every: int = 1, title: str | None = None) -> list[Any]:
-    """Paper Fig. 9b: the area the robot occupied at each control step (red circles), the
+    """Paper Fig. 9b: the area the robot occupied at each control step (red circles, or its
+    footprint polygons), the
     reference-point trajectory (blue), obstacles, start and goal."""
     from matplotlib.patches import Circle as CircleP
 
@@ -51,8 +52,15 @@ def plot_trajectory(ax: Any, result: Any, footprint_every: int = 1, title: str |
     xy = log["pose_true"][:, :2]
     arts = draw_world(ax, sc.world, float(log["t_s"][-1]))
     r = sc.robot.radius_m
-    for p in xy[:: max(1, footprint_every)]:
-        arts.append(ax.add_patch(CircleP(p, r, fill=False, ec="tab:red", lw=0.5, alpha=0.5)))
+    fp = sc.robot.footprint
+    if fp is not None and not fp.is_circle:  # the polygon at each pose
+        from matplotlib.patches import Polygon as PolygonP
+
+        for poly in fp.at(log["pose_true"][:: max(1, footprint_every), :3]):
+            arts.append(ax.add_patch(PolygonP(poly, closed=True, fill=False, ec="tab:red", lw=0.5, alpha=0.5)))
+    else:
+        for p in xy[:: max(1, footprint_every)]:
+            arts.append(ax.add_patch(CircleP(p, r, fill=False, ec="tab:red", lw=0.5, alpha=0.5)))
     arts.extend(ax.plot(xy[:, 0], xy[:, 1], "-", color="tab:blue", lw=1.5, label="trajectory"))
     if "pose_est" in log:
         est = log["pose_est"][:, :2]

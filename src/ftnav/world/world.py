@@ -173,6 +173,55 @@ class World:
             )
         return out
 
+    def footprint_clearance(self, local_m: ArrayLike, pose: ArrayLike, t_s: float = 0.0) -> float:
+        """Signed distance (m) between a polygon footprint ``local_m`` ``(K, 2)`` (base frame)
+        at ``pose`` ``(3,)`` and the nearest obstacle at ``t_s`` (static, dynamic, raster);
+        negative when they overlap (see :mod:`ftnav.world.collision`). The raster part is
+        exact up to ``exact_raster_within_m``, a lower bound beyond, as for :meth:`clearance`.
+
+        >>> from ftnav.world.shapes import Circle
+        >>> w = World([Circle((1.0, 0.0), 0.25)])
+        >>> sq = [[0.25, -0.25], [0.25, 0.25], [-0.25, 0.25], [-0.25, -0.25]]
+        >>> round(w.footprint_clearance(sq, [0.0, 0.0, 0.0]), 12), round(w.footprint_clearance(sq, [0.2, 0.0, 0.0]), 12)
+        (0.5, -0.3)
+        """
+        from ftnav.world.collision import footprint_raster_sd, footprint_world_sd
+
+        local = np.ascontiguousarray(np.asarray(local_m, dtype=float).reshape(-1, 2))
+        x, y, th = (float(v) for v in np.asarray(pose, dtype=float).reshape(3))
+        prim = self.primitives_at(t_s)
+        d = footprint_world_sd(local, x, y, th, prim.circles, prim.segments, prim.poly_ranges)
+        g = self.raster
+        if g is not None:
+            d = min(d, footprint_raster_sd(
+                local, x, y, th, self._raster_occ, self._raster_edt, g.resolution_m,  # type: ignore[attr-defined]
+                g.origin_xy_m[0], g.origin_xy_m[1], self.exact_raster_within_m,
+            ))
+        return float(d)
+
+    def footprint_obstacle(self, local_m: ArrayLike, pose: ArrayLike, margin_m: float = 0.0) -> int | None:
+        """Index of the first static obstacle within ``margin_m`` of (touching or overlapping,
+        for ``margin_m = 0``) the footprint ``local_m`` ``(K, 2)`` at ``pose`` ``(3,)``; -1 for
+        the raster; None when it is free. Used for scenario validation messages."""
+        from ftnav.world.collision import footprint_raster_sd, footprint_world_sd
+
+        local = np.ascontiguousarray(np.asarray(local_m, dtype=float).reshape(-1, 2))
+        x, y, th = (float(v) for v in np.asarray(pose, dtype=float).reshape(3))
+        for i, sh in enumerate(self.obstacles):
+            prim = primitives_of([sh])
+            d = footprint_world_sd(local, x, y, th, prim.circles, prim.segments, prim.poly_ranges)
+            if d <= margin_m:
+                return i
+        g = self.raster
+        if g is not None:
+            d = footprint_raster_sd(
+                local, x, y, th, self._raster_occ, self._raster_edt, g.resolution_m,  # type: ignore[attr-defined]
+                g.origin_xy_m[0], g.origin_xy_m[1], self.exact_raster_within_m,
+            )
+            if d <= margin_m:
+                return -1
+        return None
+
     def obstacle_containing(self, xy: ArrayLike, margin_m: float = 0.0, t_s: float = 0.0) -> int | None:
         """Index of the first static obstacle within ``margin_m`` of point ``xy`` (or None);
         -1 for the raster. Used for scenario validation messages."""
