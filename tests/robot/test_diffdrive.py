@@ -68,7 +68,8 @@ def test_presets():
     q = preset("qbot2")
     assert (q.wheel_base_m, q.wheel_radius_m, q.v_wheel_max_mps, q.diameter_m) == (0.235, 0.035, 0.7, 0.35)
     assert preset("paper").diameter_m == 0.35
-    assert math.isclose(preset("jackal").radius_m, math.hypot(0.62, 0.53) / 2, abs_tol=1e-3)
+    # the Jackal's polygon (0.458 x 0.416 m); radius_m is its circumscribed radius
+    assert math.isclose(preset("jackal").radius_m, math.hypot(0.229, 0.2078), abs_tol=1e-12)
 
 
 @given(st.floats(-2, 2), st.floats(-3, 3), st.floats(0.001, 3.0), st.floats(-math.pi, math.pi))

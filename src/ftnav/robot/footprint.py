@@ -63,11 +63,11 @@ class Footprint:
     Build one with :meth:`circle` or :meth:`polygon`. ``points_m`` is ``(0, 2)`` for a circle;
     ``radius_m`` is the circle's radius, or the circumscribed radius of a polygon.
 
-    >>> fp = Footprint.polygon([[0.2, 0.1], [-0.2, 0.1], [-0.2, -0.1], [0.2, -0.1]])
+    >>> fp = Footprint.polygon([[0.2, 0.1], [0.2, -0.1], [-0.2, -0.1], [-0.2, 0.1]])  # clockwise
     >>> fp.is_circle, round(fp.inscribed_radius_m, 3), round(fp.circumscribed_radius_m, 4)
     (False, 0.1, 0.2236)
-    >>> fp.points_m[0].tolist()  # reordered counter-clockwise
-    [0.2, -0.1]
+    >>> fp.points_m[0].tolist()  # reversed: counter-clockwise
+    [-0.2, 0.1]
     >>> Footprint.circle(0.3).at([1.0, 2.0, 0.0], n_circle=4).round(3).tolist()[0]
     [1.3, 2.3]
     """
@@ -229,16 +229,18 @@ def footprint_problem(points: ArrayLike) -> str | None:
         p = p[:-1]
     if p.shape[0] < 3:
         return f"needs at least 3 points, got {p.shape[0]}"
-    if not abs(polygon_area(p)) > 1e-12:
-        return "has zero area"
     if len({(float(x), float(y)) for x, y in p}) < p.shape[0]:
         return "has repeated vertices"
+    if np.linalg.matrix_rank(p - p.mean(axis=0), tol=1e-12) < 2:
+        return "has zero area (all points on one line)"
     import shapely
     from shapely.validation import explain_validity
 
     poly = shapely.Polygon(p)
     if not poly.is_valid:
         return f"is not a simple polygon ({explain_validity(poly)})"
+    if not abs(polygon_area(p)) > 1e-12:
+        return "has zero area"
     return None
 
 

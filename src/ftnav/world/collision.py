@@ -14,7 +14,8 @@ convention: origin at the lower-left corner of cell ``(0, 0)``, ``grid[iy, ix]``
   circle it is ``sd_P(c) - r`` (the centre's signed distance to ``P`` minus the radius); for a
   wall, polygon or cell it is minus the deepest penetration among the witness points (vertices,
   segment end points and the midpoints of each edge's pieces between boundary crossings) into
-  the other shape: a lower bound on the penetration depth, never 0 when interiors overlap.
+  the other shape, or, for two polygons that are the same set, the common depth of an interior
+  point: a lower bound on the penetration depth, never 0 when interiors overlap.
 
 The **unsigned distance** is ``max(sd, 0)``. The collision test is ``sd < 0``, as for a
 circular robot (``distance(centre) - radius < 0``).
@@ -190,6 +191,51 @@ def _segment_depth(x1, y1, x2, y2, P) -> float:  # pragma: no cover - numba
     return best
 
 
+@njit(cache=True)
+def _interior_point(P: np.ndarray) -> tuple[float, float]:  # pragma: no cover - numba
+    """A point strictly inside the simple polygon ``P`` (O'Rourke's construction): at the
+    lowest (then leftmost) vertex ``v``, a strictly convex corner with neighbours ``a``, ``b``,
+    the centroid of triangle ``a v b`` when no other vertex lies in it, else the midpoint of
+    ``v`` and the vertex in it nearest ``v`` (a diagonal)."""
+    K = P.shape[0]
+    iv = 0
+    for k in range(1, K):
+        if P[k, 1] < P[iv, 1] or (P[k, 1] == P[iv, 1] and P[k, 0] < P[iv, 0]):
+            iv = k
+    ia = iv - 1 if iv > 0 else K - 1
+    ib = iv + 1 if iv + 1 < K else 0
+    ax, ay, vx, vy, bx, by = P[ia, 0], P[ia, 1], P[iv, 0], P[iv, 1], P[ib, 0], P[ib, 1]
+    s = _orient(ax, ay, vx, vy, bx, by)
+    best = -1.0
+    iq = -1
+    for k in range(K):
+        if k == ia or k == iv or k == ib:
+            continue
+        qx, qy = P[k, 0], P[k, 1]
+        o1 = _orient(ax, ay, vx, vy, qx, qy) * s
+        o2 = _orient(vx, vy, bx, by, qx, qy) * s
+        o3 = _orient(bx, by, ax, ay, qx, qy) * s
+        if o1 >= 0 and o2 >= 0 and o3 >= 0:
+            h = abs(_orient(ax, ay, bx, by, qx, qy))
+            if h > best:
+                best = h
+                iq = k
+    if iq < 0:
+        return (ax + vx + bx) / 3.0, (ay + vy + by) / 3.0
+    return 0.5 * (vx + P[iq, 0]), 0.5 * (vy + P[iq, 1])
+
+
+@njit(cache=True)
+def _common_interior_depth(P: np.ndarray, Q: np.ndarray) -> float:  # pragma: no cover - numba
+    """min(depth in P, depth in Q) of an interior point of each: > 0 when ``P`` and ``Q`` are
+    the same set (the one overlap that no boundary witness sees)."""
+    best = 0.0
+    for k in range(2):
+        px, py = _interior_point(P) if k == 0 else _interior_point(Q)
+        best = max(best, min(_depth(px, py, P), _depth(px, py, Q)))
+    return best
+
+
 # --------------------------------------------------------------------------------------------
 # polygon against one obstacle
 @njit(cache=True)
@@ -236,6 +282,8 @@ def polygon_polygon_sd(P: np.ndarray, Q: np.ndarray) -> float:
     for i in range(K):
         i2 = i + 1 if i + 1 < K else 0
         p = max(p, _segment_depth(P[i, 0], P[i, 1], P[i2, 0], P[i2, 1], Q))
+    if p == 0.0:
+        p = _common_interior_depth(P, Q)
     return -p if p > 0.0 else 0.0
 
 
@@ -458,6 +506,23 @@ def _segment_depth_ref(seg: NDArray[np.float64], P: NDArray[np.float64]) -> floa
     return max(_depth_ref(c, P) for c in cands)
 
 
+def _interior_point_ref(P: NDArray[np.float64]) -> NDArray[np.float64]:
+    K = len(P)
+    iv = min(range(K), key=lambda k: (P[k, 1], P[k, 0]))
+    a, v, b = P[iv - 1], P[iv], P[(iv + 1) % K]
+
+    def cross(o, p, q):
+        return (p[0] - o[0]) * (q[1] - o[1]) - (p[1] - o[1]) * (q[0] - o[0])
+
+    s = cross(a, v, b)
+    inside = [k for k in range(K) if k not in ((iv - 1) % K, iv, (iv + 1) % K)
+              and cross(a, v, P[k]) * s >= 0 and cross(v, b, P[k]) * s >= 0 and cross(b, a, P[k]) * s >= 0]
+    if not inside:
+        return (a + v + b) / 3.0
+    q = max(inside, key=lambda k: (abs(cross(a, b, P[k])), -k))
+    return 0.5 * (v + P[q])
+
+
 def _as_poly(P: ArrayLike) -> NDArray[np.float64]:
     return np.asarray(P, dtype=float).reshape(-1, 2)
 
@@ -508,6 +573,8 @@ def polygon_polygon_sd_reference(P: ArrayLike, Q: ArrayLike) -> float:
     if d > 0 and not _inside_ref(P[0], Q) and not _inside_ref(Q[0], P):
         return d
     p = max(max(_segment_depth_ref(e, P) for e in EQ), max(_segment_depth_ref(e, Q) for e in EP))
+    if p == 0:
+        p = max(min(_depth_ref(c, P), _depth_ref(c, Q)) for c in (_interior_point_ref(P), _interior_point_ref(Q)))
     return -p if p > 0 else 0.0
 
 

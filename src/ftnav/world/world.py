@@ -182,8 +182,8 @@ class World:
         >>> from ftnav.world.shapes import Circle
         >>> w = World([Circle((1.0, 0.0), 0.25)])
         >>> sq = [[0.25, -0.25], [0.25, 0.25], [-0.25, 0.25], [-0.25, -0.25]]
-        >>> round(w.footprint_clearance(sq, [0.0, 0.0, 0.0]), 12), round(w.footprint_clearance(sq, [0.2, 0.0, 0.0]), 12)
-        (0.5, -0.3)
+        >>> round(w.footprint_clearance(sq, [0.0, 0.0, 0.0]), 12), round(w.footprint_clearance(sq, [0.6, 0.0, 0.0]), 12)
+        (0.5, -0.1)
         """
         from ftnav.world.collision import footprint_raster_sd, footprint_world_sd
 
