@@ -28,6 +28,7 @@ from ftnav.world.barn import (
     read_challenge_results,
 )
 from ftnav.world.barn_cli import parse_world_selection
+from ftnav.world.world import World
 
 DATA = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "barn"
 needs_data = pytest.mark.skipif(
@@ -129,6 +130,8 @@ def test_start_and_goal_are_clear_for_a_jackal(worlds):
             gap = np.hypot(*(w.cylinders[:, :2] - xy).T) - w.cylinders[:, 2]
             assert gap.min() > radius
         assert len(barn_circles(w)) == len(w.cylinders)
+        # the Jackal's polygon at the start pose is clear of every cylinder
+        assert World(barn_circles(w)).footprint_obstacle(preset("jackal").footprint.points_m, w.start_pose) is None
         assert w.rules.goal_tolerance_m == 1.0 and w.rules.time_limit_s == 100.0
 
 

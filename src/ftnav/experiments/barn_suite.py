@@ -1,8 +1,8 @@
 """The BARN suite: the 300 BARN worlds as ftnav scenarios, and the challenge score.
 
-Each world becomes a scenario with the cylinders as circles, the ``jackal`` robot preset (the
-Jackal's padded 0.62 x 0.53 m footprint approximated by its circumscribed circle, r = 0.408 m,
-which is conservative: some narrow BARN worlds become impassable for our circular robot),
+Each world becomes a scenario with the cylinders as circles, the ``jackal`` robot preset (its
+collision geometry as a 0.458 x 0.416 m polygon; the simulator's collision test is exact for it,
+navigators that plan with a disc use its circumscribed radius, 0.309 m),
 a 270-degree 720-beam laser with 30 m range (reduced to 20 sectors of 13.5 degrees for the
 gap and neural navigators, whose network takes 20 sector inputs), the challenge's start and goal, 1 m goal
 tolerance and 100 s limit. Our clock starts at t = 0 (the challenge starts it once the robot
@@ -25,7 +25,7 @@ def barn_scenario_dict(index: int, data_dir: Any = None, navigator: str = "gap")
     gx, gy = bw.rules.goal_xy_m
     return {
         "name": f"barn-{index:03d}",
-        "description": f"BARN world {index} (cylinders, Jackal approximated by its circumscribed circle).",
+        "description": f"BARN world {index} (cylinders, the Jackal's polygon footprint).",
         "robot": {"preset": "jackal"},
         "sensors": {"laser": {"fov_deg": 270, "n_beams": 720, "range_max_m": 30.0, "noise_std_m": 0.01,
                               "mount_x_m": 0.12, "n_sectors": 20}},

@@ -94,7 +94,7 @@ class RobotParams:
         """A copy with fields replaced; ``radius_m`` alone makes the footprint that disc, a
         polygon ``footprint`` sets ``radius_m`` to its circumscribed radius."""
         if "footprint" not in kw:
-            kw["footprint"] = Footprint.circle(float(kw["radius_m"])) if "radius_m" in kw else self.footprint  # type: ignore[arg-type]
+            kw["footprint"] = Footprint.circle(float(kw["radius_m"])) if "radius_m" in kw else self.footprint  # type: ignore[arg-type,assignment]
         fp = kw["footprint"]
         if isinstance(fp, Footprint) and "radius_m" not in kw:
             kw["radius_m"] = fp.radius_m
