@@ -347,7 +347,19 @@ def footprint_world_sd(local, x, y, th, circles, segments, poly_ranges) -> float
     for k in range(local.shape[0]):
         R = max(R, math.sqrt(local[k, 0] ** 2 + local[k, 1] ** 2))
     best = np.inf
+    # the circle nearest the pose first, for a tight bound that culls the rest
+    k0 = -1
+    lb0 = np.inf
     for k in range(circles.shape[0]):
+        lb = math.sqrt((x - circles[k, 0]) ** 2 + (y - circles[k, 1]) ** 2) - circles[k, 2]
+        if lb < lb0:
+            lb0 = lb
+            k0 = k
+    if k0 >= 0:
+        best = polygon_circle_sd(P, circles[k0, 0], circles[k0, 1], circles[k0, 2])
+    for k in range(circles.shape[0]):
+        if k == k0:
+            continue
         lb = math.sqrt((x - circles[k, 0]) ** 2 + (y - circles[k, 1]) ** 2) - circles[k, 2] - R
         if lb >= best:
             continue
