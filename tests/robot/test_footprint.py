@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import pickle
 
 import numpy as np
 import pytest
@@ -69,6 +70,8 @@ def test_orientation_radii_and_posing() -> None:
     np.testing.assert_allclose(batch[1], one)
     np.testing.assert_allclose(batch[0], fp.points_m)
     assert fp.points_m.flags.writeable is False
+    again = pickle.loads(pickle.dumps(fp))
+    assert again == fp and again.points_m.flags.writeable is False
     assert fp == Footprint.polygon(cw[::-1]) and hash(fp) == hash(Footprint.polygon(cw[::-1]))
 
 

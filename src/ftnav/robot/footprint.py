@@ -204,6 +204,9 @@ class Footprint:
     def __hash__(self) -> int:
         return hash(self._key())
 
+    def __reduce__(self) -> tuple[object, ...]:  # pickled through the constructor: read-only again
+        return (Footprint, (np.array(self.points_m), self.radius_m))
+
     def __repr__(self) -> str:
         if self.is_circle:
             return f"Footprint.circle({self.radius_m!r})"
