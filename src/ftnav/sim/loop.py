@@ -135,6 +135,9 @@ class Simulator:
 
     def _clearance(self, pose: NDArray[np.float64], t_s: float) -> float:
         w = self.scenario.world
+        fp = self.scenario.robot.footprint
+        if fp is not None and not fp.is_circle:  # exact polygon distance to every obstacle
+            return w.footprint_clearance(fp.points_m, pose, t_s)
         prim = w.primitives_at(t_s)
         d = point_distance_kernel(float(pose[0]), float(pose[1]), prim.circles, prim.segments, prim.poly_ranges)[0]
         if w.raster is not None:

@@ -267,6 +267,13 @@ def record_histories(navigator: Any, arrays: dict[str, np.ndarray]) -> dict[str,
     return meta
 
 
+def _footprint_metadata(robot: Any) -> dict[str, Any]:
+    """``{"footprint_m": [[x, y], ...]}`` for a polygon footprint, nothing for a circle (whose
+    logs stay as they were)."""
+    fp = getattr(robot, "footprint", None)
+    return {} if fp is None or fp.is_circle else {"footprint_m": fp.points_m.tolist()}
+
+
 def run_metadata(scenario: Any, navigator_name: str, seed: int, outcome: str, reason: str,
                  extra: dict[str, Any] | None = None) -> dict[str, Any]:
     """The metadata of one run's log (what :class:`~ftnav.sim.log.RunLog` saves as JSON)."""
@@ -284,6 +291,7 @@ def run_metadata(scenario: Any, navigator_name: str, seed: int, outcome: str, re
         "robot": {
             "name": scenario.robot.name,
             "radius_m": scenario.robot.radius_m,
+            **_footprint_metadata(scenario.robot),
             "wheel_base_m": scenario.robot.wheel_base_m,
         },
         "goal_xy_m": scenario.goal_xy_m.tolist(),

@@ -1,7 +1,8 @@
 """The BARN worlds as scenario mappings (validated by :func:`ftnav.scenario.scenario_from_dict`).
 
 Each world becomes a scenario with the cylinders as circles, the ``jackal`` robot preset (its
-footprint approximated by the circumscribed circle), a 270-degree 720-beam laser with 30 m range
+collision geometry as a 0.458 x 0.416 m polygon; the simulator's collision test is exact for it,
+navigators that plan with a disc use its circumscribed radius, 0.309 m), a 270-degree 720-beam laser with 30 m range
 reduced to 20 sectors, the challenge's start and goal, goal tolerance and time limit. See
 :mod:`ftnav.experiments.barn_suite` for the suite and its score.
 """
@@ -22,7 +23,7 @@ def barn_scenario_dict(index: int, data_dir: Any = None, navigator: str = "gap")
     gx, gy = bw.rules.goal_xy_m
     return {
         "name": f"barn-{index:03d}",
-        "description": f"BARN world {index} (cylinders, Jackal approximated by its circumscribed circle).",
+        "description": f"BARN world {index} (cylinders, the Jackal's polygon footprint).",
         "robot": {"preset": "jackal"},
         "sensors": {"laser": {"fov_deg": 270, "n_beams": 720, "range_max_m": 30.0, "noise_std_m": 0.01,
                               "mount_x_m": 0.12, "n_sectors": 20}},
