@@ -229,3 +229,56 @@ def test_cli_json_and_errors(tmp_path, capsys):
     assert err.count("\n") == 1 and "start_occupied" in err
     assert _cli([str(m), "--start", "1,x", "--goal", "0,0"]) == 2
     assert "--start" in capsys.readouterr().err
+
+
+# --- cost-to-go and cost-aware planning on a Nav2 uint8 cost map ---------------------------
+
+
+@settings(derandomize=True, max_examples=25, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.booleans())
+def test_cost_to_go_matches_astar(seed, with_cost):
+    from ftnav.planning.astar import cost_to_go
+
+    rng = np.random.default_rng(seed)
+    H, W = (int(v) for v in rng.integers(2, 14, 2))
+    occ = rng.random((H, W)) < 0.25
+    cc = rng.random((H, W)) * 3 if with_cost else None
+    free = np.argwhere(~occ)
+    if len(free) < 2:
+        return
+    gy, gx = free[rng.integers(len(free))]
+    field = cost_to_go(occ, (gx, gy), cell_cost=cc)
+    for sy, sx in free[: 12]:
+        try:
+            ref = astar_reference(occ, (sx, sy), (gx, gy), cell_cost=cc).cost
+        except NoPath:
+            assert np.isinf(field[sy, sx])
+            continue
+        assert field[sy, sx] == pytest.approx(ref, rel=1e-12, abs=1e-12)
+    assert np.all(np.isinf(field[occ]))
+
+
+def test_costmap_planner_keeps_off_walls_and_passes_margins():
+    from ftnav.planning.astar import astar_on_costmap, costmap_cell_cost
+    from ftnav.planning.layers import inflation_costs
+
+    res = 0.05
+    occ = np.zeros((60, 80), bool)
+    occ[:5, :] = True  # wall along the bottom (y < 0.25 m)
+    cost = inflation_costs(occ, res, 0.2, 1.0, 3.0)
+    s, t = (5, 11), (74, 11)  # 0.3 m above the wall's face
+    unit = astar(cost >= 253, s, t)
+    aware = astar_on_costmap(cost, s, t)
+    assert unit.cells[:, 1].max() == 11  # unit cost: straight along the wall
+    assert aware.cells[:, 1].max() >= 20  # cost-aware: swings away from the wall
+    # a gap whose every cell is in the decay band: passable (a cost, not a wall)
+    occ2 = np.zeros((30, 30), bool)
+    occ2[:, 15] = True
+    occ2[14:17, 15] = False  # a 3-cell gap
+    cost2 = inflation_costs(occ2, res, 0.04, 0.5, 10.0)
+    blocked, pen = costmap_cell_cost(cost2)
+    assert not blocked[15, 15] and pen[15, 15] > 1.0
+    r = astar_on_costmap(cost2, (2, 15), (27, 15))
+    assert [15, 15] in r.cells.tolist()
+    with pytest.raises(NoPath):
+        astar_on_costmap(cost2, (2, 15), (27, 15), blocked_cost=100)  # gap costs 138

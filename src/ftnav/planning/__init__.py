@@ -1,13 +1,18 @@
-"""ftnav.planning: costmaps and optimal grid search (A*, jump point search)."""
+"""ftnav.planning: costmaps (boolean and Nav2 layers), optimal grid search (A*, jump point
+search, cost-aware A*), exact footprint checks and SE(2) hybrid-A*."""
 
 from ftnav.planning.astar import (
     PlanResult,
     astar,
+    astar_on_costmap,
     astar_reference,
+    cost_to_go,
+    costmap_cell_cost,
     line_of_sight,
     octile_distance,
     path_cost,
     plan_path,
+    plan_path_on_costmap,
     prune_line_of_sight,
     snap_to_free,
 )
@@ -23,11 +28,15 @@ from ftnav.planning.costmap import (
 __all__ = [
     "PlanResult",
     "astar",
+    "astar_on_costmap",
     "astar_reference",
+    "cost_to_go",
+    "costmap_cell_cost",
     "line_of_sight",
     "octile_distance",
     "path_cost",
     "plan_path",
+    "plan_path_on_costmap",
     "prune_line_of_sight",
     "snap_to_free",
     "CostmapConfig",

@@ -25,6 +25,18 @@ Two compiled kernels (numba, ``cache=True``):
 
 :func:`astar_reference` is a plain-Python A* (``heapq``) with the same tie-breaking, used in
 tests to check the kernels. :func:`plan_path` wraps the search in world coordinates.
+
+Cost-aware planning on a Nav2 ``uint8`` cost map (:mod:`ftnav.planning.layers`)
+-------------------------------------------------------------------------------
+:func:`astar_on_costmap` / :func:`plan_path_on_costmap` block only the cells where the robot's
+centre certainly collides (cost ``>= 253``, inscribed: an obstacle within the inscribed radius)
+and turn every lower cost into a traversal penalty, as Nav2's Smac planners do: a cell of cost
+``c`` gets the factor ``cost_penalty * c / 252`` (:func:`costmap_cell_cost`), so an edge costs
+``length * (1 + cost_penalty * mean(c_a, c_b) / 252)``. Margins are costs, not walls: paths keep
+off obstacles where there is room and still pass where there is not. The unit-cost search
+(:func:`astar`, :func:`plan_path` without ``cell_cost``) is unchanged and stays the default for
+MovingAI and the existing callers. :func:`cost_to_go` is the same graph searched backwards from
+a goal over the whole grid (Dijkstra), the obstacle heuristic of the SE(2) planner.
 """
 
 from __future__ import annotations
@@ -38,6 +50,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ftnav.errors import GoalOccupied, NoPath, OutOfMap, StartOccupied
+from ftnav.planning.layers import INSCRIBED, MAX_NON_OBSTACLE, NO_INFORMATION
 from ftnav.world.grid import Grid
 
 __all__ = [
@@ -50,6 +63,10 @@ __all__ = [
     "plan_path",
     "prune_line_of_sight",
     "line_of_sight",
+    "cost_to_go",
+    "costmap_cell_cost",
+    "astar_on_costmap",
+    "plan_path_on_costmap",
 ]
 
 SQRT2 = math.sqrt(2.0)
@@ -846,3 +863,206 @@ def plan_path(
     )
     cells = prune_line_of_sight(occ, res.cells) if prune else res.cells
     return costmap.cell_to_world(cells[:, 0], cells[:, 1])
+
+
+# ---------------------------------------------------------------------------------------------
+# cost-to-go field and cost-aware planning on a Nav2 uint8 cost map
+# ---------------------------------------------------------------------------------------------
+
+
+@nb.njit(cache=True)
+def _dijkstra_kernel(occ, H, W, t, cost, use_cost, corner_cutting, g, pos, hf, hh, hn):
+    """Cost from every cell to ``t`` on the 8-connected graph (symmetric edges); ``g`` must
+    be ``inf`` on entry. Returns the number of cells settled."""
+    dxs = (1, 0, -1, 0, 1, -1, -1, 1)
+    dys = (0, 1, 0, -1, 1, 1, -1, -1)
+    g[t] = 0.0
+    hf[0], hh[0], hn[0] = 0.0, 0.0, t
+    pos[t] = 0
+    size = 1
+    settled = 0
+    while size > 0:
+        u = _pop(size, hf, hh, hn, pos)
+        size -= 1
+        settled += 1
+        ux = u % W
+        uy = u // W
+        gu = g[u]
+        cu = cost[u] if use_cost else 0.0
+        for k in range(8):
+            vx = ux + dxs[k]
+            vy = uy + dys[k]
+            if vx < 0 or vy < 0 or vx >= W or vy >= H:
+                continue
+            v = vy * W + vx
+            if occ[v] or pos[v] == -1:
+                continue
+            if k >= 4:
+                if not corner_cutting and (occ[uy * W + vx] or occ[vy * W + ux]):
+                    continue
+                step = 1.4142135623730951
+            else:
+                step = 1.0
+            if use_cost:
+                step = step * (1.0 + 0.5 * (cu + cost[v]))
+            gv = gu + step
+            if gv < g[v]:
+                g[v] = gv
+                if pos[v] >= 0:
+                    i = pos[v]
+                    hf[i] = gv
+                    _sift_up(i, hf, hh, hn, pos)
+                else:
+                    hf[size], hh[size], hn[size] = gv, 0.0, v
+                    _sift_up(size, hf, hh, hn, pos)
+                    size += 1
+    return settled
+
+
+def cost_to_go(
+    occupied: ArrayLike,
+    goal: ArrayLike,
+    *,
+    cell_cost: ArrayLike | None = None,
+    corner_cutting: bool = False,
+) -> NDArray[np.float64]:
+    """Optimal cost (cell units) from every cell to ``goal`` ``(ix, iy)``; ``inf`` where
+    unreachable or occupied. Same graph and edge costs as :func:`astar` (``corner_cutting``
+    additionally allows diagonal moves past blocked orthogonal neighbours).
+
+    Returns
+    -------
+    (H, W) float64
+
+    >>> occ = np.zeros((3, 4), bool); occ[1, 1:3] = True
+    >>> cost_to_go(occ, (3, 2))[0, 0]  # the same 5.0 as astar((0, 0) -> (3, 2))
+    np.float64(5.0)
+    """
+    occ = np.asarray(occupied)
+    if occ.ndim != 2:
+        raise ValueError(f"occupied must be a 2-D array, got shape {occ.shape}")
+    occ = occ != 0 if occ.dtype != np.bool_ else occ
+    H, W = occ.shape
+    gx, gy = _check_cell("goal", goal, H, W)
+    out = np.full(H * W, np.inf)
+    if occ[gy, gx]:
+        return out.reshape(H, W)
+    if cell_cost is not None:
+        cost = np.ascontiguousarray(cell_cost, dtype=np.float64)
+        if cost.shape != (H, W):
+            raise ValueError(f"cell_cost shape {cost.shape} != occupied shape {(H, W)}")
+        if not np.all(cost >= 0):
+            raise ValueError("cell_cost must be >= 0 and not NaN")
+        cost = cost.reshape(-1)
+        use = True
+    else:
+        cost = np.zeros(1)
+        use = False
+    n = H * W
+    pos = np.full(n, -2, dtype=np.int32)
+    hf = np.empty(n, dtype=np.float64)
+    hh = np.empty(n, dtype=np.float64)
+    hn = np.empty(n, dtype=np.int64)
+    flat = np.ascontiguousarray(occ).reshape(-1).view(np.uint8)
+    _dijkstra_kernel(flat, H, W, gy * W + gx, cost, use, bool(corner_cutting), out, pos, hf, hh, hn)
+    return out.reshape(H, W)
+
+
+def costmap_cell_cost(
+    cost: ArrayLike,
+    *,
+    cost_penalty: float = 2.0,
+    blocked_cost: int = INSCRIBED,
+    allow_unknown: bool = False,
+) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
+    """Blocked mask and per-cell penalty from a Nav2 ``uint8`` cost map ``(H, W)``.
+
+    A cell is blocked when its cost is ``>= blocked_cost`` (default 253: the centre is within
+    the inscribed radius of an obstacle) and it is not unknown (255), or when it is unknown
+    and ``allow_unknown`` is False. Every other cell gets ``cost_penalty * c / 252``; allowed
+    unknown cells count as 252.
+
+    Returns
+    -------
+    blocked : (H, W) bool
+    cell_cost : (H, W) float64, for :func:`astar`'s ``cell_cost``
+
+    >>> b, c = costmap_cell_cost(np.array([[0, 126, 253, 254, 255]], np.uint8))
+    >>> b.tolist(), c.round(3).tolist()
+    ([[False, False, True, True, True]], [[0.0, 1.0, 0.0, 0.0, 0.0]])
+    """
+    c = np.asarray(cost)
+    if c.ndim != 2 or c.dtype != np.uint8:
+        raise ValueError(f"cost must be a 2-D uint8 array, got {c.dtype} shape {c.shape}")
+    if not (math.isfinite(cost_penalty) and cost_penalty >= 0):
+        raise ValueError(f"cost_penalty must be finite and >= 0, got {cost_penalty}")
+    unknown = c == NO_INFORMATION
+    blocked = (c >= blocked_cost) & ~unknown
+    if not allow_unknown:
+        blocked |= unknown
+    eff = np.where(unknown, MAX_NON_OBSTACLE, c).astype(np.float64)
+    pen = np.where(blocked, 0.0, cost_penalty * eff / MAX_NON_OBSTACLE)
+    return blocked, pen
+
+
+def astar_on_costmap(
+    cost: ArrayLike,
+    start: ArrayLike,
+    goal: ArrayLike,
+    *,
+    cost_penalty: float = 2.0,
+    blocked_cost: int = INSCRIBED,
+    allow_unknown: bool = False,
+    snap_radius_cells: float = 0.0,
+) -> PlanResult:
+    """Cost-aware A* on a Nav2 ``uint8`` cost map ``(H, W)``; cells ``(ix, iy)``.
+
+    See :func:`costmap_cell_cost` for which cells block and what the others cost; the search
+    is :func:`astar` with that ``cell_cost``. ``PlanResult.cost`` is in cell units.
+
+    Raises
+    ------
+    OutOfMap, StartOccupied, GoalOccupied, NoPath
+
+    >>> c = np.zeros((5, 7), np.uint8); c[2, 3] = 254; c[1:4, 2:5] = np.maximum(c[1:4, 2:5], 200)
+    >>> r = astar_on_costmap(c, (0, 2), (6, 2))
+    >>> bool(np.any((r.cells[:, 1] == 2) & (r.cells[:, 0] == 3)))  # not through the obstacle
+    False
+    """
+    blocked, pen = costmap_cell_cost(
+        cost, cost_penalty=cost_penalty, blocked_cost=blocked_cost, allow_unknown=allow_unknown
+    )
+    return astar(blocked, start, goal, cell_cost=pen, snap_radius_cells=snap_radius_cells)
+
+
+def plan_path_on_costmap(
+    cost: ArrayLike,
+    origin_xy_m: tuple[float, float],
+    resolution_m: float,
+    start_xy: ArrayLike,
+    goal_xy: ArrayLike,
+    *,
+    cost_penalty: float = 2.0,
+    blocked_cost: int = INSCRIBED,
+    allow_unknown: bool = False,
+    snap_radius_m: float = 0.0,
+) -> NDArray[np.float64]:
+    """:func:`astar_on_costmap` in world coordinates; way points ``(N, 2)`` (m), cell centres.
+
+    >>> c = np.zeros((4, 4), np.uint8)
+    >>> plan_path_on_costmap(c, (0.0, 0.0), 0.5, (0.25, 0.25), (1.75, 0.25)).tolist()
+    [[0.25, 0.25], [0.75, 0.25], [1.25, 0.25], [1.75, 0.25]]
+    """
+    c = np.asarray(cost)
+    g = Grid(np.zeros(c.shape[:2], bool), float(resolution_m), tuple(origin_xy_m))  # type: ignore[arg-type]
+    pts = np.array([np.asarray(start_xy, float), np.asarray(goal_xy, float)])
+    ix, iy, ok = g.world_to_cell(pts)
+    if not ok[0]:
+        raise OutOfMap(f"start {pts[0].tolist()} m is outside the map {g.extent_m}")
+    if not ok[1]:
+        raise OutOfMap(f"goal {pts[1].tolist()} m is outside the map {g.extent_m}")
+    res = astar_on_costmap(
+        c, (ix[0], iy[0]), (ix[1], iy[1]), cost_penalty=cost_penalty, blocked_cost=blocked_cost,
+        allow_unknown=allow_unknown, snap_radius_cells=snap_radius_m / resolution_m,
+    )
+    return g.cell_to_world(res.cells[:, 0], res.cells[:, 1])
