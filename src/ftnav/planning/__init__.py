@@ -24,6 +24,21 @@ from ftnav.planning.costmap import (
     inflate,
     inflation_cost,
 )
+from ftnav.planning.footprint_check import (
+    footprint_cells,
+    footprint_cost,
+    poses_cost,
+    trajectory_collides,
+    trajectory_first_collision,
+)
+from ftnav.planning.hybrid_astar import HybridAStarConfig, SE2Plan, plan_se2, plan_se2_result
+from ftnav.planning.layers import (
+    InflationLayerConfig,
+    circumscribed_cost,
+    footprint_radii,
+    inflation_costs,
+    inflation_layer,
+)
 
 __all__ = [
     "PlanResult",
@@ -45,4 +60,18 @@ __all__ = [
     "distance_to_obstacles",
     "inflate",
     "inflation_cost",
+    "footprint_cells",
+    "footprint_cost",
+    "poses_cost",
+    "trajectory_collides",
+    "trajectory_first_collision",
+    "HybridAStarConfig",
+    "SE2Plan",
+    "plan_se2",
+    "plan_se2_result",
+    "InflationLayerConfig",
+    "circumscribed_cost",
+    "footprint_radii",
+    "inflation_costs",
+    "inflation_layer",
 ]

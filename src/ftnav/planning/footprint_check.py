@@ -66,11 +66,30 @@ def _visit(cost, mask, write, ix, iy, best):
 
 
 @nb.njit(cache=True)
-def _posed_max(cost, px, py, stop, mask, write):
+def _next_lethal(cost, lethal):
+    """``(H, W)`` int32: for each cell the smallest column ``>= ix`` in its row whose cost is
+    ``>= lethal`` (``W`` when none), so that a row span ``[c0, c1]`` holds a lethal cell iff
+    ``nxt[iy, c0] <= c1``."""
+    H, W = cost.shape
+    nxt = np.empty((H, W), dtype=np.int32)
+    for iy in range(H):
+        n = W
+        for ix in range(W - 1, -1, -1):
+            if cost[iy, ix] >= lethal:
+                n = ix
+            nxt[iy, ix] = n
+    return nxt
+
+
+@nb.njit(cache=True)
+def _posed_max(cost, px, py, stop, mask, write, nxt, use_spans):
     """Largest cost over the cells the polygon (grid units, ``px, py`` (K,)) overlaps.
 
     Returns ``LETHAL`` at once when the polygon leaves the grid; stops early once the maximum
-    reaches ``stop``. When ``write``, every covered cell is set to 1 in ``mask``.
+    reaches ``stop``. When ``write``, every covered cell is set to 1 in ``mask``. When
+    ``use_spans`` (a collision query: ``nxt`` from :func:`_next_lethal` with the same
+    ``stop``), interior rows are tested in O(1) each and the result is only meaningful as
+    ``>= stop`` or not.
     """
     H, W = cost.shape
     K = px.shape[0]
@@ -163,6 +182,10 @@ def _posed_max(cost, px, py, stop, mask, write):
         for i in range(0, m - 1, 2):
             c0 = max(int(math.ceil(xs[i] - 0.5)), 0)
             c1 = min(int(math.floor(xs[i + 1] - 0.5)), W - 1)
+            if use_spans:
+                if c0 <= c1 and nxt[iy, c0] <= c1:
+                    return stop
+                continue
             for ix in range(c0, c1 + 1):
                 best = _visit(cost, mask, write, ix, iy, best)
             if best >= stop:
@@ -189,7 +212,8 @@ def _footprint_cost(cost, ox, oy, res, fp, x, y, th, stop):
     py = np.empty(K, dtype=np.float64)
     _pose_to_grid(fp, x, y, th, ox, oy, res, px, py)
     dummy = np.zeros((1, 1), dtype=np.uint8)
-    return _posed_max(cost, px, py, stop, dummy, False)
+    nxt = np.zeros((1, 1), dtype=np.int32)
+    return _posed_max(cost, px, py, stop, dummy, False, nxt, False)
 
 
 @nb.njit(cache=True)
@@ -218,9 +242,10 @@ def _poses_cost(cost, ox, oy, res, fp, poses, stop, out):
     px = np.empty(K, dtype=np.float64)
     py = np.empty(K, dtype=np.float64)
     dummy = np.zeros((1, 1), dtype=np.uint8)
+    nxt = np.zeros((1, 1), dtype=np.int32)
     for i in range(poses.shape[0]):
         _pose_to_grid(fp, poses[i, 0], poses[i, 1], poses[i, 2], ox, oy, res, px, py)
-        out[i] = _posed_max(cost, px, py, stop, dummy, False)
+        out[i] = _posed_max(cost, px, py, stop, dummy, False, nxt, False)
 
 
 @nb.njit(cache=True)
@@ -232,6 +257,7 @@ def _first_collision(cost, ox, oy, res, fp, poses, dth_all, lethal, max_step, ra
     px = np.empty(K, dtype=np.float64)
     py = np.empty(K, dtype=np.float64)
     dummy = np.zeros((1, 1), dtype=np.uint8)
+    nxt = _next_lethal(cost, lethal)
     n = poses.shape[0]
     for i in range(n):
         x1 = poses[i, 0]
@@ -239,7 +265,7 @@ def _first_collision(cost, ox, oy, res, fp, poses, dth_all, lethal, max_step, ra
         t1 = poses[i, 2]
         if i == 0:
             _pose_to_grid(fp, x1, y1, t1, ox, oy, res, px, py)
-            if _posed_max(cost, px, py, lethal, dummy, False) >= lethal:
+            if _posed_max(cost, px, py, lethal, dummy, False, nxt, True) >= lethal:
                 return 0
             continue
         x0 = poses[i - 1, 0]
@@ -252,7 +278,7 @@ def _first_collision(cost, ox, oy, res, fp, poses, dth_all, lethal, max_step, ra
             f = j / m
             _pose_to_grid(fp, x0 + f * (x1 - x0), y0 + f * (y1 - y0), t0 + f * dth,
                           ox, oy, res, px, py)
-            if _posed_max(cost, px, py, lethal, dummy, False) >= lethal:
+            if _posed_max(cost, px, py, lethal, dummy, False, nxt, True) >= lethal:
                 return i
     return -1
 
@@ -337,7 +363,7 @@ def footprint_cells(
     py = np.empty(len(fp))
     _pose_to_grid(fp, x, y, th, float(origin_x_m), float(origin_y_m), float(resolution_m), px, py)
     mask = np.zeros((H, W), dtype=np.uint8)
-    _posed_max(np.zeros((H, W), np.uint8), px, py, 256, mask, True)
+    _posed_max(np.zeros((H, W), np.uint8), px, py, 256, mask, True, np.zeros((1, 1), np.int32), False)
     return mask.view(np.bool_)
 
 
