@@ -302,26 +302,26 @@ def check_footprint(footprint_xy: ArrayLike) -> NDArray[np.float64]:
         raise ValueError("footprint points must be finite")
     q = np.roll(fp, -1, axis=0)
     K = len(fp)
+    # every pair of non-adjacent edges (i, j), i < j: do they share a point?
+    i, j = np.triu_indices(K, 2)
+    keep = ~((i == 0) & (j == K - 1))
+    i, j = i[keep], j[keep]
+    a, b, c, d = fp[i], q[i], fp[j], q[j]
 
-    def cross(o, a, b):
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+    def cross(o, u, v):
+        return (u[:, 0] - o[:, 0]) * (v[:, 1] - o[:, 1]) - (u[:, 1] - o[:, 1]) * (v[:, 0] - o[:, 0])
 
-    for i in range(K):
-        for j in range(i + 2, K):
-            if i == 0 and j == K - 1:
-                continue
-            a, b, c, d = fp[i], q[i], fp[j], q[j]
-            d1, d2 = cross(c, d, a), cross(c, d, b)
-            d3, d4 = cross(a, b, c), cross(a, b, d)
-            if ((d1 > 0) != (d2 > 0) or d1 == 0 or d2 == 0) and \
-               ((d3 > 0) != (d4 > 0) or d3 == 0 or d4 == 0):
-                # intersect, unless collinear and disjoint
-                if d1 == d2 == 0:
-                    lo = np.minimum(a, b)
-                    hi = np.maximum(a, b)
-                    if not (np.all(np.minimum(c, d) <= hi) and np.all(np.maximum(c, d) >= lo)):
-                        continue
-                raise ValueError(f"footprint is not a simple polygon: edges {i} and {j} meet")
+    d1, d2, d3, d4 = cross(c, d, a), cross(c, d, b), cross(a, b, c), cross(a, b, d)
+    straddle = ((d1 > 0) != (d2 > 0)) | (d1 == 0) | (d2 == 0)
+    straddle &= ((d3 > 0) != (d4 > 0)) | (d3 == 0) | (d4 == 0)
+    # collinear pairs straddle trivially: they meet only if their boxes overlap
+    collinear = (d1 == 0) & (d2 == 0)
+    boxes = np.all(np.minimum(c, d) <= np.maximum(a, b), axis=1) & \
+        np.all(np.maximum(c, d) >= np.minimum(a, b), axis=1)
+    meet = straddle & (~collinear | boxes)
+    if meet.any():
+        k = int(np.argmax(meet))
+        raise ValueError(f"footprint is not a simple polygon: edges {i[k]} and {j[k]} meet")
     area = 0.5 * float(np.sum(fp[:, 0] * q[:, 1] - q[:, 0] * fp[:, 1]))
     if abs(area) < 1e-12:
         raise ValueError("footprint has zero area")

@@ -235,9 +235,10 @@ def _wrap(a):
 
 
 # zone map values: FAR = no lethal cell within reach of any point of the cell, so every pose
-# (any heading) and every motion of length <= lmax from it is free and in the map; CORE = the
-# cell lies within the inscribed radius of a lethal cell centre, so every pose there collides
-_FAR, _NEAR, _CORE = 0, 1, 2
+# (any heading) and every motion of length <= lmax from it is free and in the map; CLEAR = every
+# pose (any heading) with its base point in the cell is free and in the map; CORE = the cell
+# lies within the inscribed radius of a lethal cell centre, so every pose there collides
+_FAR, _CLEAR, _NEAR, _CORE = 0, 1, 2, 3
 
 
 @nb.njit(cache=True)
@@ -250,7 +251,7 @@ def _pose_free(coll, nxt, zone, res, fp, x, y, th, px, py, dummy):
     if ix < 0 or iy < 0 or ix >= W or iy >= H:
         return False
     z = zone[iy, ix]
-    if z == _FAR:
+    if z <= _CLEAR:
         return True
     if z == _CORE:
         return False
@@ -368,14 +369,16 @@ def _search(coll, nxt, zone, lmax, res, hfield, sres, fp, rc, prim, pkind, prev,
     Hs, Ws = hfield.shape
     bin_rad = 2.0 * math.pi / B
     N = Hs * Ws * B
-    g = np.full(N, np.inf)
+    # only ``pos`` is initialised (-2 = never reached, -1 = closed, >= 0 = heap slot); the
+    # other per-node arrays are written when a node is first reached
     pos = np.full(N, -2, dtype=np.int32)
+    g = np.empty(N, dtype=np.float64)
     parent = np.empty(N, dtype=np.int64)
     nx_ = np.empty(N, dtype=np.float64)
     ny_ = np.empty(N, dtype=np.float64)
     nt_ = np.empty(N, dtype=np.float64)
-    ndir = np.zeros(N, dtype=np.int8)
-    nrev = np.zeros(N, dtype=np.bool_)
+    ndir = np.empty(N, dtype=np.int8)
+    nrev = np.empty(N, dtype=np.bool_)
     cap = 1024
     hf = np.empty(cap, dtype=np.float64)
     hh = np.empty(cap, dtype=np.float64)
@@ -402,6 +405,8 @@ def _search(coll, nxt, zone, lmax, res, hfield, sres, fp, rc, prim, pkind, prev,
     g[s] = 0.0
     parent[s] = -1
     nx_[s], ny_[s], nt_[s] = sx, sy, sth
+    ndir[s] = 0
+    nrev[s] = False
     hf[0], hh[0], hn[0] = hs, hs, s
     pos[s] = 0
     size = 1
@@ -492,7 +497,7 @@ def _search(coll, nxt, zone, lmax, res, hfield, sres, fp, rc, prim, pkind, prev,
             if prev[p]:
                 tc *= reverse_pen
             g2 = gu + tc
-            if g2 >= g[v]:
+            if pos[v] >= 0 and g2 >= g[v]:
                 continue
             if not _motion_free(coll, nxt, zone, lmax, res, fp, rc, ux, uy, ut, x2, y2, dth, max_step,
                                 px, py, dummy):
@@ -563,28 +568,34 @@ def _block_reduce(zone, coll, k):
     return core, cmin
 
 
-def _zone_map(lethal: NDArray[np.bool_], ri_cells: float, reach_cells: float) -> NDArray[np.uint8]:
-    """FAR / NEAR / CORE per cell (see ``_FAR``) from two exact disk dilations of the lethal
-    cells (:func:`ftnav.planning.costmap.inflate`, centre-to-centre distances ``d``).
+def _zone_map(lethal: NDArray[np.bool_], ri_cells: float, rc_cells: float,
+              reach_cells: float) -> NDArray[np.uint8]:
+    """FAR / CLEAR / NEAR / CORE per cell (see ``_FAR``) from exact disk dilations of the lethal
+    cells (:func:`ftnav.planning.costmap.inflate`, centre-to-centre distances ``d``, cells).
 
-    CORE (only when the base point lies inside the footprint, ``ri_cells > 0``): the cell is
-    lethal, or ``d <= ri - sqrt(2)/2`` (less a margin): for any point ``p`` of the cell the
-    lethal centre is nearer than ``ri`` (``d`` + at most half a diagonal), inside the
-    inscribed disc, so the footprint covers part of that lethal cell. NEAR: ``d <= reach``.
-    FAR: the rest, and no lethal cell point within ``reach - sqrt(2)`` of any point of the
-    cell (half a diagonal for the point, half for the lethal cell); ``reach`` is chosen as the
-    circumscribed radius plus the longest motion checked at once plus ``sqrt(2)``, and cells
-    whose reach leaves the map are NEAR."""
-    H, W = lethal.shape
-    zone = np.where(inflate(Grid(lethal, 1.0), reach_cells).data, _NEAR, _FAR).astype(np.uint8)
-    r = int(math.ceil(reach_cells)) + 1
-    zone[:r, :] = np.maximum(zone[:r, :], _NEAR)
-    zone[-r:, :] = np.maximum(zone[-r:, :], _NEAR)
-    zone[:, :r] = np.maximum(zone[:, :r], _NEAR)
-    zone[:, -r:] = np.maximum(zone[:, -r:], _NEAR)
+    A point ``p`` of a cell is within half a diagonal of its centre and a lethal cell's points
+    within half a diagonal of its centre, so the clearance from ``p`` to every lethal cell is at
+    least ``d - sqrt(2)``. FAR: ``d > reach`` with ``reach`` = circumscribed radius + the
+    longest motion checked at once + ``sqrt(2)``. CLEAR: ``d > rc + sqrt(2)``. Cells whose
+    radius leaves the map are downgraded (NEAR). CORE (only when the base point lies inside the
+    footprint, ``ri_cells > 0``): the cell is lethal, or ``d <= ri - sqrt(2)/2`` (less a
+    margin): for any ``p`` of the cell that lethal centre lies inside the inscribed disc, so the
+    footprint covers part of its cell."""
+    g = Grid(lethal, 1.0)
+    zone = np.full(lethal.shape, _NEAR, dtype=np.uint8)
+
+    def mark(radius: float, value: int) -> None:
+        ok = ~inflate(g, radius).data
+        r = int(math.ceil(radius)) + 1
+        ok[:r, :] = ok[-r:, :] = False
+        ok[:, :r] = ok[:, -r:] = False
+        zone[ok & (zone > value)] = value
+
+    mark(rc_cells + math.sqrt(2.0) + 1e-6, _CLEAR)
+    mark(reach_cells, _FAR)
     if ri_cells > 0:  # the base point is inside the footprint: its own cell is covered
         core_r = ri_cells - _HALF_DIAG - 1e-6
-        zone[lethal if core_r < 0 else inflate(Grid(lethal, 1.0), core_r).data] = _CORE
+        zone[lethal if core_r < 0 else inflate(g, core_r).data] = _CORE
     return zone
 
 
@@ -666,7 +677,7 @@ def plan_se2_result(
     prim_t, kind, rev = motion_primitives(sres, cfg)
     # the longest motion checked at once: a primitive or an analytic straight step
     lmax = max(float(np.max(np.hypot(prim_t[:, 0], prim_t[:, 1]))), sres) * (1 + 1e-9)
-    zone = _zone_map(lethal, ri / res, (rc + lmax) / res + math.sqrt(2.0) + 1e-6)
+    zone = _zone_map(lethal, ri / res, rc / res, (rc + lmax) / res + math.sqrt(2.0) + 1e-6)
     gcell = (int((gl[0] - x0) // sres), int((gl[1] - y0) // sres))
     hfield = _heuristic_field(coll, zone, k, gcell, cfg.cost_penalty, sres)
     max_step = res if cfg.max_step_m is None else float(cfg.max_step_m)
