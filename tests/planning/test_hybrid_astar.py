@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from ftnav.errors import GoalOccupied, NoPath, OutOfMap, StartOccupied
 from ftnav.planning.footprint_check import (
@@ -153,3 +155,31 @@ def test_primitives_follow_smac_geometry():
     assert t[0, 3] >= math.sqrt(2) * 0.05
     with pytest.raises(ValueError):
         HybridAStarConfig(angle_bins=7)
+
+
+@settings(derandomize=True, max_examples=25, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.sampled_from([0, 1]))
+def test_zone_shortcuts_agree_with_the_exact_check(seed, which):
+    """FAR / CLEAR poses are free and CORE poses collide under the full footprint check."""
+    from ftnav.planning.hybrid_astar import _CLEAR, _CORE, _FAR, _zone_map
+
+    rng = np.random.default_rng(seed)
+    fp = (BOX, np.array([[0.25, 0.0], [-0.1, 0.12], [-0.15, -0.1]]))[which]
+    res = 0.02
+    lethal = rng.random((100, 120)) < rng.uniform(0.0005, 0.003)
+    cost = np.where(lethal, LETHAL, 0).astype(np.uint8)
+    ri, rc = footprint_radii(fp)
+    lmax = 0.1
+    zone = _zone_map(lethal, ri / res, rc / res, (rc + lmax) / res + math.sqrt(2) + 1e-6)
+    xy = rng.uniform(0, [120 * res, 100 * res], size=(400, 2))
+    th = rng.uniform(-math.pi, math.pi, 400)
+    z = zone[(xy[:, 1] // res).astype(int), (xy[:, 0] // res).astype(int)]
+    c = poses_cost(cost, 0.0, 0.0, res, fp, np.column_stack([xy, th]))
+    assert (z <= _CLEAR).any() and (z == _CORE).any()
+    assert np.all(c[z <= _CLEAR] < LETHAL)
+    assert np.all(c[z == _CORE] >= LETHAL)
+    for i in np.flatnonzero(z == _FAR)[:20]:
+        d = rng.uniform(-1, 1, 2)
+        d *= rng.uniform(0, lmax) / np.linalg.norm(d)
+        end = [xy[i, 0] + d[0], xy[i, 1] + d[1], th[i] + rng.uniform(-1, 1)]
+        assert not trajectory_collides(cost, 0.0, 0.0, res, fp, [[*xy[i], th[i]], end])
