@@ -17,8 +17,8 @@ A world without a path is replanned on a raster twice as fine; if it stays witho
 footprint is checked exactly (against the circles, no raster) along BARN's reference path,
 heading along the path: the poses where it overlaps a cylinder, and by how much, are reported.
 
-``--quick`` runs every 10th world (30 worlds). Plan times exclude the map build (rasterise +
-inflate, reported separately) and the JIT warm-up (one untimed call first). Writes
+``--quick`` runs every 30th world (10 worlds, under a minute). Plan times exclude the map
+build (rasterise + inflate, reported separately) and the JIT warm-up (one untimed call first). Writes
 ``benchmarks/results/barn_passability.json`` and prints a summary.
 """
 
@@ -174,7 +174,7 @@ def run_world(index: int, data: Path, res: float, inflation: InflationLayerConfi
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--quick", action="store_true", help="every 10th world (30)")
+    ap.add_argument("--quick", action="store_true", help="every 30th world (10)")
     ap.add_argument("--data", type=Path, default=DATA)
     ap.add_argument("--resolution", type=float, default=0.01, help="raster cell (m)")
     ap.add_argument("--worlds", type=str, default=None, help="comma-separated world indices")
@@ -185,7 +185,7 @@ def main() -> None:
     if args.worlds:
         worlds = [int(w) for w in args.worlds.split(",")]
     else:
-        worlds = list(range(0, BARN_N_WORLDS, 10 if args.quick else 1))
+        worlds = list(range(0, BARN_N_WORLDS, 30 if args.quick else 1))
     # JIT warm-up (numba cache load or compile), untimed
     run_world(worlds[0], args.data, args.resolution, inflation, config, fp)
     rows = []
