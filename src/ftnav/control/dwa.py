@@ -28,7 +28,11 @@ Each control step, with the robot at the origin of its own frame:
    carry the robot further than the target is away); ``vel = v``. The ``dist`` *term* credits
    only the forward-going quarter turn of the arc, ``min(dist, dist_cap, |v/w| pi/2)``, so that
    tight loops that never leave the spot, and turning in place, do not count as free space
-   (without it the objective prefers circling on the spot near obstacles).
+   (without it the objective prefers circling on the spot near obstacles). While heading for
+   the goal the credit is also capped at the goal distance ``d_goal``: free space beyond the
+   goal is worth nothing (without it a wall just behind the goal makes every arc that turns
+   away from the wall score better than the one onto the goal, and the robot circles the goal
+   until the time limit, issue #14).
 6. **Recovery**: when ``V_r`` is empty the robot stops and turns in place towards the target
    (``mode = "no_admissible"``); when the distance to the target has not shrunk by
    ``progress_m`` for ``stuck_time_s`` the heading term is dropped (``alpha = 0``) for
@@ -547,6 +551,12 @@ class DWANavigator:
         quarter = np.divide(0.5 * np.pi * np.abs(v), aw, out=np.full(v.size, np.inf),
                             where=aw > 0)
         credit = np.minimum(quarter, cfg.dist_cap_m)
+        if k == len(wp) - 1:
+            # towards the goal, free space beyond the goal is worth nothing: an arc that is free
+            # for d_goal earns the full credit. Without this cap a wall just behind the goal
+            # makes every arc that turns away from it look better than the one onto the goal,
+            # and the robot circles the goal (issue #14).
+            credit = np.minimum(credit, d_goal)
         dist = arc_contact_distance(v, w, pts, self.radius_, np.maximum(credit, stop_len),
                                     self.hard_radius_)
         admissible = feasible & (stop_len <= dist)
