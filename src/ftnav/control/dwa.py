@@ -40,6 +40,14 @@ Each control step, with the robot at the origin of its own frame:
    (``mode = "recover"``). A scan with too few valid beams stops the robot
    (``mode = "invalid_scan"``, ``telemetry["reason"]`` says why).
 
+7. **Moving obstacles** (``predict_obstacles``): a :class:`ftnav.perception.tracking.Tracker`
+   runs on the robot's own laser and pose estimate (with the scenario's known map when it has
+   one) and predicts the moving obstacles ``(T, M, 3)`` over ``predict_horizon_s``. Each arc's
+   footprint (the disc of ``radius_m + safety_margin_m``) is rolled out at the same times; its
+   smallest predicted gap ``g`` to any obstacle adds ``delta * clip(g / dynamic_clearance_m,
+   0, 1)`` to ``G``, and an arc predicted to overlap (``g < 0``) ranks below every arc that
+   stays clear. Without a moving track nothing changes.
+
 Near the goal the speed limit is lowered to ``sqrt(2 a_v goal_brake_fraction d_goal)`` so the
 robot can stop on it; within the goal tolerance it returns ``Command.stop("goal")``.
 """
@@ -56,6 +64,7 @@ from numpy.typing import ArrayLike, NDArray
 from ftnav.control.base import Command, NavContext, Observation, goal_stop_tolerance
 from ftnav.control.goto import saturate_wheels, validate_waypoints
 from ftnav.geometry import angle_diff, to_local, wrap_to_pi
+from ftnav.perception.tracking import Tracker, TrackerConfig
 from ftnav.robot.diffdrive import wheels_to_twist
 from ftnav.sensors.types import LaserScan
 
@@ -70,6 +79,7 @@ __all__ = [
 _SRC = "navigator dwa"
 _STRAIGHT = 1e-9  # |w| <= _STRAIGHT * |v|: the arc is a straight line (radius > 1e9 m)
 _TWO_PI = 2.0 * np.pi
+_OVERLAP_PENALTY = 10.0  # larger than any sum of the normalised terms
 
 
 @dataclass(frozen=True, slots=True)
@@ -110,6 +120,15 @@ class DWAConfig:
         No-progress detection and the duration of the heading-free recovery.
     use_measured_velocity : bool
         Centre the window on the encoder twist (True) or on the last command (False).
+    predict_obstacles : bool
+        Track moving obstacles with :class:`ftnav.perception.tracking.Tracker` on the robot's own
+        laser and penalise arcs whose footprint is predicted to overlap them.
+    predict_horizon_s, predict_dt_s : float
+        Horizon and time step of that prediction (s).
+    delta : float
+        Weight of the predicted clearance to moving obstacles in ``G(v, w)``.
+    dynamic_clearance_m : float
+        Predicted clearance (m) beyond which a moving obstacle costs nothing.
     """
 
     v_min_mps: float = 0.0
@@ -134,10 +153,16 @@ class DWAConfig:
     progress_m: float = 0.1
     recovery_time_s: float = 4.0
     use_measured_velocity: bool = False
+    predict_obstacles: bool = True
+    predict_horizon_s: float = 2.0
+    predict_dt_s: float = 0.1
+    delta: float = 0.5
+    dynamic_clearance_m: float = 0.5
 
     def __post_init__(self) -> None:
         pos = ("sim_time_s", "dist_cap_m", "waypoint_tolerance_m", "goal_brake_fraction",
-               "stuck_time_s", "progress_m", "recovery_time_s")
+               "stuck_time_s", "progress_m", "recovery_time_s", "predict_horizon_s",
+               "predict_dt_s", "dynamic_clearance_m")
         for f in pos:
             v = getattr(self, f)
             if not (np.isfinite(v) and v > 0):
@@ -147,7 +172,7 @@ class DWAConfig:
             v = getattr(self, f)
             if v is not None and not (np.isfinite(v) and v > 0):
                 raise ValueError(f"{_SRC}: {f} must be None or a finite number > 0, got {v}")
-        for f in ("alpha", "beta", "gamma", "safety_margin_m"):
+        for f in ("alpha", "beta", "gamma", "delta", "safety_margin_m"):
             v = getattr(self, f)
             if not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"{_SRC}: {f} must be a finite number >= 0, got {v}")
@@ -439,6 +464,10 @@ class DWANavigator:
         self.t_best_ = -np.inf
         self.recover_until_ = -np.inf
         self.telemetry = {}
+        self.tracker_: Tracker | None = None
+        if cfg.predict_obstacles:
+            self.tracker_ = Tracker(TrackerConfig(), context.known_map)
+        self.n_pred_ = int(np.ceil(cfg.predict_horizon_s / cfg.predict_dt_s - 1e-9))
         self.set_waypoints(context.waypoints_xy_m)
 
     def set_waypoints(self, waypoints: ArrayLike) -> None:
@@ -458,7 +487,7 @@ class DWANavigator:
             "heading_term": np.nan, "clearance_term": np.nan, "velocity_term": np.nan,
             "cost": np.nan, "clearance_m": np.nan, "n_admissible": 0, "n_samples": 0,
             "n_points": 0, "invalid_fraction": np.nan, "target_index": int(self.index_),
-            "goal_distance_m": np.nan,
+            "goal_distance_m": np.nan, "n_moving": 0, "moving_clearance_m": np.nan,
         }
         tele.update(extra)
         self.telemetry = tele
@@ -471,6 +500,22 @@ class DWANavigator:
                 v, w = wheels_to_twist(ws[0], ws[1], self.context_.robot.wheel_base_m)
                 return float(v), float(w)
         return self.last_cmd_
+
+    def _moving_clearance(self, v: NDArray[np.float64], w: NDArray[np.float64],
+                          pose: NDArray[np.float64], moving: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Smallest predicted gap (m) ``(S,)`` between the footprint (inflated by the safety
+        margin) driving each arc ``(v, w)`` ``(S,)`` and the moving obstacles ``moving``
+        ``(T, M, 3)`` (world ``[x, y, radius]`` at ``(k + 1) predict_dt_s``); negative = overlap."""
+        T, M = moving.shape[0], moving.shape[1]
+        tk = (np.arange(T) + 1.0) * self.config.predict_dt_s
+        S = v.size
+        ends = _arc_endpoints(np.repeat(v, T), np.repeat(w, T), np.tile(tk, S))  # (S*T, 3)
+        rx = ends[:, 0].reshape(S, T)
+        ry = ends[:, 1].reshape(S, T)
+        obj = to_local(moving[:, :, :2].reshape(-1, 2), pose).reshape(T, M, 2)
+        d = np.hypot(rx[:, :, None] - obj[None, :, :, 0], ry[:, :, None] - obj[None, :, :, 1])
+        gap = d - moving[None, :, :, 2] - self.radius_
+        return np.asarray(gap.reshape(S, -1).min(axis=1), dtype=float)
 
     def _turn_towards(self, bearing: float) -> float:
         """Turn rate (rad/s) towards a bearing, half the limit, left when straight ahead."""
@@ -496,7 +541,13 @@ class DWANavigator:
         target = wp[k]
         d_target = float(np.hypot(*(target - xy)))
         bearing = float(angle_diff(np.arctan2(target[1] - xy[1], target[0] - xy[0]), pose[2]))
-        base = {"goal_distance_m": d_goal}
+        base: dict[str, Any] = {"goal_distance_m": d_goal}
+        t = float(obs.t_s) if np.isfinite(obs.t_s) else 0.0
+        moving = np.zeros((self.n_pred_, 0, 3))
+        if self.tracker_ is not None:
+            self.tracker_.update(t, pose, obs.laser)
+            moving = self.tracker_.predict(self.n_pred_, cfg.predict_dt_s)
+            base["n_moving"] = int(moving.shape[1])
 
         if obs.laser is None:
             return self._emit(0.0, 0.0, "invalid_scan", reason="no laser scan", **base)
@@ -510,7 +561,6 @@ class DWANavigator:
                                      "(NaN, inf, negative or below range_min)", **base)
 
         # progress monitor: when stuck, drop the heading term for recovery_time_s (explore)
-        t = float(obs.t_s) if np.isfinite(obs.t_s) else 0.0
         if d_goal < self.best_dist_ - cfg.progress_m or not np.isfinite(self.t_best_):
             self.best_dist_ = d_goal
             self.t_best_ = t
@@ -579,8 +629,16 @@ class DWANavigator:
         c_n = _normalise(clear, admissible)
         v_n = _normalise(vel, admissible)
         g = alpha * h_n + cfg.beta * c_n + cfg.gamma * v_n
+        dyn_gap = np.full(v.size, np.inf)
+        if moving.shape[1] > 0:
+            dyn_gap = self._moving_clearance(v, w, pose, moving)
+            # any arc predicted to stay clear beats every arc predicted to overlap; among
+            # the rest, more predicted clearance is better (saturating at dynamic_clearance_m)
+            g = (g + cfg.delta * np.clip(dyn_gap / cfg.dynamic_clearance_m, 0.0, 1.0)
+                 - np.where(dyn_gap < 0.0, _OVERLAP_PENALTY, 0.0))
         g = np.where(admissible, g, -np.inf)
         i = int(np.argmax(g))
+        base["moving_clearance_m"] = float(dyn_gap[i]) if np.isfinite(dyn_gap[i]) else np.nan
         if v[i] == 0.0 and w[i] == 0.0:
             # standing still is never progress: turn towards the target instead
             return self._emit(0.0, self._turn_towards(bearing), "no_admissible",
