@@ -1,5 +1,7 @@
 """DWANavigator and its exact arc-contact kernel, on a tiny synthetic loop with circle obstacles."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -242,3 +244,57 @@ def test_contract():
     obs.append(_obs(1.5, poses[-1], LaserScan(np.full(360, np.nan), LASER.angles_rad,
                                               np.zeros(360, bool), 0.02, 4.0)))
     check_navigator(DWANavigator(), _ctx([4.0, 0.0]), obs)
+
+
+# ------------------------------------------------------------------ in the simulator
+
+DATA = Path(__file__).resolve().parents[1] / "data"
+
+
+def test_goal_half_a_metre_from_a_wall_is_reached_issue_14():
+    """Issue 14: DWA circled a goal 0.5 m from the wall of a plain 6 m x 4 m room until the
+    time limit (free space beyond the goal rewarded turning away from it)."""
+    from ftnav.metrics import compute_metrics
+    from ftnav.scenario import load_scenario
+    from ftnav.sim.loop import run
+
+    res = run(load_scenario(str(DATA / "dwa_goal_near_wall.yaml")), seed=0)
+    assert res.outcome == "goal_reached", res.reason
+    assert compute_metrics(res)["path_length_m"] < 4.6  # 4.4 m straight; it used to drive 23.6 m
+
+
+def _crossing_scenario():
+    from ftnav.scenario import scenario_from_dict
+
+    return scenario_from_dict({
+        "name": "crossing", "robot": {"preset": "paper"},
+        "sensors": {"laser": {"fov_deg": 200, "n_beams": 200, "range_max_m": 4.0, "noise_std_m": 0.005}},
+        "world": {"bounds": [0, 6, 0, 4], "walls_around": True, "obstacles": []},
+        "dynamic_obstacles": [{"shape": {"type": "circle", "center": [3.0, 0.5], "radius": 0.15},
+                               "path": [[3.0, 0.5], [3.0, 3.5]], "speed_mps": 0.1}],
+        "start": {"x_m": 0.5, "y_m": 2.0, "theta_deg": 0}, "goal": {"x_m": 5.5, "y_m": 2.0},
+        "time_limit_s": 80, "control_dt_s": 0.1, "physics_dt_s": 0.02, "v_max_mps": 0.2,
+        "navigator": {"name": "dwa"}}, "crossing")
+
+
+def _min_gap_to_moving(res):
+    sc = res.scenario
+    d = sc.world.dynamic[0]
+    a = res.log.arrays
+    c = np.array([d.shape_at(t).center_m for t in a["t_s"]])
+    return float(np.min(np.hypot(*(a["pose_true"][:, :2] - c).T)) - 0.15 - sc.robot.radius_m)
+
+
+def test_crossing_obstacle_is_predicted_and_avoided():
+    """An obstacle crosses the straight line at 0.1 m/s. Without prediction DWA treats its
+    returns as static, drives into its path and collides (measured: min gap -0.002 m); with the
+    laser tracker's prediction it reaches the goal with a clear gap (measured: 0.169 m)."""
+    from ftnav.sim.loop import run
+
+    sc = _crossing_scenario()
+    blind = run(sc.with_navigator("dwa", {"predict_obstacles": False}), seed=0)
+    seeing = run(sc.with_navigator("dwa", {"predict_obstacles": True}), seed=0)
+    assert blind.outcome == "collision"
+    assert seeing.outcome == "goal_reached", seeing.reason
+    assert _min_gap_to_moving(seeing) > 0.1 > _min_gap_to_moving(blind)
+    assert np.nanmax(seeing.log.arrays["tel/nav/n_moving"]) >= 1  # it came from the tracker

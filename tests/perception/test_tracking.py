@@ -1,0 +1,175 @@
+"""The laser tracker of moving obstacles: kernels against references, and closed-loop tracking
+in the simulator (its laser, its moving obstacles; the tracker never sees the world)."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.sparse.csgraph import connected_components
+
+from ftnav.control.base import Command
+from ftnav.errors import InputError
+from ftnav.perception.tracking import (
+    Tracker,
+    TrackerConfig,
+    cluster_points,
+    update_free_memory,
+    update_free_memory_ref,
+)
+from ftnav.scenario import scenario_from_dict
+from ftnav.sim.loop import Simulator
+from ftnav.world.rasterize import world_occupancy
+
+# ------------------------------------------------------------------ kernels
+
+
+@settings(max_examples=40, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 10_000), n_beams=st.integers(0, 30), scan_id=st.integers(1, 3))
+def test_free_memory_kernel_matches_reference(seed, n_beams, scan_id):
+    rng = np.random.default_rng(seed)
+    shape = (40, 50)
+    state = [np.zeros(shape, np.int32), np.full(shape, -np.inf), np.zeros(shape, np.int64)]
+    state[0][:] = rng.integers(0, 3, shape)
+    state[2][:] = rng.integers(0, 3, shape)  # some cells already counted by this scan
+    ref = [a.copy() for a in state]
+    ang = rng.uniform(-np.pi, np.pi, n_beams)
+    dirs = np.column_stack([np.cos(ang), np.sin(ang)])
+    length = rng.uniform(0.0, 3.0, n_beams)
+    args = (scan_id, 1.5, (-0.3, -0.2), 0.05, tuple(rng.uniform(0.0, 2.0, 2)), dirs, length)
+    update_free_memory(*state, *args)
+    update_free_memory_ref(*ref, *args)
+    for a, b in zip(state, ref, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+@settings(max_examples=40, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 10_000), n=st.integers(0, 60), gap=st.floats(0.05, 0.5))
+def test_clusters_are_the_connected_components_of_the_gap_graph(seed, n, gap):
+    p = np.random.default_rng(seed).uniform(0, 2, (n, 2))
+    lab = cluster_points(p, gap)
+    if n == 0:
+        assert lab.shape == (0,)
+        return
+    adj = np.hypot(p[:, None, 0] - p[None, :, 0], p[:, None, 1] - p[None, :, 1]) <= gap
+    k, ref = connected_components(adj, directed=False)
+    assert lab.max() + 1 == k
+    same = lab[:, None] == lab[None, :]
+    np.testing.assert_array_equal(same, ref[:, None] == ref[None, :])
+
+
+def test_config_rejects_bad_values_naming_the_field():
+    with pytest.raises(InputError, match="gate_m"):
+        TrackerConfig(gate_m=0.0)
+    with pytest.raises(InputError, match="min_dynamic_fraction"):
+        TrackerConfig(min_dynamic_fraction=2.0)
+
+
+# ------------------------------------------------------------------ in the simulator
+
+OBSTACLES = [{"type": "circle", "center": [1.5, 3.0], "radius": 0.2},
+             {"type": "rect", "center": [3.8, 1.0], "size": [0.3, 0.5], "yaw_deg": 20},
+             {"type": "wall", "start": [4.5, 2.5], "end": [4.5, 3.5]}]
+
+
+def _scenario(dynamic, obstacles=OBSTACLES):
+    return scenario_from_dict({
+        "name": "tracking", "robot": {"preset": "paper"},
+        "sensors": {"laser": {"fov_deg": 200, "n_beams": 200, "range_max_m": 4.0, "noise_std_m": 0.005}},
+        "world": {"bounds": [0, 6, 0, 4], "walls_around": True, "obstacles": obstacles},
+        "dynamic_obstacles": dynamic,
+        "start": {"x_m": 0.5, "y_m": 2.0, "theta_deg": 0}, "goal": {"x_m": 5.5, "y_m": 2.0},
+        "time_limit_s": 60, "control_dt_s": 0.1, "physics_dt_s": 0.02, "v_max_mps": 0.2,
+        "navigator": {"name": "dwa"}}, "test_tracking")
+
+
+def _crossing(x, y0, y1, speed):
+    return {"shape": {"type": "circle", "center": [x, y0], "radius": 0.15}, "appear_s": 0.0,
+            "path": [[x, y0], [x, y1]], "speed_mps": speed}
+
+
+def _drive(sc, n, tracker, w_radps=0.0, v_mps=0.1):
+    """Drive the robot open loop; returns per scan (t, moving tracks, truth centres, truth vel)."""
+    sim = Simulator(sc)
+    obs = sim.reset(0)
+    out = []
+    for _ in range(n):
+        tracker.update(obs.t_s, obs.pose, obs.laser)
+        truth = [(np.array(d.shape_at(obs.t_s).center_m),
+                  (np.array(d.offset(obs.t_s + 1e-3)) - np.array(d.offset(obs.t_s))) / 1e-3)
+                 for d in sc.world.dynamic if d.active(obs.t_s)]
+        out.append((obs.t_s, tracker.moving_tracks(), truth, tracker.predict(20, 0.1)))
+        obs, done = sim.step(Command(v_mps, w_radps))
+        assert not done, sim.reason
+    return out
+
+
+N_SCANS = 40  # a crossing obstacle is tracked within 4 s of scans
+V_ERR_MPS = 0.08  # velocity error bound at every scan once tracked (0.1 m/s, 5 mm laser noise)
+V_ERR_MEDIAN_MPS = 0.035  # and its median
+
+
+def test_crossing_obstacle_is_tracked_with_small_velocity_error():
+    sc = _scenario([_crossing(2.5, 0.5, 3.5, 0.1)])
+    rows = _drive(sc, 140, Tracker())
+    first = next(k for k, r in enumerate(rows) if r[1])
+    assert first <= N_SCANS
+    errs = []
+    for _, mov, truth, pred in rows[first:]:
+        assert len(mov) == 1 and pred.shape == (20, 1, 3)
+        c, v = truth[0]
+        assert np.hypot(*(mov[0].state[:2] - c)) < 0.08
+        errs.append(np.hypot(*(mov[0].state[2:] - v)))
+        assert 0.1 < mov[0].radius_m < 0.25
+    assert max(errs) < V_ERR_MPS and np.median(errs) < V_ERR_MEDIAN_MPS
+    # the prediction is the constant-velocity extrapolation, row k at (k + 1) dt
+    _, mov, _, pred = rows[-1]
+    s = mov[0].state
+    np.testing.assert_allclose(pred[4, 0, :2], s[:2] + 0.5 * s[2:], atol=1e-12)
+
+
+def test_static_walls_and_obstacles_make_no_moving_track():
+    sc = _scenario([])
+    tr = Tracker()
+    rows = _drive(sc, 120, tr, w_radps=0.15)  # drive and turn past walls, a box, a wall segment
+    assert all(not mov and pred.shape == (20, 0, 3) for _, mov, _, pred in rows)
+
+
+def test_two_obstacles_give_two_tracks():
+    sc = _scenario([_crossing(2.5, 0.5, 3.5, 0.1), _crossing(3.5, 3.5, 0.5, 0.12)], obstacles=[])
+    rows = _drive(sc, 100, Tracker())
+    last = rows[-1]
+    assert len(last[1]) == 2
+    for c, v in last[2]:  # each obstacle has its own track, moving its own way
+        d = [np.hypot(*(m.state[:2] - c)) for m in last[1]]
+        j = int(np.argmin(d))
+        assert d[j] < 0.1 and np.hypot(*(last[1][j].state[2:] - v)) < V_ERR_MPS
+
+
+def test_known_static_map_drops_static_points():
+    sc = _scenario([_crossing(2.5, 0.5, 3.5, 0.1)])
+    grid = world_occupancy(sc.world, 0.05)
+    rows = _drive(sc, 80, Tracker(static_map=grid))
+    first = next(k for k, r in enumerate(rows) if r[1])
+    assert first <= N_SCANS
+    assert all(len(mov) == 1 for _, mov, _, _ in rows[first:])
+
+
+def test_tracking_is_deterministic():
+    sc = _scenario([_crossing(2.5, 0.5, 3.5, 0.1)])
+    a = _drive(sc, 60, Tracker())
+    b = _drive(sc, 60, Tracker())
+    for ra, rb in zip(a, b, strict=True):
+        np.testing.assert_array_equal(ra[3], rb[3])
+
+
+def test_missing_or_hostile_scans_do_not_raise():
+    tr = Tracker()
+    tr.update(0.0, np.zeros(3), None)
+    tr.update(0.1, np.array([np.nan, 0.0, 0.0]), None)
+    from ftnav.sensors.types import LaserScan
+
+    bad = LaserScan(np.full(5, np.nan), np.linspace(-1, 1, 5), np.zeros(5, bool), 0.02, 4.0)
+    tr.update(0.2, np.zeros(3), bad)
+    assert tr.predict(3, 0.1).shape == (3, 0, 3)
+    with pytest.raises(InputError, match="predict"):
+        tr.predict(3, 0.0)
