@@ -1,4 +1,5 @@
-"""ftnav.perception: occupancy mapping (log-odds) and particle-filter localization."""
+"""ftnav.perception: occupancy mapping (log-odds), particle-filter localization, and laser
+tracking of moving obstacles."""
 
 from ftnav.perception.occupancy import (
     OccupancyConfig,
@@ -16,6 +17,7 @@ from ftnav.perception.particle_filter import (
     low_variance_resample,
     sample_motion_model_odometry,
 )
+from ftnav.perception.tracking import Track, Tracker, TrackerConfig
 
 __all__ = [
     "OccupancyConfig",
@@ -28,6 +30,9 @@ __all__ = [
     "ParticleFilter",
     "ParticleFilterConfig",
     "likelihood_field",
+    "Track",
+    "Tracker",
+    "TrackerConfig",
     "low_variance_resample",
     "sample_motion_model_odometry",
 ]

@@ -19,9 +19,10 @@ Every scan goes through five stages (all positions in the world frame, metres):
    ``cluster_gap_m`` are connected; the clusters are the connected components). A cluster
    with fewer than ``min_cluster_points`` points, wider than ``max_cluster_radius_m`` (walls,
    large static structure), or cut by the laser's range limit or the edge of its field of view
-   (a partial view whose centre slides with the robot) is dropped. Its centre is the centroid pushed away from the sensor by
-   ``centre_offset_fraction`` of its half extent (a circle of radius ``r`` seen from one side has
-   its visible points' centroid about ``pi r / 4`` in front of its centre); its radius is the
+   (a partial view whose centre slides with the robot) is dropped. Its centre is the centroid
+   pushed away from the sensor by ``centre_offset_fraction`` of its half extent (a circle of
+   radius ``r`` seen from one side has its visible points' centroid about ``pi r / 4`` in front
+   of its centre); its radius is the
    largest distance from that centre to a point (at least ``min_radius_m``).
 4. **Association.** Clusters are assigned to the tracks' predicted positions by the Hungarian
    method (:func:`scipy.optimize.linear_sum_assignment`) on the Euclidean distance, gated at
