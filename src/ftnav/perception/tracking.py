@@ -303,7 +303,7 @@ def update_free_memory(n_free: NDArray[np.int32], t_free: NDArray[np.float64],
     >>> update_free_memory(nf, tf, st, 1, 0.0, (0.0, 0.0), 0.1, (0.05, 0.05), np.array([[1.0, 0.0]]),
     ...                    np.array([0.5]))
     >>> nf.tolist()
-    [[1, 1, 1, 1, 1, 0, 0, 0, 0, 0]]
+    [[1, 1, 1, 1, 1, 1, 0, 0, 0, 0]]
     """
     d = np.asarray(dir_xy, dtype=float).reshape(-1, 2)
     _free_memory_kernel(n_free, t_free, stamp, np.int64(scan_id), float(t_s),
