@@ -13,6 +13,7 @@ from ftnav.perception.tracking import (
     Tracker,
     TrackerConfig,
     cluster_points,
+    cluster_points_ref,
     update_free_memory,
     update_free_memory_ref,
 )
@@ -55,6 +56,7 @@ def test_clusters_are_the_connected_components_of_the_gap_graph(seed, n, gap):
     assert lab.max() + 1 == k
     same = lab[:, None] == lab[None, :]
     np.testing.assert_array_equal(same, ref[:, None] == ref[None, :])
+    np.testing.assert_array_equal(lab, cluster_points_ref(p, gap))  # the k-d tree reference
 
 
 def test_config_rejects_bad_values_naming_the_field():

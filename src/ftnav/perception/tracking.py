@@ -66,6 +66,7 @@ __all__ = [
     "Track",
     "Tracker",
     "cluster_points",
+    "cluster_points_ref",
     "scan_points_world",
     "update_free_memory",
     "update_free_memory_ref",
@@ -242,11 +243,73 @@ def scan_points_world(scan: LaserScan, pose: ArrayLike, max_range_m: float = np.
     return xy, idx.astype(np.int64)
 
 
+@njit(cache=True)
+def _cluster_kernel(px, py, gap):  # pragma: no cover - compiled
+    """Union-find over all pairs closer than ``gap``; labels numbered by first occurrence."""
+    n = px.shape[0]
+    parent = np.arange(n)
+    g2 = gap * gap
+    for i in range(n):
+        for j in range(i + 1, n):
+            dx = px[i] - px[j]
+            dy = py[i] - py[j]
+            if dx * dx + dy * dy <= g2:
+                a = i
+                while parent[a] != a:
+                    a = parent[a]
+                b = j
+                while parent[b] != b:
+                    b = parent[b]
+                if a != b:
+                    if a < b:
+                        parent[b] = a
+                    else:
+                        parent[a] = b
+                # path compression of both starts
+                k = i
+                while parent[k] != k:
+                    nxt = parent[k]
+                    parent[k] = min(a, b)
+                    k = nxt
+                k = j
+                while parent[k] != k:
+                    nxt = parent[k]
+                    parent[k] = min(a, b)
+                    k = nxt
+    labels = np.empty(n, dtype=np.int64)
+    root_label = np.full(n, -1, dtype=np.int64)
+    count = 0
+    for i in range(n):
+        r = i
+        while parent[r] != r:
+            r = parent[r]
+        if root_label[r] < 0:
+            root_label[r] = count
+            count += 1
+        labels[i] = root_label[r]
+    return labels
+
+
 def cluster_points(points_xy_m: ArrayLike, gap_m: float) -> NDArray[np.int64]:
     """Euclidean clustering: labels ``(P,)`` of the connected components of the graph that joins
-    points closer than ``gap_m``, numbered ``0, 1, ...`` in order of their first point.
+    points at most ``gap_m`` apart, numbered ``0, 1, ...`` in order of their first point.
+    Numba kernel (all pairs, union-find); reference: :func:`cluster_points_ref`.
 
     >>> cluster_points([[0, 0], [0.1, 0], [1, 1], [0.2, 0.05]], 0.15).tolist()
+    [0, 0, 1, 0]
+    """
+    p = np.asarray(points_xy_m, dtype=float).reshape(-1, 2)
+    if p.shape[0] == 0:
+        return np.zeros(0, dtype=np.int64)
+    return np.asarray(_cluster_kernel(np.ascontiguousarray(p[:, 0]), np.ascontiguousarray(p[:, 1]),
+                                      float(gap_m)), dtype=np.int64)
+
+
+def cluster_points_ref(points_xy_m: ArrayLike, gap_m: float) -> NDArray[np.int64]:
+    """Reference of :func:`cluster_points`: a k-d tree's pairs within ``gap_m`` and scipy's
+    connected components, renumbered by first occurrence.
+
+    >>> cluster_points_ref([[0, 0], [0.1, 0], [1, 1], [0.2, 0.05]], 0.15).tolist()
     [0, 0, 1, 0]
     """
     p = np.asarray(points_xy_m, dtype=float).reshape(-1, 2)
@@ -256,7 +319,6 @@ def cluster_points(points_xy_m: ArrayLike, gap_m: float) -> NDArray[np.int64]:
     pairs = cKDTree(p).query_pairs(float(gap_m), output_type="ndarray")
     g = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
     _, lab = connected_components(g, directed=False)
-    # renumber by first occurrence so the labels do not depend on scipy's numbering
     _, first = np.unique(lab, return_index=True)
     order = np.argsort(first, kind="stable")
     remap = np.empty(order.size, dtype=np.int64)
@@ -435,13 +497,17 @@ class Tracker:
         ix = np.floor((xy[:, 0] - self.mem_origin_[0]) / res).astype(np.int64)
         iy = np.floor((xy[:, 1] - self.mem_origin_[1]) / res).astype(np.int64)
         ok = (ix >= 0) & (iy >= 0) & (ix < n) & (iy < n)
-        free = (self.n_free_ >= cfg.min_free_views) & (t_s - self.t_free_ <= cfg.memory_s)
         k = int(cfg.evidence_cells)
-        if k > 0:  # the whole neighbourhood must have been free: erode the free region
-            free = ndimage.binary_erosion(free, structure=np.ones((2 * k + 1, 2 * k + 1), bool),
-                                          border_value=0)
-        out = np.zeros(xy.shape[0], dtype=bool)
-        out[ok] = free[iy[ok], ix[ok]]
+        out = ok.copy()
+        # the whole neighbourhood must have been free (the free region eroded by a square);
+        # evaluated at the points' cells only, a cell outside the grid counts as not free
+        for dy in range(-k, k + 1):
+            for dx in range(-k, k + 1):
+                jx, jy = ix + dx, iy + dy
+                inside = (jx >= 0) & (jy >= 0) & (jx < n) & (jy < n)
+                jx, jy = np.where(inside, jx, 0), np.where(inside, jy, 0)
+                out &= inside & (self.n_free_[jy, jx] >= cfg.min_free_views) \
+                    & (t_s - self.t_free_[jy, jx] <= cfg.memory_s)
         return out
 
     def _static_by_map(self, xy: NDArray[np.float64]) -> NDArray[np.bool_]:
@@ -468,11 +534,15 @@ class Tracker:
         """(centre (2,), radius, member indices) of each kept cluster; ``cut`` ``(P,)`` marks
         points at the range limit or the edge of the field of view."""
         cfg = self.config
-        out = []
-        for c in range(int(labels.max()) + 1 if labels.size else 0):
-            members = np.flatnonzero(labels == c)
-            if members.size < cfg.min_cluster_points or np.any(cut[members]):
-                continue
+        out: list[tuple[NDArray[np.float64], float, NDArray[np.int64]]] = []
+        if labels.size == 0:
+            return out
+        order = np.argsort(labels, kind="stable")
+        counts = np.bincount(labels)
+        starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        n_cut = np.bincount(labels, weights=cut.astype(float), minlength=counts.size)
+        for c in np.flatnonzero((counts >= cfg.min_cluster_points) & (n_cut == 0)):
+            members = order[starts[c]:starts[c] + counts[c]]
             p = xy[members]
             mean = p.mean(axis=0)
             half = float(np.max(np.hypot(*(p - mean).T)))
