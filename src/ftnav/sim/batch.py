@@ -1,0 +1,721 @@
+"""The batched simulator: N independent robots advanced together, one numba call per stage.
+
+:class:`BatchSimulator` holds N robots, each with its own scenario (or all with one), and
+advances every robot by one control period per :meth:`BatchSimulator.step`: the physics of the
+whole period (exact arcs, actuator lag / limits / faults / noise, clearance, collision and goal
+tests) is one :func:`~ftnav.sim.batch_kernels.physics_period` call, the encoders, heading sensor
+and pose estimate one :func:`~ftnav.sim.batch_kernels.proprio_read` call, and the laser one
+:func:`~ftnav.sim.batch_kernels.laser_scan` call (plus one
+:meth:`~ftnav.sensors.raycast_grid.GridRayCaster.scan_batch` per distinct raster world).
+
+**Bit for bit.** Robot ``i`` reset with seed ``s`` follows exactly the run of
+:class:`ftnav.sim.loop.Simulator` reset with ``s``: the same ``SeedSequence(s)`` spawns the same
+per-component generators in the same order, each robot's noise is drawn from its own generators
+(in blocks, which gives the same values as the single run's one-by-one draws), and the kernels
+perform the single-robot arithmetic in the same order (see :mod:`ftnav.sim.batch_kernels`).
+A test compares whole runs against :func:`ftnav.sim.loop.run`.
+
+:func:`run_batch` is :func:`ftnav.sim.loop.run` for N (scenario, seed) pairs; navigators with a
+batched form (:data:`BATCHED_NAVIGATORS`: ``goto``) decide for all robots in one kernel, any
+other navigator runs one instance per robot on the batched physics and sensing.
+
+Not supported (a typed :class:`~ftnav.errors.InputError` says so): dynamic obstacles, the depth
+camera, the diagnosis layer.
+
+>>> from ftnav.scenario import load_scenario
+>>> sim = BatchSimulator([load_scenario("default")] * 3)
+>>> obs = sim.reset([0, 1, 2])
+>>> sim.laser_ranges_m.shape, bool(sim.done.any())
+((3, 200), False)
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ftnav.control.base import Command, NavContext, Observation, goal_stop_tolerance
+from ftnav.errors import FtnavError, InputError
+from ftnav.scenario import Scenario
+from ftnav.sensors.types import LaserScan
+from ftnav.sim import batch_kernels as K
+from ftnav.sim.log import RunLog
+
+__all__ = [
+    "BatchSimulator",
+    "BatchGoto",
+    "BATCHED_NAVIGATORS",
+    "STREAMS",
+    "OUTCOME_NAMES",
+    "run_batch",
+]
+
+#: The loop's generator streams, in spawn order (a test checks they equal ``ftnav.sim.loop``'s).
+STREAMS = ("actuators", "laser", "depth", "encoders", "heading", "navigator", "diagnoser")
+#: Outcome code (``BatchSimulator.outcome``) to the loop's outcome name ("" = still running).
+OUTCOME_NAMES = ("", "goal_reached", "collision", "stuck", "timeout")
+#: Navigators with a batched decision kernel.
+BATCHED_NAVIGATORS = ("goto",)
+STUCK_WINDOW_S = 60.0
+
+_SRC = "BatchSimulator"
+
+
+class _Normals:
+    """Per-robot standard normals drawn in blocks from each robot's generator: row ``k`` of a
+    block holds the ``m[i]`` values robot ``i`` consumes at its ``k``-th draw. Block draws give
+    the values of one-by-one draws (the generator's stream is sequential)."""
+
+    def __init__(self, n: int, width: int, block: int) -> None:
+        self.block = int(block)
+        self.width = max(int(width), 1)
+        self.buf = np.zeros((n, self.block, self.width))
+        self.m = np.zeros(n, dtype=np.int64)
+        self.cur = np.full(n, self.block, dtype=np.int64)
+        self.rngs: list[np.random.Generator | None] = [None] * n
+
+    def reset(self, i: int, rng: np.random.Generator, m: int) -> None:
+        self.rngs[i] = rng
+        self.m[i] = m
+        self.cur[i] = self.block
+
+    def take(self, idx: NDArray[np.int64]) -> NDArray[np.float64]:
+        """The next draw of each robot in ``idx``: ``(len(idx), width)`` (zeros past ``m``)."""
+        out = np.zeros((self.buf.shape[0], self.width))
+        if idx.size == 0:
+            return out
+        use = idx[self.m[idx] > 0]
+        for i in use[self.cur[use] >= self.block]:
+            rng = self.rngs[i]
+            assert rng is not None
+            m = int(self.m[i])
+            self.buf[i, :, :m] = rng.standard_normal((self.block, m))
+            self.cur[i] = 0
+        out[use] = self.buf[use, self.cur[use]]
+        self.cur[use] += 1
+        return out
+
+
+@dataclass(frozen=True, slots=True)
+class _Worlds:
+    """Distinct worlds packed CSR-style for the kernels (see :mod:`ftnav.sim.batch_kernels`)."""
+
+    circles: NDArray[np.float64]
+    c_off: NDArray[np.int64]
+    segments: NDArray[np.float64]
+    s_off: NDArray[np.int64]
+    poly_ranges: NDArray[np.int64]
+    p_off: NDArray[np.int64]
+    groups: NDArray[np.int64]
+    bounds: NDArray[np.float64]
+    g_off: NDArray[np.int64]
+    r_occ: NDArray[np.bool_]
+    r_edt: NDArray[np.float64]
+    r_off: NDArray[np.int64]
+    r_shape: NDArray[np.int64]
+    r_par: NDArray[np.float64]
+    has_raster: NDArray[np.bool_]  # (W,) raster with occupied cells
+
+
+def _pack_worlds(worlds: list[Any]) -> _Worlds:
+    def cat(arrs: list[NDArray], shape: tuple[int, ...], dtype: Any) -> tuple[NDArray, NDArray[np.int64]]:
+        off = np.zeros(len(arrs) + 1, dtype=np.int64)
+        off[1:] = np.cumsum([a.shape[0] for a in arrs])
+        data = np.concatenate([np.asarray(a, dtype=dtype).reshape((-1,) + shape) for a in arrs]) if arrs else np.zeros(
+            (0,) + shape, dtype)
+        return np.ascontiguousarray(data, dtype=dtype), off
+
+    prims = [w.static_primitives for w in worlds]
+    circles, c_off = cat([p.circles for p in prims], (3,), np.float64)
+    segments, s_off = cat([p.segments for p in prims], (4,), np.float64)
+    poly, p_off = cat([p.poly_ranges for p in prims], (2,), np.int64)
+    groups, g_off = cat([p.groups for p in prims], (2,), np.int64)
+    bounds, _ = cat([p.group_bounds for p in prims], (3,), np.float64)
+    occs, edts, shapes, rpar, has = [], [], [], [], []
+    for w in worlds:
+        g = w.raster
+        if g is not None:
+            occ = w._raster_occ
+            occs.append(occ.reshape(-1))
+            edts.append(np.asarray(w._raster_edt, dtype=np.float64).reshape(-1))
+            shapes.append(occ.shape)
+            rpar.append((g.resolution_m, g.origin_xy_m[0], g.origin_xy_m[1], w.exact_raster_within_m))
+            has.append(True)
+        else:
+            occs.append(np.zeros(0, np.bool_))
+            edts.append(np.zeros(0))
+            shapes.append((0, 0))
+            rpar.append((1.0, 0.0, 0.0, 1.0))
+            has.append(False)
+    r_occ, r_off = cat(occs, (), np.bool_)
+    r_edt, _ = cat(edts, (), np.float64)
+    return _Worlds(circles, c_off, segments, s_off, poly, p_off, groups, bounds, g_off, r_occ, r_edt, r_off,
+                   np.asarray(shapes, dtype=np.int64).reshape(-1, 2), np.asarray(rpar, dtype=float).reshape(-1, 4),
+                   np.asarray(has, dtype=np.bool_))
+
+
+def _check_scenario(sc: Scenario) -> None:
+    if sc.world.dynamic:
+        raise InputError(sc.source, "dynamic_obstacles", "the batched simulator supports static worlds only")
+    if sc.depth is not None:
+        raise InputError(sc.source, "sensors.depth", "the batched simulator has no depth camera")
+    if sc.laser is None:
+        raise InputError(sc.source, "sensors.laser", "the batched simulator needs a laser")
+    if sc.model.diagnosis.enabled:
+        raise InputError(sc.source, "diagnosis.enabled", "the batched simulator has no diagnosis layer")
+    n_sub = sc.model.control_dt_s / sc.model.physics_dt_s
+    if abs(n_sub - round(n_sub)) > 1e-9:
+        raise InputError(sc.source, "control_dt_s", "must be a whole multiple of physics_dt_s")
+
+
+class BatchSimulator:
+    """N robots stepped together (see the module docstring).
+
+    Parameters
+    ----------
+    scenarios : Scenario or sequence of N Scenario
+        One scenario per robot, or one for all (then ``n`` robots). Robots whose scenarios share
+        a :class:`~ftnav.world.world.World` object share its packed arrays and raster caster.
+    n : int, optional
+        Number of robots when ``scenarios`` is one scenario.
+    noise_block : int
+        Control periods of noise drawn per generator call.
+
+    State (after :meth:`reset`), all arrays with N rows: ``pose`` ``(N, 3)`` true poses,
+    ``est_pose`` ``(N, 3)`` the navigator's estimate (odometry + heading sensor),
+    ``odom_pose`` ``(N, 3)``, ``wheel_meas`` ``(N, 2)``, ``t_s`` ``(N,)``, ``k`` ``(N,)`` control
+    steps, ``done`` ``(N,)``, ``outcome`` ``(N,)`` codes (:data:`OUTCOME_NAMES`), ``reason`` (list
+    of str), ``laser_ranges_m`` ``(N, M)`` and ``laser_no_return`` ``(N, M)`` the last scan,
+    ``last_nominal`` / ``last_actual`` ``(N, 2)`` wheel commands and mean speeds of the last
+    period, ``last_clearance`` ``(N,)`` (m).
+    """
+
+    def __init__(self, scenarios: Scenario | Sequence[Scenario], n: int | None = None, noise_block: int = 32) -> None:
+        if isinstance(scenarios, Scenario):
+            scs = [scenarios] * int(1 if n is None else n)
+        else:
+            scs = list(scenarios)
+            if n is not None and n != len(scs):
+                raise InputError(_SRC, "n", f"is {n} but {len(scs)} scenarios were given")
+        if not scs:
+            raise InputError(_SRC, "scenarios", "need at least one robot")
+        for sc in scs:
+            _check_scenario(sc)
+        self.scenarios = scs
+        self.n = n_rob = len(scs)
+        worlds: dict[int, int] = {}
+        wlist = []
+        wid = np.zeros(n_rob, dtype=np.int64)
+        for i, sc in enumerate(scs):
+            key = id(sc.world)
+            if key not in worlds:
+                worlds[key] = len(wlist)
+                wlist.append(sc.world)
+            wid[i] = worlds[key]
+        self.worlds = wlist
+        self.wid = wid
+        self._packed = _pack_worlds(wlist)
+        # per-robot constants, each computed with the single simulator's expression
+        par = np.zeros((n_rob, K.NPAR))
+        self.n_beams = np.array([sc.laser.n_beams for sc in scs], dtype=np.int64)  # type: ignore[union-attr]
+        m_max = int(self.n_beams.max())
+        self.angles = np.zeros((n_rob, m_max))
+        self.lpar = np.zeros((n_rob, 4))
+        n_f = max((len(sc.faults) for sc in scs), default=0)
+        self.faults = np.zeros((n_rob, max(n_f, 1), 6))
+        self.n_faults = np.zeros(n_rob, dtype=np.int64)
+        self.n_sub = np.zeros(n_rob, dtype=np.int64)
+        self.window = np.zeros(n_rob)
+        cache: dict[int, NDArray[np.float64]] = {}
+        for i, sc in enumerate(scs):
+            if id(sc) in cache:
+                par[i] = cache[id(sc)]
+            else:
+                par[i] = cache[id(sc)] = self._params(sc)
+            lz = sc.laser
+            assert lz is not None
+            self.angles[i, : lz.n_beams] = lz.angles_rad
+            self.lpar[i] = (lz.range_min_m, lz.range_max_m, lz.noise_std_m, lz.mount_x_m)
+            for j, f in enumerate(sc.faults):
+                self.faults[i, j] = (f.onset_s, f.end_s, f.gain_left, f.gain_right, f.bias_left_mps, f.bias_right_mps)
+            self.n_faults[i] = len(sc.faults)
+        self.par = par
+        self.n_sub = par[:, K.P_NSUB].astype(np.int64)
+        self.window = par[:, K.P_WINDOW].copy()
+        cap = int(np.max(np.ceil(self.window / (par[:, K.P_PERIOD])))) + 4
+        self._trail = np.zeros((n_rob, cap, 3))
+        self._trail_head = np.zeros(n_rob, dtype=np.int64)
+        self._trail_count = np.zeros(n_rob, dtype=np.int64)
+        # raster casters: one per (world, laser) group
+        self._grid_groups: list[tuple[Any, NDArray[np.int64]]] = []
+        groups: dict[tuple[int, int], list[int]] = {}
+        for i, sc in enumerate(scs):
+            w = sc.world
+            if w.raster is not None and getattr(w, "_raster_cast", None) is not None:
+                groups.setdefault((int(wid[i]), id(sc.laser)), []).append(i)
+        for (_, _), idx in groups.items():
+            sc = scs[idx[0]]
+            lz = sc.laser
+            assert lz is not None
+            caster = sc.world.raster_caster(lz.angles_rad, lz.range_max_m, lz.mount_x_m)
+            self._grid_groups.append((caster, np.asarray(idx, dtype=np.int64)))
+        self._has_grid = np.zeros(n_rob, dtype=np.bool_)
+        for _, idx in self._grid_groups:
+            self._has_grid[idx] = True
+        self._grid_r = np.zeros((n_rob, m_max))
+        # noise streams
+        self._act = _Normals(n_rob, 2, noise_block)
+        self._laser = _Normals(n_rob, m_max, noise_block)
+        self._enc = _Normals(n_rob, 2, noise_block)
+        self._head = _Normals(n_rob, 2, noise_block)
+        # state
+        self.pose = np.zeros((n_rob, 3))
+        self.est_pose = np.zeros((n_rob, 3))
+        self.odom_pose = np.zeros((n_rob, 3))
+        self.wheel_meas = np.zeros((n_rob, 2))
+        self._speed = np.zeros((n_rob, 2))
+        self._act_noise = np.zeros((n_rob, 2))
+        self._dist = np.zeros((n_rob, 2))
+        self._resid = np.zeros((n_rob, 2))
+        self._hbias = np.zeros(n_rob)
+        self.t_s = np.zeros(n_rob)
+        self.k = np.zeros(n_rob, dtype=np.int64)
+        self.done = np.ones(n_rob, dtype=np.bool_)
+        self.outcome = np.zeros(n_rob, dtype=np.int64)
+        self.reason = [""] * n_rob
+        self.seeds = np.zeros(n_rob, dtype=np.int64)
+        self.rngs: list[dict[str, np.random.Generator]] = [{} for _ in range(n_rob)]
+        self.laser_ranges_m = np.zeros((n_rob, m_max))
+        self.laser_no_return = np.zeros((n_rob, m_max), dtype=np.bool_)
+        self.last_nominal = np.zeros((n_rob, 2))
+        self.last_actual = np.zeros((n_rob, 2))
+        self.last_clearance = np.zeros(n_rob)
+        self._round_cache: dict[float, float] = {}
+
+    @staticmethod
+    def _params(sc: Scenario) -> NDArray[np.float64]:
+        m = sc.model
+        r = sc.robot
+        dt = m.physics_dt_s
+        tau = sc.actuator.tau_s
+        n_sub = int(round(m.control_dt_s / m.physics_dt_s))
+        p = np.zeros(K.NPAR)
+        p[K.P_DT] = dt
+        p[K.P_B] = r.wheel_base_m
+        p[K.P_VMAX] = sc.v_max_mps
+        p[K.P_WHEEL_MAX] = r.v_wheel_max_mps
+        p[K.P_DV_MAX] = r.a_wheel_max_mps2 * dt
+        p[K.P_TAU_POS] = 1.0 if tau > 0 else 0.0
+        p[K.P_ALPHA] = 1.0 - float(np.exp(-dt / tau)) if tau > 0 else 1.0
+        p[K.P_RADIUS] = r.radius_m
+        g = sc.goal_xy_m
+        p[K.P_GX], p[K.P_GY] = float(g[0]), float(g[1])
+        p[K.P_GOAL_TOL] = m.goal_tolerance_m
+        p[K.P_NSUB] = n_sub
+        p[K.P_M_PER_TICK] = 2 * np.pi * r.wheel_radius_m / sc.encoders.ticks_per_rev
+        p[K.P_SLIP] = sc.encoders.slip_std
+        period = n_sub * dt
+        p[K.P_PERIOD] = period
+        p[K.P_HEAD_NOISE] = sc.heading.noise_std_rad
+        p[K.P_HEAD_DRIFT] = sc.heading.drift_std_radps * np.sqrt(period) if sc.heading.drift_std_radps > 0 else 0.0
+        p[K.P_WINDOW] = max(STUCK_WINDOW_S, 20 * m.control_dt_s)
+        p[K.P_TLIMIT] = m.time_limit_s
+        w = sc.world
+        p[K.P_HAS_RASTER] = 1.0 if w.raster is not None else 0.0
+        p[K.P_ACT_NOISE] = sc.actuator.noise_std_mps
+        return p
+
+    # -- reset ---------------------------------------------------------------------------------
+    def reset(self, seeds: ArrayLike | None = None, indices: ArrayLike | None = None) -> None:
+        """Reset robots ``indices`` (default: all) with ``seeds`` (one per robot; default: each
+        scenario's own seed), as ``Simulator.reset(seed)`` does, and take their first scan."""
+        idx = np.arange(self.n) if indices is None else np.asarray(indices, dtype=np.int64).reshape(-1)
+        if seeds is None:
+            sd = [self.scenarios[i].model.seed for i in idx]
+        else:
+            sd = [int(s) for s in np.asarray(seeds).reshape(-1)]
+            if len(sd) != idx.size:
+                raise InputError(_SRC, "seeds", f"need {idx.size} seeds, got {len(sd)}")
+        for i, s in zip(idx.tolist(), sd, strict=True):
+            sc = self.scenarios[i]
+            rngs = dict(zip(STREAMS, (np.random.default_rng(q) for q in np.random.SeedSequence(s).spawn(len(STREAMS))),
+                            strict=True))
+            self.rngs[i] = rngs
+            self.seeds[i] = s
+            self._act.reset(i, rngs["actuators"], 2 if sc.actuator.noise_std_mps > 0 else 0)
+            lz = sc.laser
+            assert lz is not None
+            self._laser.reset(i, rngs["laser"], lz.n_beams if lz.noise_std_m > 0 else 0)
+            self._enc.reset(i, rngs["encoders"], 2 if sc.encoders.slip_std > 0 else 0)
+            self._head.reset(i, rngs["heading"],
+                             int(sc.heading.drift_std_radps > 0) + int(sc.heading.noise_std_rad > 0))
+            p = sc.start_pose.astype(float)
+            self.pose[i] = p
+            self.est_pose[i] = p
+            self.odom_pose[i] = p
+            self.reason[i] = ""
+        self.wheel_meas[idx] = 0.0
+        self._speed[idx] = 0.0
+        self._act_noise[idx] = 0.0
+        self._dist[idx] = 0.0
+        self._resid[idx] = 0.0
+        self._hbias[idx] = 0.0
+        self.t_s[idx] = 0.0
+        self.k[idx] = 0
+        self.done[idx] = False
+        self.outcome[idx] = 0
+        self.last_nominal[idx] = 0.0
+        self.last_actual[idx] = 0.0
+        self._trail[idx, 0] = np.column_stack([np.zeros(idx.size), self.pose[idx, 0], self.pose[idx, 1]])
+        self._trail_head[idx] = 0
+        self._trail_count[idx] = 1
+        self.last_clearance[idx] = self._clearance_now(idx)
+        mask = np.zeros(self.n, dtype=np.bool_)
+        mask[idx] = True
+        self._sense(mask)
+
+    def _clearance_now(self, idx: NDArray[np.int64]) -> NDArray[np.float64]:
+        from ftnav.sim.batch_kernels import _clearance
+
+        w = self._packed
+        out = np.empty(idx.size)
+        for j, i in enumerate(idx.tolist()):
+            out[j] = _clearance(float(self.pose[i, 0]), float(self.pose[i, 1]), int(self.wid[i]),
+                                float(self.par[i, K.P_RADIUS]), bool(self.par[i, K.P_HAS_RASTER] > 0), w.circles,
+                                w.c_off, w.segments, w.s_off, w.poly_ranges, w.p_off, w.r_occ, w.r_edt, w.r_off,
+                                w.r_shape, w.r_par)
+        return out
+
+    # -- sensing -------------------------------------------------------------------------------
+    def _sense(self, mask: NDArray[np.bool_]) -> None:
+        idx = np.flatnonzero(mask)
+        for caster, gidx in self._grid_groups:
+            sel = gidx[mask[gidx]]
+            if sel.size:
+                self._grid_r[sel, : caster.angles_rad.size] = caster.scan_batch(self.pose[sel])
+        z = self._laser.take(idx)
+        w = self._packed
+        K.laser_scan(mask, self.pose, self.angles, self.n_beams, self.lpar, self._grid_r, self._has_grid, z,
+                     self.wid, w.circles, w.c_off, w.segments, w.s_off, w.groups, w.g_off, w.bounds,
+                     self.laser_ranges_m, self.laser_no_return)
+
+    def _round(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Python's ``round(t, 9)`` element-wise (numpy's ``round`` differs in the last digit)."""
+        cache = self._round_cache
+        out = np.empty_like(t)
+        for j, v in enumerate(t.tolist()):
+            r = cache.get(v)
+            if r is None:
+                if len(cache) > 100_000:
+                    cache.clear()
+                r = cache[v] = round(v, 9)
+            out[j] = r
+        return out
+
+    # -- one control period ----------------------------------------------------------------------
+    def step(self, v_mps: ArrayLike, w_radps: ArrayLike, active: ArrayLike | None = None) -> None:
+        """Apply commands ``(N,)`` for one control period to the robots ``active`` ``(N,)`` bool
+        (default: every robot not done); the others do not move."""
+        act = ~self.done if active is None else np.asarray(active, dtype=np.bool_) & ~self.done
+        idx = np.flatnonzero(act)
+        v = np.ascontiguousarray(np.broadcast_to(np.asarray(v_mps, dtype=float), (self.n,)))
+        w = np.ascontiguousarray(np.broadcast_to(np.asarray(w_radps, dtype=float), (self.n,)))
+        self._act_noise[idx] = 0.0 + self.par[idx, K.P_ACT_NOISE, None] * self._act.take(idx)[idx]
+        t_end = np.empty(self.n)
+        oc = np.zeros(self.n, dtype=np.int64)
+        pk = self._packed
+        K.physics_period(act, v, w, self.pose, self._speed, self._act_noise, self._dist, self.t_s, self.par,
+                         self.faults, self.n_faults, self.wid, pk.circles, pk.c_off, pk.segments, pk.s_off,
+                         pk.poly_ranges, pk.p_off, pk.r_occ, pk.r_edt, pk.r_off, pk.r_shape, pk.r_par,
+                         self.last_nominal, self.last_actual, self.last_clearance, oc, t_end)
+        for i in idx[oc[idx] == K.OUT_COLLISION].tolist():
+            self.reason[i] = f"footprint overlaps an obstacle at t={t_end[i]:.2f} s"
+        ended = oc != 0
+        self.done |= ended & act
+        self.outcome[act] = oc[act]
+        self.k[idx] += 1
+        self.t_s[idx] = self._round(t_end[idx])
+        K.proprio_read(act, self.par, self._dist, self._resid, self.odom_pose, self.est_pose, self.wheel_meas,
+                       self._hbias, self.pose, self._enc.take(idx), self._head.take(idx))
+        stuck = K.stuck_update(act, self.t_s, self.pose, self._trail, self._trail_head, self._trail_count,
+                               self.window, self.done)
+        for i in np.flatnonzero(stuck).tolist():
+            self.done[i] = True
+            self.outcome[i] = K.OUT_STUCK
+            self.reason[i] = f"moved less than {K.STUCK_DISTANCE_M} m in the last {self.window[i]:g} s"
+        tl = self.par[:, K.P_TLIMIT]
+        timeout = act & ~self.done & (self.t_s >= tl - 1e-9)
+        for i in np.flatnonzero(timeout).tolist():
+            self.done[i] = True
+            self.outcome[i] = K.OUT_TIMEOUT
+            self.reason[i] = f"time limit {tl[i]:g} s"
+        self._sense(act)
+
+    # -- views ---------------------------------------------------------------------------------
+    def outcome_name(self, i: int) -> str:
+        return OUTCOME_NAMES[int(self.outcome[i])]
+
+    def observation(self, i: int) -> Observation:
+        """Robot ``i``'s :class:`Observation` (what :class:`ftnav.sim.loop.Simulator` returns)."""
+        sc = self.scenarios[i]
+        lz = sc.laser
+        assert lz is not None
+        m = lz.n_beams
+        scan = LaserScan(self.laser_ranges_m[i, :m].copy(), lz.angles_rad, self.laser_no_return[i, :m].copy(),
+                         lz.range_min_m, lz.range_max_m, lz.mount_x_m)
+        est = self.est_pose[i].copy()
+        return Observation(t_s=float(self.t_s[i]), pose=est, odom_pose=self.odom_pose[i].copy(),
+                           wheel_speeds_mps=self.wheel_meas[i].copy(), heading_rad=float(est[2]), laser=scan)
+
+    def context(self, i: int) -> NavContext:
+        """Robot ``i``'s :class:`NavContext` (as ``Simulator.context``)."""
+        sc = self.scenarios[i]
+        known = None
+        if sc.model.navigator.known_map:
+            from ftnav.world.rasterize import world_occupancy
+
+            known = world_occupancy(sc.world, sc.model.navigator.known_map_resolution_m)
+        return NavContext(robot=sc.robot, laser=sc.laser, depth=sc.depth, control_dt_s=sc.model.control_dt_s,
+                          waypoints_xy_m=sc.waypoints_xy_m.copy(), goal_tolerance_m=sc.model.goal_tolerance_m,
+                          start_pose=sc.start_pose.copy(), v_max_mps=sc.v_max_mps, known_map=known)
+
+
+# -- batched navigators ---------------------------------------------------------------------------
+_GOTO_MODES = ("track", "rotate", "goal", "bad_pose")
+
+
+class BatchGoto:
+    """:class:`ftnav.control.goto.GotoNavigator` for N robots, one kernel call per step
+    (:func:`ftnav.sim.batch_kernels.goto_batch`); commands equal the single navigator's.
+
+    ``configs`` is one :class:`~ftnav.control.goto.GotoConfig` or one per robot.
+    """
+
+    name = "goto"
+
+    def __init__(self, configs: Any = None) -> None:
+        self.configs = configs
+
+    def reset(self, contexts: Sequence[NavContext]) -> None:
+        from ftnav.control.goto import GotoConfig, validate_waypoints
+
+        n = len(contexts)
+        cfgs = self.configs if isinstance(self.configs, (list, tuple)) else [self.configs or GotoConfig()] * n
+        wps, rests = [], []
+        self.gpar = np.zeros((n, 10))
+        for i, (ctx, cfg) in enumerate(zip(contexts, cfgs, strict=True)):
+            wp = validate_waypoints(ctx.waypoints_xy_m)
+            seg = np.hypot(*np.diff(wp, axis=0).T) if len(wp) > 1 else np.zeros(0)
+            wps.append(wp)
+            rests.append(np.concatenate([np.cumsum(seg[::-1])[::-1], [0.0]]))
+            robot = ctx.robot
+            v_max = min(ctx.v_max_mps, robot.v_wheel_max_mps)
+            if cfg.v_max_mps is not None:
+                v_max = min(v_max, cfg.v_max_mps)
+            self.gpar[i] = (cfg.k_rho, cfg.k_alpha, float(v_max), float(min(cfg.w_max_radps, robot.w_max_radps)),
+                            cfg.waypoint_tolerance_m, goal_stop_tolerance(cfg.goal_tolerance_m, ctx),
+                            cfg.rotate_threshold_rad, 1.0 if cfg.speed_on_path_length else 0.0,
+                            robot.wheel_base_m, robot.v_wheel_max_mps)
+        self.wps = np.ascontiguousarray(np.concatenate(wps))
+        self.rest = np.ascontiguousarray(np.concatenate(rests))
+        self.wp_off = np.zeros(n + 1, dtype=np.int64)
+        self.wp_off[1:] = np.cumsum([len(w) for w in wps])
+        self.index = np.zeros(n, dtype=np.int64)
+
+    def reset_one(self, i: int, context: NavContext) -> None:
+        """Restart robot ``i`` on the same waypoints (its task is fixed at :meth:`reset`)."""
+        self.index[i] = 0
+
+    def step(self, est_pose: NDArray[np.float64], active: NDArray[np.bool_]) -> tuple[NDArray, NDArray, NDArray]:
+        """Commands ``(v (N,), w (N,), mode code (N,))`` for the pose estimates ``(N, 3)``."""
+        n = est_pose.shape[0]
+        v = np.zeros(n)
+        w = np.zeros(n)
+        mode = np.zeros(n, dtype=np.int64)
+        K.goto_batch(np.asarray(active, dtype=np.bool_), np.ascontiguousarray(est_pose), self.wps, self.wp_off,
+                     self.rest, self.gpar, self.index, v, w, mode)
+        return v, w, mode
+
+    @staticmethod
+    def mode_name(code: int) -> str:
+        return _GOTO_MODES[int(code)]
+
+
+def batched_navigator(name: str, params: dict[str, Any] | None = None, source: str = "<args>") -> BatchGoto | None:
+    """The batched form of navigator ``name`` with ``params`` (validated as the single one), or
+    None when it has none."""
+    if name == "goto":
+        from ftnav.control.goto import GotoConfig
+        from ftnav.sim.factory import _config
+
+        return BatchGoto(_config(GotoConfig, dict(params or {}), source, "navigator.params"))
+    return None
+
+
+# -- run N scenarios ----------------------------------------------------------------------------
+class _Rows:
+    """One robot's log rows (the keys :func:`ftnav.sim.loop.run` records without telemetry)."""
+
+    __slots__ = ("d",)
+
+    def __init__(self) -> None:
+        self.d: dict[str, list[Any]] = {}
+
+    def add(self, key: str, value: Any) -> None:
+        self.d.setdefault(key, []).append(value)
+
+
+def _obs_row(rows: _Rows, sim: BatchSimulator, i: int, v: float, w: float, mode: str) -> None:
+    m = int(sim.n_beams[i])
+    rows.add("t_s", float(sim.t_s[i]))
+    rows.add("pose_true", sim.pose[i].copy())
+    rows.add("pose_odom", sim.odom_pose[i].copy())
+    rows.add("pose_est", sim.est_pose[i].copy())
+    rows.add("cmd_v_mps", float(v) if math.isfinite(v) else 0.0)
+    rows.add("cmd_w_radps", float(w) if math.isfinite(w) else 0.0)
+    rows.add("mode", mode)
+    rows.add("wheel_meas_mps", sim.wheel_meas[i].copy())
+    rows.add("laser_ranges_m", sim.laser_ranges_m[i, :m].copy())
+
+
+def _result(sim: BatchSimulator, i: int, rows: _Rows, outcome: str, reason: str, nav_name: str) -> Any:
+    from ftnav.sim.loop import RunResult
+
+    sc = sim.scenarios[i]
+    m = sc.model
+    arrays = {k: np.asarray(v) for k, v in rows.d.items()}
+    lz = sc.laser
+    assert lz is not None
+    meta = {
+        "scenario": sc.name, "source": sc.source, "navigator": nav_name, "seed": int(sim.seeds[i]),
+        "outcome": outcome, "reason": reason, "control_dt_s": m.control_dt_s, "physics_dt_s": m.physics_dt_s,
+        "robot": {"name": sc.robot.name, "radius_m": sc.robot.radius_m, "wheel_base_m": sc.robot.wheel_base_m},
+        "goal_xy_m": sc.goal_xy_m.tolist(), "goal_tolerance_m": m.goal_tolerance_m,
+        "laser": {"fov_rad": lz.fov_rad, "n_beams": lz.n_beams, "range_min_m": lz.range_min_m,
+                  "range_max_m": lz.range_max_m, "mount_x_m": lz.mount_x_m, "n_sectors": lz.n_sectors,
+                  "angles_rad": lz.angles_rad.tolist()},
+        "faults": [dict(onset_s=f.onset_s, bias_left_mps=f.bias_left_mps, bias_right_mps=f.bias_right_mps,
+                        gain_left=f.gain_left, gain_right=f.gain_right, end_s=None if math.isinf(f.end_s) else f.end_s)
+                   for f in sc.faults],
+        "batched": True,
+    }
+    return RunResult(RunLog(arrays, meta), outcome, reason, sc, nav_name, int(sim.seeds[i]))
+
+
+def run_batch(
+    scenarios: Scenario | Sequence[Scenario],
+    seeds: Sequence[int] | None = None,
+    navigator: str | None = None,
+    params: dict[str, Any] | None = None,
+    batched: bool = True,
+) -> list[Any]:
+    """:func:`ftnav.sim.loop.run` for N robots at once: robot ``i`` runs ``scenarios[i]`` with
+    ``seeds[i]`` and returns a :class:`~ftnav.sim.loop.RunResult` whose log arrays (``t_s``,
+    poses, commands, modes, wheel speeds, laser, clearance) equal ``run(scenarios[i],
+    seed=seeds[i], record_telemetry=False)``'s bit for bit (no telemetry is recorded).
+
+    ``navigator`` (default: each scenario's own; then all must name the same one) with ``params``
+    (default: the scenarios' own params for that navigator, which must agree) is decided
+    in one kernel per step when it has a batched form and ``batched`` is True, else by one
+    navigator instance per robot.
+
+    >>> from ftnav.scenario import load_scenario
+    >>> res = run_batch([load_scenario("default")] * 2, seeds=[0, 1], navigator="goto")
+    >>> [r.outcome for r in res]
+    ['goal_reached', 'goal_reached']
+    """
+    from ftnav.sim.factory import make_navigator
+
+    scs = [scenarios] if isinstance(scenarios, Scenario) else list(scenarios)
+    if seeds is None:
+        seeds = [sc.model.seed for sc in scs]
+    seeds = [int(s) for s in seeds]
+    if len(scs) == 1 and len(seeds) > 1:
+        scs = scs * len(seeds)
+    if len(seeds) != len(scs):
+        raise InputError("run_batch", "seeds", f"need one seed per scenario ({len(scs)}), got {len(seeds)}")
+    names = {navigator} if navigator else {sc.model.navigator.name for sc in scs}
+    if len(names) != 1:
+        raise InputError("run_batch", "navigator", f"scenarios name different navigators {sorted(names)}; pass one")
+    name = names.pop()
+    if params is None:
+        own = [dict(sc.model.navigator.params) if sc.model.navigator.name == name else {} for sc in scs]
+        if any(o != own[0] for o in own):
+            raise InputError("run_batch", "navigator.params", "scenarios give different navigator params; pass one")
+        params = own[0]
+    sim = BatchSimulator(scs)
+    sim.reset(seeds)
+    n = sim.n
+    bnav = batched_navigator(name, params, scs[0].source) if batched else None
+    navs: list[Any] = []
+    if bnav is not None:
+        bnav.reset([sim.context(i) for i in range(n)])
+    else:
+        for i in range(n):
+            nav = make_navigator(name, params, scs[i].source)
+            nav.reset(sim.context(i), sim.rngs[i]["navigator"])
+            navs.append(nav)
+    rows = [_Rows() for _ in range(n)]
+    results: list[Any] = [None] * n
+    running = np.ones(n, dtype=np.bool_)
+    m_ctrl = np.array([sc.model.control_dt_s for sc in scs])
+    n_max = np.array([int(math.ceil(sc.model.time_limit_s / sc.model.control_dt_s)) + 1 for sc in scs])
+    steps = np.zeros(n, dtype=np.int64)
+    del m_ctrl
+    while running.any():
+        idx = np.flatnonzero(running)
+        v = np.zeros(n)
+        w = np.zeros(n)
+        modes: list[str] = [""] * n
+        go = np.zeros(n, dtype=np.bool_)
+        if bnav is not None:
+            bv, bw, bm = bnav.step(sim.est_pose, running)
+            v[idx], w[idx] = bv[idx], bw[idx]
+            for i in idx.tolist():
+                modes[i] = bnav.mode_name(int(bm[i]))
+        for i in idx.tolist():
+            outcome, reason = "", ""
+            if bnav is None:
+                try:
+                    cmd = navs[i].step(sim.observation(i))
+                except FtnavError as e:
+                    cmd, outcome, reason = Command.stop("error"), "navigator_error", str(e)
+                v[i], w[i], modes[i] = cmd.v_mps, cmd.w_radps, cmd.mode
+            mode = modes[i]
+            if mode.startswith("abort"):
+                outcome = "unreachable" if "unreachable" in mode else "stopped"
+                reason = mode.partition(":")[2] or mode
+            _obs_row(rows[i], sim, i, v[i], w[i], mode)
+            if outcome:
+                for key in ("wheel_cmd_mps", "wheel_sent_mps", "wheel_actual_mps"):
+                    rows[i].add(key, np.zeros(2))
+                rows[i].add("min_clearance_m", float(sim.last_clearance[i]))
+                results[i] = _result(sim, i, rows[i], outcome, reason, name)
+                running[i] = False
+                continue
+            go[i] = True
+        sim.step(v, w, go)
+        for i in np.flatnonzero(go).tolist():
+            r = rows[i]
+            r.add("wheel_cmd_mps", sim.last_nominal[i].copy())
+            r.add("wheel_sent_mps", sim.last_nominal[i].copy())
+            r.add("wheel_actual_mps", sim.last_actual[i].copy())
+            r.add("min_clearance_m", float(sim.last_clearance[i]))
+            steps[i] += 1
+            if sim.done[i]:
+                _obs_row(r, sim, i, 0.0, 0.0, "end")
+                for key in ("wheel_cmd_mps", "wheel_sent_mps", "wheel_actual_mps"):
+                    r.add(key, np.zeros(2))
+                r.add("min_clearance_m", float(sim.last_clearance[i]))
+                results[i] = _result(sim, i, r, sim.outcome_name(i), sim.reason[i], name)
+                running[i] = False
+            elif steps[i] >= n_max[i]:
+                tl = scs[i].model.time_limit_s
+                results[i] = _result(sim, i, r, "timeout", f"time limit {tl:g} s", name)
+                running[i] = False
+    return results

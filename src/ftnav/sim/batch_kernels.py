@@ -1,0 +1,467 @@
+"""Numba kernels of the batched simulator (:mod:`ftnav.sim.batch`): one call advances N robots.
+
+Every kernel loops over robots with ``prange`` and, per robot, performs **the same floating-point
+operations in the same order** as the single-robot code it mirrors, so the batch equals N single
+runs bit for bit:
+
+* :func:`arc_step_nb` is :func:`ftnav.robot.diffdrive.arc_step` (``dth**3`` is ``pow(dth, 3.0)``
+  there and here);
+* :func:`physics_period` is one control period of :meth:`ftnav.sim.loop.Simulator.step`
+  (``limit_wheels``, :class:`ftnav.robot.actuator.Actuators` lag / limits / faults / held noise,
+  the arc, the odometry accumulation, the clearance of
+  :func:`ftnav.world.shapes.point_distance_kernel` and the raster distance, collision and goal);
+* :func:`proprio_read` is :meth:`ftnav.robot.proprio.Odometry.read`, :meth:`HeadingSensor.read`
+  and the loop's pose estimate;
+* :func:`laser_scan` is :func:`ftnav.sensors.simulate.scan_laser` (shapes through
+  :func:`ftnav.sensors.raycast_shapes.cast_rays_grouped`; raster ranges come precomputed from the
+  world's :class:`~ftnav.sensors.raycast_grid.GridRayCaster`);
+* :func:`stuck_update` is the loop's stuck window;
+* :func:`goto_batch` is :meth:`ftnav.control.goto.GotoNavigator.step`.
+
+Random numbers are never drawn here: the caller passes standard normals drawn from each robot's
+own generators (``Generator.normal(0, s)`` is ``0.0 + s * standard_normal()``, so the values are
+the same).
+
+Per-robot parameters are columns of one ``par`` ``(N, NPAR)`` float array (the ``P_*`` indices);
+worlds are packed CSR-style: world ``w``'s circles are ``circles[c_off[w]:c_off[w + 1]]`` and so
+on, with segment indices inside ``groups`` and ``poly_ranges`` relative to the world's own
+segments.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from ftnav.sensors.raycast_shapes import cast_rays_grouped
+from ftnav.world.shapes import point_distance_kernel
+from ftnav.world.world import _raster_point_distance
+
+__all__ = [
+    "arc_step_nb",
+    "physics_period",
+    "proprio_read",
+    "laser_scan",
+    "stuck_update",
+    "goto_batch",
+    "NPAR",
+]
+
+# columns of ``par``
+P_DT = 0  # physics step (s)
+P_B = 1  # wheel base (m)
+P_VMAX = 2  # scenario speed limit (m/s)
+P_WHEEL_MAX = 3  # wheel rim speed limit (m/s)
+P_DV_MAX = 4  # a_wheel_max * dt (m/s per physics step)
+P_TAU_POS = 5  # 1.0 when the actuator lag tau_s > 0
+P_ALPHA = 6  # 1 - exp(-dt / tau) (computed by numpy, as the single actuator does)
+P_RADIUS = 7  # footprint radius (m)
+P_GX = 8
+P_GY = 9
+P_GOAL_TOL = 10  # scenario goal tolerance (m)
+P_NSUB = 11  # physics steps per control period
+P_M_PER_TICK = 12
+P_SLIP = 13  # encoder slip std (0 = none)
+P_PERIOD = 14  # n_sub * dt (s)
+P_HEAD_NOISE = 15
+P_HEAD_DRIFT = 16  # drift_std * sqrt(period) (0 = none)
+P_WINDOW = 17  # stuck window (s)
+P_TLIMIT = 18  # time limit (s)
+P_HAS_RASTER = 19  # 1.0 when the world's raster has occupied cells (clearance against it)
+P_ACT_NOISE = 20  # actuator noise std (0 = none)
+NPAR = 21
+
+# outcome codes
+OUT_NONE = 0
+OUT_GOAL = 1
+OUT_COLLISION = 2
+OUT_STUCK = 3
+OUT_TIMEOUT = 4
+
+STUCK_DISTANCE_M = 0.05
+
+
+@njit(cache=True, inline="always")
+def _pymax(a, b):
+    """Python's ``max(a, b)``: the first argument unless the second is larger."""
+    return b if b > a else a
+
+
+@njit(cache=True, inline="always")
+def _pymin(a, b):
+    """Python's ``min(a, b)``: the first argument unless the second is smaller."""
+    return b if b < a else a
+
+
+@njit(cache=True)
+def arc_step_nb(x, y, th, v, w, dt):
+    """:func:`ftnav.robot.diffdrive.arc_step` in numba (same operations, same results).
+
+    >>> [round(c, 9) for c in arc_step_nb(0.0, 0.0, 0.0, 1.0, math.pi / 2, 1.0)]
+    [0.636619772, 0.636619772, 1.570796327]
+    """
+    dth = w * dt
+    if abs(dth) < 1e-6:
+        s = 1.0 - dth * dth / 6.0
+        c = dth / 2.0 - math.pow(dth, 3.0) / 24.0
+    else:
+        s = math.sin(dth) / dth
+        c = (1.0 - math.cos(dth)) / dth
+    d = v * dt
+    ct = math.cos(th)
+    st = math.sin(th)
+    th1 = np.fmod(th + dth + math.pi, 2.0 * math.pi)
+    if th1 < 0.0:
+        th1 += 2.0 * math.pi
+    return x + d * (ct * s - st * c), y + d * (st * s + ct * c), th1 - math.pi
+
+
+@njit(cache=True)
+def _limit_wheels(v, w, v_max, wheel_max, b):
+    """:func:`ftnav.sim.loop.limit_wheels` on scalars: ``(wl, wr)``."""
+    if not (math.isfinite(v) and math.isfinite(w)):
+        return 0.0, 0.0
+    if abs(v) > v_max:
+        s = v_max / abs(v)
+        v = v * s
+        w = w * s
+    wl = v - w * b / 2.0
+    wr = v + w * b / 2.0
+    m = _pymax(abs(wl), abs(wr))
+    if m > wheel_max:
+        s = wheel_max / m
+        wl = wl * s
+        wr = wr * s
+    return wl, wr
+
+
+@njit(cache=True)
+def _clearance(px, py, w, radius, has_raster, circles, c_off, segments, s_off, poly_ranges, p_off,
+               r_occ, r_edt, r_off, r_shape, r_par):
+    """``Simulator._clearance``: signed distance to the shapes and the raster minus the radius."""
+    d = point_distance_kernel(px, py, circles[c_off[w]:c_off[w + 1]], segments[s_off[w]:s_off[w + 1]],
+                              poly_ranges[p_off[w]:p_off[w + 1]])[0]
+    if has_raster:
+        h = r_shape[w, 0]
+        ww = r_shape[w, 1]
+        occ = r_occ[r_off[w]:r_off[w + 1]].reshape((h, ww))
+        edt = r_edt[r_off[w]:r_off[w + 1]].reshape((h, ww))
+        rd = _raster_point_distance(occ, edt, r_par[w, 0], r_par[w, 1], r_par[w, 2], px, py, r_par[w, 3])
+        d = _pymin(d, rd)
+    return d - radius
+
+
+@njit(cache=True, parallel=True)
+def physics_period(active, cmd_v, cmd_w, pose, speed, act_noise, dist, t, par, faults, n_faults, wid,
+                   circles, c_off, segments, s_off, poly_ranges, p_off, r_occ, r_edt, r_off, r_shape, r_par,
+                   nominal, actual, min_clear, outcome, t_end):  # pragma: no cover - numba
+    """One control period for every ``active`` robot (in place).
+
+    Parameters (N robots, F faults at most)
+    ----------
+    active : (N,) bool
+    cmd_v, cmd_w : (N,) float
+        Commanded speed (m/s) and turn rate (rad/s).
+    pose : (N, 3)  true pose, updated.
+    speed : (N, 2)  motor speeds before faults and noise, updated.
+    act_noise : (N, 2)  the held actuator noise of this period (m/s).
+    dist : (N, 2)  true wheel travel since the last encoder read (m), updated.
+    t : (N,)  time (s) at the start of the period (rounded as the loop rounds it).
+    faults : (N, F, 6)  ``[onset, end, gain_l, gain_r, bias_l, bias_r]``; ``n_faults`` (N,).
+    nominal, actual : (N, 2) out  limited wheel command; mean actual wheel speeds.
+    min_clear : (N,) out  least clearance over the period (m).
+    outcome : (N,) int out  0, ``OUT_GOAL`` or ``OUT_COLLISION``.
+    t_end : (N,) out  time after the last physics step taken (not rounded).
+    """
+    n = pose.shape[0]
+    for i in prange(n):
+        if not active[i]:
+            continue
+        dt = par[i, P_DT]
+        b = par[i, P_B]
+        wl_n, wr_n = _limit_wheels(cmd_v[i], cmd_w[i], par[i, P_VMAX], par[i, P_WHEEL_MAX], b)
+        nominal[i, 0] = wl_n
+        nominal[i, 1] = wr_n
+        vmax = par[i, P_WHEEL_MAX]
+        dv_max = par[i, P_DV_MAX]
+        lag = par[i, P_TAU_POS] > 0.0
+        alpha = par[i, P_ALPHA]
+        n_sub = int(par[i, P_NSUB])
+        w = wid[i]
+        has_raster = par[i, P_HAS_RASTER] > 0.0
+        radius = par[i, P_RADIUS]
+        gx = par[i, P_GX]
+        gy = par[i, P_GY]
+        tol = par[i, P_GOAL_TOL]
+        x = pose[i, 0]
+        y = pose[i, 1]
+        th = pose[i, 2]
+        ti = t[i]
+        sum_l = 0.0
+        sum_r = 0.0
+        mc = np.inf
+        out = OUT_NONE
+        for _ in range(n_sub):
+            # Actuators.step
+            vl = 0.0
+            vr = 0.0
+            for k in range(2):
+                u = wl_n if k == 0 else wr_n
+                if not math.isfinite(u):
+                    u = 0.0
+                u = _pymin(_pymax(u, -vmax), vmax)
+                s = speed[i, k]
+                target = s + (u - s) * alpha if lag else u
+                new = s + _pymin(_pymax(target - s, -dv_max), dv_max)
+                speed[i, k] = new
+                if k == 0:
+                    vl = new
+                else:
+                    vr = new
+            for f in range(n_faults[i]):
+                if faults[i, f, 0] <= ti < faults[i, f, 1]:
+                    vl = faults[i, f, 2] * vl + faults[i, f, 4]
+                    vr = faults[i, f, 3] * vr + faults[i, f, 5]
+            vl = vl + act_noise[i, 0]
+            vr = vr + act_noise[i, 1]
+            sum_l += vl
+            sum_r += vr
+            x, y, th = arc_step_nb(x, y, th, 0.5 * (vr + vl), (vr - vl) / b, dt)
+            dist[i, 0] += vl * dt
+            dist[i, 1] += vr * dt
+            ti += dt
+            c = _clearance(x, y, w, radius, has_raster, circles, c_off, segments, s_off, poly_ranges, p_off,
+                           r_occ, r_edt, r_off, r_shape, r_par)
+            mc = _pymin(mc, c)
+            if c < 0.0:
+                out = OUT_COLLISION
+                break
+            if math.hypot(x - gx, y - gy) <= tol:
+                out = OUT_GOAL
+                break
+        pose[i, 0] = x
+        pose[i, 1] = y
+        pose[i, 2] = th
+        denom = n_sub if n_sub > 1 else 1
+        actual[i, 0] = sum_l / denom
+        actual[i, 1] = sum_r / denom
+        min_clear[i] = mc
+        outcome[i] = out
+        t_end[i] = ti
+
+
+@njit(cache=True, parallel=True)
+def proprio_read(active, par, dist, resid, odom, est, wheel_meas, hbias, pose, slip_z, head_z):  # pragma: no cover
+    """Encoders, heading sensor and the pose estimate at the end of a period (in place).
+
+    ``slip_z`` ``(N, 2)`` and ``head_z`` ``(N, 2)`` are the standard normals this read consumes
+    (slip: both wheels when ``P_SLIP > 0``; heading: ``[drift, noise]`` when each is on, packed
+    from index 0)."""
+    n = pose.shape[0]
+    for i in prange(n):
+        if not active[i]:
+            continue
+        period = par[i, P_PERIOD]
+        mpt = par[i, P_M_PER_TICK]
+        d0 = dist[i, 0]
+        d1 = dist[i, 1]
+        slip = par[i, P_SLIP]
+        if slip > 0.0:
+            d0 = d0 * (1.0 + (0.0 + slip * slip_z[i, 0]))
+            d1 = d1 * (1.0 + (0.0 + slip * slip_z[i, 1]))
+        ticks0 = d0 / mpt + resid[i, 0]
+        whole0 = math.floor(ticks0)
+        resid[i, 0] = ticks0 - whole0
+        tr0 = whole0 * mpt
+        ticks1 = d1 / mpt + resid[i, 1]
+        whole1 = math.floor(ticks1)
+        resid[i, 1] = ticks1 - whole1
+        tr1 = whole1 * mpt
+        dist[i, 0] = 0.0
+        dist[i, 1] = 0.0
+        s0 = tr0 / period
+        s1 = tr1 / period
+        wheel_meas[i, 0] = s0
+        wheel_meas[i, 1] = s1
+        v = 0.5 * (s0 + s1)
+        w = (s1 - s0) / par[i, P_B]
+        ox, oy, oth = arc_step_nb(odom[i, 0], odom[i, 1], odom[i, 2], v, w, period)
+        odom[i, 0] = ox
+        odom[i, 1] = oy
+        odom[i, 2] = oth
+        # heading sensor
+        j = 0
+        drift = par[i, P_HEAD_DRIFT]
+        if drift > 0.0:
+            hbias[i] += 0.0 + drift * head_z[i, 0]
+            j = 1
+        hn = par[i, P_HEAD_NOISE]
+        noise = 0.0 + hn * head_z[i, j] if hn > 0.0 else 0.0
+        heading = (pose[i, 2] + hbias[i] + noise + math.pi) % (2.0 * math.pi) - math.pi
+        # the loop's estimate: odometry travel along the mid heading
+        e2 = est[i, 2]
+        mid = e2 + 0.5 * ((heading - e2 + math.pi) % (2.0 * math.pi) - math.pi)
+        d = 0.5 * (tr0 + tr1)
+        est[i, 0] = est[i, 0] + d * math.cos(mid)
+        est[i, 1] = est[i, 1] + d * math.sin(mid)
+        est[i, 2] = heading
+
+
+@njit(cache=True, parallel=True)
+def laser_scan(active, pose, angles, n_beams, lpar, grid_r, has_grid, laser_z, wid, circles, c_off, segments,
+               s_off, groups, g_off, bounds, ranges, no_return):  # pragma: no cover - numba
+    """:func:`ftnav.sensors.simulate.scan_laser` for every ``active`` robot.
+
+    ``angles`` ``(N, M)`` robot-frame bearings (the first ``n_beams[i]`` used); ``lpar`` ``(N, 4)``
+    ``[range_min, range_max, noise_std, mount_x]``; ``grid_r`` ``(N, M)`` raster ranges where
+    ``has_grid``; ``laser_z`` ``(N, M)`` standard normals (used when noise_std > 0). Writes
+    ``ranges`` and ``no_return`` ``(N, M)``."""
+    n = pose.shape[0]
+    for i in prange(n):
+        if not active[i]:
+            continue
+        m = n_beams[i]
+        rmin = lpar[i, 0]
+        rmax = lpar[i, 1]
+        std = lpar[i, 2]
+        mount = lpar[i, 3]
+        th = pose[i, 2]
+        ox = pose[i, 0] + mount * math.cos(th)
+        oy = pose[i, 1] + mount * math.sin(th)
+        w = wid[i]
+        cw = circles[c_off[w]:c_off[w + 1]]
+        sw = segments[s_off[w]:s_off[w + 1]]
+        r = np.empty(m)
+        if has_grid[i]:
+            for k in range(m):
+                r[k] = grid_r[i, k]
+        else:
+            for k in range(m):
+                r[k] = rmax
+        if cw.shape[0] > 0 or sw.shape[0] > 0:
+            a = np.empty(m)
+            for k in range(m):
+                a[k] = th + angles[i, k]
+            rs = cast_rays_grouped(ox, oy, a, cw, sw, groups[g_off[w]:g_off[w + 1]], bounds[g_off[w]:g_off[w + 1]],
+                                   rmax)
+            if has_grid[i]:
+                for k in range(m):
+                    if rs[k] < r[k]:
+                        r[k] = rs[k]
+            else:
+                for k in range(m):
+                    r[k] = rs[k]
+        for k in range(m):
+            nr = r[k] >= rmax
+            v = r[k]
+            if std > 0.0:
+                v = v + (0.0 + std * laser_z[i, k])
+            v = _pymax(v, rmin)
+            if rmax < v:
+                v = rmax
+            if nr:
+                v = rmax
+            ranges[i, k] = v
+            no_return[i, k] = nr
+
+
+@njit(cache=True, parallel=True)
+def stuck_update(active, t, pose, trail, head, count, window, done):  # pragma: no cover - numba
+    """The loop's stuck test: append ``(t, x, y)`` to each robot's ring ``trail`` ``(N, C, 3)``,
+    drop samples older than ``window`` ``(N,)``, and return ``(N,)`` bool: stuck now (moved less
+    than ``STUCK_DISTANCE_M`` over the whole window; only for robots not ``done``)."""
+    n = pose.shape[0]
+    cap = trail.shape[1]
+    out = np.zeros(n, dtype=np.bool_)
+    for i in prange(n):
+        if not active[i]:
+            continue
+        ti = t[i]
+        px = pose[i, 0]
+        py = pose[i, 1]
+        j = (head[i] + count[i]) % cap
+        trail[i, j, 0] = ti
+        trail[i, j, 1] = px
+        trail[i, j, 2] = py
+        count[i] += 1
+        win = window[i]
+        while count[i] > 1 and trail[i, (head[i] + 1) % cap, 0] <= ti - win:
+            head[i] = (head[i] + 1) % cap
+            count[i] -= 1
+        if not done[i] and trail[i, head[i], 0] <= ti - win + 1e-9:
+            moved = False
+            for q in range(count[i]):
+                jj = (head[i] + q) % cap
+                if math.hypot(trail[i, jj, 1] - px, trail[i, jj, 2] - py) >= STUCK_DISTANCE_M:
+                    moved = True
+                    break
+            if not moved:
+                out[i] = True
+    return out
+
+
+@njit(cache=True, parallel=True)
+def goto_batch(active, est, wps, wp_off, rest, gpar, index, out_v, out_w, out_mode):  # pragma: no cover
+    """:meth:`ftnav.control.goto.GotoNavigator.step` for N robots.
+
+    ``est`` ``(N, 3)`` pose estimates; robot ``i`` follows ``wps[wp_off[i]:wp_off[i + 1]]`` with
+    remaining lengths ``rest`` (same slice); ``gpar`` ``(N, 9)`` ``[k_rho, k_alpha, v_max, w_max,
+    wp_tol, goal_tol, rotate_thr, on_path_length, b, v_wheel_max]``... (see
+    :class:`ftnav.sim.batch.BatchGoto`); ``index`` ``(N,)`` current waypoint, updated. Writes the
+    command and ``out_mode`` (0 track, 1 rotate, 2 goal, 3 bad_pose)."""
+    n = est.shape[0]
+    for i in prange(n):
+        if not active[i]:
+            continue
+        x = est[i, 0]
+        y = est[i, 1]
+        th = est[i, 2]
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(th)):
+            out_v[i] = 0.0
+            out_w[i] = 0.0
+            out_mode[i] = 3
+            continue
+        k_rho = gpar[i, 0]
+        k_alpha = gpar[i, 1]
+        v_max = gpar[i, 2]
+        w_max = gpar[i, 3]
+        wp_tol = gpar[i, 4]
+        goal_tol = gpar[i, 5]
+        thr = gpar[i, 6]
+        on_path = gpar[i, 7] > 0.0
+        b = gpar[i, 8]
+        vwm = gpar[i, 9]
+        o = wp_off[i]
+        last = wp_off[i + 1] - 1
+        d_goal = math.hypot(wps[last, 0] - x, wps[last, 1] - y)
+        if d_goal <= goal_tol:
+            index[i] = last - o
+            out_v[i] = 0.0
+            out_w[i] = 0.0
+            out_mode[i] = 2
+            continue
+        k = o + index[i]
+        while k < last and math.hypot(wps[k, 0] - x, wps[k, 1] - y) < wp_tol:
+            k += 1
+        index[i] = k - o
+        ex = wps[k, 0] - x
+        ey = wps[k, 1] - y
+        rho_k = math.hypot(ex, ey)
+        speed_err = rho_k + rest[k] if on_path else rho_k
+        # p_control
+        rho = math.hypot(ex, ey)
+        alpha = 0.0
+        if rho > 0:
+            alpha = (math.atan2(ey, ex) - th + math.pi) % (2.0 * math.pi) - math.pi
+        v = _pymin(k_rho * speed_err, v_max) if abs(alpha) <= thr else 0.0
+        w = min(max(k_alpha * alpha, -w_max), w_max)
+        # saturate_wheels
+        half = 0.5 * b
+        w = min(max(w, -vwm / half), vwm / half)
+        v_lim = _pymax(vwm - abs(w) * half, 0.0)
+        v = min(max(v, -v_lim), v_lim)
+        out_v[i] = v
+        out_w[i] = w
+        out_mode[i] = 0 if v > 0 else 1
