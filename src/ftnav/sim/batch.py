@@ -62,6 +62,8 @@ OUTCOME_NAMES = ("", "goal_reached", "collision", "stuck", "timeout")
 #: Navigators with a batched decision kernel.
 BATCHED_NAVIGATORS = ("goto",)
 STUCK_WINDOW_S = 60.0
+#: Batches of at least this many robots use the parallel kernels by default.
+PARALLEL_MIN_ROBOTS = 256
 
 _SRC = "BatchSimulator"
 
@@ -185,6 +187,8 @@ class BatchSimulator:
         Number of robots when ``scenarios`` is one scenario.
     noise_block : int
         Control periods of noise drawn per generator call.
+    parallel : bool or None
+        Run the kernels over numba's threads; None: from ``PARALLEL_MIN_ROBOTS`` robots.
 
     State (after :meth:`reset`), all arrays with N rows: ``pose`` ``(N, 3)`` true poses,
     ``est_pose`` ``(N, 3)`` the navigator's estimate (odometry + heading sensor),
@@ -195,7 +199,8 @@ class BatchSimulator:
     period, ``last_clearance`` ``(N,)`` (m).
     """
 
-    def __init__(self, scenarios: Scenario | Sequence[Scenario], n: int | None = None, noise_block: int = 32) -> None:
+    def __init__(self, scenarios: Scenario | Sequence[Scenario], n: int | None = None, noise_block: int = 32,
+                 parallel: bool | None = None) -> None:
         if isinstance(scenarios, Scenario):
             scs = [scenarios] * int(1 if n is None else n)
         else:
@@ -208,6 +213,8 @@ class BatchSimulator:
             _check_scenario(sc)
         self.scenarios = scs
         self.n = n_rob = len(scs)
+        self.parallel = n_rob >= PARALLEL_MIN_ROBOTS if parallel is None else bool(parallel)
+        self.kern = K.kernels(self.parallel)
         worlds: dict[int, int] = {}
         wlist = []
         wid = np.zeros(n_rob, dtype=np.int64)
@@ -397,10 +404,10 @@ class BatchSimulator:
         for caster, gidx in self._grid_groups:
             sel = gidx[mask[gidx]]
             if sel.size:
-                self._grid_r[sel, : caster.angles_rad.size] = caster.scan_batch(self.pose[sel])
+                self._grid_r[sel, : caster.angles_rad.size] = caster.scan_batch(self.pose[sel], parallel=self.parallel)
         z = self._laser.take(idx)
         w = self._packed
-        K.laser_scan(mask, self.pose, self.angles, self.n_beams, self.lpar, self._grid_r, self._has_grid, z,
+        self.kern.laser_scan(mask, self.pose, self.angles, self.n_beams, self.lpar, self._grid_r, self._has_grid, z,
                      self.wid, w.circles, w.c_off, w.segments, w.s_off, w.groups, w.g_off, w.bounds,
                      self.laser_ranges_m, self.laser_no_return)
 
@@ -429,7 +436,7 @@ class BatchSimulator:
         t_end = np.empty(self.n)
         oc = np.zeros(self.n, dtype=np.int64)
         pk = self._packed
-        K.physics_period(act, v, w, self.pose, self._speed, self._act_noise, self._dist, self.t_s, self.par,
+        self.kern.physics_period(act, v, w, self.pose, self._speed, self._act_noise, self._dist, self.t_s, self.par,
                          self.faults, self.n_faults, self.wid, pk.circles, pk.c_off, pk.segments, pk.s_off,
                          pk.poly_ranges, pk.p_off, pk.r_occ, pk.r_edt, pk.r_off, pk.r_shape, pk.r_par,
                          self.last_nominal, self.last_actual, self.last_clearance, oc, t_end)
@@ -440,9 +447,9 @@ class BatchSimulator:
         self.outcome[act] = oc[act]
         self.k[idx] += 1
         self.t_s[idx] = self._round(t_end[idx])
-        K.proprio_read(act, self.par, self._dist, self._resid, self.odom_pose, self.est_pose, self.wheel_meas,
+        self.kern.proprio_read(act, self.par, self._dist, self._resid, self.odom_pose, self.est_pose, self.wheel_meas,
                        self._hbias, self.pose, self._enc.take(idx), self._head.take(idx))
-        stuck = K.stuck_update(act, self.t_s, self.pose, self._trail, self._trail_head, self._trail_count,
+        stuck = self.kern.stuck_update(act, self.t_s, self.pose, self._trail, self._trail_head, self._trail_count,
                                self.window, self.done)
         for i in np.flatnonzero(stuck).tolist():
             self.done[i] = True
@@ -498,8 +505,9 @@ class BatchGoto:
 
     name = "goto"
 
-    def __init__(self, configs: Any = None) -> None:
+    def __init__(self, configs: Any = None, parallel: bool | None = None) -> None:
         self.configs = configs
+        self.parallel = parallel
 
     def reset(self, contexts: Sequence[NavContext]) -> None:
         from ftnav.control.goto import GotoConfig, validate_waypoints
@@ -537,8 +545,9 @@ class BatchGoto:
         v = np.zeros(n)
         w = np.zeros(n)
         mode = np.zeros(n, dtype=np.int64)
-        K.goto_batch(np.asarray(active, dtype=np.bool_), np.ascontiguousarray(est_pose), self.wps, self.wp_off,
-                     self.rest, self.gpar, self.index, v, w, mode)
+        par = n >= PARALLEL_MIN_ROBOTS if self.parallel is None else self.parallel
+        K.kernels(par).goto_batch(np.asarray(active, dtype=np.bool_), np.ascontiguousarray(est_pose), self.wps,
+                                  self.wp_off, self.rest, self.gpar, self.index, v, w, mode)
         return v, w, mode
 
     @staticmethod
@@ -546,14 +555,16 @@ class BatchGoto:
         return _GOTO_MODES[int(code)]
 
 
-def batched_navigator(name: str, params: dict[str, Any] | None = None, source: str = "<args>") -> BatchGoto | None:
-    """The batched form of navigator ``name`` with ``params`` (validated as the single one), or
-    None when it has none."""
+def batched_navigator(name: str, params: Sequence[dict[str, Any] | None], sources: Sequence[str]) -> BatchGoto | None:
+    """The batched form of navigator ``name`` for N robots with ``params`` (one dict per robot,
+    validated as the single navigator's, errors naming ``sources[i]``), or None when ``name``
+    has no batched form."""
     if name == "goto":
         from ftnav.control.goto import GotoConfig
         from ftnav.sim.factory import _config
 
-        return BatchGoto(_config(GotoConfig, dict(params or {}), source, "navigator.params"))
+        return BatchGoto([_config(GotoConfig, dict(p or {}), src, "navigator.params")
+                          for p, src in zip(params, sources, strict=True)])
     return None
 
 
@@ -613,6 +624,7 @@ def run_batch(
     navigator: str | None = None,
     params: dict[str, Any] | None = None,
     batched: bool = True,
+    parallel: bool | None = None,
 ) -> list[Any]:
     """:func:`ftnav.sim.loop.run` for N robots at once: robot ``i`` runs ``scenarios[i]`` with
     ``seeds[i]`` and returns a :class:`~ftnav.sim.loop.RunResult` whose log arrays (``t_s``,
@@ -622,7 +634,7 @@ def run_batch(
     ``navigator`` (default: each scenario's own; then all must name the same one) with ``params``
     (default: the scenarios' own params for that navigator, which must agree) is decided
     in one kernel per step when it has a batched form and ``batched`` is True, else by one
-    navigator instance per robot.
+    navigator instance per robot. ``parallel`` as in :class:`BatchSimulator`.
 
     >>> from ftnav.scenario import load_scenario
     >>> res = run_batch([load_scenario("default")] * 2, seeds=[0, 1], navigator="goto")
@@ -644,20 +656,21 @@ def run_batch(
         raise InputError("run_batch", "navigator", f"scenarios name different navigators {sorted(names)}; pass one")
     name = names.pop()
     if params is None:
-        own = [dict(sc.model.navigator.params) if sc.model.navigator.name == name else {} for sc in scs]
-        if any(o != own[0] for o in own):
-            raise InputError("run_batch", "navigator.params", "scenarios give different navigator params; pass one")
-        params = own[0]
-    sim = BatchSimulator(scs)
+        per = [dict(sc.model.navigator.params) if sc.model.navigator.name == name else {} for sc in scs]
+    else:
+        per = [dict(params)] * len(scs)
+    sim = BatchSimulator(scs, parallel=parallel)
     sim.reset(seeds)
     n = sim.n
-    bnav = batched_navigator(name, params, scs[0].source) if batched else None
+    bnav = batched_navigator(name, per, [sc.source for sc in scs]) if batched else None
+    if bnav is not None:
+        bnav.parallel = sim.parallel
     navs: list[Any] = []
     if bnav is not None:
         bnav.reset([sim.context(i) for i in range(n)])
     else:
         for i in range(n):
-            nav = make_navigator(name, params, scs[i].source)
+            nav = make_navigator(name, per[i], scs[i].source)
             nav.reset(sim.context(i), sim.rngs[i]["navigator"])
             navs.append(nav)
     rows = [_Rows() for _ in range(n)]

@@ -1,6 +1,7 @@
 """Numba kernels of the batched simulator (:mod:`ftnav.sim.batch`): one call advances N robots.
 
-Every kernel loops over robots with ``prange`` and, per robot, performs **the same floating-point
+Every kernel loops over robots (``prange``; each is compiled serial and parallel, see
+:func:`kernels`) and, per robot, performs **the same floating-point
 operations in the same order** as the single-robot code it mirrors, so the batch equals N single
 runs bit for bit:
 
@@ -46,6 +47,7 @@ __all__ = [
     "laser_scan",
     "stuck_update",
     "goto_batch",
+    "kernels",
     "NPAR",
 ]
 
@@ -153,8 +155,7 @@ def _clearance(px, py, w, radius, has_raster, circles, c_off, segments, s_off, p
     return d - radius
 
 
-@njit(cache=True, parallel=True)
-def physics_period(active, cmd_v, cmd_w, pose, speed, act_noise, dist, t, par, faults, n_faults, wid,
+def _physics_period(active, cmd_v, cmd_w, pose, speed, act_noise, dist, t, par, faults, n_faults, wid,
                    circles, c_off, segments, s_off, poly_ranges, p_off, r_occ, r_edt, r_off, r_shape, r_par,
                    nominal, actual, min_clear, outcome, t_end):  # pragma: no cover - numba
     """One control period for every ``active`` robot (in place).
@@ -252,8 +253,7 @@ def physics_period(active, cmd_v, cmd_w, pose, speed, act_noise, dist, t, par, f
         t_end[i] = ti
 
 
-@njit(cache=True, parallel=True)
-def proprio_read(active, par, dist, resid, odom, est, wheel_meas, hbias, pose, slip_z, head_z):  # pragma: no cover
+def _proprio_read(active, par, dist, resid, odom, est, wheel_meas, hbias, pose, slip_z, head_z):  # pragma: no cover
     """Encoders, heading sensor and the pose estimate at the end of a period (in place).
 
     ``slip_z`` ``(N, 2)`` and ``head_z`` ``(N, 2)`` are the standard normals this read consumes
@@ -309,8 +309,7 @@ def proprio_read(active, par, dist, resid, odom, est, wheel_meas, hbias, pose, s
         est[i, 2] = heading
 
 
-@njit(cache=True, parallel=True)
-def laser_scan(active, pose, angles, n_beams, lpar, grid_r, has_grid, laser_z, wid, circles, c_off, segments,
+def _laser_scan(active, pose, angles, n_beams, lpar, grid_r, has_grid, laser_z, wid, circles, c_off, segments,
                s_off, groups, g_off, bounds, ranges, no_return):  # pragma: no cover - numba
     """:func:`ftnav.sensors.simulate.scan_laser` for every ``active`` robot.
 
@@ -367,8 +366,7 @@ def laser_scan(active, pose, angles, n_beams, lpar, grid_r, has_grid, laser_z, w
             no_return[i, k] = nr
 
 
-@njit(cache=True, parallel=True)
-def stuck_update(active, t, pose, trail, head, count, window, done):  # pragma: no cover - numba
+def _stuck_update(active, t, pose, trail, head, count, window, done):  # pragma: no cover - numba
     """The loop's stuck test: append ``(t, x, y)`` to each robot's ring ``trail`` ``(N, C, 3)``,
     drop samples older than ``window`` ``(N,)``, and return ``(N,)`` bool: stuck now (moved less
     than ``STUCK_DISTANCE_M`` over the whole window; only for robots not ``done``)."""
@@ -402,8 +400,7 @@ def stuck_update(active, t, pose, trail, head, count, window, done):  # pragma: 
     return out
 
 
-@njit(cache=True, parallel=True)
-def goto_batch(active, est, wps, wp_off, rest, gpar, index, out_v, out_w, out_mode):  # pragma: no cover
+def _goto_batch(active, est, wps, wp_off, rest, gpar, index, out_v, out_w, out_mode):  # pragma: no cover
     """:meth:`ftnav.control.goto.GotoNavigator.step` for N robots.
 
     ``est`` ``(N, 3)`` pose estimates; robot ``i`` follows ``wps[wp_off[i]:wp_off[i + 1]]`` with
@@ -465,3 +462,30 @@ def goto_batch(active, est, wps, wp_off, rest, gpar, index, out_v, out_w, out_mo
         out_v[i] = v
         out_w[i] = w
         out_mode[i] = 0 if v > 0 else 1
+
+
+class _Kernels:
+    """The five robot-loop kernels compiled one way (serial or over ``prange``)."""
+
+    def __init__(self, parallel: bool) -> None:
+        jit = njit(cache=True, parallel=parallel)
+        self.physics_period = jit(_physics_period)
+        self.proprio_read = jit(_proprio_read)
+        self.laser_scan = jit(_laser_scan)
+        self.stuck_update = jit(_stuck_update)
+        self.goto_batch = jit(_goto_batch)
+
+
+_SERIAL = _Kernels(False)
+_PARALLEL = _Kernels(True)
+physics_period = _SERIAL.physics_period
+proprio_read = _SERIAL.proprio_read
+laser_scan = _SERIAL.laser_scan
+stuck_update = _SERIAL.stuck_update
+goto_batch = _SERIAL.goto_batch
+
+
+def kernels(parallel: bool) -> _Kernels:
+    """The serial kernels, or the ``prange`` ones (same results: each robot's arithmetic is the
+    same; use them for large batches, a thread launch costs more than a few robots' work)."""
+    return _PARALLEL if parallel else _SERIAL
