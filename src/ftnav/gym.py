@@ -422,4 +422,4 @@ def episode_metrics(env: Any, view_threshold_m: float = 0.5) -> dict[str, Any]:
 
 
 if ENV_ID not in gymnasium.registry:
-    gymnasium.register(id=ENV_ID, entry_point="ftnav.gym:NavigateEnv")
+    gymnasium.register(ENV_ID, "ftnav.gym:NavigateEnv", vector_entry_point="ftnav.gym_vector:NavigateVectorEnv")

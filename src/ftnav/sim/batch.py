@@ -637,7 +637,7 @@ def run_batch(
     navigator instance per robot. ``parallel`` as in :class:`BatchSimulator`.
 
     >>> from ftnav.scenario import load_scenario
-    >>> res = run_batch([load_scenario("default")] * 2, seeds=[0, 1], navigator="goto")
+    >>> res = run_batch([load_scenario("default")] * 2, seeds=[0, 1], navigator="gap")
     >>> [r.outcome for r in res]
     ['goal_reached', 'goal_reached']
     """

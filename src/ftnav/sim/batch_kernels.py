@@ -37,6 +37,7 @@ import numpy as np
 from numba import njit, prange
 
 from ftnav.sensors.raycast_shapes import cast_rays_grouped
+from ftnav.sensors.sectors import _sectorize_kernel
 from ftnav.world.shapes import point_distance_kernel
 from ftnav.world.world import _raster_point_distance
 
@@ -48,6 +49,8 @@ __all__ = [
     "stuck_update",
     "goto_batch",
     "kernels",
+    "sectorize_batch",
+    "goal_in_frame",
     "NPAR",
 ]
 
@@ -489,3 +492,31 @@ def kernels(parallel: bool) -> _Kernels:
     """The serial kernels, or the ``prange`` ones (same results: each robot's arithmetic is the
     same; use them for large batches, a thread launch costs more than a few robots' work)."""
     return _PARALLEL if parallel else _SERIAL
+
+
+@njit(cache=True)
+def sectorize_batch(ranges, angles, n_beams, range_min, range_max, n_sectors, fov, out_d):  # pragma: no cover
+    """:func:`ftnav.sensors.sectors.sectorize` distances of N scans into ``out_d``
+    ``(N, n_sectors)``: robot ``i``'s first ``n_beams[i]`` beams of ``ranges`` / ``angles``
+    ``(N, M)``, its own ``range_min`` / ``range_max`` ``(N,)`` (the same kernel per scan)."""
+    for i in range(ranges.shape[0]):
+        m = n_beams[i]
+        d, _, _ = _sectorize_kernel(ranges[i, :m], angles[i, :m], range_min[i], range_max[i], n_sectors, fov)
+        for j in range(n_sectors):
+            out_d[i, j] = d[j]
+
+
+@njit(cache=True)
+def goal_in_frame(poses, goal_xy, out):  # pragma: no cover - numba
+    """``[distance, bearing]`` ``(N, 2)`` of each robot's goal ``goal_xy`` ``(N, 2)`` seen from
+    ``poses`` ``(N, 3)``, as ``NavigateEnv`` computes it (:func:`ftnav.geometry.to_local`, then
+    ``hypot`` and ``atan2``)."""
+    for i in range(poses.shape[0]):
+        dx = goal_xy[i, 0] - poses[i, 0]
+        dy = goal_xy[i, 1] - poses[i, 1]
+        c = math.cos(poses[i, 2])
+        s = math.sin(poses[i, 2])
+        lx = c * dx + s * dy
+        ly = -s * dx + c * dy
+        out[i, 0] = math.hypot(lx, ly)
+        out[i, 1] = math.atan2(ly, lx)
