@@ -86,12 +86,17 @@ def test_batched_runs_equal_single_runs(nav, tmp_path):
         fault,
         _random(3, nav),
         _raster_scenario(tmp_path, nav),
+        scenario_from_dict({"name": "circles", "world": {"obstacles": [  # circles only: the culled laser cast
+            {"type": "circle", "center": [1.0, 0.3], "radius": 0.2}, {"type": "circle", "center": [2.0, -0.4],
+                                                                       "radius": 0.3}]},
+            "start": {"x_m": 0, "y_m": 0, "theta_deg": 0}, "goal": {"x_m": 3.0, "y_m": 0.0}, "time_limit_s": 30,
+            "sensors": {"laser": {"fov_deg": 360, "n_beams": 64, "noise_std_m": 0.01}}, "navigator": {"name": nav}}),
         scenario_from_dict({"name": "empty", "robot": {"preset": "qbot2"},
                             "start": {"x_m": 0, "y_m": 0, "theta_deg": 90}, "goal": {"x_m": 2.0, "y_m": 1.0},
                             "time_limit_s": 30, "navigator": {"name": nav}}),
     ]
     scs = [sc.with_navigator(nav) for sc in scs]
-    seeds = [0, 7, 1, 2, 5, 3]
+    seeds = [0, 7, 1, 2, 5, 3, 4]
     # every scenario twice (two seeds), mixed worlds and lasers in one batch
     batch = run_batch(scs + scs, seeds + [s + 100 for s in seeds], navigator=nav)
     for sc, s, b in zip(scs + scs, seeds + [s + 100 for s in seeds], batch, strict=True):

@@ -13,7 +13,8 @@ import numpy as np
 from numba import njit, prange
 from numpy.typing import NDArray
 
-__all__ = ["cast_rays_shapes", "cast_rays_grouped", "cast_rays_shapes_batch", "cast_rays_shapes_reference"]
+__all__ = ["cast_rays_shapes", "cast_rays_grouped", "cast_rays_shapes_batch", "cast_rays_shapes_reference",
+           "cast_rays_circles_culled"]
 
 
 @njit(cache=True, fastmath=False)
@@ -165,3 +166,77 @@ def cast_rays_shapes_reference(
         t = np.where(ok, t, np.inf)
         best = np.minimum(best, t.min(axis=1))
     return best
+
+
+@njit(cache=True)
+def cast_rays_circles_culled(
+    ox: float,
+    oy: float,
+    th: float,
+    angles_rel: np.ndarray,
+    a0: float,
+    step: float,
+    circles: np.ndarray,
+    range_max_m: float,
+    out: np.ndarray,
+) -> None:
+    """:func:`cast_rays_shapes` against circles only, for uniformly spaced beams, with angular
+    culling: each circle is tested only by the beams within its angular half-width
+    ``asin(r / d)`` (plus a 1e-6 rad margin, far above rounding) of its bearing, with the very
+    expressions of :func:`_cast_one`, so the ranges are identical (a test checks it).
+
+    ``angles_rel`` ``(M,)`` are bearings relative to ``th`` with ``angles_rel[j] = a0 + j step``
+    (up to rounding); the world angle of beam ``j`` is ``th + angles_rel[j]`` as the caller of
+    :func:`cast_rays_shapes` would pass it. Writes ``out[:M]``.
+
+    >>> out = np.empty(2)
+    >>> cast_rays_circles_culled(0.0, 0.0, 0.0, np.array([0.0, np.pi]), 0.0, np.pi,
+    ...                          np.array([[2.0, 0.0, 0.5]]), 10.0, out)
+    >>> out.tolist()
+    [1.5, 10.0]
+    """
+    m = angles_rel.shape[0]
+    for j in range(m):
+        out[j] = range_max_m
+    two_pi = 2.0 * np.pi
+    for k in range(circles.shape[0]):
+        cx = circles[k, 0] - ox
+        cy = circles[k, 1] - oy
+        r = circles[k, 2]
+        if cx * cx + cy * cy - r * r <= 0.0:  # origin inside: every ray reads 0
+            for j in range(m):
+                out[j] = 0.0
+            return
+    for k in range(circles.shape[0]):
+        cx = circles[k, 0] - ox
+        cy = circles[k, 1] - oy
+        r = circles[k, 2]
+        d = np.sqrt(cx * cx + cy * cy)
+        if d - r >= range_max_m * (1.0 + 1e-9) + 1e-9:
+            continue  # t >= d - r (up to rounding, far below the margin): never below the limit
+        q = r / d
+        half = np.arcsin(q) if q < 1.0 else 0.5 * np.pi
+        rel = (np.arctan2(cy, cx) - th + np.pi) % two_pi - np.pi  # bearing in the robot frame
+        lo_a = rel - half - 1e-6
+        hi_a = rel + half + 1e-6
+        for shift in (-two_pi, 0.0, two_pi):
+            lo = int(np.ceil((lo_a + shift - a0) / step)) - 1
+            hi = int(np.floor((hi_a + shift - a0) / step)) + 1
+            if lo < 0:
+                lo = 0
+            if hi > m - 1:
+                hi = m - 1
+            for j in range(lo, hi + 1):
+                a = th + angles_rel[j]
+                ca = np.cos(a)
+                sa = np.sin(a)
+                b = cx * ca + cy * sa
+                c = cx * cx + cy * cy - r * r
+                if b <= 0.0:
+                    continue
+                disc = b * b - c
+                if disc < 0.0:
+                    continue
+                t = b - np.sqrt(disc)
+                if t < out[j]:
+                    out[j] = t

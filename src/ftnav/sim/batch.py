@@ -73,9 +73,9 @@ class _Normals:
     block holds the ``m[i]`` values robot ``i`` consumes at its ``k``-th draw. Block draws give
     the values of one-by-one draws (the generator's stream is sequential)."""
 
-    def __init__(self, n: int, width: int, block: int) -> None:
-        self.block = int(block)
+    def __init__(self, n: int, width: int, block: int, max_bytes: int = 64 << 20) -> None:
         self.width = max(int(width), 1)
+        self.block = int(max(1, min(block, max_bytes // (8 * n * self.width))))
         self.buf = np.zeros((n, self.block, self.width))
         self.m = np.zeros(n, dtype=np.int64)
         self.cur = np.full(n, self.block, dtype=np.int64)
@@ -85,6 +85,23 @@ class _Normals:
         self.rngs[i] = rng
         self.m[i] = m
         self.cur[i] = self.block
+
+    def advance(self, idx: NDArray[np.int64]) -> NDArray[np.int64]:
+        """Like :meth:`take` without the copy: returns the row index ``(N,)`` of each robot's
+        next draw in ``buf`` (valid for robots of ``idx`` with ``m > 0``)."""
+        cur = self.cur.copy()
+        if idx.size == 0:
+            return cur
+        use = idx[self.m[idx] > 0]
+        for i in use[self.cur[use] >= self.block]:
+            rng = self.rngs[i]
+            assert rng is not None
+            m = int(self.m[i])
+            self.buf[i, :, :m] = rng.standard_normal((self.block, m))
+            self.cur[i] = 0
+        cur[use] = self.cur[use]
+        self.cur[use] += 1
+        return cur
 
     def take(self, idx: NDArray[np.int64]) -> NDArray[np.float64]:
         """The next draw of each robot in ``idx``: ``(len(idx), width)`` (zeros past ``m``)."""
@@ -161,6 +178,18 @@ def _pack_worlds(worlds: list[Any]) -> _Worlds:
                    np.asarray(has, dtype=np.bool_))
 
 
+def _uniform_beams(angles: NDArray[np.float64]) -> tuple[float, float, float]:
+    """``(1.0, a0, step)`` when the bearings ``(M,)`` are ``a0 + j step`` up to rounding (the
+    circle-culling cast needs it), else zeros."""
+    if angles.size < 2:
+        return (0.0, 0.0, 0.0)
+    step = float(angles[1] - angles[0])
+    d = np.diff(angles)
+    if step > 0 and np.all(np.abs(d - step) <= 1e-9 * max(step, 1e-12)):
+        return (1.0, float(angles[0]), step)
+    return (0.0, 0.0, 0.0)
+
+
 def _check_scenario(sc: Scenario) -> None:
     if sc.world.dynamic:
         raise InputError(sc.source, "dynamic_obstacles", "the batched simulator supports static worlds only")
@@ -232,7 +261,7 @@ class BatchSimulator:
         self.n_beams = np.array([sc.laser.n_beams for sc in scs], dtype=np.int64)  # type: ignore[union-attr]
         m_max = int(self.n_beams.max())
         self.angles = np.zeros((n_rob, m_max))
-        self.lpar = np.zeros((n_rob, 4))
+        self.lpar = np.zeros((n_rob, 7))
         n_f = max((len(sc.faults) for sc in scs), default=0)
         self.faults = np.zeros((n_rob, max(n_f, 1), 6))
         self.n_faults = np.zeros(n_rob, dtype=np.int64)
@@ -247,7 +276,8 @@ class BatchSimulator:
             lz = sc.laser
             assert lz is not None
             self.angles[i, : lz.n_beams] = lz.angles_rad
-            self.lpar[i] = (lz.range_min_m, lz.range_max_m, lz.noise_std_m, lz.mount_x_m)
+            self.lpar[i, :4] = (lz.range_min_m, lz.range_max_m, lz.noise_std_m, lz.mount_x_m)
+            self.lpar[i, 4:] = _uniform_beams(lz.angles_rad)
             for j, f in enumerate(sc.faults):
                 self.faults[i, j] = (f.onset_s, f.end_s, f.gain_left, f.gain_right, f.bias_left_mps, f.bias_right_mps)
             self.n_faults[i] = len(sc.faults)
@@ -405,11 +435,11 @@ class BatchSimulator:
             sel = gidx[mask[gidx]]
             if sel.size:
                 self._grid_r[sel, : caster.angles_rad.size] = caster.scan_batch(self.pose[sel], parallel=self.parallel)
-        z = self._laser.take(idx)
+        z_cur = self._laser.advance(idx)
         w = self._packed
-        self.kern.laser_scan(mask, self.pose, self.angles, self.n_beams, self.lpar, self._grid_r, self._has_grid, z,
-                     self.wid, w.circles, w.c_off, w.segments, w.s_off, w.groups, w.g_off, w.bounds,
-                     self.laser_ranges_m, self.laser_no_return)
+        self.kern.laser_scan(mask, self.pose, self.angles, self.n_beams, self.lpar, self._grid_r, self._has_grid,
+                             self._laser.buf, z_cur, self.wid, w.circles, w.c_off, w.segments, w.s_off, w.groups,
+                             w.g_off, w.bounds, self.laser_ranges_m, self.laser_no_return)
 
     def _round(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
         """Python's ``round(t, 9)`` element-wise (numpy's ``round`` differs in the last digit)."""

@@ -36,7 +36,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ftnav.sensors.raycast_shapes import cast_rays_grouped
+from ftnav.sensors.raycast_shapes import cast_rays_circles_culled, cast_rays_grouped
 from ftnav.sensors.sectors import _sectorize_kernel
 from ftnav.world.shapes import point_distance_kernel
 from ftnav.world.world import _raster_point_distance
@@ -312,14 +312,17 @@ def _proprio_read(active, par, dist, resid, odom, est, wheel_meas, hbias, pose, 
         est[i, 2] = heading
 
 
-def _laser_scan(active, pose, angles, n_beams, lpar, grid_r, has_grid, laser_z, wid, circles, c_off, segments,
-               s_off, groups, g_off, bounds, ranges, no_return):  # pragma: no cover - numba
+def _laser_scan(active, pose, angles, n_beams, lpar, grid_r, has_grid, z_buf, z_cur, wid, circles, c_off, segments,
+                s_off, groups, g_off, bounds, ranges, no_return):  # pragma: no cover - numba
     """:func:`ftnav.sensors.simulate.scan_laser` for every ``active`` robot.
 
-    ``angles`` ``(N, M)`` robot-frame bearings (the first ``n_beams[i]`` used); ``lpar`` ``(N, 4)``
-    ``[range_min, range_max, noise_std, mount_x]``; ``grid_r`` ``(N, M)`` raster ranges where
-    ``has_grid``; ``laser_z`` ``(N, M)`` standard normals (used when noise_std > 0). Writes
-    ``ranges`` and ``no_return`` ``(N, M)``."""
+    ``angles`` ``(N, M)`` robot-frame bearings (the first ``n_beams[i]`` used); ``lpar`` ``(N, 7)``
+    ``[range_min, range_max, noise_std, mount_x, uniform, a0, step]`` (``uniform`` 1.0 when
+    ``angles[i, j] = a0 + j step``: worlds of circles only are then cast with angular culling,
+    :func:`~ftnav.sensors.raycast_shapes.cast_rays_circles_culled`, same ranges); ``grid_r``
+    ``(N, M)`` raster ranges where ``has_grid``; ``z_buf[i, z_cur[i]]`` ``(M,)`` the standard
+    normals of robot ``i``'s scan (used when noise_std > 0). Writes ``ranges`` and
+    ``no_return`` ``(N, M)``."""
     n = pose.shape[0]
     for i in prange(n):
         if not active[i]:
@@ -343,11 +346,15 @@ def _laser_scan(active, pose, angles, n_beams, lpar, grid_r, has_grid, laser_z, 
             for k in range(m):
                 r[k] = rmax
         if cw.shape[0] > 0 or sw.shape[0] > 0:
-            a = np.empty(m)
-            for k in range(m):
-                a[k] = th + angles[i, k]
-            rs = cast_rays_grouped(ox, oy, a, cw, sw, groups[g_off[w]:g_off[w + 1]], bounds[g_off[w]:g_off[w + 1]],
-                                   rmax)
+            if sw.shape[0] == 0 and lpar[i, 4] > 0.0:
+                rs = np.empty(m)
+                cast_rays_circles_culled(ox, oy, th, angles[i, :m], lpar[i, 5], lpar[i, 6], cw, rmax, rs)
+            else:
+                a = np.empty(m)
+                for k in range(m):
+                    a[k] = th + angles[i, k]
+                rs = cast_rays_grouped(ox, oy, a, cw, sw, groups[g_off[w]:g_off[w + 1]],
+                                       bounds[g_off[w]:g_off[w + 1]], rmax)
             if has_grid[i]:
                 for k in range(m):
                     if rs[k] < r[k]:
@@ -359,7 +366,7 @@ def _laser_scan(active, pose, angles, n_beams, lpar, grid_r, has_grid, laser_z, 
             nr = r[k] >= rmax
             v = r[k]
             if std > 0.0:
-                v = v + (0.0 + std * laser_z[i, k])
+                v = v + (0.0 + std * z_buf[i, z_cur[i], k])
             v = _pymax(v, rmin)
             if rmax < v:
                 v = rmax

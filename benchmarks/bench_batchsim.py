@@ -1,0 +1,340 @@
+"""Batched simulation: thousands of robots per step, and the vector env against SyncVectorEnv.
+
+Three measurements, ratios in one run (``python benchmarks/bench_batchsim.py [--quick]``):
+
+1. **lidar1000**: 1000 robots, a 64-beam 360-degree lidar (10 m), each robot in its own world of
+   20 circles (10 x 10 m), one physics step per control step (0.1 s, IR-SIM's step). Time of one
+   :meth:`ftnav.sim.batch.BatchSimulator.step` (physics, actuators, encoders, heading, laser,
+   collision, goal, stuck) on one core. The same setup through **IR-SIM** (``ir-sim``, run as a
+   subprocess with ``.venv-irsim/bin/python`` when that environment exists; IR-SIM's release
+   notes give 82.9 ms on their machine) and **irsim-x** (in ``.venv``, when installed): 1000
+   robots with the same lidar among 20 circles in one world. Robots that collide are reset
+   between timed steps, so every timed step moves 1000 robots.
+2. **grid4096**: 4096 robots with a 360-beam laser (10 m) in one 512 x 512 grid world at
+   0.05 m (rooms and clutter), steps per second on 1 and 2 cores (serial kernels; ``prange``
+   kernels with 2 numba threads).
+3. **vector256**: ``NavigateVectorEnv`` (256 envs, scenario ``default``, random actions,
+   autoreset) against Gymnasium's ``SyncVectorEnv`` over 256 ``NavigateEnv`` (same actions,
+   same seeds): environment steps per second and the ratio.
+
+Writes ``benchmarks/results/batchsim.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import machine_info, markdown_table, write_result  # noqa: E402
+
+from ftnav.scenario import load_scenario, scenario_from_dict  # noqa: E402
+from ftnav.sim.batch import BatchSimulator  # noqa: E402
+from ftnav.world.shapes import Circle  # noqa: E402
+from ftnav.world.world import World  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+IRSIM_MS_REPORTED = 82.9
+
+
+def circles_world(rng: np.random.Generator, n: int = 20) -> np.ndarray:
+    """``n`` circles ``(n, 3)`` in a 10 x 10 m area, clear of the centre (the start)."""
+    out: list[np.ndarray] = []
+    while len(out) < n:
+        c = rng.uniform(0.5, 9.5, 2)
+        r = rng.uniform(0.15, 0.4)
+        if np.hypot(c[0] - 5.0, c[1] - 5.0) > r + 0.6 and all(np.hypot(*(c - o[:2])) > r + o[2] + 0.1 for o in out):
+            out.append(np.array([c[0], c[1], r]))
+    return np.array(out)
+
+
+def base_scenario(n_beams: int, grid_file: str | None = None):
+    d = {
+        "name": "bench-batch",
+        "robot": {"preset": "paper", "radius_m": 0.2, "v_wheel_max_mps": 1.0},
+        "actuator": {"noise_std_mps": 0.002},
+        "sensors": {"laser": {"fov_deg": 360, "n_beams": n_beams, "range_max_m": 10.0, "noise_std_m": 0.01,
+                              "mount_x_m": 0.0, "n_sectors": 20}},
+        "start": {"x_m": 5.0, "y_m": 5.0, "theta_deg": 0},
+        "goal": {"x_m": 9.5, "y_m": 9.5},
+        "time_limit_s": 1e5,
+        "physics_dt_s": 0.1,
+        "control_dt_s": 0.1,
+        "v_max_mps": 0.5,
+        "navigator": {"name": "goto"},
+    }
+    if grid_file is not None:
+        d["world"] = {"map": {"file": grid_file, "format": "movingai", "resolution_m": 0.05}}
+        d["start"] = {"x_m": 1.5, "y_m": 1.5, "theta_deg": 45}
+        d["goal"] = {"x_m": 24.0, "y_m": 24.0}
+    return scenario_from_dict(d, "bench")
+
+
+def timed_steps(sim: BatchSimulator, steps: int, rng: np.random.Generator) -> list[float]:
+    """Wall time (s) of each of ``steps`` steps; robots that ended are reset between steps."""
+    n = sim.n
+    v = np.full(n, 0.3)
+    w = rng.uniform(-0.8, 0.8, n)
+    out = []
+    for k in range(steps):
+        t0 = time.perf_counter()
+        sim.step(v, w)
+        out.append(time.perf_counter() - t0)
+        ended = np.flatnonzero(sim.done)
+        if ended.size:
+            sim.reset(1000 + k * n + ended, ended)
+    return out
+
+
+# -- 1. lidar1000 -------------------------------------------------------------------------------
+def ftnav_lidar1000(n: int, steps: int) -> dict:
+    import numba
+
+    rng = np.random.default_rng(1)
+    base = base_scenario(64)
+    scs = []
+    for _ in range(n):
+        c = circles_world(rng)
+        scs.append(dataclasses.replace(base, world=World([Circle((float(a), float(b)), float(r)) for a, b, r in c])))
+    numba.set_num_threads(1)
+    sim = BatchSimulator(scs, parallel=False)
+    sim.reset(np.arange(n))
+    timed_steps(sim, 3, rng)  # JIT warm-up / cache load
+    t = timed_steps(sim, steps, rng)
+    return {"robots": n, "beams": 64, "circles_per_robot": 20, "steps": steps, "step_ms": [x * 1e3 for x in t],
+            "step_ms_median": statistics.median(t) * 1e3, "step_ms_min": min(t) * 1e3}
+
+
+# The peer side: one world, 20 circles, ``n`` robots each with a 64-beam lidar. Run by the
+# interpreter of the environment that has the peer; prints one JSON line.
+PEER_SCRIPT = textwrap.dedent('''
+    import json, sys, tempfile, time, statistics
+    from pathlib import Path
+    import numpy as np
+    n, steps = int(sys.argv[1]), int(sys.argv[2])
+    circles = json.loads(sys.argv[3])
+    import irsim
+    try:
+        from loguru import logger
+        logger.remove()
+    except ImportError:
+        pass
+    rng = np.random.default_rng(0)
+    robots = []
+    for i in range(n):
+        x, y = rng.uniform(0.5, 9.5, 2)
+        th = rng.uniform(-3.14, 3.14)
+        gx, gy = rng.uniform(0.5, 9.5, 2)
+        robots.append(f"""  - kinematics: {{name: 'diff'}}
+    shape: {{name: 'circle', radius: 0.2}}
+    state: [{x}, {y}, {th}]
+    goal: [{gx}, {gy}, 0]
+    behavior: {{name: 'dash'}}
+    sensors:
+      - type: 'lidar2d'
+        range_min: 0
+        range_max: 10
+        angle_range: 6.283185307179586
+        number: 64
+        noise: False
+""")
+    obs = "\\n".join(f"  - shape: {{name: 'circle', radius: {c[2]}}}\\n    state: [{c[0]}, {c[1]}, 0]"
+                     for c in circles)
+    y = ("world:\\n  height: 10\\n  width: 10\\n  step_time: 0.1\\n  sample_time: 0.1\\n  offset: [0, 0]\\n"
+         "  collision_mode: 'unobstructed'\\n  control_mode: 'auto'\\nrobot:\\n" + "".join(robots)
+         + "obstacle:\\n" + obs + "\\n")
+    p = Path(tempfile.mkdtemp()) / "world.yaml"
+    p.write_text(y)
+    t0 = time.perf_counter()
+    env = irsim.make(str(p), display=False, save_ani=False)
+    build = time.perf_counter() - t0
+    env.step()
+    env.step()
+    ts = []
+    for _ in range(steps):
+        t0 = time.perf_counter()
+        env.step()
+        ts.append(time.perf_counter() - t0)
+    try:
+        from irsim.env import _cpp_sim
+        peer = "irsim-x" if _cpp_sim.HAS_C_CORE else "ir-sim"
+    except ImportError:
+        peer = "ir-sim"
+    print(json.dumps({"peer": peer, "robots": n, "steps": steps, "build_s": build,
+                      "step_ms": [t * 1e3 for t in ts], "step_ms_median": statistics.median(ts) * 1e3}))
+''')
+
+
+def run_peer(python: str, n: int, steps: int, timeout_s: float) -> dict:
+    circles = circles_world(np.random.default_rng(5)).tolist()
+    env = dict(os.environ, OMP_NUM_THREADS="1", NUMBA_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+    try:
+        out = subprocess.run([python, "-c", PEER_SCRIPT, str(n), str(steps), json.dumps(circles)],
+                             capture_output=True, text=True, timeout=timeout_s, env=env, cwd=tempfile.gettempdir())
+    except subprocess.TimeoutExpired:
+        return {"skipped": f"timed out after {timeout_s:g} s"}
+    if out.returncode != 0:
+        return {"skipped": "peer failed: " + (out.stderr.strip().splitlines() or ["?"])[-1][:300]}
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def peer_python(kind: str) -> str | None:
+    """The interpreter with ``ir-sim`` (.venv-irsim) or with ``irsim-x`` (this one)."""
+    if kind == "ir-sim":
+        for root in (ROOT, Path.cwd()):
+            py = root / ".venv-irsim" / "bin" / "python"
+            if py.exists():
+                return str(py)
+        return None
+    try:
+        from irsim.env import _cpp_sim  # noqa: F401
+
+        return sys.executable
+    except ImportError:
+        return None
+
+
+# -- 2. grid4096 --------------------------------------------------------------------------------
+def grid_world(seed: int = 3, n: int = 512) -> np.ndarray:
+    """A 512 x 512 room-and-clutter grid (True = occupied), walls on the border."""
+    rng = np.random.default_rng(seed)
+    g = np.zeros((n, n), bool)
+    g[:4, :] = g[-4:, :] = g[:, :4] = g[:, -4:] = True
+    for _ in range(60):
+        x, y = rng.integers(20, n - 40, 2)
+        w, h = rng.integers(4, 30, 2)
+        g[y:y + h, x:x + w] = True
+    return g
+
+
+def write_movingai(grid: np.ndarray, path: str) -> None:
+    h, w = grid.shape
+    rows = ["".join("@" if v else "." for v in grid[h - 1 - r]) for r in range(h)]  # row 0 = top
+    Path(path).write_text(f"type octile\nheight {h}\nwidth {w}\nmap\n" + "\n".join(rows) + "\n")
+
+
+def ftnav_grid4096(n: int, steps: int) -> dict:
+    import numba
+
+    tmp = tempfile.mkdtemp()
+    f = os.path.join(tmp, "grid.map")
+    write_movingai(grid_world(), f)
+    base = base_scenario(360, f)
+    rng = np.random.default_rng(2)
+    free = []
+    while len(free) < n:  # random starts well clear of obstacles
+        p = rng.uniform(0.5, 25.1, 2)
+        if base.world.clearance(p)[0] > 0.5:
+            free.append(p)
+    scs = [dataclasses.replace(base, start_pose=np.array([p[0], p[1], rng.uniform(-np.pi, np.pi)])) for p in free]
+    out: dict = {"robots": n, "beams": 360, "grid": [512, 512], "resolution_m": 0.05, "steps": steps}
+    for cores in (1, 2):
+        numba.set_num_threads(cores)
+        sim = BatchSimulator(scs, parallel=cores > 1)
+        sim.reset(np.arange(n))
+        timed_steps(sim, 2, rng)
+        t = timed_steps(sim, steps, rng)
+        out[f"steps_per_s_{cores}core"] = 1.0 / statistics.median(t)
+        out[f"robot_steps_per_s_{cores}core"] = n / statistics.median(t)
+        out[f"step_ms_{cores}core"] = [x * 1e3 for x in t]
+    numba.set_num_threads(1)
+    return out
+
+
+# -- 3. vector256 -------------------------------------------------------------------------------
+def vector256(n: int, steps: int) -> dict:
+    from gymnasium.vector import AutoresetMode, SyncVectorEnv
+
+    from ftnav.gym import NavigateEnv
+    from ftnav.gym_vector import NavigateVectorEnv
+
+    sc = load_scenario("default").with_overrides(time_limit_s=10.0)
+    ours = NavigateVectorEnv(n, sc, parallel=False)
+    sync = SyncVectorEnv([lambda: NavigateEnv(sc, record=False)] * n, autoreset_mode=AutoresetMode.NEXT_STEP)
+    rng = np.random.default_rng(0)
+    acts = rng.uniform(-1, 1, (steps + 5, n, 2)).astype(np.float32)
+    acts[..., 0] = np.abs(acts[..., 0])
+    rates = {}
+    same = True
+    for name, env in (("vector_env", ours), ("sync_vector_env", sync)):
+        env.reset(seed=0)
+        for k in range(5):
+            env.step(acts[k])
+        env.reset(seed=0)
+        t0 = time.perf_counter()
+        last = None
+        for k in range(steps):
+            last = env.step(acts[k])
+        rates[name] = steps * n / (time.perf_counter() - t0)
+        if name == "vector_env":
+            ref = last
+        else:
+            same = bool(np.array_equal(ref[1], last[1]) and np.array_equal(ref[0]["sectors"], last[0]["sectors"]))
+    return {"envs": n, "steps": steps, "env_steps_per_s": rates,
+            "ratio_vector_over_sync": rates["vector_env"] / rates["sync_vector_env"],
+            "last_step_identical": same}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true")
+    a = ap.parse_args()
+    q = a.quick
+    res: dict = {"machine": machine_info(), "quick": q}
+    rows = []
+
+    l1 = ftnav_lidar1000(1000, 10 if q else 50)
+    res["lidar1000"] = l1
+    peers = {}
+    for kind in ("ir-sim", "irsim-x"):
+        py = peer_python(kind)
+        if py is None:
+            peers[kind] = {"skipped": f"{kind} not installed (make bench installs it)"}
+            continue
+        peers[kind] = run_peer(py, 1000, 2 if q else 5, 300 if q else 900)
+    l1["peers"] = peers
+    l1["irsim_reported_ms"] = IRSIM_MS_REPORTED
+    rows.append(["lidar1000: ftnav step (1 core)", l1["step_ms_median"], "ms", None])
+    for kind, p in peers.items():
+        if "step_ms_median" in p:
+            ratio = p["step_ms_median"] / l1["step_ms_median"]
+            p["ratio_peer_over_ftnav"] = ratio
+            rows.append([f"lidar1000: {p['peer']} step", p["step_ms_median"], "ms", ratio])
+        else:
+            rows.append([f"lidar1000: {kind}", None, p["skipped"], None])
+    rows.append(["lidar1000: IR-SIM's own figure (their machine)", IRSIM_MS_REPORTED, "ms",
+                 IRSIM_MS_REPORTED / l1["step_ms_median"]])
+
+    g = ftnav_grid4096(4096, 5 if q else 20)
+    res["grid4096"] = g
+    rows.append(["grid4096: steps/s, 1 core", g["steps_per_s_1core"], "steps/s", None])
+    rows.append(["grid4096: steps/s, 2 cores", g["steps_per_s_2core"], "steps/s",
+                 g["steps_per_s_2core"] / g["steps_per_s_1core"]])
+
+    v = vector256(256, 20 if q else 100)
+    res["vector256"] = v
+    rows.append(["vector256: NavigateVectorEnv env-steps/s", v["env_steps_per_s"]["vector_env"], "env-steps/s",
+                 v["ratio_vector_over_sync"]])
+    rows.append(["vector256: SyncVectorEnv(NavigateEnv) env-steps/s", v["env_steps_per_s"]["sync_vector_env"],
+                 "env-steps/s", None])
+    table = markdown_table(rows, ["measurement", "value", "unit", "ratio (peer/ftnav, 2/1 cores, vec/sync)"])
+    res["markdown"] = table
+    path = write_result("batchsim", res)
+    print(table)
+    print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
