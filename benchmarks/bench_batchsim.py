@@ -7,9 +7,11 @@ Three measurements, ratios in one run (``python benchmarks/bench_batchsim.py [--
    :meth:`ftnav.sim.batch.BatchSimulator.step` (physics, actuators, encoders, heading, laser,
    collision, goal, stuck) on one core. The same setup through **IR-SIM** (``ir-sim``, run as a
    subprocess with ``.venv-irsim/bin/python`` when that environment exists; IR-SIM's release
-   notes give 82.9 ms on their machine) and **irsim-x** (in ``.venv``, when installed): 1000
-   robots with the same lidar among 20 circles in one world. Robots that collide are reset
-   between timed steps, so every timed step moves 1000 robots.
+   notes give 82.9 ms for 1000 robots on their machine) and **irsim-x** (in ``.venv``, when
+   installed): robots with the same lidar among 20 circles in one world. The peers run with 50
+   robots (``--quick``) or 100, since pure-Python IR-SIM needs seconds per step at 50 robots;
+   ftnav is timed at the same count for the ratio. Robots that collide are reset between timed
+   steps, so every timed step moves every robot.
 2. **grid4096**: 4096 robots with a 360-beam laser (10 m) in one 512 x 512 grid world at
    0.05 m (rooms and clutter), steps per second on 1 and 2 cores (serial kernels; ``prange``
    kernels with 2 numba threads).
@@ -30,7 +32,6 @@ import statistics
 import subprocess
 import sys
 import tempfile
-import textwrap
 import time
 from pathlib import Path
 
@@ -118,62 +119,50 @@ def ftnav_lidar1000(n: int, steps: int) -> dict:
 
 # The peer side: one world, 20 circles, ``n`` robots each with a 64-beam lidar. Run by the
 # interpreter of the environment that has the peer; prints one JSON line.
-PEER_SCRIPT = textwrap.dedent('''
-    import json, sys, tempfile, time, statistics
-    from pathlib import Path
-    import numpy as np
-    n, steps = int(sys.argv[1]), int(sys.argv[2])
-    circles = json.loads(sys.argv[3])
-    import irsim
-    try:
-        from loguru import logger
-        logger.remove()
-    except ImportError:
-        pass
-    rng = np.random.default_rng(0)
-    robots = []
-    for i in range(n):
-        x, y = rng.uniform(0.5, 9.5, 2)
-        th = rng.uniform(-3.14, 3.14)
-        gx, gy = rng.uniform(0.5, 9.5, 2)
-        robots.append(f"""  - kinematics: {{name: 'diff'}}
-    shape: {{name: 'circle', radius: 0.2}}
-    state: [{x}, {y}, {th}]
-    goal: [{gx}, {gy}, 0]
-    behavior: {{name: 'dash'}}
-    sensors:
-      - type: 'lidar2d'
-        range_min: 0
-        range_max: 10
-        angle_range: 6.283185307179586
-        number: 64
-        noise: False
-""")
-    obs = "\\n".join(f"  - shape: {{name: 'circle', radius: {c[2]}}}\\n    state: [{c[0]}, {c[1]}, 0]"
-                     for c in circles)
-    y = ("world:\\n  height: 10\\n  width: 10\\n  step_time: 0.1\\n  sample_time: 0.1\\n  offset: [0, 0]\\n"
-         "  collision_mode: 'unobstructed'\\n  control_mode: 'auto'\\nrobot:\\n" + "".join(robots)
-         + "obstacle:\\n" + obs + "\\n")
-    p = Path(tempfile.mkdtemp()) / "world.yaml"
-    p.write_text(y)
+PEER_SCRIPT = """
+import json, sys, tempfile, time, statistics
+from pathlib import Path
+import numpy as np
+n, steps = int(sys.argv[1]), int(sys.argv[2])
+circles = json.loads(sys.argv[3])
+import irsim
+try:
+    from loguru import logger
+    logger.remove()
+except ImportError:
+    pass
+rng = np.random.default_rng(0)
+lines = ["world:", "  height: 10", "  width: 10", "  step_time: 0.1", "  sample_time: 0.1", "  offset: [0, 0]",
+         "  collision_mode: 'unobstructed'", "  control_mode: 'auto'", "robot:"]
+for i in range(n):
+    x, y, gx, gy = rng.uniform(0.5, 9.5, 4)
+    th = rng.uniform(-3.14, 3.14)
+    lines += ["  - kinematics: {name: 'diff'}", "    shape: {name: 'circle', radius: 0.2}",
+              f"    state: [{x}, {y}, {th}]", f"    goal: [{gx}, {gy}, 0]", "    behavior: {name: 'dash'}",
+              "    sensors:", "      - type: 'lidar2d'", "        range_min: 0", "        range_max: 10",
+              "        angle_range: 6.283185307179586", "        number: 64", "        noise: False"]
+lines.append("obstacle:")
+for c in circles:
+    lines += [f"  - shape: {{name: 'circle', radius: {c[2]}}}", f"    state: [{c[0]}, {c[1]}, 0]"]
+p = Path(tempfile.mkdtemp()) / "world.yaml"
+p.write_text(chr(10).join(lines) + chr(10))
+t0 = time.perf_counter()
+env = irsim.make(str(p), display=False, save_ani=False)
+build = time.perf_counter() - t0
+env.step()
+ts = []
+for _ in range(steps):
     t0 = time.perf_counter()
-    env = irsim.make(str(p), display=False, save_ani=False)
-    build = time.perf_counter() - t0
     env.step()
-    env.step()
-    ts = []
-    for _ in range(steps):
-        t0 = time.perf_counter()
-        env.step()
-        ts.append(time.perf_counter() - t0)
-    try:
-        from irsim.env import _cpp_sim
-        peer = "irsim-x" if _cpp_sim.HAS_C_CORE else "ir-sim"
-    except ImportError:
-        peer = "ir-sim"
-    print(json.dumps({"peer": peer, "robots": n, "steps": steps, "build_s": build,
-                      "step_ms": [t * 1e3 for t in ts], "step_ms_median": statistics.median(ts) * 1e3}))
-''')
+    ts.append(time.perf_counter() - t0)
+try:
+    from irsim.env import _cpp_sim
+    peer = "irsim-x" if _cpp_sim.HAS_C_CORE else "ir-sim"
+except ImportError:
+    peer = "ir-sim"
+print(json.dumps({"peer": peer, "robots": n, "steps": steps, "build_s": build,
+                  "step_ms": [t * 1e3 for t in ts], "step_ms_median": statistics.median(ts) * 1e3}))
+"""
 
 
 def run_peer(python: str, n: int, steps: int, timeout_s: float) -> dict:
@@ -296,25 +285,32 @@ def main() -> int:
 
     l1 = ftnav_lidar1000(1000, 10 if q else 50)
     res["lidar1000"] = l1
+    rows.append(["lidar1000: ftnav step, 1000 robots (1 core)", l1["step_ms_median"], "ms", None])
+    rows.append(["lidar1000: IR-SIM's own figure, 1000 robots (their machine)", IRSIM_MS_REPORTED, "ms",
+                 IRSIM_MS_REPORTED / l1["step_ms_median"]])
+    # the peers are run with fewer robots (pure-Python ir-sim takes seconds per step at 50): ftnav
+    # is timed at the same count for the ratio, and the peer's per-robot cost is reported
+    n_peer = 50 if q else 100
+    small = ftnav_lidar1000(n_peer, 10 if q else 50)
+    l1["ftnav_at_peer_count"] = small
     peers = {}
     for kind in ("ir-sim", "irsim-x"):
         py = peer_python(kind)
         if py is None:
             peers[kind] = {"skipped": f"{kind} not installed (make bench installs it)"}
             continue
-        peers[kind] = run_peer(py, 1000, 2 if q else 5, 300 if q else 900)
+        peers[kind] = run_peer(py, n_peer, 2 if q else 3, 600 if q else 1500)
     l1["peers"] = peers
     l1["irsim_reported_ms"] = IRSIM_MS_REPORTED
-    rows.append(["lidar1000: ftnav step (1 core)", l1["step_ms_median"], "ms", None])
     for kind, p in peers.items():
         if "step_ms_median" in p:
-            ratio = p["step_ms_median"] / l1["step_ms_median"]
-            p["ratio_peer_over_ftnav"] = ratio
-            rows.append([f"lidar1000: {p['peer']} step", p["step_ms_median"], "ms", ratio])
+            ratio = p["step_ms_median"] / small["step_ms_median"]
+            p["ratio_peer_over_ftnav_same_robots"] = ratio
+            p["ms_per_robot"] = p["step_ms_median"] / n_peer
+            rows.append([f"lidar1000: {p['peer']} step, {n_peer} robots", p["step_ms_median"], "ms", ratio])
         else:
             rows.append([f"lidar1000: {kind}", None, p["skipped"], None])
-    rows.append(["lidar1000: IR-SIM's own figure (their machine)", IRSIM_MS_REPORTED, "ms",
-                 IRSIM_MS_REPORTED / l1["step_ms_median"]])
+    rows.append([f"lidar1000: ftnav step, {n_peer} robots (1 core)", small["step_ms_median"], "ms", None])
 
     g = ftnav_grid4096(4096, 5 if q else 20)
     res["grid4096"] = g

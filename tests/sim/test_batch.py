@@ -175,3 +175,23 @@ def test_unsupported_scenarios_are_refused():
         BatchSimulator(scenario_from_dict(random_world_dict(1, 0.1, dynamic=1)))
     with pytest.raises(InputError, match="depth"):
         BatchSimulator(load_scenario("thesis_static_fault"))
+
+
+def test_ftnav_batch_records_from_the_batched_path_equal_run_job():
+    from ftnav.experiments.batch import make_jobs, parse_faults, run_job, run_jobs_batched, split_batched
+    from ftnav.experiments.suites import suite_worlds
+
+    jobs = make_jobs(suite_worlds("random", 3), ["goto", "gap"], [0, 1], parse_faults("none,both:0.1@5"))
+    take, rest = split_batched(jobs)
+    assert {j.navigator for j in take} == {"goto"} and all(j.fault.wheel == "none" for j in take)
+    assert len(take) + len(rest) == len(jobs)
+    batched = run_jobs_batched(take)
+    assert len(batched) == len(take)
+    by_key = {r["key"]: r for r in batched}
+    for j in take:
+        single = run_job(j)
+        rec = by_key[j.key]
+        assert single.keys() == rec.keys()
+        for k in single:
+            if k != "wall_time_s":
+                assert rec[k] == single[k] or (rec[k] != rec[k] and single[k] != single[k]), k

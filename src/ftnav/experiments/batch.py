@@ -37,6 +37,8 @@ __all__ = [
     "parse_seeds",
     "make_jobs",
     "run_job",
+    "run_jobs_batched",
+    "split_batched",
     "run_batch",
     "summarize",
     "load_records",
@@ -210,6 +212,60 @@ def run_job(job: Job) -> dict[str, Any]:
     return rec
 
 
+# -- the batched simulator's path -----------------------------------------------------------------
+def split_batched(jobs: list[Job]) -> tuple[list[Job], list[Job]]:
+    """Jobs :func:`run_jobs_batched` takes (a navigator with a batched form, no fault, so no
+    diagnosis layer) and the others."""
+    from ftnav.sim.batch import BATCHED_NAVIGATORS
+
+    take = [j for j in jobs if j.navigator in BATCHED_NAVIGATORS and j.fault.wheel == "none"]
+    ids = {id(j) for j in take}
+    return take, [j for j in jobs if id(j) not in ids]
+
+
+def run_jobs_batched(jobs: list[Job]) -> list[dict[str, Any]]:
+    """The records :func:`run_job` makes for ``jobs``, computed on the batched simulator
+    (:func:`ftnav.sim.batch.run_batch`, one call per navigator): its runs equal the single
+    runs bit for bit, so the records are the same except ``wall_time_s`` (the batch's time shared
+    equally). Jobs whose world the batched simulator cannot take (dynamic obstacles, a depth
+    camera, diagnosis) or that fail to build run through :func:`run_job`."""
+    from ftnav.metrics import compute_metrics
+    from ftnav.sim.batch import BatchSimulator
+    from ftnav.sim.batch import run_batch as sim_run_batch
+
+    out: list[dict[str, Any]] = []
+    by_nav: dict[str, list[tuple[Job, Any]]] = {}
+    for j in jobs:
+        try:
+            sc = j.world.build(j.barn_dir)
+            sc = sc.with_navigator(j.navigator) if sc.model.navigator.name != j.navigator else sc
+            BatchSimulator(sc)  # raises for what it cannot simulate
+        except Exception:  # noqa: BLE001 - run_job records the failure or runs it the usual way
+            out.append(run_job(j))
+            continue
+        by_nav.setdefault(j.navigator, []).append((j, sc))
+    for nav, pairs in by_nav.items():
+        t0 = time.perf_counter()
+        try:
+            results = sim_run_batch([sc for _, sc in pairs], [j.seed for j, _ in pairs], navigator=nav)
+        except InputError:
+            out.extend(run_job(j) for j, _ in pairs)
+            continue
+        share = (time.perf_counter() - t0) / len(pairs)
+        for (j, _), res in zip(pairs, results, strict=True):
+            rec: dict[str, Any] = {"build": build_id(), "suite": j.world.suite, "world": j.world.world_id,
+                                   "navigator": j.navigator, "seed": j.seed, "fault": j.fault.label, "key": j.key}
+            m = compute_metrics(res)
+            rec.update({k: m[k] for k in RESULT_KEYS})
+            if j.world.kind == "barn":
+                from ftnav.experiments.barn_suite import barn_record_score
+
+                rec.update(barn_record_score(j.world.arg, m, j.barn_dir))
+            rec["wall_time_s"] = share
+            out.append(rec)
+    return out
+
+
 def _clean(v: Any) -> Any:
     if isinstance(v, float) and not math.isfinite(v):
         return None
@@ -244,8 +300,9 @@ def run_batch(
 
     A record counts as done only when it was made by this ftnav build (:func:`build_id`),
     unless ``accept_other_builds``. Without a scheduler the runs go to a pool of ``workers``
-    processes, or, when ``in_process`` (default: ``workers <= 1``), one after another in this
-    process."""
+    processes, or, when ``in_process`` (default: ``workers <= 1``), in this process: jobs of a
+    navigator with a batched form (no fault) all at once on the batched simulator
+    (:func:`run_jobs_batched`, same records), the others one after another."""
     out = Path(out)
     (out / "runs").mkdir(parents=True, exist_ok=True)
     build = build_id()
@@ -305,7 +362,10 @@ def _execute(todo: list[Job], workers: int, scheduler: str | None, in_process: b
                 yield fut.result()
         return
     if in_process:
-        for j in todo:
+        batched, rest = split_batched(todo)
+        if batched:
+            yield from run_jobs_batched(batched)
+        for j in rest:
             yield run_job(j)
         return
     import multiprocessing as mp
