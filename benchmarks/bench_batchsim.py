@@ -10,7 +10,8 @@ Three measurements, ratios in one run (``python benchmarks/bench_batchsim.py [--
    notes give 82.9 ms for 1000 robots on their machine) and **irsim-x** (in ``.venv``, when
    installed): robots with the same lidar among 20 circles in one world. The peers run with 50
    robots (``--quick``) or 100, since pure-Python IR-SIM needs seconds per step at 50 robots;
-   ftnav is timed at the same count for the ratio. Robots that collide are reset between timed
+   ftnav is timed at the same count for the ratio; irsim-x's batch mode (``batch_size=1000``,
+   its C++ SIMD backend, obstacles shared by all robots) runs with 1000. Robots that collide are reset between timed
    steps, so every timed step moves every robot.
 2. **grid4096**: 4096 robots with a 360-beam laser (10 m) in one 512 x 512 grid world at
    0.05 m (rooms and clutter), steps per second on 1 and 2 cores (serial kernels; ``prange``
@@ -82,16 +83,24 @@ def base_scenario(n_beams: int, grid_file: str | None = None):
     return scenario_from_dict(d, "bench")
 
 
+CPU_TIMES: list[float] = []  # process CPU time (s) of the steps of the last timed_steps call
+
+
 def timed_steps(sim: BatchSimulator, steps: int, rng: np.random.Generator) -> list[float]:
-    """Wall time (s) of each of ``steps`` steps; robots that ended are reset between steps."""
+    """Wall time (s) of each of ``steps`` steps (their process CPU times go to ``CPU_TIMES``: on
+    a shared machine the wall time also counts the other processes' turns); robots that ended
+    are reset between steps."""
     n = sim.n
     v = np.full(n, 0.3)
     w = rng.uniform(-0.8, 0.8, n)
     out = []
+    CPU_TIMES.clear()
     for k in range(steps):
+        c0 = time.process_time()
         t0 = time.perf_counter()
         sim.step(v, w)
         out.append(time.perf_counter() - t0)
+        CPU_TIMES.append(time.process_time() - c0)
         ended = np.flatnonzero(sim.done)
         if ended.size:
             sim.reset(1000 + k * n + ended, ended)
@@ -114,7 +123,8 @@ def ftnav_lidar1000(n: int, steps: int) -> dict:
     timed_steps(sim, 3, rng)  # JIT warm-up / cache load
     t = timed_steps(sim, steps, rng)
     return {"robots": n, "beams": 64, "circles_per_robot": 20, "steps": steps, "step_ms": [x * 1e3 for x in t],
-            "step_ms_median": statistics.median(t) * 1e3, "step_ms_min": min(t) * 1e3}
+            "step_ms_median": statistics.median(t) * 1e3, "step_ms_min": min(t) * 1e3,
+            "step_cpu_ms_median": statistics.median(CPU_TIMES) * 1e3}
 
 
 # The peer side: one world, 20 circles, ``n`` robots each with a 64-beam lidar. Run by the
@@ -165,11 +175,49 @@ print(json.dumps({"peer": peer, "robots": n, "steps": steps, "build_s": build,
 """
 
 
-def run_peer(python: str, n: int, steps: int, timeout_s: float) -> dict:
+# irsim-x's batch mode (``irsim.make(world, batch_size=N)``: its C++ BatchSimWorld, one robot
+# definition replicated N times, obstacles shared): one step = ``step(actions)`` plus the batched
+# lidar scan ``get_lidar_scan()``.
+PEER_BATCH_SCRIPT = """
+import json, sys, tempfile, time, statistics
+from pathlib import Path
+import numpy as np
+n, steps = int(sys.argv[1]), int(sys.argv[2])
+circles = json.loads(sys.argv[3])
+import irsim
+lines = ["world:", "  height: 10", "  width: 10", "  step_time: 0.1", "robot:", "  kinematics: {name: 'diff'}",
+         "  shape: {name: 'circle', radius: 0.2}", "  state: [5, 5, 0]", "  sensors:", "    - name: 'lidar2d'",
+         "      number: 64", "      angle_range: 6.283185307179586", "      range_max: 10"]
+p = Path(tempfile.mkdtemp()) / "world.yaml"
+p.write_text(chr(10).join(lines) + chr(10))
+t0 = time.perf_counter()
+env = irsim.make(str(p), batch_size=n, share_obstacles=True, display=False)
+for c in circles:
+    env.add_obstacle({"type": "circle", "x": float(c[0]), "y": float(c[1]), "radius": float(c[2])})
+rng = np.random.default_rng(0)
+poses = np.column_stack([rng.uniform(0.5, 9.5, (n, 2)), rng.uniform(-3.14, 3.14, n)]).astype(np.float32)
+env.set_poses(poses)
+build = time.perf_counter() - t0
+act = np.column_stack([np.full(n, 0.3), rng.uniform(-0.8, 0.8, n)]).astype(np.float32)
+env.step(act)
+scan = env.get_lidar_scan()
+ts = []
+for _ in range(steps):
+    t0 = time.perf_counter()
+    env.step(act)
+    scan = env.get_lidar_scan()
+    ts.append(time.perf_counter() - t0)
+print(json.dumps({"peer": "irsim-x batch", "robots": n, "steps": steps, "build_s": build,
+                  "scan_shape": list(scan.shape), "step_ms": [t * 1e3 for t in ts],
+                  "step_ms_median": statistics.median(ts) * 1e3}))
+"""
+
+
+def run_peer(python: str, n: int, steps: int, timeout_s: float, script: str = PEER_SCRIPT) -> dict:
     circles = circles_world(np.random.default_rng(5)).tolist()
     env = dict(os.environ, OMP_NUM_THREADS="1", NUMBA_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
     try:
-        out = subprocess.run([python, "-c", PEER_SCRIPT, str(n), str(steps), json.dumps(circles)],
+        out = subprocess.run([python, "-c", script, str(n), str(steps), json.dumps(circles)],
                              capture_output=True, text=True, timeout=timeout_s, env=env, cwd=tempfile.gettempdir())
     except subprocess.TimeoutExpired:
         return {"skipped": f"timed out after {timeout_s:g} s"}
@@ -237,6 +285,7 @@ def ftnav_grid4096(n: int, steps: int) -> dict:
         out[f"steps_per_s_{cores}core"] = 1.0 / statistics.median(t)
         out[f"robot_steps_per_s_{cores}core"] = n / statistics.median(t)
         out[f"step_ms_{cores}core"] = [x * 1e3 for x in t]
+        out[f"step_cpu_ms_median_{cores}core"] = statistics.median(CPU_TIMES) * 1e3  # both threads' CPU
     numba.set_num_threads(1)
     return out
 
@@ -280,12 +329,13 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true")
     a = ap.parse_args()
     q = a.quick
-    res: dict = {"machine": machine_info(), "quick": q}
+    res: dict = {"machine": machine_info(), "quick": q, "load_average_at_start": list(os.getloadavg())}
     rows = []
 
     l1 = ftnav_lidar1000(1000, 10 if q else 50)
     res["lidar1000"] = l1
     rows.append(["lidar1000: ftnav step, 1000 robots (1 core)", l1["step_ms_median"], "ms", None])
+    rows.append(["lidar1000: ftnav step CPU time, 1000 robots", l1["step_cpu_ms_median"], "ms", None])
     rows.append(["lidar1000: IR-SIM's own figure, 1000 robots (their machine)", IRSIM_MS_REPORTED, "ms",
                  IRSIM_MS_REPORTED / l1["step_ms_median"]])
     # the peers are run with fewer robots (pure-Python ir-sim takes seconds per step at 50): ftnav
@@ -300,9 +350,23 @@ def main() -> int:
             peers[kind] = {"skipped": f"{kind} not installed (make bench installs it)"}
             continue
         peers[kind] = run_peer(py, n_peer, 2 if q else 3, 600 if q else 1500)
+    py = peer_python("irsim-x")
+    if py is None:
+        peers["irsim-x batch"] = {"skipped": "irsim-x not installed (make bench installs it)"}
+    else:
+        bx = run_peer(py, 1000, 5 if q else 20, 300, PEER_BATCH_SCRIPT)
+        if "step_ms_median" in bx:
+            bx["ratio_peer_over_ftnav_1000"] = bx["step_ms_median"] / l1["step_ms_median"]
+            rows.append(["lidar1000: irsim-x batch mode step, 1000 robots (shared obstacles)", bx["step_ms_median"],
+                         "ms", bx["ratio_peer_over_ftnav_1000"]])
+        else:
+            rows.append(["lidar1000: irsim-x batch mode", None, bx["skipped"], None])
+        peers["irsim-x batch"] = bx
     l1["peers"] = peers
     l1["irsim_reported_ms"] = IRSIM_MS_REPORTED
     for kind, p in peers.items():
+        if kind == "irsim-x batch":
+            continue
         if "step_ms_median" in p:
             ratio = p["step_ms_median"] / small["step_ms_median"]
             p["ratio_peer_over_ftnav_same_robots"] = ratio
@@ -315,6 +379,7 @@ def main() -> int:
     g = ftnav_grid4096(4096, 5 if q else 20)
     res["grid4096"] = g
     rows.append(["grid4096: steps/s, 1 core", g["steps_per_s_1core"], "steps/s", None])
+    rows.append(["grid4096: CPU time per step, 1 core", g["step_cpu_ms_median_1core"], "ms", None])
     rows.append(["grid4096: steps/s, 2 cores", g["steps_per_s_2core"], "steps/s",
                  g["steps_per_s_2core"] / g["steps_per_s_1core"]])
 
@@ -324,6 +389,7 @@ def main() -> int:
                  v["ratio_vector_over_sync"]])
     rows.append(["vector256: SyncVectorEnv(NavigateEnv) env-steps/s", v["env_steps_per_s"]["sync_vector_env"],
                  "env-steps/s", None])
+    res["load_average_at_end"] = list(os.getloadavg())
     table = markdown_table(rows, ["measurement", "value", "unit", "ratio (peer/ftnav, 2/1 cores, vec/sync)"])
     res["markdown"] = table
     path = write_result("batchsim", res)
