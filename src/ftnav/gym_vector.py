@@ -120,7 +120,7 @@ class NavigateVectorEnv(VectorEnv):  # type: ignore[misc]
         self.action_space = batch_space(self.single_action_space, n)
         self.sim = BatchSimulator(sc, n=n, parallel=parallel)
         self._goal = np.ascontiguousarray(np.tile(sc.goal_xy_m.astype(float), (n, 1)))
-        self._np_random: list[np.random.Generator | None] = [None] * n
+        self._sub_rngs: list[np.random.Generator | None] = [None] * n
         self._autoreset = np.zeros(n, dtype=np.bool_)
         self._d_prev = np.zeros(n)
         self._ready = False
@@ -174,13 +174,13 @@ class NavigateVectorEnv(VectorEnv):  # type: ignore[misc]
         sim_seeds = []
         for i, s in zip(idx.tolist(), seeds, strict=True):
             if s is not None:
-                self._np_random[i], _ = seeding.np_random(int(s))
+                self._sub_rngs[i], _ = seeding.np_random(int(s))
                 sim_seeds.append(int(s))
             else:
-                rng = self._np_random[i]
+                rng = self._sub_rngs[i]
                 if rng is None:
                     rng, _ = seeding.np_random()
-                    self._np_random[i] = rng
+                    self._sub_rngs[i] = rng
                 sim_seeds.append(int(rng.integers(0, 2**31 - 1)))
         self.sim.reset(sim_seeds, idx)
 
@@ -218,7 +218,8 @@ class NavigateVectorEnv(VectorEnv):  # type: ignore[misc]
         n = self.num_envs
         tpl = self.template
         a = np.asarray(actions, dtype=float).reshape(n, -1)
-        a = np.clip(a, self.single_action_space.low, self.single_action_space.high)
+        box = self.template.action_space
+        a = np.clip(a, box.low, box.high)
         if tpl.action_type == "twist":
             v = tpl.v_max * a[:, 0]
             w = tpl.w_max * a[:, 1]

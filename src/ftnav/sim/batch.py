@@ -245,7 +245,7 @@ class BatchSimulator:
         self.parallel = n_rob >= PARALLEL_MIN_ROBOTS if parallel is None else bool(parallel)
         self.kern = K.kernels(self.parallel)
         worlds: dict[int, int] = {}
-        wlist = []
+        wlist: list[Any] = []
         wid = np.zeros(n_rob, dtype=np.int64)
         for i, sc in enumerate(scs):
             key = id(sc.world)
@@ -302,8 +302,8 @@ class BatchSimulator:
             caster = sc.world.raster_caster(lz.angles_rad, lz.range_max_m, lz.mount_x_m)
             self._grid_groups.append((caster, np.asarray(idx, dtype=np.int64)))
         self._has_grid = np.zeros(n_rob, dtype=np.bool_)
-        for _, idx in self._grid_groups:
-            self._has_grid[idx] = True
+        for _, gidx in self._grid_groups:
+            self._has_grid[gidx] = True
         self._grid_r = np.zeros((n_rob, m_max))
         # noise streams
         self._act = _Normals(n_rob, 2, noise_block)
