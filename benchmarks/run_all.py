@@ -35,6 +35,7 @@ PLAN = [
     ("bench_faults.py", "faults", ".venv"),
     ("bench_batch.py", "batch", ".venv"),
     ("bench_scale.py", "scale", ".venv"),
+    ("bench_batchsim.py", "batchsim", ".venv"),
 ]
 
 
