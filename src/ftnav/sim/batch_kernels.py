@@ -414,10 +414,11 @@ def _goto_batch(active, est, wps, wp_off, rest, gpar, index, out_v, out_w, out_m
     """:meth:`ftnav.control.goto.GotoNavigator.step` for N robots.
 
     ``est`` ``(N, 3)`` pose estimates; robot ``i`` follows ``wps[wp_off[i]:wp_off[i + 1]]`` with
-    remaining lengths ``rest`` (same slice); ``gpar`` ``(N, 9)`` ``[k_rho, k_alpha, v_max, w_max,
-    wp_tol, goal_tol, rotate_thr, on_path_length, b, v_wheel_max]``... (see
-    :class:`ftnav.sim.batch.BatchGoto`); ``index`` ``(N,)`` current waypoint, updated. Writes the
-    command and ``out_mode`` (0 track, 1 rotate, 2 goal, 3 bad_pose)."""
+    remaining path lengths ``rest`` (same slice); ``gpar`` ``(N, 10)`` ``[k_rho, k_alpha, v_max,
+    w_max, waypoint_tol, goal_stop_tol, rotate_threshold, speed_on_path_length, wheel_base,
+    v_wheel_max]`` (see :class:`ftnav.sim.batch.BatchGoto`); ``index`` ``(N,)`` the current
+    waypoint, updated. Writes the command and ``out_mode`` (0 track, 1 rotate, 2 goal,
+    3 bad_pose)."""
     n = est.shape[0]
     for i in prange(n):
         if not active[i]:
