@@ -48,6 +48,7 @@ from __future__ import annotations
 
 import io
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -58,11 +59,25 @@ from ftnav.errors import InputError
 from ftnav.fileio import atomic_write_bytes
 from ftnav.io import MissingExtraError
 from ftnav.io.ros2_msgdefs import full_name, msgdef_text
+from ftnav.io.scene import (
+    costmap_config_for,
+    costmap_of,
+    dynamic_entity,
+    grid_message,
+    robot_entity,
+    scene_update,
+    trail_entity,
+    world_entities,
+)
 from ftnav.robot.diffdrive import wheels_to_twist
 from ftnav.sim.log import RunLog
 from ftnav.world.rasterize import world_occupancy
 
-__all__ = ["write_mcap",  "map_to_odom", "yaw_quaternion", "stamp", "qos_yaml"]
+__all__ = ["write_mcap", "map_to_odom", "yaw_quaternion", "stamp", "qos_yaml", "StepGeometry", "step_messages",
+           "signal_message", "static_messages", "map_messages", "LATCHED"]
+
+#: Topics written once (or once per snapshot) and kept by ROS 2 players (transient local).
+LATCHED = frozenset({"/tf_static", "/map", "/goal", "/robot_map"})
 
 #: Log arrays that have their own ROS topic (everything else per-step goes to ``/ftnav/...``).
 _DEDICATED = {
@@ -245,6 +260,215 @@ def _scan_geometry(meta: dict[str, Any], path: str) -> tuple[float, float, float
     return float(a[0]), float(a[-1]), float(inc)
 
 
+def _queue(out: _Out, topic: str, typ: str, msg: dict[str, Any], t_ns: int) -> None:
+    out.write(topic, typ, msg, t_ns, latched=topic in LATCHED)
+
+
+@dataclass(frozen=True, slots=True)
+class StepGeometry:
+    """What every step's messages need besides the step's own values: the scan's angles
+    (rad) and ranges (m), the control period (s), the wheel base (m), and for the scene the
+    robot radius (m) and the world (None: no ``/scene`` per step)."""
+
+    has_laser: bool = False
+    angle_min_rad: float = 0.0
+    angle_max_rad: float = 0.0
+    angle_increment_rad: float = 0.0
+    range_min_m: float = 0.0
+    range_max_m: float = 0.0
+    scan_time_s: float = 0.0
+    wheel_base_m: float = 0.0
+    robot_radius_m: float = 0.0
+    world: Any = None
+
+    @classmethod
+    def from_meta(cls, meta: dict[str, Any], path: str, scenario: Any = None) -> StepGeometry:
+        """From a run log's metadata (``laser``, ``robot``, ``control_dt_s``); ``path`` names
+        the file in errors."""
+        laser = meta.get("laser") or {}
+        amin = amax = ainc = 0.0
+        if laser:
+            amin, amax, ainc = _scan_geometry(laser, path)
+        robot = meta.get("robot", {}) or {}
+        return cls(
+            has_laser=bool(laser),
+            angle_min_rad=amin,
+            angle_max_rad=amax,
+            angle_increment_rad=ainc,
+            range_min_m=float(laser.get("range_min_m", 0.0)) if laser else 0.0,
+            range_max_m=float(laser.get("range_max_m", 0.0)) if laser else 0.0,
+            scan_time_s=float(meta.get("control_dt_s", 0.0) or 0.0),
+            wheel_base_m=float(robot.get("wheel_base_m", 0.0) or 0.0),
+            robot_radius_m=float(robot.get("radius_m", 0.0) or 0.0),
+            world=None if scenario is None else scenario.world,
+        )
+
+
+def static_messages(
+    t_ns: int, meta: dict[str, Any], scenario: Any = None, map_resolution_m: float = 0.05
+) -> list[tuple[str, str, dict[str, Any]]]:
+    """The messages written once at ``t_ns``: ``/tf_static``, ``/map`` and ``/grid/map`` (the
+    true static world, with a scenario), ``/goal``, and ``/scene``'s ``world`` and ``goal``."""
+    laser: dict[str, Any] = meta.get("laser") or {}
+    mount_x = float(laser["mount_x_m"]) if laser else 0.0
+    msgs: list[tuple[str, str, dict[str, Any]]] = [
+        ("/tf_static", "tf2_msgs/TFMessage", {"transforms": [_tf(t_ns, "base_link", "laser", mount_x, 0.0, 0.0)]})
+    ]
+    if scenario is not None:
+        g = world_occupancy(scenario.world, map_resolution_m)
+        msgs.append(("/map", "nav_msgs/OccupancyGrid", _grid_msg(t_ns, g.data, g.resolution_m, g.origin_xy_m)))
+        msgs.append(("/grid/map", "foxglove_msgs/Grid", grid_message(t_ns, g.data, g.resolution_m, g.origin_xy_m)))
+    goal = meta.get("goal_xy_m")
+    if goal is not None:
+        pose = {"header": _header(t_ns, "map"), "pose": _pose(goal[0], goal[1], 0.0)}
+        msgs.append(("/goal", "geometry_msgs/PoseStamped", pose))
+    if scenario is not None:
+        ents = world_entities(scenario.world, goal, float(meta.get("goal_tolerance_m", 0.0) or 0.0), t_ns)
+        msgs.append(("/scene", "foxglove_msgs/SceneUpdate", scene_update(ents)))
+    return msgs
+
+
+def step_messages(
+    k: int,
+    t_ns: int,
+    geo: StepGeometry,
+    *,
+    pose_true: NDArray[np.float64] | None,
+    pose_odom: NDArray[np.float64] | None,
+    pose_est: NDArray[np.float64] | None,
+    ranges_m: NDArray[np.float64] | None,
+    wheel_meas_mps: NDArray[np.float64] | None,
+    cmd: tuple[float, float] | None,
+    prev_xy_m: NDArray[np.float64] | None = None,
+    t_s: float = 0.0,
+) -> list[tuple[str, str, dict[str, Any]]]:
+    """The messages of log row ``k`` stamped ``t_ns``: ``/scan``, ``/odom``, ``/tf``,
+    ``/ground_truth``, ``/pose_estimate``, ``/cmd_vel`` (ROS 2 types) and, when ``geo.world``
+    is set, ``/scene`` (the robot, the trail segment from ``prev_xy_m`` (2,), the moving
+    obstacles at ``t_s``). Poses are ``(3,)`` ``[x_m, y_m, theta_rad]``, ranges ``(n_beams,)``,
+    wheel speeds ``(2,)`` m/s, ``cmd`` is ``(v_mps, w_radps)``; a None value skips its topic.
+    The MCAP writer and the live server both build their messages here."""
+    out: list[tuple[str, str, dict[str, Any]]] = []
+    if ranges_m is not None and geo.has_laser:
+        r = np.where(ranges_m >= geo.range_max_m, np.inf, ranges_m)
+        out.append((
+            "/scan",
+            "sensor_msgs/LaserScan",
+            {
+                "header": _header(t_ns, "laser"),
+                "angle_min": geo.angle_min_rad,
+                "angle_max": geo.angle_max_rad,
+                "angle_increment": geo.angle_increment_rad,
+                "time_increment": 0.0,
+                "scan_time": geo.scan_time_s,
+                "range_min": geo.range_min_m,
+                "range_max": geo.range_max_m,
+                "ranges": r.astype(np.float32).tolist(),
+                "intensities": [],
+            },
+        ))
+    if pose_odom is not None:
+        v = w = 0.0
+        if wheel_meas_mps is not None and geo.wheel_base_m > 0:
+            v, w = (float(u) for u in wheels_to_twist(wheel_meas_mps[0], wheel_meas_mps[1], geo.wheel_base_m))
+        cov = [0.0] * 36
+        out.append((
+            "/odom",
+            "nav_msgs/Odometry",
+            {
+                "header": _header(t_ns, "odom"),
+                "child_frame_id": "base_link",
+                "pose": {"pose": _pose(*pose_odom), "covariance": cov},
+                "twist": {
+                    "twist": {"linear": {"x": v, "y": 0.0, "z": 0.0}, "angular": {"x": 0.0, "y": 0.0, "z": w}},
+                    "covariance": cov,
+                },
+            },
+        ))
+    tfs = []
+    if pose_true is not None and pose_odom is not None:
+        tfs.append(_tf(t_ns, "map", "odom", *map_to_odom(pose_true, pose_odom)[0]))
+    if pose_odom is not None:
+        tfs.append(_tf(t_ns, "odom", "base_link", *pose_odom))
+    elif pose_true is not None:
+        tfs.append(_tf(t_ns, "map", "base_link", *pose_true))
+    if tfs:
+        out.append(("/tf", "tf2_msgs/TFMessage", {"transforms": tfs}))
+    if pose_true is not None:
+        out.append(("/ground_truth", "geometry_msgs/PoseStamped", _stamped(t_ns, pose_true)))
+    if pose_est is not None:
+        out.append(("/pose_estimate", "geometry_msgs/PoseStamped", _stamped(t_ns, pose_est)))
+    if cmd is not None:
+        out.append((
+            "/cmd_vel",
+            "geometry_msgs/Twist",
+            {"linear": {"x": float(cmd[0]), "y": 0.0, "z": 0.0}, "angular": {"x": 0.0, "y": 0.0, "z": float(cmd[1])}},
+        ))
+    if geo.world is not None and pose_true is not None:
+        ents = [robot_entity(pose_true, geo.robot_radius_m, t_ns)]
+        if prev_xy_m is not None:
+            ents.append(trail_entity(k, prev_xy_m, pose_true[:2], t_ns))
+        if geo.world.has_dynamic:
+            ents.append(dynamic_entity(geo.world, t_s, t_ns))
+        out.append(("/scene", "foxglove_msgs/SceneUpdate", scene_update(ents)))
+    return out
+
+
+def _stamped(t_ns: int, pose: NDArray[np.float64]) -> dict[str, Any]:
+    return {"header": _header(t_ns, "map"), "pose": _pose(*pose)}
+
+
+def map_messages(
+    t_ns: int, data: NDArray[Any], resolution_m: float, origin_xy_m: tuple[float, float], costmap_config: Any = None
+) -> list[tuple[str, str, dict[str, Any]]]:
+    """One snapshot ``(H, W)`` (ROS values) of the navigator's map: ``/robot_map``
+    (OccupancyGrid), ``/grid/robot_map`` and, with a costmap config, ``/grid/costmap``
+    (``foxglove_msgs/Grid``; 100 = blocked for the robot's centre)."""
+    out = [
+        ("/robot_map", "nav_msgs/OccupancyGrid", _grid_msg(t_ns, data, resolution_m, origin_xy_m)),
+        ("/grid/robot_map", "foxglove_msgs/Grid", grid_message(t_ns, data, resolution_m, origin_xy_m)),
+    ]
+    if costmap_config is not None:
+        cm = costmap_of(data, resolution_m, origin_xy_m, costmap_config)
+        out.append(("/grid/costmap", "foxglove_msgs/Grid", grid_message(t_ns, cm, resolution_m, origin_xy_m)))
+    return out
+
+
+def plan_message(t_ns: int, xy_m: NDArray[np.float64]) -> tuple[str, str, dict[str, Any]]:
+    """``/plan`` (nav_msgs/Path in ``map``) of a path ``(N, 2)`` m."""
+    return ("/plan", "nav_msgs/Path", _path_msg(t_ns, xy_m))
+
+
+def signal_message(key: str, value: Any) -> tuple[str, str, dict[str, Any]] | None:
+    """The ``/ftnav/...`` message of one row of the per-step array ``key``: a number (or bool)
+    is ``std_msgs/Float64``, a 1-D array ``std_msgs/Float64MultiArray`` (dimension labelled with
+    the key's last part), text ``std_msgs/String``; None for anything else.
+
+    >>> signal_message("tel/diag/alarm", True)
+    ('/ftnav/diag/alarm', 'std_msgs/Float64', {'data': 1.0})
+    """
+    topic = _numeric_topic(key)
+    if isinstance(value, (str, np.str_)):
+        return topic, "std_msgs/String", {"data": str(value)}
+    a = np.asarray(value)
+    if a.dtype.kind not in "biuf":
+        return None
+    if a.ndim == 0:
+        return topic, "std_msgs/Float64", {"data": float(a)}
+    if a.ndim != 1:
+        return None
+    n = a.shape[0]
+    name = key.rsplit("/", 1)[-1]
+    return (
+        topic,
+        "std_msgs/Float64MultiArray",
+        {
+            "layout": {"dim": [{"label": name, "size": n, "stride": n}], "data_offset": 0},
+            "data": a.astype(float).tolist(),
+        },
+    )
+
+
 def _numeric_topic(key: str) -> str:
     if key.startswith("tel/"):
         key = key[4:]
@@ -330,130 +554,35 @@ def write_mcap(
     )
 
     # -- latched, at t0 ------------------------------------------------------------------------
-    laser: dict[str, Any] = meta.get("laser") or {}
-    mount_x = float(laser["mount_x_m"]) if laser else 0.0
-    out.write(
-        "/tf_static",
-        "tf2_msgs/TFMessage",
-        {"transforms": [_tf(t_first, "base_link", "laser", mount_x, 0.0, 0.0)]},
-        t_first,
-        latched=True,
-    )
-    if scenario is not None:
-        g = world_occupancy(scenario.world, map_resolution_m)
-        out.write(
-            "/map",
-            "nav_msgs/OccupancyGrid",
-            _grid_msg(t_first, g.data, g.resolution_m, g.origin_xy_m),
-            t_first,
-            latched=True,
-        )
-    goal = meta.get("goal_xy_m")
-    if goal is not None:
-        out.write(
-            "/goal",
-            "geometry_msgs/PoseStamped",
-            {"header": _header(t_first, "map"), "pose": _pose(goal[0], goal[1], 0.0)},
-            t_first,
-            latched=True,
-        )
+    geo = StepGeometry.from_meta(meta, spath, scenario)
+    for topic, typ, msg in static_messages(t_first, meta, scenario, map_resolution_m):
+        _queue(out, topic, typ, msg, t_first)
 
     # -- per control step ------------------------------------------------------------------------
-    pose_true = np.asarray(log["pose_true"], dtype=float) if "pose_true" in log else None
-    pose_odom = np.asarray(log["pose_odom"], dtype=float) if "pose_odom" in log else None
-    pose_est = np.asarray(log["pose_est"], dtype=float) if "pose_est" in log else None
-    ranges = (
-        np.asarray(log["laser_ranges_m"], dtype=float)
-        if ("laser_ranges_m" in log and laser)
-        else None
-    )
-    if ranges is not None:
-        amin, amax, ainc = _scan_geometry(laser, spath)
-        rmax = float(laser["range_max_m"])
-    tf_map_odom = (
-        map_to_odom(pose_true, pose_odom)
-        if pose_true is not None and pose_odom is not None
-        else None
-    )
-    wheel_base = float(meta.get("robot", {}).get("wheel_base_m", 0.0) or 0.0)
-    meas = np.asarray(log["wheel_meas_mps"], dtype=float) if "wheel_meas_mps" in log else None
-    dt = float(meta.get("control_dt_s", 0.0) or 0.0)
-    cov = [0.0] * 36
+    def col(key: str) -> NDArray[np.float64] | None:
+        return np.asarray(log[key], dtype=float) if key in log else None
+
+    pose_true, pose_odom, pose_est = col("pose_true"), col("pose_odom"), col("pose_est")
+    ranges = col("laser_ranges_m") if geo.has_laser else None
+    meas = col("wheel_meas_mps")
+    has_cmd = "cmd_v_mps" in log and "cmd_w_radps" in log
     for k in range(k_steps):
         tk = int(tns[k])
-        if ranges is not None:
-            r = np.where(ranges[k] >= rmax, np.inf, ranges[k])
-            out.write(
-                "/scan",
-                "sensor_msgs/LaserScan",
-                {
-                    "header": _header(tk, "laser"),
-                    "angle_min": amin,
-                    "angle_max": amax,
-                    "angle_increment": ainc,
-                    "time_increment": 0.0,
-                    "scan_time": dt,
-                    "range_min": float(laser["range_min_m"]),
-                    "range_max": rmax,
-                    "ranges": r.astype(np.float32).tolist(),
-                    "intensities": [],
-                },
-                tk,
-            )
-        if pose_odom is not None:
-            v = w = 0.0
-            if meas is not None and wheel_base > 0:
-                v, w = (float(u) for u in wheels_to_twist(meas[k, 0], meas[k, 1], wheel_base))
-            out.write(
-                "/odom",
-                "nav_msgs/Odometry",
-                {
-                    "header": _header(tk, "odom"),
-                    "child_frame_id": "base_link",
-                    "pose": {"pose": _pose(*pose_odom[k]), "covariance": cov},
-                    "twist": {
-                        "twist": {
-                            "linear": {"x": v, "y": 0.0, "z": 0.0},
-                            "angular": {"x": 0.0, "y": 0.0, "z": w},
-                        },
-                        "covariance": cov,
-                    },
-                },
-                tk,
-            )
-        tfs = []
-        if tf_map_odom is not None:
-            tfs.append(_tf(tk, "map", "odom", *tf_map_odom[k]))
-        if pose_odom is not None:
-            tfs.append(_tf(tk, "odom", "base_link", *pose_odom[k]))
-        elif pose_true is not None:
-            tfs.append(_tf(tk, "map", "base_link", *pose_true[k]))
-        if tfs:
-            out.write("/tf", "tf2_msgs/TFMessage", {"transforms": tfs}, tk)
-        if pose_true is not None:
-            out.write(
-                "/ground_truth",
-                "geometry_msgs/PoseStamped",
-                {"header": _header(tk, "map"), "pose": _pose(*pose_true[k])},
-                tk,
-            )
-        if pose_est is not None:
-            out.write(
-                "/pose_estimate",
-                "geometry_msgs/PoseStamped",
-                {"header": _header(tk, "map"), "pose": _pose(*pose_est[k])},
-                tk,
-            )
-        if "cmd_v_mps" in log and "cmd_w_radps" in log:
-            out.write(
-                "/cmd_vel",
-                "geometry_msgs/Twist",
-                {
-                    "linear": {"x": float(log["cmd_v_mps"][k]), "y": 0.0, "z": 0.0},
-                    "angular": {"x": 0.0, "y": 0.0, "z": float(log["cmd_w_radps"][k])},
-                },
-                tk,
-            )
+        msgs = step_messages(
+            k,
+            tk,
+            geo,
+            pose_true=None if pose_true is None else pose_true[k],
+            pose_odom=None if pose_odom is None else pose_odom[k],
+            pose_est=None if pose_est is None else pose_est[k],
+            ranges_m=None if ranges is None else ranges[k],
+            wheel_meas_mps=None if meas is None else meas[k],
+            cmd=(float(log["cmd_v_mps"][k]), float(log["cmd_w_radps"][k])) if has_cmd else None,
+            prev_xy_m=None if (pose_true is None or k == 0) else pose_true[k - 1, :2],
+            t_s=float(t_s[k]),
+        )
+        for topic, typ, msg in msgs:
+            _queue(out, topic, typ, msg, tk)
 
     # -- sparse histories -------------------------------------------------------------------------
     if "maps_t_s" in log and "maps" in log:
@@ -468,15 +597,11 @@ def write_mcap(
             float(mg["resolution_m"]),
             (float(mg["origin_xy_m"][0]), float(mg["origin_xy_m"][1])),
         )
+        cm_cfg = costmap_config_for(scenario)
         for tm, m in zip(np.asarray(log["maps_t_s"], dtype=float), log["maps"], strict=True):
             tk = t0 + int(round(tm * 1e9))
-            out.write(
-                "/robot_map",
-                "nav_msgs/OccupancyGrid",
-                _grid_msg(tk, m, res, origin),
-                tk,
-                latched=True,
-            )
+            for topic, typ, msg in map_messages(tk, m, res, origin, cm_cfg):
+                _queue(out, topic, typ, msg, tk)
     if "plans_t_s" in log:
         for i, tp in enumerate(np.asarray(log["plans_t_s"], dtype=float)):
             key = f"plans/{i}"
@@ -492,33 +617,14 @@ def write_mcap(
         a = np.asarray(log.arrays[key])
         if a.ndim == 0 or a.shape[0] > k_steps or a.ndim > 2:
             continue
-        topic = _numeric_topic(key)
-        if a.dtype.kind in "US":
-            for k in range(a.shape[0]):
-                out.write(topic, "std_msgs/String", {"data": str(a[k])}, int(tns[k]))
+        if a.dtype.kind not in "USbiuf":
             continue
-        if a.dtype.kind not in "biuf":
-            continue
-        a = a.astype(float)
-        name = key.rsplit("/", 1)[-1]
+        if a.dtype.kind in "biuf":
+            a = a.astype(float)
         for k in range(a.shape[0]):
-            tk = int(tns[k])
-            if a.ndim == 1:
-                out.write(topic, "std_msgs/Float64", {"data": float(a[k])}, tk)
-            else:
-                n = a.shape[1]
-                out.write(
-                    topic,
-                    "std_msgs/Float64MultiArray",
-                    {
-                        "layout": {
-                            "dim": [{"label": name, "size": n, "stride": n}],
-                            "data_offset": 0,
-                        },
-                        "data": a[k].tolist(),
-                    },
-                    tk,
-                )
+            sig = signal_message(key, a[k])
+            if sig is not None:
+                out.write(sig[0], sig[1], sig[2], int(tns[k]))
     out.flush()
     writer.finish()
     atomic_write_bytes(path, buf.getvalue())

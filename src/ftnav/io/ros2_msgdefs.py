@@ -10,7 +10,7 @@ Foxglove, ``rosbags`` and ``mcap-ros2-support`` read.
 
 from __future__ import annotations
 
-__all__ = ["MSGDEFS", "msgdef_text", "dependencies", "full_name"]
+__all__ = ["MSGDEFS", "FOXGLOVE_MSGDEFS", "msgdef_text", "dependencies", "full_name"]
 
 #: Field lists keyed by ``pkg/Type`` (without the ``msg/`` part).
 MSGDEFS: dict[str, str] = {
@@ -56,6 +56,63 @@ MSGDEFS: dict[str, str] = {
 _SEP = "=" * 80
 
 
+#: Foxglove's ROS 2 schemas (package ``foxglove_msgs``, the field order of Foxglove's schema
+#: reference), for what ROS has no type for: the 3D scene and grids. Kept apart from
+#: :data:`MSGDEFS` (which mirrors ROS 2 Humble's own packages).
+FOXGLOVE_MSGDEFS: dict[str, str] = {
+    "builtin_interfaces/Duration": "int32 sec\nuint32 nanosec",
+    "foxglove_msgs/Color": "float64 r\nfloat64 g\nfloat64 b\nfloat64 a",
+    "foxglove_msgs/Vector2": "float64 x\nfloat64 y",
+    "foxglove_msgs/KeyValuePair": "string key\nstring value",
+    "foxglove_msgs/ArrowPrimitive": (
+        "geometry_msgs/Pose pose\nfloat64 shaft_length\nfloat64 shaft_diameter\nfloat64 head_length\n"
+        "float64 head_diameter\nfoxglove_msgs/Color color"
+    ),
+    "foxglove_msgs/CubePrimitive": "geometry_msgs/Pose pose\ngeometry_msgs/Vector3 size\nfoxglove_msgs/Color color",
+    "foxglove_msgs/SpherePrimitive": "geometry_msgs/Pose pose\ngeometry_msgs/Vector3 size\nfoxglove_msgs/Color color",
+    "foxglove_msgs/CylinderPrimitive": (
+        "geometry_msgs/Pose pose\ngeometry_msgs/Vector3 size\nfloat64 bottom_scale\nfloat64 top_scale\n"
+        "foxglove_msgs/Color color"
+    ),
+    "foxglove_msgs/LinePrimitive": (
+        "uint8 type\ngeometry_msgs/Pose pose\nfloat64 thickness\nbool scale_invariant\n"
+        "geometry_msgs/Point[] points\nfoxglove_msgs/Color color\nfoxglove_msgs/Color[] colors\nuint32[] indices"
+    ),
+    "foxglove_msgs/TriangleListPrimitive": (
+        "geometry_msgs/Pose pose\ngeometry_msgs/Point[] points\nfoxglove_msgs/Color color\n"
+        "foxglove_msgs/Color[] colors\nuint32[] indices"
+    ),
+    "foxglove_msgs/TextPrimitive": (
+        "geometry_msgs/Pose pose\nbool billboard\nfloat64 font_size\nbool scale_invariant\n"
+        "foxglove_msgs/Color color\nstring text"
+    ),
+    "foxglove_msgs/ModelPrimitive": (
+        "geometry_msgs/Pose pose\ngeometry_msgs/Vector3 scale\nfoxglove_msgs/Color color\nbool override_color\n"
+        "string url\nstring media_type\nuint8[] data"
+    ),
+    "foxglove_msgs/SceneEntityDeletion": "builtin_interfaces/Time timestamp\nuint8 type\nstring id",
+    "foxglove_msgs/SceneEntity": (
+        "builtin_interfaces/Time timestamp\nstring frame_id\nstring id\nbuiltin_interfaces/Duration lifetime\n"
+        "bool frame_locked\nfoxglove_msgs/KeyValuePair[] metadata\nfoxglove_msgs/ArrowPrimitive[] arrows\n"
+        "foxglove_msgs/CubePrimitive[] cubes\nfoxglove_msgs/SpherePrimitive[] spheres\n"
+        "foxglove_msgs/CylinderPrimitive[] cylinders\nfoxglove_msgs/LinePrimitive[] lines\n"
+        "foxglove_msgs/TriangleListPrimitive[] triangles\nfoxglove_msgs/TextPrimitive[] texts\n"
+        "foxglove_msgs/ModelPrimitive[] models"
+    ),
+    "foxglove_msgs/SceneUpdate": (
+        "foxglove_msgs/SceneEntityDeletion[] deletions\nfoxglove_msgs/SceneEntity[] entities"
+    ),
+    "foxglove_msgs/PackedElementField": "string name\nuint32 offset\nuint8 type",
+    "foxglove_msgs/Grid": (
+        "builtin_interfaces/Time timestamp\nstring frame_id\ngeometry_msgs/Pose pose\nuint32 column_count\n"
+        "foxglove_msgs/Vector2 cell_size\nuint32 row_stride\nuint32 cell_stride\n"
+        "foxglove_msgs/PackedElementField[] fields\nuint8[] data"
+    ),
+}
+
+_ALL: dict[str, str] = {**MSGDEFS, **FOXGLOVE_MSGDEFS}
+
+
 def _short(name: str) -> str:
     parts = name.split("/")
     if len(parts) == 3 and parts[1] == "msg":
@@ -83,7 +140,7 @@ def dependencies(name: str) -> list[str]:
     out: list[str] = []
 
     def walk(n: str) -> None:
-        for line in MSGDEFS[n].splitlines():
+        for line in _ALL[n].splitlines():
             typ = line.split()[0].split("[")[0]
             if "/" in typ and typ not in out and typ != _short(name):
                 out.append(typ)
@@ -105,9 +162,9 @@ def msgdef_text(name: str) -> str:
     uint32 nanosec
     """
     short = _short(name)
-    if short not in MSGDEFS:
+    if short not in _ALL:
         raise KeyError(f"no ROS 2 message definition for {name!r}")
-    parts = [MSGDEFS[short]]
+    parts = [_ALL[short]]
     for dep in dependencies(short):
-        parts.append(f"{_SEP}\nMSG: {dep}\n{MSGDEFS[dep]}")
+        parts.append(f"{_SEP}\nMSG: {dep}\n{_ALL[dep]}")
     return "\n".join(parts)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -31,7 +32,7 @@ from ftnav.sensors.simulate import scan_depth, scan_laser
 from ftnav.sim.log import RunLog
 from ftnav.world.shapes import point_distance_kernel
 
-__all__ = ["Simulator", "RunResult", "run", "OUTCOMES"]
+__all__ = ["Simulator", "RunResult", "StepRecord", "run", "OUTCOMES"]
 
 #: Every way a run can end.
 OUTCOMES = ("goal_reached", "collision", "timeout", "stuck", "unreachable", "navigator_error", "stopped")
@@ -79,6 +80,25 @@ class RunResult:
     @property
     def collided(self) -> bool:
         return self.outcome == "collision"
+
+
+@dataclass(frozen=True, slots=True)
+class StepRecord:
+    """What ``run(..., on_step=f)`` hands ``f`` after each logged row (read only: do not mutate).
+
+    ``obs`` is what the navigator saw at ``obs.t_s``, ``pose_true`` ``(3,)`` the true pose then,
+    ``cmd`` the navigator's answer, ``nav_telemetry`` / ``diag_telemetry`` the navigator's and
+    the diagnoser's telemetry after the step (shallow copies), ``final`` marks the end row and
+    ``navigator`` gives the navigator's public histories (``map_history``, ``plan_history``)."""
+
+    k: int
+    obs: Observation
+    pose_true: NDArray[np.float64]
+    cmd: Command
+    nav_telemetry: dict[str, Any]
+    diag_telemetry: dict[str, Any]
+    final: bool
+    navigator: Any
 
 
 class Simulator:
@@ -378,11 +398,17 @@ def run(
     progress: bool = False,
     record_telemetry: bool = True,
     callback: Any = None,
+    on_step: Callable[[StepRecord], Any] | None = None,
 ) -> RunResult:
     """Run ``scenario`` to its end with ``navigator`` (default: the scenario's own).
 
     ``callback(sim, obs, cmd)`` (optional) is called after every control step (used by the
     MCAP writer and animations; nothing is drawn unless asked for).
+
+    ``on_step(StepRecord)`` (optional) is called once per logged row, after the row is
+    recorded (live streaming); it must not change what it is given, so the run is the same with
+    and without it. A true return value ends the run there as ``stopped`` (e.g. on Ctrl-C), with
+    the usual final row.
 
     >>> from ftnav.scenario import load_scenario
     >>> res = run(load_scenario("default"), seed=0)
@@ -412,6 +438,13 @@ def run(
 
         bar = tqdm(total=n_max, desc=scenario.name, unit="step", leave=False)
     outcome, reason = "", ""
+
+    def emit(o: Observation, pose: NDArray[np.float64], c: Command, final: bool) -> bool:
+        if on_step is None:
+            return False
+        nav_t, diag_t = getattr(navigator, "telemetry", {}), getattr(diagnoser, "telemetry", {})
+        return bool(on_step(StepRecord(rec.n - 1, o, pose, c, dict(nav_t), dict(diag_t or {}), final, navigator)))
+
     try:
         for _ in range(n_max):
             try:
@@ -440,19 +473,22 @@ def run(
                     rec.add(key, np.zeros(2))
                 rec.add("min_clearance_m", sim.last_clearance)
                 _diag_telemetry(rec, diagnoser, record_telemetry)
+                emit(obs, sim.pose.copy(), cmd, True)
                 break
+            seen = (obs, sim.pose.copy()) if on_step is not None else None
             obs, done = sim.step(cmd)
             rec.add("wheel_cmd_mps", sim.last_nominal)
             rec.add("wheel_sent_mps", sim.last_sent)
             rec.add("wheel_actual_mps", sim.last_actual)
             rec.add("min_clearance_m", sim.last_clearance)
             _diag_telemetry(rec, diagnoser, record_telemetry)
+            stop = seen is not None and emit(seen[0], seen[1], cmd, False)
             if callback is not None:
                 callback(sim, obs, cmd)
             if bar is not None:
                 bar.update(1)
-            if done:
-                outcome, reason = sim.outcome, sim.reason
+            if done or stop:
+                outcome, reason = (sim.outcome, sim.reason) if done else ("stopped", "stopped by the on_step hook")
                 # final sample: where the robot ended
                 rec.add("t_s", obs.t_s)
                 rec.add("pose_true", sim.pose.copy())
@@ -470,6 +506,7 @@ def run(
                     rec.add(key, np.zeros(2))
                 rec.add("min_clearance_m", sim.last_clearance)
                 rec.repeat_last("tel/")  # the end row carries the last published telemetry
+                emit(obs, sim.pose.copy(), Command(0.0, 0.0, "end"), True)
                 break
     finally:
         if bar is not None:
