@@ -94,7 +94,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     sc = load_scenario(args.scenario)
     if args.navigator:
         sc = sc.with_navigator(args.navigator)
-    result = run(sc, seed=args.seed, progress=not args.no_progress and sys.stderr.isatty())
+    from ftnav.io.live import live_from_args
+
+    with live_from_args(args) as on_step:
+        result = run(sc, seed=args.seed, progress=not args.no_progress and sys.stderr.isatty(), on_step=on_step)
     if args.mcap:
         from ftnav.io.mcap_log import write_mcap
 
@@ -119,7 +122,21 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_layout(args: argparse.Namespace) -> int:
+    from ftnav.fileio import atomic_write_text
+    from ftnav.io.live import layout_json
+
+    if args.out:
+        atomic_write_text(Path(args.out), layout_json())
+        print(f"wrote {args.out} (Foxglove: Layouts > Import from file)")
+    else:
+        print(layout_json(), end="")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
+    from ftnav.io.live import add_live_arguments
+
     p = argparse.ArgumentParser(prog="ftnav", description="Fault-tolerant navigation for differential-drive robots.")
     p.add_argument("--version", action="version", version=f"ftnav {__version__}")
     p.add_argument("--debug", action="store_true", help="show tracebacks on errors")
@@ -133,7 +150,12 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--mcap", help="also write the run as an MCAP file (ROS 2 schemas)")
     r.add_argument("--animate", help="also write an animation (.gif or .mp4)")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_live_arguments(r)
     r.set_defaults(func=cmd_run)
+
+    lay = sub.add_parser("layout", help="write the Foxglove layout for --live and --mcap (Foxglove: Import layout)")
+    lay.add_argument("--out", help="layout file to write (default: print it)")
+    lay.set_defaults(func=cmd_layout)
 
     s = sub.add_parser("scenarios", help="list the built-in scenarios")
     s.set_defaults(func=cmd_scenarios)

@@ -167,8 +167,8 @@ def build_id() -> str:
     return h.hexdigest()[:12]
 
 
-def run_job(job: Job) -> dict[str, Any]:
-    """Run one job and return its tidy record (never raises)."""
+def run_job(job: Job, on_step: Any = None) -> dict[str, Any]:
+    """Run one job and return its tidy record (never raises); ``on_step`` goes to ``run``."""
     t0 = time.perf_counter()
     rec: dict[str, Any] = {
         "build": build_id(),
@@ -185,7 +185,7 @@ def run_job(job: Job) -> dict[str, Any]:
 
         sc = _apply_fault(job.world.build(job.barn_dir), job.fault)
         sc = sc.with_navigator(job.navigator) if sc.model.navigator.name != job.navigator else sc
-        res = run(sc, seed=job.seed, record_telemetry=job.fault.wheel != "none")
+        res = run(sc, seed=job.seed, record_telemetry=job.fault.wheel != "none", on_step=on_step)
         m = compute_metrics(res)
         rec.update({k: m[k] for k in RESULT_KEYS})
         if job.fault.wheel != "none":
@@ -239,6 +239,7 @@ def run_batch(
     on_record: Callable[[dict[str, Any]], None] | None = None,
     in_process: bool | None = None,
     accept_other_builds: bool = False,
+    on_step: Callable[[Any], Any] | None = None,
 ) -> list[dict[str, Any]]:
     """Run ``jobs`` not yet recorded under ``out``; returns every record of these jobs.
 
@@ -281,7 +282,8 @@ def run_batch(
             on_record(rec)
 
     try:
-        for rec in _execute(todo, workers, scheduler, workers <= 1 if in_process is None else in_process):
+        live = (None, True) if on_step is not None else (scheduler, workers <= 1 if in_process is None else in_process)
+        for rec in _execute(todo, workers, *live, on_step=on_step):  # on_step (live view): here, one by one
             store(rec)
     finally:
         if bar is not None:
@@ -291,7 +293,9 @@ def run_batch(
     return records
 
 
-def _execute(todo: list[Job], workers: int, scheduler: str | None, in_process: bool) -> Iterable[dict[str, Any]]:
+def _execute(
+    todo: list[Job], workers: int, scheduler: str | None, in_process: bool, on_step: Any = None
+) -> Iterable[dict[str, Any]]:
     if not todo:
         return
     if scheduler:
@@ -306,7 +310,7 @@ def _execute(todo: list[Job], workers: int, scheduler: str | None, in_process: b
         return
     if in_process:
         for j in todo:
-            yield run_job(j)
+            yield run_job(j, on_step)
         return
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor

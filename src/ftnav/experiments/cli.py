@@ -31,9 +31,12 @@ def cmd_batch(args: argparse.Namespace) -> int:
     barn_dir = getattr(args, "data", None) or os.environ.get("FTNAV_BARN_DIR")
     worlds = suite_worlds(args.suite, args.limit, barn_dir)
     jobs = make_jobs(worlds, _nav_list(args.navigators), parse_seeds(args.seeds), parse_faults(args.faults), barn_dir)
-    recs = run_batch(jobs, args.out, workers=args.workers, scheduler=args.scheduler,
-                     progress=not args.no_progress and sys.stderr.isatty(),
-                     accept_other_builds=args.accept_other_builds)
+    from ftnav.io.live import live_from_args
+
+    with live_from_args(args, interrupt=True) as on_step:  # --live: the runs go one by one, in this process
+        recs = run_batch(jobs, args.out, workers=args.workers, scheduler=args.scheduler,
+                         progress=not args.no_progress and sys.stderr.isatty(),
+                         accept_other_builds=args.accept_other_builds, on_step=on_step)
     rows = summarize(recs)
     keys = ["navigator", "fault", "runs", "success", "collision", "timeout", "other", "path_length_m", "sm1_m",
             "sm2_m", "tbe", "time_s"]
@@ -59,6 +62,9 @@ def _add_batch_args(b: argparse.ArgumentParser, default_navs: str) -> None:
     b.add_argument("--no-progress", action="store_true")
     b.add_argument("--accept-other-builds", action="store_true",
                    help="resume with run records made by another ftnav build (default: recompute them)")
+    from ftnav.io.live import add_live_arguments
+
+    add_live_arguments(b)
     b.set_defaults(func=cmd_batch)
 
 

@@ -89,7 +89,8 @@ class StepRecord:
     ``obs`` is what the navigator saw at ``obs.t_s``, ``pose_true`` ``(3,)`` the true pose then,
     ``cmd`` the navigator's answer, ``nav_telemetry`` / ``diag_telemetry`` the navigator's and
     the diagnoser's telemetry after the step (shallow copies), ``final`` marks the end row and
-    ``navigator`` gives the navigator's public histories (``map_history``, ``plan_history``)."""
+    ``navigator`` gives the navigator's public histories (``map_history``, ``plan_history``);
+    ``scenario`` is the scenario being run."""
 
     k: int
     obs: Observation
@@ -99,6 +100,7 @@ class StepRecord:
     diag_telemetry: dict[str, Any]
     final: bool
     navigator: Any
+    scenario: Scenario
 
 
 class Simulator:
@@ -443,7 +445,8 @@ def run(
         if on_step is None:
             return False
         nav_t, diag_t = getattr(navigator, "telemetry", {}), getattr(diagnoser, "telemetry", {})
-        return bool(on_step(StepRecord(rec.n - 1, o, pose, c, dict(nav_t), dict(diag_t or {}), final, navigator)))
+        return bool(on_step(StepRecord(rec.n - 1, o, pose, c, dict(nav_t), dict(diag_t or {}), final, navigator,
+                                          scenario)))
 
     try:
         for _ in range(n_max):
