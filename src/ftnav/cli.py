@@ -96,7 +96,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         sc = sc.with_navigator(args.navigator)
     from ftnav.io.live import live_from_args
 
-    with live_from_args(args) as on_step:
+    with live_from_args(args, scenario=sc) as on_step:
         result = run(sc, seed=args.seed, progress=not args.no_progress and sys.stderr.isatty(), on_step=on_step)
     if args.mcap:
         from ftnav.io.mcap_log import write_mcap

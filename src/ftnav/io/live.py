@@ -158,6 +158,7 @@ class LiveStream:
         self._encoders: dict[str, Any] = {}
         self._latched: dict[str, tuple[str, bytes, int]] = {}
         self._scenario: Any = None
+        self._used = False
         self._t_ns = self.t0_ns
         self._anchor: tuple[float, float] | None = None  # (wall s, sim s) the pace counts from
         self.n_steps = 0
@@ -249,12 +250,14 @@ class LiveStream:
         ch.log(data, log_time=int(t_ns))
         self.n_messages += 1
 
-    def _start_run(self, scenario: Any) -> None:
-        from foxglove.websocket import PlaybackState, PlaybackStatus
-
-        if self._scenario is not None:
+    def prepare(self, scenario: Any) -> None:
+        """Advertise the run's channels and publish its latched messages (world, maps, goal,
+        static transform) before it starts. Channels advertised before a client connects reach
+        it in its first advertisement, which is the safest moment (see the README's note on
+        subscriptions racing new channels); ``run`` calls this itself on its first step."""
+        if self._used:
             self.server.clear_session()  # a new run of a batch: clients reset their state
-        self._scenario = scenario
+        self._scenario, self._used = scenario, False
         self._latched.clear()
         meta = run_meta(scenario)
         self._geo = StepGeometry.from_meta(meta, scenario.source, scenario)
@@ -262,14 +265,24 @@ class LiveStream:
         self._last_map_t: float | None = None
         self._n_plans = 0
         self._prev_xy: Any = None
-        for topic, typ, msg in static_messages(self.t0_ns, meta, scenario):
-            self._publish(topic, typ, msg, self.t0_ns, latch=True)
         # the per-step ROS topics exist from the start, so a client can subscribe before step 0
         for topic, typ in (("/scan", "sensor_msgs/LaserScan"), ("/odom", "nav_msgs/Odometry"),
                            ("/tf", "tf2_msgs/TFMessage"), ("/ground_truth", "geometry_msgs/PoseStamped"),
-                           ("/pose_estimate", "geometry_msgs/PoseStamped"), ("/cmd_vel", "geometry_msgs/Twist")):
+                           ("/pose_estimate", "geometry_msgs/PoseStamped"), ("/cmd_vel", "geometry_msgs/Twist"),
+                           ("/plan", "nav_msgs/Path"), ("/ftnav/mode", "std_msgs/String")):
             if topic != "/scan" or self._geo.has_laser:
                 self._channel(topic, typ)
+        for topic, typ, msg in static_messages(self.t0_ns, meta, scenario):
+            self._publish(topic, typ, msg, self.t0_ns, latch=True)
+        info = f"scenario {scenario.name} | navigator {scenario.model.navigator.name} | source {scenario.source}"
+        self._publish("/ftnav/run", "std_msgs/String", {"data": info}, self.t0_ns, latch=True)
+
+    def _start_run(self, scenario: Any) -> None:
+        from foxglove.websocket import PlaybackState, PlaybackStatus
+
+        if scenario is not self._scenario or self._used:
+            self.prepare(scenario)
+        self._used = True
         playing = PlaybackState(PlaybackStatus.Playing, self.t0_ns, self._speed, False, None)
         self.server.broadcast_playback_state(playing)
         if self.wait_for_client_s != 0:
@@ -287,7 +300,7 @@ class LiveStream:
         then pace, pause or stop. Returns True to end the run."""
         if self._stop and self.interrupt:
             raise KeyboardInterrupt
-        if rec.k == 0 or rec.scenario is not self._scenario:
+        if rec.k == 0:
             self._start_run(rec.scenario)
         obs = rec.obs
         t_ns = self.t0_ns + int(round(obs.t_s * 1e9))
@@ -430,15 +443,17 @@ def add_live_arguments(p: Any) -> None:
 
 
 @contextlib.contextmanager
-def live_from_args(args: Any, interrupt: bool = False) -> Iterator[LiveStream | None]:
+def live_from_args(args: Any, interrupt: bool = False, scenario: Any = None) -> Iterator[LiveStream | None]:
     """The :class:`LiveStream` the ``--live`` options ask for (None without ``--live``): it waits
     for the first client to subscribe, prints where to connect, and is closed on exit
-    (``interrupt``: see :class:`LiveStream`)."""
+    (``interrupt``: see :class:`LiveStream`; ``scenario``: advertised before the URL is printed)."""
     if not getattr(args, "live", False):
         yield None
         return
     stream = LiveStream(host=args.host, port=args.port, rate=args.rate, wait_for_client_s=None, interrupt=interrupt)
     try:
+        if scenario is not None:
+            stream.prepare(scenario)
         print(f"live: {stream.url} (Foxglove: Open connection > Foxglove WebSocket, or {stream.app_url()}); "
               "layout: `ftnav layout --out ftnav.json`; waiting for a client to subscribe, Ctrl-C stops",
               flush=True)
