@@ -199,6 +199,18 @@ def start_live(tmp: Path, *args: str) -> tuple[subprocess.Popen[str], int]:
     return proc, port
 
 
+def short_fault_scenario(tmp: Path) -> str:
+    """``thesis_static_fault`` with the fault at 25 s and a 30 s limit (same room, robot and
+    pipeline; the mapping turn and the planning happen before the onset), for the node checks."""
+    from importlib import resources
+
+    text = resources.files("ftnav").joinpath("scenarios/thesis_static_fault.yaml").read_text()
+    assert "time_limit_s: 400" in text and "onset_s: 60.0" in text
+    path = tmp / "short_fault.yaml"
+    path.write_text(text.replace("time_limit_s: 400", "time_limit_s: 30").replace("onset_s: 60.0", "onset_s: 25.0"))
+    return str(path)
+
+
 def finish(proc: subprocess.Popen[str]) -> str:
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 0, err
@@ -393,7 +405,7 @@ def node_modules(tmp_path_factory: pytest.TempPathFactory) -> Path:
     cache = Path(os.environ.get("FTNAV_NODE_CACHE", Path.home() / ".cache" / "ftnav-node"))
     mods = cache / "node_modules"
     pkgs = ["@foxglove/ws-protocol@0.8.0", "@mcap/core@2.2.2", "ws@8", "@foxglove/rosmsg@5",
-            "@foxglove/rosmsg2-serialization@3"]
+            "@foxglove/rosmsg2-serialization@3", "fzstd@0.1"]
     marker = cache / ("installed-" + "-".join(p.replace("/", "_") for p in pkgs))
     if not marker.exists():
         cache.mkdir(parents=True, exist_ok=True)
@@ -410,41 +422,64 @@ const { FoxgloveClient } = require("@foxglove/ws-protocol");
 const WebSocket = require("ws");
 const { parse } = require("@foxglove/rosmsg");
 const { MessageReader } = require("@foxglove/rosmsg2-serialization");
-// the SDK speaks the same protocol under the name foxglove.sdk.v1; ws-protocol >= 0.7.5 leaves
-// the subprotocol check to the handshake
-const client = new FoxgloveClient({ ws: new WebSocket(process.argv[2], ["foxglove.sdk.v1"]) });
-const chans = new Map(), subs = new Map(), readers = new Map();
-const out = { protocol: null, capabilities: null, topics: {}, truth: [], alarm: [], states: [], times: 0 };
-client.on("open", () => { out.protocol = client["#ws"] ? null : "open"; });
+// The SDK speaks this protocol under the name foxglove.sdk.v1 (ws-protocol >= 0.7.5 leaves the
+// subprotocol check to the handshake). ws-protocol 0.8.0 has no playback-control messages, so the
+// pause / play requests (client binary op 0x03) and the playback states (server op 0x05) go
+// through the same socket directly.
+const ws = new WebSocket(process.argv[2], ["foxglove.sdk.v1"]);
+const client = new FoxgloveClient({ ws });
+const subs = new Map(), readers = new Map(), byId = new Map();
+const out = { protocol: null, capabilities: null, topics: {}, truth: [], alarm: [], states: [], times: 0, errors: [] };
+function request(pause, id) {
+  const rid = Buffer.from(id);
+  const b = Buffer.alloc(19 + rid.length);
+  b.writeUInt8(0x03, 0); b.writeUInt8(pause ? 1 : 0, 1); b.writeFloatLE(1.0, 2); b.writeUInt8(0, 6);
+  b.writeBigUInt64LE(0n, 7); b.writeUInt32LE(rid.length, 15); rid.copy(b, 19);
+  ws.send(b);
+}
+ws.on("open", () => { out.protocol = ws.protocol; });
+ws.on("message", (data, isBinary) => {
+  const b = new Uint8Array(data instanceof ArrayBuffer ? data : data.buffer);
+  if (isBinary && b[0] === 0x05) out.states.push(b[1]);
+});
 client.on("serverInfo", (i) => { out.capabilities = i.capabilities; });
+function sub(c) { subs.set(client.subscribe(c.id), c); }
 client.on("advertise", (cs) => {
   for (const c of cs) {
-    chans.set(c.id, c);
+    byId.set(c.id, c);
     readers.set(c.id, new MessageReader(parse(c.schema, { ros2: true })));
-    const sid = client.subscribe(c.id);
-    subs.set(sid, c);
     out.topics[c.topic] = c.schemaName;
+    sub(c);
   }
 });
+client.on("status", (s) => {  // a subscription that raced the channel's creation: ask again
+  const m = /^Unknown channel ID: (\d+)/.exec(s.message);
+  if (m && byId.has(Number(m[1]))) sub(byId.get(Number(m[1])));
+});
 client.on("time", () => { out.times += 1; });
-client.on("playbackState", (s) => { out.states.push(s.status); });
+let paused = false;
 client.on("message", ({ subscriptionId, timestamp, data }) => {
   const c = subs.get(subscriptionId);
   const m = readers.get(c.id).readMessage(new Uint8Array(data.buffer, data.byteOffset, data.byteLength));
   if (c.topic === "/ground_truth") out.truth.push([String(timestamp), m.pose.position.x, m.pose.position.y]);
   if (c.topic === "/ftnav/diag/alarm") out.alarm.push([String(timestamp), m.data]);
-  if (c.topic === "/ground_truth" && out.truth.length === 10) {
-    client.sendPlaybackControlRequest ? client.sendPlaybackControlRequest({ playbackCommand: 1, playbackSpeed: 1, requestId: "n1" }) : null;
-    client.sendPlaybackControlRequest ? client.sendPlaybackControlRequest({ playbackCommand: 0, playbackSpeed: 1, requestId: "n2" }) : null;
+  if (c.topic === "/ground_truth" && out.truth.length === 10 && !paused) {
+    paused = true;
+    request(true, "n1");
+    setTimeout(() => request(false, "n2"), 500);
   }
 });
 client.on("close", () => { console.log(JSON.stringify(out)); process.exit(0); });
-client.on("error", (e) => { console.error(String(e && e.message || e)); });
-setTimeout(() => { console.log(JSON.stringify(out)); process.exit(3); }, 100000);
+client.on("error", (e) => {  // ws-protocol 0.8.0 cannot parse op 0x05 (playback state): read above
+  const t = String((e && e.message) || e);
+  if (!t.includes("opcode in binary message: 5")) out.errors.push(t);
+});
+setTimeout(() => { console.log(JSON.stringify(out)); process.exit(3); }, 150000);  // a deadline only
 """
 
 NODE_MCAP = r"""
 const { McapIndexedReader } = require("@mcap/core");
+const fzstd = require("fzstd");
 const fs = require("fs");
 const { parse } = require("@foxglove/rosmsg");
 const { MessageReader } = require("@foxglove/rosmsg2-serialization");
@@ -452,7 +487,8 @@ const { MessageReader } = require("@foxglove/rosmsg2-serialization");
   const buf = fs.readFileSync(process.argv[2]);
   const readable = { size: async () => BigInt(buf.length),
     read: async (off, len) => new Uint8Array(buf.buffer, buf.byteOffset + Number(off), Number(len)) };
-  const r = await McapIndexedReader.Initialize({ readable });
+  const decompressHandlers = { zstd: (data, size) => fzstd.decompress(data, new Uint8Array(Number(size))) };
+  const r = await McapIndexedReader.Initialize({ readable, decompressHandlers });
   const readers = new Map(), topics = {};
   for (const [id, ch] of r.channelsById) {
     const sc = r.schemasById.get(ch.schemaId);
@@ -472,20 +508,26 @@ const { MessageReader } = require("@foxglove/rosmsg2-serialization");
 """
 
 
-def _node(mods: Path, script: str, *args: str, timeout_s: float = 150) -> dict[str, Any]:
-    r = subprocess.run(["node", "-e", script, *args], env={**os.environ, "NODE_PATH": str(mods)},
+def _node(mods: Path, script: str, *args: str, timeout_s: float = 180) -> dict[str, Any]:
+    path = mods.parent / f"ftnav_check_{abs(hash(script))}.js"
+    path.write_text(script)
+    r = subprocess.run(["node", str(path), *args], env={**os.environ, "NODE_PATH": str(mods)},
                        capture_output=True, text=True, timeout=timeout_s)
     assert r.returncode == 0, r.stderr
     return json.loads(r.stdout.strip().splitlines()[-1])
 
 
 def test_foxglove_ws_protocol_client(node_modules: Path, tmp_path: Path) -> None:
-    proc, port = start_live(tmp_path, "run", "thesis_static_fault", "--rate", "0")
+    proc, port = start_live(tmp_path, "run", short_fault_scenario(tmp_path), "--rate", "0")
     try:
         got = _node(node_modules, NODE_WS, f"ws://127.0.0.1:{port}")
-    finally:
-        finish(proc)
+    except BaseException:
+        proc.kill()
+        proc.communicate()
+        raise
+    finish(proc)
     log = RunLog.load(tmp_path / "log.npz")
+    assert got["protocol"] == SUBPROTOCOL and not got["errors"]
     assert set(got["capabilities"]) >= {"time", "playbackControl"}
     assert got["topics"]["/scene"] == "foxglove_msgs/msg/SceneUpdate" and got["times"] >= log.n_steps
     t_ns = np.round(np.asarray(log["t_s"]) * 1e9).astype(np.int64)
@@ -495,12 +537,12 @@ def test_foxglove_ws_protocol_client(node_modules: Path, tmp_path: Path) -> None
         assert truth[int(t_ns[k])] == tuple(log["pose_true"][k, :2])
     first_alarm = min(int(t) for t, a in got["alarm"] if a == 1.0)
     assert first_alarm == int(t_ns[np.argmax(np.asarray(log["tel/diag/alarm"], dtype=float) == 1.0)])
-    assert 1 in got["states"]  # Paused (PlaybackStatus 1) answered to the client's pause request
+    assert got["states"][-3:] == [1, 0, 3] or (1 in got["states"] and got["states"][-1] == 3)  # paused, played, ended
 
 
 def test_mcap_read_by_mcap_core(node_modules: Path, tmp_path: Path) -> None:
     mcap = tmp_path / "run.mcap"
-    r = subprocess.run([sys.executable, "-m", "ftnav.cli", "run", "thesis_static_fault", "--mcap", str(mcap),
+    r = subprocess.run([sys.executable, "-m", "ftnav.cli", "run", short_fault_scenario(tmp_path), "--mcap", str(mcap),
                         "--out", str(tmp_path), "--no-progress"], env={**os.environ, "PYTHONPATH": SRC},
                        capture_output=True, text=True, timeout=180)
     assert r.returncode == 0, r.stderr
