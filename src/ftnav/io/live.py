@@ -55,6 +55,7 @@ class LiveError(FtnavError):
 def layout_json() -> str:
     """The Foxglove layout shipped with ftnav (``ftnav/data/foxglove_layout.json``).
 
+    >>> import json
     >>> json.loads(layout_json())["configById"]["3D!ftnav"]["followTf"]
     'map'
     """
