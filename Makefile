@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | sha1sum | cut -c1-12)
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e ".[dev,mcap,gym,dask,anim]"
+	$(BIN)/python -m pip install -q -e ".[dev,mcap,gym,dask,anim,live]"
 	@rm -f $(VENV)/.installed-*; touch $(STAMP)
 
 $(VENV)/.bench-installed: $(STAMP)

@@ -557,3 +557,17 @@ def test_mcap_read_by_mcap_core(node_modules: Path, tmp_path: Path) -> None:
     t_ns = np.round(np.asarray(log["t_s"]) * 1e9).astype(np.int64)
     assert [int(t) for t, _, _ in got["truth"]] == t_ns.tolist()
     np.testing.assert_array_equal(np.array([[x, y] for _, x, y in got["truth"]]), log["pose_true"][:, :2])
+
+
+def test_batch_streams_each_run_in_this_process(tmp_path: Path) -> None:
+    from ftnav.experiments.batch import make_jobs, parse_faults, run_batch
+    from ftnav.experiments.suites import suite_worlds
+
+    jobs = make_jobs(suite_worlds("paper", 1), ["goto"], [0, 1], parse_faults(None), None)
+    seen: list[tuple[str, int]] = []
+    recs = run_batch(jobs, tmp_path, workers=2, progress=False,
+                     on_step=lambda r: seen.append((r.scenario.name, r.k)))  # workers ignored with on_step
+    assert len(recs) == 2 and all(r["outcome"] != "exception" for r in recs)
+    starts = [i for i, (_, k) in enumerate(seen) if k == 0]
+    assert len(starts) == 2  # two runs, one after another, each from its row 0
+    assert sum(r["steps"] for r in recs) <= len(seen)

@@ -32,6 +32,11 @@ topic                  type                              messages
 ``/cmd_vel``           geometry_msgs/msg/Twist           K
 ``/robot_map``         nav_msgs/msg/OccupancyGrid        one per ``maps_t_s`` entry
 ``/plan``              nav_msgs/msg/Path                 one per ``plans_t_s`` entry
+``/scene``             foxglove_msgs/msg/SceneUpdate     1 at t0 (world, goal), then K (robot,
+                                                         trail segment, moving obstacles)
+``/grid/map``          foxglove_msgs/msg/Grid            1 at t0: the true static world
+``/grid/robot_map``    foxglove_msgs/msg/Grid            one per ``maps_t_s`` entry (and
+``/grid/costmap``                                        its costmap, planned navigator)
 ``/ftnav/<name>``      std_msgs/msg/Float64,             each other per-step array: ``tel/nav/x``
                        Float64MultiArray or String       -> ``/ftnav/nav/x``, ``tel/diag/x`` ->
                                                          ``/ftnav/diag/x``, ``wheel_*`` ...
