@@ -571,3 +571,19 @@ def test_batch_streams_each_run_in_this_process(tmp_path: Path) -> None:
     starts = [i for i, (_, k) in enumerate(seen) if k == 0]
     assert len(starts) == 2  # two runs, one after another, each from its row 0
     assert sum(r["steps"] for r in recs) <= len(seen)
+
+
+@pytest.mark.parametrize("label", ["", "a", "ab", "abc", "residual", "sector_d_m"])
+@pytest.mark.parametrize("n", [0, 1, 2, 3, 20])
+def test_fast_cdr_equals_the_reference_encoder(label: str, n: int) -> None:
+    from ftnav.io.live import fast_cdr
+    from ftnav.io.ros2_msgdefs import msgdef_text
+
+    rng = np.random.default_rng(n)
+    cases = [("std_msgs/Float64", {"data": float(rng.normal())}),
+             ("std_msgs/Float64MultiArray", {"layout": {"dim": [{"label": label, "size": n, "stride": n}],
+                                                        "data_offset": 0}, "data": rng.normal(size=n).tolist()})]
+    for typ, msg in cases:
+        name = typ.replace("/", "/msg/")
+        ref = bytes(_dyn.serialize_dynamic(name, msgdef_text(typ))[name](msg))
+        assert fast_cdr(typ, msg) == ref, (typ, label, n)

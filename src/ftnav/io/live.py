@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import contextlib
 import signal
+import struct
 import threading
 import time
 from collections.abc import Iterator
@@ -43,7 +44,8 @@ from ftnav.io.mcap_log import (
 from ftnav.io.ros2_msgdefs import full_name, msgdef_text
 from ftnav.io.scene import costmap_config_for
 
-__all__ = ["LiveError", "LiveStream", "layout_json", "run_meta", "DEFAULT_PORT", "add_live_arguments", "live_from_args"]
+__all__ = ["LiveError", "LiveStream", "layout_json", "run_meta", "DEFAULT_PORT", "add_live_arguments", "live_from_args",
+           "fast_cdr"]
 
 DEFAULT_PORT = 8765
 
@@ -245,7 +247,9 @@ class LiveStream:
 
     def _publish(self, topic: str, typ: str, msg: dict[str, Any], t_ns: int, latch: bool = False) -> None:
         ch = self._channel(topic, typ)
-        data = bytes(self._encoders[typ](msg))
+        data = fast_cdr(typ, msg)
+        if data is None:
+            data = bytes(self._encoders[typ](msg))
         if latch:  # sent again to each new subscriber
             self._latched[topic] = (typ, data, t_ns)
         ch.log(data, log_time=int(t_ns))
@@ -420,6 +424,35 @@ class _Listener:
 
     def on_playback_control_request(self, request: Any) -> Any:
         return self.stream._playback(request)
+
+
+_CDR_LE = b"\x00\x01\x00\x00"  # CDR encapsulation header: little-endian, no options
+
+
+def fast_cdr(typ: str, msg: dict[str, Any]) -> bytes | None:
+    """CDR bytes of the two most frequent live messages, ``std_msgs/Float64`` and a one-dimension
+    ``std_msgs/Float64MultiArray``, written with ``struct`` / numpy instead of the generic
+    encoder of ``mcap-ros2-support`` (the reference; a test compares the bytes); None for other
+    messages.
+
+    >>> fast_cdr("std_msgs/Float64", {"data": 1.0}).hex()
+    '00010000000000000000f03f'
+    """
+    if typ == "std_msgs/Float64":
+        return _CDR_LE + struct.pack("<d", float(msg["data"]))
+    if typ == "std_msgs/Float64MultiArray" and len(msg["layout"]["dim"]) == 1:
+        d = msg["layout"]["dim"][0]
+        label = str(d["label"]).encode() + b"\x00"
+        body = bytearray(struct.pack("<II", 1, len(label)) + label)
+        body += b"\x00" * (-len(body) % 4)  # uint32 fields align to 4 (offsets after the header)
+        body += struct.pack("<III", int(d["size"]), int(d["stride"]), int(msg["layout"]["data_offset"]))
+        data = np.asarray(msg["data"], dtype="<f8")
+        body += struct.pack("<I", data.size)
+        if data.size:
+            body += b"\x00" * (-len(body) % 8)  # float64 aligns to 8
+            body += data.tobytes()
+        return _CDR_LE + bytes(body)
+    return None
 
 
 def _finite(v: float) -> float:
