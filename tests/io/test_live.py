@@ -587,3 +587,18 @@ def test_fast_cdr_equals_the_reference_encoder(label: str, n: int) -> None:
         name = typ.replace("/", "/msg/")
         ref = bytes(_dyn.serialize_dynamic(name, msgdef_text(typ))[name](msg))
         assert fast_cdr(typ, msg) == ref, (typ, label, n)
+
+
+def test_readme_live_commands_parse() -> None:
+    import re
+
+    from ftnav.cli import build_parser
+
+    text = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    block = re.search(r"## Watching a run live in Foxglove.*?```\n(.*?)```", text, re.S).group(1)
+    lines = [ln.split("#")[0].strip() for ln in block.splitlines()]
+    cmds = [ln.split()[1:] for ln in lines if ln.startswith("ftnav ")]
+    assert len(cmds) == 5
+    for args in cmds:
+        ns = build_parser().parse_args(args)
+        assert ns.func is not None and (ns.command == "layout" or ns.live)
