@@ -254,8 +254,8 @@ def build_id() -> str:
     return h.hexdigest()[:12]
 
 
-def run_job(job: Job) -> dict[str, Any]:
-    """Run one job and return its tidy record (never raises)."""
+def run_job(job: Job, on_step: Any = None) -> dict[str, Any]:
+    """Run one job and return its tidy record (never raises); ``on_step`` goes to ``run``."""
     t0 = time.perf_counter()
     rec: dict[str, Any] = {
         "build": build_id(),
@@ -272,7 +272,7 @@ def run_job(job: Job) -> dict[str, Any]:
 
         sc = _apply_fault(job.world.build(job.barn_dir), job.fault)
         sc = sc.with_navigator(job.navigator) if sc.model.navigator.name != job.navigator else sc
-        res = run(sc, seed=job.seed, record_telemetry=job.fault.wheel != "none")
+        res = run(sc, seed=job.seed, record_telemetry=job.fault.wheel != "none", on_step=on_step)
         m = compute_metrics(res)
         rec.update({k: m[k] for k in RESULT_KEYS})
         if job.fault.wheel != "none":
@@ -381,6 +381,7 @@ def run_batch(
     in_process: bool | None = None,
     accept_other_builds: bool = False,
     keep_errors: bool = False,
+    on_step: Callable[[Any], Any] | None = None,
 ) -> list[dict[str, Any]]:
     """Run ``jobs`` not yet recorded under ``out``; returns every record of these jobs.
 
@@ -396,12 +397,13 @@ def run_batch(
     (out / "runs").mkdir(parents=True, exist_ok=True)
     with _FolderLock(out):
         return _run_batch_locked(jobs, out, workers, scheduler, progress, on_record, in_process,
-                                 accept_other_builds, keep_errors)
+                                 accept_other_builds, keep_errors, on_step)
 
 
 def _run_batch_locked(jobs: list[Job], out: Path, workers: int, scheduler: str | None, progress: bool,
                       on_record: Callable[[dict[str, Any]], None] | None, in_process: bool | None,
-                      accept_other_builds: bool, keep_errors: bool) -> list[dict[str, Any]]:
+                      accept_other_builds: bool, keep_errors: bool,
+                      on_step: Callable[[Any], Any] | None) -> list[dict[str, Any]]:
     build = build_id()
     old = load_records(out)
     done = {r["key"] for r in old if (accept_other_builds or r.get("build") == build)
@@ -440,7 +442,8 @@ def _run_batch_locked(jobs: list[Job], out: Path, workers: int, scheduler: str |
             on_record(rec)
 
     try:
-        for rec in _execute(todo, workers, scheduler, workers <= 1 if in_process is None else in_process):
+        live = (None, True) if on_step is not None else (scheduler, workers <= 1 if in_process is None else in_process)
+        for rec in _execute(todo, workers, *live, on_step=on_step):  # on_step (live view): here, one by one
             store(rec)
     finally:
         if bar is not None:
@@ -450,7 +453,9 @@ def _run_batch_locked(jobs: list[Job], out: Path, workers: int, scheduler: str |
     return records
 
 
-def _execute(todo: list[Job], workers: int, scheduler: str | None, in_process: bool) -> Iterable[dict[str, Any]]:
+def _execute(
+    todo: list[Job], workers: int, scheduler: str | None, in_process: bool, on_step: Any = None
+) -> Iterable[dict[str, Any]]:
     if not todo:
         return
     if scheduler:
@@ -464,6 +469,10 @@ def _execute(todo: list[Job], workers: int, scheduler: str | None, in_process: b
                 yield fut.result()
         return
     if in_process:
+        if on_step is not None:  # streamed live: every run here, one after another
+            for j in todo:
+                yield run_job(j, on_step)
+            return
         batched, rest = split_batched(todo)
         if batched:
             yield from run_jobs_batched(batched)

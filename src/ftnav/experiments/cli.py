@@ -35,9 +35,13 @@ def cmd_batch(args: argparse.Namespace) -> int:
     barn_dir = getattr(args, "data", None) or os.environ.get("FTNAV_BARN_DIR")
     worlds = suite_worlds(args.suite, args.limit, barn_dir)
     jobs = make_jobs(worlds, _nav_list(args.navigators), parse_seeds(args.seeds), parse_faults(args.faults), barn_dir)
-    recs = run_batch(jobs, args.out, workers=args.workers, scheduler=args.scheduler,
-                     progress=not args.no_progress,
-                     accept_other_builds=args.accept_other_builds, keep_errors=args.keep_errors)
+    from ftnav.io.live import live_from_args
+
+    with live_from_args(args, interrupt=True) as on_step:  # --live: the runs go one by one, in this process
+        recs = run_batch(jobs, args.out, workers=args.workers, scheduler=args.scheduler,
+                         progress=not args.no_progress,
+                         accept_other_builds=args.accept_other_builds, keep_errors=args.keep_errors,
+                         on_step=on_step)
     rows = summarize(recs)
     keys = ["navigator", "fault", "runs", "success", "collision", "timeout", "other", "path_length_m", "sm1_m",
             "sm2_m", "tbe", "time_s"]
@@ -77,6 +81,10 @@ def _add_batch_args(b: argparse.ArgumentParser, default_navs: str) -> None:
                    help="resume with run records made by another ftnav build (default: recompute them)")
     b.add_argument("--keep-errors", action="store_true",
                    help="keep the records of runs that raised instead of retrying them (default: retry)")
+
+    from ftnav.io.live import add_live_arguments
+
+    add_live_arguments(b)
     b.set_defaults(func=cmd_batch)
 
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -33,7 +34,7 @@ from ftnav.sim.log import RunLog
 from ftnav.sim.record import EpisodeRecorder, StepRecord, record_histories, run_metadata
 from ftnav.world.shapes import point_distance_kernel
 
-__all__ = ["Simulator", "RunResult", "run", "OUTCOMES"]
+__all__ = ["Simulator", "RunResult", "RunStep", "StepRecord", "run", "OUTCOMES"]
 
 #: Every way a run can end.
 OUTCOMES = ("goal_reached", "collision", "timeout", "stuck", "unreachable", "navigator_error", "stopped")
@@ -67,9 +68,30 @@ class RunResult:
         return self.outcome == "collision"
 
 
+@dataclass(frozen=True, slots=True)
+class RunStep:
+    """What ``run(..., on_step=f)`` hands ``f`` after each logged row (read only: do not mutate).
+
+    ``obs`` is what the navigator saw at ``obs.t_s``, ``pose_true`` ``(3,)`` the true pose then,
+    ``cmd`` the navigator's answer, ``nav_telemetry`` / ``diag_telemetry`` the navigator's and
+    the diagnoser's telemetry after the step (shallow copies), ``final`` marks the end row and
+    ``navigator`` gives the navigator's public histories (``map_history``, ``plan_history``);
+    ``scenario`` is the scenario being run."""
+
+    k: int
+    obs: Observation
+    pose_true: NDArray[np.float64]
+    cmd: Command
+    nav_telemetry: dict[str, Any]
+    diag_telemetry: dict[str, Any]
+    final: bool
+    navigator: Any
+    scenario: Scenario
+
+
 class Simulator:
     """A Gymnasium-like simulator over one scenario: ``reset(seed) -> Observation``,
-    ``step(Command) -> (Observation, done)``. ``run`` drives it with a navigator.
+    ``step(Command) -> (Observation, StepRecord)``. ``run`` drives it with a navigator.
 
     >>> from ftnav.scenario import load_scenario
     >>> sim = Simulator(load_scenario("default"))
@@ -231,11 +253,17 @@ def run(
     progress: bool = False,
     record_telemetry: bool = True,
     callback: Any = None,
+    on_step: Callable[[RunStep], Any] | None = None,
 ) -> RunResult:
     """Run ``scenario`` to its end with ``navigator`` (default: the scenario's own).
 
     ``callback(sim, obs, cmd)`` (optional) is called after every control step (used by the
     MCAP writer and animations; nothing is drawn unless asked for).
+
+    ``on_step(RunStep)`` (optional) is called once per logged row, after the row is
+    recorded (live streaming); it must not change what it is given, so the run is the same with
+    and without it. A true return value ends the run there as ``stopped`` (e.g. on Ctrl-C), with
+    the usual final row.
 
     >>> from ftnav.scenario import load_scenario
     >>> res = run(load_scenario("default"), seed=0)
@@ -266,6 +294,14 @@ def run(
 
         bar = Progress(n_max, scenario.name, unit="step", leave=False)
     outcome, reason = "", ""
+
+    def emit(o: Observation, pose: NDArray[np.float64], c: Command, final: bool) -> bool:
+        if on_step is None:
+            return False
+        nav_t, diag_t = getattr(navigator, "telemetry", {}), getattr(diagnoser, "telemetry", {})
+        return bool(on_step(RunStep(rec.n - 1, o, pose, c, dict(nav_t), dict(diag_t or {}), final, navigator,
+                                       scenario)))
+
     try:
         for _ in range(n_max):
             try:
@@ -281,16 +317,23 @@ def run(
             diag_tel = getattr(diagnoser, "telemetry", {}) if diagnoser is not None else None
             if outcome:
                 rec.stopped(sim.last_clearance, diag_tel)
+                emit(obs, sim.pose.copy(), cmd, True)
                 break
+            seen = (obs, sim.pose.copy()) if on_step is not None else None
             obs, step = sim.step(cmd)
             rec.stepped(step, getattr(diagnoser, "telemetry", {}) if diagnoser is not None else None)
+            stop = seen is not None and emit(seen[0], seen[1], cmd, False)
             if callback is not None:
                 callback(sim, obs, cmd)
             if bar is not None:
                 bar.update(1)
-            if step.done:
-                outcome, reason = step.outcome, step.reason
+            if step.done or stop:
+                if step.done:
+                    outcome, reason = step.outcome, step.reason
+                else:
+                    outcome, reason = "stopped", "stopped by the on_step hook"
                 rec.end(obs, sim.pose, step.min_clearance_m)
+                emit(obs, sim.pose.copy(), Command(0.0, 0.0, "end"), True)
                 break
     finally:
         if bar is not None:
