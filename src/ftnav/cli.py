@@ -127,7 +127,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("run", help="run one scenario and print its metrics")
     r.add_argument("scenario", help="built-in scenario name (see `ftnav scenarios`) or a YAML file")
-    r.add_argument("--navigator", choices=["goto", "gap", "neural", "dwa", "planned"], help="override the navigator")
+    r.add_argument("--navigator", choices=["goto", "gap", "neural", "dwa", "planned", "mppi"],
+                   help="override the navigator")
     r.add_argument("--seed", type=_parse_seed, default=None, help="random seed (default: the scenario's)")
     r.add_argument("--out", help="write metrics.json, log.npz and figures to this folder")
     r.add_argument("--mcap", help="also write the run as an MCAP file (ROS 2 schemas)")

@@ -164,7 +164,7 @@ class PointModel(_M):
 
 
 class NavigatorModel(_M):
-    name: Literal["goto", "gap", "neural", "dwa", "planned"] = "gap"
+    name: Literal["goto", "gap", "neural", "dwa", "planned", "mppi"] = "gap"
     params: dict[str, Any] = {}
     known_map: bool = False  # give the navigator the true static world as a map (AMCL-like use)
     known_map_resolution_m: Pos = 0.05

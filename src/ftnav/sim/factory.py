@@ -9,7 +9,7 @@ from ftnav.errors import InputError, ScenarioError
 
 __all__ = ["NAVIGATORS", "make_navigator", "make_diagnoser"]
 
-NAVIGATORS = ("goto", "gap", "neural", "dwa", "planned")
+NAVIGATORS = ("goto", "gap", "neural", "dwa", "planned", "mppi")
 
 
 def _config(cls: type, params: dict[str, Any], source: str, where: str) -> Any:
@@ -49,6 +49,10 @@ def make_navigator(name: str, params: dict[str, Any] | None = None, source: str 
         from ftnav.control.planned import PlannedConfig, PlannedNavigator
 
         return PlannedNavigator(_config(PlannedConfig, params, source, where))
+    if name == "mppi":
+        from ftnav.control.mppi import MPPIConfig, MPPINavigator
+
+        return MPPINavigator(_config(MPPIConfig, params, source, where))
     raise ScenarioError(source, "navigator.name", f"unknown navigator {name!r}; choose one of {', '.join(NAVIGATORS)}")
 
 

@@ -1,0 +1,688 @@
+"""Model Predictive Path Integral control (Williams et al., "Information theoretic MPC for
+model-based reinforcement learning", ICRA 2017), with Nav2's MPPI controller as the reference for
+its critics and defaults.
+
+One control cycle (:meth:`MPPIController.compute`):
+
+1. **Sample** ``K = batch_size`` perturbations ``eps ~ N(0, diag(vx_std, wz_std)^2)`` of the
+   mean control sequence ``u (T, 2)`` (``T = time_steps`` of ``model_dt_s``), from the generator
+   given to :meth:`~MPPIController.reset`.
+2. **Constrain and roll out** (:func:`ftnav.control.mppi_kernels.rollout`): each sampled control
+   is clipped to ``[vx_min, vx_max] x [-wz_max, wz_max]`` and to within one step's acceleration
+   (``ax_max``, ``ax_min``, ``az_max``) of the previous step's velocity, the first step's being the
+   robot's current velocity; the diff-drive is integrated as in Nav2.
+3. **Score** every trajectory with the critics (:func:`ftnav.control.mppi_kernels.score`), each
+   a Nav2 critic with Nav2's default weight and threshold (``cost_power`` is 1 throughout):
+
+   ==================  =====================================================================
+   constraint          ``w sum_t (speed beyond [vx_min, vx_max] + wheel speed beyond the
+                       wheel limit, |v| + |w| b/2 - v_wheel_max) dt``
+   cost (CostCritic)   over every ``cost_point_step``-th pose: the centre cell's cost when it is
+                       below the *possible-collision* cost, else the footprint's cost (cells the
+                       polygon overlaps); a lethal footprint (a circle: centre >= inscribed) is
+                       a collision, scored ``collision_cost``; otherwise ``critical_cost`` for a
+                       centre at >= 253 and the centre cost elsewhere (dropped within
+                       ``cost_near_goal_distance_m`` of the goal); mean times ``w / 254``
+   goal                within ``goal_threshold_m`` of the goal: ``w`` mean distance to the goal
+   goal angle          within ``goal_angle_threshold_m``: ``w`` mean ``|heading - goal yaw|``
+   path align          beyond ``path_align_threshold_m`` of the goal, once the batch reaches
+                       ``path_align_offset`` path points and at most ``path_align_max_occupancy``
+                       of them are blocked: ``w`` mean distance of every
+                       ``path_align_point_step``-th pose to the path point at the same arc length
+   path follow         beyond ``path_follow_threshold_m``: ``w`` distance of the final pose to
+                       the first unblocked path point ``path_follow_offset`` points past the
+                       furthest one the batch reaches
+   path angle          beyond ``path_angle_threshold_m``, when the robot faces more than
+                       ``path_angle_max_angle_rad`` away from the point ``path_angle_offset``
+                       past the furthest: ``w`` mean ``|bearing to it - heading|``
+   prefer forward      beyond ``prefer_forward_threshold_m``: ``w sum_t max(-v, 0) dt``
+   obstacles           predicted obstacles ``(T, M, 3)``: a pose whose footprint overlaps a
+                       predicted disc scores ``obstacle_collision_cost (T - t) / T`` (sooner is
+                       worse); clearance ``c < obstacle_margin_m`` adds
+                       ``w (1 - c / margin)`` (mean over the poses). Not a Nav2 critic.
+   ==================  =====================================================================
+
+   Path points whose cost is >= 253 are "blocked" (Nav2's path validity).
+4. **Update**: add Nav2's control cost ``gamma / std^2 sum_t u_t (ctrl_t - u_t)`` per channel,
+   weight the samples by ``softmax(-(S - min S) / temperature)``, set ``u`` to the weighted mean of
+   the sampled controls and constrain it again along the sequence from the current velocity
+   (repeated ``iteration_count`` times).
+5. **Fallback**: when every trajectory collides with the cost map, ``u`` is reset to zero and the
+   cycle repeated up to ``retry_attempt_limit`` times; then the controller brakes at
+   its deceleration limits and reports ``status_ = "no_valid_control"``.
+6. **Command** ``u[0]`` (within the wheel limits), then **warm start**: ``u`` is shifted by
+   ``round(control_dt / model_dt)`` steps (the last step repeated) for the next call.
+
+Differences from Nav2: no Savitzky-Golay smoothing of ``u``; noise is drawn afresh every cycle
+from the caller's generator (Nav2 default: one set at reset); the robot state used is the one
+passed in (the navigator passes its last command, Nav2's ``open_loop``), and the first step's
+acceleration bound is one ``model_dt`` (Nav2: one controller period); the goal yaw, which our
+tasks do not give, is the heading of the plan's last segment; cells outside the cost map read as
+free (the navigator sizes its window to hold the horizon); the obstacles critic is ours.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ftnav.control import mppi_kernels as K
+from ftnav.control.base import Command, NavContext, Observation, goal_stop_tolerance
+from ftnav.control.goto import saturate_wheels, validate_waypoints
+from ftnav.errors import InputError
+from ftnav.geometry import angle_diff
+from ftnav.perception.local_costmap import LocalCostmap, LocalCostmapConfig
+from ftnav.planning.layers import INSCRIBED, compute_cost, footprint_radii
+from ftnav.world.grid import Grid
+
+__all__ = [
+    "MPPIControllerConfig",
+    "MPPIController",
+    "MPPIConfig",
+    "MPPINavigator",
+    "robot_footprint",
+]
+
+_SRC = "navigator mppi"
+
+
+@dataclass(frozen=True, slots=True)
+class MPPIControllerConfig:
+    """MPPI parameters; defaults are Nav2's (``nav2_params.yaml`` for the critics' weights).
+
+    Sizes and noise: ``batch_size``, ``time_steps``, ``model_dt_s``, ``iteration_count``,
+    ``temperature``, ``gamma``, ``vx_std_mps``, ``wz_std_radps``, ``retry_attempt_limit``.
+    Limits: ``vx_max_mps``, ``vx_min_mps``, ``wz_max_radps``, ``ax_max_mps2`` (speeding up),
+    ``ax_min_mps2`` (slowing down, negative), ``az_max_radps2``. ``control_dt_s`` is the period of
+    :meth:`MPPIController.compute` calls (None: ``model_dt_s``), ``prune_distance_m`` the length
+    of plan kept ahead of the robot, ``path_resolution_m`` the spacing the plan is resampled to.
+    ``inflation_radius_m`` and ``cost_scaling_factor`` must be those of the cost map's inflation
+    (they give the possible-collision cost). Critic weights and thresholds: module docstring.
+    """
+
+    batch_size: int = 2000
+    time_steps: int = 56
+    model_dt_s: float = 0.05
+    iteration_count: int = 1
+    temperature: float = 0.3
+    gamma: float = 0.015
+    vx_std_mps: float = 0.2
+    wz_std_radps: float = 0.4
+    vx_max_mps: float = 0.5
+    vx_min_mps: float = -0.35
+    wz_max_radps: float = 1.9
+    ax_max_mps2: float = 3.0
+    ax_min_mps2: float = -3.0
+    az_max_radps2: float = 3.5
+    retry_attempt_limit: int = 1
+    control_dt_s: float | None = None
+    prune_distance_m: float = 1.7
+    path_resolution_m: float = 0.05
+    inflation_radius_m: float = 0.55
+    cost_scaling_factor: float = 10.0
+    constraint_weight: float = 4.0
+    cost_weight: float = 3.81
+    cost_critical_cost: float = 300.0
+    cost_collision_cost: float = 1e6
+    cost_near_goal_distance_m: float = 1.0
+    cost_point_step: int = 2
+    cost_consider_footprint: bool | None = None
+    goal_weight: float = 5.0
+    goal_threshold_m: float = 1.4
+    goal_angle_weight: float = 3.0
+    goal_angle_threshold_m: float = 0.5
+    path_align_weight: float = 14.0
+    path_align_threshold_m: float = 0.5
+    path_align_offset: int = 20
+    path_align_point_step: int = 4
+    path_align_max_occupancy: float = 0.05
+    path_follow_weight: float = 5.0
+    path_follow_threshold_m: float = 1.4
+    path_follow_offset: int = 5
+    path_angle_weight: float = 2.0
+    path_angle_threshold_m: float = 0.5
+    path_angle_offset: int = 4
+    path_angle_max_angle_rad: float = 1.0
+    prefer_forward_weight: float = 5.0
+    prefer_forward_threshold_m: float = 0.5
+    obstacle_weight: float = 20.0
+    obstacle_margin_m: float = 0.3
+    obstacle_collision_cost: float = 1e6
+
+    def __post_init__(self) -> None:
+        name = type(self).__name__
+        for f in ("batch_size", "time_steps", "iteration_count", "cost_point_step",
+                  "path_align_point_step"):
+            v = getattr(self, f)
+            if not (isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 1):
+                raise InputError(name, f, f"must be an integer >= 1, got {v!r}")
+        for f in ("retry_attempt_limit", "path_align_offset", "path_follow_offset",
+                  "path_angle_offset"):
+            v = getattr(self, f)
+            if not (isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 0):
+                raise InputError(name, f, f"must be an integer >= 0, got {v!r}")
+        for f in ("model_dt_s", "temperature", "vx_std_mps", "wz_std_radps", "vx_max_mps",
+                  "wz_max_radps", "ax_max_mps2", "az_max_radps2", "prune_distance_m",
+                  "path_resolution_m", "obstacle_margin_m"):
+            v = getattr(self, f)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise InputError(name, f, f"must be a finite number > 0, got {v!r}")
+        for f in ("gamma", "inflation_radius_m", "cost_scaling_factor", "constraint_weight",
+                  "cost_weight", "cost_critical_cost", "cost_collision_cost",
+                  "cost_near_goal_distance_m", "goal_weight", "goal_threshold_m",
+                  "goal_angle_weight", "goal_angle_threshold_m", "path_align_weight",
+                  "path_align_threshold_m", "path_align_max_occupancy", "path_follow_weight",
+                  "path_follow_threshold_m", "path_angle_weight", "path_angle_threshold_m",
+                  "path_angle_max_angle_rad", "prefer_forward_weight",
+                  "prefer_forward_threshold_m", "obstacle_weight", "obstacle_collision_cost"):
+            v = getattr(self, f)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise InputError(name, f, f"must be a finite number >= 0, got {v!r}")
+        if not (math.isfinite(self.vx_min_mps) and self.vx_min_mps <= self.vx_max_mps):
+            raise InputError(name, "vx_min_mps", f"must be finite and <= vx_max_mps, got {self.vx_min_mps}")
+        if not (math.isfinite(self.ax_min_mps2) and self.ax_min_mps2 < 0):
+            raise InputError(name, "ax_min_mps2", f"must be a finite number < 0, got {self.ax_min_mps2}")
+        if self.control_dt_s is not None and not (math.isfinite(self.control_dt_s)
+                                                  and self.control_dt_s > 0):
+            raise InputError(name, "control_dt_s", f"must be None or > 0, got {self.control_dt_s}")
+
+    @property
+    def horizon_s(self) -> float:
+        return self.time_steps * self.model_dt_s
+
+
+def robot_footprint(robot: Any) -> tuple[NDArray[np.float64], float]:
+    """``(polygon (P, 2), radius_m)`` of a robot description; ``P == 0`` for a circle.
+
+    Accepts :class:`ftnav.robot.diffdrive.RobotParams` (``radius_m``), an object with a polygon
+    ``points_m`` ``(P, 2)`` (directly, or as its ``footprint`` attribute), or a bare ``(P, 2)``
+    array. For a polygon, ``radius_m`` is its circumscribed radius.
+
+    >>> from ftnav.robot.diffdrive import preset
+    >>> poly, r = robot_footprint(preset("qbot2")); poly.shape, r
+    ((0, 2), 0.175)
+    >>> poly, r = robot_footprint([[0.3, 0.4], [-0.3, 0.4], [-0.3, -0.4], [0.3, -0.4]]); poly.shape, r
+    ((4, 2), 0.5)
+    """
+    pts = None
+    for obj in (robot, getattr(robot, "footprint", None)):
+        if obj is None:
+            continue
+        if getattr(obj, "points_m", None) is not None:
+            pts = obj.points_m
+            break
+    if pts is None and not hasattr(robot, "radius_m") and not hasattr(robot, "footprint"):
+        pts = robot
+    if pts is not None:
+        poly = np.asarray(pts, dtype=np.float64).reshape(-1, 2)
+        if len(poly) < 3 or not np.all(np.isfinite(poly)):
+            raise InputError("robot", "footprint", f"polygon needs >= 3 finite points, got {poly.shape}")
+        return np.ascontiguousarray(poly), footprint_radii(poly)[1]
+    r = float(getattr(robot, "radius_m", getattr(getattr(robot, "footprint", None), "radius_m", np.nan)))
+    if not (math.isfinite(r) and r > 0):
+        raise InputError("robot", "radius_m", f"must be > 0, got {r}")
+    return np.zeros((0, 2)), r
+
+
+def _densify(path: NDArray[np.float64], step: float) -> NDArray[np.float64]:
+    """Resample a polyline ``(N, 2)`` so that no two consecutive points are more than ``step``
+    apart (the original points kept)."""
+    if len(path) < 2:
+        return path.copy()
+    out = [path[:1]]
+    for a, b in zip(path[:-1], path[1:], strict=True):
+        n = max(int(math.ceil(np.hypot(*(b - a)) / step)), 1)
+        t = np.arange(1, n + 1)[:, None] / n
+        out.append(a + t * (b - a))
+    return np.vstack(out)
+
+
+class MPPIController:
+    """The MPPI optimiser (module docstring), usable by any planner as its local controller.
+
+    Parameters
+    ----------
+    config : MPPIControllerConfig
+    robot : robot description for :func:`robot_footprint` (default: a 0.2 m circle) and, when it
+        has them, ``wheel_base_m`` and ``v_wheel_max_mps`` (the constraint critic's wheel limit).
+
+    >>> from ftnav.robot.diffdrive import preset
+    >>> ctl = MPPIController(MPPIControllerConfig(batch_size=200), preset("qbot2"))
+    >>> ctl.reset(np.random.default_rng(0))
+    >>> ctl.set_plan(np.array([[0.0, 0.0], [2.0, 0.0]]))
+    >>> cm = Grid(np.zeros((80, 80), np.uint8), 0.05, (-2.0, -2.0))
+    >>> v = w = 0.0
+    >>> for _ in range(20):
+    ...     v, w = ctl.compute(np.zeros(3), np.array([v, w]), cm)
+    >>> 0.3 < v <= 0.5, abs(w) < 0.5
+    (True, True)
+    """
+
+    def __init__(self, config: MPPIControllerConfig | None = None, robot: Any = None) -> None:
+        self.config = config if config is not None else MPPIControllerConfig()
+        self.robot = robot
+        poly, radius = robot_footprint(robot) if robot is not None else (np.zeros((0, 2)), 0.2)
+        self.footprint_poly_ = poly
+        self.footprint_radius_ = radius
+        self.half_base_ = 0.5 * float(getattr(robot, "wheel_base_m", 0.0) or 0.0)
+        self.v_wheel_max_ = float(getattr(robot, "v_wheel_max_mps", np.inf) or np.inf)
+        cfg = self.config
+        self.n_shift_ = max(1, int(round((cfg.control_dt_s or cfg.model_dt_s) / cfg.model_dt_s)))
+        self.rng_: np.random.Generator | None = None
+        self.u_ = np.zeros((cfg.time_steps, 2))
+        self.plan_ = np.zeros((0, 2))
+        self.closest_ = 0
+        self.status_ = "idle"
+        self.info_: dict[str, Any] = {}
+        self.trajectory_ = np.zeros((cfg.time_steps, 3))
+
+    # ------------------------------------------------------------------ interface
+    def reset(self, rng: np.random.Generator) -> None:
+        """Zero the warm start; draw all future noise from ``rng``."""
+        self.rng_ = rng
+        self.u_ = np.zeros((self.config.time_steps, 2))
+        self.closest_ = 0
+        self.status_ = "idle"
+        self.info_ = {}
+
+    def set_plan(self, path_xy: ArrayLike) -> None:
+        """Follow ``path_xy`` ``(N, 2)`` (m, world frame; its last point is the goal)."""
+        p = validate_waypoints(path_xy, "MPPIController.set_plan")
+        self.plan_ = _densify(p, self.config.path_resolution_m)
+        self.closest_ = 0
+
+    def compute(self, pose: ArrayLike, velocity: ArrayLike, costmap: Grid,
+                obstacles_pred: ArrayLike | None = None) -> tuple[float, float]:
+        """One control cycle: the command ``(v_mps, w_radps)``.
+
+        Parameters
+        ----------
+        pose : (3,)
+            Robot pose ``[x_m, y_m, theta_rad]`` (world frame, like the plan and the cost map).
+        velocity : (2,)
+            Current ``[v_mps, w_radps]`` (the acceleration limits apply relative to it).
+        costmap : Grid
+            ``uint8`` Nav2 costs (254 lethal, 253 inscribed, 255 unknown), built with the
+            footprint's inscribed radius, ``inflation_radius_m`` and ``cost_scaling_factor``.
+        obstacles_pred : (T', M, 3), optional
+            Predicted obstacle discs ``[x_m, y_m, radius_m]``; row ``t`` is the prediction
+            ``(t + 1) model_dt_s`` ahead (rows beyond ``T'`` repeat the last; NaN radius = none).
+        """
+        if self.rng_ is None:
+            raise RuntimeError("MPPIController.compute() called before reset()")
+        if len(self.plan_) == 0:
+            raise RuntimeError("MPPIController.compute() called before set_plan()")
+        cfg = self.config
+        x = np.asarray(pose, dtype=np.float64).reshape(-1)
+        vel = np.asarray(velocity, dtype=np.float64).reshape(-1)
+        if x.shape != (3,) or not np.all(np.isfinite(x)):
+            raise InputError("MPPIController.compute", "pose", f"must be 3 finite numbers, got {pose!r}")
+        if vel.shape != (2,) or not np.all(np.isfinite(vel)):
+            raise InputError("MPPIController.compute", "velocity", f"must be 2 finite numbers, got {velocity!r}")
+        grid = np.ascontiguousarray(costmap.data, dtype=np.uint8)
+        obs = self._obstacles(obstacles_pred)
+        state = np.array([x[0], x[1], x[2], vel[0], vel[1]])
+        path = self._prune(x)
+        res = float(costmap.resolution_m)
+        path_valid = self._path_valid(path, grid, res, costmap.origin_xy_m)
+        goal = self._goal(path, x)
+        d_goal = float(np.hypot(goal[0] - x[0], goal[1] - x[1]))
+        fp = self._footprint_args(res)
+        dt = cfg.model_dt_s
+        limits = ((cfg.vx_min_mps, cfg.vx_max_mps), cfg.wz_max_radps,
+                  (cfg.ax_max_mps2 * dt, -cfg.ax_min_mps2 * dt, cfg.az_max_radps2 * dt))
+        status = "ok"
+        for attempt in range(cfg.retry_attempt_limit + 1):
+            for _ in range(cfg.iteration_count):
+                eps = self.rng_.standard_normal((cfg.batch_size, cfg.time_steps, 2), dtype=np.float32)
+                eps *= np.array([cfg.vx_std_mps, cfg.wz_std_radps], dtype=np.float32)
+                ctrl, traj = K.rollout(self.u_, eps, state, dt, *limits)
+                path_idx, w_active = self._path_indices(traj, path, path_valid, x, d_goal)
+                costs, parts, collide = K.score(
+                    traj, ctrl, dt, grid, res, costmap.origin_xy_m, fp,
+                    self._params(d_goal, w_active), goal, path, self._path_s(path), path_valid,
+                    path_idx, obs)
+                self._update(ctrl, costs, state, limits)
+            if not collide.all():
+                break
+            self.u_[:] = 0.0
+            status = "no_valid_control" if attempt == cfg.retry_attempt_limit else "retry"
+        if status == "no_valid_control":
+            v, w = self._brake(vel)
+        else:
+            v, w = float(self.u_[0, 0]), float(self.u_[0, 1])
+            if self.half_base_ > 0 and math.isfinite(self.v_wheel_max_):
+                v, w = saturate_wheels(v, w, 2 * self.half_base_, self.v_wheel_max_)
+            up, down = limits[2][0], limits[2][1]
+            lo, hi = (vel[0] - down, vel[0] + up) if vel[0] >= 0 else (vel[0] - up, vel[0] + down)
+            v = float(min(max(v, lo), hi))  # the wheel saturation may not brake harder than allowed
+        self.status_ = status
+        sm = np.exp(-(costs - costs.min()) / cfg.temperature)
+        sm /= sm.sum()
+        self.trajectory_ = K.rollout(self.u_, np.zeros((1, cfg.time_steps, 2)), state, dt, *limits)[1][0]
+        self.info_ = {"status": status, "goal_distance_m": d_goal,
+                      "collide_fraction": float(collide.mean()), "min_cost": float(costs.min()),
+                      "n_path": int(len(path)), "follow_index": int(path_idx[0])}
+        self.info_.update({f"critic_{n}": float(c) for n, c in zip(K.CRITIC_NAMES, sm @ parts, strict=True)})
+        # warm start for the next call
+        n = min(self.n_shift_, cfg.time_steps - 1)
+        self.u_[:-n] = self.u_[n:].copy()
+        self.u_[-n:] = self.u_[-n - 1]
+        return v, w
+
+    # ------------------------------------------------------------------ pieces
+    def _obstacles(self, obstacles_pred: ArrayLike | None) -> NDArray[np.float64]:
+        if obstacles_pred is None:
+            return np.zeros((0, 0, 3))
+        o = np.asarray(obstacles_pred, dtype=np.float64)
+        if o.ndim != 3 or o.shape[2] != 3:
+            raise InputError("MPPIController.compute", "obstacles_pred",
+                             f"must have shape (T, M, 3), got {o.shape}")
+        return np.ascontiguousarray(o)
+
+    def _prune(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The plan from the point closest to the robot (searched forward within
+        ``prune_distance_m`` of the last closest one) to ``prune_distance_m`` beyond it."""
+        p = self.plan_
+        s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(p, axis=0).T))])
+        i0 = self.closest_
+        win = np.flatnonzero(s <= s[i0] + self.config.prune_distance_m)
+        win = win[win >= i0]
+        d = np.hypot(p[win, 0] - x[0], p[win, 1] - x[1])
+        i = int(win[int(np.argmin(d))])
+        self.closest_ = i
+        j = int(np.searchsorted(s, s[i] + self.config.prune_distance_m, side="right"))
+        return np.ascontiguousarray(p[i:max(j, i + 1)])
+
+    @staticmethod
+    def _path_s(path: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
+
+    @staticmethod
+    def _path_valid(path, grid, res, origin) -> NDArray[np.bool_]:
+        ix = np.floor((path[:, 0] - origin[0]) / res).astype(np.int64)
+        iy = np.floor((path[:, 1] - origin[1]) / res).astype(np.int64)
+        ok = (ix >= 0) & (iy >= 0) & (ix < grid.shape[1]) & (iy < grid.shape[0])
+        c = np.zeros(len(path), dtype=np.int64)
+        c[ok] = grid[iy[ok], ix[ok]]
+        return (c < INSCRIBED) | (c == 255)
+
+    def _goal(self, path: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
+        g = self.plan_[-1]
+        if len(self.plan_) >= 2:
+            a = self.plan_[-2]
+            yaw = math.atan2(g[1] - a[1], g[0] - a[0])
+        else:
+            yaw = float(x[2])
+        return np.array([g[0], g[1], yaw])
+
+    def _footprint_args(self, res: float) -> tuple:
+        cfg = self.config
+        poly = self.footprint_poly_
+        consider = cfg.cost_consider_footprint if cfg.cost_consider_footprint is not None else len(poly) > 0
+        if consider and len(poly) == 0:
+            consider = False  # a circle is exactly its centre cost against the inscribed band
+        if consider:
+            r_in, r_out = footprint_radii(poly)
+            reach = r_out + math.sqrt(2.0) * res  # the footprint's cells lie within this of the centre
+            poss = compute_cost(reach, r_in, cfg.cost_scaling_factor) if reach <= cfg.inflation_radius_m else 0
+        else:
+            poss = INSCRIBED
+        return (poly, self.footprint_radius_, bool(consider), int(poss))
+
+    def _path_indices(self, traj, path, path_valid, x, d_goal):
+        cfg = self.config
+        n = len(path)
+        far = K.furthest_path_index(traj, path)
+        follow = min(far + cfg.path_follow_offset, n - 1)
+        while not path_valid[follow] and follow < n - 1:
+            follow += 1
+        angle = min(far + cfg.path_angle_offset, n - 1)
+        align = d_goal >= cfg.path_align_threshold_m and far >= cfg.path_align_offset
+        if align:
+            bad = int(np.count_nonzero(~path_valid[:far]))
+            align = not (bad > 2 and bad / max(far, 1) > cfg.path_align_max_occupancy)
+        bearing = math.atan2(path[angle, 1] - x[1], path[angle, 0] - x[0])
+        angle_on = (d_goal >= cfg.path_angle_threshold_m
+                    and abs(angle_diff(bearing, float(x[2]))) > cfg.path_angle_max_angle_rad)
+        return np.array([follow, angle, far], dtype=np.int64), (align, angle_on)
+
+    def _params(self, d_goal: float, active: tuple[bool, bool]) -> tuple:
+        cfg = self.config
+        align_on, angle_on = active
+        fpar = np.array([
+            cfg.constraint_weight, cfg.vx_min_mps, cfg.vx_max_mps, self.half_base_, self.v_wheel_max_,
+            cfg.cost_weight / 254.0, cfg.cost_critical_cost, cfg.cost_collision_cost,
+            cfg.goal_weight if d_goal < cfg.goal_threshold_m else 0.0,
+            cfg.goal_angle_weight if d_goal < cfg.goal_angle_threshold_m else 0.0,
+            cfg.path_align_weight if align_on else 0.0,
+            cfg.path_follow_weight if d_goal >= cfg.path_follow_threshold_m else 0.0,
+            cfg.path_angle_weight if angle_on else 0.0,
+            cfg.prefer_forward_weight if d_goal >= cfg.prefer_forward_threshold_m else 0.0,
+            cfg.obstacle_weight, cfg.obstacle_margin_m, cfg.obstacle_collision_cost,
+            float(np.max(np.hypot(*self.footprint_poly_.T))) if len(self.footprint_poly_) else self.footprint_radius_,
+        ])
+        ipar = np.array([cfg.cost_point_step, int(d_goal < cfg.cost_near_goal_distance_m),
+                         cfg.path_align_point_step], dtype=np.int64)
+        return fpar, ipar
+
+    def _update(self, ctrl, costs, state, limits) -> None:
+        cfg = self.config
+        u = self.u_
+        noise = ctrl - u[None]
+        costs = costs + (cfg.gamma / cfg.vx_std_mps**2) * np.einsum("kt,t->k", noise[..., 0], u[:, 0])
+        costs += (cfg.gamma / cfg.wz_std_radps**2) * np.einsum("kt,t->k", noise[..., 1], u[:, 1])
+        wts = np.exp(-(costs - costs.min()) / cfg.temperature)
+        wts /= wts.sum()
+        new = np.einsum("k,ktc->tc", wts, ctrl)
+        # constrain the mean sequence from the current velocity (as a single zero-noise rollout)
+        self.u_ = K.rollout(new, np.zeros((1, cfg.time_steps, 2)), state, cfg.model_dt_s, *limits)[0][0]
+
+    def _brake(self, vel: NDArray[np.float64]) -> tuple[float, float]:
+        cfg = self.config
+        dt = cfg.model_dt_s
+        dv = -cfg.ax_min_mps2 * dt
+        dw = cfg.az_max_radps2 * dt
+        v = float(np.sign(vel[0]) * max(abs(vel[0]) - dv, 0.0))
+        w = float(np.sign(vel[1]) * max(abs(vel[1]) - dw, 0.0))
+        return v, w
+
+
+# =========================================================================== navigator
+
+
+@dataclass(frozen=True, slots=True)
+class MPPIConfig(MPPIControllerConfig):
+    """The ``mppi`` navigator: :class:`MPPIControllerConfig` plus the local cost map and the task.
+
+    Attributes (beyond the controller's)
+    ----------
+    speed_from_scenario : bool
+        True: ``vx_max_mps`` is the scenario's and robot's limit ``min(v_max_mps, v_wheel_max)``
+        (Nav2's 0.5 m/s default applies when False); ``wz_max_radps`` and the accelerations are
+        always capped by the wheels (``2 v_wheel_max / b``, ``a_wheel``, ``2 a_wheel / b``).
+    costmap_width_m : float or None
+        Side of the rolling window (m); None: twice the distance the horizon covers at
+        ``vx_max`` plus the circumscribed radius and 0.5 m, at least 3 m (Nav2's default).
+    costmap_resolution_m : float
+    waypoint_tolerance_m : float
+        Intermediate waypoints count as reached within this distance (m).
+    goal_tolerance_m : float or None
+        Stop within this distance of the goal (m); None: half the scenario's tolerance.
+    min_valid_fraction : float
+        Below this fraction of valid beams the scan is not trusted and the robot brakes.
+    """
+
+    speed_from_scenario: bool = True
+    costmap_width_m: float | None = None
+    costmap_resolution_m: float = 0.05
+    waypoint_tolerance_m: float = 0.3
+    goal_tolerance_m: float | None = None
+    min_valid_fraction: float = 0.5
+
+    def __post_init__(self) -> None:
+        MPPIControllerConfig.__post_init__(self)
+        if self.costmap_width_m is not None and not (math.isfinite(self.costmap_width_m)
+                                                     and self.costmap_width_m > 0):
+            raise InputError(_SRC, "costmap_width_m", f"must be None or > 0, got {self.costmap_width_m}")
+        for f in ("costmap_resolution_m", "waypoint_tolerance_m"):
+            v = getattr(self, f)
+            if not (math.isfinite(v) and v > 0):
+                raise InputError(_SRC, f, f"must be a finite number > 0, got {v}")
+        if self.goal_tolerance_m is not None and not self.goal_tolerance_m > 0:
+            raise InputError(_SRC, "goal_tolerance_m", f"must be None or > 0, got {self.goal_tolerance_m}")
+        if not 0.0 <= self.min_valid_fraction <= 1.0:
+            raise InputError(_SRC, "min_valid_fraction", "must be in [0, 1]")
+
+
+def _controller_fields(cfg: MPPIConfig) -> dict[str, Any]:
+    return {f.name: getattr(cfg, f.name) for f in dataclasses.fields(MPPIControllerConfig)}
+
+
+class MPPINavigator:
+    """Goal-directed MPPI on a rolling laser cost map (:mod:`ftnav.perception.local_costmap`).
+
+    Each step the plan is the straight polyline from the pose estimate through the remaining
+    waypoints; the controller's path critics follow it where it is free and give way to the cost
+    critic where the laser shows it blocked. ``predictor`` (optional) maps an observation to
+    predicted obstacles ``(T, M, 3)`` for the obstacles critic (no navigator reads ground truth).
+    Within the goal tolerance, on a bad pose or scan, and when the controller finds no valid
+    control, the robot brakes at its deceleration limits.
+
+    >>> from ftnav.robot.diffdrive import preset
+    >>> from ftnav.sensors.types import LaserConfig, LaserScan
+    >>> lc = LaserConfig(n_beams=90, fov_rad=2 * np.pi)
+    >>> ctx = NavContext(preset("qbot2"), lc, None, 0.1, np.array([[3.0, 0.0]]), 0.2, np.zeros(3), 0.5)
+    >>> nav = MPPINavigator(MPPIConfig(batch_size=300))
+    >>> nav.reset(ctx, np.random.default_rng(0))
+    >>> scan = LaserScan(np.full(90, 4.0), lc.angles_rad, np.ones(90, bool), 0.02, 4.0)
+    >>> cmd = nav.step(Observation(0.0, np.zeros(3), np.zeros(3), np.zeros(2), 0.0, scan))
+    >>> cmd.mode, 0.0 < cmd.v_mps <= 0.15 + 1e-9
+    ('mppi', True)
+    """
+
+    def __init__(self, config: MPPIConfig | None = None,
+                 predictor: Callable[[Observation], NDArray[np.float64] | None] | None = None) -> None:
+        self.config = config if config is not None else MPPIConfig()
+        self.predictor = predictor
+        self.telemetry: dict[str, Any] = {}
+        self.context_: NavContext | None = None
+        self.controller_: MPPIController | None = None
+        self.costmap_: LocalCostmap | None = None
+        self.waypoints_ = np.zeros((1, 2))
+        self.index_ = 0
+        self.last_cmd_ = (0.0, 0.0)
+
+    def controller_config(self, context: NavContext) -> MPPIControllerConfig:
+        """The controller's parameters with the limits resolved against the robot and task."""
+        cfg = self.config
+        rb = context.robot
+        a_wheel = rb.a_wheel_max_mps2 if math.isfinite(rb.a_wheel_max_mps2) else np.inf
+        v_max = min(context.v_max_mps, rb.v_wheel_max_mps) if cfg.speed_from_scenario else cfg.vx_max_mps
+        v_max = min(v_max, rb.v_wheel_max_mps)
+        kw = _controller_fields(cfg)
+        kw.update(
+            vx_max_mps=float(v_max),
+            vx_min_mps=float(max(cfg.vx_min_mps, -v_max)),
+            wz_max_radps=float(min(cfg.wz_max_radps, rb.w_max_radps)),
+            ax_max_mps2=float(min(cfg.ax_max_mps2, a_wheel)),
+            ax_min_mps2=float(max(cfg.ax_min_mps2, -a_wheel)),
+            az_max_radps2=float(min(cfg.az_max_radps2, 2.0 * a_wheel / rb.wheel_base_m)),
+            control_dt_s=float(context.control_dt_s),
+            prune_distance_m=float(max(cfg.prune_distance_m, 1.2 * v_max * cfg.horizon_s)),
+            inflation_radius_m=self._inflation_radius(context),
+        )
+        return MPPIControllerConfig(**kw)
+
+    def _inflation_radius(self, context: NavContext) -> float:
+        poly, r = robot_footprint(context.robot)
+        reach = r + math.sqrt(2.0) * self.config.costmap_resolution_m
+        return float(max(self.config.inflation_radius_m, reach + self.config.costmap_resolution_m))
+
+    def reset(self, context: NavContext, rng: np.random.Generator) -> None:
+        cfg = self.config
+        self.context_ = context
+        ccfg = self.controller_config(context)
+        self.controller_ = MPPIController(ccfg, context.robot)
+        self.controller_.reset(rng)
+        poly, r = robot_footprint(context.robot)
+        inscribed = footprint_radii(poly)[0] if len(poly) else r
+        width = cfg.costmap_width_m
+        if width is None:
+            width = max(3.0, 2.0 * (ccfg.vx_max_mps * ccfg.horizon_s + r + 0.5))
+        self.costmap_ = LocalCostmap(LocalCostmapConfig(
+            width_m=float(width), resolution_m=cfg.costmap_resolution_m, inscribed_radius_m=float(inscribed),
+            inflation_radius_m=ccfg.inflation_radius_m, cost_scaling_factor=ccfg.cost_scaling_factor))
+        self.goal_tol_ = goal_stop_tolerance(cfg.goal_tolerance_m, context)
+        self.brake_ = (-ccfg.ax_min_mps2 * context.control_dt_s, ccfg.az_max_radps2 * context.control_dt_s)
+        self.last_cmd_ = (0.0, 0.0)
+        self.telemetry = {}
+        self.set_waypoints(context.waypoints_xy_m)
+
+    def set_waypoints(self, waypoints: ArrayLike) -> None:
+        """Head for a new sequence of waypoints ``(K, 2)`` (m); the last is the goal."""
+        self.waypoints_ = validate_waypoints(waypoints, _SRC)
+        self.index_ = 0
+
+    def _emit(self, v: float, w: float, mode: str, **extra: Any) -> Command:
+        self.last_cmd_ = (float(v), float(w))
+        tele: dict[str, Any] = {"v_mps": float(v), "w_radps": float(w), "mode": mode, "reason": "",
+                                "goal_distance_m": np.nan, "target_index": int(self.index_)}
+        tele.update(extra)
+        self.telemetry = tele
+        return Command(float(v), float(w), mode)
+
+    def _brake(self, mode: str, **extra: Any) -> Command:
+        v, w = self.last_cmd_
+        v = math.copysign(max(abs(v) - self.brake_[0], 0.0), v)
+        w = math.copysign(max(abs(w) - self.brake_[1], 0.0), w)
+        return self._emit(v, w, mode, **extra)
+
+    def step(self, obs: Observation) -> Command:
+        if self.context_ is None or self.controller_ is None or self.costmap_ is None:
+            raise RuntimeError("MPPINavigator.step() called before reset()")
+        cfg = self.config
+        pose = np.asarray(obs.pose, dtype=float)
+        if pose.shape != (3,) or not np.all(np.isfinite(pose)):
+            return self._brake("bad_pose", reason="pose estimate is not finite (3,)")
+        wp = self.waypoints_
+        d_goal = float(np.hypot(*(wp[-1] - pose[:2])))
+        if d_goal <= self.goal_tol_:
+            self.index_ = len(wp) - 1
+            return self._brake("goal", goal_distance_m=d_goal)
+        k = self.index_
+        while k < len(wp) - 1 and np.hypot(*(wp[k] - pose[:2])) < cfg.waypoint_tolerance_m:
+            k += 1
+        self.index_ = k
+        if obs.laser is None:
+            return self._brake("invalid_scan", reason="no laser scan", goal_distance_m=d_goal)
+        r = np.asarray(obs.laser.ranges_m, dtype=float)
+        with np.errstate(invalid="ignore"):
+            n_valid = int(np.count_nonzero(np.isfinite(r) & (r >= obs.laser.range_min_m)
+                                           | np.asarray(obs.laser.no_return, dtype=bool)))
+        if r.size == 0 or n_valid < cfg.min_valid_fraction * r.size:
+            return self._brake("invalid_scan", goal_distance_m=d_goal,
+                               reason=f"{r.size - n_valid} of {r.size} beams invalid")
+        grid = self.costmap_.update(pose, obs.laser)
+        self.controller_.set_plan(np.vstack([pose[:2], wp[k:]]))
+        pred = self.predictor(obs) if self.predictor is not None else None
+        v, w = self.controller_.compute(pose, np.array(self.last_cmd_), grid, pred)
+        info = self.controller_.info_
+        if info["status"] == "no_valid_control":
+            return self._emit(v, w, "no_valid_control", goal_distance_m=d_goal,
+                              reason="every sampled trajectory collides")
+        extra = {key: val for key, val in info.items() if key.startswith("critic_")}
+        return self._emit(v, w, "mppi", goal_distance_m=d_goal,
+                          collide_fraction=info["collide_fraction"], min_cost=info["min_cost"],
+                          centre_cost=int(_centre_cost(grid, pose)), **extra)
+
+
+def _centre_cost(grid: Grid, pose: NDArray[np.float64]) -> int:
+    ix, iy, ok = grid.world_to_cell(pose[None, :2])
+    return int(grid.data[iy[0], ix[0]]) if ok[0] else 0

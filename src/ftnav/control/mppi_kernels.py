@@ -1,0 +1,789 @@
+"""Numba kernels of the MPPI controller (:mod:`ftnav.control.mppi`) and their numpy references.
+
+Conventions
+-----------
+* A batch of ``K`` sampled control sequences of ``T`` steps is ``ctrl (K, T, 2)`` with columns
+  ``[v_mps, w_radps]``; ``ctrl[k, t]`` is applied during step ``t`` (``[t dt, (t+1) dt)``).
+* Its rollout is ``traj (K, T, 3)``: ``traj[k, t]`` is the pose ``[x_m, y_m, theta_rad]`` at the
+  *end* of step ``t`` (heading not wrapped). The model is Nav2's diff-drive integration:
+  ``x += v cos(theta) dt; y += v sin(theta) dt; theta += w dt`` (heading of the step start).
+* The cost map is Nav2-style ``uint8`` (``(H, W)``, indexed ``[iy, ix]``, 254 lethal, 253
+  inscribed, 255 unknown); ``origin`` is the lower-left corner of cell ``(0, 0)``. Points outside
+  the window read as free (0): the navigator sizes the window to contain the horizon.
+* A footprint is a polygon ``poly (P, 2)`` in the base frame (m) or, with ``P == 0``, a circle of
+  ``radius``.
+
+Every kernel runs the samples independently (``prange`` over ``k``; each sample writes only its
+own rows), so results do not depend on the number of threads.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+from numpy.typing import ArrayLike, NDArray
+
+from ftnav.geometry import angle_diff
+
+__all__ = [
+    "N_CRITICS",
+    "CRITIC_NAMES",
+    "rollout",
+    "rollout_reference",
+    "footprint_cell_cost",
+    "footprint_cell_cost_reference",
+    "polygon_signed_distance",
+    "polygon_signed_distance_reference",
+    "furthest_path_index",
+    "furthest_path_index_reference",
+    "score",
+    "score_reference",
+]
+
+CRITIC_NAMES = ("constraint", "cost", "goal", "goal_angle", "path_align", "path_follow",
+                "path_angle", "prefer_forward", "obstacles")
+N_CRITICS = len(CRITIC_NAMES)
+_LETHAL = 254
+_INSCRIBED = 253
+_NO_INFO = 255
+
+
+# --------------------------------------------------------------------------------- rollout
+
+
+@njit(cache=True, inline="always")
+def _accel_clamp(x, x_prev, up, down):
+    """Clamp ``x`` to what is reachable from ``x_prev`` in one step: speeding up (away from 0)
+    by at most ``up``, slowing down by at most ``down`` (both >= 0)."""
+    if x_prev >= 0.0:
+        lo = x_prev - down
+        hi = x_prev + up
+    else:
+        lo = x_prev - up
+        hi = x_prev + down
+    return min(max(x, lo), hi)
+
+
+@njit(cache=True, parallel=True)
+def _rollout_kernel(u, eps, v0, w0, x0, y0, th0, dt, v_lo, v_hi, w_hi, dv_up, dv_down, dw,
+                    ctrl, traj):  # pragma: no cover - compiled
+    K = eps.shape[0]
+    T = eps.shape[1]
+    for k in prange(K):
+        vp = v0
+        wp = w0
+        x = x0
+        y = y0
+        th = th0
+        for t in range(T):
+            v = min(max(u[t, 0] + eps[k, t, 0], v_lo), v_hi)
+            w = min(max(u[t, 1] + eps[k, t, 1], -w_hi), w_hi)
+            v = _accel_clamp(v, vp, dv_up, dv_down)
+            w = _accel_clamp(w, wp, dw, dw)
+            ctrl[k, t, 0] = v
+            ctrl[k, t, 1] = w
+            x += v * math.cos(th) * dt
+            y += v * math.sin(th) * dt
+            th += w * dt
+            traj[k, t, 0] = x
+            traj[k, t, 1] = y
+            traj[k, t, 2] = th
+            vp = v
+            wp = w
+
+
+def rollout(u: NDArray[np.float64], eps: NDArray, state: ArrayLike, dt_s: float,
+            v_limits_mps: tuple[float, float], w_max_radps: float,
+            accel: tuple[float, float, float]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Sample, constrain and integrate ``K`` control sequences.
+
+    Parameters
+    ----------
+    u : (T, 2)
+        Mean control sequence ``[v, w]``.
+    eps : (K, T, 2)
+        Perturbations (float32 or float64).
+    state : (5,)
+        ``[x_m, y_m, theta_rad, v_mps, w_radps]`` now.
+    dt_s : float
+        Model step (s).
+    v_limits_mps : (v_min, v_max)
+    w_max_radps : float
+    accel : (dv_up, dv_down, dw)
+        Largest change per step (m/s, m/s, rad/s) when speeding up, slowing down, turning.
+
+    Returns
+    -------
+    ctrl : (K, T, 2)
+        The sampled controls after the limits: ``clip(u + eps)``, then within one step's
+        acceleration of the previous step's velocity (the first step's of ``state``).
+    traj : (K, T, 3)
+
+    >>> c, tr = rollout(np.full((3, 2), [1.0, 0.0]), np.zeros((1, 3, 2)), [0, 0, 0, 0, 0], 0.1,
+    ...                 (-1.0, 1.0), 1.0, (0.2, 0.3, 0.5))
+    >>> c[0, :, 0].round(3).tolist(), tr[0, -1].round(3).tolist()
+    ([0.2, 0.4, 0.6], [0.12, 0.0, 0.0])
+    """
+    s = np.asarray(state, dtype=np.float64).reshape(5)
+    u = np.ascontiguousarray(u, dtype=np.float64)
+    K, T = eps.shape[0], eps.shape[1]
+    ctrl = np.empty((K, T, 2))
+    traj = np.empty((K, T, 3))
+    _rollout_kernel(u, eps, s[3], s[4], s[0], s[1], s[2], float(dt_s), float(v_limits_mps[0]),
+                    float(v_limits_mps[1]), float(w_max_radps), float(accel[0]), float(accel[1]),
+                    float(accel[2]), ctrl, traj)
+    return ctrl, traj
+
+
+def rollout_reference(u, eps, state, dt_s, v_limits_mps, w_max_radps, accel):
+    """Plain numpy :func:`rollout` (vectorised over the batch, a loop over time).
+
+    >>> c, tr = rollout_reference(np.full((3, 2), [1.0, 0.0]), np.zeros((1, 3, 2)),
+    ...                           [0, 0, 0, 0, 0], 0.1, (-1.0, 1.0), 1.0, (0.2, 0.3, 0.5))
+    >>> tr[0, -1].round(3).tolist()
+    [0.12, 0.0, 0.0]
+    """
+    s = np.asarray(state, dtype=np.float64).reshape(5)
+    eps = np.asarray(eps, dtype=np.float64)
+    K, T = eps.shape[:2]
+    up, down, dw = accel
+
+    def clamp(x, prev, a_up, a_down):
+        lo = np.where(prev >= 0, prev - a_down, prev - a_up)
+        hi = np.where(prev >= 0, prev + a_up, prev + a_down)
+        return np.minimum(np.maximum(x, lo), hi)
+
+    ctrl = np.empty((K, T, 2))
+    traj = np.empty((K, T, 3))
+    vp, wp = np.full(K, s[3]), np.full(K, s[4])
+    x, y, th = np.full(K, s[0]), np.full(K, s[1]), np.full(K, s[2])
+    for t in range(T):
+        v = np.clip(u[t, 0] + eps[:, t, 0], v_limits_mps[0], v_limits_mps[1])
+        w = np.clip(u[t, 1] + eps[:, t, 1], -w_max_radps, w_max_radps)
+        v = clamp(v, vp, up, down)
+        w = clamp(w, wp, dw, dw)
+        ctrl[:, t, 0], ctrl[:, t, 1] = v, w
+        x = x + v * np.cos(th) * dt_s
+        y = y + v * np.sin(th) * dt_s
+        th = th + w * dt_s
+        traj[:, t, 0], traj[:, t, 1], traj[:, t, 2] = x, y, th
+        vp, wp = v, w
+    return ctrl, traj
+
+
+# ------------------------------------------------------------------------------- footprint
+
+
+@njit(cache=True)
+def _cell_cost(grid, ix, iy):
+    if ix < 0 or iy < 0 or iy >= grid.shape[0] or ix >= grid.shape[1]:
+        return 0
+    return int(grid[iy, ix])
+
+
+@njit(cache=True)
+def _footprint_cost(grid, res, ox, oy, poly, x, y, th, buf):  # pragma: no cover - compiled
+    """Max cost of the cells the polygon overlaps: cells crossed by an edge (exact grid
+    traversal) and cells whose centre lies inside (scan line, even-odd rule). Stops at lethal."""
+    P = poly.shape[0]
+    c = math.cos(th)
+    s = math.sin(th)
+    best = 0
+    ymin = 1e300
+    ymax = -1e300
+    for i in range(P):
+        j = i + 1 if i + 1 < P else 0
+        ax = (x + c * poly[i, 0] - s * poly[i, 1] - ox) / res
+        ay = (y + s * poly[i, 0] + c * poly[i, 1] - oy) / res
+        bx = (x + c * poly[j, 0] - s * poly[j, 1] - ox) / res
+        by = (y + s * poly[j, 0] + c * poly[j, 1] - oy) / res
+        ymin = min(ymin, ay)
+        ymax = max(ymax, ay)
+        ix = int(math.floor(ax))
+        iy = int(math.floor(ay))
+        ex = int(math.floor(bx))
+        ey = int(math.floor(by))
+        dx = bx - ax
+        dy = by - ay
+        sx = 1 if dx > 0 else -1
+        sy = 1 if dy > 0 else -1
+        tmx = ((ix + 1 - ax) / dx if dx > 0 else (ax - ix) / -dx) if dx != 0 else 1e300
+        tmy = ((iy + 1 - ay) / dy if dy > 0 else (ay - iy) / -dy) if dy != 0 else 1e300
+        tdx = 1.0 / abs(dx) if dx != 0 else 1e300
+        tdy = 1.0 / abs(dy) if dy != 0 else 1e300
+        n = abs(ex - ix) + abs(ey - iy) + 1
+        for _ in range(n):
+            v = _cell_cost(grid, ix, iy)
+            if v == _LETHAL:
+                return v
+            if v > best and v != _NO_INFO:
+                best = v
+            if ix == ex and iy == ey:
+                break
+            if tmx < tmy:
+                ix += sx
+                tmx += tdx
+            else:
+                iy += sy
+                tmy += tdy
+    # interior: rows of cell centres yc = iy + 0.5 inside [ymin, ymax]
+    r0 = int(math.ceil(ymin - 0.5))
+    r1 = int(math.floor(ymax - 0.5))
+    for iy in range(r0, r1 + 1):
+        yc = iy + 0.5
+        m = 0
+        for i in range(P):
+            j = i + 1 if i + 1 < P else 0
+            ay = (y + s * poly[i, 0] + c * poly[i, 1] - oy) / res
+            by = (y + s * poly[j, 0] + c * poly[j, 1] - oy) / res
+            if (ay <= yc) != (by <= yc):
+                ax = (x + c * poly[i, 0] - s * poly[i, 1] - ox) / res
+                bx = (x + c * poly[j, 0] - s * poly[j, 1] - ox) / res
+                xc = ax + (yc - ay) * (bx - ax) / (by - ay)
+                q = m
+                while q > 0 and buf[q - 1] > xc:  # insertion sort
+                    buf[q] = buf[q - 1]
+                    q -= 1
+                buf[q] = xc
+                m += 1
+        for p in range(0, m - 1, 2):
+            c0 = int(math.ceil(buf[p] - 0.5))
+            c1 = int(math.floor(buf[p + 1] - 0.5))
+            for ix in range(c0, c1 + 1):
+                v = _cell_cost(grid, ix, iy)
+                if v == _LETHAL:
+                    return v
+                if v > best and v != _NO_INFO:
+                    best = v
+    return best
+
+
+@njit(cache=True)
+def _footprint_cost_batch(grid, res, ox, oy, poly, poses, out):  # pragma: no cover - compiled
+    buf = np.empty(poly.shape[0] + 1)
+    for i in range(poses.shape[0]):
+        out[i] = _footprint_cost(grid, res, ox, oy, poly, poses[i, 0], poses[i, 1], poses[i, 2],
+                                 buf)
+
+
+def footprint_cell_cost(costmap: NDArray[np.uint8], resolution_m: float, origin_xy_m: ArrayLike,
+                        footprint_xy_m: ArrayLike, poses: ArrayLike) -> NDArray[np.int64]:
+    """Largest cost ``(N,)`` of the cells a polygon footprint overlaps at each pose ``(N, 3)``.
+
+    A cell counts when an edge of the placed polygon passes through it or its centre lies
+    inside; unknown cells (255) and cells outside the map count as 0; the scan stops at the
+    first lethal (254) cell. Numba kernel; reference :func:`footprint_cell_cost_reference`.
+
+    >>> g = np.zeros((10, 10), np.uint8); g[5, 7] = 254; g[5, 2] = 100
+    >>> sq = [[0.1, 0.1], [-0.1, 0.1], [-0.1, -0.1], [0.1, -0.1]]
+    >>> footprint_cell_cost(g, 0.1, (0, 0), sq, [[0.3, 0.55, 0.0], [0.65, 0.55, 0.0]]).tolist()
+    [100, 254]
+    """
+    g = np.ascontiguousarray(costmap, dtype=np.uint8)
+    poly = np.ascontiguousarray(footprint_xy_m, dtype=np.float64).reshape(-1, 2)
+    p = np.ascontiguousarray(poses, dtype=np.float64).reshape(-1, 3)
+    o = np.asarray(origin_xy_m, dtype=np.float64).reshape(2)
+    out = np.zeros(p.shape[0], dtype=np.int64)
+    _footprint_cost_batch(g, float(resolution_m), o[0], o[1], poly, p, out)
+    return out
+
+
+def _segment_hits_box(a, b, lo, hi) -> bool:
+    """Liang-Barsky: does the segment a-b meet the closed box [lo, hi]?"""
+    t0, t1 = 0.0, 1.0
+    d = b - a
+    for ax in range(2):
+        if d[ax] == 0:
+            if a[ax] < lo[ax] or a[ax] > hi[ax]:
+                return False
+            continue
+        ta = (lo[ax] - a[ax]) / d[ax]
+        tb = (hi[ax] - a[ax]) / d[ax]
+        t0 = max(t0, min(ta, tb))
+        t1 = min(t1, max(ta, tb))
+        if t0 > t1:
+            return False
+    return True
+
+
+def _inside(pts: NDArray[np.float64], poly: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """Even-odd point-in-polygon for points ``(N, 2)``."""
+    inside = np.zeros(len(pts), dtype=bool)
+    q = np.roll(poly, -1, axis=0)
+    for (ax, ay), (bx, by) in zip(poly, q, strict=True):
+        cross = (ay <= pts[:, 1]) != (by <= pts[:, 1])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            xc = ax + (pts[:, 1] - ay) * (bx - ax) / (by - ay)
+        inside ^= cross & (pts[:, 0] < xc)
+    return inside
+
+
+def footprint_cell_cost_reference(costmap, resolution_m, origin_xy_m, footprint_xy_m, poses):
+    """Brute force :func:`footprint_cell_cost`: every cell of the map, overlap tested by
+    centre-inside-polygon or an edge meeting the cell square.
+
+    >>> g = np.zeros((10, 10), np.uint8); g[5, 7] = 254
+    >>> sq = [[0.1, 0.1], [-0.1, 0.1], [-0.1, -0.1], [0.1, -0.1]]
+    >>> footprint_cell_cost_reference(g, 0.1, (0, 0), sq, [[0.65, 0.55, 0.0]]).tolist()
+    [254]
+    """
+    g = np.asarray(costmap)
+    poly0 = np.asarray(footprint_xy_m, dtype=float).reshape(-1, 2)
+    o = np.asarray(origin_xy_m, dtype=float)
+    H, W = g.shape
+    iy, ix = np.mgrid[0:H, 0:W]
+    centres = np.column_stack([ix.ravel() + 0.5, iy.ravel() + 0.5])
+    vals = np.where(g.ravel() == _NO_INFO, 0, g.ravel()).astype(np.int64)
+    out = []
+    for x, y, th in np.asarray(poses, dtype=float).reshape(-1, 3):
+        c, s = np.cos(th), np.sin(th)
+        poly = (np.column_stack([x + c * poly0[:, 0] - s * poly0[:, 1],
+                                 y + s * poly0[:, 0] + c * poly0[:, 1]]) - o) / resolution_m
+        hit = _inside(centres, poly)
+        q = np.roll(poly, -1, axis=0)
+        for n in np.flatnonzero(~hit):
+            lo = centres[n] - 0.5
+            if any(_segment_hits_box(a, b, lo, lo + 1.0) for a, b in zip(poly, q, strict=True)):
+                hit[n] = True
+        out.append(int(vals[hit].max()) if hit.any() else 0)
+    return np.array(out, dtype=np.int64)
+
+
+@njit(cache=True)
+def _poly_sdist(poly, px, py):  # pragma: no cover - compiled
+    """Signed distance (m) of the point to the polygon boundary, negative inside."""
+    P = poly.shape[0]
+    best = 1e300
+    inside = False
+    for i in range(P):
+        j = i + 1 if i + 1 < P else 0
+        ax = poly[i, 0]
+        ay = poly[i, 1]
+        ex = poly[j, 0] - ax
+        ey = poly[j, 1] - ay
+        L2 = ex * ex + ey * ey
+        t = ((px - ax) * ex + (py - ay) * ey) / L2 if L2 > 0 else 0.0
+        t = min(max(t, 0.0), 1.0)
+        dx = px - ax - t * ex
+        dy = py - ay - t * ey
+        d2 = dx * dx + dy * dy
+        if d2 < best:
+            best = d2
+        if (ay <= py) != (poly[j, 1] <= py):
+            if px < ax + (py - ay) * ex / ey:
+                inside = not inside
+    d = math.sqrt(best)
+    return -d if inside else d
+
+
+@njit(cache=True)
+def _poly_sdist_batch(poly, pts, out):  # pragma: no cover - compiled
+    for i in range(pts.shape[0]):
+        out[i] = _poly_sdist(poly, pts[i, 0], pts[i, 1])
+
+
+def polygon_signed_distance(footprint_xy_m: ArrayLike, points_xy_m: ArrayLike) -> NDArray[np.float64]:
+    """Signed distance ``(N,)`` (m) from points ``(N, 2)`` to a polygon ``(P, 2)``; < 0 inside.
+
+    >>> sq = [[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]]
+    >>> polygon_signed_distance(sq, [[0.0, 0.0], [3.0, 0.0], [2.0, 2.0]]).round(4).tolist()
+    [-1.0, 2.0, 1.4142]
+    """
+    poly = np.ascontiguousarray(footprint_xy_m, dtype=np.float64).reshape(-1, 2)
+    p = np.ascontiguousarray(points_xy_m, dtype=np.float64).reshape(-1, 2)
+    out = np.empty(p.shape[0])
+    _poly_sdist_batch(poly, p, out)
+    return out
+
+
+def polygon_signed_distance_reference(footprint_xy_m, points_xy_m):
+    """Numpy :func:`polygon_signed_distance` (all point-edge pairs at once).
+
+    >>> polygon_signed_distance_reference([[1, 1], [-1, 1], [-1, -1], [1, -1]], [[0.0, 0.5]])
+    array([-0.5])
+    """
+    poly = np.asarray(footprint_xy_m, dtype=float).reshape(-1, 2)
+    p = np.asarray(points_xy_m, dtype=float).reshape(-1, 2)
+    a = poly[None, :, :]
+    e = np.roll(poly, -1, axis=0)[None] - a
+    L2 = np.sum(e * e, axis=2)
+    t = np.clip(np.sum((p[:, None] - a) * e, axis=2) / np.where(L2 > 0, L2, 1.0), 0, 1)
+    d = np.min(np.hypot(*np.moveaxis(p[:, None] - a - t[..., None] * e, 2, 0)), axis=1)
+    return np.where(_inside(p, poly), -d, d)
+
+
+# ------------------------------------------------------------------------------------ path
+
+
+@njit(cache=True, parallel=True)
+def _furthest_kernel(traj, px, py, out):  # pragma: no cover - compiled
+    K = traj.shape[0]
+    T = traj.shape[1]
+    N = px.shape[0]
+    for k in prange(K):
+        x = traj[k, T - 1, 0]
+        y = traj[k, T - 1, 1]
+        best = 1e300
+        bi = 0
+        for i in range(N):
+            d = (px[i] - x) ** 2 + (py[i] - y) ** 2
+            if d < best:
+                best = d
+                bi = i
+        out[k] = bi
+
+
+def furthest_path_index(traj: NDArray[np.float64], path_xy_m: NDArray[np.float64]) -> int:
+    """Nav2's "furthest reached path point": the largest, over the batch, index of the path
+    point ``(N, 2)`` nearest to a trajectory's end pose (``traj (K, T, 3)``).
+
+    >>> tr = np.zeros((2, 1, 3)); tr[1, 0, 0] = 0.9
+    >>> furthest_path_index(tr, np.column_stack([np.linspace(0, 1, 11), np.zeros(11)]))
+    9
+    """
+    p = np.ascontiguousarray(path_xy_m, dtype=np.float64)
+    if p.shape[0] == 0:
+        return 0
+    out = np.empty(traj.shape[0], dtype=np.int64)
+    _furthest_kernel(traj, np.ascontiguousarray(p[:, 0]), np.ascontiguousarray(p[:, 1]), out)
+    return int(out.max())
+
+
+def furthest_path_index_reference(traj, path_xy_m) -> int:
+    """Numpy :func:`furthest_path_index`.
+
+    >>> tr = np.zeros((1, 1, 3)); tr[0, 0, 0] = 0.3
+    >>> furthest_path_index_reference(tr, np.column_stack([np.linspace(0, 1, 11), np.zeros(11)]))
+    3
+    """
+    end = traj[:, -1, :2]
+    d = np.sum((end[:, None, :] - np.asarray(path_xy_m)[None]) ** 2, axis=2)
+    return int(np.argmin(d, axis=1).max())
+
+
+# ----------------------------------------------------------------------------------- critics
+
+
+@njit(cache=True, inline="always")
+def _adiff(a, b):
+    """``ftnav.geometry.angle_diff`` inside numba (the same arithmetic)."""
+    return (a - b + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@njit(cache=True, parallel=True)
+def _score_kernel(traj, ctrl, dt, grid, res, ox, oy, poly, radius, consider_fp, poss_cost,
+                  fpar, ipar, goal, path, path_s, path_valid, path_idx, obs, costs, parts,
+                  collide):  # pragma: no cover - compiled
+    """See :func:`score`; ``fpar``/``ipar`` are the packed float/int parameters."""
+    K = traj.shape[0]
+    T = traj.shape[1]
+    (w_con, v_lo, v_hi, half_b, v_wheel,
+     w_cost, crit_cost, col_cost,
+     w_goal, w_gang, w_palign, w_pfollow, w_pangle, w_fwd,
+     w_obs, obs_margin, obs_col, circ_r) = (fpar[0], fpar[1], fpar[2], fpar[3], fpar[4],
+                                             fpar[5], fpar[6], fpar[7], fpar[8], fpar[9],
+                                             fpar[10], fpar[11], fpar[12], fpar[13], fpar[14],
+                                             fpar[15], fpar[16], fpar[17])
+    cost_step = ipar[0]
+    near_goal = ipar[1] != 0
+    align_step = ipar[2]
+    n_path = path.shape[0]
+    follow_idx = path_idx[0]
+    angle_idx = path_idx[1]
+    align_end = path_idx[2]
+    gx = goal[0]
+    gy = goal[1]
+    gyaw = goal[2]
+    M = obs.shape[1]
+    Tp = obs.shape[0]
+    buf_all = np.empty((K, poly.shape[0] + 1))
+    for k in prange(K):
+        buf = buf_all[k]
+        # constraint: speed bounds and the wheel-speed limit |v| + |w| b/2 <= v_wheel
+        c = 0.0
+        for t in range(T):
+            v = ctrl[k, t, 0]
+            c += max(v - v_hi, 0.0) + max(v_lo - v, 0.0)
+            c += max(abs(v) + abs(ctrl[k, t, 1]) * half_b - v_wheel, 0.0)
+        parts[k, 0] = w_con * c * dt
+        # cost critic (Nav2 CostCritic)
+        hit = False
+        c = 0.0
+        n_pts = 0
+        if w_cost > 0.0:
+            for t in range(0, T, cost_step):
+                n_pts += 1
+                x = traj[k, t, 0]
+                y = traj[k, t, 1]
+                ix = int(math.floor((x - ox) / res))
+                iy = int(math.floor((y - oy) / res))
+                pc = _cell_cost(grid, ix, iy)
+                if pc == _NO_INFO:
+                    pc = 0
+                if pc < 1 and poss_cost > 0:
+                    continue  # free, and no footprint can reach an obstacle from here
+                if consider_fp:
+                    sc = pc
+                    if pc >= poss_cost:
+                        sc = _footprint_cost(grid, res, ox, oy, poly, x, y, traj[k, t, 2], buf)
+                    if sc == _LETHAL or pc == _LETHAL:
+                        hit = True
+                else:
+                    if pc >= _INSCRIBED:
+                        hit = True
+                if hit:
+                    break
+                if pc >= _INSCRIBED:
+                    c += crit_cost
+                elif not near_goal:
+                    c += pc
+            if hit:
+                parts[k, 1] = col_cost
+            else:
+                parts[k, 1] = w_cost * c / max(n_pts, 1)
+        else:
+            parts[k, 1] = 0.0
+        # goal and goal angle: mean over the horizon
+        if w_goal > 0.0:
+            c = 0.0
+            for t in range(T):
+                c += math.sqrt((traj[k, t, 0] - gx) ** 2 + (traj[k, t, 1] - gy) ** 2)
+            parts[k, 2] = w_goal * c / T
+        else:
+            parts[k, 2] = 0.0
+        if w_gang > 0.0:
+            c = 0.0
+            for t in range(T):
+                c += abs(_adiff(traj[k, t, 2], gyaw))
+            parts[k, 3] = w_gang * c / T
+        else:
+            parts[k, 3] = 0.0
+        # path align: trajectory point at arc length s against the path point at arc length s
+        parts[k, 4] = 0.0
+        if w_palign > 0.0 and n_path > 0:
+            s_traj = 0.0
+            xp = traj[k, 0, 0]
+            yp = traj[k, 0, 1]
+            j = 0
+            acc = 0.0
+            n_ok = 0
+            for t in range(align_step, T, align_step):
+                x = traj[k, t, 0]
+                y = traj[k, t, 1]
+                s_traj += math.sqrt((x - xp) ** 2 + (y - yp) ** 2)
+                xp = x
+                yp = y
+                while j < align_end and path_s[j] < s_traj:
+                    j += 1
+                if path_valid[j]:
+                    acc += math.sqrt((path[j, 0] - x) ** 2 + (path[j, 1] - y) ** 2)
+                    n_ok += 1
+            if n_ok > 0:
+                parts[k, 4] = w_palign * acc / n_ok
+        # path follow: end of the trajectory to a path point ahead of the furthest reached
+        parts[k, 5] = 0.0
+        if w_pfollow > 0.0 and n_path > 0:
+            parts[k, 5] = w_pfollow * math.sqrt((traj[k, T - 1, 0] - path[follow_idx, 0]) ** 2
+                                                + (traj[k, T - 1, 1] - path[follow_idx, 1]) ** 2)
+        # path angle: heading of every pose against the bearing to a path point ahead
+        parts[k, 6] = 0.0
+        if w_pangle > 0.0 and n_path > 0:
+            c = 0.0
+            for t in range(T):
+                b = math.atan2(path[angle_idx, 1] - traj[k, t, 1], path[angle_idx, 0] - traj[k, t, 0])
+                c += abs(_adiff(b, traj[k, t, 2]))
+            parts[k, 6] = w_pangle * c / T
+        # prefer forward
+        parts[k, 7] = 0.0
+        if w_fwd > 0.0:
+            c = 0.0
+            for t in range(T):
+                c += max(-ctrl[k, t, 0], 0.0)
+            parts[k, 7] = w_fwd * c * dt
+        # predicted obstacles: overlap is a collision (earlier is worse), a margin is penalised
+        parts[k, 8] = 0.0
+        if M > 0 and Tp > 0 and (w_obs > 0.0 or obs_col > 0.0):
+            c = 0.0
+            n_pts = 0
+            for t in range(0, T, cost_step):
+                n_pts += 1
+                r = t if t < Tp else Tp - 1
+                x = traj[k, t, 0]
+                y = traj[k, t, 1]
+                ct = math.cos(traj[k, t, 2])
+                st = math.sin(traj[k, t, 2])
+                worst = 1e300
+                for m in range(M):
+                    rad = obs[r, m, 2]
+                    if not (rad >= 0.0):  # NaN rows are padding
+                        continue
+                    dx = obs[r, m, 0] - x
+                    dy = obs[r, m, 1] - y
+                    dc = math.sqrt(dx * dx + dy * dy)
+                    if dc - rad - circ_r >= obs_margin:
+                        continue
+                    if poly.shape[0] == 0:
+                        cl = dc - radius - rad
+                    else:
+                        cl = _poly_sdist(poly, ct * dx + st * dy, -st * dx + ct * dy) - rad
+                    worst = min(worst, cl)
+                if worst <= 0.0:
+                    c = obs_col * (T - t) / T
+                    n_pts = -1
+                    break
+                if worst < obs_margin:
+                    c += w_obs * (1.0 - worst / obs_margin)
+            parts[k, 8] = c if n_pts < 0 else c / max(n_pts, 1)
+        collide[k] = hit
+        tot = 0.0
+        for q in range(parts.shape[1]):
+            tot += parts[k, q]
+        costs[k] = tot
+
+
+def score(traj, ctrl, dt_s, costmap, resolution_m, origin_xy_m, footprint, params, goal,
+          path, path_s, path_valid, path_idx, obstacles):
+    """Score every trajectory with all critics. See :func:`ftnav.control.mppi.MPPIController`.
+
+    Parameters
+    ----------
+    traj : (K, T, 3), ctrl : (K, T, 2)
+    dt_s : float
+    costmap : (H, W) uint8
+    resolution_m : float
+    origin_xy_m : (2,)
+    footprint : tuple ``(poly (P, 2), radius_m, consider_footprint, possible_collision_cost)``
+    params : tuple ``(fpar (18,), ipar (3,))`` packed weights (see ``MPPIController._params``)
+    goal : (3,) ``[x, y, yaw]``
+    path : (N, 2), path_s : (N,) arc length from the first point, path_valid : (N,) bool
+    path_idx : (3,) int ``[follow_index, angle_index, align_last_index]``
+    obstacles : (Tp, M, 3) predicted ``[x, y, radius]`` (``Tp`` or ``M`` may be 0)
+
+    Returns
+    -------
+    costs : (K,), parts : (K, N_CRITICS), collide : (K,) bool (static cost-map collision)
+    """
+    K = traj.shape[0]
+    costs = np.empty(K)
+    parts = np.empty((K, N_CRITICS))
+    collide = np.empty(K, dtype=np.bool_)
+    poly, radius, consider, poss = footprint
+    fpar, ipar = params
+    o = np.asarray(origin_xy_m, dtype=np.float64)
+    _score_kernel(traj, ctrl, float(dt_s), costmap, float(resolution_m), o[0], o[1], poly,
+                  float(radius), bool(consider), int(poss), fpar, ipar, goal, path, path_s,
+                  path_valid, path_idx, obstacles, costs, parts, collide)
+    return costs, parts, collide
+
+
+def score_reference(traj, ctrl, dt_s, costmap, resolution_m, origin_xy_m, footprint, params,
+                    goal, path, path_s, path_valid, path_idx, obstacles):
+    """Plain numpy / python :func:`score` (the same critics, written per critic).
+
+    >>> K, T = 1, 4
+    >>> traj = np.zeros((K, T, 3)); traj[0, :, 0] = [0.1, 0.2, 0.3, 0.4]
+    >>> ctrl = np.full((K, T, 2), [1.0, 0.0])
+    >>> fpar = np.zeros(18); fpar[8] = 1.0; fpar[2] = 1.0; fpar[4] = 1e9
+    >>> c, parts, col = score_reference(traj, ctrl, 0.1, np.zeros((4, 4), np.uint8), 0.5, (0, 0),
+    ...     (np.zeros((0, 2)), 0.1, False, 253), (fpar, np.array([2, 0, 4])), np.array([1.0, 0, 0]),
+    ...     np.zeros((0, 2)), np.zeros(0), np.zeros(0, bool), np.zeros(3, np.int64), np.zeros((0, 0, 3)))
+    >>> round(float(c[0]), 3)
+    0.75
+    """
+    fpar, ipar = params
+    (w_con, v_lo, v_hi, half_b, v_wheel, w_cost, crit_cost, col_cost, w_goal, w_gang, w_palign,
+     w_pfollow, w_pangle, w_fwd, w_obs, obs_margin, obs_col, circ_r) = [float(v) for v in fpar]
+    cost_step, near_goal, align_step = int(ipar[0]), bool(ipar[1]), int(ipar[2])
+    poly, radius, consider, poss = footprint
+    K, T = traj.shape[:2]
+    g = np.asarray(costmap)
+    o = np.asarray(origin_xy_m, dtype=float)
+    parts = np.zeros((K, N_CRITICS))
+    collide = np.zeros(K, dtype=bool)
+    v, w = ctrl[..., 0], ctrl[..., 1]
+    exc = np.maximum(v - v_hi, 0) + np.maximum(v_lo - v, 0) + np.maximum(
+        np.abs(v) + np.abs(w) * half_b - v_wheel, 0)
+    parts[:, 0] = w_con * exc.sum(axis=1) * dt_s
+
+    def cell(x, y):
+        ix, iy = int(np.floor((x - o[0]) / resolution_m)), int(np.floor((y - o[1]) / resolution_m))
+        if 0 <= ix < g.shape[1] and 0 <= iy < g.shape[0]:
+            val = int(g[iy, ix])
+            return 0 if val == _NO_INFO else val
+        return 0
+
+    ts = list(range(0, T, cost_step))
+    for k in range(K):
+        if w_cost > 0:
+            acc = 0.0
+            for t in ts:
+                x, y, th = traj[k, t]
+                pc = cell(x, y)
+                if pc < 1 and poss > 0:
+                    continue
+                if consider:
+                    sc = pc
+                    if pc >= poss:
+                        sc = int(footprint_cell_cost_reference(g, resolution_m, o, poly, [[x, y, th]])[0])
+                    hit = sc == _LETHAL or pc == _LETHAL
+                else:
+                    hit = pc >= _INSCRIBED
+                if hit:
+                    collide[k] = True
+                    break
+                acc += crit_cost if pc >= _INSCRIBED else (0.0 if near_goal else pc)
+            parts[k, 1] = col_cost if collide[k] else w_cost * acc / len(ts)
+        if len(path) and w_palign > 0:
+            pts = traj[k, align_step::align_step, :2]
+            prev = np.vstack([traj[k, :1, :2], pts[:-1]])
+            s = np.cumsum(np.hypot(*(pts - prev).T))
+            j, acc, n_ok = 0, 0.0, 0
+            for (x, y), si in zip(pts, s, strict=True):
+                while j < path_idx[2] and path_s[j] < si:
+                    j += 1
+                if path_valid[j]:
+                    acc += np.hypot(path[j, 0] - x, path[j, 1] - y)
+                    n_ok += 1
+            parts[k, 4] = w_palign * acc / n_ok if n_ok else 0.0
+        if obstacles.shape[0] and obstacles.shape[1] and (w_obs > 0 or obs_col > 0):
+            acc, n, col = 0.0, 0, False
+            for t in ts:
+                n += 1
+                ob = obstacles[min(t, obstacles.shape[0] - 1)]
+                ob = ob[ob[:, 2] >= 0]
+                if len(ob) == 0:
+                    continue
+                x, y, th = traj[k, t]
+                d = ob[:, :2] - [x, y]
+                if len(poly) == 0:
+                    cl = np.hypot(d[:, 0], d[:, 1]) - radius - ob[:, 2]
+                else:
+                    c, s_ = np.cos(th), np.sin(th)
+                    loc = np.column_stack([c * d[:, 0] + s_ * d[:, 1], -s_ * d[:, 0] + c * d[:, 1]])
+                    cl = polygon_signed_distance_reference(poly, loc) - ob[:, 2]
+                far = np.hypot(d[:, 0], d[:, 1]) - ob[:, 2] - circ_r >= obs_margin
+                cl = np.where(far, np.inf, cl)
+                worst = float(cl.min())
+                if worst <= 0:
+                    acc, col = obs_col * (T - t) / T, True
+                    break
+                if worst < obs_margin:
+                    acc += w_obs * (1 - worst / obs_margin)
+            parts[k, 8] = acc if col else acc / max(n, 1)
+    xy = traj[..., :2]
+    if w_goal > 0:
+        parts[:, 2] = w_goal * np.hypot(xy[..., 0] - goal[0], xy[..., 1] - goal[1]).mean(axis=1)
+    if w_gang > 0:
+        parts[:, 3] = w_gang * np.abs(angle_diff(traj[..., 2], goal[2])).mean(axis=1)
+    if len(path) and w_pfollow > 0:
+        p = path[path_idx[0]]
+        parts[:, 5] = w_pfollow * np.hypot(*(traj[:, -1, :2] - p).T)
+    if len(path) and w_pangle > 0:
+        p = path[path_idx[1]]
+        b = np.arctan2(p[1] - xy[..., 1], p[0] - xy[..., 0])
+        parts[:, 6] = w_pangle * np.abs(angle_diff(b, traj[..., 2])).mean(axis=1)
+    if w_fwd > 0:
+        parts[:, 7] = w_fwd * np.maximum(-v, 0).sum(axis=1) * dt_s
+    return parts.sum(axis=1), parts, collide
