@@ -87,6 +87,7 @@ __all__ = [
     "MPPIConfig",
     "MPPINavigator",
     "robot_footprint",
+    "local_plan",
 ]
 
 _SRC = "navigator mppi"
@@ -517,6 +518,8 @@ class MPPIConfig(MPPIControllerConfig):
         Stop within this distance of the goal (m); None: half the scenario's tolerance.
     min_valid_fraction : float
         Below this fraction of valid beams the scan is not trusted and the robot brakes.
+    plan_cost_weight : float
+        Cost-map penalty of the local plan (:func:`local_plan`).
     """
 
     speed_from_scenario: bool = True
@@ -525,9 +528,12 @@ class MPPIConfig(MPPIControllerConfig):
     waypoint_tolerance_m: float = 0.3
     goal_tolerance_m: float | None = None
     min_valid_fraction: float = 0.5
+    plan_cost_weight: float = 3.0
 
     def __post_init__(self) -> None:
         MPPIControllerConfig.__post_init__(self)
+        if not (math.isfinite(self.plan_cost_weight) and self.plan_cost_weight >= 0):
+            raise InputError(_SRC, "plan_cost_weight", f"must be a finite number >= 0, got {self.plan_cost_weight}")
         if self.costmap_width_m is not None and not (math.isfinite(self.costmap_width_m)
                                                      and self.costmap_width_m > 0):
             raise InputError(_SRC, "costmap_width_m", f"must be None or > 0, got {self.costmap_width_m}")
@@ -670,7 +676,8 @@ class MPPINavigator:
             return self._brake("invalid_scan", goal_distance_m=d_goal,
                                reason=f"{r.size - n_valid} of {r.size} beams invalid")
         grid = self.costmap_.update(pose, obs.laser)
-        self.controller_.set_plan(np.vstack([pose[:2], wp[k:]]))
+        plan, planned = local_plan(grid, pose[:2], wp[k:], cfg.plan_cost_weight)
+        self.controller_.set_plan(plan)
         pred = self.predictor(obs) if self.predictor is not None else None
         v, w = self.controller_.compute(pose, np.array(self.last_cmd_), grid, pred)
         info = self.controller_.info_
@@ -678,9 +685,64 @@ class MPPINavigator:
             return self._emit(v, w, "no_valid_control", goal_distance_m=d_goal,
                               reason="every sampled trajectory collides")
         extra = {key: val for key, val in info.items() if key.startswith("critic_")}
-        return self._emit(v, w, "mppi", goal_distance_m=d_goal,
+        return self._emit(v, w, "mppi", goal_distance_m=d_goal, local_plan=bool(planned),
                           collide_fraction=info["collide_fraction"], min_cost=info["min_cost"],
                           centre_cost=int(_centre_cost(grid, pose)), **extra)
+
+
+def local_plan(grid: Grid, xy: ArrayLike, waypoints: ArrayLike,
+               cost_weight: float = 3.0) -> tuple[NDArray[np.float64], bool]:
+    """The plan ``(N, 2)`` the navigator hands the controller, and whether A* found it.
+
+    A cost-aware A* (:func:`ftnav.planning.astar.astar`, cells ``>= 253`` blocked, the others
+    costing ``cost_weight * cost / 252``) on the rolling cost map from the robot ``xy`` to the
+    next waypoint, or, when that lies outside the window, to the point where the straight line to
+    it leaves the window (1 m inside the border), snapped to the nearest free cell within 1 m;
+    the remaining waypoints follow as straight segments. Without a path: the straight polyline
+    through the waypoints (the cost critic then steers around what blocks it).
+
+    >>> g = Grid(np.zeros((41, 41), np.uint8), 0.1, (-2.05, -2.05)); g.data[15:26, 25] = 254
+    >>> plan, ok = local_plan(g, [0.0, 0.0], [[1.5, 0.0]])
+    >>> ok, plan[-1].tolist(), bool(np.abs(plan[:, 1]).max() > 0.5)
+    (True, [1.5, 0.0], True)
+    """
+    from ftnav.errors import PlanningError
+    from ftnav.planning.astar import astar
+
+    p0 = np.asarray(xy, dtype=float).reshape(2)
+    wps = np.asarray(waypoints, dtype=float).reshape(-1, 2)
+    straight = np.vstack([p0, wps])
+    data = np.asarray(grid.data)
+    res = grid.resolution_m
+    x0, x1, y0, y1 = grid.extent_m
+    margin = min(1.0, 0.25 * (x1 - x0))
+    target = wps[0]
+    d = target - p0
+    inner = (x0 + margin, x1 - margin, y0 + margin, y1 - margin)
+    clipped = not (inner[0] <= target[0] <= inner[1] and inner[2] <= target[1] <= inner[3])
+    if clipped:
+        t = 1.0
+        for ax, lo, hi in ((0, inner[0], inner[1]), (1, inner[2], inner[3])):
+            if d[ax] > 0:
+                t = min(t, (hi - p0[ax]) / d[ax])
+            elif d[ax] < 0:
+                t = min(t, (lo - p0[ax]) / d[ax])
+        target = p0 + max(t, 0.0) * d
+    occ = (data >= INSCRIBED) & (data != 255)
+    cost = np.where(occ | (data == 255), 0.0, data.astype(float) * (cost_weight / 252.0))
+    ix, iy, ok = grid.world_to_cell(np.vstack([p0, target]))
+    if not ok.all():
+        return straight, False
+    try:
+        r = astar(occ, (int(ix[0]), int(iy[0])), (int(ix[1]), int(iy[1])), cell_cost=cost,
+                  snap_radius_cells=1.0 / res)
+    except PlanningError:
+        return straight, False
+    cells = grid.cell_to_world(r.cells[:, 0], r.cells[:, 1])
+    rest = wps if clipped else wps[1:]
+    if not clipped:
+        cells[-1] = wps[0]
+    return np.vstack([p0, cells[1:], rest]), True
 
 
 def _centre_cost(grid: Grid, pose: NDArray[np.float64]) -> int:
