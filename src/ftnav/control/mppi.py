@@ -53,9 +53,9 @@ One control cycle (:meth:`MPPIController.compute`):
 6. **Command** ``u[0]`` (within the wheel limits), then **warm start**: ``u`` is shifted by
    ``round(control_dt / model_dt)`` steps (the last step repeated) for the next call.
 
-Differences from Nav2: no Savitzky-Golay smoothing of ``u``; noise is drawn afresh every cycle
-from the caller's generator (Nav2 default: one set at reset); the robot state used is the one
-passed in (the navigator passes its last command, Nav2's ``open_loop``), and the first step's
+Differences from Nav2: no Savitzky-Golay smoothing of ``u``; the noise of a cycle is drawn from a
+bank made at reset, by rows the caller's generator picks (Nav2's default reuses one set); the
+robot state used is the one passed in (the navigator passes its last command, Nav2's ``open_loop``), and the first step's
 acceleration bound is one ``model_dt`` (Nav2: one controller period); the goal yaw, which our
 tasks do not give, is the heading of the plan's last segment; cells outside the cost map read as
 free (the navigator sizes its window to hold the horizon); the obstacles critic is ours.
@@ -99,6 +99,10 @@ class MPPIControllerConfig:
 
     Sizes and noise: ``batch_size``, ``time_steps``, ``model_dt_s``, ``iteration_count``,
     ``temperature``, ``gamma``, ``vx_std_mps``, ``wz_std_radps``, ``retry_attempt_limit``.
+    ``regenerate_noises`` False (Nav2's default, which reuses one noise set drawn at reset): a
+    bank of ``noise_bank_factor * batch_size`` perturbation sequences is drawn at reset and each
+    iteration takes ``batch_size`` of them, chosen with replacement by the generator; True: fresh
+    noise every iteration.
     Limits: ``vx_max_mps``, ``vx_min_mps``, ``wz_max_radps``, ``ax_max_mps2`` (speeding up),
     ``ax_min_mps2`` (slowing down, negative), ``az_max_radps2``. ``control_dt_s`` is the period of
     :meth:`MPPIController.compute` calls (None: ``model_dt_s``), ``prune_distance_m`` the length
@@ -122,6 +126,8 @@ class MPPIControllerConfig:
     ax_min_mps2: float = -3.0
     az_max_radps2: float = 3.5
     retry_attempt_limit: int = 1
+    regenerate_noises: bool = False
+    noise_bank_factor: int = 4
     control_dt_s: float | None = None
     prune_distance_m: float = 1.7
     path_resolution_m: float = 0.05
@@ -163,6 +169,8 @@ class MPPIControllerConfig:
             v = getattr(self, f)
             if not (isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 1):
                 raise InputError(name, f, f"must be an integer >= 1, got {v!r}")
+        if not (isinstance(self.noise_bank_factor, (int, np.integer)) and self.noise_bank_factor >= 1):
+            raise InputError(name, "noise_bank_factor", f"must be an integer >= 1, got {self.noise_bank_factor!r}")
         for f in ("retry_attempt_limit", "path_align_offset", "path_follow_offset",
                   "path_angle_offset"):
             v = getattr(self, f)
@@ -276,6 +284,7 @@ class MPPIController:
         cfg = self.config
         self.n_shift_ = max(1, int(round((cfg.control_dt_s or cfg.model_dt_s) / cfg.model_dt_s)))
         self.rng_: np.random.Generator | None = None
+        self.noise_bank_: NDArray[np.float32] | None = None
         self.u_ = np.zeros((cfg.time_steps, 2))
         self.plan_ = np.zeros((0, 2))
         self.closest_ = 0
@@ -287,7 +296,9 @@ class MPPIController:
     def reset(self, rng: np.random.Generator) -> None:
         """Zero the warm start; draw all future noise from ``rng``."""
         self.rng_ = rng
-        self.u_ = np.zeros((self.config.time_steps, 2))
+        cfg = self.config
+        self.u_ = np.zeros((cfg.time_steps, 2))
+        self.noise_bank_ = None if cfg.regenerate_noises else self._noise(cfg.noise_bank_factor * cfg.batch_size)
         self.closest_ = 0
         self.status_ = "idle"
         self.info_ = {}
@@ -341,8 +352,10 @@ class MPPIController:
         status = "ok"
         for attempt in range(cfg.retry_attempt_limit + 1):
             for _ in range(cfg.iteration_count):
-                eps = self.rng_.standard_normal((cfg.batch_size, cfg.time_steps, 2), dtype=np.float32)
-                eps *= np.array([cfg.vx_std_mps, cfg.wz_std_radps], dtype=np.float32)
+                if self.noise_bank_ is None:
+                    eps = self._noise(cfg.batch_size)
+                else:
+                    eps = self.noise_bank_[self.rng_.integers(0, len(self.noise_bank_), cfg.batch_size)]
                 ctrl, traj = K.rollout(self.u_, eps, state, dt, *limits)
                 path_idx, w_active = self._path_indices(traj, path, path_valid, x, d_goal)
                 costs, parts, collide = K.score(
@@ -378,6 +391,13 @@ class MPPIController:
         return v, w
 
     # ------------------------------------------------------------------ pieces
+    def _noise(self, n: int) -> NDArray[np.float32]:
+        cfg = self.config
+        assert self.rng_ is not None
+        eps = self.rng_.standard_normal((n, cfg.time_steps, 2), dtype=np.float32)
+        eps *= np.array([cfg.vx_std_mps, cfg.wz_std_radps], dtype=np.float32)
+        return eps
+
     def _obstacles(self, obstacles_pred: ArrayLike | None) -> NDArray[np.float64]:
         if obstacles_pred is None:
             return np.zeros((0, 0, 3))
