@@ -53,12 +53,13 @@ One control cycle (:meth:`MPPIController.compute`):
 6. **Command** ``u[0]`` (within the wheel limits), then **warm start**: ``u`` is shifted by
    ``round(control_dt / model_dt)`` steps (the last step repeated) for the next call.
 
-Differences from Nav2: no Savitzky-Golay smoothing of ``u``; the noise of a cycle is drawn from a
-bank made at reset, by rows the caller's generator picks (Nav2's default reuses one set); the
+Differences from Nav2: no Savitzky-Golay smoothing of ``u``; the noise of a cycle is drawn from
+a bank made at reset, by rows the caller's generator picks (Nav2's default reuses one set); the
 robot state used is the one passed in (the navigator passes its last command, Nav2's
-``open_loop``), and the first step's acceleration bound is one ``model_dt`` (Nav2: one controller period); the goal yaw, which our
-tasks do not give, is the heading of the plan's last segment; cells outside the cost map read as
-free (the navigator sizes its window to hold the horizon); the obstacles critic is ours.
+``open_loop``), and the first step's acceleration bound is one ``model_dt`` (Nav2: one
+controller period); the goal yaw, which our tasks do not give, is the heading of the plan's last
+segment; cells outside the cost map read as free (the navigator sizes its window to hold the
+horizon); the obstacles critic is ours.
 """
 
 from __future__ import annotations
