@@ -164,7 +164,7 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--seed", type=int, default=3)
     a = ap.parse_args()
-    warmup, repeat = (3, 10) if a.quick else (10, 60)
+    warmup, repeat = (2, 8) if a.quick else (5, 30)
     grid, path, obs = scene(a.seed)
     rows = []
     t0 = time.perf_counter()
