@@ -327,3 +327,20 @@ def test_config_rejects_bad_values():
         MPPIConfig(batch_size=0)
     with pytest.raises(ScenarioError, match="bogus"):
         make_navigator("mppi", {"bogus": 1})
+
+
+def test_footprint_cost_agrees_with_planning_footprint_check():
+    """The critic's in-kernel footprint cost and ftnav.planning.footprint_check count the same
+    cells (away from the map border and without unknown cells, where their conventions differ:
+    outside / unknown is lethal there, free here)."""
+    from ftnav.planning.footprint_check import poses_cost
+
+    rng = np.random.default_rng(11)
+    g = rng.integers(0, 254, (40, 40)).astype(np.uint8)
+    g[rng.random(g.shape) < 0.9] = 0
+    g[rng.random(g.shape) < 0.01] = 254
+    poses = np.column_stack([rng.uniform(0.6, 1.4, 50), rng.uniform(0.6, 1.4, 50), rng.uniform(-4, 4, 50)])
+    for poly in (JACKAL_POLY, _poly("triangle")):
+        a = K.footprint_cell_cost(g, 0.05, (0.0, 0.0), poly, poses)
+        b = poses_cost(g, 0.0, 0.0, 0.05, poly, poses)
+        assert a.tolist() == b.tolist()
