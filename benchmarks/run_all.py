@@ -32,6 +32,7 @@ PLAN = [
     ("bench_pf.py", "pf", ".venv"),
     ("bench_mapping.py", "mapping", ".venv"),
     ("bench_inflation.py", "inflation", ".venv"),
+    ("bench_mppi.py", "mppi", ".venv"),
     ("bench_faults.py", "faults", ".venv"),
     ("bench_batch.py", "batch", ".venv"),
     ("bench_scale.py", "scale", ".venv"),
