@@ -54,7 +54,7 @@ HOSTILE = {
 
 
 def _navigators():
-    names = ["goto", "gap", "dwa", "neural", "planned"]
+    names = ["goto", "gap", "dwa", "neural", "planned", "mppi"]
     out = []
     for name in names:
         try:
@@ -78,7 +78,8 @@ def test_navigator_survives_hostile_scans(name, kind):
         assert math.isfinite(cmd.v_mps) and math.isfinite(cmd.w_radps), (name, kind, cmd)
         assert isinstance(nav.telemetry, dict)
     if kind in ("all_occupied", "zero"):
-        assert abs(cmd.v_mps) < 1e-9 or name == "goto", (name, kind, cmd)  # never drive into a wall
+        # never drive into a wall (mppi may back away from one it sees 5 cm ahead)
+        assert abs(cmd.v_mps) < 1e-9 or name == "goto" or (name == "mppi" and cmd.v_mps < 0), (name, kind, cmd)
 
 
 @pytest.mark.parametrize("name", _navigators())
