@@ -244,7 +244,7 @@ def test_predicted_crossing_obstacle_is_not_hit():
     assert np.hypot(*(poses[-1, :2] - goal)) < 0.15
     # without the prediction the same robot drives into it
     ctl.reset(np.random.default_rng(1))
-    blind, _ = _drive(ctl, [0.0, 0.0, 0.0], goal, 400, 0.05, EMPTY)
+    blind, _ = _drive(ctl, [0.0, 0.0, 0.0], goal, 120, 0.05, EMPTY)  # past the meeting time
     ob = np.array([obstacle(tt) for tt in 0.05 * np.arange(len(blind))])
     assert (np.hypot(*(blind[:, :2] - ob[:, :2]).T) - r_obs - ROBOT.radius_m).min() < 0.0
 

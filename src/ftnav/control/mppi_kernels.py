@@ -341,9 +341,12 @@ def footprint_cell_cost_reference(costmap, resolution_m, origin_xy_m, footprint_
         c, s = np.cos(th), np.sin(th)
         poly = (np.column_stack([x + c * poly0[:, 0] - s * poly0[:, 1],
                                  y + s * poly0[:, 0] + c * poly0[:, 1]]) - o) / resolution_m
-        hit = _inside(centres, poly)
+        near = np.flatnonzero((centres[:, 0] > poly[:, 0].min() - 1) & (centres[:, 0] < poly[:, 0].max() + 1)
+                              & (centres[:, 1] > poly[:, 1].min() - 1) & (centres[:, 1] < poly[:, 1].max() + 1))
+        hit = np.zeros(len(centres), dtype=bool)  # cells beyond the bounding box cannot overlap
+        hit[near] = _inside(centres[near], poly)
         q = np.roll(poly, -1, axis=0)
-        for n in np.flatnonzero(~hit):
+        for n in near[~hit[near]]:
             lo = centres[n] - 0.5
             if any(_segment_hits_box(a, b, lo, lo + 1.0) for a, b in zip(poly, q, strict=True)):
                 hit[n] = True
