@@ -271,6 +271,12 @@ def build_config(cls: Callable[..., T] | type[T], params: Any, source: str, wher
         params = {}
     if not isinstance(params, dict):
         raise ScenarioError(source, where, f"must be a mapping, got {_show(params)}")
+    if dataclasses.is_dataclass(cls) and not hasattr(cls, "__pydantic_config__"):
+        # a plain dataclass: pydantic would ignore unknown keys, a misspelling must not pass
+        names = [f.name for f in dataclasses.fields(cls) if f.init]
+        bad = sorted(set(params) - set(names))
+        if bad:
+            raise ScenarioError(source, _join(where, str(bad[0])), "unknown parameter" + did_you_mean(bad[0], names))
     try:
         return TypeAdapter(cls).validate_python(params)  # type: ignore[no-any-return]
     except ValidationError as e:

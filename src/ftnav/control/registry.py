@@ -151,3 +151,5 @@ register_navigator("dwa", "ftnav.control.dwa:DWAConfig", "ftnav.control.dwa:DWAN
                    description="Dynamic Window Approach baseline")
 register_navigator("planned", "ftnav.control.planned:PlannedConfig", "ftnav.control.planned:PlannedNavigator",
                    description="the thesis' map -> localize -> A* -> follow -> replan navigator")
+register_navigator("mppi", "ftnav.control.mppi:MPPIConfig", "ftnav.control.mppi:MPPINavigator",
+                   description="MPPI (information-theoretic MPC, Nav2's critics) on a rolling laser cost map")

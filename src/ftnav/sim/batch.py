@@ -42,6 +42,7 @@ from numpy.typing import ArrayLike, NDArray
 from ftnav.control.base import Command, NavContext, Observation, goal_stop_tolerance
 from ftnav.errors import FtnavError, InputError
 from ftnav.scenario import Scenario
+from ftnav.sensors.raster_cache import raster_cast_grid, raster_caster
 from ftnav.sensors.types import LaserScan
 from ftnav.sim import batch_kernels as K
 from ftnav.sim.log import RunLog
@@ -159,9 +160,9 @@ def _pack_worlds(worlds: list[Any]) -> _Worlds:
     for w in worlds:
         g = w.raster
         if g is not None:
-            occ = w._raster_occ
+            occ = w.raster_occupancy
             occs.append(occ.reshape(-1))
-            edts.append(np.asarray(w._raster_edt, dtype=np.float64).reshape(-1))
+            edts.append(np.asarray(w.raster_edt, dtype=np.float64).reshape(-1))
             shapes.append(occ.shape)
             rpar.append((g.resolution_m, g.origin_xy_m[0], g.origin_xy_m[1], w.exact_raster_within_m))
             has.append(True)
@@ -293,13 +294,13 @@ class BatchSimulator:
         groups: dict[tuple[int, int], list[int]] = {}
         for i, sc in enumerate(scs):
             w = sc.world
-            if w.raster is not None and getattr(w, "_raster_cast", None) is not None:
+            if raster_cast_grid(w) is not None:
                 groups.setdefault((int(wid[i]), id(sc.laser)), []).append(i)
         for (_, _), idx in groups.items():
             sc = scs[idx[0]]
             lz = sc.laser
             assert lz is not None
-            caster = sc.world.raster_caster(lz.angles_rad, lz.range_max_m, lz.mount_x_m)
+            caster = raster_caster(sc.world, lz.angles_rad, lz.range_max_m, lz.mount_x_m)
             self._grid_groups.append((caster, np.asarray(idx, dtype=np.int64)))
         self._has_grid = np.zeros(n_rob, dtype=np.bool_)
         for _, gidx in self._grid_groups:
@@ -590,10 +591,9 @@ def batched_navigator(name: str, params: Sequence[dict[str, Any] | None], source
     validated as the single navigator's, errors naming ``sources[i]``), or None when ``name``
     has no batched form."""
     if name == "goto":
-        from ftnav.control.goto import GotoConfig
-        from ftnav.sim.factory import _config
+        from ftnav.control.registry import navigator_config
 
-        return BatchGoto([_config(GotoConfig, dict(p or {}), src, "navigator.params")
+        return BatchGoto([navigator_config("goto", dict(p or {}), src)
                           for p, src in zip(params, sources, strict=True)])
     return None
 

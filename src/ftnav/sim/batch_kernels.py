@@ -37,9 +37,9 @@ import numpy as np
 from numba import njit, prange
 
 from ftnav.sensors.raycast_shapes import cast_rays_circles_culled, cast_rays_grouped
-from ftnav.sensors.sectors import _sectorize_kernel
+from ftnav.sensors.sectors import sectorize_kernel
 from ftnav.world.shapes import point_distance_kernel
-from ftnav.world.world import _raster_point_distance
+from ftnav.world.world import raster_point_distance_kernel
 
 __all__ = [
     "arc_step_nb",
@@ -153,7 +153,7 @@ def _clearance(px, py, w, radius, has_raster, circles, c_off, segments, s_off, p
         ww = r_shape[w, 1]
         occ = r_occ[r_off[w]:r_off[w + 1]].reshape((h, ww))
         edt = r_edt[r_off[w]:r_off[w + 1]].reshape((h, ww))
-        rd = _raster_point_distance(occ, edt, r_par[w, 0], r_par[w, 1], r_par[w, 2], px, py, r_par[w, 3])
+        rd = raster_point_distance_kernel(occ, edt, r_par[w, 0], r_par[w, 1], r_par[w, 2], px, py, r_par[w, 3])
         d = _pymin(d, rd)
     return d - radius
 
@@ -509,7 +509,7 @@ def sectorize_batch(ranges, angles, n_beams, range_min, range_max, n_sectors, fo
     ``(N, M)``, its own ``range_min`` / ``range_max`` ``(N,)`` (the same kernel per scan)."""
     for i in range(ranges.shape[0]):
         m = n_beams[i]
-        d, _, _ = _sectorize_kernel(ranges[i, :m], angles[i, :m], range_min[i], range_max[i], n_sectors, fov)
+        d, _, _ = sectorize_kernel(ranges[i, :m], angles[i, :m], range_min[i], range_max[i], n_sectors, fov)
         for j in range(n_sectors):
             out_d[i, j] = d[j]
 

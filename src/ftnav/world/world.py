@@ -106,6 +106,11 @@ class World:
         return self.__dict__.get("_raster_occ")
 
     @property
+    def raster_edt(self) -> NDArray[np.float64] | None:
+        """Distance (m) from each raster cell to the nearest occupied one ``(H, W)``, or None."""
+        return self.__dict__.get("_raster_edt")
+
+    @property
     def static_primitives(self) -> Primitives:
         return self._static  # type: ignore[attr-defined]
 
@@ -139,7 +144,7 @@ class World:
         g = self.raster
         if g is None:
             return float("inf")
-        return float(_raster_point_distance(
+        return float(raster_point_distance_kernel(
             self._raster_occ, self._raster_edt, g.resolution_m,  # type: ignore[attr-defined]
             g.origin_xy_m[0], g.origin_xy_m[1], x, y, self.exact_raster_within_m,
         ))
@@ -149,7 +154,7 @@ class World:
         assert g is not None
         out = np.empty(p.shape[0])
         for n in range(p.shape[0]):
-            out[n] = _raster_point_distance(
+            out[n] = raster_point_distance_kernel(
                 self._raster_occ, self._raster_edt, g.resolution_m,  # type: ignore[attr-defined]
                 g.origin_xy_m[0], g.origin_xy_m[1], float(p[n, 0]), float(p[n, 1]), self.exact_raster_within_m,
             )
@@ -218,7 +223,7 @@ class World:
 
 
 @njit(cache=True)
-def _raster_point_distance(occ, edt, res, x0, y0, px, py, exact_within_m):  # pragma: no cover - numba
+def raster_point_distance_kernel(occ, edt, res, x0, y0, px, py, exact_within_m):  # pragma: no cover - numba
     h, w = occ.shape
     ix = int(np.floor((px - x0) / res))
     iy = int(np.floor((py - y0) / res))
