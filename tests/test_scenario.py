@@ -106,3 +106,9 @@ def test_ros_map_as_scenario_world_is_seen_by_the_laser(tmp_path):
     assert sc.world.raster is not None and sc.world.raster.data.dtype == bool
     obs = Simulator(sc).reset(seed=0)
     assert abs(obs.laser.ranges_m[1] - 1.5) < 1e-9  # straight ahead to the wall face at x = 2.5
+
+
+def test_a_misspelled_key_is_named_with_a_suggestion(tmp_path):
+    p = _write(tmp_path, BASE.replace("goal:", "gaol:", 1) if "goal:" in BASE else BASE + "gaol: 1\n")
+    with pytest.raises(ScenarioError, match=r"gaol: unknown key; did you mean 'goal'\?"):
+        load_scenario(p)

@@ -217,7 +217,10 @@ def allowed_keys(root: Any, loc: tuple[Any, ...]) -> list[str] | None:
 
 def _first_error(e: ValidationError, root: Any) -> tuple[str, str]:
     errs = e.errors()
-    err = errs[0]
+    # a misspelled key also makes the key it meant "missing": name the misspelling (with its
+    # suggestion) first
+    extra = [x for x in errs if x.get("type") in ("extra_forbidden", "unexpected_keyword_argument")]
+    err = extra[0] if extra else errs[0]
     loc = tuple(err.get("loc", ()))
     allowed = allowed_keys(root, loc) if err.get("type") in ("extra_forbidden", "unexpected_keyword_argument") else None
     suffix, reason = validation_reason(err, allowed)

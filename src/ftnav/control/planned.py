@@ -64,16 +64,23 @@ import math
 from typing import Any, Literal
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
 from ftnav.config import ConfigError, config_dataclass, did_you_mean
 from ftnav.control.base import Command, NavContext, Observation
 from ftnav.control.follower import follower_config, follower_names, make_follower
 from ftnav.errors import GoalOccupied, GoalUnreachable, InputError, NoPath, OutOfMap, PlanningError, StartOccupied
 from ftnav.geometry import angle_diff, polyline_length
-from ftnav.perception.occupancy import OccupancyConfig, OccupancyMapper, depth_row_rays
-from ftnav.planning.astar import astar, prune_line_of_sight, snap_to_free
-from ftnav.planning.costmap import CostmapConfig, build_costmap
+from ftnav.perception.localization import LocalizerConfig, make_localizer
+from ftnav.perception.occupancy import OccupancyConfig, OccupancyMapper
+from ftnav.planning.costmap import CostmapConfig
+from ftnav.planning.costmap_query import (
+    disk_offsets,
+    path_blocked,
+    path_blocked_reference,
+    plan_on_map,
+    polyline_cells,
+)
 from ftnav.world.grid import Grid
 
 __all__ = [
@@ -144,7 +151,7 @@ class PlannedConfig:
         Minimum time between recomputations of the likelihood field from the map (s).
     pf_gate_m : float
         In ``"pf"`` mode only beams ending within this distance of an obstacle already in the
-        map weigh the particles (m); see :meth:`PlannedNavigator._gate_beams`.
+        map weigh the particles (m); see :meth:`ftnav.perception.localization.ParticleFilterLocalizer.gate_beams`.
     pf_min_beams : int
         Fewer usable beams than this skip the update (the filter only predicts).
     pf_parallel : bool
@@ -300,187 +307,6 @@ class PlannedConfig:
 # ------------------------------------------------------------------------- pure functions
 
 
-def polyline_cells(points: ArrayLike, grid_shape: tuple[int, int], resolution_m: float,
-                   origin_xy_m: tuple[float, float], skip_m: float = 0.0) -> NDArray[np.int64]:
-    """Cells ``(M, 2)`` ``(ix, iy)`` a polyline ``(N, 2)`` (m) touches, in order of first
-    visit, inside the grid only; the first ``skip_m`` metres are left out.
-
-    The polyline is sampled every quarter cell; where two consecutive samples lie in
-    diagonal neighbours both cells beside that corner are added, so the result contains every
-    cell the polyline crosses (a conservative supercover: at most one extra cell per corner).
-
-    >>> polyline_cells([[0.05, 0.05], [0.35, 0.05]], (2, 4), 0.1, (0.0, 0.0)).tolist()
-    [[0, 0], [1, 0], [2, 0], [3, 0]]
-    >>> polyline_cells([[0.05, 0.05], [0.15, 0.15]], (2, 2), 0.1, (0.0, 0.0)).tolist()
-    [[0, 0], [1, 0], [0, 1], [1, 1]]
-    """
-    p = np.asarray(points, dtype=float).reshape(-1, 2)
-    if len(p) == 0:
-        return np.zeros((0, 2), dtype=np.int64)
-    step = 0.25 * resolution_m
-    seg = np.diff(p, axis=0)
-    seg_len = np.hypot(seg[:, 0], seg[:, 1]) if len(p) > 1 else np.zeros(0)
-    cum = np.concatenate([[0.0], np.cumsum(seg_len)])
-    total = float(cum[-1])
-    s0 = min(skip_m, total)
-    s = np.arange(s0, total, step) if total > 0 else np.zeros(0)
-    s = np.unique(np.concatenate([s, cum[cum >= s0], [total]]))  # every vertex is a sample
-    k = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, max(len(seg) - 1, 0))
-    if len(seg):
-        frac = np.where(seg_len[k] > 0, (s - cum[k]) / np.where(seg_len[k] > 0, seg_len[k], 1), 0)
-        xy = p[k] + frac[:, None] * seg[k]
-        # a sample at a vertex is the vertex itself (cum[k] + seg_len[k] need not round back to
-        # the next vertex: an end exactly on a cell edge would fall into the cell before it)
-        v = np.minimum(np.searchsorted(cum, s, side="left"), len(cum) - 1)
-        at_vertex = cum[v] == s
-        xy[at_vertex] = p[v[at_vertex]]
-    else:
-        xy = p[:1].copy()
-    ix = np.floor((xy[:, 0] - origin_xy_m[0]) / resolution_m).astype(np.int64)
-    iy = np.floor((xy[:, 1] - origin_xy_m[1]) / resolution_m).astype(np.int64)
-    diag = np.flatnonzero((np.abs(np.diff(ix)) == 1) & (np.abs(np.diff(iy)) == 1))
-    if diag.size:
-        # insert (ix[i+1], iy[i]) and (ix[i], iy[i+1]) between samples i and i + 1
-        pos = np.repeat(diag + 1, 2)
-        add_x = np.column_stack([ix[diag + 1], ix[diag]]).ravel()
-        add_y = np.column_stack([iy[diag], iy[diag + 1]]).ravel()
-        ix = np.insert(ix, pos, add_x)
-        iy = np.insert(iy, pos, add_y)
-    h, w = grid_shape
-    ok = (ix >= 0) & (iy >= 0) & (ix < w) & (iy < h)
-    flat = (iy * w + ix)[ok]
-    _, first = np.unique(flat, return_index=True)
-    order = np.sort(first)
-    return np.column_stack([ix[ok][order], iy[ok][order]])
-
-
-def disk_offsets(radius_m: float, resolution_m: float) -> NDArray[np.int64]:
-    """Cell offsets ``(K, 2)`` ``(dx, dy)`` whose centres lie within ``radius_m`` of a cell centre,
-    with the same slack as :func:`ftnav.planning.costmap.inflate` (so a cell is blocked in the
-    inflated map exactly when an obstacle cell lies at one of these offsets).
-
-    >>> disk_offsets(0.1, 0.1).tolist()
-    [[0, -1], [-1, 0], [0, 0], [1, 0], [0, 1]]
-    """
-    r2 = (radius_m / resolution_m) ** 2 * (1 + _EPS)
-    r = int(math.floor(math.sqrt(r2)))
-    dy, dx = np.mgrid[-r : r + 1, -r : r + 1]
-    ok = dx * dx + dy * dy <= r2
-    return np.column_stack([dx[ok], dy[ok]]).astype(np.int64)
-
-
-def path_blocked(blocked: NDArray[np.bool_], cells: ArrayLike, offsets: NDArray[np.int64]) -> int:
-    """Index of the first of ``cells`` ``(M, 2)`` that the inflation of ``blocked`` ``(H, W)``
-    (obstacle cells, True = obstacle) by the disk ``offsets`` ``(K, 2)`` covers, or -1.
-
-    Equivalent to looking the cells up in ``inflate(blocked)`` (tested against it) but touches
-    only ``M K`` cells instead of the whole map. Offsets falling outside the map count as free.
-
-    >>> occ = np.zeros((5, 5), bool); occ[2, 4] = True
-    >>> path_blocked(occ, [[0, 2], [1, 2], [2, 2], [3, 2]], disk_offsets(1.0, 1.0))
-    3
-    """
-    c = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
-    if len(c) == 0:
-        return -1
-    h, w = blocked.shape
-    x = c[:, 0:1] + offsets[None, :, 0]
-    y = c[:, 1:2] + offsets[None, :, 1]
-    ok = (x >= 0) & (y >= 0) & (x < w) & (y < h)
-    hit = np.zeros(x.shape, dtype=bool)
-    hit[ok] = blocked[y[ok], x[ok]]
-    rows = np.flatnonzero(hit.any(axis=1))
-    return int(rows[0]) if rows.size else -1
-
-
-def path_blocked_reference(blocked: NDArray[np.bool_], cells: ArrayLike, radius_m: float,
-                           resolution_m: float) -> int:
-    """Reference of :func:`path_blocked` through the full inflated map."""
-    from ftnav.planning.costmap import inflate
-
-    inf = inflate(Grid(np.asarray(blocked, dtype=bool), resolution_m), radius_m).data
-    for i, (ix, iy) in enumerate(np.asarray(cells, dtype=np.int64).reshape(-1, 2)):
-        if inf[iy, ix]:
-            return i
-    return -1
-
-
-def plan_on_map(
-    ros_map: Grid,
-    start_xy: ArrayLike,
-    goal_xy: ArrayLike,
-    costmap_config: CostmapConfig,
-    *,
-    start_snap_radius_m: float = 0.5,
-    goal_snap_radius_m: float = 0.0,
-    prune: bool = True,
-    unknown_cost: float = 0.0,
-) -> NDArray[np.float64]:
-    """Way points ``(N, 2)`` (m) from ``start_xy`` to ``goal_xy`` on a ROS ``int8`` map.
-
-    Binarise and inflate (:func:`~ftnav.planning.costmap.build_costmap`), snap an occupied
-    start/goal cell within its radius, A* (8-connected, no corner cutting), prune to the
-    line-of-sight corners when ``prune``; the last way point is ``goal_xy`` itself. With
-    ``unknown_cost > 0`` (and unknown cells passable, ``unknown_is_obstacle=False``) every edge
-    touching an unknown cell costs that much more per unit length, so the path crosses unknown
-    space only where the known free space offers no way. When unknown cells are passable the
-    pruning still treats them as blocked, so a pruned segment never cuts across unknown space
-    the A* path went around (inside unknown stretches every path cell is kept).
-
-    Raises
-    ------
-    OutOfMap, StartOccupied, GoalOccupied, NoPath
-
-    >>> g = Grid(np.zeros((20, 20), np.int8), 0.1, (-1.0, -1.0))
-    >>> plan_on_map(g, (0.0, 0.0), (0.5, 0.0), CostmapConfig(0.1, 0.0)).round(3).tolist()
-    [[0.05, 0.05], [0.5, 0.0]]
-    """
-    costmap, cell_cost = build_costmap(ros_map, costmap_config)
-    occ = np.asarray(costmap.data, dtype=bool)
-    prune_occ = occ
-    if not costmap_config.unknown_is_obstacle and np.issubdtype(np.asarray(ros_map.data).dtype,
-                                                               np.signedinteger):
-        unknown = np.asarray(ros_map.data) < 0
-        prune_occ = occ | unknown
-        if unknown_cost > 0:
-            extra = unknown.astype(np.float64) * unknown_cost
-            cell_cost = extra if cell_cost is None else cell_cost + extra
-    pts = np.array([np.asarray(start_xy, float).reshape(2), np.asarray(goal_xy, float).reshape(2)])
-    ix, iy, ok = costmap.world_to_cell(pts)
-    if not ok[0]:
-        raise OutOfMap(f"start {pts[0].round(3).tolist()} m is outside the map {costmap.extent_m}")
-    if not ok[1]:
-        raise OutOfMap(f"goal {pts[1].round(3).tolist()} m is outside the map {costmap.extent_m}")
-    res = costmap.resolution_m
-    s = (int(ix[0]), int(iy[0]))
-    t = (int(ix[1]), int(iy[1]))
-    if occ[s[1], s[0]]:
-        snapped = (snap_to_free(occ, s, start_snap_radius_m / res)
-                   if start_snap_radius_m > 0 else None)
-        if snapped is None:
-            raise StartOccupied(f"start cell {s} is inside an inflated obstacle "
-                                f"(no free cell within {start_snap_radius_m:g} m)")
-        s = snapped
-    if occ[t[1], t[0]]:
-        snapped = snap_to_free(occ, t, goal_snap_radius_m / res) if goal_snap_radius_m > 0 else None
-        if snapped is None:
-            raise GoalOccupied(f"goal cell {t} is inside an inflated obstacle "
-                               f"(no free cell within {goal_snap_radius_m:g} m)")
-        t = snapped
-    goal_snapped = t != (int(ix[1]), int(iy[1]))
-    result = astar(occ, s, t, cell_cost=cell_cost)
-    cells = prune_line_of_sight(prune_occ, result.cells) if prune else result.cells
-    wp = costmap.cell_to_world(cells[:, 0], cells[:, 1])
-    if goal_snapped or len(wp) == 1:
-        wp = np.vstack([wp, pts[1]])  # from the snapped cell on to the true goal
-    else:
-        wp[-1] = pts[1]  # the goal lies in the last cell: aim at the goal itself
-    return wp
-
-
-# --------------------------------------------------------------------------------- state
-
-
 class PlannedNavigator:
     """The thesis' chapter-4 navigator (module docstring). Implements the Navigator protocol.
 
@@ -543,21 +369,19 @@ class PlannedNavigator:
         # follower (cfg.follower, registered in ftnav.control.follower; "p" = the thesis')
         self.follower_ = make_follower(cfg)
         self.follower_.reset(context, rng)
-        # localization
-        self.pf_: Any = None
-        self._pf_rays: str = ""
-        if cfg.localization != "odometry":
-            self._init_pf(context, rng, start)
+        # localization (a perception component)
+        self.localizer_ = make_localizer(self.localizer_config(), context, rng, start)
+        self.pf_: Any = getattr(self.localizer_, "pf_", None)
+        if getattr(self.localizer_, "known_map_", None) is not None:
+            self._seed_map(self.localizer_.known_map_)
         # state
         self.mode_ = "spin" if (cfg.spin and cfg.spin_angle_rad > 0) else "plan"
         self.spun_rad_ = 0.0
         self.prev_heading_: float | None = None
-        self.prev_odom_: NDArray[np.float64] | None = None
         self.path_: NDArray[np.float64] | None = None
         self.path_optimistic_ = False
         self.n_plans_ = 0
         self.n_replans_ = 0
-        self.n_pf_updates_ = 0
         self.last_plan_t_ = -math.inf
         self.unreachable_since_: float | None = None
         self.unreachable_reason_ = ""
@@ -568,59 +392,24 @@ class PlannedNavigator:
         self._next_snap_t = 0.0
         self.telemetry = {}
 
-    def _init_pf(self, context: NavContext, rng: np.random.Generator,
-                 start: NDArray[np.float64]) -> None:
-        from ftnav.perception.particle_filter import ParticleFilter, ParticleFilterConfig
+    @property
+    def n_pf_updates_(self) -> int:
+        """Particle-filter updates so far (0 with odometry localization)."""
+        return int(self.localizer_.n_updates_)
 
+    def localizer_config(self) -> LocalizerConfig:
+        """The localization settings of this config (``localization``, ``pf_*``)."""
         cfg = self.config
-        src = cfg.pf_sensor
-        if src == "auto":
-            src = "laser" if context.laser is not None else "depth"
-        if src == "laser" and context.laser is None:
-            raise ValueError(f"{_SRC}: pf_sensor='laser' but the scenario has no laser")
-        if src == "depth" and context.depth is None:
-            raise ValueError(f"{_SRC}: pf_sensor='depth' but the scenario has no depth sensor")
-        self._pf_rays = src
-        a1, a2, a3, a4 = (float(v) for v in cfg.pf_alphas)  # a list when read from YAML
-        pcfg = ParticleFilterConfig(n_particles=cfg.pf_n_particles, alphas=(a1, a2, a3, a4),
-                                    sigma_hit_m=cfg.pf_sigma_hit_m, max_beams=cfg.pf_max_beams,
-                                    parallel=cfg.pf_parallel)
-        self.pf_ = ParticleFilter(pcfg, rng)
-        self._pf_last_map_t = -math.inf
-        self._pf_last_map_version = -1
-        self._pf_moved = np.zeros(2)  # distance, rotation since the last update
-        self._pf_has_map = False
-        self._pf_occ: NDArray[np.bool_] | None = None
-        self._gate_offsets = disk_offsets(cfg.pf_gate_m, cfg.map_resolution_m)
-        if cfg.localization == "pf_known_map":
-            km = context.known_map
-            if km is None:
-                raise ValueError(f"{_SRC}: localization='pf_known_map' needs NavContext.known_map")
-            self.pf_.set_map(km)
-            self._pf_has_map = True
-            self._seed_map(km)
-        self.pf_.reset(start, np.asarray(cfg.pf_init_spread, dtype=float))
+        return LocalizerConfig(
+            mode=cfg.localization, n_particles=cfg.pf_n_particles, sensor=cfg.pf_sensor, alphas=cfg.pf_alphas,
+            sigma_hit_m=cfg.pf_sigma_hit_m, max_beams=cfg.pf_max_beams, init_spread=cfg.pf_init_spread,
+            update_min_d_m=cfg.pf_update_min_d_m, update_min_a_rad=cfg.pf_update_min_a_rad,
+            map_period_s=cfg.pf_map_period_s, gate_m=cfg.pf_gate_m, min_beams=cfg.pf_min_beams,
+            parallel=cfg.pf_parallel, map_resolution_m=cfg.map_resolution_m)
 
     def _seed_map(self, km: Grid) -> None:
         """Start the robot's map from the known map (sampled at the mapper's cell centres)."""
-        m = self.mapper_
-        h, w = m.shape
-        yy, xx = np.mgrid[0:h, 0:w]
-        c = np.column_stack([m.origin_xy_m[0] + (xx.ravel() + 0.5) * m.resolution_m,
-                             m.origin_xy_m[1] + (yy.ravel() + 0.5) * m.resolution_m])
-        ix, iy, ok = km.world_to_cell(c)
-        d = np.asarray(km.data)
-        occ = np.zeros(h * w, dtype=bool)
-        free = np.zeros(h * w, dtype=bool)
-        vals = d[iy[ok], ix[ok]]
-        if d.dtype == np.bool_:
-            occ[ok], free[ok] = vals, ~vals
-        else:
-            occ[ok], free[ok] = vals >= 50, (vals >= 0) & (vals < 50)
-        L = m.logodds_.reshape(-1)
-        L[occ] = 2.0 * m.config.l_occ
-        L[free] = 2.0 * m.config.l_free
-        m.version_ += 1
+        self.mapper_.seed_from(km)
 
     # -- histories -----------------------------------------------------------------------
     def map_history(self) -> list[tuple[float, Grid]]:
@@ -699,83 +488,7 @@ class PlannedNavigator:
 
     # -- stages ---------------------------------------------------------------------------
     def _localize(self, obs: Observation) -> NDArray[np.float64]:
-        if self.pf_ is None:
-            return np.asarray(obs.pose, dtype=float).copy()
-        cfg = self.config
-        odom = np.asarray(obs.odom_pose, dtype=float)
-        if self.prev_odom_ is not None:
-            self.pf_.predict(self.prev_odom_, odom)
-            prev = self.prev_odom_
-            self._pf_moved += (math.hypot(odom[0] - prev[0], odom[1] - prev[1]),
-                               abs(float(angle_diff(odom[2], prev[2]))))
-        self.prev_odom_ = odom.copy()
-        t = float(obs.t_s)
-        if cfg.localization == "pf":
-            m = self.mapper_
-            if (t - self._pf_last_map_t >= cfg.pf_map_period_s - 1e-9
-                    and m.version_ != self._pf_last_map_version):
-                occ = m.occupied_grid()
-                if bool(np.asarray(occ.data).any()):
-                    self.pf_.set_map(occ)
-                    self._pf_occ = np.asarray(occ.data, dtype=bool)
-                    self._pf_has_map = True
-                self._pf_last_map_t = t
-                self._pf_last_map_version = m.version_
-        moved = (self._pf_moved[0] >= cfg.pf_update_min_d_m
-                 or self._pf_moved[1] >= cfg.pf_update_min_a_rad)
-        spinning = self.mode_ == "spin" and cfg.localization == "pf"
-        if self._pf_has_map and moved and not spinning:
-            rays = self._pf_readings(obs)
-            if rays is not None:
-                r, a, mount, rmax = rays
-                r, a = self.pf_.select_beams(r, a, rmax)
-                if cfg.localization == "pf":
-                    r, a = self._gate_beams(r, a, mount)
-                if r.size >= cfg.pf_min_beams:
-                    self.pf_.update(r, a, mount, rmax)
-                    self.n_pf_updates_ += 1
-                self._pf_moved[:] = 0.0
-        return self.pf_.estimate()
-
-    def _gate_beams(self, r: NDArray[np.float64], a: NDArray[np.float64],
-                    mount: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Keep the beams whose end point, seen from the current estimate, lies within
-        ``pf_gate_m`` of an obstacle the filter's map already holds. Beams ending in space the
-        map has not seen yet carry no information about the pose, and scoring them against
-        the partial map would pull the particles towards the walls seen so far."""
-        if r.size == 0 or self._pf_occ is None:
-            return r, a
-        est = self.pf_.estimate()
-        c, s = math.cos(est[2]), math.sin(est[2])
-        sx, sy = est[0] + mount * c, est[1] + mount * s
-        ang = est[2] + a
-        ex = sx + r * np.cos(ang)
-        ey = sy + r * np.sin(ang)
-        m = self.mapper_
-        ix = np.floor((ex - m.origin_xy_m[0]) / m.resolution_m).astype(np.int64)
-        iy = np.floor((ey - m.origin_xy_m[1]) / m.resolution_m).astype(np.int64)
-        cells = np.column_stack([ix, iy])
-        occ = self._pf_occ
-        h, w = occ.shape
-        x = cells[:, 0:1] + self._gate_offsets[None, :, 0]
-        y = cells[:, 1:2] + self._gate_offsets[None, :, 1]
-        ok = (x >= 0) & (y >= 0) & (x < w) & (y < h)
-        hit = np.zeros(x.shape, dtype=bool)
-        hit[ok] = occ[y[ok], x[ok]]
-        keep = hit.any(axis=1)
-        return r[keep], a[keep]
-
-    def _pf_readings(self, obs: Observation):
-        if self._pf_rays == "laser" and obs.laser is not None:
-            s = obs.laser
-            r = np.where(np.asarray(s.no_return, bool), np.inf, np.asarray(s.ranges_m, float))
-            return r, np.asarray(s.angles_rad, float), float(s.mount_x_m), float(s.range_max_m)
-        if self._pf_rays == "depth" and obs.depth is not None:
-            a, r, _ = depth_row_rays(obs.depth)
-            rmax = float(obs.depth.range_max_m) / max(math.cos(float(np.max(np.abs(a)))), 1e-6) \
-                if a.size else float(obs.depth.range_max_m)
-            return r, a, float(obs.depth.mount_x_m), rmax + 1e-6
-        return None
+        return self.localizer_.update(obs, self.mapper_, spinning=self.mode_ == "spin")
 
     def _map(self, pose: NDArray[np.float64], obs: Observation) -> None:
         cfg = self.config
@@ -791,8 +504,7 @@ class PlannedNavigator:
                 x = ix + self._foot[:, 0]
                 y = iy + self._foot[:, 1]
                 keep = (x >= 0) & (y >= 0) & (x < w) & (y < h)
-                sub = m.logodds_[y[keep], x[keep]]
-                m.logodds_[y[keep], x[keep]] = np.minimum(sub, m.config.l_free)
+                m.clear_cells(x[keep], y[keep])
 
     def _cell(self, xy: NDArray[np.float64]) -> tuple[int, int, bool]:
         m = self.mapper_
@@ -901,8 +613,5 @@ class PlannedNavigator:
             "pose_est_nav": np.asarray(self.pose_, dtype=float).copy(),
             "goal_index": int(self.goal_index_),
         }
-        if self.pf_ is not None:
-            tel["pf_n_eff"] = float(self.pf_.n_eff_)
-            tel["pf_n_resamples"] = int(self.pf_.n_resamples_)
-            tel["pf_n_updates"] = int(self.n_pf_updates_)
+        tel.update(self.localizer_.telemetry())
         self.telemetry = tel

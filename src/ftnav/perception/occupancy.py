@@ -401,6 +401,35 @@ class OccupancyMapper:
         a, r, hit = laser_scan_rays(scan)
         return self.update_rays(pose, a, r, hit, scan.mount_x_m)
 
+    def seed_from(self, known: Grid) -> None:
+        """Start from a known map (sampled at this map's cell centres): its occupied cells at
+        twice the occupied log-odds, its free cells at twice the free log-odds, the rest left.
+        ``known`` is bool (True = occupied) or ROS ``int8`` (>= 50 occupied, 0..49 free)."""
+        h, w = self.shape
+        yy, xx = np.mgrid[0:h, 0:w]
+        c = np.column_stack([self.origin_xy_m[0] + (xx.ravel() + 0.5) * self.resolution_m,
+                             self.origin_xy_m[1] + (yy.ravel() + 0.5) * self.resolution_m])
+        ix, iy, ok = known.world_to_cell(c)
+        d = np.asarray(known.data)
+        occ = np.zeros(h * w, dtype=bool)
+        free = np.zeros(h * w, dtype=bool)
+        vals = d[iy[ok], ix[ok]]
+        if d.dtype == np.bool_:
+            occ[ok], free[ok] = vals, ~vals
+        else:
+            occ[ok], free[ok] = vals >= 50, (vals >= 0) & (vals < 50)
+        L = self.logodds_.reshape(-1)
+        L[occ] = 2.0 * self.config.l_occ
+        L[free] = 2.0 * self.config.l_free
+        self.version_ += 1
+
+    def clear_cells(self, ix: ArrayLike, iy: ArrayLike) -> None:
+        """Make cells ``(ix, iy)`` (in bounds) at least as free as one free observation."""
+        x = np.asarray(ix, dtype=np.int64)
+        y = np.asarray(iy, dtype=np.int64)
+        sub = self.logodds_[y, x]
+        self.logodds_[y, x] = np.minimum(sub, self.config.l_free)
+
     def to_ros_int8(self) -> Grid:
         """The map as a ROS-convention ``int8`` :class:`Grid` (-1 / 0 / 100, row 0 = bottom),
         what :func:`ftnav.world.rosmap.save_ros_map` writes."""

@@ -8,12 +8,13 @@ in-bounds mask; cells and metres never mix in one expression elsewhere.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["Grid", "world_to_cell", "cell_to_world"]
+__all__ = ["Grid", "world_to_cell", "cell_to_world", "disk_offsets"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -99,3 +100,18 @@ def cell_to_world(
     return np.column_stack(
         [origin_xy_m[0] + (ix + 0.5) * resolution_m, origin_xy_m[1] + (iy + 0.5) * resolution_m]
     )
+
+
+def disk_offsets(radius_m: float, resolution_m: float) -> NDArray[np.int64]:
+    """Cell offsets ``(K, 2)`` ``(dx, dy)`` whose centres lie within ``radius_m`` of a cell centre,
+    with the same slack (``1e-9``) as :func:`ftnav.planning.costmap.inflate` (so a cell is blocked in the
+    inflated map exactly when an obstacle cell lies at one of these offsets).
+
+    >>> disk_offsets(0.1, 0.1).tolist()
+    [[0, -1], [-1, 0], [0, 0], [1, 0], [0, 1]]
+    """
+    r2 = (radius_m / resolution_m) ** 2 * (1 + 1e-9)
+    r = int(math.floor(math.sqrt(r2)))
+    dy, dx = np.mgrid[-r : r + 1, -r : r + 1]
+    ok = dx * dx + dy * dy <= r2
+    return np.column_stack([dx[ok], dy[ok]]).astype(np.int64)
