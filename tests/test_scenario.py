@@ -131,3 +131,9 @@ def test_builtin_summaries_are_one_short_line():
     assert set(short) == set(builtin_names())
     assert all(0 < len(s) <= 80 and "\n" not in s for s in short.values())
     assert all(len(long) >= len(short[n]) for n, long in builtin_descriptions(short=False).items())
+
+
+def test_a_misspelled_key_is_named_with_a_suggestion(tmp_path):
+    p = _write(tmp_path, BASE.replace("goal:", "gaol:", 1) if "goal:" in BASE else BASE + "gaol: 1\n")
+    with pytest.raises(ScenarioError, match=r"gaol: unknown key; did you mean 'goal'\?"):
+        load_scenario(p)
