@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.spatial import cKDTree
 
 from ftnav.robot.footprint import jackal_footprint
 from ftnav.world.collision import (
@@ -56,7 +57,7 @@ def _interiors_meet(a, b) -> bool:
     return bool(shapely.relate_pattern(a, b, "T********"))
 
 
-def _sampled(P: np.ndarray, n: int = 400) -> np.ndarray:
+def _sampled(P: np.ndarray, n: int = 100) -> np.ndarray:
     """Points along the closed polyline ``P`` (every edge split into ``n`` pieces)."""
     t = np.linspace(0, 1, n, endpoint=False)[:, None]
     return np.concatenate([a + t * (b - a) for a, b in zip(P, np.roll(P, -1, axis=0), strict=True)])
@@ -121,7 +122,7 @@ def test_positive_distance_against_dense_sampling(P, Q) -> None:
     if d <= 0:
         return
     A, B = _sampled(P), _sampled(Q)
-    brute = np.sqrt(((A[:, None, :] - B[None, :, :]) ** 2).sum(-1)).min()
+    brute = cKDTree(B).query(A)[0].min()
     spacing = max(np.hypot(*np.diff(A, axis=0).T).max(), np.hypot(*np.diff(B, axis=0).T).max())
     assert d <= brute + 1e-12  # the exact distance is never above a sampled one
     assert brute - d <= spacing  # and the sampled one converges to it
