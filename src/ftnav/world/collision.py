@@ -340,7 +340,9 @@ def footprint_world_sd(local, x, y, th, circles, segments, poly_ranges) -> float
     segments walls; see :class:`~ftnav.world.shapes.Primitives`). ``inf`` for an empty world.
 
     Exact: an obstacle is skipped only when the lower bound ``distance(pose, obstacle) - R``
-    (``R`` the footprint's circumscribed radius about the pose) is no smaller than the best so far.
+    (``R`` the footprint's circumscribed radius about the pose) is no smaller than the best so far
+    (the nearest circle is evaluated first). When the footprint overlaps several obstacles the
+    value is negative but not necessarily the most negative of theirs.
     """
     P = posed_polygon(local, x, y, th)
     R = 0.0
