@@ -125,21 +125,23 @@ def test_format_table_has_ours_and_papers_rows(gap_runs):
 
 
 def test_reproduce_paper_quick_writes_table_and_figures(tmp_path, capsys):
-    code = reproduce_paper(tmp_path, quick=True, scenarios=("paper_exp2",))
-    out = capsys.readouterr().out
+    # the table and figures of one scenario with the gap navigator; the neural comparison that
+    # follows them has its own tests in tests/control/test_neural.py
+    code = reproduce_paper(tmp_path, quick=True, scenarios=("paper_exp2",), navigators=("gap",), progress=True)
+    cap = capsys.readouterr()
+    out = cap.out
     assert code == 0
     assert "paper table row 2" in out
+    assert "ftnav: Table 1: 1 paper scenarios x gap" in cap.err and "paper scenarios: 1/1 run done" in cap.err
     rows = json.loads((tmp_path / "table.json").read_text())
-    assert len(rows) >= 1 and {r["navigator"] for r in rows} <= {"gap", "neural"}
+    assert [r["navigator"] for r in rows] == ["gap"]
     for r in rows:
         assert set(METRIC_KEYS) | {"scenario", "navigator"} <= set(r)
         assert r["scenario"] == "paper_exp2" and r["paper"]["table_row"] == 2
-    assert any(r["navigator"] == "gap" for r in rows)
     pngs = list(tmp_path.glob("*.png"))
     assert any(p.name == "paper_exp2_gap_trajectory.png" for p in pngs)
     assert any(p.name.endswith("_snapshots.png") for p in pngs)
-    if not any(r["navigator"] == "neural" for r in rows):
-        assert "not available" in out
+    assert "paper_exp2_gap_trajectory.png" in out  # the closing line names the files written
 
 
 def test_dead_end_run_that_stopped_outside_the_tolerance_now_arrives():
