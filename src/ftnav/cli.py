@@ -155,6 +155,9 @@ def _optional_commands(sub: Any) -> None:
     except ImportError:  # pragma: no cover - during development only
         return
     add_experiment_parsers(sub)
+    from ftnav.logs.cli import add_parser as add_logs_parser  # real robot logs (issue 18)
+
+    add_logs_parser(sub)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -396,7 +396,7 @@ class ParticleFilter:
         self._reset_weights()
 
     def _reset_weights(self) -> None:
-        n = self.config.n_particles
+        n = self.particles_.shape[0]  # == config.n_particles unless a caller resized the set
         self.weights_ = np.full(n, 1.0 / n)
         self.n_eff_ = float(n)
 

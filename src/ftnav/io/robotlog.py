@@ -1,0 +1,847 @@
+"""Real robot logs in one in-memory type: laser scans, odometry, wheel ticks, reference poses.
+
+Readers (all streaming: a file is read line by line or message by message, never loaded whole):
+
+* CARMEN text logs ``.clf`` / ``.log``, plain or ``.gz`` (:func:`read_carmen`): ``FLASER``,
+  ``RLASER``, ``ROBOTLASER1``, ``ODOM``, ``TRUEPOS``, ``PARAM``; other messages are counted and
+  ignored.
+* BreezySLAM / CoreSLAM ``.dat`` rows (:func:`read_breezyslam`): timestamp (us), wheel encoder
+  ticks, Hokuyo ranges (mm).
+* ROS 2 bags, MCAP or sqlite3, through ``rosbags`` (:func:`read_rosbag`):
+  ``sensor_msgs/msg/LaserScan``, ``nav_msgs/msg/Odometry``, ``tf2_msgs/msg/TFMessage`` (the
+  ``odom -> base_link`` transform when there is no odometry topic), reference poses from
+  ``geometry_msgs/msg/PoseStamped`` ``/ground_truth`` (what :mod:`ftnav.io.mcap_log` writes).
+
+:func:`read_log` picks the reader by file name.
+
+One row per laser scan, in log order. Frames: ``log_pose`` are the pose fields *as written*
+(for CARMEN ``FLASER`` the laser pose fields; in the SLAM-corrected Radish logs these are the
+corrected poses), ``odom_pose`` a continuous odometry trajectory composed of the measured
+increments between consecutive scans (``odom_valid[k]`` says the increment ``k-1 -> k`` was
+measured; where it was not, the increment is zero and the consumer must get motion elsewhere),
+``ref_pose`` reference poses where the log has them (``TRUEPOS``, the ground truth of a bag, or
+the corrected pose fields of a corrected CARMEN log). The laser sits at ``mount`` ``(x_m, y_m,
+yaw_rad)`` in the robot frame; for CARMEN ``FLASER`` the robot frame is the one of the pose
+fields (mount 0), for ``RLASER`` the mount yaw is pi.
+
+CARMEN odometry. In a raw log the ``odom_*`` fields of each laser message are the odometry at
+the scan (CARMEN interpolates them), so the increment is their difference. In the corrected
+Radish logs the ``ODOM`` stream *restarts* from the corrected pose right after each scan (the
+first ``ODOM`` after a scan repeats its pose); the reader detects this (most scans followed by
+such a restart) and takes the increment of scan ``k`` as the last ``ODOM`` before scan ``k``
+relative to the pose of scan ``k - 1``; a scan with no ``ODOM`` between the restart and itself
+has no measured increment.
+
+Errors: a malformed line raises :class:`LogFormatError` ``FILE: line N: REASON`` in strict mode;
+``strict=False`` skips it and counts it in :attr:`RobotLog.n_bad_lines`.
+"""
+
+from __future__ import annotations
+
+import gzip
+import math
+import os
+import zlib
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ftnav.errors import InputError
+from ftnav.geometry import wrap_to_pi
+
+__all__ = [
+    "LogFormatError",
+    "LaserGeometry",
+    "RobotLog",
+    "read_log",
+    "read_carmen",
+    "read_breezyslam",
+    "read_rosbag",
+    "carmen_beam_angles",
+    "compose",
+    "relative",
+    "BREEZY_ROBOT",
+]
+
+
+class LogFormatError(InputError):
+    """A robot log file is malformed; prints ``FILE: line N: REASON``."""
+
+
+@dataclass(frozen=True, slots=True)
+class LaserGeometry:
+    """A planar laser: beam bearings ``angles_rad`` ``(B,)`` in the laser frame, usable range,
+    mount ``(x_m, y_m, yaw_rad)`` in the robot frame."""
+
+    angles_rad: NDArray[np.float64]
+    range_min_m: float
+    range_max_m: float
+    mount: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @property
+    def n_beams(self) -> int:
+        return int(self.angles_rad.shape[0])
+
+    @property
+    def fov_rad(self) -> float:
+        a = self.angles_rad
+        return float(a[-1] - a[0]) if a.size > 1 else 0.0
+
+    def robot_angles_rad(self) -> NDArray[np.float64]:
+        """Beam bearings ``(B,)`` in the robot frame (mount yaw added, wrapped)."""
+        return np.asarray(wrap_to_pi(self.angles_rad + self.mount[2]), dtype=np.float64)
+
+
+#: The CoreSLAM robot of the BreezySLAM ``.dat`` logs (Steux and El Hamzaoui 2010).
+BREEZY_ROBOT: dict[str, float] = {
+    "wheel_radius_m": 0.077,
+    "wheel_base_m": 0.330,
+    "ticks_per_rev": 2000.0,
+    "laser_offset_m": 0.145,
+    "fov_deg": 240.0,
+    "n_beams": 682,
+    "range_max_m": 4.0,  # URG-04LX
+}
+
+
+@dataclass(frozen=True, slots=True)
+class RobotLog:
+    """One log, one row per laser scan (``N`` scans, ``B`` beams).
+
+    Attributes
+    ----------
+    path, format : str
+    t_s : (N,) float64
+        The scan's own timestamp as written (s); may repeat or be 0.
+    ranges_m : (N, B) float32
+        Ranges; NaN = invalid / no return (``no_return`` says which were "nothing hit").
+    no_return : (N, B) bool
+        The beam reported no return (>= the laser's maximum, 0 in BreezySLAM, inf in ROS).
+    laser : LaserGeometry
+    log_pose : (N, 3) float64 or None
+        Pose fields as written (m, m, rad).
+    odom_pose : (N, 3) float64 or None
+        Continuous odometry trajectory at the scans (increments composed).
+    odom_valid : (N,) bool
+        The increment into scan ``k`` was measured (``odom_valid[0]`` is True).
+    odom_source : str
+    ticks : (N, 2) int64 or None
+        Cumulative left, right wheel encoder ticks at each scan.
+    ref_pose : (N, 3) float64 or None
+        Reference poses (``ref_source`` says which).
+    counts : dict
+        Messages read per type.
+    params : dict
+        ``PARAM`` values / reader notes.
+    n_bad_lines : int
+        Lines skipped in lenient mode (``bad_examples`` keeps the first few reasons).
+    """
+
+    path: str
+    format: str
+    t_s: NDArray[np.float64]
+    ranges_m: NDArray[np.float32]
+    no_return: NDArray[np.bool_]
+    laser: LaserGeometry
+    log_pose: NDArray[np.float64] | None
+    odom_pose: NDArray[np.float64] | None
+    odom_valid: NDArray[np.bool_]
+    odom_source: str
+    ticks: NDArray[np.int64] | None = None
+    ref_pose: NDArray[np.float64] | None = None
+    ref_source: str = ""
+    counts: dict[str, int] = field(default_factory=dict)
+    params: dict[str, str] = field(default_factory=dict)
+    robot: dict[str, float] = field(default_factory=dict)
+    n_bad_lines: int = 0
+    bad_examples: tuple[str, ...] = ()
+
+    @property
+    def n_scans(self) -> int:
+        return int(self.t_s.shape[0])
+
+    @property
+    def duration_s(self) -> float:
+        """Span of the timestamps (0 when they are all equal)."""
+        if self.n_scans == 0:
+            return 0.0
+        t = self.t_s[np.isfinite(self.t_s)]
+        return float(t.max() - t.min()) if t.size else 0.0
+
+    def poses(self, which: str) -> NDArray[np.float64]:
+        """``(N, 3)`` poses: ``"log"`` (as written), ``"odom"``, ``"ref"``."""
+        p = {"log": self.log_pose, "odom": self.odom_pose, "ref": self.ref_pose}.get(which)
+        if which not in ("log", "odom", "ref"):
+            raise InputError(self.path, "poses", f"must be log, odom or ref, got {which!r}")
+        if p is None:
+            raise InputError(self.path, "poses", f"the log has no {which} poses")
+        return p
+
+    def scan_rays(self, k: int, max_range_m: float | None = None, clear_range_m: float | None = None
+                  ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
+        """Robot-frame bearings, ranges and hit flags ``(K,)`` of the usable beams of scan ``k``
+        for the occupancy mapper: returns below ``max_range_m`` (default the laser's maximum)
+        are hits; with ``clear_range_m``, no-return beams and longer returns become clears to
+        ``clear_range_m`` (else they are dropped)."""
+        rmax = self.laser.range_max_m if max_range_m is None else float(max_range_m)
+        r = self.ranges_m[k].astype(np.float64)
+        nr = self.no_return[k]
+        a = self.laser.robot_angles_rad()
+        with np.errstate(invalid="ignore"):
+            hit = np.isfinite(r) & (r >= self.laser.range_min_m) & (r < rmax) & ~nr
+            clear = (nr | (np.isfinite(r) & (r >= rmax))) & (clear_range_m is not None)
+        keep = hit | clear
+        rc = rmax if clear_range_m is None else float(clear_range_m)
+        return a[keep], np.where(hit, r, rc)[keep], hit[keep]
+
+    def hit_points(self, k: int, max_range_m: float | None = None
+                   ) -> NDArray[np.float64]:
+        """Returns of scan ``k`` within range as ``(K, 2)`` points in the robot frame (m)."""
+        a, r, hit = self.scan_rays(k, max_range_m)
+        a, r = a[hit], r[hit]
+        mx, my, _ = self.laser.mount
+        return np.column_stack([mx + r * np.cos(a), my + r * np.sin(a)])
+
+    def subset(self, idx: slice | NDArray[np.int64]) -> RobotLog:
+        """The scans ``idx`` (odometry kept as composed; ``odom_valid[0]`` set)."""
+        def cut(a):
+            return None if a is None else a[idx]
+        ov = self.odom_valid[idx].copy()
+        if ov.size:
+            ov[0] = True
+        return RobotLog(self.path, self.format, self.t_s[idx], self.ranges_m[idx],
+                        self.no_return[idx], self.laser, cut(self.log_pose), cut(self.odom_pose),
+                        ov, self.odom_source, cut(self.ticks), cut(self.ref_pose),
+                        self.ref_source, dict(self.counts), dict(self.params), dict(self.robot),
+                        self.n_bad_lines, self.bad_examples)
+
+
+# ------------------------------------------------------------------------------- pose algebra
+
+
+def compose(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``a (+) b``: pose ``b`` ``(..., 3)`` given in the frame of ``a`` ``(..., 3)``, in the world.
+
+    >>> compose(np.array([1.0, 0.0, np.pi / 2]), np.array([1.0, 0.0, 0.0])).round(12).tolist()
+    [1.0, 1.0, 1.570796326795]
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    c, s = np.cos(a[..., 2]), np.sin(a[..., 2])
+    return np.stack([a[..., 0] + c * b[..., 0] - s * b[..., 1],
+                     a[..., 1] + s * b[..., 0] + c * b[..., 1],
+                     wrap_to_pi(a[..., 2] + b[..., 2])], axis=-1)
+
+
+def relative(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``a (-) b``... the pose ``b`` ``(..., 3)`` in the frame of ``a`` ``(..., 3)``
+    (``compose(a, relative(a, b)) == b``).
+
+    >>> relative(np.array([1.0, 0.0, np.pi / 2]), np.array([1.0, 1.0, np.pi / 2])).round(12).tolist()
+    [1.0, 0.0, 0.0]
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    c, s = np.cos(a[..., 2]), np.sin(a[..., 2])
+    dx, dy = b[..., 0] - a[..., 0], b[..., 1] - a[..., 1]
+    return np.stack([c * dx + s * dy, -s * dx + c * dy, wrap_to_pi(b[..., 2] - a[..., 2])],
+                    axis=-1)
+
+
+def _chain(start: NDArray[np.float64], inc: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Poses ``(N, 3)``: ``start`` then each increment ``inc[k]`` ``(N, 3)`` (``inc[0]`` ignored)."""
+    out = np.empty_like(inc)
+    out[0] = start
+    for k in range(1, inc.shape[0]):
+        out[k] = compose(out[k - 1], inc[k])
+    return out
+
+
+# ------------------------------------------------------------------------------ line sources
+
+
+class _Lines:
+    """Numbered text lines of a plain or gzip file, read as a stream; decoding and truncation
+    problems become :class:`LogFormatError` with the line number."""
+
+    def __init__(self, path: str | os.PathLike[str]) -> None:
+        self.path = str(path)
+        self.lineno = 0
+
+    def _open(self) -> IO[bytes]:
+        try:
+            f = open(self.path, "rb")  # noqa: SIM115 - closed in __iter__
+        except OSError as e:
+            raise LogFormatError(self.path, "", f"cannot open: {e.strerror or e}") from None
+        head = f.read(2)
+        f.seek(0)
+        if head == b"\x1f\x8b":
+            return gzip.GzipFile(fileobj=f)  # type: ignore[return-value]
+        return f
+
+    def __iter__(self) -> Iterator[str]:
+        f = self._open()
+        try:
+            while True:
+                try:
+                    raw = f.readline()
+                except (EOFError, OSError, zlib.error, gzip.BadGzipFile) as e:
+                    raise LogFormatError(self.path, f"line {self.lineno + 1}",
+                                         f"truncated or corrupt compressed data ({e})") from None
+                if not raw:
+                    return
+                self.lineno += 1
+                try:
+                    yield raw.decode("utf-8")
+                except UnicodeDecodeError:
+                    try:
+                        yield raw.decode("latin-1")
+                    except UnicodeDecodeError:  # pragma: no cover - latin-1 decodes anything
+                        raise LogFormatError(self.path, f"line {self.lineno}", "not text") from None
+        finally:
+            f.close()
+
+
+class _Errors:
+    """Strict: raise; lenient: count and keep the first few reasons."""
+
+    def __init__(self, path: str, strict: bool) -> None:
+        self.path = path
+        self.strict = strict
+        self.n = 0
+        self.examples: list[str] = []
+
+    def bad(self, lineno: int, reason: str) -> None:
+        err = LogFormatError(self.path, f"line {lineno}", reason)
+        if self.strict:
+            raise err
+        self.n += 1
+        if len(self.examples) < 5:
+            self.examples.append(str(err))
+
+
+def _floats(tok: list[str], lo: int, hi: int, what: str) -> list[float]:
+    out = []
+    for i in range(lo, hi):
+        try:
+            v = float(tok[i])
+        except ValueError:
+            raise ValueError(f"{what}: field {i}: cannot read {tok[i][:20]!r} as a number") from None
+        out.append(v)
+    return out
+
+
+def _finite(vals: list[float], what: str) -> None:
+    if not all(math.isfinite(v) for v in vals):
+        raise ValueError(f"{what}: non-finite pose value")
+
+
+def carmen_beam_angles(n: int, start_rad: float = -math.pi / 2,
+                       fov_rad: float | None = None) -> NDArray[np.float64]:
+    """Bearings ``(n,)`` of a CARMEN laser: ``FLASER`` / ``RLASER`` cover 180 deg from -90 deg,
+    ``n`` odd: both ends included (181, 361 beams), ``n`` even: spacing ``180 deg / n``
+    (180 beams at 1 deg from -90 to +89). ``ROBOTLASER1`` gives start and field of view.
+
+    >>> np.rad2deg(carmen_beam_angles(181)[[0, 90, -1]]).round(9).tolist()
+    [-90.0, 0.0, 90.0]
+    >>> np.rad2deg(carmen_beam_angles(180)[[0, -1]]).round(9).tolist()
+    [-90.0, 89.0]
+    """
+    fov = math.pi if fov_rad is None else float(fov_rad)
+    if n <= 1:
+        return np.full(max(n, 0), start_rad, dtype=np.float64)
+    step = fov / (n - 1) if (n % 2 == 1 or fov_rad is not None) else fov / n
+    return np.asarray(start_rad + step * np.arange(n), dtype=np.float64)
+
+
+# ------------------------------------------------------------------------------------ CARMEN
+
+_LASERS = ("FLASER", "RLASER", "ROBOTLASER1")
+
+
+def read_carmen(path: str | os.PathLike[str], *, strict: bool = True, laser: str = "auto",
+                max_range_m: float | None = None,
+                progress: Callable[[int], None] | None = None) -> RobotLog:
+    """Read a CARMEN log (``.clf``/``.log``, plain or gzip) as a stream.
+
+    ``laser``: ``"FLASER"``, ``"RLASER"``, ``"ROBOTLASER1"`` or ``"auto"`` (the first laser
+    message type met; ``FLASER`` wins over ``ROBOTLASER1`` when both appear early).
+    ``max_range_m``: ranges at or beyond it are no-return (default: ``PARAM
+    robot_front_laser_max`` if given, else the largest reading if it repeats or is >= 80 m,
+    the SICK's no-return value, else nothing is a no-return).
+    ``progress(n_bytes_or_lines)`` is called every 1000 lines.
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> d = tempfile.mkdtemp(); p = os.path.join(d, "a.log")
+    >>> _ = Path(p).write_text(
+    ...     "FLASER 3 1.0 2.0 81.9 0 0 0 0 0 0 1.5 host 1.5\\n"
+    ...     "FLASER 3 1.0 2.0 3.0 0.1 0 0 0.1 0 0 1.6 host 1.6\\n")
+    >>> log = read_carmen(p)
+    >>> log.n_scans, log.laser.n_beams, log.odom_source, log.t_s.tolist()
+    (2, 3, 'laser odom fields', [1.5, 1.6])
+    >>> bool(log.no_return[0, 2]), log.odom_pose[1].tolist()
+    (True, [0.1, 0.0, 0.0])
+    """
+    p = str(path)
+    src = _Lines(p)
+    err = _Errors(p, strict)
+    counts: dict[str, int] = {}
+    params: dict[str, str] = {}
+    kind: str | None = None if laser == "auto" else laser.upper()
+    if kind is not None and kind not in _LASERS:
+        raise InputError(p, "laser", f"must be auto, FLASER, RLASER or ROBOTLASER1, got {laser!r}")
+    t_l: list[float] = []
+    r_l: list[NDArray[np.float32]] = []
+    pose_l: list[tuple[float, float, float]] = []
+    odom_l: list[tuple[float, float, float]] = []
+    before_l: list[tuple[float, float, float] | None] = []  # last ODOM before the scan
+    after_l: list[tuple[float, float, float] | None] = []  # first ODOM after the previous scan
+    ref_l: list[tuple[float, float, float] | None] = []
+    geom: tuple[int, float, float] | None = None  # n, start, fov
+    mount_l: tuple[float, float, float] | None = None
+    first_odom: tuple[float, float, float] | None = None
+    last_odom: tuple[float, float, float] | None = None
+    last_true: tuple[float, float, float] | None = None
+    n_since = 0
+    rmax_seen = 0.0
+    for line in src:
+        if progress is not None and src.lineno % 1000 == 0:
+            progress(src.lineno)
+        tok = line.split()
+        if not tok or tok[0].startswith("#"):
+            continue
+        name = tok[0]
+        try:
+            if name == "ODOM":
+                if len(tok) < 8:
+                    raise ValueError(f"ODOM: expected >= 8 fields, got {len(tok)}")
+                v = _floats(tok, 1, 4, "ODOM")
+                _finite(v, "ODOM")
+                o = (v[0], v[1], v[2])
+                if n_since == 0:
+                    first_odom = o
+                last_odom = o
+                n_since += 1
+            elif name == "TRUEPOS":
+                if len(tok) < 8:
+                    raise ValueError(f"TRUEPOS: expected >= 8 fields, got {len(tok)}")
+                v = _floats(tok, 1, 4, "TRUEPOS")
+                _finite(v, "TRUEPOS")
+                last_true = (v[0], v[1], v[2])
+            elif name == "PARAM":
+                if len(tok) >= 3:
+                    params[tok[1]] = tok[2]
+            elif name in _LASERS:
+                if kind is None:
+                    kind = name
+                if name != kind:
+                    counts[name] = counts.get(name, 0) + 1
+                    continue
+                msg = _carmen_laser(tok, name)
+                rng, pose, odom, t, g, mnt = msg
+                if geom is None:
+                    geom = g
+                    mount_l = mnt
+                elif g[0] != geom[0]:
+                    raise ValueError(f"{name}: {g[0]} beams, earlier scans had {geom[0]}")
+                fin = rng[np.isfinite(rng)]
+                if fin.size:
+                    rmax_seen = max(rmax_seen, float(fin.max()))
+                t_l.append(t)
+                r_l.append(rng)
+                pose_l.append(pose)
+                odom_l.append(odom)
+                before_l.append(last_odom if n_since > 0 else None)
+                after_l.append(first_odom if n_since > 0 else None)
+                ref_l.append(last_true)
+                n_since = 0
+                first_odom = None
+            else:
+                counts[name] = counts.get(name, 0) + 1
+                continue
+        except ValueError as e:
+            err.bad(src.lineno, str(e))
+            continue
+        counts[name] = counts.get(name, 0) + 1
+    if not t_l:
+        raise LogFormatError(p, "", "no laser scan (FLASER, RLASER or ROBOTLASER1) in the file")
+    assert geom is not None and mount_l is not None
+    n_beams, start, fov = geom
+    if max_range_m is None:
+        pm = params.get("robot_front_laser_max") if kind != "RLASER" else params.get("robot_rear_laser_max")
+        try:
+            max_range_m = float(pm) if pm is not None else None
+        except ValueError:
+            max_range_m = None
+    ranges = np.vstack(r_l).astype(np.float32)
+    if max_range_m is None:  # the largest reading is the no-return value when it repeats
+        at_max = int((ranges >= rmax_seen - 1e-3).sum())
+        repeated = at_max > max(1, ranges.size // 1000)
+        max_range_m = rmax_seen if (repeated or rmax_seen >= 80.0) else rmax_seen + 1e-3
+        max_range_m = max(max_range_m, 1e-3)
+    with np.errstate(invalid="ignore"):
+        no_ret = ~np.isfinite(ranges) | (ranges >= np.float32(max_range_m) - 1e-4)
+    ranges[no_ret | (ranges <= 0)] = np.nan
+    angles = carmen_beam_angles(n_beams, start, fov)
+    geometry = LaserGeometry(angles, 0.0, float(max_range_m), mount_l)
+    poses = np.asarray(pose_l, dtype=float)
+    odoms = np.asarray(odom_l, dtype=float)
+    n = poses.shape[0]
+    # corrected logs: the ODOM stream restarts on the scan's pose right after the scan
+    restarts = 0
+    for k in range(1, n):
+        a = after_l[k]
+        if a is not None and np.allclose(a, odoms[k - 1], atol=1e-9, rtol=0):
+            b = before_l[k - 1]
+            if b is None or not np.allclose(b, odoms[k - 1], atol=1e-6, rtol=0):
+                restarts += 1
+    inc = np.zeros((n, 3))
+    valid = np.ones(n, dtype=bool)
+    ref = None
+    ref_source = ""
+    if n > 1 and restarts >= 0.5 * (n - 1):
+        source = "ODOM (restarts at each scan's pose)"
+        for k in range(1, n):
+            b = before_l[k]
+            a = after_l[k]
+            if b is None or (a is not None and b is a):  # only the restart line in between
+                valid[k] = False
+                continue
+            inc[k] = relative(odoms[k - 1], np.asarray(b))
+        start_pose = poses[0]
+        ref = poses.copy()
+        ref_source = "corrected pose fields"
+    else:
+        source = "laser odom fields"
+        inc[1:] = relative(odoms[:-1], odoms[1:])
+        start_pose = odoms[0]
+    if any(r is not None for r in ref_l):
+        first = next(r for r in ref_l if r is not None)
+        ref = np.asarray([r if r is not None else first for r in ref_l], dtype=float)
+        ref_source = "TRUEPOS"
+    params["_laser_message"] = kind or ""
+    return RobotLog(p, "carmen", np.asarray(t_l, dtype=float), ranges, no_ret, geometry, poses,
+                    _chain(start_pose, inc), valid, source, None, ref, ref_source, counts,
+                    params, {}, err.n, tuple(err.examples))
+
+
+def _carmen_laser(tok: list[str], name: str):
+    """(ranges (B,) float32, pose, odom, t, (n, start, fov), mount) of a laser line."""
+    if name in ("FLASER", "RLASER"):
+        if len(tok) < 2:
+            raise ValueError(f"{name}: no beam count")
+        try:
+            nb = int(tok[1])
+        except ValueError:
+            raise ValueError(f"{name}: beam count {tok[1][:20]!r} is not an integer") from None
+        if nb < 1 or nb > 100000:
+            raise ValueError(f"{name}: beam count {nb} out of range")
+        need = 2 + nb + 6 + 1 + 1  # ranges, pose, odom, timestamp, host (logger ts optional)
+        if len(tok) < need:
+            raise ValueError(f"{name}: expected {need + 1} fields for {nb} beams, got {len(tok)}")
+        rng = np.asarray(_floats(tok, 2, 2 + nb, name), dtype=np.float32)
+        v = _floats(tok, 2 + nb, 2 + nb + 7, name)
+        _finite(v[:6], name)
+        yaw = math.pi if name == "RLASER" else 0.0
+        return (rng, (v[0], v[1], v[2]), (v[3], v[4], v[5]), v[6],
+                (nb, -math.pi / 2, None), (0.0, 0.0, yaw))
+    # ROBOTLASER1 type start fov res maxrange acc remission_mode n r... m rem... laser(3)
+    # robot(3) tv rv fsafe ssafe turn ts host logger_ts
+    if len(tok) < 10:
+        raise ValueError(f"{name}: expected more fields, got {len(tok)}")
+    hdr = _floats(tok, 2, 8, name)
+    try:
+        nb = int(tok[8])
+    except ValueError:
+        raise ValueError(f"{name}: beam count {tok[8][:20]!r} is not an integer") from None
+    if nb < 1 or nb > 100000 or len(tok) < 10 + nb:
+        raise ValueError(f"{name}: beam count {nb} does not fit the line ({len(tok)} fields)")
+    rng = np.asarray(_floats(tok, 9, 9 + nb, name), dtype=np.float32)
+    try:
+        nrem = int(tok[9 + nb])
+    except ValueError:
+        raise ValueError(f"{name}: remission count {tok[9 + nb][:20]!r} is not an integer") from None
+    base = 10 + nb + max(nrem, 0)
+    if nrem < 0 or len(tok) < base + 13:
+        raise ValueError(f"{name}: expected {base + 14} fields, got {len(tok)}")
+    v = _floats(tok, base, base + 12, name)
+    _finite(v[:6], name)
+    laser_pose = np.array(v[0:3])
+    robot_pose = np.array(v[3:6])
+    m = relative(robot_pose, laser_pose)
+    start, fov = hdr[0], hdr[1]
+    if not (math.isfinite(start) and math.isfinite(fov) and 0 < fov <= 2 * math.pi + 1e-6):
+        raise ValueError(f"{name}: bad start angle / field of view {start} {fov}")
+    return (rng, (v[3], v[4], v[5]), (v[3], v[4], v[5]), v[11], (nb, start, fov),
+            (float(m[0]), float(m[1]), float(m[2])))
+
+
+# -------------------------------------------------------------------------------- BreezySLAM
+
+
+def read_breezyslam(path: str | os.PathLike[str], *, strict: bool = True,
+                    robot: dict[str, float] | None = None,
+                    progress: Callable[[int], None] | None = None) -> RobotLog:
+    """Read a BreezySLAM / CoreSLAM ``.dat`` log: one scan per line, token 0 the timestamp (us),
+    tokens 2, 3 the cumulative left, right encoder ticks, the last ``n_beams`` tokens before
+    the final one... precisely tokens ``24 .. 24 + n_beams - 1`` the ranges (mm, 0 = no return).
+
+    Odometry: differential drive from the ticks (``robot``, default :data:`BREEZY_ROBOT`),
+    composed from the origin. Beams span ``fov_deg`` centred ahead, right to left.
+
+    >>> import tempfile, os
+    >>> d = tempfile.mkdtemp(); p = os.path.join(d, "a.dat")
+    >>> row = lambda t, l, r: " ".join(map(str, [t, 0, l, r] + [0] * 20 + [1000] * 682 + [0]))
+    >>> _ = Path(p).write_text(row(0, 0, 0) + "\\n" + row(100000, 2000, 2000) + "\\n")
+    >>> log = read_breezyslam(p)
+    >>> log.n_scans, round(float(log.odom_pose[1, 0]), 4), round(float(log.ranges_m[0, 0]), 3)
+    (2, 0.4838, 1.0)
+    """
+    p = str(path)
+    rb = dict(BREEZY_ROBOT if robot is None else robot)
+    nb = int(rb["n_beams"])
+    src = _Lines(p)
+    err = _Errors(p, strict)
+    t_l: list[float] = []
+    tick_l: list[tuple[int, int]] = []
+    r_l: list[NDArray[np.float32]] = []
+    for line in src:
+        if progress is not None and src.lineno % 200 == 0:
+            progress(src.lineno)
+        tok = line.split()
+        if not tok:
+            continue
+        try:
+            if len(tok) < 24 + nb:
+                raise ValueError(f"expected >= {24 + nb} fields, got {len(tok)}")
+            try:
+                t_us = int(tok[0])
+                left, right = int(tok[2]), int(tok[3])
+                rr = np.asarray([int(x) for x in tok[24:24 + nb]], dtype=np.float32)
+            except ValueError:
+                bad = next((x for x in [tok[0], tok[2], tok[3], *tok[24:24 + nb]]
+                            if not x.lstrip("-").isdigit()), "?")
+                raise ValueError(f"cannot read {bad[:20]!r} as an integer") from None
+            if np.any(rr < 0):
+                raise ValueError("negative range")
+        except ValueError as e:
+            err.bad(src.lineno, str(e))
+            continue
+        t_l.append(t_us * 1e-6)
+        tick_l.append((left, right))
+        r_l.append(rr / 1000.0)
+    if not t_l:
+        raise LogFormatError(p, "", "no scan row in the file")
+    ticks = np.asarray(tick_l, dtype=np.int64)
+    ranges = np.vstack(r_l).astype(np.float32)
+    rmax = float(rb["range_max_m"])
+    no_ret = ranges <= 0
+    ranges[no_ret] = np.nan
+    fov = math.radians(float(rb["fov_deg"]))
+    angles = np.linspace(-fov / 2, fov / 2, nb)
+    geom = LaserGeometry(angles, 0.02, rmax, (float(rb["laser_offset_m"]), 0.0, 0.0))
+    odom = ticks_to_odometry(ticks, rb)
+    return RobotLog(p, "breezyslam", np.asarray(t_l), ranges, no_ret, geom, None, odom,
+                    np.ones(len(t_l), dtype=bool), "wheel encoders", ticks, None, "",
+                    {"scan": len(t_l)}, {}, rb, err.n, tuple(err.examples))
+
+
+def ticks_to_odometry(ticks: NDArray[np.int64] | NDArray[np.float64], robot: dict[str, float],
+                      start: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+    """Differential-drive odometry ``(N, 3)`` from cumulative ``ticks`` ``(N, 2)`` (left, right):
+    each step moves ``(dl + dr) / 2`` along the mid-step heading and turns ``(dr - dl) / base``.
+
+    >>> ticks_to_odometry(np.array([[0, 0], [1000, 1000]]), BREEZY_ROBOT)[1].round(4).tolist()
+    [0.2419, 0.0, 0.0]
+    """
+    t = np.asarray(ticks, dtype=float)
+    per_tick = 2 * math.pi * robot["wheel_radius_m"] / robot["ticks_per_rev"]
+    d = np.diff(t, axis=0) * per_tick
+    ds = 0.5 * (d[:, 0] + d[:, 1])
+    dth = (d[:, 1] - d[:, 0]) / robot["wheel_base_m"]
+    out = np.zeros((t.shape[0], 3))
+    if start is not None:
+        out[0] = start
+    for k in range(1, t.shape[0]):
+        th = out[k - 1, 2] + 0.5 * dth[k - 1]
+        out[k, 0] = out[k - 1, 0] + ds[k - 1] * math.cos(th)
+        out[k, 1] = out[k - 1, 1] + ds[k - 1] * math.sin(th)
+        out[k, 2] = float(wrap_to_pi(out[k - 1, 2] + dth[k - 1]))
+    return out
+
+
+# ---------------------------------------------------------------------------------- ROS bags
+
+
+def _yaw(q: Any) -> float:
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+def read_rosbag(path: str | os.PathLike[str], *, strict: bool = True, scan_topic: str | None = None,
+                odom_topic: str | None = None, ref_topic: str | None = None,
+                progress: Callable[[int], None] | None = None) -> RobotLog:
+    """Read a ROS 2 bag (an ``.mcap`` file, or a rosbag2 directory / ``.db3`` file) with
+    ``rosbags``: the ``sensor_msgs/msg/LaserScan`` topic (``scan_topic``, default the first),
+    odometry from ``nav_msgs/msg/Odometry`` (else the ``odom -> base_link`` ``/tf``), reference
+    from ``/ground_truth`` ``geometry_msgs/msg/PoseStamped`` (ftnav's MCAP logs) when present.
+    Odometry and reference at a scan are the latest messages at or before its stamp. The laser
+    mount is the ``base_link -> <scan frame>`` ``/tf_static`` transform when there is one.
+    """
+    try:
+        from rosbags.highlevel import AnyReader
+    except ImportError:  # pragma: no cover - optional extra
+        from ftnav.io import MissingExtraError
+
+        raise MissingExtraError("reading ROS 2 bags", "dev") from None
+    p = Path(path)
+    bag = p.parent if p.suffix == ".db3" else p
+    err = _Errors(str(p), strict)
+    try:
+        reader = AnyReader([bag])
+        reader.open()
+    except Exception as e:  # rosbags raises its own error types for every malformed bag
+        raise LogFormatError(str(p), "", f"not a readable ROS 2 bag ({type(e).__name__}: {e})") from None
+    counts: dict[str, int] = {}
+    t_l: list[float] = []
+    r_l: list[NDArray[np.float32]] = []
+    odo_at: list[tuple[float, float, float] | None] = []
+    ref_at: list[tuple[float, float, float] | None] = []
+    geom: tuple[float, float, int, float, float, str] | None = None
+    mount = (0.0, 0.0, 0.0)
+    static: dict[tuple[str, str], tuple[float, float, float]] = {}
+    try:
+        cons = reader.connections
+        types = {c.topic: c.msgtype for c in cons}
+        scans = [c for c in cons if c.msgtype == "sensor_msgs/msg/LaserScan"]
+        if scan_topic is not None:
+            scans = [c for c in scans if c.topic == scan_topic]
+        if not scans:
+            raise LogFormatError(str(p), "", f"no sensor_msgs/msg/LaserScan topic (topics: {sorted(types)})")
+        scan_t = scans[0].topic
+        odoms = [c for c in cons if c.msgtype == "nav_msgs/msg/Odometry"
+                 and (odom_topic is None or c.topic == odom_topic)]
+        odo_t = odoms[0].topic if odoms else None
+        refs = [c for c in cons if c.msgtype == "geometry_msgs/msg/PoseStamped"
+                and c.topic == (ref_topic or "/ground_truth")]
+        ref_t = refs[0].topic if refs else None
+        want = [c for c in cons if c.topic in {scan_t, odo_t, ref_t, "/tf", "/tf_static"}]
+        last_odo: tuple[float, float, float] | None = None
+        last_ref: tuple[float, float, float] | None = None
+        tf_odo: tuple[float, float, float] | None = None
+        for i, (con, _ts, raw) in enumerate(reader.messages(connections=want)):
+            if progress is not None and i % 1000 == 0:
+                progress(i)
+            try:
+                msg = reader.deserialize(raw, con.msgtype)
+            except Exception as e:  # corrupt CDR payload
+                err.bad(i + 1, f"message {i + 1} on {con.topic}: cannot decode ({type(e).__name__})")
+                continue
+            counts[con.topic] = counts.get(con.topic, 0) + 1
+            if con.topic == scan_t:
+                r = np.asarray(msg.ranges, dtype=np.float32)
+                g = (float(msg.angle_min), float(msg.angle_increment), int(r.shape[0]),
+                     float(msg.range_min), float(msg.range_max), str(msg.header.frame_id))
+                if geom is None:
+                    geom = g
+                elif g[2] != geom[2]:
+                    err.bad(i + 1, f"scan with {g[2]} beams, earlier scans had {geom[2]}")
+                    continue
+                st = msg.header.stamp
+                t_l.append(st.sec + st.nanosec * 1e-9)
+                r_l.append(r)
+                odo_at.append(last_odo if odo_t else tf_odo)
+                ref_at.append(last_ref)
+            elif con.topic == odo_t:
+                ps = msg.pose.pose
+                last_odo = (float(ps.position.x), float(ps.position.y), _yaw(ps.orientation))
+            elif con.topic == ref_t:
+                ps = msg.pose
+                last_ref = (float(ps.position.x), float(ps.position.y), _yaw(ps.orientation))
+            else:
+                for tr in msg.transforms:
+                    a, b = str(tr.header.frame_id).lstrip("/"), str(tr.child_frame_id).lstrip("/")
+                    v = tr.transform
+                    pose = (float(v.translation.x), float(v.translation.y), _yaw(v.rotation))
+                    if con.topic == "/tf_static":
+                        static[(a, b)] = pose
+                    elif a == "odom" and b == "base_link":
+                        tf_odo = pose
+    except LogFormatError:
+        raise
+    except Exception as e:  # truncated chunk, bad index, ...
+        raise LogFormatError(str(p), "", f"cannot read the bag ({type(e).__name__}: {e})") from None
+    finally:
+        reader.close()
+    if not t_l or geom is None:
+        raise LogFormatError(str(p), "", "no laser scan in the bag")
+    a0, da, nb, rmin, rmax, frame = geom
+    if ("base_link", frame.lstrip("/")) in static:
+        mount = static[("base_link", frame.lstrip("/"))]
+    ranges = np.vstack(r_l).astype(np.float32)
+    with np.errstate(invalid="ignore"):
+        no_ret = np.isposinf(ranges) | (ranges >= rmax)
+        ranges[~np.isfinite(ranges) | (ranges < rmin) | no_ret] = np.nan
+    angles = a0 + da * np.arange(nb)
+    n = len(t_l)
+    have = [o for o in odo_at if o is not None]
+    if have:
+        o = np.asarray([x if x is not None else have[0] for x in odo_at], dtype=float)
+        valid = np.asarray([x is not None for x in odo_at])
+        source = odo_t or "/tf odom -> base_link"
+    else:
+        o = None
+        valid = np.zeros(n, dtype=bool)
+        source = "none"
+    if valid.size:
+        valid[0] = True
+    ref = None
+    if any(r is not None for r in ref_at):
+        first = next(r for r in ref_at if r is not None)
+        ref = np.asarray([r if r is not None else first for r in ref_at], dtype=float)
+    return RobotLog(str(p), "rosbag", np.asarray(t_l), ranges, no_ret,
+                    LaserGeometry(angles, rmin, rmax, mount), None, o, valid, source, None, ref,
+                    ref_t or "", counts, {}, {}, err.n, tuple(err.examples))
+
+
+# ------------------------------------------------------------------------------- dispatcher
+
+
+def log_format(path: str | os.PathLike[str]) -> str:
+    """``carmen``, ``breezyslam`` or ``rosbag`` from the file name (``.gz`` stripped).
+
+    >>> log_format("intel.clf.gz"), log_format("exp1.dat"), log_format("run.mcap")
+    ('carmen', 'breezyslam', 'rosbag')
+    """
+    p = Path(path)
+    name = p.name.lower()
+    if name.endswith(".gz"):
+        name = name[:-3]
+    if p.is_dir() or name.endswith((".mcap", ".db3")):
+        return "rosbag"
+    if name.endswith(".dat"):
+        return "breezyslam"
+    return "carmen"
+
+
+def read_log(path: str | os.PathLike[str], *, strict: bool = True,
+             progress: Callable[[int], None] | None = None, **kw: Any) -> RobotLog:
+    """Read any supported log (format from the file name, see :func:`log_format`)."""
+    fmt = log_format(path)
+    if not Path(path).exists():
+        raise LogFormatError(str(path), "", "no such file")
+    if fmt == "rosbag":
+        return read_rosbag(path, strict=strict, progress=progress, **kw)
+    if fmt == "breezyslam":
+        return read_breezyslam(path, strict=strict, progress=progress, **kw)
+    return read_carmen(path, strict=strict, progress=progress, **kw)
+
+
+def iter_lines(path: str | os.PathLike[str]) -> Iterable[str]:
+    """The text lines of a plain or gzip file, streamed (errors as :class:`LogFormatError`)."""
+    return _Lines(path)

@@ -1,0 +1,208 @@
+"""Particle-filter localization over a log, against a map: tracking and global localization.
+
+The filter is :class:`ftnav.perception.particle_filter.ParticleFilter` (odometry motion model,
+likelihood field), driven by the log's odometry increments and its laser, never by reference
+poses. With ``polish`` (default) the reported pose is the filter's weighted mean polished by
+a correlative scan-to-map match in a small window around it (``polish_window_*``) and the local
+Gauss-Newton fit (:func:`ftnav.logs.scanmatch.refine`); the particles are untouched.
+Where the log has no measured increment into a scan (``odom_valid`` False, e.g. the Orebro log), the increment is taken from a correlative scan-to-map match
+(:mod:`ftnav.logs.scanmatch`) around the previous estimate, counted in ``n_matched_motion``.
+
+Global localization starts uniform over the map's free cells with ``n_global`` particles and
+shrinks the set at each resampling to the KLD bound of Fox (2003) (AMCL's ``pf_err`` 0.01,
+``pf_z`` 0.99, bins of 0.5 m x 0.5 m x 10 deg), between ``n_min`` and ``n_global``. Recovery
+(``recovery=True``): when the mean beam likelihood of the estimate stays below
+``lost_threshold`` of its running median for ``lost_patience`` scans, the filter restarts
+globally, as AMCL's random-particle injection would.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.stats import norm
+
+from ftnav.errors import InputError
+from ftnav.io.robotlog import RobotLog, compose, relative
+from ftnav.logs.scanmatch import LookupTable, MatcherConfig, make_table, match, refine
+from ftnav.perception.particle_filter import ParticleFilter, ParticleFilterConfig, low_variance_resample
+from ftnav.world.grid import Grid
+
+__all__ = ["LocalizeConfig", "LocalizeResult", "localize", "kld_count", "map_table"]
+
+
+@dataclass(frozen=True, slots=True)
+class LocalizeConfig:
+    """Localization settings (the filter's own in ``pf``)."""
+
+    pf: ParticleFilterConfig = field(default_factory=lambda: ParticleFilterConfig(
+        n_particles=600, alphas=(0.1, 0.02, 0.1, 0.02), sigma_hit_m=0.08, max_beams=90,
+        max_dist_m=1.0, resample_threshold=0.5, parallel=False))
+    start_spread: tuple[float, float, float] = (0.1, 0.1, 0.05)
+    range_max_m: float = 80.0
+    n_global: int = 30000
+    n_min: int = 300
+    kld_err: float = 0.01
+    kld_z: float = 0.99
+    recovery: bool = True
+    lost_threshold: float = 0.3
+    lost_patience: int = 15
+    matcher: MatcherConfig = field(default_factory=lambda: MatcherConfig(window_xy_m=1.5, window_yaw_rad=0.7))
+    polish: bool = True
+    polish_window_xy_m: float = 0.15
+    polish_window_yaw_rad: float = 0.05
+
+
+@dataclass
+class LocalizeResult:
+    poses: NDArray[np.float64]  # (N, 3) estimate after each scan
+    n_particles: NDArray[np.int64]  # (N,)
+    beam_likelihood: NDArray[np.float64]  # (N,) mean per-beam likelihood of the estimate
+    n_matched_motion: int = 0
+    n_recoveries: int = 0
+    notes: dict[str, float] = field(default_factory=dict)
+
+
+def kld_count(particles: NDArray[np.float64], err: float, z: float, n_min: int, n_max: int,
+              bins: tuple[float, float, float] = (0.5, 0.5, math.radians(10.0))) -> int:
+    """KLD-sampling particle count (Fox 2003) for the bins ``particles`` ``(N, 3)`` occupy.
+
+    >>> kld_count(np.zeros((100, 3)), 0.01, 0.99, 10, 5000)
+    10
+    >>> kld_count(np.random.default_rng(0).uniform(0, 20, (5000, 3)), 0.01, 0.99, 10, 5000)
+    5000
+    """
+    b = np.floor(particles / np.asarray(bins)).astype(np.int64)
+    k = np.unique(b, axis=0).shape[0]
+    if k <= 1:
+        return n_min
+    zq = float(norm.ppf(z))
+    a = 2.0 / (9.0 * (k - 1))
+    n = (k - 1) / (2.0 * err) * (1.0 - a + math.sqrt(a) * zq) ** 3
+    return int(min(max(math.ceil(n), n_min), n_max))
+
+
+def map_table(grid: Grid, config: MatcherConfig) -> LookupTable:
+    """The correlative matcher's table of the occupied cells of ``grid`` (ROS int8 or bool)."""
+    occ = np.asarray(grid.data)
+    occ = occ if occ.dtype == np.bool_ else occ >= 50
+    if abs(grid.resolution_m - config.resolution_m) > 1e-9:
+        config = replace(config, resolution_m=grid.resolution_m)
+    return make_table(np.zeros((0, 2)), config, occupied=occ, origin_xy_m=grid.origin_xy_m)
+
+
+def localize(log: RobotLog, grid: Grid, config: LocalizeConfig, rng: np.random.Generator, *,
+             start: NDArray[np.float64] | None = None, global_start: bool = False,
+             progress: Callable[[int], None] | None = None) -> LocalizeResult:
+    """Run the filter over every scan of ``log`` on ``grid`` (ROS ``int8`` or bool).
+
+    ``start`` ``(3,)``: tracking from there (default: the log's first pose);
+    ``global_start``: uniform over free space (``n_global`` particles, KLD shrinking).
+    """
+    if log.odom_pose is None:
+        raise InputError(log.path, "odometry", "the log has no odometry to drive the filter")
+    n = log.n_scans
+    pfc = config.pf
+    pf = ParticleFilter(replace(pfc, n_particles=config.n_global) if global_start else pfc, rng)
+    pf.set_map(grid)
+    if global_start:
+        pf.reset_global()
+    else:
+        if start is None:
+            first = log.log_pose if log.log_pose is not None else log.odom_pose
+            start = first[0]
+        pf.reset(np.asarray(start, float), config.start_spread)
+    angles = log.laser.robot_angles_rad()
+    mount = log.laser.mount
+    if mount[1] != 0.0:
+        raise InputError(log.path, "laser mount", "a sideways laser mount is not supported by the filter")
+    rmax = min(config.range_max_m, log.laser.range_max_m)
+    table: LookupTable | None = None
+    out = np.zeros((n, 3))
+    npart = np.zeros(n, dtype=np.int64)
+    lik = np.zeros(n)
+    n_matched = 0
+    n_rec = 0
+    bad_run = 0
+    hist: list[float] = []
+    odom = log.odom_pose
+    for k in range(n):
+        if k > 0:
+            if log.odom_valid[k]:
+                pf.predict(odom[k - 1], odom[k])
+            else:
+                if table is None:
+                    table = map_table(grid, config.matcher)
+                prev = out[k - 1]
+                pts = log.hit_points(k, rmax)
+                m = match(table, pts, prev, config.matcher)
+                q = refine(table, pts, m.pose, config.matcher)
+                pf.predict(prev, q)
+                n_matched += 1
+        r = np.where(np.isfinite(log.ranges_m[k]), log.ranges_m[k], np.nan).astype(float)
+        pf.update(r, angles, mount[0], rmax)
+        if pf.n_resamples_ > 0 and pf.particles_.shape[0] > pfc.n_particles:
+            _shrink(pf, config, pfc.n_particles)
+        est = pf.estimate()
+        if config.polish:
+            if table is None:
+                table = map_table(grid, config.matcher)
+            pts = log.hit_points(k, rmax)
+            mm = match(table, pts, est, config.matcher, config.polish_window_xy_m,
+                       config.polish_window_yaw_rad)
+            est = refine(table, pts, mm.pose, config.matcher)
+        out[k] = est
+        npart[k] = pf.particles_.shape[0]
+        lik[k] = _beam_likelihood(pf, est, r, angles, mount[0], rmax)
+        if config.recovery and k > 20:
+            med = float(np.median(hist[-200:])) if hist else lik[k]
+            bad_run = bad_run + 1 if lik[k] < config.lost_threshold * med else 0
+            if bad_run >= config.lost_patience:
+                pf.config = replace(pf.config, n_particles=config.n_global)
+                pf.reset_global()
+                n_rec += 1
+                bad_run = 0
+            elif bad_run == 0:
+                hist.append(lik[k])
+        elif lik[k] > 0:
+            hist.append(lik[k])
+        if progress is not None:
+            progress(1)
+    return LocalizeResult(out, npart, lik, n_matched, n_rec)
+
+
+def _shrink(pf: ParticleFilter, config: LocalizeConfig, floor: int) -> None:
+    """Resample to the KLD count (at least ``floor``) when it is below the current size."""
+    m = kld_count(pf.particles_, config.kld_err, config.kld_z, max(floor, config.n_min), config.n_global)
+    if m < pf.particles_.shape[0]:
+        idx = low_variance_resample(pf.weights_, pf.rng)
+        keep = pf.particles_[idx]
+        sel = np.round(np.linspace(0, keep.shape[0] - 1, m)).astype(np.int64)
+        pf.particles_ = keep[pf.rng.permutation(sel)]
+        pf.weights_ = np.full(m, 1.0 / m)
+        pf.n_eff_ = float(m)
+
+
+def _beam_likelihood(pf: ParticleFilter, est: NDArray[np.float64], r: NDArray[np.float64],
+                     angles: NDArray[np.float64], mount_x: float, rmax: float) -> float:
+    """Mean per-beam likelihood exp(mean log-likelihood) of the estimate (a health signal)."""
+    from ftnav.perception.particle_filter import score_particles
+
+    rr, aa = pf.select_beams(r, angles, rmax)
+    if rr.size == 0 or pf._field is None or pf._map is None:
+        return 0.0
+    s = score_particles(est[None, :], rr, aa, mount_x, pf._field[1], pf._field[2],
+                        pf._map.resolution_m, pf._map.origin_xy_m, pf._field[3], False)
+    return float(np.exp(s[0] / rr.size))
+
+
+def tracking_lost(est: NDArray[np.float64], ref: NDArray[np.float64], tol_m: float = 0.5) -> bool:
+    """True when the estimate was ever farther than ``tol_m`` from the reference."""
+    return bool(np.any(np.hypot(est[:, 0] - ref[:, 0], est[:, 1] - ref[:, 1]) > tol_m))
+
+
+_ = (compose, relative)

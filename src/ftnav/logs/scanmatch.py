@@ -1,0 +1,305 @@
+"""Correlative scan matching (Olson, "Real-time correlative scan matching", ICRA 2009) with a
+two-level multi-resolution search, refined by a local least-squares optimiser.
+
+A *lookup table* holds, per cell of a grid of ``resolution_m``, the likelihood
+``exp(-d^2 / (2 sigma^2))`` of a return there, ``d`` the distance to the nearest map point
+(a Euclidean distance transform). The *coarse* table holds, per cell, the maximum of the fine
+table over the ``f x f`` block of cells starting there, so the coarse score of a translation
+bounds the fine score of every translation in its block: the search visits the coarse
+candidates best first (over every rotation of the window) and stops when the next coarse bound
+is no better than the best fine score found (branch and bound; the result is the exhaustive
+fine-grid optimum). The rotation step is ``resolution_m / r`` with ``r`` the 90th percentile of
+the point ranges (such a point moves by at most one cell per step; Olson takes the farthest).
+
+:func:`refine` then minimises the sum of robust (soft-L1) distances of the points to the map
+over ``(x, y, theta)`` with :func:`scipy.optimize.least_squares`, the distances bilinearly
+interpolated in the distance transform, from the correlative optimum.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.ndimage import distance_transform_edt
+
+from ftnav.errors import InputError
+
+__all__ = ["MatcherConfig", "LookupTable", "make_table", "match", "match_reference", "refine",
+           "transform_points", "MatchResult"]
+
+
+@dataclass(frozen=True, slots=True)
+class MatcherConfig:
+    """Correlative matcher settings.
+
+    Attributes
+    ----------
+    resolution_m : float
+        Fine lookup-table cell (m).
+    sigma_m : float
+        Blur of the likelihood (m).
+    coarse_factor : int
+        Fine cells per coarse cell side.
+    window_xy_m, window_yaw_rad : float
+        Half-widths of the search window around the prior.
+    max_points : int
+        Points used (evenly subsampled).
+    max_dist_m : float
+        Cap of the distance used by :func:`refine`.
+    """
+
+    resolution_m: float = 0.05
+    sigma_m: float = 0.08
+    coarse_factor: int = 6
+    window_xy_m: float = 0.4
+    window_yaw_rad: float = 0.3
+    max_points: int = 200
+    max_dist_m: float = 0.3
+
+    def __post_init__(self) -> None:
+        for k in ("resolution_m", "sigma_m", "window_xy_m", "window_yaw_rad", "max_dist_m"):
+            v = getattr(self, k)
+            if not (math.isfinite(v) and v > 0):
+                raise InputError("MatcherConfig", k, f"must be > 0, got {v}")
+        if self.coarse_factor < 1 or self.max_points < 3:
+            raise InputError("MatcherConfig", "coarse_factor", "coarse_factor >= 1, max_points >= 3")
+
+
+@dataclass(frozen=True, slots=True)
+class LookupTable:
+    """``fine``, ``coarse`` likelihoods and ``dist_m`` ``(H, W)``; ``origin_xy_m`` is the corner
+    of cell (0, 0) (the tables carry a zero-likelihood border ``pad`` cells wide)."""
+
+    fine: NDArray[np.float32]
+    coarse: NDArray[np.float32]
+    dist_m: NDArray[np.float32]
+    origin_xy_m: tuple[float, float]
+    resolution_m: float
+    factor: int
+
+
+@dataclass(frozen=True, slots=True)
+class MatchResult:
+    pose: NDArray[np.float64]
+    score: float  # mean likelihood of the points, in [0, 1]
+    n_points: int
+
+
+def transform_points(pose: NDArray[np.float64], pts: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Points ``(K, 2)`` of the robot frame at ``pose`` ``(3,)`` in the world ``(K, 2)``."""
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    return np.column_stack([pose[0] + c * pts[:, 0] - s * pts[:, 1],
+                            pose[1] + s * pts[:, 0] + c * pts[:, 1]])
+
+
+def _block_max(a: NDArray[np.float32], f: int) -> NDArray[np.float32]:
+    """``out[i, j] = max(a[i:i+f, j:j+f])`` (cells past the edge count 0)."""
+    if f == 1:
+        return a.copy()
+    h, w = a.shape
+    p = np.pad(a, ((0, f - 1), (0, f - 1)))
+    r = np.lib.stride_tricks.sliding_window_view(p, f, axis=1).max(axis=-1)  # (h + f - 1, w)
+    return np.ascontiguousarray(np.lib.stride_tricks.sliding_window_view(r, f, axis=0).max(axis=-1)[:h, :w])
+
+
+def make_table(points_world: NDArray[np.float64], config: MatcherConfig,
+               occupied: NDArray[np.bool_] | None = None, origin_xy_m: tuple[float, float] | None = None,
+               margin_m: float | None = None) -> LookupTable:
+    """A lookup table from map points ``(M, 2)`` (or from an ``occupied`` grid with its origin,
+    at ``config.resolution_m``).
+
+    >>> t = make_table(np.array([[0.0, 0.0], [1.0, 0.0]]), MatcherConfig())
+    >>> ix = int((0.0 - t.origin_xy_m[0]) / t.resolution_m); iy = int((0.0 - t.origin_xy_m[1]) / t.resolution_m)
+    >>> round(float(t.fine[iy, ix]), 3), bool(t.coarse.max() == t.fine.max())
+    (1.0, True)
+    """
+    res = config.resolution_m
+    f = config.coarse_factor
+    margin = config.window_xy_m + 2 * config.sigma_m + f * res if margin_m is None else margin_m
+    pad = int(math.ceil(margin / res)) + f
+    if occupied is None:
+        pts = np.asarray(points_world, dtype=float).reshape(-1, 2)
+        if pts.shape[0] == 0:
+            raise InputError("make_table", "points_world", "no map point")
+        lo = pts.min(axis=0)
+        hi = pts.max(axis=0)
+        org = (float(lo[0] - pad * res), float(lo[1] - pad * res))
+        w = int(math.ceil((hi[0] - lo[0]) / res)) + 2 * pad + 1
+        h = int(math.ceil((hi[1] - lo[1]) / res)) + 2 * pad + 1
+        occ = np.zeros((h, w), dtype=bool)
+        ix = ((pts[:, 0] - org[0]) / res).astype(np.int64)
+        iy = ((pts[:, 1] - org[1]) / res).astype(np.int64)
+        occ[iy, ix] = True
+    else:
+        if origin_xy_m is None:
+            raise InputError("make_table", "origin_xy_m", "needed with an occupied grid")
+        occ = np.pad(np.asarray(occupied, dtype=bool), pad)
+        org = (float(origin_xy_m[0] - pad * res), float(origin_xy_m[1] - pad * res))
+        if not occ.any():
+            raise InputError("make_table", "occupied", "no occupied cell")
+    d = (distance_transform_edt(~occ) * res).astype(np.float32)
+    fine = np.exp(-0.5 * (d / config.sigma_m) ** 2).astype(np.float32)
+    return LookupTable(fine, _block_max(fine, f), np.minimum(d, np.float32(config.max_dist_m)),
+                       org, res, f)
+
+
+def _subsample(pts: NDArray[np.float64], m: int) -> NDArray[np.float64]:
+    if pts.shape[0] <= m:
+        return pts
+    idx = np.unique(np.round(np.linspace(0, pts.shape[0] - 1, m)).astype(np.int64))
+    return pts[idx]
+
+
+def _yaw_grid(pts: NDArray[np.float64], config: MatcherConfig, window_yaw: float) -> NDArray[np.float64]:
+    # Olson's step moves the farthest point by one cell; the 90th percentile range is used so
+    # that a few very long returns do not multiply the rotations (the refinement polishes)
+    rmax = float(np.percentile(np.hypot(pts[:, 0], pts[:, 1]), 90)) if pts.size else 1.0
+    step = min(config.resolution_m / max(rmax, 1e-6), 0.05)
+    n = int(math.ceil(window_yaw / step))
+    return np.arange(-n, n + 1) * step
+
+
+def match(table: LookupTable, pts: NDArray[np.float64], prior: NDArray[np.float64],
+          config: MatcherConfig, window_xy_m: float | None = None,
+          window_yaw_rad: float | None = None) -> MatchResult:
+    """Best pose ``(3,)`` of robot-frame points ``pts`` ``(K, 2)`` on ``table`` within the
+    window around ``prior`` ``(3,)`` (branch and bound over the two resolutions)."""
+    pts = _subsample(np.asarray(pts, dtype=float), config.max_points)
+    k = pts.shape[0]
+    prior = np.asarray(prior, dtype=float)
+    if k < 3:
+        return MatchResult(prior.copy(), 0.0, k)
+    wxy = config.window_xy_m if window_xy_m is None else window_xy_m
+    wyaw = config.window_yaw_rad if window_yaw_rad is None else window_yaw_rad
+    res, f = table.resolution_m, table.factor
+    yaws = _yaw_grid(pts, config, wyaw)
+    th = prior[2] + yaws
+    c, s = np.cos(th)[:, None], np.sin(th)[:, None]
+    gx = (prior[0] + c * pts[None, :, 0] - s * pts[None, :, 1] - table.origin_xy_m[0]) / res
+    gy = (prior[1] + s * pts[None, :, 0] + c * pts[None, :, 1] - table.origin_xy_m[1]) / res
+    bx = np.floor(gx).astype(np.int64)  # (J, K)
+    by = np.floor(gy).astype(np.int64)
+    wc = int(math.ceil(wxy / res))
+    n_blocks = int(math.ceil((2 * wc + 1) / f))
+    t0 = -wc + f * np.arange(n_blocks)  # coarse offsets (cells)
+    h, w = table.fine.shape
+    fl_c = table.coarse.reshape(-1)
+    fl_f = table.fine.reshape(-1)
+    iy = np.clip(by[:, None, :] + t0[None, :, None], 0, h - 1)  # (J, A, K)
+    ix = np.clip(bx[:, None, :] + t0[None, :, None], 0, w - 1)  # (J, B, K)
+    coarse = fl_c[iy[:, :, None, :] * w + ix[:, None, :, :]].sum(axis=-1)  # (J, A, B)
+    order = np.argsort(coarse, axis=None)[::-1]
+    best = -1.0
+    best_pose = prior.copy()
+    fo = np.arange(f)
+    for flat in order:
+        cval = coarse.reshape(-1)[flat]
+        if cval <= best:
+            break
+        j, a, b = np.unravel_index(flat, coarse.shape)
+        ty = t0[a] + fo
+        tx = t0[b] + fo
+        ty = ty[ty <= wc]
+        tx = tx[tx <= wc]
+        yy = np.clip(by[j][None, :] + ty[:, None], 0, h - 1)  # (Fy, K)
+        xx = np.clip(bx[j][None, :] + tx[:, None], 0, w - 1)  # (Fx, K)
+        sc = fl_f[yy[:, None, :] * w + xx[None, :, :]].sum(axis=-1)  # (Fy, Fx)
+        u = int(np.argmax(sc))
+        v = float(sc.reshape(-1)[u])
+        if v > best:
+            best = v
+            uy, ux = np.unravel_index(u, sc.shape)
+            best_pose = np.array([prior[0] + tx[ux] * res, prior[1] + ty[uy] * res, th[j]])
+    from ftnav.geometry import wrap_to_pi
+
+    best_pose[2] = float(wrap_to_pi(best_pose[2]))
+    return MatchResult(best_pose, best / k, k)
+
+
+def match_reference(table: LookupTable, pts: NDArray[np.float64], prior: NDArray[np.float64],
+                    config: MatcherConfig, window_xy_m: float | None = None,
+                    window_yaw_rad: float | None = None) -> MatchResult:
+    """Exhaustive fine-grid search (plain loops over the window): what :func:`match` must find."""
+    pts = _subsample(np.asarray(pts, dtype=float), config.max_points)
+    k = pts.shape[0]
+    wxy = config.window_xy_m if window_xy_m is None else window_xy_m
+    wyaw = config.window_yaw_rad if window_yaw_rad is None else window_yaw_rad
+    res = table.resolution_m
+    wc = int(math.ceil(wxy / res))
+    h, w = table.fine.shape
+    best, best_pose = -1.0, np.asarray(prior, float).copy()
+    for dth in _yaw_grid(pts, config, wyaw):
+        th = prior[2] + dth
+        c, s = math.cos(th), math.sin(th)
+        bx = np.floor((prior[0] + c * pts[:, 0] - s * pts[:, 1] - table.origin_xy_m[0]) / res).astype(int)
+        by = np.floor((prior[1] + s * pts[:, 0] + c * pts[:, 1] - table.origin_xy_m[1]) / res).astype(int)
+        for ty in range(-wc, wc + 1):
+            for tx in range(-wc, wc + 1):
+                v = float(table.fine[np.clip(by + ty, 0, h - 1), np.clip(bx + tx, 0, w - 1)].sum())
+                if v > best:
+                    best = v
+                    best_pose = np.array([prior[0] + tx * res, prior[1] + ty * res, th])
+    return MatchResult(best_pose, best / max(k, 1), k)
+
+
+def _bilinear(a: NDArray[np.float32], fx: NDArray[np.float64], fy: NDArray[np.float64]):
+    """Values and gradients (per cell) of ``a`` at fractional cell-centre coordinates."""
+    h, w = a.shape
+    fx = np.clip(fx, 0.0, w - 1.000001)
+    fy = np.clip(fy, 0.0, h - 1.000001)
+    x0 = fx.astype(np.int64)
+    y0 = fy.astype(np.int64)
+    u = fx - x0
+    v = fy - y0
+    a00 = a[y0, x0]
+    a01 = a[y0, x0 + 1]
+    a10 = a[y0 + 1, x0]
+    a11 = a[y0 + 1, x0 + 1]
+    val = (1 - v) * ((1 - u) * a00 + u * a01) + v * ((1 - u) * a10 + u * a11)
+    gx = (1 - v) * (a01 - a00) + v * (a11 - a10)
+    gy = (1 - u) * (a10 - a00) + u * (a11 - a01)
+    return val, gx, gy
+
+
+def refine(table: LookupTable, pts: NDArray[np.float64], pose: NDArray[np.float64],
+           config: MatcherConfig, iterations: int = 8) -> NDArray[np.float64]:
+    """Local polish of ``pose`` ``(3,)``: Gauss-Newton with Huber weights (scale ``sigma_m``)
+    on the point-to-map distances of ``pts`` ``(K, 2)``, bilinearly interpolated in the distance
+    transform (analytic gradients). A step that leaves the correlative cell is refused."""
+    from ftnav.geometry import wrap_to_pi
+
+    pts = _subsample(np.asarray(pts, dtype=float), config.max_points)
+    p0 = np.asarray(pose, float).copy()
+    if pts.shape[0] < 3:
+        return p0
+    res = table.resolution_m
+    ox, oy = table.origin_xy_m
+    q = p0.copy()
+    delta = config.sigma_m
+    for _ in range(iterations):
+        c, s = math.cos(q[2]), math.sin(q[2])
+        wx = q[0] + c * pts[:, 0] - s * pts[:, 1]
+        wy = q[1] + s * pts[:, 0] + c * pts[:, 1]
+        r, gx, gy = _bilinear(table.dist_m, (wx - ox) / res - 0.5, (wy - oy) / res - 0.5)
+        gx = gx / res
+        gy = gy / res
+        keep = r < config.max_dist_m * 0.999  # points off the map carry no gradient
+        if keep.sum() < 3:
+            break
+        wgt = np.where(r <= delta, 1.0, delta / np.maximum(r, 1e-12))[keep]
+        jt = (-s * pts[:, 0] - c * pts[:, 1]) * gx + (c * pts[:, 0] - s * pts[:, 1]) * gy
+        J = np.column_stack([gx, gy, jt])[keep]
+        rr = r[keep]
+        H = (J * wgt[:, None]).T @ J + 1e-6 * np.eye(3)
+        g = (J * wgt[:, None]).T @ rr
+        step = -np.linalg.solve(H, g)
+        q = q + step
+        if abs(step[0]) + abs(step[1]) < 1e-5 and abs(step[2]) < 1e-5:
+            break
+    if not np.all(np.isfinite(q)) or np.hypot(q[0] - p0[0], q[1] - p0[1]) > 3 * res or abs(q[2] - p0[2]) > 0.1:
+        return p0
+    q[2] = float(wrap_to_pi(q[2]))
+    return q

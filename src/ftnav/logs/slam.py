@@ -1,0 +1,245 @@
+"""Scan-matching SLAM over a log: correlative scan-to-submap matching on top of the odometry,
+local refinement, pose-graph loop closure.
+
+* Keyframes: a scan becomes a keyframe when the odometry moved ``kf_trans_m`` or turned
+  ``kf_rot_rad`` since the last one (GMapping's ``linearUpdate`` / ``angularUpdate``), or when
+  its odometry increment is missing. Other scans take the last keyframe's pose composed with
+  the odometry since it.
+* Matching: a keyframe's points are matched (:func:`ftnav.logs.scanmatch.match`, then
+  :func:`~ftnav.logs.scanmatch.refine`) against a lookup table of the points of the last
+  ``submap_keyframes`` keyframes, around the odometry prediction; where the odometry is missing,
+  with the wider ``no_odom_window_*``.
+* Loop closure: every ``loop_every`` keyframes, the nearest old keyframe (at least
+  ``loop_min_separation`` keyframes back, within ``loop_search_m``) gives a submap of its
+  neighbours; the current keyframe is matched to it in a wide window, and a match scoring at
+  least ``loop_min_score`` adds an edge. The graph (sequential edges from scan matching, loop
+  edges, a prior on the first pose) is solved by Gauss-Newton with sparse normal equations
+  (``scipy.sparse.linalg.spsolve``), loop edges down-weighted by a Cauchy kernel (IRLS) so a
+  wrong closure cannot pull the map apart.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+from scipy.sparse.linalg import spsolve
+
+from ftnav.errors import InputError
+from ftnav.geometry import wrap_to_pi
+from ftnav.io.robotlog import RobotLog, compose, relative
+from ftnav.logs.scanmatch import MatcherConfig, make_table, match, refine, transform_points
+
+__all__ = ["SlamConfig", "SlamResult", "run_slam", "optimize_pose_graph", "Edge"]
+
+
+@dataclass(frozen=True, slots=True)
+class SlamConfig:
+    matcher: MatcherConfig = field(default_factory=lambda: MatcherConfig(window_xy_m=0.3, window_yaw_rad=0.12))
+    kf_trans_m: float = 0.4
+    kf_rot_rad: float = 0.3
+    submap_keyframes: int = 12
+    max_range_m: float = 15.0
+    no_odom_window_xy_m: float = 1.5
+    no_odom_window_yaw_rad: float = 0.6
+    scan_matching: bool = True
+    loop_closure: bool = True
+    loop_every: int = 3
+    loop_min_separation: int = 40
+    loop_search_m: float = 5.0
+    loop_window_xy_m: float = 2.0
+    loop_window_yaw_rad: float = 0.5
+    loop_min_score: float = 0.55
+    loop_submap_half: int = 8
+    sigma_seq: tuple[float, float] = (0.05, 0.02)
+    sigma_loop: tuple[float, float] = (0.1, 0.04)
+    cauchy_c: float = 3.0
+
+
+@dataclass(frozen=True, slots=True)
+class Edge:
+    i: int
+    j: int
+    z: NDArray[np.float64]  # (3,) pose of j in the frame of i
+    sigma: tuple[float, float]  # (m, rad)
+    robust: bool
+
+
+@dataclass
+class SlamResult:
+    poses: NDArray[np.float64]  # (N, 3) one per scan
+    keyframes: NDArray[np.int64]  # scan index of each keyframe
+    kf_poses: NDArray[np.float64]
+    edges: list[Edge]
+    stats: dict[str, float]
+
+
+def _edge_residual(xi, xj, z):
+    r = relative(xi, xj)
+    d = r - z
+    d[..., 2] = wrap_to_pi(d[..., 2])
+    return d
+
+
+def optimize_pose_graph(x0: NDArray[np.float64], edges: list[Edge], iterations: int = 15,
+                        cauchy_c: float = 3.0) -> NDArray[np.float64]:
+    """Gauss-Newton on poses ``(M, 3)`` for ``edges`` (the first pose held by a strong prior).
+
+    >>> x = np.array([[0.0, 0, 0], [1.2, 0.1, 0.1], [2.3, 0.3, 0.1]])
+    >>> e = [Edge(0, 1, np.array([1.0, 0, 0]), (0.01, 0.01), False),
+    ...      Edge(1, 2, np.array([1.0, 0, 0]), (0.01, 0.01), False)]
+    >>> optimize_pose_graph(x, e).round(6).tolist()
+    [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]]
+    """
+    x = np.asarray(x0, dtype=float).copy()
+    m = x.shape[0]
+    if not edges or m < 2:
+        return x
+    I = np.array([e.i for e in edges])
+    J = np.array([e.j for e in edges])
+    Z = np.stack([e.z for e in edges])
+    S = np.array([[e.sigma[0], e.sigma[0], e.sigma[1]] for e in edges])
+    robust = np.array([e.robust for e in edges])
+    x_first = x[0].copy()
+    for _ in range(iterations):
+        xi, xj = x[I], x[J]
+        r = _edge_residual(xi, xj, Z) / S  # (E, 3) whitened
+        w = np.ones(len(edges))
+        if robust.any():
+            chi = np.sqrt(np.sum(r * r, axis=1))
+            w = np.where(robust, 1.0 / (1.0 + (chi / cauchy_c) ** 2), 1.0)
+        c, s = np.cos(xi[:, 2]), np.sin(xi[:, 2])
+        dx, dy = xj[:, 0] - xi[:, 0], xj[:, 1] - xi[:, 1]
+        ne = len(edges)
+        # d r / d (xi, yi, thi, xj, yj, thj), rows t_x, t_y, theta (before whitening)
+        blocks = np.zeros((ne, 3, 6))
+        blocks[:, 0, 0], blocks[:, 0, 1] = -c, -s
+        blocks[:, 1, 0], blocks[:, 1, 1] = s, -c
+        blocks[:, 0, 2] = -s * dx + c * dy
+        blocks[:, 1, 2] = -c * dx - s * dy
+        blocks[:, 0, 3], blocks[:, 0, 4] = c, s
+        blocks[:, 1, 3], blocks[:, 1, 4] = -s, c
+        blocks[:, 2, 2], blocks[:, 2, 5] = -1.0, 1.0
+        blocks /= S[:, :, None]
+        blocks *= np.sqrt(w)[:, None, None]
+        rw = r * np.sqrt(w)[:, None]
+        rows = np.repeat(np.arange(3 * ne).reshape(ne, 3, 1), 6, axis=2)
+        cols = np.concatenate([3 * I[:, None] + np.arange(3), 3 * J[:, None] + np.arange(3)], axis=1)
+        cols = np.broadcast_to(cols[:, None, :], (ne, 3, 6))
+        Jm = sp.csr_matrix((blocks.ravel(), (rows.ravel(), cols.ravel())), shape=(3 * ne, 3 * m))
+        H = (Jm.T @ Jm).tocsc()
+        g = Jm.T @ rw.ravel()
+        prior = sp.csc_matrix((np.full(3, 1e8), (np.arange(3), np.arange(3))), shape=(3 * m, 3 * m))
+        g[:3] += 1e8 * (x[0] - x_first)
+        dxv = spsolve(H + prior + sp.identity(3 * m, format="csc") * 1e-9, -g)
+        x += dxv.reshape(m, 3)
+        x[:, 2] = wrap_to_pi(x[:, 2])
+        if np.max(np.abs(dxv)) < 1e-6:
+            break
+    return x
+
+
+def _points(log: RobotLog, k: int, rmax: float, res: float) -> NDArray[np.float64]:
+    """Hit points of scan ``k`` within ``rmax``, thinned to one per ``res`` cell."""
+    p = log.hit_points(k, rmax)
+    if p.shape[0] == 0:
+        return p
+    key = np.floor(p / res).astype(np.int64)
+    _, idx = np.unique(key[:, 0] * 1_000_003 + key[:, 1], return_index=True)
+    return p[np.sort(idx)]
+
+
+def run_slam(log: RobotLog, config: SlamConfig | None = None,
+             progress: Callable[[int], None] | None = None) -> SlamResult:
+    """SLAM over every scan of ``log`` (odometry required; reference poses never read)."""
+    cfg = config or SlamConfig()
+    if log.odom_pose is None:
+        raise InputError(log.path, "odometry", "SLAM needs odometry (or pose fields)")
+    mc = cfg.matcher
+    n = log.n_scans
+    odom = log.odom_pose
+    start = odom[0].copy()
+    rmax = min(cfg.max_range_m, log.laser.range_max_m)
+    kf_scan: list[int] = []
+    kf_pose: list[NDArray[np.float64]] = []
+    kf_pts: list[NDArray[np.float64]] = []
+    edges: list[Edge] = []
+    poses = np.zeros((n, 3))
+    n_loops = 0
+    n_loop_tries = 0
+    scores: list[float] = []
+    missing_since_kf = False
+    for k in range(n):
+        if progress is not None:
+            progress(1)
+        if k > 0 and not log.odom_valid[k]:
+            missing_since_kf = True
+        if k == 0:
+            kf_scan.append(0)
+            kf_pose.append(start)
+            kf_pts.append(_points(log, 0, rmax, mc.resolution_m))
+            poses[0] = start
+            continue
+        last = kf_scan[-1]
+        d = relative(odom[last], odom[k])
+        pred = compose(kf_pose[-1], d)
+        is_kf = (math.hypot(d[0], d[1]) >= cfg.kf_trans_m or abs(d[2]) >= cfg.kf_rot_rad
+                 or missing_since_kf or k == n - 1)
+        if not is_kf:
+            poses[k] = pred
+            continue
+        pts = _points(log, k, rmax, mc.resolution_m)
+        pose = pred
+        if cfg.scan_matching and pts.shape[0] >= 10:
+            lo = max(0, len(kf_pts) - cfg.submap_keyframes)
+            world = np.vstack([transform_points(kf_pose[i], kf_pts[i]) for i in range(lo, len(kf_pts))])
+            if world.shape[0] >= 10:
+                wide = missing_since_kf
+                wxy = cfg.no_odom_window_xy_m if wide else mc.window_xy_m
+                wyaw = cfg.no_odom_window_yaw_rad if wide else mc.window_yaw_rad
+                table = make_table(world, mc, margin_m=wxy + 1.0)
+                mm = match(table, pts, pred, mc, wxy, wyaw)
+                pose = refine(table, pts, mm.pose, mc)
+                scores.append(mm.score)
+        missing_since_kf = False
+        i_prev = len(kf_pose) - 1
+        kf_scan.append(k)
+        kf_pose.append(pose)
+        kf_pts.append(pts)
+        edges.append(Edge(i_prev, i_prev + 1, relative(kf_pose[i_prev], pose), cfg.sigma_seq, False))
+        poses[k] = pose
+        cur = len(kf_pose) - 1
+        if cfg.loop_closure and cur % cfg.loop_every == 0 and cur > cfg.loop_min_separation:
+            old = np.asarray(kf_pose[:cur - cfg.loop_min_separation])
+            dist = np.hypot(old[:, 0] - pose[0], old[:, 1] - pose[1])
+            c = int(np.argmin(dist))
+            if dist[c] <= cfg.loop_search_m and pts.shape[0] >= 10:
+                n_loop_tries += 1
+                lo = max(0, c - cfg.loop_submap_half)
+                hi = min(cur - cfg.loop_min_separation, c + cfg.loop_submap_half + 1)
+                world = np.vstack([transform_points(kf_pose[i], kf_pts[i]) for i in range(lo, hi)])
+                table = make_table(world, mc, margin_m=cfg.loop_window_xy_m + 1.0)
+                mm = match(table, pts, pose, mc, cfg.loop_window_xy_m, cfg.loop_window_yaw_rad)
+                if mm.score >= cfg.loop_min_score:
+                    q = refine(table, pts, mm.pose, mc)
+                    edges.append(Edge(c, cur, relative(kf_pose[c], q), cfg.sigma_loop, True))
+                    n_loops += 1
+                    x = optimize_pose_graph(np.asarray(kf_pose), edges, cauchy_c=cfg.cauchy_c)
+                    kf_pose = [x[i] for i in range(x.shape[0])]
+    kfp = np.asarray(kf_pose)
+    if n_loops:
+        kfp = optimize_pose_graph(kfp, edges, iterations=30, cauchy_c=cfg.cauchy_c)
+    # every scan from its keyframe and the odometry since
+    kf_idx = np.asarray(kf_scan, dtype=np.int64)
+    owner = np.searchsorted(kf_idx, np.arange(n), side="right") - 1
+    for k in range(n):
+        i = owner[k]
+        poses[k] = kfp[i] if kf_idx[i] == k else compose(kfp[i], relative(odom[kf_idx[i]], odom[k]))
+    stats = {"n_keyframes": int(kf_idx.size), "n_loop_closures": n_loops, "n_loop_attempts": n_loop_tries,
+             "mean_match_score": float(np.mean(scores)) if scores else math.nan,
+             "loop_closure": bool(cfg.loop_closure), "scan_matching": bool(cfg.scan_matching)}
+    return SlamResult(poses, kf_idx, kfp, edges, stats)
