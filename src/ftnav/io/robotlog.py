@@ -104,7 +104,7 @@ BREEZY_ROBOT: dict[str, float] = {
     "laser_offset_m": 0.145,
     "fov_deg": 240.0,
     "n_beams": 682,
-    "range_max_m": 4.0,  # URG-04LX
+    "range_max_m": 5.6,  # URG-04LX (readings reach 5.56 m in these logs)
 }
 
 

@@ -5,8 +5,14 @@ likelihood field), driven by the log's odometry increments and its laser, never 
 poses. With ``polish`` (default) the reported pose is the filter's weighted mean polished by
 a correlative scan-to-map match in a small window around it (``polish_window_*``) and the local
 Gauss-Newton fit (:func:`ftnav.logs.scanmatch.refine`); the particles are untouched.
-Where the log has no measured increment into a scan (``odom_valid`` False, e.g. the Orebro log), the increment is taken from a correlative scan-to-map match
-(:mod:`ftnav.logs.scanmatch`) around the previous estimate, counted in ``n_matched_motion``.
+Where the log has no measured increment into a scan (``odom_valid`` False, e.g. Orebro), the
+increment is taken from a correlative scan-to-map match (:mod:`ftnav.logs.scanmatch`) around
+the previous estimate, counted in ``n_matched_motion``.
+
+After each prediction a ``glitch_fraction`` of the particles gets extra noise ``glitch_sd``
+(a heavy-tailed motion model: real odometry has glitches). The filter updates only after the odometry moved ``update_min_d_m`` or turned
+``update_min_a_rad`` since its last update (AMCL's ``update_min_d`` / ``update_min_a``); the
+scans in between get the last estimate composed with the odometry since.
 
 Global localization starts uniform over the map's free cells with ``n_global`` particles and
 shrinks the set at each resampling to the KLD bound of Fox (2003) (AMCL's ``pf_err`` 0.01,
@@ -27,6 +33,7 @@ from numpy.typing import NDArray
 from scipy.stats import norm
 
 from ftnav.errors import InputError
+from ftnav.geometry import wrap_to_pi
 from ftnav.io.robotlog import RobotLog, compose, relative
 from ftnav.logs.scanmatch import LookupTable, MatcherConfig, make_table, match, refine
 from ftnav.perception.particle_filter import ParticleFilter, ParticleFilterConfig, low_variance_resample
@@ -37,10 +44,11 @@ __all__ = ["LocalizeConfig", "LocalizeResult", "localize", "kld_count", "map_tab
 
 @dataclass(frozen=True, slots=True)
 class LocalizeConfig:
-    """Localization settings (the filter's own in ``pf``)."""
+    """Localization settings (the filter's own in ``pf``; its odometry noise ``alphas`` are
+    CARMEN's ``localize_odom_a1..a4`` defaults, 0.05 / 0.005 / 0.05 / 0.005)."""
 
     pf: ParticleFilterConfig = field(default_factory=lambda: ParticleFilterConfig(
-        n_particles=600, alphas=(0.1, 0.02, 0.1, 0.02), sigma_hit_m=0.08, max_beams=90,
+        n_particles=600, alphas=(0.05, 0.005, 0.05, 0.005), sigma_hit_m=0.08, max_beams=90,
         max_dist_m=1.0, resample_threshold=0.5, parallel=False))
     start_spread: tuple[float, float, float] = (0.1, 0.1, 0.05)
     range_max_m: float = 80.0
@@ -53,6 +61,10 @@ class LocalizeConfig:
     lost_patience: int = 15
     matcher: MatcherConfig = field(default_factory=lambda: MatcherConfig(window_xy_m=1.5, window_yaw_rad=0.7))
     polish: bool = True
+    update_min_d_m: float = 0.15
+    glitch_fraction: float = 0.05
+    glitch_sd: tuple[float, float, float] = (0.2, 0.2, 0.1)
+    update_min_a_rad: float = 0.2
     polish_window_xy_m: float = 0.15
     polish_window_yaw_rad: float = 0.05
 
@@ -130,19 +142,34 @@ def localize(log: RobotLog, grid: Grid, config: LocalizeConfig, rng: np.random.G
     bad_run = 0
     hist: list[float] = []
     odom = log.odom_pose
+    last_upd = 0  # scan of the last filter update
+    n_updates = 0
     for k in range(n):
-        if k > 0:
-            if log.odom_valid[k]:
-                pf.predict(odom[k - 1], odom[k])
-            else:
-                if table is None:
-                    table = map_table(grid, config.matcher)
-                prev = out[k - 1]
-                pts = log.hit_points(k, rmax)
-                m = match(table, pts, prev, config.matcher)
-                q = refine(table, pts, m.pose, config.matcher)
-                pf.predict(prev, q)
-                n_matched += 1
+        if k > 0 and log.odom_valid[k]:
+            d = relative(odom[last_upd], odom[k])
+            if (math.hypot(d[0], d[1]) < config.update_min_d_m and abs(d[2]) < config.update_min_a_rad
+                    and k < n - 1):
+                out[k] = compose(out[last_upd], d)  # AMCL's update_min_d / update_min_a
+                npart[k] = pf.particles_.shape[0]
+                lik[k] = lik[last_upd]
+                if progress is not None:
+                    progress(1)
+                continue
+            pf.predict(odom[last_upd], odom[k])
+            _glitch(pf, config)
+        elif k > 0:
+            if table is None:
+                table = map_table(grid, config.matcher)
+            prev = out[k - 1]
+            # constant velocity: the previous estimated increment is the prior
+            vel = relative(out[k - 2], prev) if k >= 2 else np.zeros(3)
+            pts = log.hit_points(k, rmax)
+            m = match(table, pts, compose(prev, vel), config.matcher)
+            q = refine(table, pts, m.pose, config.matcher)
+            pf.predict(prev, q)
+            n_matched += 1
+        last_upd = k
+        n_updates += 1
         r = np.where(np.isfinite(log.ranges_m[k]), log.ranges_m[k], np.nan).astype(float)
         pf.update(r, angles, mount[0], rmax)
         if pf.n_resamples_ > 0 and pf.particles_.shape[0] > pfc.n_particles:
@@ -158,7 +185,7 @@ def localize(log: RobotLog, grid: Grid, config: LocalizeConfig, rng: np.random.G
         out[k] = est
         npart[k] = pf.particles_.shape[0]
         lik[k] = _beam_likelihood(pf, est, r, angles, mount[0], rmax)
-        if config.recovery and k > 20:
+        if config.recovery and n_updates > 20:
             med = float(np.median(hist[-200:])) if hist else lik[k]
             bad_run = bad_run + 1 if lik[k] < config.lost_threshold * med else 0
             if bad_run >= config.lost_patience:
@@ -172,7 +199,21 @@ def localize(log: RobotLog, grid: Grid, config: LocalizeConfig, rng: np.random.G
             hist.append(lik[k])
         if progress is not None:
             progress(1)
-    return LocalizeResult(out, npart, lik, n_matched, n_rec)
+    return LocalizeResult(out, npart, lik, n_matched, n_rec, {"n_filter_updates": n_updates})
+
+
+def _glitch(pf: ParticleFilter, config: LocalizeConfig) -> None:
+    """Heavy-tailed motion: a ``glitch_fraction`` of the particles gets extra Gaussian noise
+    ``glitch_sd`` (odometry glitches, wheel slip: real logs have increments the reference
+    contradicts by 0.2 m per step)."""
+    if config.glitch_fraction <= 0:
+        return
+    n = pf.particles_.shape[0]
+    sel = pf.rng.random(n) < config.glitch_fraction
+    k = int(sel.sum())
+    if k:
+        pf.particles_[sel] += pf.rng.standard_normal((k, 3)) * np.asarray(config.glitch_sd)
+        pf.particles_[sel, 2] = np.asarray(wrap_to_pi(pf.particles_[sel, 2]))
 
 
 def _shrink(pf: ParticleFilter, config: LocalizeConfig, floor: int) -> None:
@@ -204,5 +245,3 @@ def tracking_lost(est: NDArray[np.float64], ref: NDArray[np.float64], tol_m: flo
     """True when the estimate was ever farther than ``tol_m`` from the reference."""
     return bool(np.any(np.hypot(est[:, 0] - ref[:, 0], est[:, 1] - ref[:, 1]) > tol_m))
 
-
-_ = (compose, relative)

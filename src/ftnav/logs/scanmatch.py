@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.ndimage import distance_transform_edt
+from scipy.ndimage import distance_transform_edt, maximum_filter
 
 from ftnav.errors import InputError
 
@@ -49,6 +49,9 @@ class MatcherConfig:
         Points used (evenly subsampled).
     max_dist_m : float
         Cap of the distance used by :func:`refine`.
+    min_yaw_step_rad : float
+        Floor of the rotation step (long-range scans would otherwise need thousands of
+        rotations; the refinement recovers the remainder).
     """
 
     resolution_m: float = 0.05
@@ -58,6 +61,7 @@ class MatcherConfig:
     window_yaw_rad: float = 0.3
     max_points: int = 200
     max_dist_m: float = 0.3
+    min_yaw_step_rad: float = 0.004
 
     def __post_init__(self) -> None:
         for k in ("resolution_m", "sigma_m", "window_xy_m", "window_yaw_rad", "max_dist_m"):
@@ -96,13 +100,21 @@ def transform_points(pose: NDArray[np.float64], pts: NDArray[np.float64]) -> NDA
 
 
 def _block_max(a: NDArray[np.float32], f: int) -> NDArray[np.float32]:
-    """``out[i, j] = max(a[i:i+f, j:j+f])`` (cells past the edge count 0)."""
+    """``out[i, j] = max(a[i:i+f, j:j+f])`` (cells past the edge count 0), by
+    :func:`scipy.ndimage.maximum_filter` with its window shifted to start at the cell."""
     if f == 1:
         return a.copy()
+    return np.ascontiguousarray(maximum_filter(a, size=f, origin=-(f // 2), mode="constant", cval=0.0))
+
+
+def block_max_reference(a: NDArray[np.float32], f: int) -> NDArray[np.float32]:
+    """Plain loops over :func:`_block_max`'s definition (for the tests)."""
     h, w = a.shape
-    p = np.pad(a, ((0, f - 1), (0, f - 1)))
-    r = np.lib.stride_tricks.sliding_window_view(p, f, axis=1).max(axis=-1)  # (h + f - 1, w)
-    return np.ascontiguousarray(np.lib.stride_tricks.sliding_window_view(r, f, axis=0).max(axis=-1)[:h, :w])
+    out = np.zeros_like(a)
+    for i in range(h):
+        for j in range(w):
+            out[i, j] = a[i:i + f, j:j + f].max()
+    return out
 
 
 def make_table(points_world: NDArray[np.float64], config: MatcherConfig,
@@ -157,7 +169,7 @@ def _yaw_grid(pts: NDArray[np.float64], config: MatcherConfig, window_yaw: float
     # Olson's step moves the farthest point by one cell; the 90th percentile range is used so
     # that a few very long returns do not multiply the rotations (the refinement polishes)
     rmax = float(np.percentile(np.hypot(pts[:, 0], pts[:, 1]), 90)) if pts.size else 1.0
-    step = min(config.resolution_m / max(rmax, 1e-6), 0.05)
+    step = min(max(config.resolution_m / max(rmax, 1e-6), config.min_yaw_step_rad), 0.05)
     n = int(math.ceil(window_yaw / step))
     return np.arange(-n, n + 1) * step
 

@@ -8,7 +8,8 @@ local refinement, pose-graph loop closure.
 * Matching: a keyframe's points are matched (:func:`ftnav.logs.scanmatch.match`, then
   :func:`~ftnav.logs.scanmatch.refine`) against a lookup table of the points of the last
   ``submap_keyframes`` keyframes, around the odometry prediction; where the odometry is missing,
-  with the wider ``no_odom_window_*``.
+  with the wider ``no_odom_window_*``. The table is rebuilt every ``submap_rebuild_every``
+  keyframes or when the robot is ``submap_rebuild_m`` from where it was built.
 * Loop closure: every ``loop_every`` keyframes, the nearest old keyframe (at least
   ``loop_min_separation`` keyframes back, within ``loop_search_m``) gives a submap of its
   neighbours; the current keyframe is matched to it in a wide window, and a match scoring at
@@ -43,6 +44,8 @@ class SlamConfig:
     kf_trans_m: float = 0.4
     kf_rot_rad: float = 0.3
     submap_keyframes: int = 12
+    submap_rebuild_every: int = 3
+    submap_rebuild_m: float = 1.5
     max_range_m: float = 15.0
     no_odom_window_xy_m: float = 1.5
     no_odom_window_yaw_rad: float = 0.6
@@ -173,6 +176,8 @@ def run_slam(log: RobotLog, config: SlamConfig | None = None,
     n_loop_tries = 0
     scores: list[float] = []
     missing_since_kf = False
+    table = None
+    table_kf, table_at, n_tables = 0, start, 0
     for k in range(n):
         if progress is not None:
             progress(1)
@@ -195,13 +200,18 @@ def run_slam(log: RobotLog, config: SlamConfig | None = None,
         pts = _points(log, k, rmax, mc.resolution_m)
         pose = pred
         if cfg.scan_matching and pts.shape[0] >= 10:
-            lo = max(0, len(kf_pts) - cfg.submap_keyframes)
-            world = np.vstack([transform_points(kf_pose[i], kf_pts[i]) for i in range(lo, len(kf_pts))])
-            if world.shape[0] >= 10:
-                wide = missing_since_kf
-                wxy = cfg.no_odom_window_xy_m if wide else mc.window_xy_m
-                wyaw = cfg.no_odom_window_yaw_rad if wide else mc.window_yaw_rad
-                table = make_table(world, mc, margin_m=wxy + 1.0)
+            wide = missing_since_kf
+            wxy = cfg.no_odom_window_xy_m if wide else mc.window_xy_m
+            wyaw = cfg.no_odom_window_yaw_rad if wide else mc.window_yaw_rad
+            stale = (table is None or len(kf_pose) - table_kf >= cfg.submap_rebuild_every or wide
+                     or math.hypot(pred[0] - table_at[0], pred[1] - table_at[1]) > cfg.submap_rebuild_m)
+            if stale:
+                lo = max(0, len(kf_pts) - cfg.submap_keyframes)
+                world = np.vstack([transform_points(kf_pose[i], kf_pts[i]) for i in range(lo, len(kf_pts))])
+                table = make_table(world, mc, margin_m=max(wxy, cfg.no_odom_window_xy_m) + 1.0)
+                table_kf, table_at = len(kf_pose), pred
+                n_tables += 1
+            if table is not None:
                 mm = match(table, pts, pred, mc, wxy, wyaw)
                 pose = refine(table, pts, mm.pose, mc)
                 scores.append(mm.score)
@@ -230,6 +240,7 @@ def run_slam(log: RobotLog, config: SlamConfig | None = None,
                     n_loops += 1
                     x = optimize_pose_graph(np.asarray(kf_pose), edges, cauchy_c=cfg.cauchy_c)
                     kf_pose = [x[i] for i in range(x.shape[0])]
+                    table = None  # the submap moved with the graph
     kfp = np.asarray(kf_pose)
     if n_loops:
         kfp = optimize_pose_graph(kfp, edges, iterations=30, cauchy_c=cfg.cauchy_c)
@@ -239,7 +250,7 @@ def run_slam(log: RobotLog, config: SlamConfig | None = None,
     for k in range(n):
         i = owner[k]
         poses[k] = kfp[i] if kf_idx[i] == k else compose(kfp[i], relative(odom[kf_idx[i]], odom[k]))
-    stats = {"n_keyframes": int(kf_idx.size), "n_loop_closures": n_loops, "n_loop_attempts": n_loop_tries,
+    stats = {"n_keyframes": int(kf_idx.size), "n_submap_tables": n_tables, "n_loop_closures": n_loops, "n_loop_attempts": n_loop_tries,
              "mean_match_score": float(np.mean(scores)) if scores else math.nan,
              "loop_closure": bool(cfg.loop_closure), "scan_matching": bool(cfg.scan_matching)}
     return SlamResult(poses, kf_idx, kfp, edges, stats)
