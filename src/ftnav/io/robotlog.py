@@ -272,38 +272,40 @@ class _Lines:
         self.path = str(path)
         self.lineno = 0
 
-    def _open(self) -> IO[bytes]:
+    def _open(self) -> tuple[IO[bytes], IO[bytes]]:
         try:
-            f = open(self.path, "rb")  # noqa: SIM115 - closed in __iter__
+            raw = open(self.path, "rb")  # noqa: SIM115 - closed in __iter__
         except OSError as e:
             raise LogFormatError(self.path, "", f"cannot open: {e.strerror or e}") from None
-        head = f.read(2)
-        f.seek(0)
+        head = raw.read(2)
+        raw.seek(0)
         if head == b"\x1f\x8b":
-            return gzip.GzipFile(fileobj=f)  # type: ignore[return-value]
-        return f
+            return raw, gzip.GzipFile(fileobj=raw)  # type: ignore[return-value]
+        return raw, raw
 
     def __iter__(self) -> Iterator[str]:
-        f = self._open()
+        raw, f = self._open()
         try:
             while True:
                 try:
-                    raw = f.readline()
+                    chunk = f.readline()
                 except (EOFError, OSError, zlib.error, gzip.BadGzipFile) as e:
                     raise LogFormatError(self.path, f"line {self.lineno + 1}",
                                          f"truncated or corrupt compressed data ({e})") from None
-                if not raw:
+                if not chunk:
                     return
                 self.lineno += 1
                 try:
-                    yield raw.decode("utf-8")
+                    text = chunk.decode("utf-8")
                 except UnicodeDecodeError:
                     try:
-                        yield raw.decode("latin-1")
+                        text = chunk.decode("latin-1")
                     except UnicodeDecodeError:  # pragma: no cover - latin-1 decodes anything
                         raise LogFormatError(self.path, f"line {self.lineno}", "not text") from None
+                yield text
         finally:
             f.close()
+            raw.close()
 
 
 class _Errors:
@@ -710,8 +712,6 @@ def read_rosbag(path: str | os.PathLike[str], *, strict: bool = True, scan_topic
     counts: dict[str, int] = {}
     t_l: list[float] = []
     r_l: list[NDArray[np.float32]] = []
-    odo_at: list[tuple[float, float, float] | None] = []
-    ref_at: list[tuple[float, float, float] | None] = []
     geom: tuple[float, float, int, float, float, str] | None = None
     mount = (0.0, 0.0, 0.0)
     static: dict[tuple[str, str], tuple[float, float, float]] = {}
@@ -731,9 +731,8 @@ def read_rosbag(path: str | os.PathLike[str], *, strict: bool = True, scan_topic
                 and c.topic == (ref_topic or "/ground_truth")]
         ref_t = refs[0].topic if refs else None
         want = [c for c in cons if c.topic in {scan_t, odo_t, ref_t, "/tf", "/tf_static"}]
-        last_odo: tuple[float, float, float] | None = None
-        last_ref: tuple[float, float, float] | None = None
-        tf_odo: tuple[float, float, float] | None = None
+        odo_s: list[tuple[float, tuple[float, float, float]]] = []
+        ref_s: list[tuple[float, tuple[float, float, float]]] = []
         for i, (con, _ts, raw) in enumerate(reader.messages(connections=want)):
             if progress is not None and i % 1000 == 0:
                 progress(i)
@@ -755,14 +754,16 @@ def read_rosbag(path: str | os.PathLike[str], *, strict: bool = True, scan_topic
                 st = msg.header.stamp
                 t_l.append(st.sec + st.nanosec * 1e-9)
                 r_l.append(r)
-                odo_at.append(last_odo if odo_t else tf_odo)
-                ref_at.append(last_ref)
             elif con.topic == odo_t:
                 ps = msg.pose.pose
-                last_odo = (float(ps.position.x), float(ps.position.y), _yaw(ps.orientation))
+                st = msg.header.stamp
+                odo_s.append((st.sec + st.nanosec * 1e-9,
+                              (float(ps.position.x), float(ps.position.y), _yaw(ps.orientation))))
             elif con.topic == ref_t:
                 ps = msg.pose
-                last_ref = (float(ps.position.x), float(ps.position.y), _yaw(ps.orientation))
+                st = msg.header.stamp
+                ref_s.append((st.sec + st.nanosec * 1e-9,
+                              (float(ps.position.x), float(ps.position.y), _yaw(ps.orientation))))
             else:
                 for tr in msg.transforms:
                     a, b = str(tr.header.frame_id).lstrip("/"), str(tr.child_frame_id).lstrip("/")
@@ -770,8 +771,9 @@ def read_rosbag(path: str | os.PathLike[str], *, strict: bool = True, scan_topic
                     pose = (float(v.translation.x), float(v.translation.y), _yaw(v.rotation))
                     if con.topic == "/tf_static":
                         static[(a, b)] = pose
-                    elif a == "odom" and b == "base_link":
-                        tf_odo = pose
+                    elif a == "odom" and b == "base_link" and odo_t is None:
+                        st = tr.header.stamp
+                        odo_s.append((st.sec + st.nanosec * 1e-9, pose))
     except LogFormatError:
         raise
     except Exception as e:  # truncated chunk, bad index, ...
@@ -789,6 +791,19 @@ def read_rosbag(path: str | os.PathLike[str], *, strict: bool = True, scan_topic
         ranges[~np.isfinite(ranges) | (ranges < rmin) | no_ret] = np.nan
     angles = a0 + da * np.arange(nb)
     n = len(t_l)
+    ts = np.asarray(t_l)
+
+    def at_scans(seq: list[tuple[float, tuple[float, float, float]]]) -> list[tuple[float, float, float] | None]:
+        # the latest message stamped at or before each scan (stamps, not arrival order)
+        if not seq:
+            return [None] * n
+        seq = sorted(seq, key=lambda v: v[0])
+        st = np.asarray([v[0] for v in seq])
+        j = np.searchsorted(st, ts + 1e-9, side="right") - 1
+        return [seq[i][1] if i >= 0 else None for i in j]
+
+    odo_at = at_scans(odo_s)
+    ref_at = at_scans(ref_s)
     have = [o for o in odo_at if o is not None]
     if have:
         o = np.asarray([x if x is not None else have[0] for x in odo_at], dtype=float)

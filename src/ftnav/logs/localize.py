@@ -10,8 +10,8 @@ increment is taken from a correlative scan-to-map match (:mod:`ftnav.logs.scanma
 the previous estimate, counted in ``n_matched_motion``.
 
 After each prediction a ``glitch_fraction`` of the particles gets extra noise ``glitch_sd``
-(a heavy-tailed motion model: real odometry has glitches). The filter updates only after the odometry moved ``update_min_d_m`` or turned
-``update_min_a_rad`` since its last update (AMCL's ``update_min_d`` / ``update_min_a``); the
+(a heavy-tailed motion model: real odometry has glitches). The filter updates only after the
+odometry moved ``update_min_d_m`` or turned ``update_min_a_rad`` since its last update (AMCL's ``update_min_d`` / ``update_min_a``); the
 scans in between get the last estimate composed with the odometry since.
 
 Global localization starts uniform over the map's free cells with ``n_global`` particles and

@@ -250,7 +250,8 @@ def run_slam(log: RobotLog, config: SlamConfig | None = None,
     for k in range(n):
         i = owner[k]
         poses[k] = kfp[i] if kf_idx[i] == k else compose(kfp[i], relative(odom[kf_idx[i]], odom[k]))
-    stats = {"n_keyframes": int(kf_idx.size), "n_submap_tables": n_tables, "n_loop_closures": n_loops, "n_loop_attempts": n_loop_tries,
+    stats = {"n_keyframes": int(kf_idx.size), "n_submap_tables": n_tables, "n_loop_closures": n_loops,
+             "n_loop_attempts": n_loop_tries,
              "mean_match_score": float(np.mean(scores)) if scores else math.nan,
              "loop_closure": bool(cfg.loop_closure), "scan_matching": bool(cfg.scan_matching)}
     return SlamResult(poses, kf_idx, kfp, edges, stats)
