@@ -11,8 +11,9 @@ the previous estimate, counted in ``n_matched_motion``.
 
 After each prediction a ``glitch_fraction`` of the particles gets extra noise ``glitch_sd``
 (a heavy-tailed motion model: real odometry has glitches). The filter updates only after the
-odometry moved ``update_min_d_m`` or turned ``update_min_a_rad`` since its last update (AMCL's ``update_min_d`` / ``update_min_a``); the
-scans in between get the last estimate composed with the odometry since.
+odometry moved ``update_min_d_m`` or turned ``update_min_a_rad`` since its last update (AMCL's
+``update_min_d`` / ``update_min_a``); the scans in between get the last estimate composed with
+the odometry since.
 
 Global localization starts uniform over the map's free cells with ``n_global`` particles and
 shrinks the set at each resampling to the KLD bound of Fox (2003) (AMCL's ``pf_err`` 0.01,

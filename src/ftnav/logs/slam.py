@@ -95,7 +95,7 @@ def optimize_pose_graph(x0: NDArray[np.float64], edges: list[Edge], iterations: 
     >>> x = np.array([[0.0, 0, 0], [1.2, 0.1, 0.1], [2.3, 0.3, 0.1]])
     >>> e = [Edge(0, 1, np.array([1.0, 0, 0]), (0.01, 0.01), False),
     ...      Edge(1, 2, np.array([1.0, 0, 0]), (0.01, 0.01), False)]
-    >>> optimize_pose_graph(x, e).round(6).tolist()
+    >>> (optimize_pose_graph(x, e).round(6) + 0.0).tolist()
     [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]]
     """
     x = np.asarray(x0, dtype=float).copy()
