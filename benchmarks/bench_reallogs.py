@@ -1,0 +1,221 @@
+"""Real robot logs through the pipeline: what issue 18's "What it must show" lists.
+
+* tracking on the four corrected CARMEN logs (map from the log's poses, filter driven by the raw
+  odometry increments): APE RMSE (evo), lost track (> 0.5 m from the reference), throughput;
+* global localization from seeded uniform starts: converged when the error is < 0.2 m at the
+  end of the first ``global_scans`` scans;
+* SLAM without the corrected poses: APE after alignment for raw odometry, scan matching alone and
+  scan matching + loop closure, plus relations errors (Kuemmerle 2009 metric) on relations
+  derived from the corrected poses (scan pairs about 1 m / 10 scans apart: the published
+  relations files are not in the shared data);
+* throughput of every command (log duration / wall time);
+* fault injection on the BreezySLAM encoder ticks (thresholds calibrated on the other run);
+* fuzzed and truncated files: every one gives a one-line LogFormatError.
+
+``--quick`` runs the first scans of each log, 2 seeds, and fewer fuzz cases (under a minute on
+an idle machine). Writes ``benchmarks/results/reallogs.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gzip
+import json
+import math
+import platform
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from ftnav.io.robotlog import LogFormatError, read_log, relative
+from ftnav.logs.faults import FaultConfig, run_fault_study
+from ftnav.logs.localize import LocalizeConfig, localize
+from ftnav.logs.mapping import build_map
+from ftnav.logs.slam import SlamConfig, run_slam
+from ftnav.logs.trajectory import relations_error, trajectory_errors
+
+HERE = Path(__file__).resolve().parent
+DATA = HERE.parent / ".." / "shared" / "data" / "reallogs"
+if not DATA.exists():
+    DATA = Path("/work/shared/data/reallogs")
+CARMEN = ["intel", "aces", "freiburg-079", "orebro"]
+
+
+def rt(dur: float, wall: float) -> float | None:
+    return dur / wall if dur > 0 and wall > 0 else None
+
+
+def derived_relations(log, step: int = 10):
+    idx = np.arange(0, log.n_scans - step, step)
+    rel = relative(log.ref_pose[idx], log.ref_pose[idx + step])
+    t = np.arange(log.n_scans, dtype=float)  # pair by scan order (some logs repeat timestamps)
+    return t, np.column_stack([t[idx], t[idx + step], rel])
+
+
+def bench_carmen(name: str, quick: bool, seeds: int, global_scans: int) -> dict:
+    path = DATA / "radish" / f"{name}-corrected.log.gz"
+    t0 = time.perf_counter()
+    log = read_log(path)
+    t_read = time.perf_counter() - t0
+    if quick:
+        log = log.subset(slice(0, min(log.n_scans, 150)))
+    dur = log.duration_s
+    out: dict = {"n_scans": log.n_scans, "duration_s": dur, "read_s": t_read,
+                 "odom_valid_fraction": float(log.odom_valid[1:].mean())}
+    t0 = time.perf_counter()
+    m = build_map(log, log.log_pose)
+    grid = m.to_ros_int8()
+    t_map = time.perf_counter() - t0
+    out["map"] = {"wall_s": t_map, "realtime_factor": rt(dur, t_map), "shape": list(m.shape)}
+    # tracking
+    t0 = time.perf_counter()
+    res = localize(log, grid, LocalizeConfig(), np.random.default_rng(0))
+    t_loc = time.perf_counter() - t0
+    e = np.hypot(*(res.poses[:, :2] - log.ref_pose[:, :2]).T)
+    ev = trajectory_errors(res.poses, log.ref_pose, align=False)
+    out["tracking"] = {"ape_trans_rmse_m": ev["ape_trans_rmse_m"], "ape_rot_rmse_deg": ev["ape_rot_rmse_deg"],
+                       "rpe_trans_rmse_m": ev.get("rpe_trans_rmse_m"), "max_error_m": float(e.max()),
+                       "median_error_m": float(np.median(e)), "lost_track": bool(e.max() > 0.5),
+                       "n_recoveries": res.n_recoveries, "n_scans_without_odometry": res.n_matched_motion,
+                       "wall_s": t_loc, "realtime_factor": rt(dur, t_loc), "target_rmse_m": 0.05,
+                       "meets_target": bool(ev["ape_trans_rmse_m"] <= 0.05 and e.max() <= 0.5)}
+    print(f"{name}: tracking APE {ev['ape_trans_rmse_m']:.3f} m, max {e.max():.3f} m, {t_loc:.1f} s", flush=True)
+    # global localization
+    sub = log.subset(slice(0, min(global_scans, log.n_scans)))
+    conv = []
+    t_glob = 0.0
+    for s in range(seeds):
+        t0 = time.perf_counter()
+        r = localize(sub, grid, LocalizeConfig(), np.random.default_rng(1000 + s), global_start=True)
+        t_glob += time.perf_counter() - t0
+        eg = np.hypot(*(r.poses[-5:, :2] - sub.ref_pose[-5:, :2]).T)
+        conv.append(bool(eg.max() < 0.2))
+    out["global"] = {"seeds": seeds, "scans": sub.n_scans, "converged": int(sum(conv)),
+                     "fraction": float(np.mean(conv)), "target_fraction": 0.9,
+                     "wall_s_per_run": t_glob / max(seeds, 1),
+                     "realtime_factor": rt(sub.duration_s * seeds, t_glob)}
+    print(f"{name}: global {sum(conv)}/{seeds}", flush=True)
+    # SLAM
+    t_rel, rel = derived_relations(log)
+    slam: dict = {}
+    for key, cfg in (("odometry", None), ("scan_matching", replace(SlamConfig(), loop_closure=False)),
+                     ("loop_closure", SlamConfig())):
+        t0 = time.perf_counter()
+        if cfg is None:
+            p = log.odom_pose
+            stats: dict = {}
+        else:
+            sr = run_slam(log, cfg)
+            p, stats = sr.poses, sr.stats
+        wall = time.perf_counter() - t0
+        ev = trajectory_errors(p, log.ref_pose, align=True)
+        rr = relations_error(t_rel, p, rel)
+        slam[key] = {"ape_trans_rmse_m": ev["ape_trans_rmse_m"], "ape_rot_rmse_deg": ev["ape_rot_rmse_deg"],
+                     "relations_trans_abs_mean_m": rr.trans_abs_mean_m, "relations_trans_abs_std_m": rr.trans_abs_std_m,
+                     "relations_rot_abs_mean_deg": rr.rot_abs_mean_deg, "relations_rot_abs_std_deg": rr.rot_abs_std_deg,
+                     "wall_s": wall, "realtime_factor": rt(dur, wall), **stats}
+        print(f"{name}: {key} APE {ev['ape_trans_rmse_m']:.3f} m, {wall:.1f} s", flush=True)
+    slam["loop_closure_better_than_scan_matching"] = bool(
+        slam["loop_closure"]["ape_trans_rmse_m"] < slam["scan_matching"]["ape_trans_rmse_m"])
+    out["slam"] = slam
+    return out
+
+
+def bench_faults(quick: bool) -> dict:
+    a = read_log(DATA / "breezyslam" / "exp1.dat")
+    b = read_log(DATA / "breezyslam" / "exp2.dat")
+    pairs = [(a, b)] if quick else [(a, b), (b, a)]
+    out = {}
+    for log, cal in pairs:
+        t0 = time.perf_counter()
+        st = run_fault_study(log, FaultConfig(), gains=[0.05, 0.1, 0.2], calibration=cal)
+        wall = time.perf_counter() - t0
+        inj = st["injected"]
+        gain5 = [r for r in inj if r["kind"] == "gain" and r["size"] >= 0.05]
+        out[Path(log.path).name] = {
+            "calibrated_on": Path(cal.path).name, "false_alarms_clean": st["false_alarms_clean"],
+            "windows_clean": st["windows_clean"],
+            "gain_faults_detected": f"{sum(r['detected'] for r in gain5)}/{len(gain5)}",
+            "isolated_correctly": f"{sum(r['isolated_correctly'] for r in inj)}/{len(inj)}",
+            "gain_threshold": st["gain_threshold"], "gain_mean": st["gain_mean"],
+            "injected": inj, "wall_s": wall, "realtime_factor": rt(log.duration_s, wall)}
+        print(f"faults {Path(log.path).name}: {out[Path(log.path).name]['gain_faults_detected']} detected, "
+              f"{st['false_alarms_clean']} false alarms", flush=True)
+    return out
+
+
+def bench_fuzz(n: int) -> dict:
+    import tempfile
+
+    rng = np.random.default_rng(0)
+    src = gzip.open(DATA / "radish" / "aces-corrected.log.gz", "rb").read()[:60000]
+    ok = bad_one_line = tracebacks = 0
+    with tempfile.TemporaryDirectory() as d:
+        for i in range(n):
+            b = bytearray(src)
+            for _ in range(int(rng.integers(1, 20))):
+                b[int(rng.integers(0, len(b)))] = int(rng.choice(list(b"x-.e9 \n\x00")))
+            b = b[: int(rng.integers(100, len(b)))]
+            gz = i % 2 == 0
+            p = Path(d) / (f"f{i}.log.gz" if gz else f"f{i}.log")
+            data = gzip.compress(bytes(b)) if gz else bytes(b)
+            if gz and i % 4 == 0:
+                data = data[: int(rng.integers(20, len(data)))]
+            p.write_bytes(data)
+            try:
+                read_log(p)
+                ok += 1
+            except LogFormatError as e:
+                bad_one_line += int("\n" not in str(e))
+            except Exception:
+                tracebacks += 1
+    return {"cases": n, "read": ok, "one_line_error": bad_one_line, "other_exception": tracebacks}
+
+
+def _clean(d):
+    if isinstance(d, dict):
+        return {k: _clean(v) for k, v in d.items()}
+    if isinstance(d, (list, tuple)):
+        return [_clean(v) for v in d]
+    if isinstance(d, float) and not math.isfinite(d):
+        return None
+    if isinstance(d, np.generic):
+        return _clean(d.item())
+    return d
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--logs", default=",".join(CARMEN))
+    ap.add_argument("--out", default=str(HERE / "results" / "reallogs.json"))
+    args = ap.parse_args()
+    if not DATA.exists():
+        print(f"no data at {DATA}", file=sys.stderr)
+        return 1
+    seeds, gscans = (2, 60) if args.quick else (20, 100)
+    t0 = time.perf_counter()
+    res: dict = {"mode": "quick" if args.quick else "full", "machine": platform.machine(),
+                 "python": platform.python_version(), "logs": {}}
+    for name in args.logs.split(","):
+        res["logs"][name] = bench_carmen(name, args.quick, seeds, gscans)
+    res["faults"] = bench_faults(args.quick)
+    res["fuzz"] = bench_fuzz(40 if args.quick else 300)
+    res["total_wall_s"] = time.perf_counter() - t0
+    try:
+        import os
+
+        res["load_average_1min"] = os.getloadavg()[0]
+    except OSError:
+        pass
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text(json.dumps(_clean(res), indent=2) + "\n")
+    print(f"wrote {args.out} ({res['total_wall_s']:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
