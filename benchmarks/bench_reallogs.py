@@ -192,6 +192,7 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--logs", default=",".join(CARMEN))
     ap.add_argument("--out", default=str(HERE / "results" / "reallogs.json"))
+    ap.add_argument("--sections", default="carmen,faults,fuzz", help="which parts to run")
     args = ap.parse_args()
     if not DATA.exists():
         print(f"no data at {DATA}", file=sys.stderr)
@@ -200,19 +201,31 @@ def main() -> int:
     t0 = time.perf_counter()
     res: dict = {"mode": "quick" if args.quick else "full", "machine": platform.machine(),
                  "python": platform.python_version(), "logs": {}}
-    for name in args.logs.split(","):
-        res["logs"][name] = bench_carmen(name, args.quick, seeds, gscans)
-    res["faults"] = bench_faults(args.quick)
-    res["fuzz"] = bench_fuzz(40 if args.quick else 300)
-    res["total_wall_s"] = time.perf_counter() - t0
+    sections = set(args.sections.split(","))
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+
+    def save() -> None:  # after every part, so a long run keeps what it measured
+        res["total_wall_s"] = time.perf_counter() - t0
+        out.write_text(json.dumps(_clean(res), indent=2) + "\n")
+
+    if "fuzz" in sections:
+        res["fuzz"] = bench_fuzz(40 if args.quick else 300)
+        save()
+    if "faults" in sections:
+        res["faults"] = bench_faults(args.quick)
+        save()
+    if "carmen" in sections:
+        for name in args.logs.split(","):
+            res["logs"][name] = bench_carmen(name, args.quick, seeds, gscans)
+            save()
     try:
         import os
 
         res["load_average_1min"] = os.getloadavg()[0]
     except OSError:
         pass
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(json.dumps(_clean(res), indent=2) + "\n")
+    save()
     print(f"wrote {args.out} ({res['total_wall_s']:.0f} s)")
     return 0
 
