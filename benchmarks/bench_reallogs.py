@@ -12,8 +12,10 @@
 * fault injection on the BreezySLAM encoder ticks (thresholds calibrated on the other run);
 * fuzzed and truncated files: every one gives a one-line LogFormatError.
 
-``--quick`` runs the first scans of each log, 2 seeds, and fewer fuzz cases (under a minute on
-an idle machine). Writes ``benchmarks/results/reallogs.json``.
+``--quick`` runs the first 150 scans of each log, 2 seeds, and fewer fuzz cases. It is NOT under
+a minute: it took 586 s in its one run on the shared machine (load average 8-15); Orebro,
+without usable odometry, takes most of it (``--logs intel,aces`` is the short variant).
+Writes ``benchmarks/results/reallogs.json`` after each part.
 """
 
 from __future__ import annotations
