@@ -39,10 +39,10 @@ def test_hand_written_file_loads(tmp_path):
     [
         ("goal: {x_m: 1.0, y_m: 1.0}", "goal", "inside obstacle 0"),
         ("start: {x_m: 1.0, y_m: 0.75}", "start", "overlaps obstacle 0"),
-        ("goal_tolerance_m: -1", "goal_tolerance_m", "greater than 0"),
-        ("control_dt_s: 0.015", "(top level)", "whole multiple"),
-        ("navigator: {name: nope}", "navigator.name", "Input should be"),
-        ("robot: {preset: paper, radius_mm: 3}", "robot.radius_mm", "Extra inputs"),
+        ("goal_tolerance_m: -1", "goal_tolerance_m", "must be > 0, got -1"),
+        ("control_dt_s: 0.015", "control_dt_s", "whole multiple"),
+        ("navigator: {name: nope}", "navigator.name", "unknown navigator 'nope'"),
+        ("robot: {preset: paper, radius_mm: 3}", "robot.radius_mm", "unknown key; did you mean 'radius_m'?"),
         ("sensors: {laser: {range_min_m: 5, range_max_m: 4}}", "sensors.laser.range_min_m", "smaller"),
     ],
 )
@@ -106,3 +106,34 @@ def test_ros_map_as_scenario_world_is_seen_by_the_laser(tmp_path):
     assert sc.world.raster is not None and sc.world.raster.data.dtype == bool
     obs = Simulator(sc).reset(seed=0)
     assert abs(obs.laser.ranges_m[1] - 1.5) < 1e-9  # straight ahead to the wall face at x = 2.5
+
+
+@pytest.mark.parametrize(
+    "start, goal, field",
+    [((5.0, 0.0), (2.0, 0.0), "start"), ((0.0, 0.0), (2.0, 3.5), "goal"), ((0.0, 0.0), (-1.5, 0.0), "goal")],
+)
+def test_start_or_goal_outside_the_walls_is_an_error(tmp_path, start, goal, field):
+    text = BASE.replace("start: {x_m: 0, y_m: 0}", f"start: {{x_m: {start[0]}, y_m: {start[1]}}}").replace(
+        "goal: {x_m: 2, y_m: 0}", f"goal: {{x_m: {goal[0]}, y_m: {goal[1]}}}"
+    ).replace("world:\n", "world:\n  bounds: [-1, 3, -2, 2]\n  walls_around: true\n")
+    p = _write(tmp_path, text)
+    with pytest.raises(ScenarioError) as e:
+        load_scenario(p)
+    assert str(e.value).startswith(f"{p}: {field}: ") and "outside the walls" in str(e.value)
+    # the same points without walls are a valid (open) world
+    load_scenario(_write(tmp_path, text.replace("walls_around: true", "walls_around: false"), "open.yaml"))
+
+
+def test_builtin_summaries_are_one_short_line():
+    from ftnav.scenario import builtin_descriptions
+
+    short = builtin_descriptions()
+    assert set(short) == set(builtin_names())
+    assert all(0 < len(s) <= 80 and "\n" not in s for s in short.values())
+    assert all(len(long) >= len(short[n]) for n, long in builtin_descriptions(short=False).items())
+
+
+def test_a_misspelled_key_is_named_with_a_suggestion(tmp_path):
+    p = _write(tmp_path, BASE.replace("goal:", "gaol:", 1) if "goal:" in BASE else BASE + "gaol: 1\n")
+    with pytest.raises(ScenarioError, match=r"gaol: unknown key; did you mean 'goal'\?"):
+        load_scenario(p)

@@ -1,7 +1,8 @@
 """Scenario files (YAML): schema, validation and the built-in library.
 
 A scenario describes one run completely: robot, sensors, world, dynamic obstacles, task,
-timing, navigator, faults, diagnosis and seed. Files are read with ``yaml.safe_load`` and
+timing, navigator, faults, diagnosis and seed. Files are read with the safe C loader
+(:func:`ftnav.fileio.load_yaml`: duplicate keys, aliases, depth and size refused) and
 validated by pydantic models with ``extra="forbid"``; every error becomes a one-line
 :class:`~ftnav.errors.ScenarioError` ``file: field: reason``. Angles are degrees at the file
 boundary (``*_deg``) and radians everywhere inside.
@@ -16,10 +17,12 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
-import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from ftnav.config import ConfigError, build_config, did_you_mean
+from ftnav.control.registry import navigator_config, navigator_names
 from ftnav.errors import ScenarioError
+from ftnav.fileio import MAX_YAML_BYTES, load_yaml, read_input_bytes
 from ftnav.robot.actuator import ActuatorConfig, WheelFault
 from ftnav.robot.diffdrive import PRESETS, RobotParams
 from ftnav.robot.proprio import EncoderConfig, HeadingConfig
@@ -29,10 +32,21 @@ from ftnav.world.world import DynamicObstacle, World
 
 __all__ = ["ScenarioModel", "Scenario", "load_scenario", "builtin_names", "scenario_from_dict"]
 
-Pos = Annotated[float, Field(gt=0, allow_inf_nan=False)]
-NonNeg = Annotated[float, Field(ge=0, allow_inf_nan=False)]
-Finite = Annotated[float, Field(allow_inf_nan=False)]
+# Physical ranges: every number that loads is one the simulator can integrate without overflow or
+# NaN (1e6 m / 1e6 s is far beyond any robot scene; speeds and biases are robot-sized).
+LIMIT = 1e6
+Pos = Annotated[float, Field(gt=0, le=LIMIT, allow_inf_nan=False)]
+NonNeg = Annotated[float, Field(ge=0, le=LIMIT, allow_inf_nan=False)]
+Finite = Annotated[float, Field(ge=-LIMIT, le=LIMIT, allow_inf_nan=False)]
+Speed = Annotated[float, Field(ge=0, le=100.0, allow_inf_nan=False)]
+"""m/s: up to 100 (a robot, not a projectile)."""
+Bias = Annotated[float, Field(ge=-10.0, le=10.0, allow_inf_nan=False)]
+"""m/s: a wheel-speed bias up to 10 in magnitude."""
+Resolution = Annotated[float, Field(ge=1e-4, le=1e3, allow_inf_nan=False)]
+"""m per cell."""
 XY = tuple[Finite, Finite]
+MAX_ITEMS = 100_000
+"""Most obstacles, polygon points, path points or waypoints in one list."""
 
 
 class _M(BaseModel):
@@ -44,6 +58,7 @@ class RobotModel(_M):
     wheel_base_m: Pos | None = None
     wheel_radius_m: Pos | None = None
     radius_m: Pos | None = None
+    footprint_m: list[tuple[float, float]] | None = None  # polygon [[x, y], ...] in the base frame (m)
     v_wheel_max_mps: Pos | None = None
     a_wheel_max_mps2: Pos | None = None
 
@@ -59,7 +74,7 @@ class LaserModel(_M):
     range_min_m: NonNeg = 0.02
     range_max_m: Pos = 4.0
     noise_std_m: NonNeg = 0.005
-    mount_x_m: Finite | None = None  # default: the robot radius (front-mounted, as in the paper)
+    mount_x_m: Finite | None = None  # default: the robot's front (its radius for a disc, as in the paper)
     n_sectors: Annotated[int, Field(ge=0, le=3600)] = 20
 
 
@@ -73,7 +88,7 @@ class DepthModel(_M):
 
 
 class EncoderModel(_M):
-    ticks_per_rev: Annotated[int, Field(ge=1)] = 2578
+    ticks_per_rev: Annotated[int, Field(ge=1, le=10**8)] = 2578
     slip_std: NonNeg = 0.002
 
 
@@ -104,7 +119,7 @@ class RectModel(_M):
 
 class PolygonModel(_M):
     type: Literal["polygon"]
-    points: list[XY] = Field(min_length=3)
+    points: list[XY] = Field(min_length=3, max_length=MAX_ITEMS)
 
 
 class WallModel(_M):
@@ -123,16 +138,16 @@ ShapeModel = Annotated[CircleModel | RectModel | PolygonModel | WallModel, Field
 
 
 class MapModel(_M):
-    file: str
+    file: Annotated[str, Field(min_length=1, max_length=4096)]
     format: Literal["ros", "movingai"] | None = None  # default: from the extension
-    resolution_m: Pos = 1.0  # MovingAI maps carry no resolution
+    resolution_m: Resolution = 1.0  # MovingAI maps carry no resolution
     origin: XY = (0.0, 0.0)  # MovingAI only: world position of the map's lower-left corner
 
 
 class WorldModel(_M):
     bounds: tuple[Finite, Finite, Finite, Finite] | None = None
     walls_around: bool = False
-    obstacles: list[ShapeModel] = []
+    obstacles: Annotated[list[ShapeModel], Field(max_length=MAX_ITEMS)] = []
     map: MapModel | None = None
 
     @field_validator("bounds")
@@ -147,8 +162,8 @@ class DynamicModel(_M):
     shape: ShapeModel
     appear_s: NonNeg = 0.0
     disappear_s: Pos | None = None
-    path: list[XY] = []
-    speed_mps: NonNeg = 0.0
+    path: Annotated[list[XY], Field(max_length=MAX_ITEMS)] = []
+    speed_mps: Speed = 0.0
     loop: bool = False
 
 
@@ -164,17 +179,24 @@ class PointModel(_M):
 
 
 class NavigatorModel(_M):
-    name: Literal["goto", "gap", "neural", "dwa", "planned"] = "gap"
-    params: dict[str, Any] = {}
+    name: str = "gap"  # one of ftnav.control.registry.navigator_names()
+    params: dict[str, Any] = {}  # validated against the navigator's registered config
     known_map: bool = False  # give the navigator the true static world as a map (AMCL-like use)
-    known_map_resolution_m: Pos = 0.05
+    known_map_resolution_m: Resolution = 0.05
+
+    @field_validator("name")
+    @classmethod
+    def _registered(cls, name: str) -> str:
+        if name not in navigator_names():
+            raise ValueError(f"unknown navigator {name!r}{did_you_mean(name, navigator_names())}")
+        return name
 
 
 class FaultModel(_M):
     onset_s: NonNeg
     end_s: Pos | None = None
-    bias_left_mps: Finite = 0.0
-    bias_right_mps: Finite = 0.0
+    bias_left_mps: Bias = 0.0
+    bias_right_mps: Bias = 0.0
     gain_left: Annotated[float, Field(ge=0, le=2)] = 1.0
     gain_right: Annotated[float, Field(ge=0, le=2)] = 1.0
 
@@ -189,31 +211,34 @@ class ScenarioModel(_M):
     """The scenario file schema (see README, "Scenario format")."""
 
     name: str = "unnamed"
+    summary: Annotated[str, Field(max_length=80)] = ""
     description: str = ""
     reproduces: str = ""
     robot: RobotModel = RobotModel()
     actuator: ActuatorModel = ActuatorModel()
     sensors: SensorsModel = SensorsModel()
     world: WorldModel = WorldModel()
-    dynamic_obstacles: list[DynamicModel] = []
+    dynamic_obstacles: Annotated[list[DynamicModel], Field(max_length=10_000)] = []
     start: PoseModel
     goal: PointModel
-    waypoints: list[PointModel] = []
+    waypoints: Annotated[list[PointModel], Field(max_length=MAX_ITEMS)] = []
     goal_tolerance_m: Pos = 0.1
     time_limit_s: Annotated[float, Field(gt=0, le=1e6)] = 300.0
     physics_dt_s: Annotated[float, Field(gt=0, le=1.0)] = 0.01
     control_dt_s: Annotated[float, Field(gt=0, le=10.0)] = 0.1
-    v_max_mps: Pos | None = None
+    v_max_mps: Annotated[float, Field(gt=0, le=100.0, allow_inf_nan=False)] | None = None
     navigator: NavigatorModel = NavigatorModel()
-    faults: list[FaultModel] = []
+    faults: Annotated[list[FaultModel], Field(max_length=1000)] = []
     diagnosis: DiagnosisModel = DiagnosisModel()
-    seed: Annotated[int, Field(ge=0)] = 0
+    seed: Annotated[int, Field(ge=0, le=2**63 - 1)] = 0
 
     @model_validator(mode="after")
     def _timing(self) -> ScenarioModel:
         ratio = self.control_dt_s / self.physics_dt_s
         if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
-            raise ValueError(
+            raise ConfigError(
+                "",
+                "control_dt_s",
                 f"control_dt_s ({self.control_dt_s}) must be a whole multiple of physics_dt_s ({self.physics_dt_s})"
             )
         return self
@@ -235,6 +260,8 @@ class Scenario:
     start_pose: np.ndarray
     waypoints_xy_m: np.ndarray
     faults: list[WheelFault] = field(default_factory=list)
+    navigator_config: Any = None
+    """``navigator.params`` validated into the registered navigator's config (at load)."""
 
     @property
     def name(self) -> str:
@@ -273,16 +300,6 @@ def _shape(s: BaseModel) -> Shape:
     return Wall((s.start[0], s.start[1]), (s.end[0], s.end[1]))
 
 
-def _fmt_loc(loc: tuple[Any, ...]) -> str:
-    out = ""
-    for part in loc:
-        if isinstance(part, int):
-            out += f"[{part}]"
-        elif part in ("circle", "rect", "polygon", "wall"):
-            continue  # discriminator tag
-        else:
-            out += ("." if out else "") + str(part)
-    return out or "(top level)"
 
 
 def _load_map(m: MapModel, source: str):
@@ -292,6 +309,8 @@ def _load_map(m: MapModel, source: str):
     fmt = m.format or ("ros" if path.suffix in (".yaml", ".yml") else "movingai")
     if not path.exists():
         raise ScenarioError(source, "world.map.file", f"map file {str(path)!r} does not exist")
+    if not path.is_file():
+        raise ScenarioError(source, "world.map.file", f"{str(path)!r} is not a regular file")
     from ftnav.world.grid import Grid
 
     if fmt == "ros":
@@ -309,20 +328,37 @@ def _load_map(m: MapModel, source: str):
     return load_map(path, resolution_m=m.resolution_m, origin_xy_m=m.origin)
 
 
+def _robot(rm: RobotModel, source: str) -> RobotParams:
+    """The preset with the file's overrides; ``footprint_m`` (checked to be a simple polygon)
+    and ``radius_m`` each replace the preset's footprint and cannot be given together."""
+    over: dict[str, Any] = {k: v for k, v in rm.model_dump().items() if k != "preset" and v is not None}
+    pts = over.pop("footprint_m", None)
+    if pts is not None:
+        if "radius_m" in over:
+            raise ScenarioError(source, "robot.footprint_m", "give either footprint_m or radius_m, not both")
+        from ftnav.robot.footprint import Footprint, footprint_problem
+
+        problem = footprint_problem(np.asarray(pts, dtype=float).reshape(-1, 2))
+        if problem is not None:
+            raise ScenarioError(source, "robot.footprint_m", problem)
+        over["footprint"] = Footprint.polygon(pts)
+    return PRESETS[rm.preset].with_overrides(**over)
+
+
+def _default_mount_x(robot: RobotParams) -> float:
+    """The laser's default mount: the front of the footprint (its radius for a circle)."""
+    fp = robot.footprint
+    return robot.radius_m if fp is None or fp.is_circle else fp.front_m
+
+
 def scenario_from_dict(raw: Any, source: str = "<dict>") -> Scenario:
     """Validate a parsed scenario mapping and build the runtime :class:`Scenario`."""
     if not isinstance(raw, dict):
         raise ScenarioError(source, "", f"a scenario must be a mapping, got {type(raw).__name__}")
-    try:
-        m = ScenarioModel.model_validate(raw)
-    except ValidationError as e:
-        err = e.errors()[0]
-        more = f" (+{len(e.errors()) - 1} more)" if len(e.errors()) > 1 else ""
-        raise ScenarioError(source, _fmt_loc(tuple(err["loc"])), err["msg"] + more) from None
+    m = build_config(ScenarioModel, raw, source, "")
+    nav_config = navigator_config(m.navigator.name, m.navigator.params, source)
 
-    r = PRESETS[m.robot.preset]
-    over = {k: v for k, v in m.robot.model_dump().items() if k != "preset" and v is not None}
-    robot = r.with_overrides(**over)
+    robot = _robot(m.robot, source)
     laser = None
     if m.sensors.laser is not None:
         lm = m.sensors.laser
@@ -334,7 +370,7 @@ def scenario_from_dict(raw: Any, source: str = "<dict>") -> Scenario:
             range_min_m=lm.range_min_m,
             range_max_m=lm.range_max_m,
             noise_std_m=lm.noise_std_m,
-            mount_x_m=robot.radius_m if lm.mount_x_m is None else lm.mount_x_m,
+            mount_x_m=_default_mount_x(robot) if lm.mount_x_m is None else lm.mount_x_m,
             n_sectors=lm.n_sectors,
         )
     depth = None
@@ -376,7 +412,22 @@ def scenario_from_dict(raw: Any, source: str = "<dict>") -> Scenario:
     wps = np.array([[p.x_m, p.y_m] for p in m.waypoints] + [[m.goal.x_m, m.goal.y_m]], dtype=float)
 
     # semantic checks, with the obstacle named
-    hit = world.obstacle_containing(start[:2], robot.radius_m)
+    if m.world.walls_around and m.world.bounds is not None:
+        x0, x1, y0, y1 = m.world.bounds
+        named = [("start", start[:2])] + [
+            ("goal" if i == len(wps) - 1 else f"waypoints[{i}]", wp) for i, wp in enumerate(wps)
+        ]
+        for fld, p in named:
+            if not (x0 < p[0] < x1 and y0 < p[1] < y1):
+                raise ScenarioError(
+                    source, fld, f"({p[0]:g}, {p[1]:g}) is outside the walls of world.bounds "
+                    f"[{x0:g}, {x1:g}, {y0:g}, {y1:g}] (walls_around is on): no navigator can get there"
+                )
+    fp = robot.footprint
+    if fp is not None and not fp.is_circle:
+        hit = world.footprint_obstacle(fp.points_m, start)
+    else:
+        hit = world.obstacle_containing(start[:2], robot.radius_m)
     if hit is not None:
         what = "the map" if hit == -1 else f"obstacle {hit}"
         raise ScenarioError(source, "start", f"robot footprint at start overlaps {what}")
@@ -415,6 +466,7 @@ def scenario_from_dict(raw: Any, source: str = "<dict>") -> Scenario:
         start_pose=start,
         waypoints_xy_m=wps,
         faults=faults,
+        navigator_config=nav_config,
     )
 
 
@@ -427,11 +479,34 @@ def builtin_names() -> list[str]:
     return sorted(p.name[:-5] for p in _builtin_dir().iterdir() if p.name.endswith(".yaml"))
 
 
-def builtin_descriptions() -> dict[str, str]:
+def short_description(text: str, width: int = 72) -> str:
+    """The first sentence of a scenario's description, cut to ``width`` characters at a word.
+
+    >>> short_description("A room with one box. The robot drives around it to the goal.")
+    'A room with one box.'
+    >>> short_description("word " * 30, width=20)
+    'word word word...'
+    """
+    flat = " ".join(str(text).split())
+    end = flat.find(". ")
+    first = flat if end < 0 else flat[: end + 1]
+    if len(first) <= width:
+        return first
+    cut = first[: width - 3].rsplit(" ", 1)[0]
+    return cut.rstrip(" ,;:") + "..."
+
+
+def builtin_descriptions(short: bool = True) -> dict[str, str]:
+    """``{name: description}`` of the built-in scenarios: one line each (``short``: the file's
+    ``summary``, else the description's first sentence), or the whole description."""
     out = {}
     for n in builtin_names():
-        raw = yaml.safe_load((_builtin_dir() / f"{n}.yaml").read_text())
-        out[n] = str(raw.get("description", "")).strip().splitlines()[0] if raw.get("description") else ""
+        raw = load_yaml((_builtin_dir() / f"{n}.yaml").read_text(), f"builtin:{n}", error=ScenarioError)
+        text = str(raw.get("description", "") or "")
+        if short:
+            out[n] = str(raw.get("summary") or "") or short_description(text)
+        else:
+            out[n] = " ".join(text.split())
     return out
 
 
@@ -444,8 +519,8 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     """
     s = str(name_or_path)
     if s.startswith("barn:"):
-        from ftnav.experiments.barn_suite import barn_scenario_dict
         from ftnav.world.barn import parse_barn_ref
+        from ftnav.world.barn_scenario import barn_scenario_dict
 
         return scenario_from_dict(barn_scenario_dict(parse_barn_ref(s)), s)
     p = Path(s)
@@ -453,10 +528,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         if not p.exists():
             raise ScenarioError(s, "", "file not found")
         source = s
-        try:
-            text = p.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as e:
-            raise ScenarioError(s, "", f"cannot read: {e}") from None
+        text = read_input_bytes(p, "", MAX_YAML_BYTES, ScenarioError, "scenario file")
     else:
         f = _builtin_dir() / f"{s}.yaml"
         if not f.is_file():
@@ -465,10 +537,5 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
             )
         source = f"builtin:{s}"
         text = f.read_text(encoding="utf-8")
-    try:
-        raw = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f"line {mark.line + 1}" if mark is not None else ""
-        raise ScenarioError(source, where, f"invalid YAML: {getattr(e, 'problem', e)}") from None
+    raw = load_yaml(text, source, error=ScenarioError)
     return scenario_from_dict(raw, source)

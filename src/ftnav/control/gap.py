@@ -33,16 +33,18 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
+from ftnav.config import ConfigError, config_dataclass
 from ftnav.control.base import Command, NavContext, Observation, goal_stop_tolerance
 from ftnav.errors import InputError
 from ftnav.geometry import angle_diff, wrap_to_pi
-from ftnav.sensors.sectors import _sectorize_kernel, check_scan, sector_edges
+from ftnav.robot.wheel_limits import scale_to_wheel_limit
+from ftnav.sensors.sectors import check_scan, sector_edges, sectorize_kernel
 from ftnav.sensors.types import SectorScan
 
 __all__ = [
@@ -68,6 +70,8 @@ __all__ = [
     "arc_clearance",
     "safe_curvature_interval",
     "GapNavigator",
+    "GapFrame",
+    "GapGeometry",
 ]
 
 WIDE, MEDIUM, NARROW = 0, 1, 2
@@ -77,7 +81,7 @@ _INVALID_RULES = ("free", "occupied")
 _TRAP_STRATEGIES = ("commit", "follow")
 
 
-@dataclass(frozen=True, slots=True)
+@config_dataclass
 class GapConfig:
     """Parameters of the gap navigator (the paper gives none of their values; see the docs).
 
@@ -191,7 +195,7 @@ class GapConfig:
     medium_factor: float = 1.2
     v_mps: float | None = None
     w_escape_radps: float = 0.3
-    invalid_rule: str = "free"
+    invalid_rule: Literal["free", "occupied"] = "free"
     rays_per_sector: int = 1
     lookahead_m: float | None = None
     straight_tol_rad: float = 1e-3
@@ -205,7 +209,7 @@ class GapConfig:
     waypoint_tolerance_m: float | None = None
     goal_tolerance_m: float | None = None
     n_sectors: int | None = None
-    trap_strategy: str = "follow"
+    trap_strategy: Literal["commit", "follow"] = "follow"
     follow_distance_m: float = 0.35
     follow_gain_radpm: float = 2.0
     follow_angle_rad: float = math.pi / 4
@@ -213,8 +217,8 @@ class GapConfig:
     follow_max_m: float = 12.0
 
     def __post_init__(self) -> None:
-        def bad(name: str, reason: str) -> InputError:
-            return InputError("GapConfig", name, reason)
+        def bad(name: str, reason: str) -> ConfigError:
+            return ConfigError("GapConfig", name, reason)
 
         if self.v_mps is not None and not (np.isfinite(self.v_mps) and self.v_mps > 0):
             raise bad("v_mps", f"must be finite and > 0 (or null for the scenario's v_max_mps), got {self.v_mps}")
@@ -667,7 +671,7 @@ def _front_kernel(ranges, angles, range_min, range_max, n, fov, r_safe, offset, 
     """Steps 2-5 in one call, composed of the kernels above (the navigator's per-step path;
     each stage is also public and tested on its own): sectors, obstacle points and C-space
     circles, ``L_i`` (the smallest of each sector's ``k`` rays), occupied flags, gaps."""
-    d, bearing, valid = _sectorize_kernel(ranges, angles, range_min, range_max, n, fov)
+    d, bearing, valid = sectorize_kernel(ranges, angles, range_min, range_max, n, fov)
     pts, rho, phi = _points_kernel(d, bearing, valid, r_safe, offset)
     L_all, blk_all = _clearance_kernel(rays, rho, phi, radius, range_max)
     if k > 1:
@@ -1021,7 +1025,7 @@ def safe_curvature_interval(
 
 
 @dataclass(frozen=True, slots=True)
-class _Geometry:
+class GapGeometry:
     """Per-reset constants: sector layout and robot numbers."""
 
     n: int
@@ -1039,6 +1043,26 @@ class _Geometry:
     behind: float
     slow_down: float
     goal_tol: float  # stop distance to the final goal by the pose estimate (m)
+
+
+@dataclass(frozen=True, slots=True)
+class GapFrame:
+    """What the gap navigator computed in one step, for a navigator built on it (the neural
+    navigator): the sectors ``(n,)`` (distance m, bearing rad, valid), the reference direction
+    ``gamma_ref_rad``, the nearest obstacle distance ``L_min_m`` toward the desired direction,
+    the turning radius ``r_c_m`` (NaN when it turns in place), the current way point and its
+    distance, the step's ``mode``, and the per-run constants ``n_sectors``, ``v_mps`` (the
+    drive speed), ``slow_down_m``, ``half_base_m`` and ``v_wheel_max_mps``."""
+
+    mode: str
+    sector_d_m: NDArray[np.float64]
+    sector_bearing_rad: NDArray[np.float64]
+    sector_valid: NDArray[np.bool_]
+    gamma_ref_rad: float
+    L_min_m: float
+    r_c_m: float
+    waypoint_index: int
+    dist_to_waypoint_m: float
 
 
 @dataclass
@@ -1069,7 +1093,7 @@ class GapNavigator:
 
     # state (set by reset)
     context_: NavContext | None = field(default=None, init=False, repr=False)
-    geom_: _Geometry | None = field(default=None, init=False, repr=False)
+    geom_: GapGeometry | None = field(default=None, init=False, repr=False)
     waypoint_index_: int = field(default=0, init=False)
     escape_dir_: float = field(default=0.0, init=False)
     escape_blocked_: bool = field(default=False, init=False)
@@ -1083,6 +1107,15 @@ class GapNavigator:
     follow_start_m_: float = field(default=0.0, init=False)
     follow_tangent_: float = field(default=float("nan"), init=False)
     spin_dir_: float = field(default=0.0, init=False)
+    frame_: GapFrame | None = field(default=None, init=False, repr=False)
+    """The last step's :class:`GapFrame`; None before the first step and after a safe stop."""
+
+    @property
+    def geometry(self) -> GapGeometry:
+        """The per-run constants set by ``reset`` (sector layout, robot numbers, speeds)."""
+        if self.geom_ is None:
+            raise InputError("GapNavigator", "reset", "geometry read before reset()")
+        return self.geom_
 
     def reset(self, context: NavContext, rng: np.random.Generator) -> None:
         """Take the robot, laser and waypoints of a new run (``rng`` is unused: deterministic)."""
@@ -1105,7 +1138,7 @@ class GapNavigator:
         rob = context.robot
         radius = rob.radius_m + cfg.margin_m
         v = min(cfg.v_mps if cfg.v_mps is not None else math.inf, context.v_max_mps, rob.v_wheel_max_mps)
-        self.geom_ = _Geometry(
+        self.geom_ = GapGeometry(
             n=n, fov=fov, edges=edges, centres=centres, rays=rays, radius=radius,
             diameter=2.0 * rob.radius_m, half_base=rob.wheel_base_m / 2.0,
             v_wheel_max=rob.v_wheel_max_mps, v=v,
@@ -1129,6 +1162,7 @@ class GapNavigator:
         self.follow_start_m_ = 0.0
         self.follow_tangent_ = float("nan")
         self.spin_dir_ = 0.0
+        self.frame_ = None
         self.telemetry = {}
 
     # -- helpers -------------------------------------------------------------------------
@@ -1136,11 +1170,7 @@ class GapNavigator:
         """Scale ``(v, w)`` together so both wheel speeds stay within the limit (same radius)."""
         g = self.geom_
         assert g is not None
-        peak = abs(v) + abs(w) * g.half_base
-        if peak > g.v_wheel_max:
-            s = g.v_wheel_max / peak
-            return v * s, w * s
-        return v, w
+        return scale_to_wheel_limit(v, w, g.half_base, g.v_wheel_max)
 
     def _waypoint(self, xy: NDArray[np.float64]) -> tuple[NDArray[np.float64], float, bool]:
         ctx = self.context_
@@ -1246,6 +1276,7 @@ class GapNavigator:
         """Stop (or turn in place at ``w_radps``) and say why in telemetry: hostile input never
         raises inside the loop."""
         self.telemetry = {"mode": mode, "reason": reason}
+        self.frame_ = None
         return Command(0.0, w_radps, mode)
 
     def step(self, obs: Observation) -> Command:
@@ -1399,4 +1430,6 @@ class GapNavigator:
             "waypoint_index": int(self.waypoint_index_),
             "dist_to_waypoint_m": dist,
         }
+        self.frame_ = GapFrame(mode, sec.distances_m, sec.bearings_rad, sec.valid, float(gamma_ref), float(l_min),
+                               float(r_c), int(self.waypoint_index_), dist)
         return Command(float(v), float(w), mode)

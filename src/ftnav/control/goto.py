@@ -24,22 +24,25 @@ last one the navigator returns ``Command.stop("goal")``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any
+import math
+from typing import Annotated, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from pydantic import Field
 
-from ftnav.control.base import Command, NavContext, Observation, goal_stop_tolerance
+from ftnav.config import PosFloat, config_dataclass
+from ftnav.control.base import Command, NavContext, Observation, PathProgress, goal_stop_tolerance
 from ftnav.errors import InputError
 from ftnav.geometry import wrap_to_pi
+from ftnav.robot.wheel_limits import saturate_wheels
 
 __all__ = ["GotoConfig", "GotoNavigator", "p_control", "saturate_wheels", "validate_waypoints"]
 
 _SRC = "navigator goto"
 
 
-@dataclass(frozen=True, slots=True)
+@config_dataclass
 class GotoConfig:
     """Gains and limits of the proportional go-to-goal controller.
 
@@ -65,27 +68,14 @@ class GotoConfig:
         waypoint only (False, the thesis' literal form).
     """
 
-    k_rho: float = 0.5
-    k_alpha: float = 1.5
-    v_max_mps: float | None = None
-    w_max_radps: float = 1.5
-    waypoint_tolerance_m: float = 0.15
-    goal_tolerance_m: float | None = None
-    rotate_threshold_rad: float = np.pi / 3
+    k_rho: PosFloat = 0.5
+    k_alpha: PosFloat = 1.5
+    v_max_mps: PosFloat | None = None
+    w_max_radps: PosFloat = 1.5
+    waypoint_tolerance_m: PosFloat = 0.15
+    goal_tolerance_m: PosFloat | None = None
+    rotate_threshold_rad: Annotated[float, Field(gt=0, le=math.pi)] = np.pi / 3
     speed_on_path_length: bool = True
-
-    def __post_init__(self) -> None:
-        for f in ("k_rho", "k_alpha", "w_max_radps", "waypoint_tolerance_m"):
-            v = getattr(self, f)
-            if not (np.isfinite(v) and v > 0):
-                raise ValueError(f"{_SRC}: {f} must be a finite number > 0, got {v}")
-        for f in ("v_max_mps", "goal_tolerance_m"):
-            v = getattr(self, f)
-            if v is not None and not (np.isfinite(v) and v > 0):
-                raise ValueError(f"{_SRC}: {f} must be None or a finite number > 0, got {v}")
-        if not (0 < self.rotate_threshold_rad <= np.pi):
-            raise ValueError(f"{_SRC}: rotate_threshold_rad must be in (0, pi], "
-                             f"got {self.rotate_threshold_rad}")
 
 
 def validate_waypoints(waypoints: ArrayLike, source: str = _SRC) -> NDArray[np.float64]:
@@ -103,23 +93,6 @@ def validate_waypoints(waypoints: ArrayLike, source: str = _SRC) -> NDArray[np.f
     if not np.all(np.isfinite(wp)):
         raise InputError(source, "waypoints_xy_m", "must be finite")
     return np.ascontiguousarray(wp)
-
-
-def saturate_wheels(v_mps: float, w_radps: float, wheel_base_m: float,
-                    v_wheel_max_mps: float) -> tuple[float, float]:
-    """Clip ``(v, w)`` so that both wheel speeds stay within ``+-v_wheel_max_mps``.
-
-    The turn rate keeps priority: ``w`` is clipped to ``2 v_wheel_max / b`` and ``|v|`` is reduced
-    to ``v_wheel_max - |w| b / 2``.
-
-    >>> saturate_wheels(0.7, 2.0, 0.2, 0.5)
-    (0.3, 2.0)
-    """
-    half = 0.5 * wheel_base_m
-    w = float(np.clip(w_radps, -v_wheel_max_mps / half, v_wheel_max_mps / half))
-    v_lim = max(v_wheel_max_mps - abs(w) * half, 0.0)
-    v = float(np.clip(v_mps, -v_lim, v_lim))
-    return v, w
 
 
 def p_control(pose: ArrayLike, target_xy: ArrayLike, speed_error_m: float, cfg: GotoConfig,
@@ -185,6 +158,15 @@ class GotoNavigator:
         # rest_length_[k]: path length from waypoint k to the goal
         self.rest_length_ = np.concatenate([np.cumsum(seg[::-1])[::-1], [0.0]])
         self.index_ = 0
+
+    def set_plan(self, path_xy_m: ArrayLike) -> None:
+        """:class:`~ftnav.control.follower.PathFollower`: follow a new plan ``(K, 2)`` (m)."""
+        self.set_waypoints(path_xy_m)
+
+    def progress(self) -> PathProgress:
+        """:class:`~ftnav.control.follower.PathFollower`: the way point driven to and the rest."""
+        k = min(self.index_, len(self.waypoints_) - 1)
+        return PathProgress(k, self.waypoints_[k:])
 
     def step(self, obs: Observation) -> Command:
         if self.context_ is None:

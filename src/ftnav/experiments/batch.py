@@ -6,7 +6,13 @@ happens, so a batch killed mid-way loses nothing already finished, and re-runnin
 command skips those runs. The tidy table ``OUT/results.csv`` (and ``results.parquet`` when
 pyarrow is installed) and ``OUT/summary.csv`` are rebuilt from the run records at the end,
 atomically. A run that raises is recorded with outcome ``exception`` and its message: the
-batch never dies because one run did.
+batch never dies because one run did, but such a record is retried by the next run of the
+batch (unless ``keep_errors``), and the CLI exits with status 1 while any remains.
+
+A record's key names the world, navigator, seed and fault, and for a world built from a data
+folder (BARN) a fingerprint of the files the world was built from: fixing or replacing
+``--data`` recomputes those runs. One batch at a time writes a results folder: a second one on
+the same folder is refused (``OUT/.lock``, released when the first ends or dies).
 """
 
 from __future__ import annotations
@@ -37,6 +43,8 @@ __all__ = [
     "parse_seeds",
     "make_jobs",
     "run_job",
+    "run_jobs_batched",
+    "split_batched",
     "run_batch",
     "summarize",
     "load_records",
@@ -119,6 +127,9 @@ class Job:
     @property
     def key(self) -> str:
         raw = f"{self.world.suite}|{self.world.world_id}|{self.navigator}|{self.seed}|{self.fault.label}"
+        data = world_data_fingerprint(self.world, self.barn_dir)
+        if data:
+            raw += f"|data:{data}"
         h = hashlib.sha1(raw.encode()).hexdigest()[:10]
         safe = (
             f"{self.world.world_id}__{self.navigator}__s{self.seed}__{self.fault.label}".replace(":", "-")
@@ -126,6 +137,82 @@ class Job:
             .replace("+", "p")
         )
         return f"{safe}__{h}"
+
+
+@functools.lru_cache(maxsize=4096)
+def _files_fingerprint(stamped: tuple[tuple[str, int, int], ...]) -> str:
+    # keyed on (path, size, mtime) so that a file changed in place is read again
+    h = hashlib.sha1()
+    for p, _, _ in stamped:
+        try:
+            h.update(Path(p).read_bytes())
+        except OSError:
+            h.update(b"<missing>")
+    return h.hexdigest()[:10]
+
+
+def _stamp(p: Path) -> tuple[str, int, int]:
+    try:
+        st = p.stat()
+        return (str(p), st.st_size, st.st_mtime_ns)
+    except OSError:
+        return (str(p), -1, -1)
+
+
+def world_data_fingerprint(world: WorldSpec, barn_dir: str | None) -> str:
+    """A fingerprint of the data files a world is built from ("" for worlds built from the
+    package alone, which the build id covers): for BARN world N, its cylinder, grid and path
+    files in the data folder."""
+    if world.kind != "barn":
+        return ""
+    import os
+
+    root = Path(barn_dir or os.environ.get("FTNAV_BARN_DIR") or ".").resolve()
+    n = int(world.arg)
+    files = (root / "cylinders" / f"world_{n}.csv", root / "grids" / f"grid_{n}.txt",
+             root / "path_files" / f"path_{n}.npy")
+    return _files_fingerprint(tuple(_stamp(f) for f in files))
+
+
+class BatchLocked(InputError):
+    """Another batch is writing the same results folder."""
+
+
+class _FolderLock:
+    """An exclusive ``flock`` on ``OUT/.lock`` for the life of one batch (the kernel releases
+    it when the process ends, also when it is killed)."""
+
+    def __init__(self, out: Path) -> None:
+        self.path = out / ".lock"
+        self._f: Any = None
+
+    def __enter__(self) -> _FolderLock:
+        import fcntl
+        import os
+
+        self._f = open(self.path, "a+")  # noqa: SIM115 - held open for the batch's life
+        try:
+            fcntl.flock(self._f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            self._f.seek(0)
+            holder = self._f.read().strip() or "another process"
+            self._f.close()
+            raise BatchLocked(str(self.path.parent), "--out",
+                              f"another batch ({holder}) is writing this folder; wait for it to end "
+                              "or use another --out") from None
+        self._f.seek(0)
+        self._f.truncate()
+        self._f.write(f"pid {os.getpid()}")
+        self._f.flush()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        import fcntl
+
+        if self._f is not None:
+            self._f.truncate(0)
+            fcntl.flock(self._f.fileno(), fcntl.LOCK_UN)
+            self._f.close()
 
 
 def make_jobs(
@@ -167,8 +254,8 @@ def build_id() -> str:
     return h.hexdigest()[:12]
 
 
-def run_job(job: Job) -> dict[str, Any]:
-    """Run one job and return its tidy record (never raises)."""
+def run_job(job: Job, on_step: Any = None) -> dict[str, Any]:
+    """Run one job and return its tidy record (never raises); ``on_step`` goes to ``run``."""
     t0 = time.perf_counter()
     rec: dict[str, Any] = {
         "build": build_id(),
@@ -185,7 +272,7 @@ def run_job(job: Job) -> dict[str, Any]:
 
         sc = _apply_fault(job.world.build(job.barn_dir), job.fault)
         sc = sc.with_navigator(job.navigator) if sc.model.navigator.name != job.navigator else sc
-        res = run(sc, seed=job.seed, record_telemetry=job.fault.wheel != "none")
+        res = run(sc, seed=job.seed, record_telemetry=job.fault.wheel != "none", on_step=on_step)
         m = compute_metrics(res)
         rec.update({k: m[k] for k in RESULT_KEYS})
         if job.fault.wheel != "none":
@@ -208,6 +295,60 @@ def run_job(job: Job) -> dict[str, Any]:
         )
     rec["wall_time_s"] = time.perf_counter() - t0
     return rec
+
+
+# -- the batched simulator's path -----------------------------------------------------------------
+def split_batched(jobs: list[Job]) -> tuple[list[Job], list[Job]]:
+    """Jobs :func:`run_jobs_batched` takes (a navigator with a batched form, no fault, so no
+    diagnosis layer) and the others."""
+    from ftnav.sim.batch import BATCHED_NAVIGATORS
+
+    take = [j for j in jobs if j.navigator in BATCHED_NAVIGATORS and j.fault.wheel == "none"]
+    ids = {id(j) for j in take}
+    return take, [j for j in jobs if id(j) not in ids]
+
+
+def run_jobs_batched(jobs: list[Job]) -> list[dict[str, Any]]:
+    """The records :func:`run_job` makes for ``jobs``, computed on the batched simulator
+    (:func:`ftnav.sim.batch.run_batch`, one call per navigator): its runs equal the single
+    runs bit for bit, so the records are the same except ``wall_time_s`` (the batch's time shared
+    equally). Jobs whose world the batched simulator cannot take (dynamic obstacles, a depth
+    camera, diagnosis) or that fail to build run through :func:`run_job`."""
+    from ftnav.metrics import compute_metrics
+    from ftnav.sim.batch import BatchSimulator
+    from ftnav.sim.batch import run_batch as sim_run_batch
+
+    out: list[dict[str, Any]] = []
+    by_nav: dict[str, list[tuple[Job, Any]]] = {}
+    for j in jobs:
+        try:
+            sc = j.world.build(j.barn_dir)
+            sc = sc.with_navigator(j.navigator) if sc.model.navigator.name != j.navigator else sc
+            BatchSimulator(sc)  # raises for what it cannot simulate
+        except Exception:  # noqa: BLE001 - run_job records the failure or runs it the usual way
+            out.append(run_job(j))
+            continue
+        by_nav.setdefault(j.navigator, []).append((j, sc))
+    for nav, pairs in by_nav.items():
+        t0 = time.perf_counter()
+        try:
+            results = sim_run_batch([sc for _, sc in pairs], [j.seed for j, _ in pairs], navigator=nav)
+        except InputError:
+            out.extend(run_job(j) for j, _ in pairs)
+            continue
+        share = (time.perf_counter() - t0) / len(pairs)
+        for (j, _), res in zip(pairs, results, strict=True):
+            rec: dict[str, Any] = {"build": build_id(), "suite": j.world.suite, "world": j.world.world_id,
+                                   "navigator": j.navigator, "seed": j.seed, "fault": j.fault.label, "key": j.key}
+            m = compute_metrics(res)
+            rec.update({k: m[k] for k in RESULT_KEYS})
+            if j.world.kind == "barn":
+                from ftnav.experiments.barn_suite import barn_record_score
+
+                rec.update(barn_record_score(j.world.arg, m, j.barn_dir))
+            rec["wall_time_s"] = share
+            out.append(rec)
+    return out
 
 
 def _clean(v: Any) -> Any:
@@ -239,20 +380,40 @@ def run_batch(
     on_record: Callable[[dict[str, Any]], None] | None = None,
     in_process: bool | None = None,
     accept_other_builds: bool = False,
+    keep_errors: bool = False,
+    on_step: Callable[[Any], Any] | None = None,
 ) -> list[dict[str, Any]]:
     """Run ``jobs`` not yet recorded under ``out``; returns every record of these jobs.
 
     A record counts as done only when it was made by this ftnav build (:func:`build_id`),
-    unless ``accept_other_builds``. Without a scheduler the runs go to a pool of ``workers``
-    processes, or, when ``in_process`` (default: ``workers <= 1``), one after another in this
-    process."""
+    unless ``accept_other_builds``, and when its run did not raise, unless ``keep_errors``.
+    Without a scheduler the runs go to a pool of ``workers`` processes, or, when ``in_process``
+    (default: ``workers <= 1``), in this process: jobs of a navigator with a batched form (no
+    fault) all at once on the batched simulator (:func:`run_jobs_batched`, same records), the
+    others one after another. Raises :class:`BatchLocked` when another batch holds ``out``."""
     out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InputError(str(out), "--out", "is a file, not a folder")
     (out / "runs").mkdir(parents=True, exist_ok=True)
+    with _FolderLock(out):
+        return _run_batch_locked(jobs, out, workers, scheduler, progress, on_record, in_process,
+                                 accept_other_builds, keep_errors, on_step)
+
+
+def _run_batch_locked(jobs: list[Job], out: Path, workers: int, scheduler: str | None, progress: bool,
+                      on_record: Callable[[dict[str, Any]], None] | None, in_process: bool | None,
+                      accept_other_builds: bool, keep_errors: bool,
+                      on_step: Callable[[Any], Any] | None) -> list[dict[str, Any]]:
     build = build_id()
     old = load_records(out)
-    done = {r["key"] for r in old if accept_other_builds or r.get("build") == build}
+    done = {r["key"] for r in old if (accept_other_builds or r.get("build") == build)
+            and (keep_errors or r.get("outcome") != "exception")}
+    retried = sum(1 for r in old if r.get("outcome") == "exception" and r["key"] not in done)
+    if retried:
+        print(f"batch: {retried} run(s) recorded as raising are retried (keep them with --keep-errors)",
+              file=sys.stderr)
     keys = {j.key for j in jobs}
-    stale = sum(1 for r in old if r["key"] in keys and r["key"] not in done)
+    stale = sum(1 for r in old if r["key"] in keys and r["key"] not in done and r.get("outcome") != "exception")
     if stale:
         print(f"batch: {stale} record(s) in {out} were made by another ftnav build and are recomputed "
               "(accept them with --accept-other-builds)", file=sys.stderr)
@@ -266,9 +427,9 @@ def run_batch(
     )
     bar = None
     if progress:
-        from tqdm import tqdm
+        from ftnav.progress import Progress
 
-        bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), unit="run", desc="batch")
+        bar = Progress(len(jobs), "batch", initial=len(jobs) - len(todo), unit="run")
 
     def store(rec: dict[str, Any]) -> None:
         job_key = rec["key"]
@@ -281,7 +442,8 @@ def run_batch(
             on_record(rec)
 
     try:
-        for rec in _execute(todo, workers, scheduler, workers <= 1 if in_process is None else in_process):
+        live = (None, True) if on_step is not None else (scheduler, workers <= 1 if in_process is None else in_process)
+        for rec in _execute(todo, workers, *live, on_step=on_step):  # on_step (live view): here, one by one
             store(rec)
     finally:
         if bar is not None:
@@ -291,7 +453,9 @@ def run_batch(
     return records
 
 
-def _execute(todo: list[Job], workers: int, scheduler: str | None, in_process: bool) -> Iterable[dict[str, Any]]:
+def _execute(
+    todo: list[Job], workers: int, scheduler: str | None, in_process: bool, on_step: Any = None
+) -> Iterable[dict[str, Any]]:
     if not todo:
         return
     if scheduler:
@@ -305,7 +469,14 @@ def _execute(todo: list[Job], workers: int, scheduler: str | None, in_process: b
                 yield fut.result()
         return
     if in_process:
-        for j in todo:
+        if on_step is not None:  # streamed live: every run here, one after another
+            for j in todo:
+                yield run_job(j, on_step)
+            return
+        batched, rest = split_batched(todo)
+        if batched:
+            yield from run_jobs_batched(batched)
+        for j in rest:
             yield run_job(j)
         return
     import multiprocessing as mp

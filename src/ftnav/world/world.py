@@ -7,7 +7,6 @@ navigators never see it.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 from numba import njit
@@ -98,30 +97,18 @@ class World:
             occ = np.asarray(self.raster.data, dtype=bool)
             # distance (m) from each cell centre to the nearest occupied cell centre
             edt = distance_transform_edt(~occ) * self.raster.resolution_m if occ.any() else np.full(occ.shape, np.inf)
-            from ftnav.sensors.raycast_grid import prepare_raycast_grid
-
             object.__setattr__(self, "_raster_occ", np.ascontiguousarray(occ))
             object.__setattr__(self, "_raster_edt", edt)
-            object.__setattr__(self, "_raster_cast", prepare_raycast_grid(occ) if occ.any() else None)
 
-    def raster_caster(self, angles_rad: NDArray[np.float64], range_max_m: float, mount_x_m: float) -> Any:
-        """A :class:`~ftnav.sensors.raycast_grid.GridRayCaster` over the raster for one sensor
-        (robot-frame beam bearings, range, mount offset), prepared once and reused."""
-        last = self.__dict__.get("_last_caster")
-        if last is not None and last[0] is angles_rad and last[1] == range_max_m and last[2] == mount_x_m:
-            return last[3]  # the same sensor as the previous scan (its bearings are one cached array)
-        cache: dict[Any, Any] = self.__dict__.setdefault("_casters", {})
-        key = (np.asarray(angles_rad, dtype=float).tobytes(), float(range_max_m), float(mount_x_m))
-        if key not in cache:
-            from ftnav.sensors.raycast_grid import GridRayCaster
+    @property
+    def raster_occupancy(self) -> NDArray[np.bool_] | None:
+        """The raster as a C-contiguous bool array ``(H, W)`` (``grid[iy, ix]``), or None."""
+        return self.__dict__.get("_raster_occ")
 
-            assert self.raster is not None
-            g = self.raster
-            grid = Grid(self._raster_occ, g.resolution_m, g.origin_xy_m)  # type: ignore[attr-defined]
-            cache[key] = GridRayCaster(grid, angles_rad, range_max_m, mount_x_m)
-        if isinstance(angles_rad, np.ndarray) and not angles_rad.flags.writeable:
-            self.__dict__["_last_caster"] = (angles_rad, range_max_m, mount_x_m, cache[key])
-        return cache[key]
+    @property
+    def raster_edt(self) -> NDArray[np.float64] | None:
+        """Distance (m) from each raster cell to the nearest occupied one ``(H, W)``, or None."""
+        return self.__dict__.get("_raster_edt")
 
     @property
     def static_primitives(self) -> Primitives:
@@ -157,7 +144,7 @@ class World:
         g = self.raster
         if g is None:
             return float("inf")
-        return float(_raster_point_distance(
+        return float(raster_point_distance_kernel(
             self._raster_occ, self._raster_edt, g.resolution_m,  # type: ignore[attr-defined]
             g.origin_xy_m[0], g.origin_xy_m[1], x, y, self.exact_raster_within_m,
         ))
@@ -167,11 +154,60 @@ class World:
         assert g is not None
         out = np.empty(p.shape[0])
         for n in range(p.shape[0]):
-            out[n] = _raster_point_distance(
+            out[n] = raster_point_distance_kernel(
                 self._raster_occ, self._raster_edt, g.resolution_m,  # type: ignore[attr-defined]
                 g.origin_xy_m[0], g.origin_xy_m[1], float(p[n, 0]), float(p[n, 1]), self.exact_raster_within_m,
             )
         return out
+
+    def footprint_clearance(self, local_m: ArrayLike, pose: ArrayLike, t_s: float = 0.0) -> float:
+        """Signed distance (m) between a polygon footprint ``local_m`` ``(K, 2)`` (base frame)
+        at ``pose`` ``(3,)`` and the nearest obstacle at ``t_s`` (static, dynamic, raster);
+        negative when they overlap (see :mod:`ftnav.world.collision`). The raster part is
+        exact up to ``exact_raster_within_m``, a lower bound beyond, as for :meth:`clearance`.
+
+        >>> from ftnav.world.shapes import Circle
+        >>> w = World([Circle((1.0, 0.0), 0.25)])
+        >>> sq = [[0.25, -0.25], [0.25, 0.25], [-0.25, 0.25], [-0.25, -0.25]]
+        >>> round(w.footprint_clearance(sq, [0.0, 0.0, 0.0]), 12), round(w.footprint_clearance(sq, [0.6, 0.0, 0.0]), 12)
+        (0.5, -0.1)
+        """
+        from ftnav.world.collision import footprint_raster_sd, footprint_world_sd
+
+        local = np.ascontiguousarray(np.asarray(local_m, dtype=float).reshape(-1, 2))
+        x, y, th = (float(v) for v in np.asarray(pose, dtype=float).reshape(3))
+        prim = self.primitives_at(t_s)
+        d = footprint_world_sd(local, x, y, th, prim.circles, prim.segments, prim.poly_ranges)
+        g = self.raster
+        if g is not None:
+            d = min(d, footprint_raster_sd(
+                local, x, y, th, self._raster_occ, self._raster_edt, g.resolution_m,  # type: ignore[attr-defined]
+                g.origin_xy_m[0], g.origin_xy_m[1], self.exact_raster_within_m,
+            ))
+        return float(d)
+
+    def footprint_obstacle(self, local_m: ArrayLike, pose: ArrayLike, margin_m: float = 0.0) -> int | None:
+        """Index of the first static obstacle within ``margin_m`` of (touching or overlapping,
+        for ``margin_m = 0``) the footprint ``local_m`` ``(K, 2)`` at ``pose`` ``(3,)``; -1 for
+        the raster; None when it is free. Used for scenario validation messages."""
+        from ftnav.world.collision import footprint_raster_sd, footprint_world_sd
+
+        local = np.ascontiguousarray(np.asarray(local_m, dtype=float).reshape(-1, 2))
+        x, y, th = (float(v) for v in np.asarray(pose, dtype=float).reshape(3))
+        for i, sh in enumerate(self.obstacles):
+            prim = primitives_of([sh])
+            d = footprint_world_sd(local, x, y, th, prim.circles, prim.segments, prim.poly_ranges)
+            if d <= margin_m:
+                return i
+        g = self.raster
+        if g is not None:
+            d = footprint_raster_sd(
+                local, x, y, th, self._raster_occ, self._raster_edt, g.resolution_m,  # type: ignore[attr-defined]
+                g.origin_xy_m[0], g.origin_xy_m[1], self.exact_raster_within_m,
+            )
+            if d <= margin_m:
+                return -1
+        return None
 
     def obstacle_containing(self, xy: ArrayLike, margin_m: float = 0.0, t_s: float = 0.0) -> int | None:
         """Index of the first static obstacle within ``margin_m`` of point ``xy`` (or None);
@@ -187,7 +223,7 @@ class World:
 
 
 @njit(cache=True)
-def _raster_point_distance(occ, edt, res, x0, y0, px, py, exact_within_m):  # pragma: no cover - numba
+def raster_point_distance_kernel(occ, edt, res, x0, y0, px, py, exact_within_m):  # pragma: no cover - numba
     h, w = occ.shape
     ix = int(np.floor((px - x0) / res))
     iy = int(np.floor((py - y0) / res))
