@@ -621,3 +621,57 @@ def test_l_min_equals_the_searchsorted_definition(gamma, seed, la):
     i1 = min(int(np.searchsorted(edges, hi, side="right")), n)
     expected = float(min(L[i0:i1].min(initial=np.inf), la))
     assert turning_radius(gamma, L, edges, 0.05, 10.0, la)[1] == expected
+
+
+def test_braking_cap_stops_within_the_free_distance():
+    from ftnav.control.gap import braking_speed_cap
+
+    for d, a, dt in [(0.3, 4.0, 0.1), (1.0, 1.0, 1.0), (2.0, 20.0, 0.05)]:
+        v = braking_speed_cap(d, a, dt, 0.05)
+        assert v > 0 and v * dt + v * v / (2 * a) == pytest.approx(d - 0.05)
+        assert v <= math.sqrt(2 * a * (d - 0.05))
+    assert braking_speed_cap(0.05, 4.0, 0.1, 0.05) == 0.0
+    assert braking_speed_cap(math.inf, 4.0, 0.1, 0.05) == math.inf
+
+
+def test_free_distance_ahead_polygon_corridor():
+    from ftnav.control.gap import free_distance_ahead
+    from ftnav.robot.footprint import jackal_footprint
+
+    fp = jackal_footprint()
+    front = float(fp.points_m[:, 0].max())
+    half = float(np.abs(fp.points_m[:, 1]).max())
+    # a return 1 m ahead, one beside the corridor, one behind: only the first counts
+    r = np.array([1.0, 1.0, 0.5])
+    ang = np.array([0.0, math.atan2(half + 0.01, 1.0), math.pi])
+    d = free_distance_ahead(r, ang, np.ones(3, bool), 0.12, fp)
+    assert d == pytest.approx(1.12 - front)
+    assert free_distance_ahead(r, ang, np.array([False, True, True]), 0.12, fp) == math.inf
+
+
+def test_gap_navigator_brakes_before_a_wall_at_jackal_speed():
+    from ftnav.robot.diffdrive import preset
+    from ftnav.sensors.types import LaserConfig, LaserScan
+
+    lc = LaserConfig(fov_rad=math.radians(270), n_beams=720, range_max_m=30.0, mount_x_m=0.12, n_sectors=20)
+    ctx = NavContext(preset("jackal"), lc, None, 0.1, np.array([[20.0, 0.0]]), 1.0, np.zeros(3), 2.0)
+
+    def cmd_for(wall_x_m, **kw):
+        nav = GapNavigator(GapConfig(**kw))
+        nav.reset(ctx, np.random.default_rng(0))
+        a = lc.angles_rad
+        with np.errstate(divide="ignore"):
+            r = np.where(np.cos(a) > 1e-6, (wall_x_m - 0.12) / np.cos(a), 30.0)
+        r = np.minimum(r, 30.0)
+        scan = LaserScan(r, a, r >= 30.0, 0.05, 30.0, 0.12)
+        return nav.step(Observation(0.0, np.zeros(3), np.zeros(3), np.zeros(2), 0.0, scan)), nav
+
+    far, _ = cmd_for(25.0)
+    assert far.v_mps == pytest.approx(2.0)
+    near, nav = cmd_for(0.7)
+    free = 0.7 - float(preset("jackal").footprint.points_m[:, 0].max())
+    a = preset("jackal").a_wheel_max_mps2
+    assert 0 < near.v_mps < 2.0 and near.v_mps * 0.1 + near.v_mps ** 2 / (2 * a) <= free - 0.05 + 1e-9
+    assert nav.telemetry.get("brake_bound") or near.mode == "escape"
+    off, _ = cmd_for(0.7, brake_to_stop=False)
+    assert off.v_mps >= near.v_mps

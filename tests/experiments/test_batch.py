@@ -155,9 +155,11 @@ def test_records_of_another_build_are_recomputed(tmp_path, capsys):
 
 
 def _barn_copy(tmp_path, n=2):
+    import os
     import shutil
 
-    src = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "barn"
+    default = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "barn"
+    src = Path(os.environ.get("FTNAV_BARN_DIR") or default)
     if not src.exists():
         pytest.skip("shared BARN data not found at ../shared/data/barn")
     dst = tmp_path / "barn"
@@ -237,3 +239,81 @@ def test_out_under_a_file_fails_before_any_run(tmp_path):
         run_batch(_jobs(1, "0:1"), f / "sub", progress=False)
     with pytest.raises(InputError, match="is a file"):
         run_batch(_jobs(1, "0:1"), f, progress=False)
+
+
+def test_suite_barn_summary_has_both_scores_on_two_worlds(tmp_path):
+    """``ftnav suite barn`` writes summary.csv with both rules' scores, equal to the per-run
+    records averaged over worlds, and the records' timer starts once the robot moved 0.1 m."""
+    import csv
+    import math
+
+    from ftnav.cli import main
+    from ftnav.world.barn import barn_score
+
+    data = _barn_copy(tmp_path, 2)
+    out = tmp_path / "o"
+    code = main(["suite", "barn", "--data", str(data), "--worlds", "0:2", "--navigators", "dwa", "--workers", "1",
+                 "--out", str(out), "--no-progress"])
+    assert code == 0
+    rows = list(csv.DictReader((out / "summary.csv").read_text().splitlines()))
+    assert len(rows) == 1
+    row = rows[0]
+    for col in ("navigator", "runs", "success", "collision", "barn_score", "barn_score_2022"):
+        assert col in row
+    assert row["navigator"] == "dwa" and int(row["runs"]) == 2
+    recs = list(csv.DictReader((out / "results.csv").read_text().splitlines()))
+    assert sorted(r["world"] for r in recs) == ["barn-000", "barn-001"]
+    s24, s22 = [], []
+    for r in recs:
+        ok, hit = r["success"] == "True", r["collided"] == "True"
+        ot, t_run, t0 = float(r["barn_optimal_time_s"]), float(r["barn_time_s"]), float(r["barn_timer_start_s"])
+        assert 0.0 < t0 < 1.0  # the Jackal needs a moment to move 0.1 m; the timer starts then
+        assert math.isclose(t_run, float(r["time_s"]) - t0)
+        assert math.isclose(float(r["barn_score"]), barn_score(ok, t_run, ot, collided=hit))
+        assert math.isclose(float(r["barn_score_2022"]), barn_score(ok, t_run, ot, collided=hit, lower_clip_factor=4.0))
+        s24.append(float(r["barn_score"]))
+        s22.append(float(r["barn_score_2022"]))
+    assert math.isclose(float(row["barn_score"]), sum(s24) / 2)
+    assert math.isclose(float(row["barn_score_2022"]), sum(s22) / 2)
+    assert float(row["success"]) == sum(r["success"] == "True" for r in recs) / 2
+    assert float(row["barn_score_2022"]) <= float(row["barn_score"])
+
+
+def test_barn_record_score_starts_the_timer_at_0p1_m_and_scores_both_rules(tmp_path):
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from ftnav.experiments.barn_suite import barn_record_score
+    from ftnav.world.barn import barn_world
+
+    data = _barn_copy(tmp_path, 1)
+    ot = barn_world(0, data).optimal_time_s
+    t = np.arange(0.0, 10.05, 0.1)  # stands still for 2 s, then 1 m/s along y
+    pose = np.zeros((t.size, 3))
+    pose[:, 1] = np.maximum(t - 2.0, 0.0)
+    res = SimpleNamespace(log={"t_s": t, "pose_true": pose})
+    t_end = 2.0 + 2.5 * ot  # between 2 OT and 4 OT after the timer started
+    m = {"success": True, "collided": False, "time_s": t_end}
+    r = barn_record_score(0, m, data, result=res)
+    assert r["barn_timer_start_s"] == pytest.approx(2.1)
+    assert r["barn_time_s"] == pytest.approx(t_end - 2.1)
+    assert r["barn_score"] == pytest.approx(ot / (t_end - 2.1))  # not clipped at 2 OT
+    assert r["barn_score_2022"] == pytest.approx(0.25)  # clipped at 4 OT
+    assert barn_record_score(0, m, data)["barn_timer_start_s"] == 0.0
+    assert barn_record_score(0, dict(m, collided=True), data, result=res)["barn_score_2022"] == 0.0
+
+
+def test_world_selection():
+    from ftnav.errors import InputError
+    from ftnav.experiments.suites import parse_world_selection
+
+    assert parse_world_selection("public") == list(range(0, 300, 6))
+    assert parse_world_selection("0:300:6") == parse_world_selection("test50")
+    assert parse_world_selection("all") is None
+    assert [w.world_id for w in suite_worlds("random", 2, select="1,3")] == ["random-001", "random-003"]
+    for bad in ("x", "0:10:0", "-1", ""):
+        with pytest.raises(InputError):
+            parse_world_selection(bad)
+    with pytest.raises(InputError, match="no world 5"):
+        suite_worlds("paper", select="5")

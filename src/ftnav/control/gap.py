@@ -43,6 +43,7 @@ from ftnav.config import ConfigError, config_dataclass
 from ftnav.control.base import Command, NavContext, Observation, goal_stop_tolerance
 from ftnav.errors import InputError
 from ftnav.geometry import angle_diff, wrap_to_pi
+from ftnav.robot.footprint import Footprint
 from ftnav.robot.wheel_limits import scale_to_wheel_limit
 from ftnav.sensors.sectors import check_scan, sector_edges, sectorize_kernel
 from ftnav.sensors.types import SectorScan
@@ -67,6 +68,8 @@ __all__ = [
     "candidates_and_costs_reference",
     "select_direction",
     "turning_radius",
+    "free_distance_ahead",
+    "braking_speed_cap",
     "arc_clearance",
     "safe_curvature_interval",
     "GapNavigator",
@@ -181,6 +184,14 @@ class GapConfig:
     follow_max_m : float
         After this much travel while following without leaving (m), the side is swapped and the
         reference distance renewed (a guard against circling a lone obstacle forever).
+    brake_to_stop : bool
+        Beyond the paper (on by default; it never binds at the paper's 0.03 m/s, see
+        ``docs/gap_navigator.md``): cap the forward speed so that the robot can stop before the
+        nearest laser return in its straight-ahead swept corridor, :func:`braking_speed_cap`
+        with the robot's wheel acceleration limit as deceleration. Where the cap is 0 the robot
+        turns in place toward the chosen direction instead of driving.
+    brake_margin_m : float
+        Distance kept free ahead of the footprint when braking (m).
     """
 
     r_safe_m: float = 0.5
@@ -215,6 +226,8 @@ class GapConfig:
     follow_angle_rad: float = math.pi / 4
     follow_leave_margin_m: float = 0.05
     follow_max_m: float = 12.0
+    brake_to_stop: bool = True
+    brake_margin_m: float = 0.05
 
     def __post_init__(self) -> None:
         def bad(name: str, reason: str) -> ConfigError:
@@ -228,7 +241,7 @@ class GapConfig:
             if not (np.isfinite(val) and val > 0):
                 raise bad(name, f"must be finite and > 0, got {val}")
         for name in ("margin_m", "d_safe2_m", "r_min_m", "c2", "straight_tol_rad",
-                     "escape_commit_m", "no_progress_min_m"):
+                     "escape_commit_m", "no_progress_min_m", "brake_margin_m"):
             val = getattr(self, name)
             if not (np.isfinite(val) and val >= 0):
                 raise bad(name, f"must be finite and >= 0, got {val}")
@@ -1024,6 +1037,77 @@ def safe_curvature_interval(
 # ----------------------------------------------------------------------------- navigator
 
 
+def free_distance_ahead(
+    ranges_m: ArrayLike,
+    angles_rad: ArrayLike,
+    valid: ArrayLike,
+    mount_x_m: float,
+    footprint: Footprint,
+) -> float:
+    """Free distance (m) the footprint can drive straight ahead before touching a laser return.
+
+    The swept corridor of a straight drive is ``|y| <= W`` ahead of the body, ``W`` the
+    footprint's half width (``max |y|`` of a polygon, the radius of a circle). A return at
+    ``(x, y)`` in the base frame inside the corridor is ``x - f(y)`` ahead, ``f(y)`` the body's
+    front at that lateral offset: ``sqrt(R^2 - y^2)`` for a circle, the polygon's largest ``x``
+    (conservative) for a polygon. Returns are behind the reference point (``x <= 0``), invalid
+    or non-finite are ignored; ``inf`` when the corridor is empty; never negative.
+
+    Parameters
+    ----------
+    ranges_m, angles_rad, valid : (N,) arrays
+        The scan (sensor frame, the sensor at ``(mount_x_m, 0)`` looking along ``+x``).
+    mount_x_m : float
+        Laser position ahead of the reference point (m).
+    footprint : Footprint
+
+    >>> fp = Footprint.circle(0.2)
+    >>> round(free_distance_ahead([1.0, 0.5], [0.0, 1.2], [True, True], 0.1, fp), 9)
+    0.9
+    >>> free_distance_ahead([1.0], [np.pi / 2], [True], 0.0, fp)  # beside the corridor
+    inf
+    """
+    r = np.asarray(ranges_m, dtype=float).reshape(-1)
+    a = np.asarray(angles_rad, dtype=float).reshape(-1)
+    ok = np.asarray(valid, dtype=bool).reshape(-1) & np.isfinite(r) & np.isfinite(a)
+    x = float(mount_x_m) + r[ok] * np.cos(a[ok])
+    y = r[ok] * np.sin(a[ok])
+    if footprint.is_circle:
+        half = footprint.radius_m
+        sel = (x > 0.0) & (np.abs(y) <= half)
+        front = np.sqrt(np.maximum(half * half - y[sel] * y[sel], 0.0))
+    else:
+        pts = footprint.points_m
+        half = float(np.max(np.abs(pts[:, 1])))
+        sel = (x > 0.0) & (np.abs(y) <= half)
+        front = np.full(int(sel.sum()), float(np.max(pts[:, 0])))
+    if not sel.any():
+        return math.inf
+    return max(float(np.min(x[sel] - front)), 0.0)
+
+
+def braking_speed_cap(free_m: float, decel_mps2: float, dt_s: float, margin_m: float) -> float:
+    """Largest forward speed (m/s) from which the robot stops within ``free_m - margin_m``.
+
+    ``v <= sqrt(2 a d)`` with ``d = free_m - margin_m`` and ``a`` the deceleration limit,
+    tightened for the control period ``dt_s`` the command is held before braking can start:
+    ``v dt + v^2 / (2 a) <= d``, i.e. ``v = -a dt + sqrt((a dt)^2 + 2 a d)`` (``dt = 0`` gives
+    ``sqrt(2 a d)``). 0 when ``d <= 0``, ``inf`` when ``free_m`` is.
+
+    >>> round(braking_speed_cap(2.05, 1.0, 0.0, 0.05), 9)
+    2.0
+    >>> round(braking_speed_cap(0.55, 4.0, 0.1, 0.05), 4), braking_speed_cap(0.04, 4.0, 0.1, 0.05)
+    (1.6396, 0.0)
+    """
+    if math.isinf(free_m):
+        return math.inf
+    d = free_m - margin_m
+    if not d > 0.0:
+        return 0.0
+    adt = decel_mps2 * dt_s
+    return -adt + math.sqrt(adt * adt + 2.0 * decel_mps2 * d)
+
+
 @dataclass(frozen=True, slots=True)
 class GapGeometry:
     """Per-reset constants: sector layout and robot numbers."""
@@ -1043,6 +1127,9 @@ class GapGeometry:
     behind: float
     slow_down: float
     goal_tol: float  # stop distance to the final goal by the pose estimate (m)
+    decel: float = math.inf  # braking deceleration (m/s^2): the wheel acceleration limit
+    dt: float = 0.0  # control period (s)
+    footprint: Footprint | None = None  # the robot's body, for the braking corridor
 
 
 @dataclass(frozen=True, slots=True)
@@ -1147,6 +1234,7 @@ class GapNavigator:
             behind=fov / 2.0 if cfg.goal_behind_rad is None else cfg.goal_behind_rad,
             slow_down=cfg.r_safe_m if cfg.slow_down_m is None else cfg.slow_down_m,
             goal_tol=goal_stop_tolerance(cfg.goal_tolerance_m, context),
+            decel=float(rob.a_wheel_max_mps2), dt=float(context.control_dt_s), footprint=rob.footprint,
         )
         self.context_ = context
         self.waypoint_index_ = 0
@@ -1166,6 +1254,19 @@ class GapNavigator:
         self.telemetry = {}
 
     # -- helpers -------------------------------------------------------------------------
+    def brake_cap(self, scan: Any) -> float:
+        """The braking-distance speed cap (m/s) for ``scan`` (:func:`braking_speed_cap` of
+        :func:`free_distance_ahead`); ``inf`` when ``brake_to_stop`` is off."""
+        g, cfg = self.geom_, self.config
+        assert g is not None
+        if not cfg.brake_to_stop or g.footprint is None:
+            return math.inf
+        r = np.asarray(scan.ranges_m, dtype=float)
+        with np.errstate(invalid="ignore"):
+            ok = ~np.asarray(scan.no_return, dtype=bool) & np.isfinite(r) & (r >= float(scan.range_min_m))
+        free = free_distance_ahead(r, scan.angles_rad, ok, float(scan.mount_x_m), g.footprint)
+        return braking_speed_cap(free, g.decel, g.dt, cfg.brake_margin_m)
+
     def _limit(self, v: float, w: float) -> tuple[float, float]:
         """Scale ``(v, w)`` together so both wheel speeds stay within the limit (same radius)."""
         g = self.geom_
@@ -1353,6 +1454,7 @@ class GapNavigator:
         gamma_desired = float("nan")
         r_c = float("nan")
         l_min = float(L.min())
+        brake_bound = False
         if reached:
             v, w, mode = 0.0, 0.0, "goal_reached"
             self.escape_dir_ = 0.0
@@ -1384,6 +1486,12 @@ class GapNavigator:
                 span = max(g.slow_down - cfg.d_safe2_m, 1e-9)
                 frac = (l_min - cfg.d_safe2_m) / span
                 v *= min(max(frac, cfg.v_min_frac), 1.0)
+            v_brake = self.brake_cap(scan)
+            if v_brake < v:
+                v = v_brake
+                brake_bound = True
+            if v <= 0.0 and not abs(r_c) < max(cfg.r_min_m, 1e-9):
+                r_c = 0.0  # cannot drive ahead without hitting: turn toward the chosen direction
             if np.isinf(r_c):
                 w = 0.0
             elif abs(r_c) < max(cfg.r_min_m, 1e-9):
@@ -1429,6 +1537,7 @@ class GapNavigator:
             "follow_side": float(self.follow_side_),
             "waypoint_index": int(self.waypoint_index_),
             "dist_to_waypoint_m": dist,
+            "brake_bound": brake_bound,
         }
         self.frame_ = GapFrame(mode, sec.distances_m, sec.bearings_rad, sec.valid, float(gamma_ref), float(l_min),
                                float(r_c), int(self.waypoint_index_), dist)

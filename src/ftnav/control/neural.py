@@ -538,7 +538,7 @@ class NeuralNavigator:
                 cmd = cmd_gap
                 self._forget_previous()
             else:
-                v = self._speed(frame.L_min_m)
+                v = min(self._speed(frame.L_min_m), gap.brake_cap(obs.laser))
                 v, w = self._limit(v, v * kappa_cmd)
                 cmd = Command(float(v), float(w), "neural_shielded" if shield_active else "neural")
                 # a clamped output does not depend on the weights: its gradient is 0

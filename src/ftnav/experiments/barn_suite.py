@@ -5,8 +5,11 @@ collision geometry as a 0.458 x 0.416 m polygon; the simulator's collision test 
 navigators that plan with a disc use its circumscribed radius, 0.309 m),
 a 270-degree 720-beam laser with 30 m range (reduced to 20 sectors of 13.5 degrees for the
 gap and neural navigators, whose network takes 20 sector inputs), the challenge's start and goal, 1 m goal
-tolerance and 100 s limit. Our clock starts at t = 0 (the challenge starts it once the robot
-has moved 0.1 m; the difference is the time to move 0.1 m).
+tolerance and 100 s limit, the Jackal's 2.0 m/s top speed. As in the challenge, the traversal
+time starts once the robot has moved ``timer_start_distance_m`` (0.1 m) from its start
+(:func:`barn_timer_start_s`, from the run's true trajectory); the score is reported under both
+rules, ``barn_score`` (since 2024: times clipped at 2 OT) and ``barn_score_2022`` (2022-2023:
+clipped at 4 OT).
 """
 
 from __future__ import annotations
@@ -14,9 +17,15 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import numpy as np
+from numpy.typing import ArrayLike
+
 from ftnav.world.barn_scenario import barn_scenario_dict
 
-__all__ = ["barn_scenario_dict", "barn_scenario", "barn_record_score", "barn_summary"]
+__all__ = ["barn_scenario_dict", "barn_scenario", "barn_record_score", "barn_summary", "barn_timer_start_s"]
+
+BARN_2022_LOWER_CLIP = 4.0
+"""The 2022-2023 challenge's lower clip factor (the 2024 rule's is 2, ``barn_score``'s default)."""
 
 
 def barn_scenario(index: int, data_dir: Any = None) -> Any:
@@ -25,25 +34,68 @@ def barn_scenario(index: int, data_dir: Any = None) -> Any:
     return scenario_from_dict(barn_scenario_dict(index, data_dir), f"barn:{index}")
 
 
-def barn_record_score(index: int, metrics: dict[str, Any], data_dir: Any = None) -> dict[str, Any]:
-    """The challenge score of one run (``barn_score``), with its optimal time."""
+def barn_timer_start_s(t_s: ArrayLike, xy_m: ArrayLike, distance_m: float = 0.1) -> float:
+    """When the challenge's timer starts (s): the first time the robot is ``distance_m`` from
+    its start ``xy_m[0]``, interpolated linearly between the logged rows. ``t_s`` ``(T,)``,
+    ``xy_m`` ``(T, 2)``; the last time when it never gets that far.
+
+    >>> barn_timer_start_s([0.0, 1.0, 2.0], [[0.0, 0.0], [0.05, 0.0], [0.25, 0.0]])
+    1.25
+    """
+    t = np.asarray(t_s, dtype=float).reshape(-1)
+    xy = np.asarray(xy_m, dtype=float).reshape(-1, 2)
+    if t.size == 0 or t.size != xy.shape[0]:
+        raise ValueError(f"need matching non-empty (T,) times and (T, 2) positions, got {t.shape} and {xy.shape}")
+    d = np.hypot(xy[:, 0] - xy[0, 0], xy[:, 1] - xy[0, 1])
+    far = np.flatnonzero(d >= distance_m)
+    if far.size == 0:
+        return float(t[-1])
+    k = int(far[0])
+    if k == 0:
+        return float(t[0])
+    f = (distance_m - d[k - 1]) / max(d[k] - d[k - 1], 1e-300)
+    return float(t[k - 1] + min(max(f, 0.0), 1.0) * (t[k] - t[k - 1]))
+
+
+def barn_record_score(index: int, metrics: dict[str, Any], data_dir: Any = None,
+                      result: Any = None) -> dict[str, Any]:
+    """The challenge score of one run under both rules, with its optimal time and timer start.
+
+    ``result`` (the run's :class:`~ftnav.sim.loop.RunResult`) gives the true trajectory the
+    timer start is computed from (:func:`barn_timer_start_s`); without it the timer starts at
+    t = 0. Keys: ``barn_score`` (2024 rule, clip at 2 OT), ``barn_score_2022`` (clip at 4 OT),
+    ``barn_time_s`` (the traversal time scored), ``barn_timer_start_s``, ``barn_optimal_time_s``.
+    """
     from ftnav.world.barn import barn_score, barn_world
 
     bw = barn_world(int(index), data_dir)
     ok = bool(metrics["success"])
-    score = barn_score(ok, float(metrics["time_s"]), bw.optimal_time_s, collided=bool(metrics["collided"]))
-    return {"barn_score": score, "barn_optimal_time_s": bw.optimal_time_s}
+    t0 = 0.0
+    if result is not None:
+        log = result.log
+        t0 = barn_timer_start_s(log["t_s"], log["pose_true"][:, :2], bw.rules.timer_start_distance_m)
+    t_run = max(float(metrics["time_s"]) - t0, 0.0)
+    hit = bool(metrics["collided"])
+    score = barn_score(ok, t_run, bw.optimal_time_s, collided=hit, lower_clip_factor=bw.rules.lower_clip_factor,
+                       upper_clip_factor=bw.rules.upper_clip_factor)
+    score_2022 = barn_score(ok, t_run, bw.optimal_time_s, collided=hit, lower_clip_factor=BARN_2022_LOWER_CLIP,
+                            upper_clip_factor=bw.rules.upper_clip_factor)
+    return {"barn_score": score, "barn_score_2022": score_2022, "barn_time_s": t_run, "barn_timer_start_s": t0,
+            "barn_optimal_time_s": bw.optimal_time_s}
 
 
 def barn_summary(records: list[dict[str, Any]], rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Add the mean BARN score to each summary row: averaged over a world's runs first, then
-    over worlds (as the challenge reports it)."""
+    """Add the mean BARN scores (``barn_score``, 2024 rule; ``barn_score_2022``) to each summary
+    row: averaged over a world's runs first, then over worlds (as the challenge reports it)."""
     out = []
     for row in rows:
-        per_world: dict[str, list[float]] = {}
-        for r in records:
-            if r["navigator"] == row["navigator"] and r.get("fault", "none") == row["fault"]:
-                per_world.setdefault(r["world"], []).append(float(r.get("barn_score") or 0.0))
-        means = [sum(v) / len(v) for v in per_world.values()]
-        out.append(dict(row, barn_score=sum(means) / len(means) if means else math.nan))
+        new = dict(row)
+        for key in ("barn_score", "barn_score_2022"):
+            per_world: dict[str, list[float]] = {}
+            for r in records:
+                if r["navigator"] == row["navigator"] and r.get("fault", "none") == row["fault"]:
+                    per_world.setdefault(r["world"], []).append(float(r.get(key) or 0.0))
+            means = [sum(v) / len(v) for v in per_world.values()]
+            new[key] = sum(means) / len(means) if means else math.nan
+        out.append(new)
     return out

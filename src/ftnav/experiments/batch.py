@@ -282,7 +282,7 @@ def run_job(job: Job, on_step: Any = None) -> dict[str, Any]:
         if job.world.kind == "barn":
             from ftnav.experiments.barn_suite import barn_record_score
 
-            rec.update(barn_record_score(job.world.arg, m, job.barn_dir))
+            rec.update(barn_record_score(job.world.arg, m, job.barn_dir, result=res))
     except Exception as e:  # noqa: BLE001 - a batch records every failure and goes on
         rec.update(
             {
@@ -345,7 +345,7 @@ def run_jobs_batched(jobs: list[Job]) -> list[dict[str, Any]]:
             if j.world.kind == "barn":
                 from ftnav.experiments.barn_suite import barn_record_score
 
-                rec.update(barn_record_score(j.world.arg, m, j.barn_dir))
+                rec.update(barn_record_score(j.world.arg, m, j.barn_dir, result=res))
             rec["wall_time_s"] = share
             out.append(rec)
     return out
@@ -549,7 +549,12 @@ def _csv_bytes(rows: list[dict[str, Any]]) -> bytes:
 def write_tables(records: list[dict[str, Any]], out: Path) -> None:
     records = sorted(records, key=lambda r: (r["world"], r["navigator"], r["seed"], r.get("fault", "")))
     atomic_write_bytes(out / "results.csv", _csv_bytes(records))
-    atomic_write_bytes(out / "summary.csv", _csv_bytes(summarize(records)))
+    rows = summarize(records)
+    if any(r.get("suite") == "barn" for r in records):
+        from ftnav.experiments.barn_suite import barn_summary
+
+        rows = barn_summary([r for r in records if r.get("suite") == "barn"], rows)
+    atomic_write_bytes(out / "summary.csv", _csv_bytes(rows))
     try:
         import pyarrow as pa
         import pyarrow.parquet as pq

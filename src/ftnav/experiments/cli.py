@@ -33,7 +33,7 @@ def cmd_batch(args: argparse.Namespace) -> int:
     from ftnav.report import print_table
 
     barn_dir = getattr(args, "data", None) or os.environ.get("FTNAV_BARN_DIR")
-    worlds = suite_worlds(args.suite, args.limit, barn_dir)
+    worlds = suite_worlds(args.suite, args.limit, barn_dir, select=getattr(args, "worlds", None))
     jobs = make_jobs(worlds, _nav_list(args.navigators), parse_seeds(args.seeds), parse_faults(args.faults), barn_dir)
     from ftnav.io.live import live_from_args
 
@@ -49,7 +49,7 @@ def cmd_batch(args: argparse.Namespace) -> int:
         from ftnav.experiments.barn_suite import barn_summary
 
         rows = barn_summary(recs, rows)
-        keys.append("barn_score")
+        keys += ["barn_score", "barn_score_2022"]
     print_table(rows, keys)
     exc = sum(r["outcome"] == "exception" for r in recs)
     print(f"{len(recs)} runs ({exc} raised); wrote {Path(args.out) / 'results.csv'}, results.parquet, summary.csv")
@@ -69,6 +69,9 @@ def _add_batch_args(b: argparse.ArgumentParser, default_navs: str) -> None:
                    help="comma list of WHEEL:BIAS_MPS@ONSET_S[+acc] or none, e.g. none,both:0.2@60,left:0.1@30+acc "
                         "(+acc: accommodation on; default: none)")
     b.add_argument("--limit", type=int, default=None, help="only the first N worlds of the suite (default: all)")
+    b.add_argument("--worlds", default=None,
+                   help="which worlds of the suite, by position: A:B[:STEP] (B exclusive), a comma list, or "
+                        "'public' (BARN's public test set 0, 6, ..., 294); --limit then takes the first N of them")
     b.add_argument("--workers", type=int, default=os.cpu_count() or 1,
                    help="local worker processes (1 runs in this process)")
     b.add_argument("--scheduler", default=None,

@@ -54,9 +54,10 @@ __all__ = [
     "train_drnn_cli",
 ]
 
-DATA_GAP_PARAMS: dict[str, Any] = {"v_mps": 0.1}
+DATA_GAP_PARAMS: dict[str, Any] = {"v_mps": 0.1, "brake_to_stop": False}
 """Gap navigator parameters for data generation and the random-suite evaluation (m/s): the
-paper's 0.03 m/s cannot cross a 6 m random world within its time limit."""
+paper's 0.03 m/s cannot cross a 6 m random world within its time limit; the braking cap off, as the
+paper's method (and the packaged weights' training data) has none."""
 
 ONLINE_TRAINING_PARAMS: dict[str, Any] = {"online_sensitivity": "arc",
                                           "online_output_step_max": 0.5}

@@ -21,7 +21,43 @@ def gap_params(sc: Any) -> dict[str, Any]:
     the neural navigator's wrapped geometric layer takes too."""
     return dict(sc.model.navigator.params) if sc.model.navigator.name == "gap" else {}
 
-__all__ = ["WorldSpec", "suite_worlds", "build_scenario", "SUITES"]
+__all__ = ["WorldSpec", "suite_worlds", "build_scenario", "SUITES", "parse_world_selection", "BARN_PUBLIC_WORLDS"]
+
+BARN_PUBLIC_WORLDS = tuple(range(0, 300, 6))
+"""BARN's public test set: worlds 0, 6, ..., 294 (50 worlds)."""
+
+
+def parse_world_selection(text: str) -> list[int] | None:
+    """World positions from ``public`` or ``test50`` (BARN's public test set 0, 6, ..., 294),
+    ``all`` (None: every world), ``A:B[:STEP]`` (B exclusive) or a comma list of numbers and
+    inclusive ranges ``a-b`` (as ``ftnav barn --worlds``).
+
+    >>> parse_world_selection("0:20:6"), parse_world_selection("3,0-1"), len(parse_world_selection("public"))
+    ([0, 6, 12, 18], [3, 0, 1], 50)
+    """
+    t = text.strip().lower()
+    if t in ("public", "test50"):
+        return list(BARN_PUBLIC_WORLDS)
+    if t == "all":
+        return None
+    sel: list[int] = []
+    try:
+        if ":" in t:
+            parts = [int(x) for x in t.split(":")]
+            if len(parts) not in (2, 3) or (len(parts) == 3 and parts[2] <= 0):
+                raise ValueError
+            sel = list(range(*parts))
+        else:
+            for part in t.split(","):
+                lo, dash, hi = part.strip().partition("-")
+                sel.extend(range(int(lo), int(hi) + 1) if dash else [int(lo)])
+    except ValueError:
+        raise InputError("--worlds", text, "expected public, all, A:B[:STEP] with STEP > 0, or a comma "
+                         "list of numbers and ranges a-b") from None
+    if not sel or min(sel) < 0:
+        raise InputError("--worlds", text, "needs at least one world, all >= 0")
+    return sel
+
 
 SUITES = ("paper", "thesis", "random", "barn")
 
@@ -40,8 +76,21 @@ class WorldSpec:
 
 
 def suite_worlds(suite: str, n: int | None = None, barn_dir: str | None = None,
-                 densities: tuple[float, ...] = (0.05, 0.1, 0.15), dynamic: bool = True) -> list[WorldSpec]:
-    """The worlds of ``suite`` (the first ``n`` when given)."""
+                 densities: tuple[float, ...] = (0.05, 0.1, 0.15), dynamic: bool = True,
+                 select: str | None = None) -> list[WorldSpec]:
+    """The worlds of ``suite``: those at the positions ``select`` names
+    (:func:`parse_world_selection`, e.g. ``public`` or ``0:300:6``) when given, then the first
+    ``n`` of them when given."""
+    if select is not None:
+        idx = parse_world_selection(select)
+        if idx is None:
+            return suite_worlds(suite, n, barn_dir, densities, dynamic)
+        base = suite_worlds(suite, max(idx) + 1 if suite == "random" else None, barn_dir, densities, dynamic)
+        bad = [i for i in idx if i >= len(base)]
+        if bad:
+            raise InputError("--worlds", select, f"suite {suite!r} has {len(base)} worlds; no world {bad[0]}")
+        out = [base[i] for i in idx]
+        return out[:n] if n else out
     from ftnav.scenario import builtin_names
 
     if suite == "paper":

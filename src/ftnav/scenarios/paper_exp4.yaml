@@ -30,5 +30,6 @@ control_dt_s: 1.0
 v_max_mps: 0.05
 navigator:
   name: gap
-  params: {v_mps: 0.03, trap_strategy: follow, no_progress_window_s: 15.0}
+  # brake_to_stop off: the paper's method has no braking-distance cap (docs/gap_navigator.md)
+  params: {v_mps: 0.03, trap_strategy: follow, no_progress_window_s: 15.0, brake_to_stop: false}
 seed: 0

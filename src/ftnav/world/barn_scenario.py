@@ -3,7 +3,9 @@
 Each world becomes a scenario with the cylinders as circles, the ``jackal`` robot preset (its
 collision geometry as a 0.458 x 0.416 m polygon; the simulator's collision test is exact for it,
 navigators that plan with a disc use its circumscribed radius, 0.309 m), a 270-degree 720-beam laser with 30 m range
-reduced to 20 sectors, the challenge's start and goal, goal tolerance and time limit. See
+reduced to 20 sectors, the challenge's start and goal, goal tolerance and time limit, and the
+Jackal's top speed, 2.0 m/s (``jackal_control/config/control.yaml``: ``linear.x.max_velocity``
+2.0 m/s; its acceleration limits are the preset's, see :data:`ftnav.robot.diffdrive.PRESETS`). See
 :mod:`ftnav.experiments.barn_suite` for the suite and its score.
 """
 
@@ -12,7 +14,10 @@ from __future__ import annotations
 import math
 from typing import Any
 
-__all__ = ["barn_scenario_dict"]
+__all__ = ["barn_scenario_dict", "BARN_V_MAX_MPS"]
+
+BARN_V_MAX_MPS = 2.0
+"""The Jackal's top speed (m/s), the BARN scenarios' ``v_max_mps``."""
 
 
 def barn_scenario_dict(index: int, data_dir: Any = None, navigator: str = "gap") -> dict[str, Any]:
@@ -36,7 +41,7 @@ def barn_scenario_dict(index: int, data_dir: Any = None, navigator: str = "gap")
         "time_limit_s": bw.rules.time_limit_s,
         "control_dt_s": 0.1,
         "physics_dt_s": 0.02,
-        "v_max_mps": 0.5,
+        "v_max_mps": BARN_V_MAX_MPS,
         "navigator": {"name": navigator},
         "seed": 0,
     }
