@@ -251,16 +251,27 @@ def live_fault(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
         s.pump(lambda: "/ground_truth" in s.msgs and len(s.msgs["/ground_truth"]) >= 20)
         s.playback(True, "p1")
         s.pump(lambda: any(st["requestId"] == "p1" for st in s.states))
+
+        def read_for(seconds: float, quiet_s: float | None = None) -> None:
+            # read what arrives for `seconds`, or until nothing came for `quiet_s`
+            end = time.monotonic() + seconds
+            while time.monotonic() < end:
+                wait = end - time.monotonic() if quiet_s is None else min(quiet_s, end - time.monotonic())
+                s.ws.sock.settimeout(max(0.05, wait))
+                try:
+                    op, data = s.ws.recv()
+                except TimeoutError:
+                    if quiet_s is not None:
+                        break
+                    continue
+                (s._control(json.loads(data)) if op == 1 else s._binary(data))
+            s.ws.sock.settimeout(DEADLINE_S)
+
+        # messages the server queued before it paused may still be on their way (on a loaded
+        # machine, several steps' worth): drain until the socket has been quiet for 0.5 s
+        read_for(30.0, quiet_s=0.5)
         n_at_pause = len(s.msgs["/ground_truth"])
-        end = time.monotonic() + 1.5  # a paused simulation publishes at most the step in flight
-        while time.monotonic() < end:
-            s.ws.sock.settimeout(max(0.05, end - time.monotonic()))
-            try:
-                op, data = s.ws.recv()
-            except TimeoutError:
-                break
-            (s._control(json.loads(data)) if op == 1 else s._binary(data))
-        s.ws.sock.settimeout(DEADLINE_S)
+        read_for(1.5)  # a paused simulation publishes nothing more
         n_paused = len(s.msgs["/ground_truth"])
         s.playback(False, "p2")
         s.pump(lambda: len(s.msgs["/ground_truth"]) > n_paused + 5)
