@@ -11,11 +11,15 @@ and chosen in a scenario with ``navigator: {name: planned, params: {follower: mi
 follower_params: {...}}}``; ``follower_params`` are validated against ``MineConfig`` when the
 scenario loads. Built in: ``p`` (the thesis' proportional way-point controller,
 :class:`~ftnav.control.goto.GotoNavigator`, with the gains of the planned config: the default)
-and ``dwa`` (the Dynamic Window Approach over the plan's way points, with
-:class:`~ftnav.control.dwa.DWAConfig` as ``follower_params``).
+``dwa`` (the Dynamic Window Approach over the plan's way points, with
+:class:`~ftnav.control.dwa.DWAConfig` as ``follower_params``) and ``mppi``
+(:class:`~ftnav.control.mppi.MPPIFollower`, with
+:class:`~ftnav.control.mppi.MPPIFollowerConfig`). A follower that scores on a cost map has a
+``bind_costmap(costmap_fn, inflation_radius_m, cost_scaling_factor)`` method: the planned
+navigator calls it before ``reset`` with a function returning its own Nav2 cost map.
 
->>> follower_names()[:2]
-('p', 'dwa')
+>>> follower_names()[:3]
+('p', 'dwa', 'mppi')
 """
 
 from __future__ import annotations
@@ -149,3 +153,14 @@ register_follower("p", NoFollowerParams, _p_follower,
                   description="the thesis' proportional way-point controller (gains from the planned config)")
 register_follower("dwa", "ftnav.control.dwa:DWAConfig", _dwa_follower,
                   description="Dynamic Window Approach over the plan's way points (follower_params: DWAConfig)")
+
+
+def _mppi_follower(mppi_cfg: Any, _: Any) -> PathFollower:
+    from ftnav.control.mppi import MPPIFollower
+
+    return MPPIFollower(mppi_cfg)
+
+
+register_follower("mppi", "ftnav.control.mppi:MPPIFollowerConfig", _mppi_follower,
+                  description="MPPI on the planned navigator's Nav2 cost map, with laser-tracked "
+                              "moving obstacles (follower_params: MPPIFollowerConfig)")

@@ -89,6 +89,9 @@ __all__ = [
     "MPPINavigator",
     "robot_footprint",
     "local_plan",
+    "MPPIFollowerConfig",
+    "MPPIFollower",
+    "resolve_controller_config",
 ]
 
 _SRC = "navigator mppi"
@@ -771,3 +774,171 @@ def local_plan(grid: Grid, xy: ArrayLike, waypoints: ArrayLike,
 def _centre_cost(grid: Grid, pose: NDArray[np.float64]) -> int:
     ix, iy, ok = grid.world_to_cell(pose[None, :2])
     return int(grid.data[iy[0], ix[0]]) if ok[0] else 0
+
+
+# =========================================================================== path follower
+
+
+@dataclass(frozen=True, slots=True)
+class MPPIFollowerConfig(MPPIControllerConfig):
+    """``follower_params`` of the planned navigator's ``mppi`` follower: the controller's
+    parameters plus how the limits and the goal are resolved.
+
+    Attributes (beyond the controller's)
+    ----------
+    speed_from_scenario : bool
+        As :class:`MPPIConfig`: ``vx_max_mps`` is the scenario's and robot's limit.
+    goal_tolerance_m : float or None
+        The leg counts as done within this distance of its last point (m); None: half the
+        scenario's tolerance.
+    predict_obstacles : bool
+        Track moving obstacles with :class:`ftnav.perception.tracking.Tracker` on the robot's own
+        laser (with the scenario's known map when it has one) and give their predictions to the
+        obstacles critic.
+
+    ``inflation_radius_m`` and ``cost_scaling_factor`` are ignored: the planned navigator sets
+    them from the inflation of the cost map it hands the controller.
+    """
+
+    speed_from_scenario: bool = True
+    goal_tolerance_m: float | None = None
+    predict_obstacles: bool = True
+
+    def __post_init__(self) -> None:
+        MPPIControllerConfig.__post_init__(self)
+        if self.goal_tolerance_m is not None and not (math.isfinite(self.goal_tolerance_m)
+                                                      and self.goal_tolerance_m > 0):
+            raise InputError("MPPIFollowerConfig", "goal_tolerance_m",
+                             f"must be None or > 0, got {self.goal_tolerance_m}")
+
+
+def resolve_controller_config(cfg: MPPIControllerConfig, context: NavContext, *, speed_from_scenario: bool,
+                              inflation_radius_m: float, cost_scaling_factor: float) -> MPPIControllerConfig:
+    """The controller's parameters of ``cfg`` with the speed, turn and acceleration limits capped
+    by the robot (and the scenario's speed when ``speed_from_scenario``), the control period the
+    scenario's, and the inflation the cost map's (as :meth:`MPPINavigator.controller_config`)."""
+    rb = context.robot
+    a_wheel = rb.a_wheel_max_mps2 if math.isfinite(rb.a_wheel_max_mps2) else np.inf
+    v_max = min(context.v_max_mps, rb.v_wheel_max_mps) if speed_from_scenario else cfg.vx_max_mps
+    v_max = min(v_max, rb.v_wheel_max_mps)
+    kw = {f.name: getattr(cfg, f.name) for f in dataclasses.fields(MPPIControllerConfig)}
+    kw.update(
+        vx_max_mps=float(v_max),
+        vx_min_mps=float(max(cfg.vx_min_mps, -v_max)),
+        wz_max_radps=float(min(cfg.wz_max_radps, rb.w_max_radps)),
+        ax_max_mps2=float(min(cfg.ax_max_mps2, a_wheel)),
+        ax_min_mps2=float(max(cfg.ax_min_mps2, -a_wheel)),
+        az_max_radps2=float(min(cfg.az_max_radps2, 2.0 * a_wheel / rb.wheel_base_m)),
+        control_dt_s=float(context.control_dt_s),
+        prune_distance_m=float(max(cfg.prune_distance_m, 1.2 * v_max * cfg.horizon_s)),
+        inflation_radius_m=float(inflation_radius_m),
+        cost_scaling_factor=float(cost_scaling_factor),
+    )
+    return MPPIControllerConfig(**kw)
+
+
+class MPPIFollower:
+    """MPPI as the local controller of a planner (a :class:`~ftnav.control.base.PathFollower`).
+
+    The planner owns the cost map: before :meth:`reset` it calls :meth:`bind_costmap` with a
+    function returning its current Nav2 ``uint8`` cost map (a :class:`~ftnav.world.grid.Grid`,
+    world frame) and that map's inflation radius and scaling factor. Each :meth:`step` scores
+    the samples on that map, with moving-obstacle predictions from a laser tracker of its own
+    (``predict_obstacles``; never the ground truth). The command the controller gave last is
+    the velocity it starts from (Nav2's ``open_loop``). Within ``goal_tolerance_m`` of the
+    plan's last point the robot brakes at its deceleration limits and the mode is ``"goal"``.
+
+    >>> from ftnav.robot.diffdrive import preset
+    >>> ctx = NavContext(preset("qbot2"), None, None, 0.1, np.array([[2.0, 0.0]]), 0.2, np.zeros(3), 0.5)
+    >>> f = MPPIFollower(MPPIFollowerConfig(batch_size=200))
+    >>> cm = Grid(np.zeros((80, 80), np.uint8), 0.05, (-1.0, -2.0))
+    >>> f.bind_costmap(lambda: cm, 0.55, 10.0)
+    >>> f.reset(ctx, np.random.default_rng(0))
+    >>> f.set_plan([[0.0, 0.0], [2.0, 0.0]])
+    >>> cmd = f.step(Observation(0.0, np.zeros(3), np.zeros(3), np.zeros(2), 0.0))
+    >>> cmd.mode, 0.0 < cmd.v_mps <= 0.5
+    ('mppi', True)
+    """
+
+    def __init__(self, config: MPPIFollowerConfig | None = None) -> None:
+        self.config = config if config is not None else MPPIFollowerConfig()
+        self.telemetry: dict[str, Any] = {}
+        self.costmap_fn_: Callable[[], Grid] | None = None
+        self.inflation_ = (self.config.inflation_radius_m, self.config.cost_scaling_factor)
+        self.controller_: MPPIController | None = None
+        self.tracker_: Any = None
+        self.last_cmd_ = (0.0, 0.0)
+        self.plan_ = np.zeros((0, 2))
+
+    def bind_costmap(self, costmap_fn: Callable[[], Grid], inflation_radius_m: float,
+                     cost_scaling_factor: float) -> None:
+        """Score on ``costmap_fn()`` (called every step), inflated with these parameters."""
+        self.costmap_fn_ = costmap_fn
+        self.inflation_ = (float(inflation_radius_m), float(cost_scaling_factor))
+
+    def reset(self, context: NavContext, rng: np.random.Generator) -> None:
+        from ftnav.perception.tracking import Tracker, TrackerConfig
+
+        cfg = self.config
+        self.context_ = context
+        ccfg = resolve_controller_config(cfg, context, speed_from_scenario=cfg.speed_from_scenario,
+                                         inflation_radius_m=self.inflation_[0],
+                                         cost_scaling_factor=self.inflation_[1])
+        self.controller_ = MPPIController(ccfg, context.robot)
+        self.controller_.reset(rng)
+        self.goal_tol_ = goal_stop_tolerance(cfg.goal_tolerance_m, context)
+        self.brake_ = (-ccfg.ax_min_mps2 * context.control_dt_s, ccfg.az_max_radps2 * context.control_dt_s)
+        self.tracker_ = Tracker(TrackerConfig(), context.known_map) if cfg.predict_obstacles else None
+        self.last_cmd_ = (0.0, 0.0)
+        self.plan_ = np.zeros((0, 2))
+        self.telemetry = {}
+
+    def set_plan(self, path_xy_m: ArrayLike) -> None:
+        if self.controller_ is None:
+            raise RuntimeError("MPPIFollower.set_plan() called before reset()")
+        self.controller_.set_plan(path_xy_m)
+        self.plan_ = self.controller_.plan_
+
+    def progress(self) -> Any:
+        from ftnav.control.base import PathProgress
+
+        if self.controller_ is None or len(self.plan_) == 0:
+            return PathProgress(0, np.zeros((0, 2)))
+        k = int(self.controller_.closest_)
+        return PathProgress(k, self.plan_[k:])
+
+    def _emit(self, v: float, w: float, mode: str, **extra: Any) -> Command:
+        self.last_cmd_ = (float(v), float(w))
+        tele: dict[str, Any] = {"v_mps": float(v), "w_radps": float(w), "mode": mode}
+        tele.update(extra)
+        self.telemetry = tele
+        return Command(float(v), float(w), mode)
+
+    def _brake(self, mode: str, **extra: Any) -> Command:
+        v, w = self.last_cmd_
+        v = math.copysign(max(abs(v) - self.brake_[0], 0.0), v)
+        w = math.copysign(max(abs(w) - self.brake_[1], 0.0), w)
+        return self._emit(v, w, mode, **extra)
+
+    def step(self, obs: Observation) -> Command:
+        ctl = self.controller_
+        if ctl is None or self.costmap_fn_ is None:
+            raise RuntimeError("MPPIFollower.step() needs bind_costmap() and reset() first")
+        pose = np.asarray(obs.pose, dtype=float)
+        if pose.shape != (3,) or not np.all(np.isfinite(pose)):
+            return self._brake("bad_pose")
+        if len(self.plan_) == 0:
+            return self._brake("no_plan")
+        d_goal = float(np.hypot(*(self.plan_[-1] - pose[:2])))
+        if self.tracker_ is not None and obs.laser is not None:
+            self.tracker_.update(float(obs.t_s), pose, obs.laser)
+        if d_goal <= self.goal_tol_:
+            return self._brake("goal", goal_distance_m=d_goal)
+        pred = None
+        if self.tracker_ is not None:
+            pred = self.tracker_.predict(ctl.config.time_steps, ctl.config.model_dt_s)
+        v, w = ctl.compute(pose, np.array(self.last_cmd_), self.costmap_fn_(), pred)
+        info = ctl.info_
+        mode = "no_valid_control" if info["status"] == "no_valid_control" else "mppi"
+        return self._emit(v, w, mode, goal_distance_m=d_goal, collide_fraction=info["collide_fraction"],
+                          n_predicted=int(pred.shape[1]) if pred is not None else 0)

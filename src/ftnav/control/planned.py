@@ -66,13 +66,14 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from ftnav.config import ConfigError, config_dataclass, did_you_mean
+from ftnav.config import ConfigError, build_config, config_dataclass, did_you_mean
 from ftnav.control.base import Command, NavContext, Observation
 from ftnav.control.follower import follower_config, follower_names, make_follower
 from ftnav.errors import GoalOccupied, GoalUnreachable, InputError, NoPath, OutOfMap, PlanningError, StartOccupied
 from ftnav.geometry import angle_diff, polyline_length
 from ftnav.perception.localization import LocalizerConfig, make_localizer
 from ftnav.perception.occupancy import OccupancyConfig, OccupancyMapper
+from ftnav.planning.astar import astar, costmap_cell_cost, prune_line_of_sight, snap_to_free
 from ftnav.planning.costmap import CostmapConfig
 from ftnav.planning.costmap_query import (
     disk_offsets,
@@ -81,12 +82,15 @@ from ftnav.planning.costmap_query import (
     plan_on_map,
     polyline_cells,
 )
+from ftnav.planning.hybrid_astar import HybridAStarConfig, plan_se2
+from ftnav.planning.layers import INSCRIBED, NO_INFORMATION, inflation_costs
 from ftnav.world.grid import Grid
 
 __all__ = [
     "MODES",
     "PlannedConfig",
     "PlannedNavigator",
+    "PLANNERS",
     "disk_offsets",
     "path_blocked",
     "path_blocked_reference",
@@ -98,6 +102,7 @@ __all__ = [
 _SRC = "navigator planned"
 _EPS = 1e-9  # same slack as ftnav.planning.costmap.inflate
 MODES = ("spin", "plan", "follow", "replan", "unreachable", "goal")
+PLANNERS = ("grid", "costmap", "se2")
 
 
 @config_dataclass
@@ -190,7 +195,29 @@ class PlannedConfig:
         proportional controller with the gains above) or ``"dwa"``, or any registered one.
     follower_params : dict
         Parameters of the follower, validated against its registered config (``dwa``:
-        :class:`~ftnav.control.dwa.DWAConfig`; ``p`` takes none).
+        :class:`~ftnav.control.dwa.DWAConfig`; ``mppi``:
+        :class:`~ftnav.control.mppi.MPPIFollowerConfig`; ``p`` takes none).
+    planner : {"grid", "costmap", "se2"}
+        The global planner. ``grid`` (default, the thesis): A* on the binary map inflated by
+        robot radius + ``buffer_m`` (:func:`plan_on_map`). ``costmap``: cost-aware A*
+        (:func:`ftnav.planning.astar.astar_on_costmap`) on the navigator's Nav2 cost map
+        (:meth:`PlannedNavigator.nav2_costmap`): only cells within the footprint's inscribed
+        radius of an obstacle block, the inflation band costs ``planner_cost_penalty * c / 252``
+        per cell, so margins are costs, not walls. ``se2``: hybrid A*
+        (:func:`ftnav.planning.hybrid_astar.plan_se2`) with the robot's polygon footprint (a
+        circle is planned as its circumscribed 16-gon) on the same cost map, for footprints that
+        fit only when oriented; when its start or goal pose collides, that plan falls back to
+        ``costmap``.
+    planner_cost_penalty : float
+        Weight of the inflation cost in the ``costmap`` planner (Nav2 NavFn/Smac ``cost_penalty``).
+    planner_params : dict
+        ``se2`` only: :class:`~ftnav.planning.hybrid_astar.HybridAStarConfig` fields.
+    inflation_radius_m : float or None
+        Inflation radius of the Nav2 cost map (m); None: the larger of Nav2's 0.55 m and the
+        footprint's circumscribed radius plus 2.4 cells (so the "possible collision" cost is
+        defined for MPPI's footprint critic).
+    inflation_cost_scaling_factor : float
+        Nav2's ``cost_scaling_factor`` of that map (1/m).
     """
 
     map_size_m: float = 12.0
@@ -243,6 +270,11 @@ class PlannedConfig:
     max_map_snapshots: int = 40
     follower: str = "p"
     follower_params: dict[str, Any] = dataclasses.field(default_factory=dict)
+    planner: str = "grid"
+    planner_cost_penalty: float = 2.0
+    planner_params: dict[str, Any] = dataclasses.field(default_factory=dict)
+    inflation_radius_m: float | None = None
+    inflation_cost_scaling_factor: float = 10.0
 
     def __post_init__(self) -> None:
         def bad(name: str, why: str) -> ConfigError:
@@ -255,13 +287,15 @@ class PlannedConfig:
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise bad(name, "must be a finite number > 0")
         for name in ("map_margin_m", "buffer_m", "cost_radius_m", "cost_scaling_factor",
+                     "planner_cost_penalty", "inflation_cost_scaling_factor",
                      "start_snap_radius_m", "pf_update_min_d_m", "unknown_cost",
                      "pf_update_min_a_rad",
                      "pf_map_period_s", "pf_gate_m", "spin_angle_rad", "replan_period_s"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise bad(name, "must be a finite number >= 0")
-        for name in ("check_skip_m", "block_margin_m", "unreachable_patience_s", "v_max_mps"):
+        for name in ("check_skip_m", "block_margin_m", "unreachable_patience_s", "v_max_mps",
+                     "inflation_radius_m"):
             v = getattr(self, name)
             lo = 1e-12 if name == "v_max_mps" else 0.0
             if v is not None and not (math.isfinite(v) and v >= lo):
@@ -291,11 +325,24 @@ class PlannedConfig:
             follower_config(self.follower, self.follower_params)
         except InputError as e:
             raise ConfigError("PlannedConfig", e.field, e.reason) from None
+        if self.planner not in PLANNERS:
+            raise ConfigError("PlannedConfig", "planner", f"unknown planner {self.planner!r}"
+                              f"{did_you_mean(self.planner, PLANNERS)}")
+        if self.planner_params and self.planner != "se2":
+            raise bad("planner_params", "is used only with planner 'se2'")
+        try:
+            self.se2_config()
+        except InputError as e:
+            raise ConfigError("PlannedConfig", e.field, e.reason) from None
         # the log-odds model validates itself (InputError); surface it as a ValueError here
         try:
             self.occupancy()
         except InputError as e:
             raise ConfigError("PlannedConfig", e.field, e.reason) from None
+
+    def se2_config(self) -> HybridAStarConfig:
+        """The hybrid-A* parameters of ``planner_params``."""
+        return build_config(HybridAStarConfig, dict(self.planner_params), "PlannedConfig", "planner_params")
 
     def occupancy(self) -> OccupancyConfig:
         """The log-odds model these parameters describe."""
@@ -366,8 +413,29 @@ class PlannedNavigator:
         self._foot = disk_offsets(radius, res)
         self._skip_m = radius if cfg.check_skip_m is None else cfg.check_skip_m
         self._goal_snap_m = float(context.goal_tolerance_m)
+        # the Nav2 cost map (built on demand, see nav2_costmap): footprint radii and inflation
+        fp = context.robot.footprint
+        self._r_in = float(fp.inscribed_radius_m) if fp is not None else radius
+        self._r_out = float(fp.circumscribed_radius_m) if fp is not None else radius
+        auto_r = max(0.55, self._r_out + (math.sqrt(2.0) + 1.0) * res)
+        self.inflation_radius_m_ = float(auto_r if cfg.inflation_radius_m is None else cfg.inflation_radius_m)
+        self._nav2: Grid | None = None
+        self._map_version = 0
+        self._nav2_version = -1
+        self.path_poses_: NDArray[np.float64] | None = None
+        self.plan_fallback_ = False
+        self._se2_cfg = cfg.se2_config()
+        if fp is not None and not fp.is_circle:
+            self._poly = np.asarray(fp.points_m, dtype=float)
+        else:  # a circle as the 16-gon that contains it
+            a = np.arange(16) * (2 * math.pi / 16)
+            r16 = radius / math.cos(math.pi / 16)
+            self._poly = np.column_stack([r16 * np.cos(a), r16 * np.sin(a)])
         # follower (cfg.follower, registered in ftnav.control.follower; "p" = the thesis')
         self.follower_ = make_follower(cfg)
+        bind = getattr(self.follower_, "bind_costmap", None)
+        if bind is not None:
+            bind(self.nav2_costmap, self.inflation_radius_m_, cfg.inflation_cost_scaling_factor)
         self.follower_.reset(context, rng)
         # localization (a perception component)
         self.localizer_ = make_localizer(self.localizer_config(), context, rng, start)
@@ -410,6 +478,24 @@ class PlannedNavigator:
     def _seed_map(self, km: Grid) -> None:
         """Start the robot's map from the known map (sampled at the mapper's cell centres)."""
         self.mapper_.seed_from(km)
+
+    # -- the Nav2 cost map ------------------------------------------------------------------
+    def nav2_costmap(self) -> Grid:
+        """The robot's map as a Nav2 ``uint8`` cost map (:mod:`ftnav.planning.layers`), ``(H, W)``
+        like the occupancy map: occupied cells (log-odds above ``occupied_thresh``) lethal,
+        inflated from the footprint's inscribed radius out to ``inflation_radius_m_`` with
+        ``inflation_cost_scaling_factor``; unknown cells (neither free nor occupied) 255 where the
+        inflation leaves them below 253. Recomputed only after the map changed."""
+        if self._nav2 is None or self._nav2_version != self._map_version:
+            m = self.mapper_
+            L = m.logodds_
+            lethal = L > self._l_occ_thresh
+            unknown = (L >= self._l_free_thresh) & ~lethal
+            data = inflation_costs(lethal, m.resolution_m, self._r_in, self.inflation_radius_m_,
+                                   self.config.inflation_cost_scaling_factor, unknown)
+            self._nav2 = Grid(data, m.resolution_m, tuple(m.origin_xy_m))
+            self._nav2_version = self._map_version
+        return self._nav2
 
     # -- histories -----------------------------------------------------------------------
     def map_history(self) -> list[tuple[float, Grid]]:
@@ -493,6 +579,7 @@ class PlannedNavigator:
     def _map(self, pose: NDArray[np.float64], obs: Observation) -> None:
         cfg = self.config
         m = self.mapper_
+        self._map_version += 1
         if self.mapping_sensor_ in ("depth", "both") and obs.depth is not None:
             m.update_depth(pose, obs.depth)
         if self.mapping_sensor_ in ("laser", "both") and obs.laser is not None:
@@ -528,6 +615,13 @@ class PlannedNavigator:
         m = self.mapper_
         cells = polyline_cells(self._remaining(pose), m.shape, m.resolution_m, m.origin_xy_m,
                                skip_m=self._skip_m)
+        if self.config.planner != "grid":
+            # margins are costs: the path is blocked only where the inscribed disc collides
+            c = np.asarray(self.nav2_costmap().data)[cells[:, 1], cells[:, 0]]
+            hit = (c >= INSCRIBED) & (c != NO_INFORMATION)
+            if not self.path_optimistic_:
+                hit |= c == NO_INFORMATION
+            return bool(hit.any())
         blocked = self._blocked_cells(self.path_optimistic_)
         return path_blocked(blocked, cells, self._offsets) >= 0
 
@@ -542,10 +636,13 @@ class PlannedNavigator:
         for strict in attempts:
             cc = dataclasses.replace(self.costmap_config_, unknown_is_obstacle=strict)
             try:
-                wp = plan_on_map(ros, pose[:2], goal, cc,
-                                 start_snap_radius_m=cfg.start_snap_radius_m,
-                                 goal_snap_radius_m=self._goal_snap_m, prune=cfg.prune,
-                                 unknown_cost=0.0 if strict else cfg.unknown_cost)
+                if cfg.planner == "grid":
+                    wp = plan_on_map(ros, pose[:2], goal, cc,
+                                     start_snap_radius_m=cfg.start_snap_radius_m,
+                                     goal_snap_radius_m=self._goal_snap_m, prune=cfg.prune,
+                                     unknown_cost=0.0 if strict else cfg.unknown_cost)
+                else:
+                    wp = self._plan_nav2(pose, goal, strict)
             except (NoPath, GoalOccupied, StartOccupied) as e:
                 reason = f"{type(e).__name__}: {e}"
                 continue
@@ -573,6 +670,58 @@ class PlannedNavigator:
         self.unreachable_reason_ = reason
         self.path_ = None
         return False
+
+    def _plan_nav2(self, pose: NDArray[np.float64], goal: NDArray[np.float64], strict: bool) -> NDArray[np.float64]:
+        """Way points ``(N, 2)`` (m) of the ``costmap`` or ``se2`` planner on :meth:`nav2_costmap`
+        (unknown cells blocked when ``strict``); the last is ``goal`` itself."""
+        cfg = self.config
+        grid = self.nav2_costmap()
+        data = np.asarray(grid.data)
+        self.plan_fallback_ = False
+        self.path_poses_ = None
+        if cfg.planner == "se2":
+            hc = dataclasses.replace(self._se2_cfg, allow_unknown=not strict)
+            try:
+                poses = plan_se2(data, grid.origin_xy_m, grid.resolution_m, self._poly,
+                                 pose, goal, hc)
+            except (StartOccupied, GoalOccupied):
+                self.plan_fallback_ = True  # the pose itself collides: plan for the inscribed disc
+            else:
+                self.path_poses_ = poses
+                xy = poses[:, :2]
+                keep = np.ones(len(xy), dtype=bool)
+                keep[1:] = np.hypot(*np.diff(xy, axis=0).T) > 1e-9
+                xy = xy[keep].copy()
+                xy[-1] = goal
+                return xy
+        blocked, pen = costmap_cell_cost(data, cost_penalty=cfg.planner_cost_penalty,
+                                         allow_unknown=not strict)
+        pts = np.vstack([pose[None, :2], np.asarray(goal, float).reshape(1, 2)])
+        ix, iy, ok = grid.world_to_cell(pts)
+        if not ok[0]:
+            raise OutOfMap(f"start {pts[0].round(3).tolist()} m is outside the map {grid.extent_m}")
+        if not ok[1]:
+            raise OutOfMap(f"goal {pts[1].round(3).tolist()} m is outside the map {grid.extent_m}")
+        res = grid.resolution_m
+        ends = []
+        for k, (radius, err) in enumerate(((cfg.start_snap_radius_m, StartOccupied),
+                                           (self._goal_snap_m, GoalOccupied))):
+            c = (int(ix[k]), int(iy[k]))
+            if blocked[c[1], c[0]]:
+                snapped = snap_to_free(blocked, c, radius / res) if radius > 0 else None
+                if snapped is None:
+                    raise err(f"cell {c} is within the inscribed radius of an obstacle "
+                              f"(no free cell within {radius:g} m)")
+                c = snapped
+            ends.append(c)
+        r = astar(blocked, ends[0], ends[1], cell_cost=pen)
+        cells = r.cells
+        if cfg.prune and len(cells) > 2:
+            # shortcuts only through cells of zero cost, so the path's cost does not change
+            cells = prune_line_of_sight(blocked | (pen > 0), cells)
+        xy = grid.cell_to_world(cells[:, 0], cells[:, 1])
+        xy[-1] = goal
+        return xy
 
     def _unreachable(self, t: float, obs: Observation) -> Command:
         cfg = self.config
@@ -613,5 +762,7 @@ class PlannedNavigator:
             "pose_est_nav": np.asarray(self.pose_, dtype=float).copy(),
             "goal_index": int(self.goal_index_),
         }
+        if self.config.planner != "grid":
+            tel["plan_fallback"] = bool(self.plan_fallback_)
         tel.update(self.localizer_.telemetry())
         self.telemetry = tel
