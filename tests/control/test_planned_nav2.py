@@ -79,7 +79,7 @@ def test_config_errors_are_one_line_at_load():
     sc = _scenario([], {})
     with pytest.raises(ScenarioError, match=r"navigator\.params\.planner: unknown planner 'se3'; did you mean 'se2'\?"):
         sc.with_navigator("planned", {"planner": "se3"})
-    with pytest.raises(ScenarioError, match=r"navigator\.params\.follower: unknown follower 'mpi'; did you mean 'mppi'\?"):
+    with pytest.raises(ScenarioError, match=r"params\.follower: unknown follower 'mpi'; did you mean 'mppi'\?"):
         sc.with_navigator("planned", {"follower": "mpi"})
     with pytest.raises(ScenarioError, match=r"follower_params\.batch: unknown parameter; did you mean 'batch_size'\?"):
         sc.with_navigator("planned", {"follower": "mppi", "follower_params": {"batch": 10}})
@@ -94,3 +94,45 @@ def test_config_errors_are_one_line_at_load():
             assert "\n" not in str(e), msg
     with pytest.raises(ConfigError):
         PlannedConfig(planner="astar")
+
+
+GAP = [{"type": "rect", "center": [2.0, -0.855], "size": [0.1, 1.29]},
+       {"type": "rect", "center": [2.0, 0.855], "size": [0.1, 1.29]}]  # a 0.42 m gap at y = 0
+LONG_ROBOT = {"preset": "qbot2", "footprint_m": [[0.3, 0.15], [-0.3, 0.15], [-0.3, -0.15], [0.3, -0.15]]}
+
+
+def test_margins_are_costs_in_the_costmap_planner():
+    """The 0.6 x 0.3 m robot's circumscribed disc (0.67 m) cannot pass the 0.42 m gap: the
+    thesis' grid planner declares the goal unreachable; the cost-aware planner, which blocks only
+    the inscribed radius, plans through it and the robot (oriented along the path) gets there."""
+    base = {"mapping_sensor": "laser", "spin_w_radps": 0.8}
+    grid = run(_scenario(GAP, base, robot=LONG_ROBOT, goal=(3.6, 0.3)), seed=0)
+    assert grid.outcome == "unreachable"
+    cost = run(_scenario(GAP, {**base, "planner": "costmap"}, robot=LONG_ROBOT, goal=(3.6, 0.3)), seed=0)
+    assert cost.outcome == "goal_reached", cost.reason
+
+
+def test_se2_planner_plans_the_oriented_footprint_through_the_gap():
+    from ftnav.sim.loop import Simulator
+
+    sc = _scenario(GAP, {"mapping_sensor": "laser", "planner": "se2"}, robot=LONG_ROBOT, goal=(3.6, 0.3))
+    sim = Simulator(sc)
+    obs = sim.reset(seed=0)
+    nav = PlannedNavigator(PlannedConfig(mapping_sensor="laser", planner="se2", spin=False))
+    nav.reset(sim.context(), np.random.default_rng(0))
+    for _ in range(3):
+        nav._map(np.zeros(3), obs)
+    wp = nav._plan_nav2(np.zeros(3), np.array([3.6, 0.3]), strict=False)
+    poses = nav.path_poses_
+    assert poses is not None and not nav.plan_fallback_
+    assert np.allclose(wp[-1], [3.6, 0.3])
+    # it crosses the wall inside the gap, oriented across it (|theta| small there)
+    k = int(np.argmin(np.abs(poses[:, 0] - 2.0)))
+    assert abs(poses[k, 1]) < 0.06 and abs(np.cos(poses[k, 2])) > 0.95
+    # every pose of it is free for the exact footprint on the navigator's own cost map
+    from ftnav.planning.footprint_check import trajectory_first_collision
+
+    cm = nav.nav2_costmap()
+    known = np.where(cm.data == 255, 0, cm.data).astype(np.uint8)  # planned with unknown = free
+    assert trajectory_first_collision(known, cm.origin_xy_m[0], cm.origin_xy_m[1],
+                                      cm.resolution_m, nav._poly, poses) < 0

@@ -95,6 +95,7 @@ __all__ = [
 ]
 
 _SRC = "navigator mppi"
+_NAV2_VX_MAX_MPS = 0.5  # Nav2 MPPI's default vx_max, the speed its noise and temperature suit
 
 
 @dataclass(frozen=True, slots=True)
@@ -795,6 +796,11 @@ class MPPIFollowerConfig(MPPIControllerConfig):
         Track moving obstacles with :class:`ftnav.perception.tracking.Tracker` on the robot's own
         laser (with the scenario's known map when it has one) and give their predictions to the
         obstacles critic.
+    scale_to_speed : bool
+        Nav2's sampling noise and temperature are tuned for its 0.5 m/s: when the resolved speed
+        limit ``vx_max`` is lower, ``vx_std_mps`` and ``temperature`` are multiplied by
+        ``vx_max / 0.5`` (the distance-based critics' spread between samples shrinks by that
+        factor too), so a slow robot (the thesis' 0.03 m/s) is not driven by clipped noise.
 
     ``inflation_radius_m`` and ``cost_scaling_factor`` are ignored: the planned navigator sets
     them from the inflation of the cost map it hands the controller.
@@ -803,6 +809,7 @@ class MPPIFollowerConfig(MPPIControllerConfig):
     speed_from_scenario: bool = True
     goal_tolerance_m: float | None = None
     predict_obstacles: bool = True
+    scale_to_speed: bool = True
 
     def __post_init__(self) -> None:
         MPPIControllerConfig.__post_init__(self)
@@ -884,6 +891,9 @@ class MPPIFollower:
         ccfg = resolve_controller_config(cfg, context, speed_from_scenario=cfg.speed_from_scenario,
                                          inflation_radius_m=self.inflation_[0],
                                          cost_scaling_factor=self.inflation_[1])
+        if cfg.scale_to_speed and ccfg.vx_max_mps < _NAV2_VX_MAX_MPS:
+            k = ccfg.vx_max_mps / _NAV2_VX_MAX_MPS
+            ccfg = dataclasses.replace(ccfg, vx_std_mps=ccfg.vx_std_mps * k, temperature=ccfg.temperature * k)
         self.controller_ = MPPIController(ccfg, context.robot)
         self.controller_.reset(rng)
         self.goal_tol_ = goal_stop_tolerance(cfg.goal_tolerance_m, context)
