@@ -211,6 +211,18 @@ class MPPIControllerConfig:
         return self.time_steps * self.model_dt_s
 
 
+def braked_command(last: tuple[float, float], brake: tuple[float, float]) -> tuple[float, float]:
+    """The last command ``(v_mps, w_radps)`` brought ``brake`` = (dv, dw) closer to a stop within
+    one control period (without reversing): what the navigator and the follower send when they
+    cannot trust their inputs.
+
+    >>> braked_command((0.5, -1.0), (0.2, 0.5))
+    (0.3, -0.5)
+    """
+    v, w = last
+    return (math.copysign(max(abs(v) - brake[0], 0.0), v), math.copysign(max(abs(w) - brake[1], 0.0), w))
+
+
 def robot_footprint(robot: Any) -> tuple[NDArray[np.float64], float]:
     """``(polygon (P, 2), radius_m)`` of a robot description; ``P == 0`` for a circle.
 
@@ -672,10 +684,7 @@ class MPPINavigator:
         return Command(float(v), float(w), mode)
 
     def _brake(self, mode: str, **extra: Any) -> Command:
-        v, w = self.last_cmd_
-        v = math.copysign(max(abs(v) - self.brake_[0], 0.0), v)
-        w = math.copysign(max(abs(w) - self.brake_[1], 0.0), w)
-        return self._emit(v, w, mode, **extra)
+        return self._emit(*braked_command(self.last_cmd_, self.brake_), mode, **extra)
 
     def step(self, obs: Observation) -> Command:
         if self.context_ is None or self.controller_ is None or self.costmap_ is None:
@@ -925,10 +934,7 @@ class MPPIFollower:
         return Command(float(v), float(w), mode)
 
     def _brake(self, mode: str, **extra: Any) -> Command:
-        v, w = self.last_cmd_
-        v = math.copysign(max(abs(v) - self.brake_[0], 0.0), v)
-        w = math.copysign(max(abs(w) - self.brake_[1], 0.0), w)
-        return self._emit(v, w, mode, **extra)
+        return self._emit(*braked_command(self.last_cmd_, self.brake_), mode, **extra)
 
     def step(self, obs: Observation) -> Command:
         ctl = self.controller_
