@@ -33,6 +33,8 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
+from ftnav.world.shapes import _seg_dist as _pt_seg  # point-to-segment distance, one kernel for both
+
 __all__ = [
     "polygon_circle_sd",
     "polygon_segment_sd",
@@ -51,20 +53,6 @@ __all__ = [
 
 # --------------------------------------------------------------------------------------------
 # primitives
-@njit(cache=True)
-def _pt_seg(px: float, py: float, x1: float, y1: float, x2: float, y2: float) -> float:
-    dx = x2 - x1
-    dy = y2 - y1
-    L2 = dx * dx + dy * dy
-    t = 0.0
-    if L2 > 0.0:
-        t = ((px - x1) * dx + (py - y1) * dy) / L2
-        t = min(1.0, max(0.0, t))
-    ex = x1 + t * dx - px
-    ey = y1 + t * dy - py
-    return math.sqrt(ex * ex + ey * ey)
-
-
 @njit(cache=True)
 def _orient(ax: float, ay: float, bx: float, by: float, cx: float, cy: float) -> float:
     return (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
