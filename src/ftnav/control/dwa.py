@@ -54,13 +54,14 @@ robot can stop on it; within the goal tolerance it returns ``Command.stop("goal"
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
+from pydantic import Field
 
-from ftnav.config import config_dataclass
+from ftnav.config import FiniteFloat, NonNegFloat, PosFloat, config_dataclass
 from ftnav.control.base import Command, NavContext, Observation, goal_stop_tolerance
 from ftnav.control.goto import saturate_wheels, validate_waypoints
 from ftnav.geometry import angle_diff, to_local, wrap_to_pi
@@ -77,6 +78,8 @@ __all__ = [
 ]
 
 _SRC = "navigator dwa"
+_AtLeastTwo = Annotated[int, Field(ge=2)]
+_UnitInterval = Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)]
 _STRAIGHT = 1e-9  # |w| <= _STRAIGHT * |v|: the arc is a straight line (radius > 1e9 m)
 _TWO_PI = 2.0 * np.pi
 _OVERLAP_PENALTY = 10.0  # larger than any sum of the normalised terms
@@ -131,60 +134,37 @@ class DWAConfig:
         Predicted clearance (m) beyond which a moving obstacle costs nothing.
     """
 
-    v_min_mps: float = 0.0
-    v_max_mps: float | None = None
-    w_max_radps: float | None = None
-    a_v_mps2: float | None = None
-    a_w_radps2: float | None = None
-    n_v: int = 21
-    n_w: int = 21
-    sim_time_s: float = 1.0
-    dt_s: float | None = None
-    alpha: float = 0.8
-    beta: float = 0.5
-    gamma: float = 0.3
-    safety_margin_m: float = 0.03
-    dist_cap_m: float = 2.0
-    waypoint_tolerance_m: float = 0.3
-    goal_tolerance_m: float | None = None
-    goal_brake_fraction: float = 0.5
-    min_valid_fraction: float = 0.5
-    stuck_time_s: float = 8.0
-    progress_m: float = 0.1
-    recovery_time_s: float = 4.0
+    v_min_mps: FiniteFloat = 0.0
+    v_max_mps: PosFloat | None = None
+    w_max_radps: PosFloat | None = None
+    a_v_mps2: PosFloat | None = None
+    a_w_radps2: PosFloat | None = None
+    n_v: _AtLeastTwo = 21
+    n_w: _AtLeastTwo = 21
+    sim_time_s: PosFloat = 1.0
+    dt_s: PosFloat | None = None
+    alpha: NonNegFloat = 0.8
+    beta: NonNegFloat = 0.5
+    gamma: NonNegFloat = 0.3
+    safety_margin_m: NonNegFloat = 0.03
+    dist_cap_m: PosFloat = 2.0
+    waypoint_tolerance_m: PosFloat = 0.3
+    goal_tolerance_m: PosFloat | None = None
+    goal_brake_fraction: PosFloat = 0.5
+    min_valid_fraction: _UnitInterval = 0.5
+    stuck_time_s: PosFloat = 8.0
+    progress_m: PosFloat = 0.1
+    recovery_time_s: PosFloat = 4.0
     use_measured_velocity: bool = False
     predict_obstacles: bool = True
-    predict_horizon_s: float = 2.0
-    predict_dt_s: float = 0.1
-    delta: float = 0.5
-    dynamic_clearance_m: float = 0.5
+    predict_horizon_s: PosFloat = 2.0
+    predict_dt_s: PosFloat = 0.1
+    delta: NonNegFloat = 0.5
+    dynamic_clearance_m: PosFloat = 0.5
 
     def __post_init__(self) -> None:
-        pos = ("sim_time_s", "dist_cap_m", "waypoint_tolerance_m", "goal_brake_fraction",
-               "stuck_time_s", "progress_m", "recovery_time_s", "predict_horizon_s",
-               "predict_dt_s", "dynamic_clearance_m")
-        for f in pos:
-            v = getattr(self, f)
-            if not (np.isfinite(v) and v > 0):
-                raise ValueError(f"{_SRC}: {f} must be a finite number > 0, got {v}")
-        for f in ("v_max_mps", "w_max_radps", "a_v_mps2", "a_w_radps2", "dt_s",
-                  "goal_tolerance_m"):
-            v = getattr(self, f)
-            if v is not None and not (np.isfinite(v) and v > 0):
-                raise ValueError(f"{_SRC}: {f} must be None or a finite number > 0, got {v}")
-        for f in ("alpha", "beta", "gamma", "delta", "safety_margin_m"):
-            v = getattr(self, f)
-            if not (np.isfinite(v) and v >= 0):
-                raise ValueError(f"{_SRC}: {f} must be a finite number >= 0, got {v}")
-        for f in ("n_v", "n_w"):
-            if int(getattr(self, f)) < 2:
-                raise ValueError(f"{_SRC}: {f} must be >= 2, got {getattr(self, f)}")
-        if not np.isfinite(self.v_min_mps):
-            raise ValueError(f"{_SRC}: v_min_mps must be finite")
         if self.v_max_mps is not None and self.v_min_mps > self.v_max_mps:
             raise ValueError(f"{_SRC}: v_min_mps must be <= v_max_mps")
-        if not (0.0 <= self.min_valid_fraction <= 1.0):
-            raise ValueError(f"{_SRC}: min_valid_fraction must be in [0, 1]")
 
 
 # --------------------------------------------------------------------------- numerics
