@@ -42,7 +42,6 @@ __all__ = [
     "accommodate",
     "isolate",
     "expm_small",
-    "expm_small_reference",
 ]
 
 Mode = Literal["symmetric", "per_wheel", "gain"]

@@ -62,7 +62,6 @@ __all__ = [
     "eta_bar_from_noise",
     "MotorModel",
     "motor_period",
-    "motor_period_reference",
 ]
 
 Hold = Literal["foh", "zoh"]

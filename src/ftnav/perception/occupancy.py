@@ -48,7 +48,6 @@ __all__ = [
     "depth_row_rays",
     "laser_scan_rays",
     "update_logodds",
-    "update_logodds_reference",
     "logodds_to_ros",
     "logodds_to_thesis_image",
 ]

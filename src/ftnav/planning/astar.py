@@ -56,7 +56,6 @@ from ftnav.world.grid import Grid
 __all__ = [
     "PlanResult",
     "astar",
-    "astar_reference",
     "octile_distance",
     "path_cost",
     "snap_to_free",

@@ -30,7 +30,6 @@ __all__ = [
     "CostmapConfig",
     "binarize",
     "distance_to_obstacles",
-    "distance_to_obstacles_reference",
     "inflate",
     "inflation_cost",
     "build_costmap",

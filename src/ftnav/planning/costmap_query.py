@@ -15,7 +15,7 @@ from ftnav.planning.astar import astar, prune_line_of_sight, snap_to_free
 from ftnav.planning.costmap import CostmapConfig, build_costmap
 from ftnav.world.grid import Grid, disk_offsets
 
-__all__ = ["disk_offsets", "path_blocked", "path_blocked_reference", "plan_on_map", "polyline_cells"]
+__all__ = ["disk_offsets", "path_blocked", "plan_on_map", "polyline_cells"]
 
 
 def polyline_cells(points: ArrayLike, grid_shape: tuple[int, int], resolution_m: float,

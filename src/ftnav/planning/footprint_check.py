@@ -44,8 +44,6 @@ __all__ = [
     "poses_cost",
     "trajectory_collides",
     "trajectory_first_collision",
-    "footprint_cells_reference",
-    "footprint_cost_reference",
     "check_footprint",
 ]
 

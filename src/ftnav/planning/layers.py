@@ -53,7 +53,6 @@ __all__ = [
     "InflationLayerConfig",
     "compute_cost",
     "inflation_costs",
-    "inflation_costs_reference",
     "footprint_radii",
     "circumscribed_cost",
     "inflation_layer",

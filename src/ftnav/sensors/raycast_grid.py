@@ -61,7 +61,6 @@ __all__ = [
     "prepare_raycast_grid",
     "cast_rays_grid",
     "cast_scan_grid",
-    "cast_rays_grid_reference",
     "cells_along_ray",
     "ray_cells_kernel",
 ]

@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit, prange
 from numpy.typing import NDArray
 
-__all__ = ["cast_rays_shapes", "cast_rays_grouped", "cast_rays_shapes_batch", "cast_rays_shapes_reference",
+__all__ = ["cast_rays_shapes", "cast_rays_grouped", "cast_rays_shapes_batch",
            "cast_rays_circles_culled"]
 
 

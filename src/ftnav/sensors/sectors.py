@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 from ftnav.errors import InputError
 from ftnav.sensors.types import LaserScan, SectorScan
 
-__all__ = ["check_scan", "sectorize", "sectorize_kernel", "sectorize_reference", "sector_edges"]
+__all__ = ["check_scan", "sectorize", "sectorize_kernel", "sector_edges"]
 
 
 def sector_edges(n_sectors: int, fov_rad: float) -> NDArray[np.float64]:

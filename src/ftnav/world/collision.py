@@ -43,10 +43,6 @@ __all__ = [
     "footprint_world_sd",
     "footprint_raster_sd",
     "posed_polygon",
-    "polygon_circle_sd_reference",
-    "polygon_segment_sd_reference",
-    "polygon_polygon_sd_reference",
-    "polygon_raster_sd_reference",
     "unsigned",
 ]
 
