@@ -27,6 +27,7 @@ demo: $(STAMP)
 	$(BIN)/ftnav run default --out out/demo
 
 test: $(STAMP)
+	$(BIN)/python -m ftnav.warmup
 	$(BIN)/python -m pytest -x -n 2 -p no:cacheprovider
 
 lint: $(STAMP)
