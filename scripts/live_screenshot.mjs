@@ -11,16 +11,22 @@
 //      @foxglove/studio-base ships in assets/ (a UMD bundle with react / react-dom 17 as externals),
 //      started by the small page below with the layout in an in-memory layout store;
 //   5. headless chromium (playwright-core) opening
-//      /?ds=foxglove-websocket&ds.url=ws://RELAY&layoutId=ftnav, waiting until the run's clock
-//      (the server's `time` messages, seen by the relay) reaches --at-s, then a PNG screenshot.
+//      /?ds=foxglove-websocket&ds.url=ws://RELAY&layoutId=ftnav. ftnav starts the run at the first
+//      subscription; the relay pauses it there at once (ftnav's playback control) until the viewer's
+//      subscriptions have been quiet for --settle-s, so that no panel misses the run's start. Then
+//      it plays, is paused again when the run's clock (the server's `time` messages) reaches --at-s,
+//      and after --settle-s more (the viewer draws what it has) the PNG is taken. (Meanwhile the
+//      3D panel's first-use tooltip is dismissed and the left sidebar folded.)
 //
 // The relay: Foxglove Studio 1.48 (2023) opens its WebSocket with the subprotocol
 // "foxglove.websocket.v1"; foxglove-sdk 0.30, which ftnav's --live uses, accepts the same protocol
 // only under its new name "foxglove.sdk.v1". The relay accepts the old name from the browser,
-// connects to ftnav with the new one and passes every frame through unchanged, both ways.
+// connects to ftnav with the new one and passes every frame through unchanged, both ways; the
+// only frames of its own are the two pause requests and the play request of step 5.
 //
 // Usage: node scripts/live_screenshot.mjs [--out docs/img/live_layout.png] [--scenario default]
 //        [--rate 1] [--at-s 11] [--width 1600] [--height 900] [--python PY] [--chromium PATH]
+//        [--settle-s 4] [--timeout-s 180] [--debug 1: also OUT.debug.png, with the 3D panel's settings open]
 
 import { spawn, spawnSync } from "node:child_process";
 import fs from "node:fs";
@@ -44,6 +50,8 @@ const opts = {
   python: process.env.FTNAV_PYTHON ?? "python",
   chromium: "/usr/bin/chromium",
   "timeout-s": "180",
+  "settle-s": "4",
+  debug: "0",
 };
 const argv = process.argv.slice(2);
 for (let i = 0; i < argv.length; i += 2) {
@@ -76,7 +84,6 @@ const run = spawn(opts.python, ["-m", "ftnav.cli", "run", opts.scenario, "--live
 const upstreamUrl = await new Promise((resolve, reject) => {
   let buf = "";
   run.stdout.on("data", (chunk) => {
-    process.stdout.write(chunk);
     buf += chunk.toString();
     const m = buf.match(/live: (ws:\/\/[0-9.]+:\d+)/);
     if (m) resolve(m[1]);
@@ -87,7 +94,8 @@ run.stdout.on("data", () => {}); // keep draining
 log(`ftnav serves ${upstreamUrl}`);
 
 // -- 3. the relay -------------------------------------------------------------------------------------
-const stats = { simTimeNs: 0n, messages: 0, channels: 0, subscribed: new Set(), serverName: "" };
+const stats = { simTimeNs: 0n, messages: 0, topics: new Map(), subscribed: new Set(), lastSubscribeMs: 0, serverName: "" };
+let toServer; // sends one frame to ftnav (queued until the upstream socket is open)
 const relay = new WebSocketServer({
   host: "127.0.0.1",
   port: 0,
@@ -96,17 +104,24 @@ const relay = new WebSocketServer({
 relay.on("connection", (down) => {
   const up = new WebSocket(upstreamUrl, ["foxglove.sdk.v1"]);
   const pending = [];
+  const send = (data, binary) => (up.readyState === WebSocket.OPEN ? up.send(data, { binary }) : pending.push([data, binary]));
+  toServer = send;
   up.on("open", () => {
     for (const [data, binary] of pending) up.send(data, { binary });
     pending.length = 0;
   });
   down.on("message", (data, binary) => {
+    send(data, binary);
     if (!binary) {
       const msg = JSON.parse(data.toString());
-      if (msg.op === "subscribe") for (const s of msg.subscriptions) stats.subscribed.add(s.channelId);
+      if (msg.op === "subscribe") {
+        // ftnav starts the run at the first subscription: hold it there until the viewer's other
+        // panels have subscribed too (see the main part below)
+        if (stats.subscribed.size === 0) playback(true, "hold");
+        for (const s of msg.subscriptions) stats.subscribed.add(stats.topics.get(s.channelId));
+        stats.lastSubscribeMs = Date.now();
+      }
     }
-    if (up.readyState === WebSocket.OPEN) up.send(data, { binary });
-    else pending.push([data, binary]);
   });
   up.on("message", (data, binary) => {
     if (binary) {
@@ -115,7 +130,7 @@ relay.on("connection", (down) => {
     } else {
       const msg = JSON.parse(data.toString());
       if (msg.op === "serverInfo") stats.serverName = msg.name;
-      if (msg.op === "advertise") stats.channels += msg.channels.length;
+      if (msg.op === "advertise") for (const c of msg.channels) stats.topics.set(c.id, c.topic);
     }
     if (down.readyState === WebSocket.OPEN) down.send(data, { binary });
   });
@@ -123,6 +138,22 @@ relay.on("connection", (down) => {
   down.on("close", () => up.close());
   up.on("error", (e) => log("upstream error:", e.message));
 });
+
+// A playback-control request to ftnav (its --live server has the capability; Studio 1.48 predates
+// it): client binary op 0x03, command u8 (0 play, 1 pause), speed f32, had_seek u8, seek time u64,
+// request id (u32 length + UTF-8).
+function playback(pause, requestId) {
+  const rid = Buffer.from(requestId);
+  const b = Buffer.alloc(19 + rid.length);
+  b.writeUInt8(0x03, 0);
+  b.writeUInt8(pause ? 1 : 0, 1);
+  b.writeFloatLE(1.0, 2);
+  b.writeUInt8(0, 6);
+  b.writeBigUInt64LE(0n, 7);
+  b.writeUInt32LE(rid.length, 15);
+  rid.copy(b, 19);
+  toServer(b, true);
+}
 await new Promise((r) => relay.on("listening", r));
 const relayUrl = `ws://127.0.0.1:${relay.address().port}`;
 
@@ -211,17 +242,38 @@ try {
   log(`opening ${pageUrl}`);
   await page.goto(pageUrl);
   const deadline = Date.now() + Number(opts["timeout-s"]) * 1000;
-  while (stats.simTimeNs < atNs) {
-    if (Date.now() > deadline) throw new Error(`the run's clock did not reach ${opts["at-s"]} s in time`);
-    if (run.exitCode !== null) throw new Error(`ftnav run ended (${run.exitCode}) at ${Number(stats.simTimeNs) / 1e9} s`);
-    await new Promise((r) => setTimeout(r, 50));
-  }
+  const settleMs = Number(opts["settle-s"]) * 1000;
+  const until = async (what, done) => {
+    while (!done()) {
+      if (Date.now() > deadline) throw new Error(`timed out waiting for ${what}`);
+      if (run.exitCode !== null) throw new Error(`ftnav run ended (${run.exitCode}) while waiting for ${what}`);
+      await new Promise((r) => setTimeout(r, 50));
+    }
+  };
+  // While the run is held at its first step: dismiss the 3D panel's first-use tooltip and fold the
+  // left sidebar (the data source list), so that the picture is the layout alone.
+  const dismiss = page.locator('[aria-label="Dismiss"]').first();
+  await dismiss.waitFor({ timeout: Number(opts["timeout-s"]) * 1000 });
+  await dismiss.click();
+  await page.locator('[role="tab"][aria-selected="true"][data-sidebar-key]').first().click();
+  await until("the viewer's subscriptions", () => stats.subscribed.size > 0 && Date.now() - stats.lastSubscribeMs > settleMs);
+  log(`the viewer subscribed to ${stats.subscribed.size} topics; playing`);
+  playback(false, "play");
+  await until(`sim t = ${opts["at-s"]} s`, () => stats.simTimeNs >= atNs);
+  playback(true, "shot");
+  await new Promise((r) => setTimeout(r, settleMs)); // the viewer draws what it has received
   fs.mkdirSync(path.dirname(path.resolve(opts.out)), { recursive: true });
   await page.screenshot({ path: opts.out });
+  if (opts.debug !== "0") {
+    // a second picture with the 3D panel's settings open: they list each topic's errors
+    await page.locator('[title="Settings"]').first().click();
+    await page.waitForTimeout(1500);
+    await page.screenshot({ path: opts.out.replace(/\.png$/, "") + ".debug.png" });
+  }
   log(`${opts.out}: Foxglove Studio ${studioVersion} (@foxglove/studio-base), chromium ${browser.version()}, ` +
     `${opts.width}x${opts.height}, scenario ${opts.scenario} at sim t = ${(Number(stats.simTimeNs) / 1e9).toFixed(2)} s, ` +
-    `server "${stats.serverName}", ${stats.channels} channels advertised, ${stats.subscribed.size} subscribed, ` +
-    `${stats.messages} messages relayed`);
+    `server "${stats.serverName}", ${stats.topics.size} channels advertised, ${stats.messages} messages relayed; ` +
+    `the viewer subscribed to ${stats.subscribed.size}: ${[...stats.subscribed].sort().join(" ")}`);
 } catch (e) {
   failed = true;
   console.error("live_screenshot:", e.message);
