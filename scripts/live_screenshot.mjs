@@ -262,6 +262,7 @@ try {
   await until(`sim t = ${opts["at-s"]} s`, () => stats.simTimeNs >= atNs);
   playback(true, "shot");
   await new Promise((r) => setTimeout(r, settleMs)); // the viewer draws what it has received
+  if (run.exitCode !== null) throw new Error(`the run ended (at ${Number(stats.simTimeNs) / 1e9} s) before the picture: take a smaller --at-s`);
   fs.mkdirSync(path.dirname(path.resolve(opts.out)), { recursive: true });
   await page.screenshot({ path: opts.out });
   if (opts.debug !== "0") {
