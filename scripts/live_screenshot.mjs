@@ -12,8 +12,9 @@
 //      started by the small page below with the layout in an in-memory layout store;
 //   5. headless chromium (playwright-core) opening
 //      /?ds=foxglove-websocket&ds.url=ws://RELAY&layoutId=ftnav. ftnav starts the run at the first
-//      subscription; the relay pauses it there at once (ftnav's playback control) until the viewer's
-//      subscriptions have been quiet for --settle-s, so that no panel misses the run's start. Then
+//      subscription; the relay pauses it there at once (ftnav's playback control) until the viewer
+//      has subscribed to the --wait-for topics and its subscriptions have been quiet for
+//      --settle-s, so that no panel misses the run's start. Then
 //      it plays, is paused again when the run's clock (the server's `time` messages) reaches --at-s,
 //      and after --settle-s more (the viewer draws what it has) the PNG is taken. (Meanwhile the
 //      3D panel's first-use tooltip is dismissed and the left sidebar folded.)
@@ -26,7 +27,8 @@
 //
 // Usage: node scripts/live_screenshot.mjs [--out docs/img/live_layout.png] [--scenario default]
 //        [--rate 1] [--at-s 11] [--width 1600] [--height 900] [--python PY] [--chromium PATH]
-//        [--settle-s 4] [--timeout-s 180] [--debug 1: also OUT.debug.png, with the 3D panel's settings open]
+//        [--settle-s 4] [--wait-for /scene,/tf] [--timeout-s 180]
+//        [--debug 1: log each subscription's time; also OUT.debug.png, with the 3D panel's settings open]
 
 import { spawn, spawnSync } from "node:child_process";
 import fs from "node:fs";
@@ -51,6 +53,7 @@ const opts = {
   chromium: "/usr/bin/chromium",
   "timeout-s": "180",
   "settle-s": "4",
+  "wait-for": "/scene,/tf",
   debug: "0",
 };
 const argv = process.argv.slice(2);
@@ -117,9 +120,14 @@ relay.on("connection", (down) => {
       if (msg.op === "subscribe") {
         // ftnav starts the run at the first subscription: hold it there until the viewer's other
         // panels have subscribed too (see the main part below)
-        if (stats.subscribed.size === 0) playback(true, "hold");
-        for (const s of msg.subscriptions) stats.subscribed.add(stats.topics.get(s.channelId));
+        if (stats.subscribed.size === 0) {
+          playback(true, "hold");
+          stats.firstSubscribeMs = Date.now();
+        }
+        const topics = msg.subscriptions.map((s) => stats.topics.get(s.channelId));
+        for (const t of topics) stats.subscribed.add(t);
         stats.lastSubscribeMs = Date.now();
+        if (opts.debug !== "0") log(`subscribe +${((Date.now() - stats.firstSubscribeMs) / 1000).toFixed(2)} s: ${topics.join(" ")}`);
       }
     }
   });
@@ -256,7 +264,10 @@ try {
   await dismiss.waitFor({ timeout: Number(opts["timeout-s"]) * 1000 });
   await dismiss.click();
   await page.locator('[role="tab"][aria-selected="true"][data-sidebar-key]').first().click();
-  await until("the viewer's subscriptions", () => stats.subscribed.size > 0 && Date.now() - stats.lastSubscribeMs > settleMs);
+  // The plots subscribe first; the 3D panel (a larger chunk, WebGL) seconds later under load.
+  const waitFor = opts["wait-for"].split(",").filter((t) => t);
+  await until(`the viewer's subscriptions (${waitFor.join(" ")})`, () => waitFor.every((t) => stats.subscribed.has(t)) &&
+    stats.subscribed.size > 0 && Date.now() - stats.lastSubscribeMs > settleMs);
   log(`the viewer subscribed to ${stats.subscribed.size} topics; playing`);
   playback(false, "play");
   await until(`sim t = ${opts["at-s"]} s`, () => stats.simTimeNs >= atNs);
