@@ -14,10 +14,10 @@
 //      /?ds=foxglove-websocket&ds.url=ws://RELAY&layoutId=ftnav. ftnav starts the run at the first
 //      subscription; the relay pauses it there at once (ftnav's playback control) until the viewer
 //      has subscribed to the --wait-for topics and its subscriptions have been quiet for
-//      --settle-s, so that no panel misses the run's start. Then
-//      it plays, is paused again when the run's clock (the server's `time` messages) reaches --at-s,
-//      and after --settle-s more (the viewer draws what it has) the PNG is taken. (Meanwhile the
-//      3D panel's first-use tooltip is dismissed and the left sidebar folded.)
+//      --settle-s, so that no panel misses the run's start. Then it plays, is paused again when the
+//      run's clock (the server's `time` messages) reaches --at-s, and after --settle-s more (the
+//      viewer draws what it has) the PNG is taken. (Meanwhile the 3D panel's first-use tooltip is
+//      dismissed and the left sidebar folded.)
 //
 // The relay: Foxglove Studio 1.48 (2023) opens its WebSocket with the subprotocol
 // "foxglove.websocket.v1"; foxglove-sdk 0.30, which ftnav's --live uses, accepts the same protocol
