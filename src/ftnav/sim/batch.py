@@ -306,6 +306,8 @@ class BatchSimulator:
         for _, gidx in self._grid_groups:
             self._has_grid[gidx] = True
         self._grid_r = np.zeros((n_rob, m_max))
+        self._l_scratch = np.zeros((n_rob, 3, m_max))  # the laser kernel's work space
+        self._l_seen = np.zeros((n_rob, m_max), dtype=np.bool_)
         # noise streams
         self._act = _Normals(n_rob, 2, noise_block)
         self._laser = _Normals(n_rob, m_max, noise_block)
@@ -440,7 +442,8 @@ class BatchSimulator:
         w = self._packed
         self.kern.laser_scan(mask, self.pose, self.angles, self.n_beams, self.lpar, self._grid_r, self._has_grid,
                              self._laser.buf, z_cur, self.wid, w.circles, w.c_off, w.segments, w.s_off, w.groups,
-                             w.g_off, w.bounds, self.laser_ranges_m, self.laser_no_return)
+                             w.g_off, w.bounds, self.laser_ranges_m, self.laser_no_return, self._l_scratch,
+                             self._l_seen)
 
     def _round(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
         """Python's ``round(t, 9)`` element-wise (numpy's ``round`` differs in the last digit)."""

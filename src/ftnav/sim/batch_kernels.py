@@ -36,7 +36,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ftnav.sensors.raycast_shapes import cast_rays_circles_culled, cast_rays_grouped
+from ftnav.sensors.raycast_shapes import cast_rays_grouped
 from ftnav.sensors.sectors import sectorize_kernel
 from ftnav.world.shapes import point_distance_kernel
 from ftnav.world.world import raster_point_distance_kernel
@@ -46,6 +46,7 @@ __all__ = [
     "physics_period",
     "proprio_read",
     "laser_scan",
+    "cast_circles_fused",
     "stuck_update",
     "goto_batch",
     "kernels",
@@ -312,17 +313,129 @@ def _proprio_read(active, par, dist, resid, odom, est, wheel_meas, hbias, pose, 
         est[i, 2] = heading
 
 
+# Abramowitz & Stegun 4.4.49: atan(z) = z (A1 + A3 z^2 + ... + A9 z^8) + e(z), |e| <= 1e-5 on [0, 1]
+_AT1, _AT3, _AT5, _AT7, _AT9 = 0.9998660, -0.3302995, 0.1801410, -0.0851330, 0.0208351
+#: bound (rad) of ``atan2_approx``'s error, with room (a test samples it densely).
+ATAN2_APPROX_ERR_RAD = 2e-5
+#: angular margin (rad) of the fused caster's beam windows (far above ``ATAN2_APPROX_ERR_RAD``
+#: plus the beams' spacing error, far below a beam step)
+CULL_MARGIN_RAD = 1e-4
+
+
+@njit(cache=True, inline="always")
+def atan2_approx(y, x):
+    """``math.atan2(y, x)`` within :data:`ATAN2_APPROX_ERR_RAD` (a polynomial, no libm call):
+    only used to choose which beams to test, never in a range.
+
+    >>> abs(atan2_approx(1.0, -2.0) - math.atan2(1.0, -2.0)) < ATAN2_APPROX_ERR_RAD
+    True
+    """
+    ax = abs(x)
+    ay = abs(y)
+    if ax == 0.0 and ay == 0.0:
+        return 0.0
+    if ay <= ax:
+        z = ay / ax
+        z2 = z * z
+        a = z * (_AT1 + z2 * (_AT3 + z2 * (_AT5 + z2 * (_AT7 + z2 * _AT9))))
+    else:
+        z = ax / ay
+        z2 = z * z
+        a = 0.5 * math.pi - z * (_AT1 + z2 * (_AT3 + z2 * (_AT5 + z2 * (_AT7 + z2 * _AT9))))
+    if x < 0.0:
+        a = math.pi - a
+    return -a if y < 0.0 else a
+
+
+@njit(cache=True)
+def cast_circles_fused(ox, oy, th, angles_rel, m, a0, step, circles, range_max, out, ca, sa, seen):  # pragma: no cover
+    """:func:`ftnav.sensors.raycast_shapes.cast_rays_shapes` against circles only, for
+    uniformly spaced beams, in one fused loop without allocation: ranges equal
+    ``cast_rays_shapes(ox, oy, th + angles_rel[:m], circles, no segments, range_max)`` bit for
+    bit (a test checks it).
+
+    * broad phase: a circle whose nearest point is beyond ``range_max`` is skipped (squared
+      distances, no root);
+    * each remaining circle is tested only by the beams within ``r / sqrt(d^2 - r^2)`` (an upper
+      bound of its angular half-width ``asin(r / d)``) plus :data:`CULL_MARGIN_RAD` of its
+      bearing (:func:`atan2_approx`; the beams are ``a0 + j step`` up to 1e-9 step each, see
+      ``_uniform_beams``: both far inside the margin);
+    * each beam's ``cos`` / ``sin`` is computed once, on first use, from the same world angle
+      ``th + angles_rel[j]`` as the plain caster, and each hit with the plain caster's very
+      expressions, so every range is the same ``min`` over the same values.
+
+    ``angles_rel`` ``(>= m,)`` bearings relative to ``th``; ``circles`` ``(K, 3)``; writes
+    ``out[:m]``; ``ca``, ``sa`` (float) and ``seen`` (bool), ``(>= m,)``, are scratch.
+
+    >>> out, ca, sa, seen = np.empty(2), np.empty(2), np.empty(2), np.empty(2, np.bool_)
+    >>> cast_circles_fused(0.0, 0.0, 0.0, np.array([0.0, np.pi]), 2, 0.0, np.pi,
+    ...                    np.array([[2.0, 0.0, 0.5]]), 10.0, out, ca, sa, seen)
+    >>> out.tolist()
+    [1.5, 10.0]
+    """
+    for j in range(m):
+        out[j] = range_max
+        seen[j] = False
+    two_pi = 2.0 * math.pi
+    reach = range_max * (1.0 + 1e-9) + 1e-9
+    inv_step = 1.0 / step
+    for k in range(circles.shape[0]):
+        cx = circles[k, 0] - ox
+        cy = circles[k, 1] - oy
+        r = circles[k, 2]
+        c = cx * cx + cy * cy - r * r
+        if c <= 0.0:  # origin inside: every ray reads 0
+            for j in range(m):
+                out[j] = 0.0
+            return
+        far = reach + r
+        if cx * cx + cy * cy >= far * far:
+            continue  # every hit t >= d - r >= range_max: never below the limit
+        half = r / math.sqrt(c)  # tan(asin(r / d)) >= asin(r / d)
+        if half > 0.5 * math.pi:
+            half = 0.5 * math.pi
+        rel = atan2_approx(cy, cx) - th  # bearing in the robot frame, up to whole turns
+        while rel > math.pi:
+            rel -= two_pi
+        while rel < -math.pi:
+            rel += two_pi
+        lo_a = rel - half - CULL_MARGIN_RAD - a0
+        hi_a = rel + half + CULL_MARGIN_RAD - a0
+        for shift in (-two_pi, 0.0, two_pi):
+            lo = int(math.ceil((lo_a + shift) * inv_step))
+            hi = int(math.floor((hi_a + shift) * inv_step))
+            if lo < 0:
+                lo = 0
+            if hi > m - 1:
+                hi = m - 1
+            for j in range(lo, hi + 1):
+                if not seen[j]:
+                    a = th + angles_rel[j]
+                    ca[j] = np.cos(a)
+                    sa[j] = np.sin(a)
+                    seen[j] = True
+                b = cx * ca[j] + cy * sa[j]
+                if b <= 0.0:
+                    continue
+                disc = b * b - c
+                if disc < 0.0:
+                    continue
+                t = b - np.sqrt(disc)
+                if t < out[j]:
+                    out[j] = t
+
+
 def _laser_scan(active, pose, angles, n_beams, lpar, grid_r, has_grid, z_buf, z_cur, wid, circles, c_off, segments,
-                s_off, groups, g_off, bounds, ranges, no_return):  # pragma: no cover - numba
+                s_off, groups, g_off, bounds, ranges, no_return, scratch, seen):  # pragma: no cover - numba
     """:func:`ftnav.sensors.simulate.scan_laser` for every ``active`` robot.
 
     ``angles`` ``(N, M)`` robot-frame bearings (the first ``n_beams[i]`` used); ``lpar`` ``(N, 7)``
     ``[range_min, range_max, noise_std, mount_x, uniform, a0, step]`` (``uniform`` 1.0 when
-    ``angles[i, j] = a0 + j step``: worlds of circles only are then cast with angular culling,
-    :func:`~ftnav.sensors.raycast_shapes.cast_rays_circles_culled`, same ranges); ``grid_r``
-    ``(N, M)`` raster ranges where ``has_grid``; ``z_buf[i, z_cur[i]]`` ``(M,)`` the standard
-    normals of robot ``i``'s scan (used when noise_std > 0). Writes ``ranges`` and
-    ``no_return`` ``(N, M)``."""
+    ``angles[i, j] = a0 + j step``: worlds of circles only are then cast by
+    :func:`cast_circles_fused`, same ranges); ``grid_r`` ``(N, M)`` raster ranges where
+    ``has_grid``; ``z_buf[i, z_cur[i]]`` ``(M,)`` the standard normals of robot ``i``'s scan
+    (used when noise_std > 0); ``scratch`` ``(N, 3, M)`` float and ``seen`` ``(N, M)`` bool are
+    work space (no allocation for circle worlds). Writes ``ranges`` and ``no_return`` ``(N, M)``."""
     n = pose.shape[0]
     for i in prange(n):
         if not active[i]:
@@ -338,30 +451,29 @@ def _laser_scan(active, pose, angles, n_beams, lpar, grid_r, has_grid, z_buf, z_
         w = wid[i]
         cw = circles[c_off[w]:c_off[w + 1]]
         sw = segments[s_off[w]:s_off[w + 1]]
-        r = np.empty(m)
-        if has_grid[i]:
-            for k in range(m):
-                r[k] = grid_r[i, k]
-        else:
-            for k in range(m):
-                r[k] = rmax
+        r = scratch[i, 0]
         if cw.shape[0] > 0 or sw.shape[0] > 0:
             if sw.shape[0] == 0 and lpar[i, 4] > 0.0:
-                rs = np.empty(m)
-                cast_rays_circles_culled(ox, oy, th, angles[i, :m], lpar[i, 5], lpar[i, 6], cw, rmax, rs)
+                cast_circles_fused(ox, oy, th, angles[i], m, lpar[i, 5], lpar[i, 6], cw, rmax, r, scratch[i, 1],
+                                   scratch[i, 2], seen[i])
             else:
                 a = np.empty(m)
                 for k in range(m):
                     a[k] = th + angles[i, k]
                 rs = cast_rays_grouped(ox, oy, a, cw, sw, groups[g_off[w]:g_off[w + 1]],
                                        bounds[g_off[w]:g_off[w + 1]], rmax)
-            if has_grid[i]:
-                for k in range(m):
-                    if rs[k] < r[k]:
-                        r[k] = rs[k]
-            else:
                 for k in range(m):
                     r[k] = rs[k]
+            if has_grid[i]:
+                for k in range(m):
+                    if not (r[k] < grid_r[i, k]):
+                        r[k] = grid_r[i, k]
+        elif has_grid[i]:
+            for k in range(m):
+                r[k] = grid_r[i, k]
+        else:
+            for k in range(m):
+                r[k] = rmax
         for k in range(m):
             nr = r[k] >= rmax
             v = r[k]

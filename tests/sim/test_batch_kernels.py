@@ -1,0 +1,56 @@
+"""The batched simulator's own kernels against their plain references."""
+
+import math
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ftnav.sensors.raycast_shapes import cast_rays_shapes, cast_rays_shapes_reference
+from ftnav.sensors.types import LaserConfig
+from ftnav.sim.batch_kernels import ATAN2_APPROX_ERR_RAD, atan2_approx, cast_circles_fused
+
+
+def test_atan2_approx_error_is_bounded():
+    a = np.linspace(-math.pi, math.pi, 200_001)
+    for rho in (1e-3, 1.0, 37.0):
+        xs, ys = rho * np.cos(a), rho * np.sin(a)
+        err = max(abs(atan2_approx(y, x) - math.atan2(y, x)) for x, y in zip(xs.tolist(), ys.tolist(), strict=True))
+        assert err < ATAN2_APPROX_ERR_RAD
+    for x, y in ((1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0), (-1.0, -1e-300), (1.0, 1.0)):
+        assert abs(atan2_approx(y, x) - math.atan2(y, x)) < ATAN2_APPROX_ERR_RAD
+
+
+@settings(max_examples=300, derandomize=True, deadline=None)
+@given(st.integers(0, 10_000), st.sampled_from([(360.0, 64), (360.0, 360), (200.0, 200), (240.0, 61), (90.0, 7)]),
+       st.floats(-7.0, 7.0), st.sampled_from([1.0, 4.0, 10.0]))
+def test_fused_circle_cast_equals_plain_cast(seed, laser, th, range_max):
+    rng = np.random.default_rng(seed)
+    k = int(rng.integers(0, 25))
+    circles = np.column_stack([rng.uniform(-5, 5, (k, 2)), rng.uniform(0.0, 1.0, k)])
+    ox, oy = rng.uniform(-5, 5, 2)
+    if rng.random() < 0.3 and k:  # rays tangent to a circle: the window's hardest case
+        c = circles[int(rng.integers(0, k))]
+        d = np.hypot(c[0] - ox, c[1] - oy)
+        th = float(np.arctan2(c[1] - oy, c[0] - ox) - np.arcsin(min(c[2] / d, 1.0)) * rng.choice([-1.0, 1.0]))
+        th += float(rng.choice([0.0, 1e-9, -1e-9, 1e-7]))
+    lz = LaserConfig(fov_rad=np.deg2rad(laser[0]), n_beams=laser[1], range_max_m=range_max)
+    rel = lz.angles_rad
+    m = rel.size
+    out, ca, sa = np.full(m + 3, -1.0), np.empty(m + 3), np.empty(m + 3)
+    seen = np.empty(m + 3, np.bool_)
+    relp = np.concatenate([rel, [9.0, 9.0, 9.0]])  # longer rows: only the first m are read
+    cast_circles_fused(ox, oy, th, relp, m, float(rel[0]), float(rel[1] - rel[0]), circles, range_max, out, ca, sa,
+                       seen)
+    ref = cast_rays_shapes(ox, oy, th + rel, circles, np.zeros((0, 4)), range_max)
+    assert np.array_equal(out[:m], ref)
+    assert np.all(out[m:] == -1.0)
+    assert np.allclose(out[:m], cast_rays_shapes_reference(ox, oy, th + rel, circles, np.zeros((0, 4)), range_max))
+
+
+def test_fused_circle_cast_from_inside_reads_zero():
+    out, ca, sa, seen = np.empty(8), np.empty(8), np.empty(8), np.empty(8, np.bool_)
+    rel = np.linspace(-np.pi, np.pi, 8, endpoint=False)
+    circles = np.array([[5.0, 5.0, 0.5], [0.1, 0.0, 0.3]])
+    cast_circles_fused(0.0, 0.0, 0.3, rel, 8, float(rel[0]), float(rel[1] - rel[0]), circles, 10.0, out, ca, sa, seen)
+    assert out.tolist() == [0.0] * 8
