@@ -54,3 +54,21 @@ def test_fused_circle_cast_from_inside_reads_zero():
     circles = np.array([[5.0, 5.0, 0.5], [0.1, 0.0, 0.3]])
     cast_circles_fused(0.0, 0.0, 0.3, rel, 8, float(rel[0]), float(rel[1] - rel[0]), circles, 10.0, out, ca, sa, seen)
     assert out.tolist() == [0.0] * 8
+
+
+def test_round9_is_pythons_round():
+    from ftnav.sim.batch_kernels import round9
+
+    vals = []
+    for dt in (0.01, 0.05, 0.1, 0.02, 1.0 / 3.0, 0.125):  # the loop's sums of steps, rounded each time
+        t = 0.0
+        for _ in range(3000):
+            t = round(t + dt, 9)
+            vals.append(t + dt)
+    rng = np.random.default_rng(0)
+    vals += rng.uniform(0, 4e6, 20_000).tolist() + rng.uniform(0, 1e-3, 5_000).tolist()
+    vals += [k / 1024.0 + j * 2.0**-20 for k in range(0, 40_000, 7) for j in (0, 1, -1)]  # exact ties and near
+    vals += [(2 * k + 1) * 5e-10 for k in range(2000)] + [0.0, -0.0, 1e-300, -2.5e-9, -0.0009765625]
+    for x in vals:
+        assert round9(x) == round(x, 9), x
+    assert math.isnan(round9(5e6)) and math.isnan(round9(float("nan")))

@@ -1,12 +1,13 @@
 """The batched simulator: N independent robots advanced together, one numba call per stage.
 
 :class:`BatchSimulator` holds N robots, each with its own scenario (or all with one), and
-advances every robot by one control period per :meth:`BatchSimulator.step`: the physics of the
-whole period (exact arcs, actuator lag / limits / faults / noise, clearance, collision and goal
-tests) is one :func:`~ftnav.sim.batch_kernels.physics_period` call, the encoders, heading sensor
-and pose estimate one :func:`~ftnav.sim.batch_kernels.proprio_read` call, and the laser one
+advances every robot by one control period per :meth:`BatchSimulator.step`: the whole period
+(actuator noise, exact arcs, actuator lag / limits / faults, clearance, collision and goal
+tests, time, encoders, heading sensor, pose estimate, stuck window, time limit) is one
+:func:`~ftnav.sim.batch_kernels.control_period` call over all robots, and the laser one
 :func:`~ftnav.sim.batch_kernels.laser_scan` call (plus one
-:meth:`~ftnav.sensors.raycast_grid.GridRayCaster.scan_batch` per distinct raster world).
+:meth:`~ftnav.sensors.raycast_grid.GridRayCaster.scan_batch` per distinct raster world). Python
+only refills the per-robot noise blocks and writes the reason of the runs that ended.
 
 **Bit for bit.** Robot ``i`` reset with seed ``s`` follows exactly the run of
 :class:`ftnav.sim.loop.Simulator` reset with ``s``: the same ``SeedSequence(s)`` spawns the same
@@ -63,6 +64,8 @@ OUTCOME_NAMES = ("", "goal_reached", "collision", "stuck", "timeout")
 #: Navigators with a batched decision kernel.
 BATCHED_NAVIGATORS = ("goto",)
 STUCK_WINDOW_S = 60.0
+#: Time limit (s) the batched simulator accepts (its kernel rounds time below 2**52 ns).
+MAX_TIME_S = 4.0e6
 #: Batches of at least this many robots use the parallel kernels by default.
 PARALLEL_MIN_ROBOTS = 256
 
@@ -87,38 +90,23 @@ class _Normals:
         self.m[i] = m
         self.cur[i] = self.block
 
-    def advance(self, idx: NDArray[np.int64]) -> NDArray[np.int64]:
-        """Like :meth:`take` without the copy: returns the row index ``(N,)`` of each robot's
-        next draw in ``buf`` (valid for robots of ``idx`` with ``m > 0``)."""
-        cur = self.cur.copy()
-        if idx.size == 0:
-            return cur
-        use = idx[self.m[idx] > 0]
-        for i in use[self.cur[use] >= self.block]:
+    def refill(self, mask: NDArray[np.bool_]) -> None:
+        """Draw a new block for the robots of ``mask`` ``(N,)`` that use this stream and have
+        consumed their block (a kernel then reads row ``cur[i]`` and increments it)."""
+        for i in np.flatnonzero(mask & (self.m > 0) & (self.cur >= self.block)).tolist():
             rng = self.rngs[i]
             assert rng is not None
             m = int(self.m[i])
             self.buf[i, :, :m] = rng.standard_normal((self.block, m))
             self.cur[i] = 0
-        cur[use] = self.cur[use]
-        self.cur[use] += 1
-        return cur
 
-    def take(self, idx: NDArray[np.int64]) -> NDArray[np.float64]:
-        """The next draw of each robot in ``idx``: ``(len(idx), width)`` (zeros past ``m``)."""
-        out = np.zeros((self.buf.shape[0], self.width))
-        if idx.size == 0:
-            return out
-        use = idx[self.m[idx] > 0]
-        for i in use[self.cur[use] >= self.block]:
-            rng = self.rngs[i]
-            assert rng is not None
-            m = int(self.m[i])
-            self.buf[i, :, :m] = rng.standard_normal((self.block, m))
-            self.cur[i] = 0
-        out[use] = self.buf[use, self.cur[use]]
-        self.cur[use] += 1
-        return out
+    def advance(self, mask: NDArray[np.bool_]) -> NDArray[np.int64]:
+        """:meth:`refill`, then the row index ``(N,)`` of each robot's next draw in ``buf``
+        (valid for robots of ``mask`` with ``m > 0``, whose ``cur`` is then incremented)."""
+        self.refill(mask)
+        cur = self.cur.copy()
+        self.cur[mask & (self.m > 0)] += 1
+        return cur
 
 
 @dataclass(frozen=True, slots=True)
@@ -200,6 +188,8 @@ def _check_scenario(sc: Scenario) -> None:
         raise InputError(sc.source, "sensors.laser", "the batched simulator needs a laser")
     if sc.model.diagnosis.enabled:
         raise InputError(sc.source, "diagnosis.enabled", "the batched simulator has no diagnosis layer")
+    if sc.model.time_limit_s >= MAX_TIME_S:
+        raise InputError(sc.source, "time_limit_s", f"the batched simulator keeps time below {MAX_TIME_S:g} s")
     n_sub = sc.model.control_dt_s / sc.model.physics_dt_s
     if abs(n_sub - round(n_sub)) > 1e-9:
         raise InputError(sc.source, "control_dt_s", "must be a whole multiple of physics_dt_s")
@@ -335,7 +325,8 @@ class BatchSimulator:
         self.last_nominal = np.zeros((n_rob, 2))
         self.last_actual = np.zeros((n_rob, 2))
         self.last_clearance = np.zeros(n_rob)
-        self._round_cache: dict[float, float] = {}
+        self._t_end = np.zeros(n_rob)
+        self._ended = np.zeros(n_rob, dtype=np.bool_)
 
     @staticmethod
     def _params(sc: Scenario) -> NDArray[np.float64]:
@@ -433,69 +424,52 @@ class BatchSimulator:
 
     # -- sensing -------------------------------------------------------------------------------
     def _sense(self, mask: NDArray[np.bool_]) -> None:
-        idx = np.flatnonzero(mask)
         for caster, gidx in self._grid_groups:
             sel = gidx[mask[gidx]]
             if sel.size:
                 self._grid_r[sel, : caster.angles_rad.size] = caster.scan_batch(self.pose[sel], parallel=self.parallel)
-        z_cur = self._laser.advance(idx)
+        z_cur = self._laser.advance(mask)
         w = self._packed
         self.kern.laser_scan(mask, self.pose, self.angles, self.n_beams, self.lpar, self._grid_r, self._has_grid,
                              self._laser.buf, z_cur, self.wid, w.circles, w.c_off, w.segments, w.s_off, w.groups,
                              w.g_off, w.bounds, self.laser_ranges_m, self.laser_no_return, self._l_scratch,
                              self._l_seen)
 
-    def _round(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Python's ``round(t, 9)`` element-wise (numpy's ``round`` differs in the last digit)."""
-        cache = self._round_cache
-        out = np.empty_like(t)
-        for j, v in enumerate(t.tolist()):
-            r = cache.get(v)
-            if r is None:
-                if len(cache) > 100_000:
-                    cache.clear()
-                r = cache[v] = round(v, 9)
-            out[j] = r
-        return out
-
     # -- one control period ----------------------------------------------------------------------
     def step(self, v_mps: ArrayLike, w_radps: ArrayLike, active: ArrayLike | None = None) -> None:
         """Apply commands ``(N,)`` for one control period to the robots ``active`` ``(N,)`` bool
         (default: every robot not done); the others do not move."""
         act = ~self.done if active is None else np.asarray(active, dtype=np.bool_) & ~self.done
-        idx = np.flatnonzero(act)
         v = np.ascontiguousarray(np.broadcast_to(np.asarray(v_mps, dtype=float), (self.n,)))
         w = np.ascontiguousarray(np.broadcast_to(np.asarray(w_radps, dtype=float), (self.n,)))
-        self._act_noise[idx] = 0.0 + self.par[idx, K.P_ACT_NOISE, None] * self._act.take(idx)[idx]
-        t_end = np.empty(self.n)
-        oc = np.zeros(self.n, dtype=np.int64)
+        for z in (self._act, self._enc, self._head):
+            z.refill(act)
         pk = self._packed
-        self.kern.physics_period(act, v, w, self.pose, self._speed, self._act_noise, self._dist, self.t_s, self.par,
-                         self.faults, self.n_faults, self.wid, pk.circles, pk.c_off, pk.segments, pk.s_off,
-                         pk.poly_ranges, pk.p_off, pk.r_occ, pk.r_edt, pk.r_off, pk.r_shape, pk.r_par,
-                         self.last_nominal, self.last_actual, self.last_clearance, oc, t_end)
-        for i in idx[oc[idx] == K.OUT_COLLISION].tolist():
-            self.reason[i] = f"footprint overlaps an obstacle at t={t_end[i]:.2f} s"
-        ended = oc != 0
-        self.done |= ended & act
-        self.outcome[act] = oc[act]
-        self.k[idx] += 1
-        self.t_s[idx] = self._round(t_end[idx])
-        self.kern.proprio_read(act, self.par, self._dist, self._resid, self.odom_pose, self.est_pose, self.wheel_meas,
-                       self._hbias, self.pose, self._enc.take(idx), self._head.take(idx))
-        stuck = self.kern.stuck_update(act, self.t_s, self.pose, self._trail, self._trail_head, self._trail_count,
-                               self.window, self.done)
-        for i in np.flatnonzero(stuck).tolist():
-            self.done[i] = True
-            self.outcome[i] = K.OUT_STUCK
-            self.reason[i] = f"moved less than {K.STUCK_DISTANCE_M} m in the last {self.window[i]:g} s"
-        tl = self.par[:, K.P_TLIMIT]
-        timeout = act & ~self.done & (self.t_s >= tl - 1e-9)
-        for i in np.flatnonzero(timeout).tolist():
-            self.done[i] = True
-            self.outcome[i] = K.OUT_TIMEOUT
-            self.reason[i] = f"time limit {tl[i]:g} s"
+        t_end = self._t_end
+        ended = self._ended
+        self.kern.control_period(act, v, w, self.pose, self._speed, self._act_noise, self._dist, self.t_s, self.par,
+                                 self.faults, self.n_faults, self.wid, pk.circles, pk.c_off, pk.segments, pk.s_off,
+                                 pk.poly_ranges, pk.p_off, pk.r_occ, pk.r_edt, pk.r_off, pk.r_shape, pk.r_par,
+                                 self.last_nominal, self.last_actual, self.last_clearance, self.outcome, t_end, ended,
+                                 self.k, self.done, self._resid, self.odom_pose, self.est_pose, self.wheel_meas,
+                                 self._hbias, self._trail, self._trail_head, self._trail_count, self.window,
+                                 self._act.buf, self._act.cur, self._act.m, self._enc.buf, self._enc.cur, self._enc.m,
+                                 self._head.buf, self._head.cur, self._head.m)
+        if ended.any():
+            self._reasons(np.flatnonzero(ended), t_end)
         self._sense(act)
+
+    def _reasons(self, idx: NDArray[np.int64], t_end: NDArray[np.float64]) -> None:
+        """The loop's ``reason`` strings of the robots ``idx`` whose runs ended this period."""
+        tl = self.par[:, K.P_TLIMIT]
+        for i in idx.tolist():
+            code = int(self.outcome[i])
+            if code == K.OUT_COLLISION:
+                self.reason[i] = f"footprint overlaps an obstacle at t={t_end[i]:.2f} s"
+            elif code == K.OUT_STUCK:
+                self.reason[i] = f"moved less than {K.STUCK_DISTANCE_M} m in the last {self.window[i]:g} s"
+            elif code == K.OUT_TIMEOUT:
+                self.reason[i] = f"time limit {tl[i]:g} s"
 
     # -- views ---------------------------------------------------------------------------------
     def outcome_name(self, i: int) -> str:

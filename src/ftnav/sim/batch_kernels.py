@@ -7,16 +7,16 @@ runs bit for bit:
 
 * :func:`arc_step_nb` is :func:`ftnav.robot.diffdrive.arc_step` (``dth**3`` is ``pow(dth, 3.0)``
   there and here);
-* :func:`physics_period` is one control period of :meth:`ftnav.sim.loop.Simulator.step`
+* :func:`control_period` is one control period of :meth:`ftnav.sim.loop.Simulator.step`
   (``limit_wheels``, :class:`ftnav.robot.actuator.Actuators` lag / limits / faults / held noise,
   the arc, the odometry accumulation, the clearance of
-  :func:`ftnav.world.shapes.point_distance_kernel` and the raster distance, collision and goal);
-* :func:`proprio_read` is :meth:`ftnav.robot.proprio.Odometry.read`, :meth:`HeadingSensor.read`
-  and the loop's pose estimate;
+  :func:`ftnav.world.shapes.point_distance_kernel` and the raster distance, collision and goal,
+  the time rounded as the loop rounds it (:func:`round9`), :meth:`ftnav.robot.proprio.Odometry.read`,
+  :meth:`HeadingSensor.read`, the loop's pose estimate, its stuck window and time limit);
 * :func:`laser_scan` is :func:`ftnav.sensors.simulate.scan_laser` (shapes through
-  :func:`ftnav.sensors.raycast_shapes.cast_rays_grouped`; raster ranges come precomputed from the
-  world's :class:`~ftnav.sensors.raycast_grid.GridRayCaster`);
-* :func:`stuck_update` is the loop's stuck window;
+  :func:`ftnav.sensors.raycast_shapes.cast_rays_grouped`, or :func:`cast_circles_fused` for
+  circle worlds and uniform beams; raster ranges come precomputed from the world's
+  :class:`~ftnav.sensors.raycast_grid.GridRayCaster`);
 * :func:`goto_batch` is :meth:`ftnav.control.goto.GotoNavigator.step`.
 
 Random numbers are never drawn here: the caller passes standard normals drawn from each robot's
@@ -43,11 +43,11 @@ from ftnav.world.world import raster_point_distance_kernel
 
 __all__ = [
     "arc_step_nb",
-    "physics_period",
-    "proprio_read",
+    "control_period",
+    "round9",
     "laser_scan",
     "cast_circles_fused",
-    "stuck_update",
+    "atan2_approx",
     "goto_batch",
     "kernels",
     "sectorize_batch",
@@ -159,158 +159,289 @@ def _clearance(px, py, w, radius, has_raster, circles, c_off, segments, s_off, p
     return d - radius
 
 
-def _physics_period(active, cmd_v, cmd_w, pose, speed, act_noise, dist, t, par, faults, n_faults, wid,
-                   circles, c_off, segments, s_off, poly_ranges, p_off, r_occ, r_edt, r_off, r_shape, r_par,
-                   nominal, actual, min_clear, outcome, t_end):  # pragma: no cover - numba
-    """One control period for every ``active`` robot (in place).
+@njit(cache=True)
+def round9(x):
+    """Python's ``round(x, 9)`` (correctly rounded, ties to even) for ``|x| < 2**52 * 1e-9``
+    (about 52 days in seconds); NaN beyond, which the caller rounds in Python.
 
-    Parameters (N robots, F faults at most)
+    ``p = x * 1e9`` plus its exact rounding error (Dekker's two-product) gives the exact
+    ``x * 10**9``; its nearest integer ``k`` (ties to even) over ``1e9`` is one correctly
+    rounded division, i.e. the double nearest ``k * 10**-9``, which is what CPython's
+    ``round`` returns. A test compares it with ``round`` on sums of time steps, random values
+    and exact ties.
+
+    >>> round9(0.30000000000000004), round9(0.0009765625)  # the second is an exact tie
+    (0.3, 0.000976562)
+    """
+    p = x * 1e9
+    if not abs(p) < 4503599627370496.0:  # 2**52 (and NaN): leave it to Python
+        return np.nan
+    # Dekker's two-product: err = x * 1e9 - p exactly (each factor split in two 26-bit halves)
+    t = 134217729.0 * x  # 2**27 + 1
+    xh = t - (t - x)
+    xl = x - xh
+    t = 134217729.0 * 1e9
+    bh = t - (t - 1e9)
+    bl = 1e9 - bh
+    err = ((xh * bh - p) + xh * bl + xl * bh) + xl * bl
+    # the integer nearest p + err (ties to even); p < 2**52, so 0.5 and d are multiples of ulp(p)
+    # and |err| <= ulp(p) / 2: only d == 0.5 needs err
+    f = math.floor(p)
+    d = p - f  # exact
+    if d < 0.5:
+        k = f
+    elif d > 0.5:
+        k = f + 1.0
+    elif err > 0.0:
+        k = f + 1.0
+    elif err < 0.0:
+        k = f
+    else:
+        k = f if f % 2.0 == 0.0 else f + 1.0
+    return k / 1e9
+
+
+@njit(cache=True, inline="always")
+def _physics_robot(i, cmd_v, cmd_w, pose, speed, act_noise, dist, t, par, faults, n_faults, wid, circles, c_off,
+                   segments, s_off, poly_ranges, p_off, r_occ, r_edt, r_off, r_shape, r_par, nominal, actual,
+                   min_clear):  # pragma: no cover - numba
+    """One control period of robot ``i`` (see :func:`control_period`); returns ``(outcome, t_end)``."""
+    dt = par[i, P_DT]
+    b = par[i, P_B]
+    wl_n, wr_n = _limit_wheels(cmd_v[i], cmd_w[i], par[i, P_VMAX], par[i, P_WHEEL_MAX], b)
+    nominal[i, 0] = wl_n
+    nominal[i, 1] = wr_n
+    vmax = par[i, P_WHEEL_MAX]
+    dv_max = par[i, P_DV_MAX]
+    lag = par[i, P_TAU_POS] > 0.0
+    alpha = par[i, P_ALPHA]
+    n_sub = int(par[i, P_NSUB])
+    w = wid[i]
+    has_raster = par[i, P_HAS_RASTER] > 0.0
+    radius = par[i, P_RADIUS]
+    gx = par[i, P_GX]
+    gy = par[i, P_GY]
+    tol = par[i, P_GOAL_TOL]
+    x = pose[i, 0]
+    y = pose[i, 1]
+    th = pose[i, 2]
+    ti = t[i]
+    sum_l = 0.0
+    sum_r = 0.0
+    mc = np.inf
+    out = OUT_NONE
+    for _ in range(n_sub):
+        # Actuators.step
+        vl = 0.0
+        vr = 0.0
+        for k in range(2):
+            u = wl_n if k == 0 else wr_n
+            if not math.isfinite(u):
+                u = 0.0
+            u = _pymin(_pymax(u, -vmax), vmax)
+            s = speed[i, k]
+            target = s + (u - s) * alpha if lag else u
+            new = s + _pymin(_pymax(target - s, -dv_max), dv_max)
+            speed[i, k] = new
+            if k == 0:
+                vl = new
+            else:
+                vr = new
+        for f in range(n_faults[i]):
+            if faults[i, f, 0] <= ti < faults[i, f, 1]:
+                vl = faults[i, f, 2] * vl + faults[i, f, 4]
+                vr = faults[i, f, 3] * vr + faults[i, f, 5]
+        vl = vl + act_noise[i, 0]
+        vr = vr + act_noise[i, 1]
+        sum_l += vl
+        sum_r += vr
+        x, y, th = arc_step_nb(x, y, th, 0.5 * (vr + vl), (vr - vl) / b, dt)
+        dist[i, 0] += vl * dt
+        dist[i, 1] += vr * dt
+        ti += dt
+        c = _clearance(x, y, w, radius, has_raster, circles, c_off, segments, s_off, poly_ranges, p_off,
+                       r_occ, r_edt, r_off, r_shape, r_par)
+        mc = _pymin(mc, c)
+        if c < 0.0:
+            out = OUT_COLLISION
+            break
+        if math.hypot(x - gx, y - gy) <= tol:
+            out = OUT_GOAL
+            break
+    pose[i, 0] = x
+    pose[i, 1] = y
+    pose[i, 2] = th
+    denom = n_sub if n_sub > 1 else 1
+    actual[i, 0] = sum_l / denom
+    actual[i, 1] = sum_r / denom
+    min_clear[i] = mc
+    return out, ti
+
+
+@njit(cache=True, inline="always")
+def _proprio_robot(i, par, dist, resid, odom, est, wheel_meas, hbias, pose, s0z, s1z, hz0, hz1):  # pragma: no cover
+    """Encoders, heading sensor and the pose estimate of robot ``i`` at the end of a period
+    (:meth:`ftnav.robot.proprio.Odometry.read`, :meth:`HeadingSensor.read`, the loop's estimate).
+    ``s0z``, ``s1z``: the slip normals (used when ``P_SLIP > 0``); ``hz0``, ``hz1``: the heading
+    normals ``[drift, noise]`` when each is on, packed from the first."""
+    period = par[i, P_PERIOD]
+    mpt = par[i, P_M_PER_TICK]
+    d0 = dist[i, 0]
+    d1 = dist[i, 1]
+    slip = par[i, P_SLIP]
+    if slip > 0.0:
+        d0 = d0 * (1.0 + (0.0 + slip * s0z))
+        d1 = d1 * (1.0 + (0.0 + slip * s1z))
+    ticks0 = d0 / mpt + resid[i, 0]
+    whole0 = math.floor(ticks0)
+    resid[i, 0] = ticks0 - whole0
+    tr0 = whole0 * mpt
+    ticks1 = d1 / mpt + resid[i, 1]
+    whole1 = math.floor(ticks1)
+    resid[i, 1] = ticks1 - whole1
+    tr1 = whole1 * mpt
+    dist[i, 0] = 0.0
+    dist[i, 1] = 0.0
+    sp0 = tr0 / period
+    sp1 = tr1 / period
+    wheel_meas[i, 0] = sp0
+    wheel_meas[i, 1] = sp1
+    v = 0.5 * (sp0 + sp1)
+    w = (sp1 - sp0) / par[i, P_B]
+    ox, oy, oth = arc_step_nb(odom[i, 0], odom[i, 1], odom[i, 2], v, w, period)
+    odom[i, 0] = ox
+    odom[i, 1] = oy
+    odom[i, 2] = oth
+    # heading sensor
+    hz = hz0
+    drift = par[i, P_HEAD_DRIFT]
+    if drift > 0.0:
+        hbias[i] += 0.0 + drift * hz0
+        hz = hz1
+    hn = par[i, P_HEAD_NOISE]
+    noise = 0.0 + hn * hz if hn > 0.0 else 0.0
+    heading = (pose[i, 2] + hbias[i] + noise + math.pi) % (2.0 * math.pi) - math.pi
+    # the loop's estimate: odometry travel along the mid heading
+    e2 = est[i, 2]
+    mid = e2 + 0.5 * ((heading - e2 + math.pi) % (2.0 * math.pi) - math.pi)
+    d = 0.5 * (tr0 + tr1)
+    est[i, 0] = est[i, 0] + d * math.cos(mid)
+    est[i, 1] = est[i, 1] + d * math.sin(mid)
+    est[i, 2] = heading
+
+
+@njit(cache=True, inline="always")
+def _stuck_robot(i, ti, pose, trail, head, count, window, done):  # pragma: no cover - numba
+    """The loop's stuck test of robot ``i``: append ``(t, x, y)`` to its ring ``trail[i]``, drop
+    samples older than ``window[i]``; True when it moved less than ``STUCK_DISTANCE_M`` over the
+    whole window (only when not ``done``)."""
+    cap = trail.shape[1]
+    px = pose[i, 0]
+    py = pose[i, 1]
+    j = (head[i] + count[i]) % cap
+    trail[i, j, 0] = ti
+    trail[i, j, 1] = px
+    trail[i, j, 2] = py
+    count[i] += 1
+    win = window[i]
+    while count[i] > 1 and trail[i, (head[i] + 1) % cap, 0] <= ti - win:
+        head[i] = (head[i] + 1) % cap
+        count[i] -= 1
+    if not done and trail[i, head[i], 0] <= ti - win + 1e-9:
+        for q in range(count[i]):
+            jj = (head[i] + q) % cap
+            if math.hypot(trail[i, jj, 1] - px, trail[i, jj, 2] - py) >= STUCK_DISTANCE_M:
+                return False
+        return True
+    return False
+
+
+def _control_period(active, cmd_v, cmd_w, pose, speed, act_noise, dist, t, par, faults, n_faults, wid,
+                    circles, c_off, segments, s_off, poly_ranges, p_off, r_occ, r_edt, r_off, r_shape, r_par,
+                    nominal, actual, min_clear, outcome, t_end, ended, k_steps, done, resid, odom, est, wheel_meas,
+                    hbias, trail, head, count, window, act_z, act_cur, act_m, enc_z, enc_cur, enc_m, head_z,
+                    head_cur, head_m):  # pragma: no cover - numba
+    """One control period of :meth:`ftnav.sim.loop.Simulator.step` for every ``active`` robot,
+    in place, in one loop over robots: the actuator noise of the period, the physics
+    (``limit_wheels``, :class:`ftnav.robot.actuator.Actuators` lag / limits / faults / held
+    noise, the arc, the odometry accumulation, the clearance of
+    :func:`ftnav.world.shapes.point_distance_kernel` and the raster distance, collision and
+    goal), the time step count and the rounded time, the encoders, heading sensor and pose
+    estimate, the stuck window and the time limit.
+
+    Parameters (N robots, F faults at most, B rows of noise per block)
     ----------
     active : (N,) bool
     cmd_v, cmd_w : (N,) float
         Commanded speed (m/s) and turn rate (rad/s).
     pose : (N, 3)  true pose, updated.
     speed : (N, 2)  motor speeds before faults and noise, updated.
-    act_noise : (N, 2)  the held actuator noise of this period (m/s).
-    dist : (N, 2)  true wheel travel since the last encoder read (m), updated.
-    t : (N,)  time (s) at the start of the period (rounded as the loop rounds it).
+    act_noise : (N, 2)  out: the held actuator noise of this period (m/s).
+    dist : (N, 2)  true wheel travel since the last encoder read (m), updated (zeroed by the read).
+    t : (N,)  time (s), updated to the rounded end of the period (``round(t, 9)`` as the loop).
     faults : (N, F, 6)  ``[onset, end, gain_l, gain_r, bias_l, bias_r]``; ``n_faults`` (N,).
     nominal, actual : (N, 2) out  limited wheel command; mean actual wheel speeds.
     min_clear : (N,) out  least clearance over the period (m).
-    outcome : (N,) int out  0, ``OUT_GOAL`` or ``OUT_COLLISION``.
-    t_end : (N,) out  time after the last physics step taken (not rounded).
+    outcome : (N,) int  updated: ``OUT_GOAL``, ``OUT_COLLISION``, ``OUT_STUCK``, ``OUT_TIMEOUT``.
+    t_end : (N,) out  time after the last physics step taken (not rounded; NaN rounds are left to
+        the caller: ``t`` is then set to NaN).
+    ended : (N,) bool out  the robot's run ended in this period.
+    k_steps : (N,) int  control steps, incremented; ``done`` (N,) bool, updated.
+    resid, odom, est, wheel_meas, hbias : the encoder residues (N, 2), odometry pose (N, 3), pose
+        estimate (N, 3), measured wheel speeds (N, 2), heading bias (N,), updated.
+    trail (N, C, 3), head, count (N,), window (N,)  the stuck window's rings.
+    act_z, enc_z, head_z : (N, B, 2)  per-robot blocks of standard normals; row ``*_cur[i]`` is
+        robot ``i``'s next draw when ``*_m[i] > 0`` (then ``*_cur[i]`` is incremented; the caller
+        refills a block before it runs out).
     """
     n = pose.shape[0]
     for i in prange(n):
+        ended[i] = False
         if not active[i]:
             continue
-        dt = par[i, P_DT]
-        b = par[i, P_B]
-        wl_n, wr_n = _limit_wheels(cmd_v[i], cmd_w[i], par[i, P_VMAX], par[i, P_WHEEL_MAX], b)
-        nominal[i, 0] = wl_n
-        nominal[i, 1] = wr_n
-        vmax = par[i, P_WHEEL_MAX]
-        dv_max = par[i, P_DV_MAX]
-        lag = par[i, P_TAU_POS] > 0.0
-        alpha = par[i, P_ALPHA]
-        n_sub = int(par[i, P_NSUB])
-        w = wid[i]
-        has_raster = par[i, P_HAS_RASTER] > 0.0
-        radius = par[i, P_RADIUS]
-        gx = par[i, P_GX]
-        gy = par[i, P_GY]
-        tol = par[i, P_GOAL_TOL]
-        x = pose[i, 0]
-        y = pose[i, 1]
-        th = pose[i, 2]
-        ti = t[i]
-        sum_l = 0.0
-        sum_r = 0.0
-        mc = np.inf
-        out = OUT_NONE
-        for _ in range(n_sub):
-            # Actuators.step
-            vl = 0.0
-            vr = 0.0
-            for k in range(2):
-                u = wl_n if k == 0 else wr_n
-                if not math.isfinite(u):
-                    u = 0.0
-                u = _pymin(_pymax(u, -vmax), vmax)
-                s = speed[i, k]
-                target = s + (u - s) * alpha if lag else u
-                new = s + _pymin(_pymax(target - s, -dv_max), dv_max)
-                speed[i, k] = new
-                if k == 0:
-                    vl = new
-                else:
-                    vr = new
-            for f in range(n_faults[i]):
-                if faults[i, f, 0] <= ti < faults[i, f, 1]:
-                    vl = faults[i, f, 2] * vl + faults[i, f, 4]
-                    vr = faults[i, f, 3] * vr + faults[i, f, 5]
-            vl = vl + act_noise[i, 0]
-            vr = vr + act_noise[i, 1]
-            sum_l += vl
-            sum_r += vr
-            x, y, th = arc_step_nb(x, y, th, 0.5 * (vr + vl), (vr - vl) / b, dt)
-            dist[i, 0] += vl * dt
-            dist[i, 1] += vr * dt
-            ti += dt
-            c = _clearance(x, y, w, radius, has_raster, circles, c_off, segments, s_off, poly_ranges, p_off,
-                           r_occ, r_edt, r_off, r_shape, r_par)
-            mc = _pymin(mc, c)
-            if c < 0.0:
-                out = OUT_COLLISION
-                break
-            if math.hypot(x - gx, y - gy) <= tol:
-                out = OUT_GOAL
-                break
-        pose[i, 0] = x
-        pose[i, 1] = y
-        pose[i, 2] = th
-        denom = n_sub if n_sub > 1 else 1
-        actual[i, 0] = sum_l / denom
-        actual[i, 1] = sum_r / denom
-        min_clear[i] = mc
-        outcome[i] = out
-        t_end[i] = ti
-
-
-def _proprio_read(active, par, dist, resid, odom, est, wheel_meas, hbias, pose, slip_z, head_z):  # pragma: no cover
-    """Encoders, heading sensor and the pose estimate at the end of a period (in place).
-
-    ``slip_z`` ``(N, 2)`` and ``head_z`` ``(N, 2)`` are the standard normals this read consumes
-    (slip: both wheels when ``P_SLIP > 0``; heading: ``[drift, noise]`` when each is on, packed
-    from index 0)."""
-    n = pose.shape[0]
-    for i in prange(n):
-        if not active[i]:
-            continue
-        period = par[i, P_PERIOD]
-        mpt = par[i, P_M_PER_TICK]
-        d0 = dist[i, 0]
-        d1 = dist[i, 1]
-        slip = par[i, P_SLIP]
-        if slip > 0.0:
-            d0 = d0 * (1.0 + (0.0 + slip * slip_z[i, 0]))
-            d1 = d1 * (1.0 + (0.0 + slip * slip_z[i, 1]))
-        ticks0 = d0 / mpt + resid[i, 0]
-        whole0 = math.floor(ticks0)
-        resid[i, 0] = ticks0 - whole0
-        tr0 = whole0 * mpt
-        ticks1 = d1 / mpt + resid[i, 1]
-        whole1 = math.floor(ticks1)
-        resid[i, 1] = ticks1 - whole1
-        tr1 = whole1 * mpt
-        dist[i, 0] = 0.0
-        dist[i, 1] = 0.0
-        s0 = tr0 / period
-        s1 = tr1 / period
-        wheel_meas[i, 0] = s0
-        wheel_meas[i, 1] = s1
-        v = 0.5 * (s0 + s1)
-        w = (s1 - s0) / par[i, P_B]
-        ox, oy, oth = arc_step_nb(odom[i, 0], odom[i, 1], odom[i, 2], v, w, period)
-        odom[i, 0] = ox
-        odom[i, 1] = oy
-        odom[i, 2] = oth
-        # heading sensor
-        j = 0
-        drift = par[i, P_HEAD_DRIFT]
-        if drift > 0.0:
-            hbias[i] += 0.0 + drift * head_z[i, 0]
-            j = 1
-        hn = par[i, P_HEAD_NOISE]
-        noise = 0.0 + hn * head_z[i, j] if hn > 0.0 else 0.0
-        heading = (pose[i, 2] + hbias[i] + noise + math.pi) % (2.0 * math.pi) - math.pi
-        # the loop's estimate: odometry travel along the mid heading
-        e2 = est[i, 2]
-        mid = e2 + 0.5 * ((heading - e2 + math.pi) % (2.0 * math.pi) - math.pi)
-        d = 0.5 * (tr0 + tr1)
-        est[i, 0] = est[i, 0] + d * math.cos(mid)
-        est[i, 1] = est[i, 1] + d * math.sin(mid)
-        est[i, 2] = heading
+        s_act = par[i, P_ACT_NOISE]
+        if act_m[i] > 0:
+            r = act_cur[i]
+            act_noise[i, 0] = 0.0 + s_act * act_z[i, r, 0]
+            act_noise[i, 1] = 0.0 + s_act * act_z[i, r, 1]
+            act_cur[i] = r + 1
+        else:
+            act_noise[i, 0] = 0.0 + s_act * 0.0
+            act_noise[i, 1] = 0.0 + s_act * 0.0
+        oc, te = _physics_robot(i, cmd_v, cmd_w, pose, speed, act_noise, dist, t, par, faults, n_faults, wid,
+                                circles, c_off, segments, s_off, poly_ranges, p_off, r_occ, r_edt, r_off, r_shape,
+                                r_par, nominal, actual, min_clear)
+        t_end[i] = te
+        outcome[i] = oc
+        if oc != OUT_NONE:
+            done[i] = True
+            ended[i] = True
+        k_steps[i] += 1
+        ti = round9(te)
+        t[i] = ti
+        s0 = 0.0
+        s1 = 0.0
+        if enc_m[i] > 0:
+            r = enc_cur[i]
+            s0 = enc_z[i, r, 0]
+            s1 = enc_z[i, r, 1]
+            enc_cur[i] = r + 1
+        h0 = 0.0
+        h1 = 0.0
+        if head_m[i] > 0:
+            r = head_cur[i]
+            h0 = head_z[i, r, 0]
+            h1 = head_z[i, r, 1]
+            head_cur[i] = r + 1
+        _proprio_robot(i, par, dist, resid, odom, est, wheel_meas, hbias, pose, s0, s1, h0, h1)
+        if _stuck_robot(i, ti, pose, trail, head, count, window, done[i]):
+            done[i] = True
+            ended[i] = True
+            outcome[i] = OUT_STUCK
+        elif not done[i] and ti >= par[i, P_TLIMIT] - 1e-9:
+            done[i] = True
+            ended[i] = True
+            outcome[i] = OUT_TIMEOUT
 
 
 # Abramowitz & Stegun 4.4.49: atan(z) = z (A1 + A3 z^2 + ... + A9 z^8) + e(z), |e| <= 1e-5 on [0, 1]
@@ -488,40 +619,6 @@ def _laser_scan(active, pose, angles, n_beams, lpar, grid_r, has_grid, z_buf, z_
             no_return[i, k] = nr
 
 
-def _stuck_update(active, t, pose, trail, head, count, window, done):  # pragma: no cover - numba
-    """The loop's stuck test: append ``(t, x, y)`` to each robot's ring ``trail`` ``(N, C, 3)``,
-    drop samples older than ``window`` ``(N,)``, and return ``(N,)`` bool: stuck now (moved less
-    than ``STUCK_DISTANCE_M`` over the whole window; only for robots not ``done``)."""
-    n = pose.shape[0]
-    cap = trail.shape[1]
-    out = np.zeros(n, dtype=np.bool_)
-    for i in prange(n):
-        if not active[i]:
-            continue
-        ti = t[i]
-        px = pose[i, 0]
-        py = pose[i, 1]
-        j = (head[i] + count[i]) % cap
-        trail[i, j, 0] = ti
-        trail[i, j, 1] = px
-        trail[i, j, 2] = py
-        count[i] += 1
-        win = window[i]
-        while count[i] > 1 and trail[i, (head[i] + 1) % cap, 0] <= ti - win:
-            head[i] = (head[i] + 1) % cap
-            count[i] -= 1
-        if not done[i] and trail[i, head[i], 0] <= ti - win + 1e-9:
-            moved = False
-            for q in range(count[i]):
-                jj = (head[i] + q) % cap
-                if math.hypot(trail[i, jj, 1] - px, trail[i, jj, 2] - py) >= STUCK_DISTANCE_M:
-                    moved = True
-                    break
-            if not moved:
-                out[i] = True
-    return out
-
-
 def _goto_batch(active, est, wps, wp_off, rest, gpar, index, out_v, out_w, out_mode):  # pragma: no cover
     """:meth:`ftnav.control.goto.GotoNavigator.step` for N robots.
 
@@ -588,23 +685,19 @@ def _goto_batch(active, est, wps, wp_off, rest, gpar, index, out_v, out_w, out_m
 
 
 class _Kernels:
-    """The five robot-loop kernels compiled one way (serial or over ``prange``)."""
+    """The three robot-loop kernels compiled one way (serial or over ``prange``)."""
 
     def __init__(self, parallel: bool) -> None:
         jit = njit(cache=True, parallel=parallel)
-        self.physics_period = jit(_physics_period)
-        self.proprio_read = jit(_proprio_read)
+        self.control_period = jit(_control_period)
         self.laser_scan = jit(_laser_scan)
-        self.stuck_update = jit(_stuck_update)
         self.goto_batch = jit(_goto_batch)
 
 
 _SERIAL = _Kernels(False)
 _PARALLEL = _Kernels(True)
-physics_period = _SERIAL.physics_period
-proprio_read = _SERIAL.proprio_read
+control_period = _SERIAL.control_period
 laser_scan = _SERIAL.laser_scan
-stuck_update = _SERIAL.stuck_update
 goto_batch = _SERIAL.goto_batch
 
 
