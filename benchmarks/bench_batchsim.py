@@ -61,13 +61,13 @@ def circles_world(rng: np.random.Generator, n: int = 20) -> np.ndarray:
     return np.array(out)
 
 
-def base_scenario(n_beams: int, grid_file: str | None = None):
+def base_scenario(n_beams: int, grid_file: str | None = None, noise: bool = True):
     d = {
         "name": "bench-batch",
         "robot": {"preset": "paper", "radius_m": 0.2, "v_wheel_max_mps": 1.0},
-        "actuator": {"noise_std_mps": 0.002},
-        "sensors": {"laser": {"fov_deg": 360, "n_beams": n_beams, "range_max_m": 10.0, "noise_std_m": 0.01,
-                              "mount_x_m": 0.0, "n_sectors": 20}},
+        "actuator": {"noise_std_mps": 0.002 if noise else 0.0},
+        "sensors": {"laser": {"fov_deg": 360, "n_beams": n_beams, "range_max_m": 10.0,
+                              "noise_std_m": 0.01 if noise else 0.0, "mount_x_m": 0.0, "n_sectors": 20}},
         "start": {"x_m": 5.0, "y_m": 5.0, "theta_deg": 0},
         "goal": {"x_m": 9.5, "y_m": 9.5},
         "time_limit_s": 1e5,
@@ -108,22 +108,30 @@ def timed_steps(sim: BatchSimulator, steps: int, rng: np.random.Generator) -> li
 
 
 # -- 1. lidar1000 -------------------------------------------------------------------------------
-def ftnav_lidar1000(n: int, steps: int) -> dict:
+def lidar_worlds(n: int) -> list[World]:
+    """``n`` worlds of 20 circles each (one per robot)."""
+    rng = np.random.default_rng(1)
+    return [World([Circle((float(a), float(b)), float(r)) for a, b, r in circles_world(rng)]) for _ in range(n)]
+
+
+def ftnav_lidar1000(worlds: list[World], steps: int, noise: bool = True, cores: int = 1) -> dict:
+    """Step times of ``len(worlds)`` robots, robot ``i`` alone in ``worlds[i]``, on ``cores``
+    numba threads (serial kernels for 1, ``prange`` kernels for 2)."""
     import numba
 
+    n = len(worlds)
     rng = np.random.default_rng(1)
-    base = base_scenario(64)
-    scs = []
-    for _ in range(n):
-        c = circles_world(rng)
-        scs.append(dataclasses.replace(base, world=World([Circle((float(a), float(b)), float(r)) for a, b, r in c])))
-    numba.set_num_threads(1)
-    sim = BatchSimulator(scs, parallel=False)
+    base = base_scenario(64, noise=noise)
+    scs = [dataclasses.replace(base, world=w) for w in worlds]
+    numba.set_num_threads(cores)
+    sim = BatchSimulator(scs, parallel=cores > 1)
     sim.reset(np.arange(n))
     timed_steps(sim, 3, rng)  # JIT warm-up / cache load
     t = timed_steps(sim, steps, rng)
-    return {"robots": n, "beams": 64, "circles_per_robot": 20, "steps": steps, "step_ms": [x * 1e3 for x in t],
-            "step_ms_median": statistics.median(t) * 1e3, "step_ms_min": min(t) * 1e3,
+    numba.set_num_threads(1)
+    return {"robots": n, "beams": 64, "circles_per_robot": 20, "noise": noise, "cores": cores, "steps": steps,
+            "step_ms": [x * 1e3 for x in t], "step_ms_median": statistics.median(t) * 1e3,
+            "step_ms_min": min(t) * 1e3, "step_cpu_ms": [x * 1e3 for x in CPU_TIMES],
             "step_cpu_ms_median": statistics.median(CPU_TIMES) * 1e3}
 
 
@@ -160,18 +168,21 @@ t0 = time.perf_counter()
 env = irsim.make(str(p), display=False, save_ani=False)
 build = time.perf_counter() - t0
 env.step()
-ts = []
+ts, cs = [], []
 for _ in range(steps):
+    c0 = time.process_time()
     t0 = time.perf_counter()
     env.step()
     ts.append(time.perf_counter() - t0)
+    cs.append(time.process_time() - c0)
 try:
     from irsim.env import _cpp_sim
     peer = "irsim-x" if _cpp_sim.HAS_C_CORE else "ir-sim"
 except ImportError:
     peer = "ir-sim"
 print(json.dumps({"peer": peer, "robots": n, "steps": steps, "build_s": build,
-                  "step_ms": [t * 1e3 for t in ts], "step_ms_median": statistics.median(ts) * 1e3}))
+                  "step_ms": [t * 1e3 for t in ts], "step_ms_median": statistics.median(ts) * 1e3,
+                  "step_cpu_ms_median": statistics.median(cs) * 1e3}))
 """
 
 
@@ -201,15 +212,17 @@ build = time.perf_counter() - t0
 act = np.column_stack([np.full(n, 0.3), rng.uniform(-0.8, 0.8, n)]).astype(np.float32)
 env.step(act)
 scan = env.get_lidar_scan()
-ts = []
+ts, cs = [], []
 for _ in range(steps):
+    c0 = time.process_time()
     t0 = time.perf_counter()
     env.step(act)
     scan = env.get_lidar_scan()
     ts.append(time.perf_counter() - t0)
+    cs.append(time.process_time() - c0)
 print(json.dumps({"peer": "irsim-x batch", "robots": n, "steps": steps, "build_s": build,
                   "scan_shape": list(scan.shape), "step_ms": [t * 1e3 for t in ts],
-                  "step_ms_median": statistics.median(ts) * 1e3}))
+                  "step_ms_median": statistics.median(ts) * 1e3, "step_cpu_ms_median": statistics.median(cs) * 1e3}))
 """
 
 
@@ -291,7 +304,9 @@ def ftnav_grid4096(n: int, steps: int) -> dict:
 
 
 # -- 3. vector256 -------------------------------------------------------------------------------
-def vector256(n: int, steps: int) -> dict:
+def vector256(n: int, steps: int, repeats: int) -> dict:
+    """``repeats`` rounds, each timing ``steps`` steps of ours then of ``SyncVectorEnv`` (same
+    actions, seeds reset before each round): the ratio per round and its median."""
     from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
     from ftnav.gym import NavigateEnv
@@ -303,96 +318,133 @@ def vector256(n: int, steps: int) -> dict:
     rng = np.random.default_rng(0)
     acts = rng.uniform(-1, 1, (steps + 5, n, 2)).astype(np.float32)
     acts[..., 0] = np.abs(acts[..., 0])
-    rates = {}
-    same = True
-    for name, env in (("vector_env", ours), ("sync_vector_env", sync)):
+    for env in (ours, sync):  # warm-up (JIT cache load, first resets)
         env.reset(seed=0)
         for k in range(5):
             env.step(acts[k])
-        env.reset(seed=0)
-        t0 = time.perf_counter()
-        last = None
-        for k in range(steps):
-            last = env.step(acts[k])
-        rates[name] = steps * n / (time.perf_counter() - t0)
-        if name == "vector_env":
-            ref = last
-        else:
-            same = bool(np.array_equal(ref[1], last[1]) and np.array_equal(ref[0]["sectors"], last[0]["sectors"]))
-    return {"envs": n, "steps": steps, "env_steps_per_s": rates,
-            "ratio_vector_over_sync": rates["vector_env"] / rates["sync_vector_env"],
+    rates: dict[str, list[float]] = {"vector_env": [], "sync_vector_env": []}
+    cpu_rates: dict[str, list[float]] = {"vector_env": [], "sync_vector_env": []}
+    same = True
+    for _ in range(repeats):
+        last = {}
+        for name, env in (("vector_env", ours), ("sync_vector_env", sync)):
+            env.reset(seed=0)
+            c0 = time.process_time()
+            t0 = time.perf_counter()
+            out = None
+            for k in range(steps):
+                out = env.step(acts[k])
+            rates[name].append(steps * n / (time.perf_counter() - t0))
+            cpu_rates[name].append(steps * n / max(time.process_time() - c0, 1e-9))
+            last[name] = out
+        a, b = last["vector_env"], last["sync_vector_env"]
+        same = same and bool(np.array_equal(a[1], b[1]) and np.array_equal(a[0]["sectors"], b[0]["sectors"]))
+    ratios = [v / s for v, s in zip(rates["vector_env"], rates["sync_vector_env"], strict=True)]
+    cpu_ratios = [v / s for v, s in zip(cpu_rates["vector_env"], cpu_rates["sync_vector_env"], strict=True)]
+    return {"envs": n, "steps": steps, "repeats": repeats, "env_steps_per_s": rates,
+            "env_steps_per_cpu_s": cpu_rates, "ratio_vector_over_sync": ratios,
+            "ratio_vector_over_sync_median": statistics.median(ratios),
+            "ratio_cpu_median": statistics.median(cpu_ratios),
+            "env_steps_per_s_median": {k: statistics.median(v) for k, v in rates.items()},
             "last_step_identical": same}
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--only", choices=("lidar1000", "peers", "grid4096", "vector256"), action="append",
+                    help="run only these parts (repeatable); the JSON then holds only them")
     a = ap.parse_args()
     q = a.quick
+    parts = set(a.only or ("lidar1000", "peers", "grid4096", "vector256"))
     res: dict = {"machine": machine_info(), "quick": q, "load_average_at_start": list(os.getloadavg())}
     rows = []
 
-    l1 = ftnav_lidar1000(1000, 10 if q else 50)
-    res["lidar1000"] = l1
-    rows.append(["lidar1000: ftnav step, 1000 robots (1 core)", l1["step_ms_median"], "ms", None])
-    rows.append(["lidar1000: ftnav step CPU time, 1000 robots", l1["step_cpu_ms_median"], "ms", None])
-    rows.append(["lidar1000: IR-SIM's own figure, 1000 robots (their machine)", IRSIM_MS_REPORTED, "ms",
-                 IRSIM_MS_REPORTED / l1["step_ms_median"]])
-    # the peers are run with fewer robots (pure-Python ir-sim takes seconds per step at 50): ftnav
-    # is timed at the same count for the ratio, and the peer's per-robot cost is reported
-    n_peer = 50 if q else 100
-    small = ftnav_lidar1000(n_peer, 10 if q else 50)
-    l1["ftnav_at_peer_count"] = small
-    peers = {}
-    for kind in ("ir-sim", "irsim-x"):
-        py = peer_python(kind)
+    if parts & {"lidar1000", "peers"}:
+        worlds = lidar_worlds(1000)
+        steps = 10 if q else 60
+        l1 = ftnav_lidar1000(worlds, steps)
+        res["lidar1000"] = l1
+        rows.append(["lidar1000: ftnav step, 1000 robots, noise on (1 core)", l1["step_ms_median"], "ms", None])
+        rows.append(["lidar1000: ftnav step CPU time, noise on (1 core)", l1["step_cpu_ms_median"], "ms", None])
+        quiet = ftnav_lidar1000(worlds, steps, noise=False)
+        l1["noise_free"] = quiet
+        rows.append(["lidar1000: ftnav step, noise off as the peers (1 core)", quiet["step_ms_median"], "ms", None])
+        rows.append(["lidar1000: ftnav step CPU time, noise off (1 core)", quiet["step_cpu_ms_median"], "ms", None])
+        if "lidar1000" in parts:
+            two = ftnav_lidar1000(worlds, steps, cores=2)
+            l1["two_cores"] = two
+            rows.append(["lidar1000: ftnav step, noise on (2 cores, prange)", two["step_ms_median"], "ms",
+                         l1["step_ms_median"] / two["step_ms_median"]])
+            rows.append(["lidar1000: ftnav step CPU time of both threads (2 cores)", two["step_cpu_ms_median"], "ms",
+                         None])
+        rows.append(["lidar1000: IR-SIM's own figure, 1000 robots (their machine)", IRSIM_MS_REPORTED, "ms",
+                     IRSIM_MS_REPORTED / quiet["step_ms_median"]])
+    if "peers" in parts:
+        peers: dict = {}
+        # pure-Python IR-SIM takes seconds per step at 50 robots: two smaller counts give its
+        # scaling; ftnav (noise off, as the peers) is timed at the same counts for the ratio
+        counts = (5, 20) if q else (25, 100)
+        small = {c: ftnav_lidar1000(worlds[:c], 10 if q else 30, noise=False) for c in counts}
+        l1["ftnav_at_peer_counts"] = {str(c): v for c, v in small.items()}
+        for kind in ("ir-sim", "irsim-x"):
+            py = peer_python(kind)
+            for c in counts:
+                key = f"{kind} {c}"
+                if py is None:
+                    peers[key] = {"skipped": f"{kind} not installed (make bench installs it)"}
+                    continue
+                p = run_peer(py, c, 2 if q else 3, 600 if q else 1500)
+                if "step_ms_median" in p:
+                    p["ratio_peer_over_ftnav_same_robots"] = p["step_ms_median"] / small[c]["step_ms_median"]
+                    p["ms_per_robot"] = p["step_ms_median"] / c
+                    rows.append([f"lidar1000: {p['peer']} step, {c} robots (ftnav {small[c]['step_ms_median']:.3g} ms)",
+                                 p["step_ms_median"], "ms", p["ratio_peer_over_ftnav_same_robots"]])
+                else:
+                    rows.append([f"lidar1000: {kind}, {c} robots", None, p["skipped"], None])
+                peers[key] = p
+        py = peer_python("irsim-x")
         if py is None:
-            peers[kind] = {"skipped": f"{kind} not installed (make bench installs it)"}
-            continue
-        peers[kind] = run_peer(py, n_peer, 2 if q else 3, 600 if q else 1500)
-    py = peer_python("irsim-x")
-    if py is None:
-        peers["irsim-x batch"] = {"skipped": "irsim-x not installed (make bench installs it)"}
-    else:
-        bx = run_peer(py, 1000, 5 if q else 20, 300, PEER_BATCH_SCRIPT)
-        if "step_ms_median" in bx:
-            bx["ratio_peer_over_ftnav_1000"] = bx["step_ms_median"] / l1["step_ms_median"]
-            rows.append(["lidar1000: irsim-x batch mode step, 1000 robots (shared obstacles)", bx["step_ms_median"],
-                         "ms", bx["ratio_peer_over_ftnav_1000"]])
+            peers["irsim-x batch"] = {"skipped": "irsim-x not installed (make bench installs it)"}
         else:
-            rows.append(["lidar1000: irsim-x batch mode", None, bx["skipped"], None])
-        peers["irsim-x batch"] = bx
-    l1["peers"] = peers
-    l1["irsim_reported_ms"] = IRSIM_MS_REPORTED
-    for kind, p in peers.items():
-        if kind == "irsim-x batch":
-            continue
-        if "step_ms_median" in p:
-            ratio = p["step_ms_median"] / small["step_ms_median"]
-            p["ratio_peer_over_ftnav_same_robots"] = ratio
-            p["ms_per_robot"] = p["step_ms_median"] / n_peer
-            rows.append([f"lidar1000: {p['peer']} step, {n_peer} robots", p["step_ms_median"], "ms", ratio])
-        else:
-            rows.append([f"lidar1000: {kind}", None, p["skipped"], None])
-    rows.append([f"lidar1000: ftnav step, {n_peer} robots (1 core)", small["step_ms_median"], "ms", None])
+            bx = run_peer(py, 1000, 5 if q else 20, 300, PEER_BATCH_SCRIPT)
+            if "step_ms_median" in bx:
+                bx["ratio_peer_over_ftnav_1000"] = bx["step_ms_median"] / quiet["step_ms_median"]
+                bx["cpu_ratio_peer_over_ftnav_1000"] = bx["step_cpu_ms_median"] / quiet["step_cpu_ms_median"]
+                rows.append(["lidar1000: irsim-x batch mode step, 1000 robots (shared obstacles)", bx["step_ms_median"],
+                             "ms", bx["ratio_peer_over_ftnav_1000"]])
+                rows.append(["lidar1000: irsim-x batch mode step CPU time, 1000 robots", bx["step_cpu_ms_median"],
+                             "ms", bx["cpu_ratio_peer_over_ftnav_1000"]])
+            else:
+                rows.append(["lidar1000: irsim-x batch mode", None, bx["skipped"], None])
+            peers["irsim-x batch"] = bx
+        l1["peers"] = peers
+        l1["irsim_reported_ms"] = IRSIM_MS_REPORTED
 
-    g = ftnav_grid4096(4096, 5 if q else 20)
-    res["grid4096"] = g
-    rows.append(["grid4096: steps/s, 1 core", g["steps_per_s_1core"], "steps/s", None])
-    rows.append(["grid4096: CPU time per step, 1 core", g["step_cpu_ms_median_1core"], "ms", None])
-    rows.append(["grid4096: steps/s, 2 cores", g["steps_per_s_2core"], "steps/s",
-                 g["steps_per_s_2core"] / g["steps_per_s_1core"]])
+    if "grid4096" in parts:
+        g = ftnav_grid4096(4096, 3 if q else 20)
+        res["grid4096"] = g
+        rows.append(["grid4096: steps/s, 1 core", g["steps_per_s_1core"], "steps/s", None])
+        rows.append(["grid4096: CPU time per step, 1 core", g["step_cpu_ms_median_1core"], "ms", None])
+        rows.append(["grid4096: steps/s, 2 cores", g["steps_per_s_2core"], "steps/s",
+                     g["steps_per_s_2core"] / g["steps_per_s_1core"]])
+        rows.append(["grid4096: CPU time per step of both threads, 2 cores", g["step_cpu_ms_median_2core"], "ms",
+                     None])
 
-    v = vector256(256, 20 if q else 100)
-    res["vector256"] = v
-    rows.append(["vector256: NavigateVectorEnv env-steps/s", v["env_steps_per_s"]["vector_env"], "env-steps/s",
-                 v["ratio_vector_over_sync"]])
-    rows.append(["vector256: SyncVectorEnv(NavigateEnv) env-steps/s", v["env_steps_per_s"]["sync_vector_env"],
-                 "env-steps/s", None])
+    if "vector256" in parts:
+        v = vector256(256, 4 if q else 20, 3 if q else 5)
+        res["vector256"] = v
+        med = v["env_steps_per_s_median"]
+        rows.append([f"vector256: NavigateVectorEnv env-steps/s (median of {v['repeats']})", med["vector_env"],
+                     "env-steps/s", v["ratio_vector_over_sync_median"]])
+        rows.append([f"vector256: SyncVectorEnv(NavigateEnv) env-steps/s (median of {v['repeats']})",
+                     med["sync_vector_env"], "env-steps/s", None])
+        rows.append(["vector256: ratio of CPU-time rates (median)", v["ratio_cpu_median"], "x", None])
     res["load_average_at_end"] = list(os.getloadavg())
-    table = markdown_table(rows, ["measurement", "value", "unit", "ratio (peer/ftnav, 2/1 cores, vec/sync)"])
+    table = markdown_table(rows, ["measurement", "value", "unit", "ratio (peer/ftnav, 1/2 cores, vec/sync)"])
     res["markdown"] = table
-    path = write_result("batchsim", res)
+    name = "batchsim" if not a.only else "batchsim_" + "_".join(sorted(parts))
+    path = write_result(name + ("_quick" if q else ""), res)
     print(table)
     print(f"wrote {path}")
     return 0

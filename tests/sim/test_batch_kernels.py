@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 
 from ftnav.sensors.raycast_shapes import cast_rays_shapes, cast_rays_shapes_reference
 from ftnav.sensors.types import LaserConfig
-from ftnav.sim.batch_kernels import ATAN2_APPROX_ERR_RAD, atan2_approx, cast_circles_fused
+from ftnav.sim.batch_kernels import ATAN2_APPROX_ERR_RAD, atan2_approx, cast_shapes_fused
 
 
 def test_atan2_approx_error_is_bounded():
@@ -24,11 +24,21 @@ def test_atan2_approx_error_is_bounded():
 @settings(max_examples=300, derandomize=True, deadline=None)
 @given(st.integers(0, 10_000), st.sampled_from([(360.0, 64), (360.0, 360), (200.0, 200), (240.0, 61), (90.0, 7)]),
        st.floats(-7.0, 7.0), st.sampled_from([1.0, 4.0, 10.0]))
-def test_fused_circle_cast_equals_plain_cast(seed, laser, th, range_max):
+def test_fused_cast_equals_plain_cast(seed, laser, th, range_max):
     rng = np.random.default_rng(seed)
     k = int(rng.integers(0, 25))
     circles = np.column_stack([rng.uniform(-5, 5, (k, 2)), rng.uniform(0.0, 1.0, k)])
     ox, oy = rng.uniform(-5, 5, 2)
+    n_seg = int(rng.integers(0, 12))
+    segs = rng.uniform(-6, 6, (n_seg, 4))
+    if n_seg and rng.random() < 0.5:  # segments through, from, towards and along the origin
+        segs[0] = (ox - 1.0, oy - 0.5, ox + 2.0, oy + 1.0)
+        segs[-1, :2] = (ox, oy)
+        if n_seg > 2:
+            segs[1] = (ox + 1.0, oy, ox + 3.0, oy)  # collinear with the beam along +x
+            segs[2, 2:] = segs[2, :2]  # degenerate
+    if rng.random() < 0.3:
+        circles, k = circles[:0], 0  # segments only (inside no circle)
     if rng.random() < 0.3 and k:  # rays tangent to a circle: the window's hardest case
         c = circles[int(rng.integers(0, k))]
         d = np.hypot(c[0] - ox, c[1] - oy)
@@ -37,22 +47,28 @@ def test_fused_circle_cast_equals_plain_cast(seed, laser, th, range_max):
     lz = LaserConfig(fov_rad=np.deg2rad(laser[0]), n_beams=laser[1], range_max_m=range_max)
     rel = lz.angles_rad
     m = rel.size
+    if n_seg and rng.random() < 0.3:  # a beam through a segment's end point: its window's edge
+        q = segs[int(rng.integers(0, n_seg))]
+        e = int(rng.integers(0, 2))
+        th = float(np.arctan2(q[2 * e + 1] - oy, q[2 * e] - ox) - rel[int(rng.integers(0, m))])
     out, ca, sa = np.full(m + 3, -1.0), np.empty(m + 3), np.empty(m + 3)
     seen = np.empty(m + 3, np.bool_)
     relp = np.concatenate([rel, [9.0, 9.0, 9.0]])  # longer rows: only the first m are read
-    cast_circles_fused(ox, oy, th, relp, m, float(rel[0]), float(rel[1] - rel[0]), circles, range_max, out, ca, sa,
-                       seen)
-    ref = cast_rays_shapes(ox, oy, th + rel, circles, np.zeros((0, 4)), range_max)
+    cast_shapes_fused(ox, oy, th, relp, m, float(rel[0]), float(rel[1] - rel[0]), circles, segs, range_max, out, ca,
+                      sa, seen)
+    ref = cast_rays_shapes(ox, oy, th + rel, circles, segs, range_max)
     assert np.array_equal(out[:m], ref)
     assert np.all(out[m:] == -1.0)
-    assert np.allclose(out[:m], cast_rays_shapes_reference(ox, oy, th + rel, circles, np.zeros((0, 4)), range_max))
+    assert np.allclose(out[:m], cast_rays_shapes_reference(ox, oy, th + rel, circles, segs, range_max))
 
 
-def test_fused_circle_cast_from_inside_reads_zero():
+def test_fused_cast_from_inside_a_circle_reads_zero():
     out, ca, sa, seen = np.empty(8), np.empty(8), np.empty(8), np.empty(8, np.bool_)
     rel = np.linspace(-np.pi, np.pi, 8, endpoint=False)
     circles = np.array([[5.0, 5.0, 0.5], [0.1, 0.0, 0.3]])
-    cast_circles_fused(0.0, 0.0, 0.3, rel, 8, float(rel[0]), float(rel[1] - rel[0]), circles, 10.0, out, ca, sa, seen)
+    wall = np.array([[1.0, -1, 1, 1]])
+    cast_shapes_fused(0.0, 0.0, 0.3, rel, 8, float(rel[0]), float(rel[1] - rel[0]), circles, wall, 10.0, out, ca, sa,
+                      seen)
     assert out.tolist() == [0.0] * 8
 
 

@@ -14,7 +14,7 @@ runs bit for bit:
   the time rounded as the loop rounds it (:func:`round9`), :meth:`ftnav.robot.proprio.Odometry.read`,
   :meth:`HeadingSensor.read`, the loop's pose estimate, its stuck window and time limit);
 * :func:`laser_scan` is :func:`ftnav.sensors.simulate.scan_laser` (shapes through
-  :func:`ftnav.sensors.raycast_shapes.cast_rays_grouped`, or :func:`cast_circles_fused` for
+  :func:`ftnav.sensors.raycast_shapes.cast_rays_grouped`, or :func:`cast_shapes_fused` for
   circle worlds and uniform beams; raster ranges come precomputed from the world's
   :class:`~ftnav.sensors.raycast_grid.GridRayCaster`);
 * :func:`goto_batch` is :meth:`ftnav.control.goto.GotoNavigator.step`.
@@ -46,7 +46,7 @@ __all__ = [
     "control_period",
     "round9",
     "laser_scan",
-    "cast_circles_fused",
+    "cast_shapes_fused",
     "atan2_approx",
     "goto_batch",
     "kernels",
@@ -479,11 +479,11 @@ def atan2_approx(y, x):
 
 
 @njit(cache=True)
-def cast_circles_fused(ox, oy, th, angles_rel, m, a0, step, circles, range_max, out, ca, sa, seen):  # pragma: no cover
-    """:func:`ftnav.sensors.raycast_shapes.cast_rays_shapes` against circles only, for
-    uniformly spaced beams, in one fused loop without allocation: ranges equal
-    ``cast_rays_shapes(ox, oy, th + angles_rel[:m], circles, no segments, range_max)`` bit for
-    bit (a test checks it).
+def cast_shapes_fused(ox, oy, th, angles_rel, m, a0, step, circles, segments, range_max, out, ca, sa,
+                      seen):  # pragma: no cover
+    """:func:`ftnav.sensors.raycast_shapes.cast_rays_shapes` for uniformly spaced beams, in one
+    fused loop without allocation: ranges equal ``cast_rays_shapes(ox, oy, th + angles_rel[:m],
+    circles, segments, range_max)`` (and so ``cast_rays_grouped``) bit for bit (a test checks it).
 
     * broad phase: a circle whose nearest point is beyond ``range_max`` is skipped (squared
       distances, no root);
@@ -491,18 +491,22 @@ def cast_circles_fused(ox, oy, th, angles_rel, m, a0, step, circles, range_max, 
       bound of its angular half-width ``asin(r / d)``) plus :data:`CULL_MARGIN_RAD` of its
       bearing (:func:`atan2_approx`; the beams are ``a0 + j step`` up to 1e-9 step each, see
       ``_uniform_beams``: both far inside the margin);
+    * each segment nearer than ``range_max`` is tested only by the beams within the margin of
+      the arc its end points span seen from the origin (all beams when the origin is within
+      0.01 rad of lying on it);
     * each beam's ``cos`` / ``sin`` is computed once, on first use, from the same world angle
       ``th + angles_rel[j]`` as the plain caster, and each hit with the plain caster's very
       expressions, so every range is the same ``min`` over the same values.
 
-    ``angles_rel`` ``(>= m,)`` bearings relative to ``th``; ``circles`` ``(K, 3)``; writes
+    ``angles_rel`` ``(>= m,)`` bearings relative to ``th``; ``circles`` ``(K, 3)``, ``segments``
+    ``(S, 4)`` ``[x1, y1, x2, y2]``; writes
     ``out[:m]``; ``ca``, ``sa`` (float) and ``seen`` (bool), ``(>= m,)``, are scratch.
 
     >>> out, ca, sa, seen = np.empty(2), np.empty(2), np.empty(2), np.empty(2, np.bool_)
-    >>> cast_circles_fused(0.0, 0.0, 0.0, np.array([0.0, np.pi]), 2, 0.0, np.pi,
-    ...                    np.array([[2.0, 0.0, 0.5]]), 10.0, out, ca, sa, seen)
+    >>> cast_shapes_fused(0.0, 0.0, 0.0, np.array([0.0, np.pi]), 2, 0.0, np.pi, np.array([[2.0, 0.0, 0.5]]),
+    ...                   np.array([[-3.0, -1.0, -3.0, 1.0]]), 10.0, out, ca, sa, seen)
     >>> out.tolist()
-    [1.5, 10.0]
+    [1.5, 3.0]
     """
     for j in range(m):
         out[j] = range_max
@@ -541,10 +545,7 @@ def cast_circles_fused(ox, oy, th, angles_rel, m, a0, step, circles, range_max, 
                 hi = m - 1
             for j in range(lo, hi + 1):
                 if not seen[j]:
-                    a = th + angles_rel[j]
-                    ca[j] = np.cos(a)
-                    sa[j] = np.sin(a)
-                    seen[j] = True
+                    _beam_dir(j, th, angles_rel, ca, sa, seen)
                 b = cx * ca[j] + cy * sa[j]
                 if b <= 0.0:
                     continue
@@ -554,6 +555,80 @@ def cast_circles_fused(ox, oy, th, angles_rel, m, a0, step, circles, range_max, 
                 t = b - np.sqrt(disc)
                 if t < out[j]:
                     out[j] = t
+    for q in range(segments.shape[0]):
+        x1 = segments[q, 0] - ox
+        y1 = segments[q, 1] - oy
+        ex = segments[q, 2] - segments[q, 0]
+        ey = segments[q, 3] - segments[q, 1]
+        ll = ex * ex + ey * ey
+        if ll == 0.0:
+            continue  # every beam's den is 0: never a hit
+        # broad phase: the segment's nearest point to the origin
+        u0 = -(x1 * ex + y1 * ey) / ll
+        u0 = 0.0 if u0 < 0.0 else (1.0 if u0 > 1.0 else u0)
+        nx = x1 + u0 * ex
+        ny = y1 + u0 * ey
+        far = range_max * (1.0 + 1e-6) + 1e-6
+        if nx * nx + ny * ny >= far * far:
+            continue
+        x2 = x1 + ex
+        y2 = y1 + ey
+        lo = 0
+        hi = m - 1
+        every = (x1 == 0.0 and y1 == 0.0) or (x2 == 0.0 and y2 == 0.0)
+        if not every:
+            p1 = atan2_approx(y1, x1)
+            dp = atan2_approx(y2, x2) - p1
+            while dp > math.pi:
+                dp -= two_pi
+            while dp < -math.pi:
+                dp += two_pi
+            every = abs(dp) > math.pi - 0.01
+        if every:
+            _seg_beams(0, m - 1, q, x1, y1, ex, ey, th, angles_rel, segments, out, ca, sa, seen)
+            continue
+        rel = p1 - th
+        while rel > math.pi:
+            rel -= two_pi
+        while rel < -math.pi:
+            rel += two_pi
+        lo_a = (rel if dp > 0.0 else rel + dp) - CULL_MARGIN_RAD - a0
+        hi_a = (rel + dp if dp > 0.0 else rel) + CULL_MARGIN_RAD - a0
+        for shift in (-two_pi, 0.0, two_pi):
+            lo = int(math.ceil((lo_a + shift) * inv_step))
+            hi = int(math.floor((hi_a + shift) * inv_step))
+            if lo < 0:
+                lo = 0
+            if hi > m - 1:
+                hi = m - 1
+            if lo <= hi:
+                _seg_beams(lo, hi, q, x1, y1, ex, ey, th, angles_rel, segments, out, ca, sa, seen)
+
+
+@njit(cache=True, inline="always")
+def _beam_dir(j, th, angles_rel, ca, sa, seen):  # pragma: no cover - numba
+    """Beam ``j``'s direction, as the plain caster computes it from ``th + angles_rel[j]``."""
+    a = th + angles_rel[j]
+    ca[j] = np.cos(a)
+    sa[j] = np.sin(a)
+    seen[j] = True
+
+
+@njit(cache=True, inline="always")
+def _seg_beams(lo, hi, q, x1, y1, ex, ey, th, angles_rel, segments, out, ca, sa, seen):  # pragma: no cover
+    """Beams ``lo..hi`` against segment ``q`` with the plain caster's expressions."""
+    for j in range(lo, hi + 1):
+        if not seen[j]:
+            _beam_dir(j, th, angles_rel, ca, sa, seen)
+        c_a = ca[j]
+        s_a = sa[j]
+        den = c_a * ey - s_a * ex
+        if den == 0.0:
+            continue
+        t = (x1 * ey - y1 * ex) / den
+        u = (x1 * s_a - y1 * c_a) / den
+        if t >= 0.0 and 0.0 <= u <= 1.0 and t < out[j]:
+            out[j] = t
 
 
 def _laser_scan(active, pose, angles, n_beams, lpar, grid_r, has_grid, z_buf, z_cur, wid, circles, c_off, segments,
@@ -562,8 +637,8 @@ def _laser_scan(active, pose, angles, n_beams, lpar, grid_r, has_grid, z_buf, z_
 
     ``angles`` ``(N, M)`` robot-frame bearings (the first ``n_beams[i]`` used); ``lpar`` ``(N, 7)``
     ``[range_min, range_max, noise_std, mount_x, uniform, a0, step]`` (``uniform`` 1.0 when
-    ``angles[i, j] = a0 + j step``: worlds of circles only are then cast by
-    :func:`cast_circles_fused`, same ranges); ``grid_r`` ``(N, M)`` raster ranges where
+    ``angles[i, j] = a0 + j step``: shapes are then cast by
+    :func:`cast_shapes_fused`, same ranges); ``grid_r`` ``(N, M)`` raster ranges where
     ``has_grid``; ``z_buf[i, z_cur[i]]`` ``(M,)`` the standard normals of robot ``i``'s scan
     (used when noise_std > 0); ``scratch`` ``(N, 3, M)`` float and ``seen`` ``(N, M)`` bool are
     work space (no allocation for circle worlds). Writes ``ranges`` and ``no_return`` ``(N, M)``."""
@@ -584,9 +659,9 @@ def _laser_scan(active, pose, angles, n_beams, lpar, grid_r, has_grid, z_buf, z_
         sw = segments[s_off[w]:s_off[w + 1]]
         r = scratch[i, 0]
         if cw.shape[0] > 0 or sw.shape[0] > 0:
-            if sw.shape[0] == 0 and lpar[i, 4] > 0.0:
-                cast_circles_fused(ox, oy, th, angles[i], m, lpar[i, 5], lpar[i, 6], cw, rmax, r, scratch[i, 1],
-                                   scratch[i, 2], seen[i])
+            if lpar[i, 4] > 0.0:
+                cast_shapes_fused(ox, oy, th, angles[i], m, lpar[i, 5], lpar[i, 6], cw, sw, rmax, r, scratch[i, 1],
+                                  scratch[i, 2], seen[i])
             else:
                 a = np.empty(m)
                 for k in range(m):
