@@ -126,6 +126,8 @@ class NavigateVectorEnv(VectorEnv):  # type: ignore[misc]
         self._ready = False
         self._range_min = np.full(n, lz.range_min_m)
         self._range_max = np.full(n, lz.range_max_m)
+        self._sector_of = np.zeros(self.sim.angles.shape, dtype=np.int64)  # each beam's sector (fixed)
+        K.sector_index(self.sim.angles, self.sim.n_beams, lz.n_sectors, lz.fov_rad, self._sector_of)
 
     # -- helpers -------------------------------------------------------------------------------
     def _distance_true(self) -> NDArray[np.float64]:
@@ -141,8 +143,8 @@ class NavigateVectorEnv(VectorEnv):  # type: ignore[misc]
         out: dict[str, NDArray[np.float32]] = {}
         if self.observation == "sectors":
             d = np.empty((self.num_envs, lz.n_sectors))
-            K.sectorize_batch(sim.laser_ranges_m, sim.angles, sim.n_beams, self._range_min, self._range_max,
-                              lz.n_sectors, lz.fov_rad, d)
+            K.sector_min_batch(sim.laser_ranges_m, self._sector_of, sim.n_beams, self._range_min, self._range_max,
+                               lz.n_sectors, d)
             out["sectors"] = np.clip(d, 0.0, lz.range_max_m).astype(np.float32)
         else:
             out["laser"] = np.clip(sim.laser_ranges_m[:, : lz.n_beams], 0.0, lz.range_max_m).astype(np.float32)

@@ -88,3 +88,24 @@ def test_round9_is_pythons_round():
     for x in vals:
         assert round9(x) == round(x, 9), x
     assert math.isnan(round9(5e6)) and math.isnan(round9(float("nan")))
+
+
+def test_sector_min_batch_equals_sectorize_batch():
+    from ftnav.sim.batch_kernels import sector_index, sector_min_batch, sectorize_batch
+
+    rng = np.random.default_rng(4)
+    n, m = 40, 90
+    n_beams = rng.integers(1, m + 1, n)
+    angles = np.sort(rng.uniform(-4.0, 4.0, (n, m)), axis=1)
+    angles[3, 5] = np.nan
+    ranges = rng.uniform(-0.5, 12.0, (n, m))
+    ranges[rng.random((n, m)) < 0.05] = np.nan
+    ranges[rng.random((n, m)) < 0.05] = np.inf
+    rmin, rmax = rng.uniform(0.0, 0.3, n), rng.uniform(3.0, 10.0, n)
+    for n_sec, fov in ((20, np.deg2rad(200.0)), (7, 2 * np.pi), (36, np.deg2rad(90.0))):
+        ref, out = np.empty((n, n_sec)), np.empty((n, n_sec))
+        sectorize_batch(ranges, angles, n_beams, rmin, rmax, n_sec, fov, ref)
+        idx = np.empty((n, m), dtype=np.int64)
+        sector_index(angles, n_beams, n_sec, fov, idx)
+        sector_min_batch(ranges, idx, n_beams, rmin, rmax, n_sec, out)
+        assert np.array_equal(out, ref)

@@ -51,6 +51,8 @@ __all__ = [
     "goto_batch",
     "kernels",
     "sectorize_batch",
+    "sector_index",
+    "sector_min_batch",
     "goal_in_frame",
     "NPAR",
 ]
@@ -792,6 +794,56 @@ def sectorize_batch(ranges, angles, n_beams, range_min, range_max, n_sectors, fo
         d, _, _ = sectorize_kernel(ranges[i, :m], angles[i, :m], range_min[i], range_max[i], n_sectors, fov)
         for j in range(n_sectors):
             out_d[i, j] = d[j]
+
+
+@njit(cache=True)
+def sector_index(angles, n_beams, n_sectors, fov, out_idx):  # pragma: no cover - numba
+    """The sector of each beam as :func:`ftnav.sensors.sectors.sectorize_kernel` assigns it
+    (``-1``: outside the field or a non-finite bearing): ``angles`` ``(N, M)`` robot-frame
+    bearings, robot ``i``'s first ``n_beams[i]`` used; writes ``out_idx`` ``(N, M)`` int."""
+    width = fov / n_sectors
+    half = fov / 2.0
+    for i in range(angles.shape[0]):
+        for k in range(angles.shape[1]):
+            out_idx[i, k] = -1
+            if k >= n_beams[i]:
+                continue
+            a = angles[i, k]
+            if not np.isfinite(a):
+                continue
+            a = (a + np.pi) % (2.0 * np.pi) - np.pi
+            u = (a + half) / width
+            if u < -1e-9 or u > n_sectors + 1e-9:
+                continue
+            j = int(np.floor(u))
+            if j < 0:
+                j = 0
+            elif j >= n_sectors:
+                j = n_sectors - 1
+            out_idx[i, k] = j
+
+
+@njit(cache=True)
+def sector_min_batch(ranges, idx, n_beams, range_min, range_max, n_sectors, out_d):  # pragma: no cover - numba
+    """:func:`sectorize_batch` with the beams' sectors precomputed by :func:`sector_index`
+    (``idx`` ``(N, M)``): the same distances ``out_d`` ``(N, n_sectors)``, no allocation."""
+    for i in range(ranges.shape[0]):
+        rmax = range_max[i]
+        lo_r = range_min[i] if range_min[i] > 0.0 else 0.0
+        for j in range(n_sectors):
+            out_d[i, j] = np.inf
+        for k in range(n_beams[i]):
+            j = idx[i, k]
+            r = ranges[i, k]
+            if j < 0 or not np.isfinite(r) or r <= 0.0 or r < lo_r:
+                continue
+            if r > rmax:
+                r = rmax
+            if r < out_d[i, j]:
+                out_d[i, j] = r
+        for j in range(n_sectors):
+            if not np.isfinite(out_d[i, j]):
+                out_d[i, j] = rmax
 
 
 @njit(cache=True)
