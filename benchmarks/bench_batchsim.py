@@ -1,26 +1,28 @@
 """Batched simulation: thousands of robots per step, and the vector env against SyncVectorEnv.
 
-Three measurements, ratios in one run (``python benchmarks/bench_batchsim.py [--quick]``):
+Four parts, ratios in one run (``python benchmarks/bench_batchsim.py [--quick] [--only PART]``):
 
 1. **lidar1000**: 1000 robots, a 64-beam 360-degree lidar (10 m), each robot in its own world of
-   20 circles (10 x 10 m), one physics step per control step (0.1 s, IR-SIM's step). Time of one
-   :meth:`ftnav.sim.batch.BatchSimulator.step` (physics, actuators, encoders, heading, laser,
-   collision, goal, stuck) on one core. The same setup through **IR-SIM** (``ir-sim``, run as a
-   subprocess with ``.venv-irsim/bin/python`` when that environment exists; IR-SIM's release
-   notes give 82.9 ms for 1000 robots on their machine) and **irsim-x** (in ``.venv``, when
-   installed): robots with the same lidar among 20 circles in one world. The peers run with 50
-   robots (``--quick``) or 100, since pure-Python IR-SIM needs seconds per step at 50 robots;
-   ftnav is timed at the same count for the ratio; irsim-x's batch mode (``batch_size=1000``,
-   its C++ SIMD backend, obstacles shared by all robots) runs with 1000. Robots that collide are reset between timed
-   steps, so every timed step moves every robot.
-2. **grid4096**: 4096 robots with a 360-beam laser (10 m) in one 512 x 512 grid world at
-   0.05 m (rooms and clutter), steps per second on 1 and 2 cores (serial kernels; ``prange``
-   kernels with 2 numba threads).
-3. **vector256**: ``NavigateVectorEnv`` (256 envs, scenario ``default``, random actions,
+   20 circles (10 x 10 m), one physics step per control step (0.1 s, IR-SIM's step). Wall and
+   process CPU time of one :meth:`ftnav.sim.batch.BatchSimulator.step` (physics, actuators,
+   encoders, heading, laser, collision, goal, stuck), medians: with sensor and actuator noise
+   on 1 core (serial kernels) and on 2 (``prange`` kernels, 2 numba threads), and with the noise
+   off (the peers' setting) on 1 core. Robots that end are reset between timed steps, so every
+   timed step moves every robot.
+2. **peers**: the same setup through **IR-SIM** (``ir-sim``, run as a subprocess with
+   ``.venv-irsim/bin/python``; its release notes give 82.9 ms for 1000 robots on their machine)
+   and **irsim-x** (in ``.venv``): robots with the same lidar among 20 circles in one world, at
+   25 and 100 robots (5 with ``--quick``; pure-Python IR-SIM takes seconds per step at 50 robots,
+   so two counts give its scaling), ftnav timed at the same counts; and irsim-x's batch mode
+   (``batch_size=1000``, its C++ backend, obstacles shared by all robots) with 1000 robots.
+3. **grid4096**: 4096 robots (1024 with ``--quick``) with a 360-beam laser (10 m) in one
+   512 x 512 grid world at 0.05 m (rooms and clutter), steps per second on 1 and 2 cores.
+4. **vector256**: ``NavigateVectorEnv`` (256 envs, scenario ``default``, random actions,
    autoreset) against Gymnasium's ``SyncVectorEnv`` over 256 ``NavigateEnv`` (same actions,
-   same seeds): environment steps per second and the ratio.
+   same seeds), in 5 interleaved rounds (3 with ``--quick``): environment steps per second and
+   the ratio, medians.
 
-Writes ``benchmarks/results/batchsim.json``.
+Writes ``benchmarks/results/batchsim.json`` (``batchsim_quick.json`` with ``--quick``).
 """
 
 from __future__ import annotations
@@ -359,6 +361,9 @@ def main() -> int:
     parts = set(a.only or ("lidar1000", "peers", "grid4096", "vector256"))
     res: dict = {"machine": machine_info(), "quick": q, "load_average_at_start": list(os.getloadavg())}
     rows = []
+    t_start = time.perf_counter()
+    elapsed: dict[str, float] = {}
+    res["elapsed_s"] = elapsed
 
     if parts & {"lidar1000", "peers"}:
         worlds = lidar_worlds(1000)
@@ -380,11 +385,12 @@ def main() -> int:
                          None])
         rows.append(["lidar1000: IR-SIM's own figure, 1000 robots (their machine)", IRSIM_MS_REPORTED, "ms",
                      IRSIM_MS_REPORTED / quiet["step_ms_median"]])
+        elapsed["lidar1000"] = time.perf_counter() - t_start
     if "peers" in parts:
         peers: dict = {}
         # pure-Python IR-SIM takes seconds per step at 50 robots: two smaller counts give its
         # scaling; ftnav (noise off, as the peers) is timed at the same counts for the ratio
-        counts = (5, 20) if q else (25, 100)
+        counts = (5,) if q else (25, 100)
         small = {c: ftnav_lidar1000(worlds[:c], 10 if q else 30, noise=False) for c in counts}
         l1["ftnav_at_peer_counts"] = {str(c): v for c, v in small.items()}
         for kind in ("ir-sim", "irsim-x"):
@@ -407,7 +413,7 @@ def main() -> int:
         if py is None:
             peers["irsim-x batch"] = {"skipped": "irsim-x not installed (make bench installs it)"}
         else:
-            bx = run_peer(py, 1000, 5 if q else 20, 300, PEER_BATCH_SCRIPT)
+            bx = run_peer(py, 1000, 3 if q else 20, 300, PEER_BATCH_SCRIPT)
             if "step_ms_median" in bx:
                 bx["ratio_peer_over_ftnav_1000"] = bx["step_ms_median"] / quiet["step_ms_median"]
                 bx["cpu_ratio_peer_over_ftnav_1000"] = bx["step_cpu_ms_median"] / quiet["step_cpu_ms_median"]
@@ -420,16 +426,18 @@ def main() -> int:
             peers["irsim-x batch"] = bx
         l1["peers"] = peers
         l1["irsim_reported_ms"] = IRSIM_MS_REPORTED
+        elapsed["peers"] = time.perf_counter() - t_start - sum(elapsed.values())
 
     if "grid4096" in parts:
-        g = ftnav_grid4096(4096, 3 if q else 20)
+        g = ftnav_grid4096(1024 if q else 4096, 2 if q else 20)
         res["grid4096"] = g
-        rows.append(["grid4096: steps/s, 1 core", g["steps_per_s_1core"], "steps/s", None])
+        rows.append([f"grid4096: steps/s of {g['robots']} robots, 1 core", g["steps_per_s_1core"], "steps/s", None])
         rows.append(["grid4096: CPU time per step, 1 core", g["step_cpu_ms_median_1core"], "ms", None])
-        rows.append(["grid4096: steps/s, 2 cores", g["steps_per_s_2core"], "steps/s",
+        rows.append([f"grid4096: steps/s of {g['robots']} robots, 2 cores", g["steps_per_s_2core"], "steps/s",
                      g["steps_per_s_2core"] / g["steps_per_s_1core"]])
         rows.append(["grid4096: CPU time per step of both threads, 2 cores", g["step_cpu_ms_median_2core"], "ms",
                      None])
+        elapsed["grid4096"] = time.perf_counter() - t_start - sum(elapsed.values())
 
     if "vector256" in parts:
         v = vector256(256, 4 if q else 20, 3 if q else 5)
@@ -440,6 +448,7 @@ def main() -> int:
         rows.append([f"vector256: SyncVectorEnv(NavigateEnv) env-steps/s (median of {v['repeats']})",
                      med["sync_vector_env"], "env-steps/s", None])
         rows.append(["vector256: ratio of CPU-time rates (median)", v["ratio_cpu_median"], "x", None])
+        elapsed["vector256"] = time.perf_counter() - t_start - sum(elapsed.values())
     res["load_average_at_end"] = list(os.getloadavg())
     table = markdown_table(rows, ["measurement", "value", "unit", "ratio (peer/ftnav, 1/2 cores, vec/sync)"])
     res["markdown"] = table
