@@ -84,6 +84,7 @@ class _Normals:
         self.m = np.zeros(n, dtype=np.int64)
         self.cur = np.full(n, self.block, dtype=np.int64)
         self.rngs: list[np.random.Generator | None] = [None] * n
+        self._due = np.zeros(n, dtype=np.int64)
 
     def reset(self, i: int, rng: np.random.Generator, m: int) -> None:
         self.rngs[i] = rng
@@ -93,20 +94,13 @@ class _Normals:
     def refill(self, mask: NDArray[np.bool_]) -> None:
         """Draw a new block for the robots of ``mask`` ``(N,)`` that use this stream and have
         consumed their block (a kernel then reads row ``cur[i]`` and increments it)."""
-        for i in np.flatnonzero(mask & (self.m > 0) & (self.cur >= self.block)).tolist():
+        count = K.due_rows(mask, self.m, self.cur, self.block, self._due)
+        for i in self._due[:count].tolist():
             rng = self.rngs[i]
             assert rng is not None
             m = int(self.m[i])
             self.buf[i, :, :m] = rng.standard_normal((self.block, m))
             self.cur[i] = 0
-
-    def advance(self, mask: NDArray[np.bool_]) -> NDArray[np.int64]:
-        """:meth:`refill`, then the row index ``(N,)`` of each robot's next draw in ``buf``
-        (valid for robots of ``mask`` with ``m > 0``, whose ``cur`` is then incremented)."""
-        self.refill(mask)
-        cur = self.cur.copy()
-        self.cur[mask & (self.m > 0)] += 1
-        return cur
 
 
 @dataclass(frozen=True, slots=True)
@@ -428,12 +422,12 @@ class BatchSimulator:
             sel = gidx[mask[gidx]]
             if sel.size:
                 self._grid_r[sel, : caster.angles_rad.size] = caster.scan_batch(self.pose[sel], parallel=self.parallel)
-        z_cur = self._laser.advance(mask)
+        self._laser.refill(mask)
         w = self._packed
         self.kern.laser_scan(mask, self.pose, self.angles, self.n_beams, self.lpar, self._grid_r, self._has_grid,
-                             self._laser.buf, z_cur, self.wid, w.circles, w.c_off, w.segments, w.s_off, w.groups,
-                             w.g_off, w.bounds, self.laser_ranges_m, self.laser_no_return, self._l_scratch,
-                             self._l_seen)
+                             self._laser.buf, self._laser.cur, self.wid, w.circles, w.c_off, w.segments, w.s_off,
+                             w.groups, w.g_off, w.bounds, self.laser_ranges_m, self.laser_no_return,
+                             self._l_scratch, self._l_seen)
 
     # -- one control period ----------------------------------------------------------------------
     def step(self, v_mps: ArrayLike, w_radps: ArrayLike, active: ArrayLike | None = None) -> None:

@@ -52,6 +52,7 @@ __all__ = [
     "kernels",
     "sectorize_batch",
     "sector_index",
+    "due_rows",
     "sector_min_batch",
     "goal_in_frame",
     "NPAR",
@@ -642,6 +643,7 @@ def _laser_scan(active, pose, angles, n_beams, lpar, grid_r, has_grid, z_buf, z_
     ``angles[i, j] = a0 + j step``: shapes are then cast by
     :func:`cast_shapes_fused`, same ranges); ``grid_r`` ``(N, M)`` raster ranges where
     ``has_grid``; ``z_buf[i, z_cur[i]]`` ``(M,)`` the standard normals of robot ``i``'s scan
+    (``z_cur[i]`` is then incremented)
     (used when noise_std > 0); ``scratch`` ``(N, 3, M)`` float and ``seen`` ``(N, M)`` bool are
     work space (no allocation for circle worlds). Writes ``ranges`` and ``no_return`` ``(N, M)``."""
     n = pose.shape[0]
@@ -682,11 +684,14 @@ def _laser_scan(active, pose, angles, n_beams, lpar, grid_r, has_grid, z_buf, z_
         else:
             for k in range(m):
                 r[k] = rmax
+        zc = z_cur[i]
+        if std > 0.0:
+            z_cur[i] = zc + 1
         for k in range(m):
             nr = r[k] >= rmax
             v = r[k]
             if std > 0.0:
-                v = v + (0.0 + std * z_buf[i, z_cur[i], k])
+                v = v + (0.0 + std * z_buf[i, zc, k])
             v = _pymax(v, rmin)
             if rmax < v:
                 v = rmax
@@ -794,6 +799,18 @@ def sectorize_batch(ranges, angles, n_beams, range_min, range_max, n_sectors, fo
         d, _, _ = sectorize_kernel(ranges[i, :m], angles[i, :m], range_min[i], range_max[i], n_sectors, fov)
         for j in range(n_sectors):
             out_d[i, j] = d[j]
+
+
+@njit(cache=True)
+def due_rows(mask, m, cur, block, out):  # pragma: no cover - numba
+    """Robots of ``mask`` ``(N,)`` whose noise stream is on (``m > 0``) and whose block is used
+    up (``cur >= block``): their indices in ``out[:count]``; returns ``count``."""
+    c = 0
+    for i in range(mask.shape[0]):
+        if mask[i] and m[i] > 0 and cur[i] >= block:
+            out[c] = i
+            c += 1
+    return c
 
 
 @njit(cache=True)
