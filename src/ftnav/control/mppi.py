@@ -514,13 +514,9 @@ class MPPIController:
 
     def _update(self, ctrl, costs, state, limits) -> None:
         cfg = self.config
-        u = self.u_
-        noise = ctrl - u[None]
-        costs = costs + (cfg.gamma / cfg.vx_std_mps**2) * np.einsum("kt,t->k", noise[..., 0], u[:, 0])
-        costs += (cfg.gamma / cfg.wz_std_radps**2) * np.einsum("kt,t->k", noise[..., 1], u[:, 1])
-        wts = np.exp(-(costs - costs.min()) / cfg.temperature)
-        wts /= wts.sum()
-        new = np.einsum("k,ktc->tc", wts, ctrl)
+        new, _ = K.weighted_mean_control(ctrl, self.u_, costs, (cfg.gamma / cfg.vx_std_mps**2,
+                                                                cfg.gamma / cfg.wz_std_radps**2),
+                                         cfg.temperature)
         # constrain the mean sequence from the current velocity (as a single zero-noise rollout)
         self.u_ = K.rollout(new, np.zeros((1, cfg.time_steps, 2)), state, cfg.model_dt_s, *limits)[0][0]
 

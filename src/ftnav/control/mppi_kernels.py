@@ -40,6 +40,8 @@ __all__ = [
     "furthest_path_index_reference",
     "score",
     "score_reference",
+    "weighted_mean_control",
+    "weighted_mean_control_reference",
 ]
 
 CRITIC_NAMES = ("constraint", "cost", "goal", "goal_angle", "path_align", "path_follow",
@@ -66,32 +68,83 @@ def _accel_clamp(x, x_prev, up, down):
     return min(max(x, lo), hi)
 
 
+# Taylor coefficients of sin and cos (1/n! with alternating signs) for |a| <= _SMALL_TURN_RAD
+_S3, _S5, _S7, _S9, _S11, _S13 = (-1.0 / 6.0, 1.0 / 120.0, -1.0 / 5040.0, 1.0 / 362880.0,
+                                  -1.0 / 39916800.0, 1.0 / 6227020800.0)
+_C2, _C4, _C6, _C8, _C10, _C12, _C14 = (-0.5, 1.0 / 24.0, -1.0 / 720.0, 1.0 / 40320.0,
+                                        -1.0 / 3628800.0, 1.0 / 479001600.0,
+                                        -1.0 / 87178291200.0)
+# up to this turn per step (rad) the series above are exact to a unit in the last place (the
+# first dropped terms, a^15/15! and a^16/16!, are < 1e-22 at 0.3 rad); above it math.sin/cos
+_SMALL_TURN_RAD = 0.3
+
+
+@njit(cache=True, inline="always")
+def _turn_sincos(a, sa, ca):
+    """``sa[t], ca[t] = sin(a[t]), cos(a[t])`` of the steps' turns ``a = w dt`` (rad): a Taylor
+    series (multiplications only, a loop the compiler vectorises) where ``|a| <=
+    _SMALL_TURN_RAD``, ``math.sin`` / ``math.cos`` elsewhere."""
+    n = a.shape[0]
+    for t in range(n):
+        x = a[t]
+        x2 = x * x
+        sa[t] = x + x * x2 * (_S3 + x2 * (_S5 + x2 * (_S7 + x2 * (_S9 + x2 * (_S11 + x2 * _S13)))))
+        ca[t] = 1.0 + x2 * (_C2 + x2 * (_C4 + x2 * (_C6 + x2 * (_C8 + x2 * (_C10 + x2 * (_C12 + x2 * _C14))))))
+    for t in range(n):
+        if abs(a[t]) > _SMALL_TURN_RAD:
+            sa[t] = math.sin(a[t])
+            ca[t] = math.cos(a[t])
+
+
+_ROLLOUT_BLOCK = 32  # samples per parallel task (each task owns its scratch rows)
+
+
 @njit(cache=True, parallel=True)
 def _rollout_kernel(u, eps, v0, w0, x0, y0, th0, dt, v_lo, v_hi, w_hi, dv_up, dv_down, dw,
                     ctrl, traj):  # pragma: no cover - compiled
+    """Per sample, three passes over the horizon: the constrained controls and the heading
+    (summed exactly as ``theta += w dt``), the sine and cosine of every step's turn, then the
+    positions, with the heading's cosine and sine carried along by rotating them by each turn
+    (angle addition) instead of evaluating ``cos(theta)``, ``sin(theta)`` at every step. Positions
+    agree with the direct form to ~1e-15 m over the horizon (``rollout_reference``)."""
     K = eps.shape[0]
     T = eps.shape[1]
-    for k in prange(K):
-        vp = v0
-        wp = w0
-        x = x0
-        y = y0
-        th = th0
-        for t in range(T):
-            v = min(max(u[t, 0] + eps[k, t, 0], v_lo), v_hi)
-            w = min(max(u[t, 1] + eps[k, t, 1], -w_hi), w_hi)
-            v = _accel_clamp(v, vp, dv_up, dv_down)
-            w = _accel_clamp(w, wp, dw, dw)
-            ctrl[k, t, 0] = v
-            ctrl[k, t, 1] = w
-            x += v * math.cos(th) * dt
-            y += v * math.sin(th) * dt
-            th += w * dt
-            traj[k, t, 0] = x
-            traj[k, t, 1] = y
-            traj[k, t, 2] = th
-            vp = v
-            wp = w
+    c0 = math.cos(th0)
+    s0 = math.sin(th0)
+    n_blocks = (K + _ROLLOUT_BLOCK - 1) // _ROLLOUT_BLOCK
+    for b in prange(n_blocks):
+        turn = np.empty(T)
+        sa = np.empty(T)
+        ca = np.empty(T)
+        for k in range(b * _ROLLOUT_BLOCK, min((b + 1) * _ROLLOUT_BLOCK, K)):
+            vp = v0
+            wp = w0
+            th = th0
+            for t in range(T):
+                v = min(max(u[t, 0] + eps[k, t, 0], v_lo), v_hi)
+                w = min(max(u[t, 1] + eps[k, t, 1], -w_hi), w_hi)
+                v = _accel_clamp(v, vp, dv_up, dv_down)
+                w = _accel_clamp(w, wp, dw, dw)
+                ctrl[k, t, 0] = v
+                ctrl[k, t, 1] = w
+                a = w * dt
+                turn[t] = a
+                th += a
+                traj[k, t, 2] = th
+                vp = v
+                wp = w
+            _turn_sincos(turn, sa, ca)
+            x = x0
+            y = y0
+            c = c0
+            s = s0
+            for t in range(T):
+                v = ctrl[k, t, 0]
+                x += v * c * dt
+                y += v * s * dt
+                c, s = c * ca[t] - s * sa[t], s * ca[t] + c * sa[t]
+                traj[k, t, 0] = x
+                traj[k, t, 1] = y
 
 
 def rollout(u: NDArray[np.float64], eps: NDArray, state: ArrayLike, dt_s: float,
@@ -183,22 +236,31 @@ def _cell_cost(grid, ix, iy):
     return int(grid[iy, ix])
 
 
-@njit(cache=True)
-def _footprint_cost(grid, res, ox, oy, poly, x, y, th, buf):  # pragma: no cover - compiled
-    """Max cost of the cells the polygon overlaps: cells crossed by an edge (exact grid
-    traversal) and cells whose centre lies inside (scan line, even-odd rule). Stops at lethal."""
-    P = poly.shape[0]
+@njit(cache=True, inline="always")
+def _place(poly, x, y, th, res, ox, oy, vx, vy):  # pragma: no cover - compiled
+    """The polygon's vertices at pose ``(x, y, th)`` in cell units: ``vx, vy (P,)``."""
     c = math.cos(th)
     s = math.sin(th)
+    for i in range(poly.shape[0]):
+        vx[i] = (x + c * poly[i, 0] - s * poly[i, 1] - ox) / res
+        vy[i] = (y + s * poly[i, 0] + c * poly[i, 1] - oy) / res
+
+
+@njit(cache=True)
+def _placed_cost(grid, vx, vy, buf):  # pragma: no cover - compiled
+    """Max cost of the cells the placed polygon ``vx, vy`` (cell units) overlaps: cells crossed
+    by an edge (exact grid traversal) and cells whose centre lies inside (scan line, even-odd
+    rule). Stops at lethal. ``buf (P + 1,)`` is scratch."""
+    P = vx.shape[0]
     best = 0
     ymin = 1e300
     ymax = -1e300
     for i in range(P):
         j = i + 1 if i + 1 < P else 0
-        ax = (x + c * poly[i, 0] - s * poly[i, 1] - ox) / res
-        ay = (y + s * poly[i, 0] + c * poly[i, 1] - oy) / res
-        bx = (x + c * poly[j, 0] - s * poly[j, 1] - ox) / res
-        by = (y + s * poly[j, 0] + c * poly[j, 1] - oy) / res
+        ax = vx[i]
+        ay = vy[i]
+        bx = vx[j]
+        by = vy[j]
         ymin = min(ymin, ay)
         ymax = max(ymax, ay)
         ix = int(math.floor(ax))
@@ -236,11 +298,11 @@ def _footprint_cost(grid, res, ox, oy, poly, x, y, th, buf):  # pragma: no cover
         m = 0
         for i in range(P):
             j = i + 1 if i + 1 < P else 0
-            ay = (y + s * poly[i, 0] + c * poly[i, 1] - oy) / res
-            by = (y + s * poly[j, 0] + c * poly[j, 1] - oy) / res
+            ay = vy[i]
+            by = vy[j]
             if (ay <= yc) != (by <= yc):
-                ax = (x + c * poly[i, 0] - s * poly[i, 1] - ox) / res
-                bx = (x + c * poly[j, 0] - s * poly[j, 1] - ox) / res
+                ax = vx[i]
+                bx = vx[j]
                 xc = ax + (yc - ay) * (bx - ax) / (by - ay)
                 q = m
                 while q > 0 and buf[q - 1] > xc:  # insertion sort
@@ -261,11 +323,71 @@ def _footprint_cost(grid, res, ox, oy, poly, x, y, th, buf):  # pragma: no cover
 
 
 @njit(cache=True)
+def _footprint_cost(grid, res, ox, oy, poly, x, y, th, buf):  # pragma: no cover - compiled
+    """:func:`_placed_cost` of the polygon at a pose; ``buf (3 P + 1,)`` is scratch."""
+    P = poly.shape[0]
+    vx = buf[:P]
+    vy = buf[P:2 * P]
+    _place(poly, x, y, th, res, ox, oy, vx, vy)
+    return _placed_cost(grid, vx, vy, buf[2 * P:])
+
+
+@njit(cache=True)
 def _footprint_cost_batch(grid, res, ox, oy, poly, poses, out):  # pragma: no cover - compiled
-    buf = np.empty(poly.shape[0] + 1)
+    buf = np.empty(3 * poly.shape[0] + 1)
     for i in range(poses.shape[0]):
         out[i] = _footprint_cost(grid, res, ox, oy, poly, poses[i, 0], poses[i, 1], poses[i, 2],
                                  buf)
+
+
+# A window of the cost map with the count of lethal cells in every rectangle from its corner
+# (a summed-area table): a polygon whose cell bounding box, grown by one cell, holds no lethal
+# cell cannot overlap one, which the score kernel learns in O(1) before any exact scan. The one
+# cell covers the grid traversal, which can step one cell past an edge's end cell where a
+# crossing falls on a cell corner, and the scan line's interpolated crossings.
+
+@njit(cache=True)
+def _lethal_table(grid, wx0, wy0, w, h, table):  # pragma: no cover - compiled
+    """``table (h + 1, w + 1)``: ``table[j, i]`` lethal cells in rows ``wy0 .. wy0 + j - 1`` and
+    columns ``wx0 .. wx0 + i - 1``."""
+    for i in range(w + 1):
+        table[0, i] = 0
+    for j in range(h):
+        table[j + 1, 0] = 0
+        run = 0
+        for i in range(w):
+            if grid[wy0 + j, wx0 + i] == _LETHAL:
+                run += 1
+            table[j + 1, i + 1] = table[j, i + 1] + run
+
+
+@njit(cache=True, inline="always")
+def _box_may_hit(table, wx0, wy0, W, H, vx, vy):  # pragma: no cover - compiled
+    """False when the placed polygon (cell units) certainly overlaps no lethal cell."""
+    xlo = 1e300
+    xhi = -1e300
+    ylo = 1e300
+    yhi = -1e300
+    for i in range(vx.shape[0]):
+        xlo = min(xlo, vx[i])
+        xhi = max(xhi, vx[i])
+        ylo = min(ylo, vy[i])
+        yhi = max(yhi, vy[i])
+    i0 = max(int(math.floor(xlo)) - 1, 0)
+    i1 = min(int(math.floor(xhi)) + 1, W - 1)
+    j0 = max(int(math.floor(ylo)) - 1, 0)
+    j1 = min(int(math.floor(yhi)) + 1, H - 1)
+    if i0 > i1 or j0 > j1:
+        return False  # wholly outside the map: every cell reads free
+    w = table.shape[1] - 1
+    h = table.shape[0] - 1
+    a0 = i0 - wx0
+    a1 = i1 - wx0 + 1
+    b0 = j0 - wy0
+    b1 = j1 - wy0 + 1
+    if a0 < 0 or b0 < 0 or a1 > w or b1 > h:
+        return True  # beyond the table: scan
+    return table[b1, a1] - table[b0, a1] - table[b1, a0] + table[b0, a0] > 0
 
 
 def footprint_cell_cost(costmap: NDArray[np.uint8], resolution_m: float, origin_xy_m: ArrayLike,
@@ -469,10 +591,45 @@ def furthest_path_index_reference(traj, path_xy_m) -> int:
 # ----------------------------------------------------------------------------------- critics
 
 
+_TWO_PI = 2.0 * math.pi
+
+
 @njit(cache=True, inline="always")
 def _adiff(a, b):
-    """``ftnav.geometry.angle_diff`` inside numba (the same arithmetic)."""
-    return (a - b + math.pi) % (2.0 * math.pi) - math.pi
+    """``ftnav.geometry.angle_diff`` inside numba (the same arithmetic; the modulo is skipped
+    where it is the identity)."""
+    x = a - b + math.pi
+    if 0.0 <= x < _TWO_PI:
+        return x - math.pi
+    return x % _TWO_PI - math.pi
+
+
+@njit(cache=True)
+def _lethal_window(traj, cost_step, reach, res, ox, oy, H, W):  # pragma: no cover - compiled
+    """Cells ``(wx0, wy0, w, h)`` of the map within ``reach`` (m) of every scored pose, plus
+    two cells."""
+    xlo = 1e300
+    xhi = -1e300
+    ylo = 1e300
+    yhi = -1e300
+    for k in range(traj.shape[0]):
+        for t in range(0, traj.shape[1], cost_step):
+            x = traj[k, t, 0]
+            y = traj[k, t, 1]
+            xlo = min(xlo, x)
+            xhi = max(xhi, x)
+            ylo = min(ylo, y)
+            yhi = max(yhi, y)
+    if not (xlo <= xhi and ylo <= yhi):  # no pose, or NaN poses: the whole map
+        return 0, 0, W, H
+    i0 = min(max(int(math.floor((xlo - reach - ox) / res)) - 2, 0), W)
+    i1 = min(max(int(math.floor((xhi + reach - ox) / res)) + 3, 0), W)
+    j0 = min(max(int(math.floor((ylo - reach - oy) / res)) - 2, 0), H)
+    j1 = min(max(int(math.floor((yhi + reach - oy) / res)) + 3, 0), H)
+    return i0, j0, i1 - i0, j1 - j0
+
+
+_SCORE_BLOCK = 32  # samples per parallel task (each task owns its scratch)
 
 
 @njit(cache=True, parallel=True)
@@ -501,149 +658,179 @@ def _score_kernel(traj, ctrl, dt, grid, res, ox, oy, poly, radius, consider_fp, 
     gyaw = goal[2]
     M = obs.shape[1]
     Tp = obs.shape[0]
-    buf_all = np.empty((K, poly.shape[0] + 1))
-    for k in prange(K):
-        buf = buf_all[k]
-        # constraint: speed bounds and the wheel-speed limit |v| + |w| b/2 <= v_wheel
-        c = 0.0
-        for t in range(T):
-            v = ctrl[k, t, 0]
-            c += max(v - v_hi, 0.0) + max(v_lo - v, 0.0)
-            c += max(abs(v) + abs(ctrl[k, t, 1]) * half_b - v_wheel, 0.0)
-        parts[k, 0] = w_con * c * dt
-        # cost critic (Nav2 CostCritic)
-        hit = False
-        c = 0.0
-        n_pts = 0
-        if w_cost > 0.0:
-            for t in range(0, T, cost_step):
-                n_pts += 1
-                x = traj[k, t, 0]
-                y = traj[k, t, 1]
-                ix = int(math.floor((x - ox) / res))
-                iy = int(math.floor((y - oy) / res))
-                pc = _cell_cost(grid, ix, iy)
-                if pc == _NO_INFO:
-                    pc = 0
-                if pc < 1 and poss_cost > 0:
-                    continue  # free, and no footprint can reach an obstacle from here
-                if consider_fp:
-                    sc = pc
-                    if pc >= poss_cost:
-                        sc = _footprint_cost(grid, res, ox, oy, poly, x, y, traj[k, t, 2], buf)
-                    if sc == _LETHAL or pc == _LETHAL:
-                        hit = True
-                else:
-                    if pc >= _INSCRIBED:
-                        hit = True
-                if hit:
-                    break
-                if pc >= _INSCRIBED:
-                    c += crit_cost
-                elif not near_goal:
-                    c += pc
-            if hit:
-                parts[k, 1] = col_cost
-            else:
-                parts[k, 1] = w_cost * c / max(n_pts, 1)
-        else:
-            parts[k, 1] = 0.0
-        # goal and goal angle: mean over the horizon
-        if w_goal > 0.0:
+    P = poly.shape[0]
+    H = grid.shape[0]
+    W = grid.shape[1]
+    use_fp = w_cost > 0.0 and consider_fp and P > 0
+    if use_fp:
+        reach = 0.0
+        for i in range(P):
+            reach = max(reach, math.sqrt(poly[i, 0] ** 2 + poly[i, 1] ** 2))
+        wx0, wy0, ww, wh = _lethal_window(traj, cost_step, reach, res, ox, oy, H, W)
+        table = np.empty((wh + 1, ww + 1), dtype=np.int32)
+        _lethal_table(grid, wx0, wy0, ww, wh, table)
+    else:
+        wx0, wy0 = 0, 0
+        table = np.zeros((1, 1), dtype=np.int32)
+    n_blocks = (K + _SCORE_BLOCK - 1) // _SCORE_BLOCK
+    for blk in prange(n_blocks):
+        vx = np.empty(P)
+        vy = np.empty(P)
+        buf = np.empty(P + 1)
+        seg = np.empty(T)
+        for k in range(blk * _SCORE_BLOCK, min((blk + 1) * _SCORE_BLOCK, K)):
+            # constraint: speed bounds and the wheel-speed limit |v| + |w| b/2 <= v_wheel;
+            # prefer forward: backward speed
             c = 0.0
+            cf = 0.0
             for t in range(T):
-                c += math.sqrt((traj[k, t, 0] - gx) ** 2 + (traj[k, t, 1] - gy) ** 2)
-            parts[k, 2] = w_goal * c / T
-        else:
-            parts[k, 2] = 0.0
-        if w_gang > 0.0:
-            c = 0.0
-            for t in range(T):
-                c += abs(_adiff(traj[k, t, 2], gyaw))
-            parts[k, 3] = w_gang * c / T
-        else:
-            parts[k, 3] = 0.0
-        # path align: trajectory point at arc length s against the path point at arc length s
-        parts[k, 4] = 0.0
-        if w_palign > 0.0 and n_path > 0:
-            s_traj = 0.0
-            xp = traj[k, 0, 0]
-            yp = traj[k, 0, 1]
-            j = 0
-            acc = 0.0
-            n_ok = 0
-            for t in range(align_step, T, align_step):
-                x = traj[k, t, 0]
-                y = traj[k, t, 1]
-                s_traj += math.sqrt((x - xp) ** 2 + (y - yp) ** 2)
-                xp = x
-                yp = y
-                while j < align_end and path_s[j] < s_traj:
-                    j += 1
-                if path_valid[j]:
-                    acc += math.sqrt((path[j, 0] - x) ** 2 + (path[j, 1] - y) ** 2)
-                    n_ok += 1
-            if n_ok > 0:
-                parts[k, 4] = w_palign * acc / n_ok
-        # path follow: end of the trajectory to a path point ahead of the furthest reached
-        parts[k, 5] = 0.0
-        if w_pfollow > 0.0 and n_path > 0:
-            parts[k, 5] = w_pfollow * math.sqrt((traj[k, T - 1, 0] - path[follow_idx, 0]) ** 2
-                                                + (traj[k, T - 1, 1] - path[follow_idx, 1]) ** 2)
-        # path angle: heading of every pose against the bearing to a path point ahead
-        parts[k, 6] = 0.0
-        if w_pangle > 0.0 and n_path > 0:
-            c = 0.0
-            for t in range(T):
-                b = math.atan2(path[angle_idx, 1] - traj[k, t, 1], path[angle_idx, 0] - traj[k, t, 0])
-                c += abs(_adiff(b, traj[k, t, 2]))
-            parts[k, 6] = w_pangle * c / T
-        # prefer forward
-        parts[k, 7] = 0.0
-        if w_fwd > 0.0:
-            c = 0.0
-            for t in range(T):
-                c += max(-ctrl[k, t, 0], 0.0)
-            parts[k, 7] = w_fwd * c * dt
-        # predicted obstacles: overlap is a collision (earlier is worse), a margin is penalised
-        parts[k, 8] = 0.0
-        if M > 0 and Tp > 0 and (w_obs > 0.0 or obs_col > 0.0):
+                v = ctrl[k, t, 0]
+                c += max(v - v_hi, 0.0) + max(v_lo - v, 0.0)
+                c += max(abs(v) + abs(ctrl[k, t, 1]) * half_b - v_wheel, 0.0)
+                cf += max(-v, 0.0)
+            parts[k, 0] = w_con * c * dt
+            parts[k, 7] = w_fwd * cf * dt if w_fwd > 0.0 else 0.0
+            # cost critic (Nav2 CostCritic)
+            hit = False
             c = 0.0
             n_pts = 0
-            for t in range(0, T, cost_step):
-                n_pts += 1
-                r = t if t < Tp else Tp - 1
-                x = traj[k, t, 0]
-                y = traj[k, t, 1]
-                ct = math.cos(traj[k, t, 2])
-                st = math.sin(traj[k, t, 2])
-                worst = 1e300
-                for m in range(M):
-                    rad = obs[r, m, 2]
-                    if not (rad >= 0.0):  # NaN rows are padding
-                        continue
-                    dx = obs[r, m, 0] - x
-                    dy = obs[r, m, 1] - y
-                    dc = math.sqrt(dx * dx + dy * dy)
-                    if dc - rad - circ_r >= obs_margin:
-                        continue
-                    if poly.shape[0] == 0:
-                        cl = dc - radius - rad
+            if w_cost > 0.0:
+                for t in range(0, T, cost_step):
+                    n_pts += 1
+                    x = traj[k, t, 0]
+                    y = traj[k, t, 1]
+                    ix = int(math.floor((x - ox) / res))
+                    iy = int(math.floor((y - oy) / res))
+                    pc = _cell_cost(grid, ix, iy)
+                    if pc == _NO_INFO:
+                        pc = 0
+                    if pc < 1 and poss_cost > 0:
+                        continue  # free, and no footprint can reach an obstacle from here
+                    if consider_fp:
+                        if pc == _LETHAL:
+                            hit = True
+                        elif pc >= poss_cost and P > 0:
+                            _place(poly, x, y, traj[k, t, 2], res, ox, oy, vx, vy)
+                            if (_box_may_hit(table, wx0, wy0, W, H, vx, vy)
+                                    and _placed_cost(grid, vx, vy, buf) == _LETHAL):
+                                hit = True
                     else:
-                        cl = _poly_sdist(poly, ct * dx + st * dy, -st * dx + ct * dy) - rad
-                    worst = min(worst, cl)
-                if worst <= 0.0:
-                    c = obs_col * (T - t) / T
-                    n_pts = -1
-                    break
-                if worst < obs_margin:
-                    c += w_obs * (1.0 - worst / obs_margin)
-            parts[k, 8] = c if n_pts < 0 else c / max(n_pts, 1)
-        collide[k] = hit
-        tot = 0.0
-        for q in range(parts.shape[1]):
-            tot += parts[k, q]
-        costs[k] = tot
+                        if pc >= _INSCRIBED:
+                            hit = True
+                    if hit:
+                        break
+                    if pc >= _INSCRIBED:
+                        c += crit_cost
+                    elif not near_goal:
+                        c += pc
+                if hit:
+                    parts[k, 1] = col_cost
+                else:
+                    parts[k, 1] = w_cost * c / max(n_pts, 1)
+            else:
+                parts[k, 1] = 0.0
+            # goal and goal angle: mean over the horizon
+            if w_goal > 0.0:
+                c = 0.0
+                for t in range(T):
+                    c += math.sqrt((traj[k, t, 0] - gx) ** 2 + (traj[k, t, 1] - gy) ** 2)
+                parts[k, 2] = w_goal * c / T
+            else:
+                parts[k, 2] = 0.0
+            if w_gang > 0.0:
+                c = 0.0
+                for t in range(T):
+                    c += abs(_adiff(traj[k, t, 2], gyaw))
+                parts[k, 3] = w_gang * c / T
+            else:
+                parts[k, 3] = 0.0
+            # path align: trajectory point at arc length s against the path point at arc length s
+            parts[k, 4] = 0.0
+            if w_palign > 0.0 and n_path > 0:
+                s_traj = 0.0
+                j = 0
+                acc = 0.0
+                n_ok = 0
+                n_al = 0
+                for t in range(align_step, T, align_step):  # segment lengths (a vector loop)
+                    seg[n_al] = math.sqrt((traj[k, t, 0] - traj[k, t - align_step, 0]) ** 2
+                                          + (traj[k, t, 1] - traj[k, t - align_step, 1]) ** 2)
+                    n_al += 1
+                n_al = 0
+                for t in range(align_step, T, align_step):
+                    x = traj[k, t, 0]
+                    y = traj[k, t, 1]
+                    s_traj += seg[n_al]
+                    n_al += 1
+                    while j < align_end and path_s[j] < s_traj:
+                        j += 1
+                    if path_valid[j]:
+                        acc += math.sqrt((path[j, 0] - x) ** 2 + (path[j, 1] - y) ** 2)
+                        n_ok += 1
+                if n_ok > 0:
+                    parts[k, 4] = w_palign * acc / n_ok
+            # path follow: end of the trajectory to a path point ahead of the furthest reached
+            parts[k, 5] = 0.0
+            if w_pfollow > 0.0 and n_path > 0:
+                parts[k, 5] = w_pfollow * math.sqrt((traj[k, T - 1, 0] - path[follow_idx, 0]) ** 2
+                                                    + (traj[k, T - 1, 1] - path[follow_idx, 1]) ** 2)
+            # path angle: heading of every pose against the bearing to a path point ahead
+            parts[k, 6] = 0.0
+            if w_pangle > 0.0 and n_path > 0:
+                c = 0.0
+                for t in range(T):
+                    b = math.atan2(path[angle_idx, 1] - traj[k, t, 1],
+                                   path[angle_idx, 0] - traj[k, t, 0])
+                    c += abs(_adiff(b, traj[k, t, 2]))
+                parts[k, 6] = w_pangle * c / T
+            # predicted obstacles: overlap is a collision (earlier is worse), a margin is penalised
+            parts[k, 8] = 0.0
+            if M > 0 and Tp > 0 and (w_obs > 0.0 or obs_col > 0.0):
+                c = 0.0
+                n_pts = 0
+                for t in range(0, T, cost_step):
+                    n_pts += 1
+                    r = t if t < Tp else Tp - 1
+                    x = traj[k, t, 0]
+                    y = traj[k, t, 1]
+                    ct = 0.0
+                    st = 0.0
+                    placed = False  # the heading's cosine and sine, once an obstacle is near
+                    worst = 1e300
+                    for m in range(M):
+                        rad = obs[r, m, 2]
+                        if not (rad >= 0.0):  # NaN rows are padding
+                            continue
+                        dx = obs[r, m, 0] - x
+                        dy = obs[r, m, 1] - y
+                        d2 = dx * dx + dy * dy
+                        far = rad + circ_r + obs_margin
+                        if d2 > far * far * (1.0 + 1e-9):
+                            continue  # clearly beyond the test below, without the square root
+                        dc = math.sqrt(d2)
+                        if dc - rad - circ_r >= obs_margin:
+                            continue
+                        if P == 0:
+                            cl = dc - radius - rad
+                        else:
+                            if not placed:
+                                ct = math.cos(traj[k, t, 2])
+                                st = math.sin(traj[k, t, 2])
+                                placed = True
+                            cl = _poly_sdist(poly, ct * dx + st * dy, -st * dx + ct * dy) - rad
+                        worst = min(worst, cl)
+                    if worst <= 0.0:
+                        c = obs_col * (T - t) / T
+                        n_pts = -1
+                        break
+                    if worst < obs_margin:
+                        c += w_obs * (1.0 - worst / obs_margin)
+                parts[k, 8] = c if n_pts < 0 else c / max(n_pts, 1)
+            collide[k] = hit
+            tot = 0.0
+            for q in range(parts.shape[1]):
+                tot += parts[k, q]
+            costs[k] = tot
 
 
 def score(traj, ctrl, dt_s, costmap, resolution_m, origin_xy_m, footprint, params, goal,
@@ -790,3 +977,93 @@ def score_reference(traj, ctrl, dt_s, costmap, resolution_m, origin_xy_m, footpr
     if w_fwd > 0:
         parts[:, 7] = w_fwd * np.maximum(-v, 0).sum(axis=1) * dt_s
     return parts.sum(axis=1), parts, collide
+
+
+# ------------------------------------------------------------------------------------ update
+
+
+@njit(cache=True)
+def _weighted_mean_kernel(ctrl, u, costs, g_v, g_w, temperature, total, wts, new):  # pragma: no cover - compiled
+    K = ctrl.shape[0]
+    T = ctrl.shape[1]
+    lo = np.inf
+    for k in range(K):
+        a = 0.0
+        b = 0.0
+        for t in range(T):
+            a += (ctrl[k, t, 0] - u[t, 0]) * u[t, 0]
+            b += (ctrl[k, t, 1] - u[t, 1]) * u[t, 1]
+        total[k] = costs[k] + g_v * a + g_w * b
+        lo = min(lo, total[k])
+    z = 0.0
+    for k in range(K):
+        wts[k] = math.exp(-(total[k] - lo) / temperature)
+        z += wts[k]
+    for t in range(T):
+        new[t, 0] = 0.0
+        new[t, 1] = 0.0
+    for k in range(K):
+        wk = wts[k] / z
+        wts[k] = wk
+        for t in range(T):
+            new[t, 0] += wk * ctrl[k, t, 0]
+            new[t, 1] += wk * ctrl[k, t, 1]
+
+
+def weighted_mean_control(ctrl: NDArray[np.float64], u: NDArray[np.float64], costs: NDArray[np.float64],
+                          control_cost: tuple[float, float], temperature: float
+                          ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """MPPI's update: the softmax-weighted mean of the sampled controls.
+
+    Nav2's control cost ``gamma / std^2 sum_t u_t (ctrl_t - u_t)`` per channel is added to the
+    critics' ``costs``; the weights are ``softmax(-(S - min S) / temperature)``. One pass over
+    the samples in numba; reference :func:`weighted_mean_control_reference` (equal to ~1e-15:
+    the sums run in another order).
+
+    Parameters
+    ----------
+    ctrl : (K, T, 2)
+        Sampled (constrained) controls ``[v_mps, w_radps]``.
+    u : (T, 2)
+        The mean sequence they were sampled around.
+    costs : (K,)
+        The critics' total per sample.
+    control_cost : (gamma / vx_std^2, gamma / wz_std^2)
+    temperature : float
+
+    Returns
+    -------
+    new : (T, 2)
+        The weighted mean sequence.
+    weights : (K,)
+        The softmax weights (sum 1).
+
+    >>> ctrl = np.zeros((2, 3, 2)); ctrl[1] = 1.0
+    >>> new, w = weighted_mean_control(ctrl, np.zeros((3, 2)), np.array([0.0, 0.3]), (0.0, 0.0), 0.3)
+    >>> new[:, 0].round(4).tolist(), w.round(4).tolist()
+    ([0.2689, 0.2689, 0.2689], [0.7311, 0.2689])
+    """
+    K, T = ctrl.shape[0], ctrl.shape[1]
+    total = np.empty(K)
+    wts = np.empty(K)
+    new = np.empty((T, 2))
+    _weighted_mean_kernel(np.ascontiguousarray(ctrl, dtype=np.float64), np.ascontiguousarray(u, dtype=np.float64),
+                          np.ascontiguousarray(costs, dtype=np.float64), float(control_cost[0]),
+                          float(control_cost[1]), float(temperature), total, wts, new)
+    return new, wts
+
+
+def weighted_mean_control_reference(ctrl, u, costs, control_cost, temperature):
+    """Numpy :func:`weighted_mean_control` (the update as ``MPPIController`` wrote it before).
+
+    >>> ctrl = np.zeros((2, 3, 2)); ctrl[1] = 1.0
+    >>> new, w = weighted_mean_control_reference(ctrl, np.zeros((3, 2)), np.array([0.0, 0.3]), (0, 0), 0.3)
+    >>> w.round(4).tolist()
+    [0.7311, 0.2689]
+    """
+    noise = ctrl - u[None]
+    costs = costs + control_cost[0] * np.einsum("kt,t->k", noise[..., 0], u[:, 0])
+    costs += control_cost[1] * np.einsum("kt,t->k", noise[..., 1], u[:, 1])
+    wts = np.exp(-(costs - costs.min()) / temperature)
+    wts /= wts.sum()
+    return np.einsum("k,ktc->tc", wts, ctrl), wts
