@@ -347,18 +347,129 @@ def _footprint_cost_batch(grid, res, ox, oy, poly, poses, out):  # pragma: no co
 # crossing falls on a cell corner, and the scan line's interpolated crossings.
 
 @njit(cache=True)
-def _lethal_table(grid, wx0, wy0, w, h, table):  # pragma: no cover - compiled
-    """``table (h + 1, w + 1)``: ``table[j, i]`` lethal cells in rows ``wy0 .. wy0 + j - 1`` and
-    columns ``wx0 .. wx0 + i - 1``."""
+def _lethal_tables(grid, wx0, wy0, w, h, rows, table):  # pragma: no cover - compiled
+    """Prefix counts of lethal cells in the window ``[wx0, wx0 + w) x [wy0, wy0 + h)``:
+    ``rows (h, w + 1)``, ``rows[j, i]`` in row ``wy0 + j``, columns ``wx0 .. wx0 + i - 1``, and the
+    summed-area ``table (h + 1, w + 1)``, ``table[j, i]`` in rows ``wy0 .. wy0 + j - 1`` too."""
     for i in range(w + 1):
         table[0, i] = 0
     for j in range(h):
+        rows[j, 0] = 0
         table[j + 1, 0] = 0
         run = 0
         for i in range(w):
             if grid[wy0 + j, wx0 + i] == _LETHAL:
                 run += 1
+            rows[j, i + 1] = run
             table[j + 1, i + 1] = table[j, i + 1] + run
+
+
+_TIE = 1e-9  # cell units: coordinates this close to a grid line go to the exact scan
+
+
+@njit(cache=True, inline="always")
+def _near_line(v):
+    return abs(v - math.floor(v + 0.5)) < _TIE
+
+
+@njit(cache=True, inline="always")
+def _row_hits(rows, wx0, wy0, W, H, r, lo, hi):  # pragma: no cover - compiled
+    """Lethal cells in row ``r`` among the cells meeting ``[lo, hi]`` (cell units): 1 if any, 0
+    if none, -1 when the row is beyond the tables."""
+    if r < 0 or r >= H:
+        return 0  # beyond the map: free
+    c0 = max(int(math.floor(lo)), 0)
+    c1 = min(int(math.floor(hi)), W - 1)
+    if c0 > c1:
+        return 0
+    b = r - wy0
+    a0 = c0 - wx0
+    a1 = c1 - wx0 + 1
+    if b < 0 or b >= rows.shape[0] or a0 < 0 or a1 >= rows.shape[1]:
+        return -1
+    return 1 if rows[b, a1] - rows[b, a0] > 0 else 0
+
+
+@njit(cache=True)
+def _placed_hits_lethal(vx, vy, rows, wx0, wy0, W, H, buf):  # pragma: no cover - compiled
+    """Does the placed polygon (cell units) overlap a lethal cell, as :func:`_placed_cost` counts
+    overlap? 1 yes, 0 no, -1 undecided (a coordinate within ``_TIE`` of a grid line, or beyond
+    the tables): the caller then runs :func:`_placed_cost`.
+
+    Row by row instead of cell by cell: the cells of row ``r`` that the closed polygon meets
+    are those under the x-extent of its boundary inside the strip ``r <= y <= r + 1`` (each edge
+    clipped to the strip) and under its spans on the strip's two lines ``y = r``, ``y = r + 1``
+    (every point of the polygon in the strip reaches one of these going vertically), and a row
+    prefix count answers each such interval at once. Away from grid lines these are exactly the
+    cells the exact scan visits: an edge crosses the interior of each cell under its clipped
+    extent (the grid traversal visits it), and a span point on a line is an interior point of
+    the polygon, so the cell above or below it either holds boundary or lies wholly inside
+    (its centre is inside). ``buf (2 P,)``: scratch."""
+    P = vx.shape[0]
+    inv = buf[:P]
+    xs = buf[P:]
+    ymin = 1e300
+    ymax = -1e300
+    for i in range(P):
+        j = i + 1 if i + 1 < P else 0
+        ax = vx[i]
+        ay = vy[i]
+        bx = vx[j]
+        by = vy[j]
+        if _near_line(ax) or _near_line(ay):
+            return -1
+        ymin = min(ymin, ay)
+        ymax = max(ymax, ay)
+        if ay == by:  # horizontal: one row
+            inv[i] = 0.0
+            h = _row_hits(rows, wx0, wy0, W, H, int(math.floor(ay)), min(ax, bx), max(ax, bx))
+            if h != 0:
+                return h
+            continue
+        s = (bx - ax) / (by - ay)
+        inv[i] = s
+        if ay < by:
+            ylo, xlo, yhi, xhi = ay, ax, by, bx
+        else:
+            ylo, xlo, yhi, xhi = by, bx, ay, ax
+        r = int(math.floor(ylo))
+        r_end = int(math.floor(yhi))
+        xb = xlo
+        while r <= r_end:
+            if r < r_end:
+                xt = ax + (r + 1 - ay) * s
+                if _near_line(xt):
+                    return -1
+            else:
+                xt = xhi
+            h = _row_hits(rows, wx0, wy0, W, H, r, min(xb, xt), max(xb, xt))
+            if h != 0:
+                return h
+            xb = xt
+            r += 1
+    # spans on the grid lines between the lowest and the highest vertex
+    for L in range(int(math.floor(ymin)) + 1, int(math.floor(ymax)) + 1):
+        m = 0
+        for i in range(P):
+            j = i + 1 if i + 1 < P else 0
+            ay = vy[i]
+            by = vy[j]
+            if (ay <= L) != (by <= L):
+                xc = vx[i] + (L - ay) * inv[i]
+                q = m
+                while q > 0 and xs[q - 1] > xc:  # insertion sort
+                    xs[q] = xs[q - 1]
+                    q -= 1
+                xs[q] = xc
+                m += 1
+        for p in range(0, m - 1, 2):
+            h = _row_hits(rows, wx0, wy0, W, H, L - 1, xs[p], xs[p + 1])
+            if h != 0:
+                return h
+            h = _row_hits(rows, wx0, wy0, W, H, L, xs[p], xs[p + 1])
+            if h != 0:
+                return h
+    return 0
 
 
 @njit(cache=True, inline="always")
@@ -667,16 +778,18 @@ def _score_kernel(traj, ctrl, dt, grid, res, ox, oy, poly, radius, consider_fp, 
         for i in range(P):
             reach = max(reach, math.sqrt(poly[i, 0] ** 2 + poly[i, 1] ** 2))
         wx0, wy0, ww, wh = _lethal_window(traj, cost_step, reach, res, ox, oy, H, W)
+        rows = np.empty((wh, ww + 1), dtype=np.int32)
         table = np.empty((wh + 1, ww + 1), dtype=np.int32)
-        _lethal_table(grid, wx0, wy0, ww, wh, table)
+        _lethal_tables(grid, wx0, wy0, ww, wh, rows, table)
     else:
         wx0, wy0 = 0, 0
+        rows = np.zeros((1, 1), dtype=np.int32)
         table = np.zeros((1, 1), dtype=np.int32)
     n_blocks = (K + _SCORE_BLOCK - 1) // _SCORE_BLOCK
     for blk in prange(n_blocks):
         vx = np.empty(P)
         vy = np.empty(P)
-        buf = np.empty(P + 1)
+        buf = np.empty(2 * P + 1)
         seg = np.empty(T)
         for k in range(blk * _SCORE_BLOCK, min((blk + 1) * _SCORE_BLOCK, K)):
             # constraint: speed bounds and the wheel-speed limit |v| + |w| b/2 <= v_wheel;
@@ -711,9 +824,11 @@ def _score_kernel(traj, ctrl, dt, grid, res, ox, oy, poly, radius, consider_fp, 
                             hit = True
                         elif pc >= poss_cost and P > 0:
                             _place(poly, x, y, traj[k, t, 2], res, ox, oy, vx, vy)
-                            if (_box_may_hit(table, wx0, wy0, W, H, vx, vy)
-                                    and _placed_cost(grid, vx, vy, buf) == _LETHAL):
-                                hit = True
+                            if _box_may_hit(table, wx0, wy0, W, H, vx, vy):
+                                h = _placed_hits_lethal(vx, vy, rows, wx0, wy0, W, H, buf)
+                                if h < 0:
+                                    h = 1 if _placed_cost(grid, vx, vy, buf) == _LETHAL else 0
+                                hit = h > 0
                     else:
                         if pc >= _INSCRIBED:
                             hit = True
