@@ -391,6 +391,99 @@ def _row_hits(rows, wx0, wy0, W, H, r, lo, hi):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
+def _hull_indices(poly):  # pragma: no cover - compiled
+    """Indices of the convex hull's vertices of ``poly (P, 2)``, counter-clockwise (Andrew's
+    monotone chain; collinear points dropped)."""
+    P = poly.shape[0]
+    order = np.argsort(poly[:, 0] + 1e-12 * poly[:, 1])
+    # sort by (x, y) exactly: insertion sort on the nearly sorted order
+    for a in range(1, P):
+        q = a
+        while q > 0 and (poly[order[q - 1], 0] > poly[order[q], 0]
+                         or (poly[order[q - 1], 0] == poly[order[q], 0]
+                             and poly[order[q - 1], 1] > poly[order[q], 1])):
+            order[q - 1], order[q] = order[q], order[q - 1]
+            q -= 1
+    out = np.empty(2 * P + 1, dtype=np.int64)
+    n = 0
+    for rep in range(2):
+        start = n
+        for a in range(P):
+            i = order[a] if rep == 0 else order[P - 1 - a]
+            while n >= start + 2:
+                o = out[n - 2]
+                m = out[n - 1]
+                cr = ((poly[m, 0] - poly[o, 0]) * (poly[i, 1] - poly[o, 1])
+                      - (poly[m, 1] - poly[o, 1]) * (poly[i, 0] - poly[o, 0]))
+                if cr > 0:
+                    break
+                n -= 1
+            out[n] = i
+            n += 1
+        n -= 1  # the last point of each chain starts the other
+    return out[:max(n, 1)].copy()
+
+
+@njit(cache=True)
+def _row_extents_may_hit(vx, vy, rows, wx0, wy0, W, H, lo, hi):  # pragma: no cover - compiled
+    """False when the placed polygon (cell units) certainly overlaps no lethal cell: in each
+    cell row, no lethal cell under the polygon's whole x-extent in that row (the extent of its
+    edges clipped to the row: the leftmost and rightmost points of the polygon in a strip lie on
+    its boundary), widened by ``_TIE``. A superset of the cells :func:`_placed_cost` visits, so
+    a False is exact; True means "scan". ``lo, hi (>= rows spanned,)``: scratch."""
+    P = vx.shape[0]
+    ymin = 1e300
+    ymax = -1e300
+    for i in range(P):
+        ymin = min(ymin, vy[i])
+        ymax = max(ymax, vy[i])
+    r0 = int(math.floor(ymin - _TIE))
+    n_rows = int(math.floor(ymax + _TIE)) - r0 + 1
+    if n_rows > lo.shape[0]:
+        return True
+    for q in range(n_rows):
+        lo[q] = 1e300
+        hi[q] = -1e300
+    for i in range(P):
+        j = i + 1 if i + 1 < P else 0
+        ax = vx[i]
+        ay = vy[i]
+        bx = vx[j]
+        by = vy[j]
+        ylo = min(ay, by)
+        yhi = max(ay, by)
+        s = (bx - ax) / (by - ay) if by != ay else 0.0
+        for r in range(int(math.floor(ylo - _TIE)), int(math.floor(yhi + _TIE)) + 1):
+            if by == ay:
+                x0 = ax
+                x1 = bx
+            else:
+                y0 = min(max(float(r), ylo), yhi)
+                y1 = min(max(float(r + 1), ylo), yhi)
+                x0 = ax + (y0 - ay) * s
+                x1 = ax + (y1 - ay) * s
+            q = r - r0
+            lo[q] = min(lo[q], min(x0, x1))
+            hi[q] = max(hi[q], max(x0, x1))
+    for q in range(n_rows):
+        r = r0 + q
+        if r < 0 or r >= H or lo[q] > hi[q]:
+            continue
+        c0 = max(int(math.floor(lo[q] - _TIE)), 0)
+        c1 = min(int(math.floor(hi[q] + _TIE)), W - 1)
+        if c0 > c1:
+            continue
+        b = r - wy0
+        a0 = c0 - wx0
+        a1 = c1 - wx0 + 1
+        if b < 0 or b >= rows.shape[0] or a0 < 0 or a1 >= rows.shape[1]:
+            return True
+        if rows[b, a1] - rows[b, a0] > 0:
+            return True
+    return False
+
+
+@njit(cache=True)
 def _placed_hits_lethal(vx, vy, rows, wx0, wy0, W, H, buf):  # pragma: no cover - compiled
     """Does the placed polygon (cell units) overlap a lethal cell, as :func:`_placed_cost` counts
     overlap? 1 yes, 0 no, -1 undecided (a coordinate within ``_TIE`` of a grid line, or beyond
@@ -781,15 +874,24 @@ def _score_kernel(traj, ctrl, dt, grid, res, ox, oy, poly, radius, consider_fp, 
         rows = np.empty((wh, ww + 1), dtype=np.int32)
         table = np.empty((wh + 1, ww + 1), dtype=np.int32)
         _lethal_tables(grid, wx0, wy0, ww, wh, rows, table)
+        hull = np.ascontiguousarray(poly[_hull_indices(poly)])
     else:
+        hull = np.zeros((0, 2))
         wx0, wy0 = 0, 0
         rows = np.zeros((1, 1), dtype=np.int32)
         table = np.zeros((1, 1), dtype=np.int32)
+    n_rows_max = 1
+    for i in range(P):  # rows a placed footprint can span
+        n_rows_max = max(n_rows_max, int(2.0 * math.sqrt(poly[i, 0] ** 2 + poly[i, 1] ** 2) / res) + 4)
     n_blocks = (K + _SCORE_BLOCK - 1) // _SCORE_BLOCK
     for blk in prange(n_blocks):
         vx = np.empty(P)
         vy = np.empty(P)
+        hx = np.empty(hull.shape[0])
+        hy = np.empty(hull.shape[0])
         buf = np.empty(2 * P + 1)
+        lo = np.empty(n_rows_max)
+        hi = np.empty(n_rows_max)
         seg = np.empty(T)
         for k in range(blk * _SCORE_BLOCK, min((blk + 1) * _SCORE_BLOCK, K)):
             # constraint: speed bounds and the wheel-speed limit |v| + |w| b/2 <= v_wheel;
@@ -823,8 +925,11 @@ def _score_kernel(traj, ctrl, dt, grid, res, ox, oy, poly, radius, consider_fp, 
                         if pc == _LETHAL:
                             hit = True
                         elif pc >= poss_cost and P > 0:
-                            _place(poly, x, y, traj[k, t, 2], res, ox, oy, vx, vy)
-                            if _box_may_hit(table, wx0, wy0, W, H, vx, vy):
+                            # the convex hull first (its bounding box is the polygon's)
+                            _place(hull, x, y, traj[k, t, 2], res, ox, oy, hx, hy)
+                            if (_box_may_hit(table, wx0, wy0, W, H, hx, hy)
+                                    and _row_extents_may_hit(hx, hy, rows, wx0, wy0, W, H, lo, hi)):
+                                _place(poly, x, y, traj[k, t, 2], res, ox, oy, vx, vy)
                                 h = _placed_hits_lethal(vx, vy, rows, wx0, wy0, W, H, buf)
                                 if h < 0:
                                     h = 1 if _placed_cost(grid, vx, vy, buf) == _LETHAL else 0
