@@ -13,8 +13,27 @@ Conventions
 * A footprint is a polygon ``poly (P, 2)`` in the base frame (m) or, with ``P == 0``, a circle of
   ``radius``.
 
-Every kernel runs the samples independently (``prange`` over ``k``; each sample writes only its
-own rows), so results do not depend on the number of threads.
+Every kernel runs the samples independently (``prange`` over blocks of samples; each sample
+writes only its own rows), so results do not depend on the number of threads.
+
+Speed (one control cycle at Nav2's defaults, 2000 x 56, in ``benchmarks/bench_mppi.py``), with
+the results of the direct forms kept:
+
+* **Rollout**: the heading's cosine and sine are carried along by rotating them by each step's
+  turn, whose sine and cosine come from a Taylor series in a loop the compiler vectorises
+  (``math.sin``/``cos`` beyond ``_SMALL_TURN_RAD``); controls and headings are the same numbers
+  as the direct form, positions agree to ~1e-15 m.
+* **Footprint cost**: the cost critic only needs "does the footprint overlap a lethal cell".
+  Per call, row prefix counts and a summed-area table of lethal cells are built over the window
+  the trajectories can reach; per pose, the polygon's bounding box (O(1)), then its convex
+  hull's x-extent in each cell row (a few O(1) row queries) rule most poses out exactly, and
+  the rest are decided row by row (:func:`_placed_hits_lethal`); only a pose with a coordinate
+  within 1e-9 cell of a grid line goes to the cell-by-cell scan (:func:`_placed_cost`, the
+  scan :func:`footprint_cell_cost` runs). The same cells count as overlapped throughout.
+* **Obstacles critic**: the heading's cosine and sine only for poses with an obstacle near,
+  the square root only for obstacles not clearly beyond the margin.
+* **Update**: Nav2's control cost, the softmax and the weighted mean in one numba pass
+  (:func:`weighted_mean_control`; the sums run in another order than numpy's, ~1e-15).
 """
 
 from __future__ import annotations
