@@ -99,6 +99,14 @@ _SMALL_TURN_RAD = 0.3
 
 
 @njit(cache=True, inline="always")
+def _sincos_series(x):
+    """``(sin x, cos x)`` by the Taylor series, for ``|x| <= _SMALL_TURN_RAD``."""
+    x2 = x * x
+    return (x + x * x2 * (_S3 + x2 * (_S5 + x2 * (_S7 + x2 * (_S9 + x2 * (_S11 + x2 * _S13))))),
+            1.0 + x2 * (_C2 + x2 * (_C4 + x2 * (_C6 + x2 * (_C8 + x2 * (_C10 + x2 * (_C12 + x2 * _C14)))))))
+
+
+@njit(cache=True, inline="always")
 def _turn_sincos(a, sa, ca):
     """``sa[t], ca[t] = sin(a[t]), cos(a[t])`` of the steps' turns ``a = w dt`` (rad): a Taylor
     series (multiplications only, a loop the compiler vectorises) where ``|a| <=
@@ -258,8 +266,12 @@ def _cell_cost(grid, ix, iy):
 @njit(cache=True, inline="always")
 def _place(poly, x, y, th, res, ox, oy, vx, vy):  # pragma: no cover - compiled
     """The polygon's vertices at pose ``(x, y, th)`` in cell units: ``vx, vy (P,)``."""
-    c = math.cos(th)
-    s = math.sin(th)
+    _place_cs(poly, x, y, math.cos(th), math.sin(th), res, ox, oy, vx, vy)
+
+
+@njit(cache=True, inline="always")
+def _place_cs(poly, x, y, c, s, res, ox, oy, vx, vy):  # pragma: no cover - compiled
+    """:func:`_place` with the heading's cosine ``c`` and sine ``s`` given."""
     for i in range(poly.shape[0]):
         vx[i] = (x + c * poly[i, 0] - s * poly[i, 1] - ox) / res
         vy[i] = (y + s * poly[i, 0] + c * poly[i, 1] - oy) / res
@@ -928,6 +940,10 @@ def _score_kernel(traj, ctrl, dt, grid, res, ox, oy, poly, radius, consider_fp, 
             hit = False
             c = 0.0
             n_pts = 0
+            have_ref = False
+            th_ref = 0.0
+            c_ref = 1.0
+            s_ref = 0.0
             if w_cost > 0.0:
                 for t in range(0, T, cost_step):
                     n_pts += 1
@@ -944,13 +960,27 @@ def _score_kernel(traj, ctrl, dt, grid, res, ox, oy, poly, radius, consider_fp, 
                         if pc == _LETHAL:
                             hit = True
                         elif pc >= poss_cost and P > 0:
-                            # the convex hull first (its bounding box is the polygon's)
-                            _place(hull, x, y, traj[k, t, 2], res, ox, oy, hx, hy)
+                            # the heading's cosine and sine: the last footprint pose's rotated
+                            # by the heading change (a few 1e-16 from math.cos / sin)
+                            th = traj[k, t, 2]
+                            d = th - th_ref
+                            if have_ref and abs(d) <= _SMALL_TURN_RAD:
+                                sd, cd = _sincos_series(d)
+                                c_ref, s_ref = c_ref * cd - s_ref * sd, s_ref * cd + c_ref * sd
+                            else:
+                                c_ref = math.cos(th)
+                                s_ref = math.sin(th)
+                            th_ref = th
+                            have_ref = True
+                            # the convex hull first (its bounding box is the polygon's); the
+                            # filters are widened by _TIE cell, far beyond those 1e-16
+                            _place_cs(hull, x, y, c_ref, s_ref, res, ox, oy, hx, hy)
                             if (_box_may_hit(table, wx0, wy0, W, H, hx, hy)
                                     and _row_extents_may_hit(hx, hy, rows, wx0, wy0, W, H, lo, hi)):
-                                _place(poly, x, y, traj[k, t, 2], res, ox, oy, vx, vy)
+                                _place_cs(poly, x, y, c_ref, s_ref, res, ox, oy, vx, vy)
                                 h = _placed_hits_lethal(vx, vy, rows, wx0, wy0, W, H, buf)
-                                if h < 0:
+                                if h < 0:  # near a grid line: the exact scan, placed as always
+                                    _place(poly, x, y, th, res, ox, oy, vx, vy)
                                     h = 1 if _placed_cost(grid, vx, vy, buf) == _LETHAL else 0
                                 hit = h > 0
                     else:
