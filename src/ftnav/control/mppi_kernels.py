@@ -372,10 +372,11 @@ def _footprint_cost_batch(grid, res, ox, oy, poly, poses, out):  # pragma: no co
 
 
 # A window of the cost map with the count of lethal cells in every rectangle from its corner
-# (a summed-area table): a polygon whose cell bounding box, grown by one cell, holds no lethal
-# cell cannot overlap one, which the score kernel learns in O(1) before any exact scan. The one
-# cell covers the grid traversal, which can step one cell past an edge's end cell where a
-# crossing falls on a cell corner, and the scan line's interpolated crossings.
+# (a summed-area table): a polygon whose cell bounding box, its vertices' extent widened by
+# _TIE cell, holds no lethal cell cannot overlap one, which the score kernel learns in O(1)
+# before any exact scan. The widening covers the grid traversal, which can step one cell past
+# an edge's end cell only where that end lies on a grid line to rounding, and the scan line's
+# interpolated crossings.
 
 @njit(cache=True)
 def _lethal_tables(grid, wx0, wy0, w, h, rows, table):  # pragma: no cover - compiled
@@ -608,10 +609,10 @@ def _box_may_hit(table, wx0, wy0, W, H, vx, vy):  # pragma: no cover - compiled
         xhi = max(xhi, vx[i])
         ylo = min(ylo, vy[i])
         yhi = max(yhi, vy[i])
-    i0 = max(int(math.floor(xlo)) - 1, 0)
-    i1 = min(int(math.floor(xhi)) + 1, W - 1)
-    j0 = max(int(math.floor(ylo)) - 1, 0)
-    j1 = min(int(math.floor(yhi)) + 1, H - 1)
+    i0 = max(int(math.floor(xlo - _TIE)), 0)
+    i1 = min(int(math.floor(xhi + _TIE)), W - 1)
+    j0 = max(int(math.floor(ylo - _TIE)), 0)
+    j1 = min(int(math.floor(yhi + _TIE)), H - 1)
     if i0 > i1 or j0 > j1:
         return False  # wholly outside the map: every cell reads free
     w = table.shape[1] - 1
