@@ -37,10 +37,15 @@ from ftnav.errors import InputError
 from ftnav.geometry import wrap_to_pi
 from ftnav.io.robotlog import RobotLog, compose, relative
 from ftnav.logs.scanmatch import LookupTable, MatcherConfig, make_table, match, refine
-from ftnav.perception.particle_filter import ParticleFilter, ParticleFilterConfig, low_variance_resample
+from ftnav.perception.particle_filter import (
+    ParticleFilter,
+    ParticleFilterConfig,
+    low_variance_resample,
+    sample_motion_model_odometry,
+)
 from ftnav.world.grid import Grid
 
-__all__ = ["LocalizeConfig", "LocalizeResult", "localize", "kld_count", "map_table"]
+__all__ = ["LocalizeConfig", "LocalizeResult", "localize", "kld_count", "map_table", "odometry_unsigned"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -68,6 +73,17 @@ class LocalizeConfig:
     update_min_a_rad: float = 0.2
     polish_window_xy_m: float = 0.15
     polish_window_yaw_rad: float = 0.05
+    polish_between: bool = True
+    reverse_fraction: float = 0.1
+    reverse_mode: str = "auto"
+    no_odom_window_xy_m: float = 3.5
+    no_odom_window_yaw_rad: float = 1.6
+
+    def __post_init__(self) -> None:
+        if self.reverse_mode not in ("auto", "always", "never"):
+            raise InputError("LocalizeConfig", "reverse_mode", f"auto|always|never, got {self.reverse_mode!r}")
+        if not 0.0 <= self.reverse_fraction < 0.5:
+            raise InputError("LocalizeConfig", "reverse_fraction", f"must be in [0, 0.5), got {self.reverse_fraction}")
 
 
 @dataclass
@@ -97,6 +113,23 @@ def kld_count(particles: NDArray[np.float64], err: float, z: float, n_min: int, 
     a = 2.0 / (9.0 * (k - 1))
     n = (k - 1) / (2.0 * err) * (1.0 - a + math.sqrt(a) * zq) ** 3
     return int(min(max(math.ceil(n), n_min), n_max))
+
+
+def odometry_unsigned(odom: NDArray[np.float64], valid: NDArray[np.bool_], min_moves: int = 50,
+                      min_step_m: float = 0.02) -> bool:
+    """True when the odometry ``(N, 3)`` never reports backward travel: of the measured
+    increments (``valid`` ``(N,)``, increment into scan k) moving more than ``min_step_m``, at
+    least ``min_moves`` and none backward. Such odometry reports the travelled distance without
+    its sign (Freiburg 079, ACES: the corrected poses drive backward for metres while every
+    odometry increment is forward), so a reversing robot must be sampled explicitly.
+
+    >>> o = np.column_stack([np.arange(100) * 0.1, np.zeros(100), np.zeros(100)])
+    >>> odometry_unsigned(o, np.ones(100, bool)), odometry_unsigned(o[::-1].copy(), np.ones(100, bool))
+    (True, False)
+    """
+    d = relative(odom[:-1], odom[1:])[np.asarray(valid[1:], bool)]
+    moving = np.hypot(d[:, 0], d[:, 1]) > min_step_m
+    return bool(moving.sum() >= min_moves and not np.any(d[moving, 0] < 0.0))
 
 
 def map_table(grid: Grid, config: MatcherConfig) -> LookupTable:
@@ -145,18 +178,29 @@ def localize(log: RobotLog, grid: Grid, config: LocalizeConfig, rng: np.random.G
     odom = log.odom_pose
     last_upd = 0  # scan of the last filter update
     n_updates = 0
+    rev = config.reverse_fraction if (config.reverse_mode == "always" or (
+        config.reverse_mode == "auto" and odometry_unsigned(odom, log.odom_valid))) else 0.0
     for k in range(n):
         if k > 0 and log.odom_valid[k]:
             d = relative(odom[last_upd], odom[k])
             if (math.hypot(d[0], d[1]) < config.update_min_d_m and abs(d[2]) < config.update_min_a_rad
                     and k < n - 1):
-                out[k] = compose(out[last_upd], d)  # AMCL's update_min_d / update_min_a
+                # AMCL's update_min_d / update_min_a: no filter update; the previous scan's
+                # estimate composed with the odometry since, polished against the map
+                out[k] = compose(out[k - 1], relative(odom[k - 1], odom[k]))
+                if config.polish and config.polish_between:
+                    if table is None:
+                        table = map_table(grid, config.matcher)
+                    out[k] = _polish(table, log.hit_points(k, rmax), out[k], config)
                 npart[k] = pf.particles_.shape[0]
                 lik[k] = lik[last_upd]
                 if progress is not None:
                     progress(1)
                 continue
+            before = pf.particles_
             pf.predict(odom[last_upd], odom[k])
+            if rev > 0.0:
+                _reverse(pf, before, d, rev)
             _glitch(pf, config)
         elif k > 0:
             if table is None:
@@ -175,14 +219,11 @@ def localize(log: RobotLog, grid: Grid, config: LocalizeConfig, rng: np.random.G
         pf.update(r, angles, mount[0], rmax)
         if pf.n_resamples_ > 0 and pf.particles_.shape[0] > pfc.n_particles:
             _shrink(pf, config, pfc.n_particles)
-        est = pf.estimate()
+        est = mode_estimate(pf.particles_, pf.weights_)
         if config.polish:
             if table is None:
                 table = map_table(grid, config.matcher)
-            pts = log.hit_points(k, rmax)
-            mm = match(table, pts, est, config.matcher, config.polish_window_xy_m,
-                       config.polish_window_yaw_rad)
-            est = refine(table, pts, mm.pose, config.matcher)
+            est = _polish(table, log.hit_points(k, rmax), est, config)
         out[k] = est
         npart[k] = pf.particles_.shape[0]
         lik[k] = _beam_likelihood(pf, est, r, angles, mount[0], rmax)
@@ -200,7 +241,60 @@ def localize(log: RobotLog, grid: Grid, config: LocalizeConfig, rng: np.random.G
             hist.append(lik[k])
         if progress is not None:
             progress(1)
-    return LocalizeResult(out, npart, lik, n_matched, n_rec, {"n_filter_updates": n_updates})
+    return LocalizeResult(out, npart, lik, n_matched, n_rec, {"n_filter_updates": n_updates,
+                                                                  "reverse_fraction": rev})
+
+
+def _polish(table: LookupTable, pts: NDArray[np.float64], prior: NDArray[np.float64],
+            config: LocalizeConfig) -> NDArray[np.float64]:
+    mm = match(table, pts, prior, config.matcher, config.polish_window_xy_m, config.polish_window_yaw_rad)
+    return refine(table, pts, mm.pose, config.matcher)
+
+
+def mode_estimate(particles: NDArray[np.float64], weights: NDArray[np.float64],
+                  bin_m: float = 0.25, bin_rad: float = math.radians(15.0),
+                  radius_m: float = 0.4, radius_rad: float = 0.3) -> NDArray[np.float64]:
+    """The weighted mean ``(3,)`` of the particles ``(N, 3)`` near the heaviest
+    ``bin_m x bin_m x bin_rad`` bin (AMCL reports its heaviest cluster, not the mean of all: a
+    cloud split between the forward and the reversed odometry, or between two corridors, has
+    its mean in neither).
+
+    >>> p = np.array([[0.0, 0, 0], [0.02, 0, 0], [5.0, 0, 0]])
+    >>> mode_estimate(p, np.array([0.3, 0.3, 0.4])).round(3).tolist()
+    [0.01, 0.0, 0.0]
+    """
+    w = np.asarray(weights, float)
+    b = np.floor(np.column_stack([particles[:, 0] / bin_m, particles[:, 1] / bin_m,
+                                  (particles[:, 2] + math.pi) / bin_rad])).astype(np.int64)
+    _, inv = np.unique(b, axis=0, return_inverse=True)
+    inv = inv.reshape(-1)
+    mass = np.bincount(inv, weights=w)
+    top = int(np.argmax(mass))
+    sel = inv == top
+    ws = w[sel]
+    c = np.array([np.dot(ws, particles[sel, 0]), np.dot(ws, particles[sel, 1])]) / ws.sum()
+    th = math.atan2(float(np.dot(ws, np.sin(particles[sel, 2]))), float(np.dot(ws, np.cos(particles[sel, 2]))))
+    near = ((np.hypot(particles[:, 0] - c[0], particles[:, 1] - c[1]) <= radius_m)
+            & (np.abs(np.asarray(wrap_to_pi(particles[:, 2] - th))) <= radius_rad))
+    wn = w[near]
+    if wn.sum() <= 0:
+        return np.array([c[0], c[1], th])
+    return np.array([float(np.dot(wn, particles[near, 0]) / wn.sum()),
+                     float(np.dot(wn, particles[near, 1]) / wn.sum()),
+                     math.atan2(float(np.dot(wn, np.sin(particles[near, 2]))),
+                                float(np.dot(wn, np.cos(particles[near, 2]))))])
+
+
+def _reverse(pf: ParticleFilter, before: NDArray[np.float64], d: NDArray[np.float64], fraction: float) -> None:
+    """Unsigned odometry: a ``fraction`` of the particles moves by the reversed increment
+    ``(-dx, -dy, dtheta)`` of the robot-frame increment ``d`` ``(3,)`` (a backward arc the
+    odometry reported as forward) from their poses ``before`` ``(N, 3)``, with the same noise."""
+    n = before.shape[0]
+    sel = pf.rng.random(n) < fraction
+    if sel.any():
+        pf.particles_[sel] = sample_motion_model_odometry(
+            before[sel], np.zeros(3), np.array([-d[0], -d[1], d[2]]), pf.config.alphas, pf.rng,
+            pf.config.min_trans_for_rot1_m)
 
 
 def _glitch(pf: ParticleFilter, config: LocalizeConfig) -> None:

@@ -18,6 +18,13 @@ __all__ = ["map_bounds", "build_map", "DEFAULT_MAP_RANGE_M"]
 DEFAULT_MAP_RANGE_M = 80.0
 #: Rays clear free space up to this distance (m); farther returns only mark their end cell.
 DEFAULT_FREE_RANGE_M = 12.0
+#: A return's ray clears free space only up to this far short of it (m): rays that graze a wall
+#: would otherwise clear its near face, the walls end up behind the returns, and a scan matched
+#: to the map lands ahead of its own pose (Freiburg 079: +0.036 m along the heading, measured).
+DEFAULT_FREE_STOP_M = 0.1
+#: A cell returned at least this many times (in as many scans) is occupied whatever the rays
+#: that crossed it say.
+DEFAULT_MIN_HITS = 2
 
 
 def map_bounds(log: RobotLog, poses: NDArray[np.float64], resolution_m: float,
@@ -43,6 +50,8 @@ def map_bounds(log: RobotLog, poses: NDArray[np.float64], resolution_m: float,
 def build_map(log: RobotLog, poses: NDArray[np.float64], *, resolution_m: float = 0.05,
               max_range_m: float = DEFAULT_MAP_RANGE_M, clear_range_m: float | None = None,
               free_range_m: float | None = DEFAULT_FREE_RANGE_M,
+              free_stop_m: float = DEFAULT_FREE_STOP_M,
+              min_hits: int | None = DEFAULT_MIN_HITS,
               config: OccupancyConfig | None = None,
               every: int = 1, progress: Callable[[int], None] | None = None) -> OccupancyMapper:
     """Fuse every ``every``-th scan at ``poses`` ``(N, 3)`` into a new log-odds map sized to fit.
@@ -51,7 +60,8 @@ def build_map(log: RobotLog, poses: NDArray[np.float64], *, resolution_m: float 
     clear the cells up to ``clear_range_m`` when it is given, else they are not used. A return
     beyond ``free_range_m`` clears the cells only up to ``free_range_m`` and marks its end cell
     occupied (once per scan): long rays graze walls at shallow angles and would otherwise erase
-    them (the long corridors of ACES lose their walls).
+    them (the long corridors of ACES lose their walls). Every hit's ray stops clearing
+    ``free_stop_m`` short of its return, for the same reason at the scale of one wall's face.
 
     >>> from ftnav.logs.synthetic import synthetic_log
     >>> log = synthetic_log(n_scans=5)
@@ -62,33 +72,39 @@ def build_map(log: RobotLog, poses: NDArray[np.float64], *, resolution_m: float 
     p = np.asarray(poses, dtype=float)
     if p.shape != (log.n_scans, 3):
         raise InputError(log.path, "poses", f"need ({log.n_scans}, 3), got {p.shape}")
+    if not (np.isfinite(free_stop_m) and free_stop_m >= 0):
+        raise InputError(log.path, "free_stop_m", f"must be >= 0, got {free_stop_m}")
     rmax = min(float(max_range_m), log.laser.range_max_m)
     ok = np.all(np.isfinite(p), axis=1)
     shape, origin = map_bounds(log, np.where(ok[:, None], p, p[ok][0]), resolution_m, rmax)
     m = OccupancyMapper(config or OccupancyConfig(), shape, resolution_m, origin)
     cfg = m.config
     h, w = m.shape
+    flat = m.logodds_.reshape(-1)
+    hits = np.zeros(flat.shape[0], dtype=np.int32)
     for k in range(0, log.n_scans, every):
         if ok[k]:
             a, r, hit = log.scan_rays(k, rmax, clear_range_m)
             mx, my, _ = log.laser.mount
             c, s = np.cos(p[k, 2]), np.sin(p[k, 2])
             sx, sy = p[k, 0] + c * mx - s * my, p[k, 1] + s * mx + c * my
-            far = hit & (r > free_range_m) if free_range_m is not None else np.zeros_like(hit)
-            if far.any():
-                r = r.copy()
-                ex = sx + r[far] * np.cos(p[k, 2] + a[far])
-                ey = sy + r[far] * np.sin(p[k, 2] + a[far])
-                r[far] = free_range_m
-                hit = hit & ~far
-            m.update_rays([sx, sy, p[k, 2]], a, r, hit, 0.0)
-            if far.any():
-                ix = np.floor((ex - m.origin_xy_m[0]) / m.resolution_m).astype(np.int64)
-                iy = np.floor((ey - m.origin_xy_m[1]) / m.resolution_m).astype(np.int64)
-                inb = (ix >= 0) & (iy >= 0) & (ix < w) & (iy < h)
-                cells = np.unique(iy[inb] * w + ix[inb])
-                flat = m.logodds_.reshape(-1)
-                flat[cells] = np.minimum(flat[cells] + cfg.l_occ, cfg.l_max)
+            # hits mark their end cell (once per scan); their rays clear free space only up to
+            # free_stop_m short of the return and at most to free_range_m
+            ex = sx + r[hit] * np.cos(p[k, 2] + a[hit])
+            ey = sy + r[hit] * np.sin(p[k, 2] + a[hit])
+            rf = r.copy()
+            rf[hit] = np.maximum(r[hit] - free_stop_m, 0.0)
+            if free_range_m is not None:
+                rf[hit] = np.minimum(rf[hit], free_range_m)
+            m.update_rays([sx, sy, p[k, 2]], a, rf, np.zeros_like(hit), 0.0)
+            ix = np.floor((ex - m.origin_xy_m[0]) / m.resolution_m).astype(np.int64)
+            iy = np.floor((ey - m.origin_xy_m[1]) / m.resolution_m).astype(np.int64)
+            inb = (ix >= 0) & (iy >= 0) & (ix < w) & (iy < h)
+            cells = np.unique(iy[inb] * w + ix[inb])
+            flat[cells] = np.minimum(flat[cells] + cfg.l_occ, cfg.l_max)
+            hits[cells] += 1
         if progress is not None:
             progress(1)
+    if min_hits is not None:
+        flat[hits >= min_hits] = cfg.l_max
     return m
