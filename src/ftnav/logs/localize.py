@@ -264,9 +264,13 @@ def mode_estimate(particles: NDArray[np.float64], weights: NDArray[np.float64],
     [0.01, 0.0, 0.0]
     """
     w = np.asarray(weights, float)
-    b = np.floor(np.column_stack([particles[:, 0] / bin_m, particles[:, 1] / bin_m,
-                                  (particles[:, 2] + math.pi) / bin_rad])).astype(np.int64)
-    _, inv = np.unique(b, axis=0, return_inverse=True)
+    bx = np.floor(particles[:, 0] / bin_m).astype(np.int64)
+    by = np.floor(particles[:, 1] / bin_m).astype(np.int64)
+    bt = np.floor((particles[:, 2] + math.pi) / bin_rad).astype(np.int64)
+    bx -= bx.min()
+    by -= by.min()
+    key = (bx * (int(by.max()) + 1) + by) * (int(bt.max()) + 1) + bt
+    _, inv = np.unique(key, return_inverse=True)
     inv = inv.reshape(-1)
     mass = np.bincount(inv, weights=w)
     top = int(np.argmax(mass))

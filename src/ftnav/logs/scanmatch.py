@@ -22,12 +22,13 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 from scipy.ndimage import distance_transform_edt, maximum_filter
 
 from ftnav.errors import InputError
 
-__all__ = ["MatcherConfig", "LookupTable", "make_table", "match", "match_reference", "refine",
+__all__ = ["MatcherConfig", "LookupTable", "make_table", "match", "match_reference", "refine", "refine_reference",
            "transform_points", "MatchResult"]
 
 
@@ -197,38 +198,59 @@ def match(table: LookupTable, pts: NDArray[np.float64], prior: NDArray[np.float6
     wc = int(math.ceil(wxy / res))
     n_blocks = int(math.ceil((2 * wc + 1) / f))
     t0 = -wc + f * np.arange(n_blocks)  # coarse offsets (cells)
-    h, w = table.fine.shape
-    fl_c = table.coarse.reshape(-1)
-    fl_f = table.fine.reshape(-1)
-    iy = np.clip(by[:, None, :] + t0[None, :, None], 0, h - 1)  # (J, A, K)
-    ix = np.clip(bx[:, None, :] + t0[None, :, None], 0, w - 1)  # (J, B, K)
-    coarse = fl_c[iy[:, :, None, :] * w + ix[:, None, :, :]].sum(axis=-1)  # (J, A, B)
-    order = np.argsort(coarse, axis=None)[::-1]
-    best = -1.0
-    best_pose = prior.copy()
-    fo = np.arange(f)
-    for flat in order:
-        cval = coarse.reshape(-1)[flat]
-        if cval <= best:
-            break
-        j, a, b = np.unravel_index(flat, coarse.shape)
-        ty = t0[a] + fo
-        tx = t0[b] + fo
-        ty = ty[ty <= wc]
-        tx = tx[tx <= wc]
-        yy = np.clip(by[j][None, :] + ty[:, None], 0, h - 1)  # (Fy, K)
-        xx = np.clip(bx[j][None, :] + tx[:, None], 0, w - 1)  # (Fx, K)
-        sc = fl_f[yy[:, None, :] * w + xx[None, :, :]].sum(axis=-1)  # (Fy, Fx)
-        u = int(np.argmax(sc))
-        v = float(sc.reshape(-1)[u])
-        if v > best:
-            best = v
-            uy, ux = np.unravel_index(u, sc.shape)
-            best_pose = np.array([prior[0] + tx[ux] * res, prior[1] + ty[uy] * res, th[j]])
+    best, j, ty, tx = _bb_kernel(table.fine, table.coarse, bx, by, t0.astype(np.int64), f, wc)
+    best_pose = prior.copy() if j < 0 else np.array([prior[0] + tx * res, prior[1] + ty * res, th[j]])
     from ftnav.geometry import wrap_to_pi
 
     best_pose[2] = float(wrap_to_pi(best_pose[2]))
     return MatchResult(best_pose, best / k, k)
+
+
+@njit(cache=True)
+def _bb_kernel(fine, coarse, bx, by, t0, f, wc):  # pragma: no cover - numba
+    """Branch and bound of :func:`match`: coarse scores of every (rotation j, block a, block b),
+    visited best first; each block's fine translations scored until the next coarse bound is
+    no better than the best fine score. ``bx``, ``by`` ``(J, K)`` cells of the points at each
+    rotation; ``t0`` ``(nb,)`` block offsets (cells). Returns (best sum, j, ty, tx)."""
+    nj, nk = bx.shape
+    nb = t0.shape[0]
+    h, w = fine.shape
+    sc = np.empty(nj * nb * nb)
+    for j in range(nj):
+        for a in range(nb):
+            for b in range(nb):
+                acc = 0.0
+                for k in range(nk):
+                    iy = min(max(by[j, k] + t0[a], 0), h - 1)
+                    ix = min(max(bx[j, k] + t0[b], 0), w - 1)
+                    acc += coarse[iy, ix]
+                sc[(j * nb + a) * nb + b] = acc
+    order = np.argsort(-sc, kind="mergesort")
+    best = -1.0
+    bj, bty, btx = -1, 0, 0
+    for o in order:
+        if sc[o] <= best:
+            break
+        j = o // (nb * nb)
+        a = (o // nb) % nb
+        b = o % nb
+        for dy in range(f):
+            ty = t0[a] + dy
+            if ty > wc:
+                break
+            for dx in range(f):
+                tx = t0[b] + dx
+                if tx > wc:
+                    break
+                acc = 0.0
+                for k in range(nk):
+                    iy = min(max(by[j, k] + ty, 0), h - 1)
+                    ix = min(max(bx[j, k] + tx, 0), w - 1)
+                    acc += fine[iy, ix]
+                if acc > best:
+                    best = acc
+                    bj, bty, btx = j, ty, tx
+    return best, bj, bty, btx
 
 
 def match_reference(table: LookupTable, pts: NDArray[np.float64], prior: NDArray[np.float64],
@@ -250,7 +272,7 @@ def match_reference(table: LookupTable, pts: NDArray[np.float64], prior: NDArray
         by = np.floor((prior[1] + s * pts[:, 0] + c * pts[:, 1] - table.origin_xy_m[1]) / res).astype(int)
         for ty in range(-wc, wc + 1):
             for tx in range(-wc, wc + 1):
-                v = float(table.fine[np.clip(by + ty, 0, h - 1), np.clip(bx + tx, 0, w - 1)].sum())
+                v = float(table.fine[np.clip(by + ty, 0, h - 1), np.clip(bx + tx, 0, w - 1)].astype(np.float64).sum())
                 if v > best:
                     best = v
                     best_pose = np.array([prior[0] + tx * res, prior[1] + ty * res, th])
@@ -278,6 +300,75 @@ def _bilinear(a: NDArray[np.float32], fx: NDArray[np.float64], fy: NDArray[np.fl
 
 def refine(table: LookupTable, pts: NDArray[np.float64], pose: NDArray[np.float64],
            config: MatcherConfig, iterations: int = 8) -> NDArray[np.float64]:
+    """:func:`refine_reference` as one numba kernel (same iterations, same result to rounding)."""
+    from ftnav.geometry import wrap_to_pi
+
+    pts = np.ascontiguousarray(_subsample(np.asarray(pts, dtype=float), config.max_points))
+    p0 = np.asarray(pose, float).copy()
+    if pts.shape[0] < 3:
+        return p0
+    q = _gn_kernel(table.dist_m, float(table.origin_xy_m[0]), float(table.origin_xy_m[1]),
+                   float(table.resolution_m), pts, p0, int(iterations), float(config.max_dist_m),
+                   float(config.sigma_m))
+    res = table.resolution_m
+    if not np.all(np.isfinite(q)) or np.hypot(q[0] - p0[0], q[1] - p0[1]) > 3 * res or abs(q[2] - p0[2]) > 0.1:
+        return p0
+    q[2] = float(wrap_to_pi(q[2]))
+    return q
+
+
+@njit(cache=True)
+def _gn_kernel(dist, ox, oy, res, pts, p0, iterations, max_dist, delta):  # pragma: no cover - numba
+    h, w = dist.shape
+    q = p0.copy()
+    n = pts.shape[0]
+    for _ in range(iterations):
+        c = math.cos(q[2])
+        s = math.sin(q[2])
+        H = np.zeros((3, 3))
+        g = np.zeros(3)
+        nkeep = 0
+        for i in range(n):
+            px = pts[i, 0]
+            py = pts[i, 1]
+            fx = (q[0] + c * px - s * py - ox) / res - 0.5
+            fy = (q[1] + s * px + c * py - oy) / res - 0.5
+            fx = min(max(fx, 0.0), w - 1.000001)
+            fy = min(max(fy, 0.0), h - 1.000001)
+            x0 = int(fx)
+            y0 = int(fy)
+            u = fx - x0
+            v = fy - y0
+            a00 = dist[y0, x0]
+            a01 = dist[y0, x0 + 1]
+            a10 = dist[y0 + 1, x0]
+            a11 = dist[y0 + 1, x0 + 1]
+            r = (1 - v) * ((1 - u) * a00 + u * a01) + v * ((1 - u) * a10 + u * a11)
+            if not r < max_dist * 0.999:
+                continue
+            gx = ((1 - v) * (a01 - a00) + v * (a11 - a10)) / res
+            gy = ((1 - u) * (a10 - a00) + u * (a11 - a01)) / res
+            wgt = 1.0 if r <= delta else delta / max(r, 1e-12)
+            jt = (-s * px - c * py) * gx + (c * px - s * py) * gy
+            jj = (gx, gy, jt)
+            for a in range(3):
+                g[a] += wgt * jj[a] * r
+                for b in range(3):
+                    H[a, b] += wgt * jj[a] * jj[b]
+            nkeep += 1
+        if nkeep < 3:
+            break
+        for a in range(3):
+            H[a, a] += 1e-6
+        step = -np.linalg.solve(H, g)
+        q = q + step
+        if abs(step[0]) + abs(step[1]) < 1e-5 and abs(step[2]) < 1e-5:
+            break
+    return q
+
+
+def refine_reference(table: LookupTable, pts: NDArray[np.float64], pose: NDArray[np.float64],
+                     config: MatcherConfig, iterations: int = 8) -> NDArray[np.float64]:
     """Local polish of ``pose`` ``(3,)``: Gauss-Newton with Huber weights (scale ``sigma_m``)
     on the point-to-map distances of ``pts`` ``(K, 2)``, bilinearly interpolated in the distance
     transform (analytic gradients). A step that leaves the correlative cell is refused."""
