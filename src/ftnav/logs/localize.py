@@ -206,10 +206,13 @@ def localize(log: RobotLog, grid: Grid, config: LocalizeConfig, rng: np.random.G
             if table is None:
                 table = map_table(grid, config.matcher)
             prev = out[k - 1]
-            # constant velocity: the previous estimated increment is the prior
-            vel = relative(out[k - 2], prev) if k >= 2 else np.zeros(3)
+            # no measured increment: the scan is matched to the map in a window around the
+            # previous estimate as wide as the robot can move between two scans of such a log
+            # (Orebro's scans are up to 3.3 m and 1.3 rad apart; a constant-velocity prior
+            # fails where the robot stops turning and drives on)
             pts = log.hit_points(k, rmax)
-            m = match(table, pts, compose(prev, vel), config.matcher)
+            m = match(table, pts, prev, config.matcher, config.no_odom_window_xy_m,
+                      config.no_odom_window_yaw_rad)
             q = refine(table, pts, m.pose, config.matcher)
             pf.predict(prev, q)
             n_matched += 1

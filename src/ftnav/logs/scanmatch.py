@@ -63,12 +63,15 @@ class MatcherConfig:
     max_points: int = 200
     max_dist_m: float = 0.3
     min_yaw_step_rad: float = 0.004
+    pyramid_levels: int = 6
 
     def __post_init__(self) -> None:
         for k in ("resolution_m", "sigma_m", "window_xy_m", "window_yaw_rad", "max_dist_m"):
             v = getattr(self, k)
             if not (math.isfinite(v) and v > 0):
                 raise InputError("MatcherConfig", k, f"must be > 0, got {v}")
+        if not 1 <= self.pyramid_levels <= 10:
+            raise InputError("MatcherConfig", "pyramid_levels", f"must be in 1..10, got {self.pyramid_levels}")
         if self.coarse_factor < 1 or self.max_points < 3:
             raise InputError("MatcherConfig", "coarse_factor", "coarse_factor >= 1, max_points >= 3")
 
@@ -84,6 +87,7 @@ class LookupTable:
     origin_xy_m: tuple[float, float]
     resolution_m: float
     factor: int
+    pyramid: NDArray[np.float32] | None = None  # (L, H, W): level h = max of fine over 2^h x 2^h
 
 
 @dataclass(frozen=True, slots=True)
@@ -155,8 +159,9 @@ def make_table(points_world: NDArray[np.float64], config: MatcherConfig,
             raise InputError("make_table", "occupied", "no occupied cell")
     d = (distance_transform_edt(~occ) * res).astype(np.float32)
     fine = np.exp(-0.5 * (d / config.sigma_m) ** 2).astype(np.float32)
+    pyr = np.stack([fine] + [_block_max(fine, 1 << h) for h in range(1, config.pyramid_levels)])
     return LookupTable(fine, _block_max(fine, f), np.minimum(d, np.float32(config.max_dist_m)),
-                       org, res, f)
+                       org, res, f, pyr)
 
 
 def _subsample(pts: NDArray[np.float64], m: int) -> NDArray[np.float64]:
@@ -198,7 +203,11 @@ def match(table: LookupTable, pts: NDArray[np.float64], prior: NDArray[np.float6
     wc = int(math.ceil(wxy / res))
     n_blocks = int(math.ceil((2 * wc + 1) / f))
     t0 = -wc + f * np.arange(n_blocks)  # coarse offsets (cells)
-    best, j, ty, tx = _bb_kernel(table.fine, table.coarse, bx, by, t0.astype(np.int64), f, wc)
+    if table.pyramid is not None:
+        top = min(table.pyramid.shape[0] - 1, int(math.floor(math.log2(2 * wc + 1))))
+        best, j, ty, tx = _dfs_kernel(table.pyramid, bx, by, wc, top)
+    else:
+        best, j, ty, tx = _bb_kernel(table.fine, table.coarse, bx, by, t0.astype(np.int64), f, wc)
     best_pose = prior.copy() if j < 0 else np.array([prior[0] + tx * res, prior[1] + ty * res, th[j]])
     from ftnav.geometry import wrap_to_pi
 
@@ -250,6 +259,87 @@ def _bb_kernel(fine, coarse, bx, by, t0, f, wc):  # pragma: no cover - numba
                 if acc > best:
                     best = acc
                     bj, bty, btx = j, ty, tx
+    return best, bj, bty, btx
+
+
+@njit(cache=True)
+def _level_score(pyr, lev, bx, by, j, ty, tx):  # pragma: no cover - numba
+    _, h, w = pyr.shape
+    acc = 0.0
+    for k in range(bx.shape[1]):
+        iy = min(max(by[j, k] + ty, 0), h - 1)
+        ix = min(max(bx[j, k] + tx, 0), w - 1)
+        acc += pyr[lev, iy, ix]
+    return acc
+
+
+@njit(cache=True)
+def _dfs_kernel(pyr, bx, by, wc, top):  # pragma: no cover - numba
+    """Depth-first branch and bound over a max pyramid (``pyr[h]`` the maximum of the fine
+    table over ``2^h x 2^h`` cells, so a node's level-h score bounds every translation in its
+    block): every rotation's top-level blocks are scored, then expanded best child first,
+    pruning nodes no better than the best exact (level 0) score. Returns (best sum, j, ty, tx)."""
+    nj = bx.shape[0]
+    size = 1 << top
+    nt = (2 * wc + 1 + size - 1) // size
+    n0 = nj * nt * nt
+    cap = n0 + 4 * (top + 2)
+    sj = np.empty(cap, np.int64)
+    sy = np.empty(cap, np.int64)
+    sx = np.empty(cap, np.int64)
+    sl = np.empty(cap, np.int64)
+    ss = np.empty(cap)
+    s0 = np.empty(n0)
+    for j in range(nj):
+        for a in range(nt):
+            for b in range(nt):
+                s0[(j * nt + a) * nt + b] = _level_score(pyr, top, bx, by, j, -wc + a * size, -wc + b * size)
+    order = np.argsort(s0, kind="mergesort")  # ascending: the best is pushed last, popped first
+    sp = 0
+    for o in order:
+        j = o // (nt * nt)
+        sj[sp] = j
+        sy[sp] = -wc + ((o // nt) % nt) * size
+        sx[sp] = -wc + (o % nt) * size
+        sl[sp] = top
+        ss[sp] = s0[o]
+        sp += 1
+    best = -1.0
+    bj, bty, btx = -1, 0, 0
+    cy = np.empty(4, np.int64)
+    cx = np.empty(4, np.int64)
+    cs = np.empty(4)
+    while sp > 0:
+        sp -= 1
+        if ss[sp] <= best:
+            continue
+        j, y0, x0, lev = sj[sp], sy[sp], sx[sp], sl[sp]
+        if lev == 0:
+            best = ss[sp]
+            bj, bty, btx = j, y0, x0
+            continue
+        half = 1 << (lev - 1)
+        nc = 0
+        for dy in (0, half):
+            for dx in (0, half):
+                y = y0 + dy
+                x = x0 + dx
+                if y > wc or x > wc:
+                    continue
+                v = _level_score(pyr, lev - 1, bx, by, j, y, x)
+                if v > best:
+                    cy[nc] = y
+                    cx[nc] = x
+                    cs[nc] = v
+                    nc += 1
+        idx = np.argsort(cs[:nc], kind="mergesort")
+        for t in idx:
+            sj[sp] = j
+            sy[sp] = cy[t]
+            sx[sp] = cx[t]
+            sl[sp] = lev - 1
+            ss[sp] = cs[t]
+            sp += 1
     return best, bj, bty, btx
 
 
