@@ -65,6 +65,10 @@ class LocalizeConfig:
     recovery: bool = True
     lost_threshold: float = 0.3
     lost_patience: int = 15
+    lost_abs_fraction: float = 0.25
+    global_max_beams: int = 30
+    alpha_slow: float = 0.001
+    alpha_fast: float = 0.1
     matcher: MatcherConfig = field(default_factory=lambda: MatcherConfig(window_xy_m=1.5, window_yaw_rad=0.7))
     polish: bool = True
     update_min_d_m: float = 0.15
@@ -178,6 +182,10 @@ def localize(log: RobotLog, grid: Grid, config: LocalizeConfig, rng: np.random.G
     odom = log.odom_pose
     last_upd = 0  # scan of the last filter update
     n_updates = 0
+    # the beam model's likelihood of a return exactly on a wall: the absolute scale of "lost"
+    peak = (pfc.z_hit / (math.sqrt(2.0 * math.pi) * pfc.sigma_hit_m) + pfc.z_rand / rmax)
+    w_slow = w_fast = 0.0
+    n_injected = 0
     rev = config.reverse_fraction if (config.reverse_mode == "always" or (
         config.reverse_mode == "auto" and odometry_unsigned(odom, log.odom_valid))) else 0.0
     for k in range(n):
@@ -219,6 +227,14 @@ def localize(log: RobotLog, grid: Grid, config: LocalizeConfig, rng: np.random.G
         last_upd = k
         n_updates += 1
         r = np.where(np.isfinite(log.ranges_m[k]), log.ranges_m[k], np.nan).astype(float)
+        # while the set is larger than the tracking set (global start, recovery) the scan is
+        # weighted with fewer beams (AMCL's max_beams 30): a sharper likelihood collapses
+        # 30 000 particles onto the best-fitting of several similar corridors at once
+        spread = pf.particles_.shape[0] > pfc.n_particles
+        if spread and config.global_max_beams < pfc.max_beams:
+            pf.config = replace(pf.config, max_beams=config.global_max_beams)
+        elif pf.config.max_beams != pfc.max_beams:
+            pf.config = replace(pf.config, max_beams=pfc.max_beams)
         pf.update(r, angles, mount[0], rmax)
         if pf.n_resamples_ > 0 and pf.particles_.shape[0] > pfc.n_particles:
             _shrink(pf, config, pfc.n_particles)
@@ -230,9 +246,18 @@ def localize(log: RobotLog, grid: Grid, config: LocalizeConfig, rng: np.random.G
         out[k] = est
         npart[k] = pf.particles_.shape[0]
         lik[k] = _beam_likelihood(pf, est, r, angles, mount[0], rmax)
+        if config.recovery and config.alpha_slow > 0:
+            # AMCL's recovery: long- and short-term averages of the measurement likelihood;
+            # when the short one drops below the long one, that share of random particles
+            w_slow = lik[k] if w_slow == 0.0 else w_slow + config.alpha_slow * (lik[k] - w_slow)
+            w_fast = lik[k] if w_fast == 0.0 else w_fast + config.alpha_fast * (lik[k] - w_fast)
+            p_inject = max(0.0, 1.0 - w_fast / w_slow) if w_slow > 0 else 0.0
+            if p_inject > 0.0:
+                n_injected += _inject_uniform(pf, p_inject)
         if config.recovery and n_updates > 20:
             med = float(np.median(hist[-200:])) if hist else lik[k]
-            bad_run = bad_run + 1 if lik[k] < config.lost_threshold * med else 0
+            bad = lik[k] < config.lost_threshold * med or lik[k] < config.lost_abs_fraction * peak
+            bad_run = bad_run + 1 if bad else 0
             if bad_run >= config.lost_patience:
                 pf.config = replace(pf.config, n_particles=config.n_global)
                 pf.reset_global()
@@ -244,7 +269,7 @@ def localize(log: RobotLog, grid: Grid, config: LocalizeConfig, rng: np.random.G
             hist.append(lik[k])
         if progress is not None:
             progress(1)
-    return LocalizeResult(out, npart, lik, n_matched, n_rec, {"n_filter_updates": n_updates,
+    return LocalizeResult(out, npart, lik, n_matched, n_rec, {"n_filter_updates": n_updates, "n_injected": n_injected,
                                                                   "reverse_fraction": rev})
 
 
@@ -290,6 +315,29 @@ def mode_estimate(particles: NDArray[np.float64], weights: NDArray[np.float64],
                      float(np.dot(wn, particles[near, 1]) / wn.sum()),
                      math.atan2(float(np.dot(wn, np.sin(particles[near, 2]))),
                                 float(np.dot(wn, np.cos(particles[near, 2]))))])
+
+
+def _inject_uniform(pf: ParticleFilter, fraction: float) -> int:
+    """Replace a ``fraction`` of the particles (each with that probability) by poses uniform
+    over the map's free cells (AMCL's random particles); their weights become the mean."""
+    free = pf._free
+    n = pf.particles_.shape[0]
+    sel = pf.rng.random(n) < fraction
+    m = int(sel.sum())
+    if m == 0 or free is None or pf._map is None:
+        return 0
+    iy, ix = np.nonzero(free)
+    if ix.size == 0:
+        return 0
+    g = pf._map
+    c = pf.rng.integers(0, ix.size, m)
+    u = pf.rng.random((m, 3))
+    pf.particles_[sel] = np.column_stack([g.origin_xy_m[0] + (ix[c] + u[:, 0]) * g.resolution_m,
+                                          g.origin_xy_m[1] + (iy[c] + u[:, 1]) * g.resolution_m,
+                                          -math.pi + 2 * math.pi * u[:, 2]])
+    pf.weights_[sel] = 1.0 / n
+    pf.weights_ /= pf.weights_.sum()
+    return m
 
 
 def _reverse(pf: ParticleFilter, before: NDArray[np.float64], d: NDArray[np.float64], fraction: float) -> None:
