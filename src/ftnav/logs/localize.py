@@ -67,6 +67,7 @@ class LocalizeConfig:
     lost_patience: int = 15
     lost_abs_fraction: float = 0.25
     global_max_beams: int = 30
+    global_min_neff: float = 0.02
     alpha_slow: float = 0.001
     alpha_fast: float = 0.1
     matcher: MatcherConfig = field(default_factory=lambda: MatcherConfig(window_xy_m=1.5, window_yaw_rad=0.7))
@@ -235,7 +236,10 @@ def localize(log: RobotLog, grid: Grid, config: LocalizeConfig, rng: np.random.G
             pf.config = replace(pf.config, max_beams=config.global_max_beams)
         elif pf.config.max_beams != pfc.max_beams:
             pf.config = replace(pf.config, max_beams=pfc.max_beams)
-        pf.update(r, angles, mount[0], rmax)
+        if spread and config.global_min_neff > 0:
+            _tempered_update(pf, r, angles, mount[0], rmax, config.global_min_neff)
+        else:
+            pf.update(r, angles, mount[0], rmax)
         if pf.n_resamples_ > 0 and pf.particles_.shape[0] > pfc.n_particles:
             _shrink(pf, config, pfc.n_particles)
         est = mode_estimate(pf.particles_, pf.weights_)
@@ -315,6 +319,51 @@ def mode_estimate(particles: NDArray[np.float64], weights: NDArray[np.float64],
                      float(np.dot(wn, particles[near, 1]) / wn.sum()),
                      math.atan2(float(np.dot(wn, np.sin(particles[near, 2]))),
                                 float(np.dot(wn, np.cos(particles[near, 2]))))])
+
+
+def _tempered_update(pf: ParticleFilter, r: NDArray[np.float64], angles: NDArray[np.float64],
+                     mount_x: float, rmax: float, min_neff: float) -> float:
+    """The filter's update with the scan's log-likelihood scaled by the largest ``beta`` in
+    (0, 1] that keeps the effective sample size >= ``min_neff`` of the set (likelihood
+    tempering): one scan of many independent beams would put all weight on the best of several
+    similar places at once, before the motion could tell them apart. Returns ``beta``."""
+    from ftnav.perception.particle_filter import score_particles
+
+    field, far = pf._field_for(float(rmax))
+    rr, aa = pf.select_beams(r, angles, rmax)
+    if rr.size == 0 or pf._map is None or pf._field is None:
+        return 1.0
+    score = score_particles(pf.particles_, rr, aa, mount_x, field, far, pf._map.resolution_m,
+                            pf._map.origin_xy_m, pf._field[3], pf.config.parallel)
+    logw0 = np.log(np.maximum(pf.weights_, 1e-300))
+    n = score.shape[0]
+
+    def weights(beta: float) -> NDArray[np.float64]:
+        lw = logw0 + beta * score
+        lw -= lw.max()
+        w = np.exp(lw)
+        return w / w.sum()
+
+    beta = 1.0
+    w = weights(beta)
+    if 1.0 / np.sum(w * w) < min_neff * n:
+        lo, hi = 0.0, 1.0
+        for _ in range(20):
+            mid = 0.5 * (lo + hi)
+            if 1.0 / np.sum(weights(mid) ** 2) >= min_neff * n:
+                lo = mid
+            else:
+                hi = mid
+        beta = lo
+        w = weights(beta)
+    pf.weights_ = w
+    pf.n_eff_ = float(1.0 / np.sum(w * w))
+    if pf.n_eff_ < pf.config.resample_threshold * n:
+        idx = low_variance_resample(w, pf.rng)
+        pf.particles_ = pf.particles_[idx]
+        pf._reset_weights()
+        pf.n_resamples_ += 1
+    return beta
 
 
 def _inject_uniform(pf: ParticleFilter, fraction: float) -> int:
