@@ -12,10 +12,15 @@
 * fault injection on the BreezySLAM encoder ticks (thresholds calibrated on the other run);
 * fuzzed and truncated files: every one gives a one-line LogFormatError.
 
-``--quick`` runs the first 150 scans of each log, 2 seeds, and fewer fuzz cases. It is NOT under
-a minute: it took 586 s in its one run on the shared machine (load average 8-15); Orebro,
-without usable odometry, takes most of it (``--logs intel,aces`` is the short variant).
-Writes ``benchmarks/results/reallogs.json`` after each part.
+``--quick`` runs the first 40 scans of each log, 2 seeds of global localization over 30 scans,
+SLAM with loop closure only, 20 fuzz cases and no fault study (about a minute: a smoke test of
+every part, not a measurement). The long mode runs every scan, 20 seeds over the first 100
+scans, both fault studies. Writes ``benchmarks/results/reallogs.json`` after each part.
+
+Throughput is reported twice: ``realtime_factor`` = log duration / wall time and
+``realtime_factor_cpu`` = log duration / the process's CPU time. The machine is shared (2
+cores, load average 10-16 during these runs), so the wall time is mostly other sessions' jobs;
+the CPU time is what the command costs. Orebro's time stamps are all 0: no real-time factor.
 """
 
 from __future__ import annotations
@@ -50,6 +55,22 @@ def rt(dur: float, wall: float) -> float | None:
     return dur / wall if dur > 0 and wall > 0 else None
 
 
+class Clock:
+    """Wall and CPU time of a block (``with Clock() as c: ...; c.wall_s, c.cpu_s``)."""
+
+    def __enter__(self) -> Clock:
+        self._w, self._c = time.perf_counter(), time.process_time()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.wall_s = time.perf_counter() - self._w
+        self.cpu_s = time.process_time() - self._c
+
+    def stats(self, dur: float) -> dict:
+        return {"wall_s": self.wall_s, "cpu_s": self.cpu_s, "realtime_factor": rt(dur, self.wall_s),
+                "realtime_factor_cpu": rt(dur, self.cpu_s)}
+
+
 def derived_relations(log, step: int = 10):
     idx = np.arange(0, log.n_scans - step, step)
     rel = relative(log.ref_pose[idx], log.ref_pose[idx + step])
@@ -63,65 +84,69 @@ def bench_carmen(name: str, quick: bool, seeds: int, global_scans: int) -> dict:
     log = read_log(path)
     t_read = time.perf_counter() - t0
     if quick:
-        log = log.subset(slice(0, min(log.n_scans, 150)))
+        log = log.subset(slice(0, min(log.n_scans, 40)))
     dur = log.duration_s
     out: dict = {"n_scans": log.n_scans, "duration_s": dur, "read_s": t_read,
                  "odom_valid_fraction": float(log.odom_valid[1:].mean())}
-    t0 = time.perf_counter()
-    m = build_map(log, log.log_pose)
-    grid = m.to_ros_int8()
-    t_map = time.perf_counter() - t0
-    out["map"] = {"wall_s": t_map, "realtime_factor": rt(dur, t_map), "shape": list(m.shape)}
+    with Clock() as cm:
+        m = build_map(log, log.log_pose)
+        grid = m.to_ros_int8()
+    out["map"] = {**cm.stats(dur), "shape": list(m.shape)}
     # tracking
-    t0 = time.perf_counter()
-    res = localize(log, grid, LocalizeConfig(), np.random.default_rng(0))
-    t_loc = time.perf_counter() - t0
+    with Clock() as cl:
+        res = localize(log, grid, LocalizeConfig(), np.random.default_rng(0))
+    t_loc = cl.wall_s
     e = np.hypot(*(res.poses[:, :2] - log.ref_pose[:, :2]).T)
     ev = trajectory_errors(res.poses, log.ref_pose, align=False)
     out["tracking"] = {"ape_trans_rmse_m": ev["ape_trans_rmse_m"], "ape_rot_rmse_deg": ev["ape_rot_rmse_deg"],
                        "rpe_trans_rmse_m": ev.get("rpe_trans_rmse_m"), "max_error_m": float(e.max()),
                        "median_error_m": float(np.median(e)), "lost_track": bool(e.max() > 0.5),
                        "n_recoveries": res.n_recoveries, "n_scans_without_odometry": res.n_matched_motion,
-                       "wall_s": t_loc, "realtime_factor": rt(dur, t_loc), "target_rmse_m": 0.05,
+                       **cl.stats(dur), "reverse_fraction": res.notes.get("reverse_fraction"),
+                       "n_injected": res.notes.get("n_injected"), "target_rmse_m": 0.05,
                        "meets_target": bool(ev["ape_trans_rmse_m"] <= 0.05 and e.max() <= 0.5)}
     print(f"{name}: tracking APE {ev['ape_trans_rmse_m']:.3f} m, max {e.max():.3f} m, {t_loc:.1f} s", flush=True)
     # global localization
     sub = log.subset(slice(0, min(global_scans, log.n_scans)))
     conv = []
-    t_glob = 0.0
-    for s in range(seeds):
-        t0 = time.perf_counter()
-        r = localize(sub, grid, LocalizeConfig(), np.random.default_rng(1000 + s), global_start=True)
-        t_glob += time.perf_counter() - t0
-        eg = np.hypot(*(r.poses[-5:, :2] - sub.ref_pose[-5:, :2]).T)
-        conv.append(bool(eg.max() < 0.2))
+    first = []
+    with Clock() as cg:
+        for s in range(seeds):
+            r = localize(sub, grid, LocalizeConfig(), np.random.default_rng(1000 + s), global_start=True)
+            eg = np.hypot(*(r.poses[:, :2] - sub.ref_pose[:, :2]).T)
+            conv.append(bool(eg[-5:].max() < 0.2))
+            ok = np.nonzero(eg < 0.2)[0]
+            first.append(int(ok[0]) if ok.size else None)
     out["global"] = {"seeds": seeds, "scans": sub.n_scans, "converged": int(sum(conv)),
                      "fraction": float(np.mean(conv)), "target_fraction": 0.9,
-                     "wall_s_per_run": t_glob / max(seeds, 1),
-                     "realtime_factor": rt(sub.duration_s * seeds, t_glob)}
+                     "first_scan_within_0.2m": first, "wall_s_per_run": cg.wall_s / max(seeds, 1),
+                     **{k: v for k, v in cg.stats(sub.duration_s * seeds).items() if k.startswith("realtime")}}
     print(f"{name}: global {sum(conv)}/{seeds}", flush=True)
     # SLAM
     t_rel, rel = derived_relations(log)
     slam: dict = {}
-    for key, cfg in (("odometry", None), ("scan_matching", replace(SlamConfig(), loop_closure=False)),
-                     ("loop_closure", SlamConfig())):
-        t0 = time.perf_counter()
-        if cfg is None:
-            p = log.odom_pose
-            stats: dict = {}
-        else:
-            sr = run_slam(log, cfg)
-            p, stats = sr.poses, sr.stats
-        wall = time.perf_counter() - t0
+    variants = [("odometry", None), ("scan_matching", replace(SlamConfig(), loop_closure=False)),
+                ("loop_closure", SlamConfig())]
+    if quick:
+        variants = [variants[0], variants[2]]
+    for key, cfg in variants:
+        with Clock() as cs:
+            if cfg is None:
+                p = log.odom_pose
+                stats: dict = {}
+            else:
+                sr = run_slam(log, cfg)
+                p, stats = sr.poses, sr.stats
         ev = trajectory_errors(p, log.ref_pose, align=True)
         rr = relations_error(t_rel, p, rel)
         slam[key] = {"ape_trans_rmse_m": ev["ape_trans_rmse_m"], "ape_rot_rmse_deg": ev["ape_rot_rmse_deg"],
                      "relations_trans_abs_mean_m": rr.trans_abs_mean_m, "relations_trans_abs_std_m": rr.trans_abs_std_m,
                      "relations_rot_abs_mean_deg": rr.rot_abs_mean_deg, "relations_rot_abs_std_deg": rr.rot_abs_std_deg,
-                     "wall_s": wall, "realtime_factor": rt(dur, wall), **stats}
-        print(f"{name}: {key} APE {ev['ape_trans_rmse_m']:.3f} m, {wall:.1f} s", flush=True)
-    slam["loop_closure_better_than_scan_matching"] = bool(
-        slam["loop_closure"]["ape_trans_rmse_m"] < slam["scan_matching"]["ape_trans_rmse_m"])
+                     **cs.stats(dur), **stats}
+        print(f"{name}: {key} APE {ev['ape_trans_rmse_m']:.3f} m, {cs.wall_s:.1f} s", flush=True)
+    if "scan_matching" in slam:
+        slam["loop_closure_better_than_scan_matching"] = bool(
+            slam["loop_closure"]["ape_trans_rmse_m"] < slam["scan_matching"]["ape_trans_rmse_m"])
     out["slam"] = slam
     return out
 
@@ -199,7 +224,7 @@ def main() -> int:
     if not DATA.exists():
         print(f"no data at {DATA}", file=sys.stderr)
         return 1
-    seeds, gscans = (2, 60) if args.quick else (20, 100)
+    seeds, gscans = (2, 30) if args.quick else (20, 100)
     t0 = time.perf_counter()
     res: dict = {"mode": "quick" if args.quick else "full", "machine": platform.machine(),
                  "python": platform.python_version(), "logs": {}}
@@ -212,9 +237,9 @@ def main() -> int:
         out.write_text(json.dumps(_clean(res), indent=2) + "\n")
 
     if "fuzz" in sections:
-        res["fuzz"] = bench_fuzz(40 if args.quick else 300)
+        res["fuzz"] = bench_fuzz(20 if args.quick else 300)
         save()
-    if "faults" in sections:
+    if "faults" in sections and not args.quick:
         res["faults"] = bench_faults(args.quick)
         save()
     if "carmen" in sections:
