@@ -219,3 +219,12 @@ def test_global_start_recovers_from_a_wrong_convergence() -> None:
     assert res.n_recoveries >= 1
     e = np.hypot(*(res.poses[-10:, :2] - log.ref_pose[-10:, :2]).T)
     assert e.max() < 0.2
+
+
+def test_range_too_large_for_float32_is_a_bad_line(tmp_path) -> None:
+    from ftnav.io.robotlog import LogFormatError, read_log
+
+    p = tmp_path / "big.log"
+    p.write_text("FLASER 3 1.0 1e300 2.0 0 0 0 0 0 0 1.0 host 1.0\n")
+    with pytest.raises(LogFormatError, match=r"line 1: FLASER: range 1e\+300 out of range"):
+        read_log(p)

@@ -337,6 +337,15 @@ def _floats(tok: list[str], lo: int, hi: int, what: str) -> list[float]:
     return out
 
 
+def _ranges32(vals: list[float], what: str) -> NDArray[np.float32]:
+    """Ranges as float32; a finite value float32 cannot hold is a bad line (not a warning)."""
+    a = np.asarray(vals, dtype=np.float64)
+    big = np.isfinite(a) & (np.abs(a) > 1e30)
+    if big.any():
+        raise ValueError(f"{what}: range {a[big][0]:g} out of range")
+    return a.astype(np.float32)
+
+
 def _finite(vals: list[float], what: str) -> None:
     if not all(math.isfinite(v) for v in vals):
         raise ValueError(f"{what}: non-finite pose value")
@@ -547,7 +556,7 @@ def _carmen_laser(tok: list[str], name: str):
         need = 2 + nb + 6 + 1 + 1  # ranges, pose, odom, timestamp, host (logger ts optional)
         if len(tok) < need:
             raise ValueError(f"{name}: expected {need + 1} fields for {nb} beams, got {len(tok)}")
-        rng = np.asarray(_floats(tok, 2, 2 + nb, name), dtype=np.float32)
+        rng = _ranges32(_floats(tok, 2, 2 + nb, name), name)
         v = _floats(tok, 2 + nb, 2 + nb + 7, name)
         _finite(v[:6], name)
         yaw = math.pi if name == "RLASER" else 0.0
@@ -564,7 +573,7 @@ def _carmen_laser(tok: list[str], name: str):
         raise ValueError(f"{name}: beam count {tok[8][:20]!r} is not an integer") from None
     if nb < 1 or nb > 100000 or len(tok) < 10 + nb:
         raise ValueError(f"{name}: beam count {nb} does not fit the line ({len(tok)} fields)")
-    rng = np.asarray(_floats(tok, 9, 9 + nb, name), dtype=np.float32)
+    rng = _ranges32(_floats(tok, 9, 9 + nb, name), name)
     try:
         nrem = int(tok[9 + nb])
     except ValueError:
