@@ -78,7 +78,7 @@ def derived_relations(log, step: int = 10):
     return t, np.column_stack([t[idx], t[idx + step], rel])
 
 
-def bench_carmen(name: str, quick: bool, seeds: int, global_scans: int) -> dict:
+def bench_carmen(name: str, quick: bool, seeds: int, global_scans: int, slam_only: bool = False) -> dict:
     path = DATA / "radish" / f"{name}-corrected.log.gz"
     t0 = time.perf_counter()
     log = read_log(path)
@@ -88,6 +88,9 @@ def bench_carmen(name: str, quick: bool, seeds: int, global_scans: int) -> dict:
     dur = log.duration_s
     out: dict = {"n_scans": log.n_scans, "duration_s": dur, "read_s": t_read,
                  "odom_valid_fraction": float(log.odom_valid[1:].mean())}
+    if slam_only:
+        out["slam"] = bench_slam(name, log, quick, dur)
+        return out
     with Clock() as cm:
         m = build_map(log, log.log_pose)
         grid = m.to_ros_int8()
@@ -122,7 +125,11 @@ def bench_carmen(name: str, quick: bool, seeds: int, global_scans: int) -> dict:
                      "first_scan_within_0.2m": first, "wall_s_per_run": cg.wall_s / max(seeds, 1),
                      **{k: v for k, v in cg.stats(sub.duration_s * seeds).items() if k.startswith("realtime")}}
     print(f"{name}: global {sum(conv)}/{seeds}", flush=True)
-    # SLAM
+    out["slam"] = bench_slam(name, log, quick, dur)
+    return out
+
+
+def bench_slam(name: str, log, quick: bool, dur: float) -> dict:
     t_rel, rel = derived_relations(log)
     slam: dict = {}
     variants = [("odometry", None), ("scan_matching", replace(SlamConfig(), loop_closure=False)),
@@ -147,8 +154,7 @@ def bench_carmen(name: str, quick: bool, seeds: int, global_scans: int) -> dict:
     if "scan_matching" in slam:
         slam["loop_closure_better_than_scan_matching"] = bool(
             slam["loop_closure"]["ape_trans_rmse_m"] < slam["scan_matching"]["ape_trans_rmse_m"])
-    out["slam"] = slam
-    return out
+    return slam
 
 
 def bench_faults(quick: bool) -> dict:
@@ -219,7 +225,8 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--logs", default=",".join(CARMEN))
     ap.add_argument("--out", default=str(HERE / "results" / "reallogs.json"))
-    ap.add_argument("--sections", default="carmen,faults,fuzz", help="which parts to run")
+    ap.add_argument("--sections", default="carmen,faults,fuzz",
+                    help="which parts to run (slam: only the SLAM part of carmen)")
     args = ap.parse_args()
     if not DATA.exists():
         print(f"no data at {DATA}", file=sys.stderr)
@@ -242,9 +249,9 @@ def main() -> int:
     if "faults" in sections and not args.quick:
         res["faults"] = bench_faults(args.quick)
         save()
-    if "carmen" in sections:
+    if "carmen" in sections or "slam" in sections:
         for name in args.logs.split(","):
-            res["logs"][name] = bench_carmen(name, args.quick, seeds, gscans)
+            res["logs"][name] = bench_carmen(name, args.quick, seeds, gscans, "carmen" not in sections)
             save()
     try:
         import os

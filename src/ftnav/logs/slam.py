@@ -57,6 +57,11 @@ class SlamConfig:
     loop_window_xy_m: float = 2.0
     loop_window_yaw_rad: float = 0.5
     loop_min_score: float = 0.55
+    loop_confirm: bool = False
+    reverse_unsigned: bool = True
+    loop_confirm_within: int = 9
+    loop_confirm_m: float = 0.5
+    loop_confirm_rad: float = 0.1
     loop_submap_half: int = 8
     sigma_seq: tuple[float, float] = (0.05, 0.02)
     sigma_loop: tuple[float, float] = (0.1, 0.04)
@@ -174,6 +179,12 @@ def run_slam(log: RobotLog, config: SlamConfig | None = None,
     poses = np.zeros((n, 3))
     n_loops = 0
     n_loop_tries = 0
+    n_loops_rejected = 0
+    n_reversed = 0
+    from ftnav.logs.localize import odometry_unsigned
+
+    unsigned = bool(cfg.reverse_unsigned and odometry_unsigned(odom, log.odom_valid))
+    pending: tuple[Edge, NDArray[np.float64], int] | None = None
     scores: list[float] = []
     missing_since_kf = False
     table = None
@@ -213,6 +224,12 @@ def run_slam(log: RobotLog, config: SlamConfig | None = None,
                 n_tables += 1
             if table is not None:
                 mm = match(table, pts, pred, mc, wxy, wyaw)
+                if unsigned and math.hypot(d[0], d[1]) > mc.window_xy_m / 2:
+                    # unsigned odometry: the robot may have reversed; the better of both
+                    rev = match(table, pts, compose(kf_pose[-1], np.array([-d[0], -d[1], d[2]])), mc, wxy, wyaw)
+                    if rev.score > mm.score:
+                        mm = rev
+                        n_reversed += 1
                 pose = refine(table, pts, mm.pose, mc)
                 scores.append(mm.score)
         missing_since_kf = False
@@ -232,15 +249,36 @@ def run_slam(log: RobotLog, config: SlamConfig | None = None,
                 lo = max(0, c - cfg.loop_submap_half)
                 hi = min(cur - cfg.loop_min_separation, c + cfg.loop_submap_half + 1)
                 world = np.vstack([transform_points(kf_pose[i], kf_pts[i]) for i in range(lo, hi)])
-                table = make_table(world, mc, margin_m=cfg.loop_window_xy_m + 1.0)
-                mm = match(table, pts, pose, mc, cfg.loop_window_xy_m, cfg.loop_window_yaw_rad)
+                ltable = make_table(world, mc, margin_m=cfg.loop_window_xy_m + 1.0)
+                mm = match(ltable, pts, pose, mc, cfg.loop_window_xy_m, cfg.loop_window_yaw_rad)
                 if mm.score >= cfg.loop_min_score:
-                    q = refine(table, pts, mm.pose, mc)
-                    edges.append(Edge(c, cur, relative(kf_pose[c], q), cfg.sigma_loop, True))
-                    n_loops += 1
-                    x = optimize_pose_graph(np.asarray(kf_pose), edges, cauchy_c=cfg.cauchy_c)
-                    kf_pose = [x[i] for i in range(x.shape[0])]
-                    table = None  # the submap moved with the graph
+                    q = refine(ltable, pts, mm.pose, mc)
+                    edge = Edge(c, cur, relative(kf_pose[c], q), cfg.sigma_loop, True)
+                    corr = compose(q, relative(pose, np.zeros(3)))  # world-frame correction
+                    accept = [edge]
+                    if cfg.loop_confirm:
+                        # a closure counts when the next one agrees with its correction of the
+                        # map (aliased corridors give isolated closures that disagree)
+                        agree = False
+                        if pending is not None and cur - pending[2] <= cfg.loop_confirm_within:
+                            dq = relative(compose(pending[1], pose), q)
+                            agree = bool(math.hypot(dq[0], dq[1]) <= cfg.loop_confirm_m
+                                         and abs(dq[2]) <= cfg.loop_confirm_rad)
+                        if agree:
+                            assert pending is not None
+                            accept = [pending[0], edge]
+                            pending = None
+                        else:
+                            if pending is not None:
+                                n_loops_rejected += 1
+                            pending = (edge, corr, cur)
+                            accept = []
+                    if accept:
+                        edges.extend(accept)
+                        n_loops += len(accept)
+                        x = optimize_pose_graph(np.asarray(kf_pose), edges, cauchy_c=cfg.cauchy_c)
+                        kf_pose = [x[i] for i in range(x.shape[0])]
+                        table = None  # the submap moved with the graph
     kfp = np.asarray(kf_pose)
     if n_loops:
         kfp = optimize_pose_graph(kfp, edges, iterations=30, cauchy_c=cfg.cauchy_c)
@@ -251,7 +289,8 @@ def run_slam(log: RobotLog, config: SlamConfig | None = None,
         i = owner[k]
         poses[k] = kfp[i] if kf_idx[i] == k else compose(kfp[i], relative(odom[kf_idx[i]], odom[k]))
     stats = {"n_keyframes": int(kf_idx.size), "n_submap_tables": n_tables, "n_loop_closures": n_loops,
-             "n_loop_attempts": n_loop_tries,
+             "n_loop_attempts": n_loop_tries, "n_loops_unconfirmed": n_loops_rejected,
+             "odometry_unsigned": unsigned, "n_reversed_matches": n_reversed,
              "mean_match_score": float(np.mean(scores)) if scores else math.nan,
              "loop_closure": bool(cfg.loop_closure), "scan_matching": bool(cfg.scan_matching)}
     return SlamResult(poses, kf_idx, kfp, edges, stats)
