@@ -228,3 +228,22 @@ def test_range_too_large_for_float32_is_a_bad_line(tmp_path) -> None:
     p.write_text("FLASER 3 1.0 1e300 2.0 0 0 0 0 0 0 1.0 host 1.0\n")
     with pytest.raises(LogFormatError, match=r"line 1: FLASER: range 1e\+300 out of range"):
         read_log(p)
+
+
+def test_slam_matches_the_reversed_prediction_of_unsigned_odometry() -> None:
+    from ftnav.logs.slam import SlamConfig, run_slam
+
+    ref = _shuttle()
+    inc = relative(ref[:-1], ref[1:])
+    inc[:, 0] = np.abs(inc[:, 0])
+    log = _log_from_path(ref, inc, np.ones(ref.shape[0], bool))
+    ape = {}
+    for flag in (True, False):
+        r = run_slam(log, replace(SlamConfig(), loop_closure=False, reverse_unsigned=flag))
+        e = np.hypot(*(r.poses[:, :2] - ref[:, :2]).T)  # a line: no alignment
+        ape[flag] = float(np.sqrt(np.mean(e ** 2)))
+        if flag:
+            assert r.stats["odometry_unsigned"] and r.stats["n_reversed_matches"] > 5
+    # the keyframe that spans the turnaround itself is off by ~0.7 m (neither prediction is
+    # right there); without the reversed prediction the backward half drifts by metres
+    assert ape[True] < 1.0 and ape[False] > 3.0
