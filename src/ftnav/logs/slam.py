@@ -59,6 +59,7 @@ class SlamConfig:
     loop_min_score: float = 0.55
     loop_confirm: bool = False
     reverse_unsigned: bool = True
+    reverse_margin: float = 0.1
     loop_confirm_within: int = 9
     loop_confirm_m: float = 0.5
     loop_confirm_rad: float = 0.1
@@ -227,7 +228,7 @@ def run_slam(log: RobotLog, config: SlamConfig | None = None,
                 if unsigned and math.hypot(d[0], d[1]) > mc.window_xy_m / 2:
                     # unsigned odometry: the robot may have reversed; the better of both
                     rev = match(table, pts, compose(kf_pose[-1], np.array([-d[0], -d[1], d[2]])), mc, wxy, wyaw)
-                    if rev.score > mm.score:
+                    if rev.score > mm.score + cfg.reverse_margin:
                         mm = rev
                         n_reversed += 1
                 pose = refine(table, pts, mm.pose, mc)
