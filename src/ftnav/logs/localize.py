@@ -37,10 +37,15 @@ from ftnav.errors import InputError
 from ftnav.geometry import wrap_to_pi
 from ftnav.io.robotlog import RobotLog, compose, relative
 from ftnav.logs.scanmatch import LookupTable, MatcherConfig, make_table, match, refine
-from ftnav.perception.particle_filter import ParticleFilter, ParticleFilterConfig, low_variance_resample
+from ftnav.perception.particle_filter import (
+    ParticleFilter,
+    ParticleFilterConfig,
+    low_variance_resample,
+    sample_motion_model_odometry,
+)
 from ftnav.world.grid import Grid
 
-__all__ = ["LocalizeConfig", "LocalizeResult", "localize", "kld_count", "map_table"]
+__all__ = ["LocalizeConfig", "LocalizeResult", "localize", "kld_count", "map_table", "odometry_unsigned"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -60,6 +65,11 @@ class LocalizeConfig:
     recovery: bool = True
     lost_threshold: float = 0.3
     lost_patience: int = 15
+    lost_abs_fraction: float = 0.25
+    global_max_beams: int = 30
+    global_min_neff: float = 0.02
+    alpha_slow: float = 0.001
+    alpha_fast: float = 0.1
     matcher: MatcherConfig = field(default_factory=lambda: MatcherConfig(window_xy_m=1.5, window_yaw_rad=0.7))
     polish: bool = True
     update_min_d_m: float = 0.15
@@ -68,6 +78,17 @@ class LocalizeConfig:
     update_min_a_rad: float = 0.2
     polish_window_xy_m: float = 0.15
     polish_window_yaw_rad: float = 0.05
+    polish_between: bool = True
+    reverse_fraction: float = 0.1
+    reverse_mode: str = "auto"
+    no_odom_window_xy_m: float = 3.5
+    no_odom_window_yaw_rad: float = 1.6
+
+    def __post_init__(self) -> None:
+        if self.reverse_mode not in ("auto", "always", "never"):
+            raise InputError("LocalizeConfig", "reverse_mode", f"auto|always|never, got {self.reverse_mode!r}")
+        if not 0.0 <= self.reverse_fraction < 0.5:
+            raise InputError("LocalizeConfig", "reverse_fraction", f"must be in [0, 0.5), got {self.reverse_fraction}")
 
 
 @dataclass
@@ -97,6 +118,23 @@ def kld_count(particles: NDArray[np.float64], err: float, z: float, n_min: int, 
     a = 2.0 / (9.0 * (k - 1))
     n = (k - 1) / (2.0 * err) * (1.0 - a + math.sqrt(a) * zq) ** 3
     return int(min(max(math.ceil(n), n_min), n_max))
+
+
+def odometry_unsigned(odom: NDArray[np.float64], valid: NDArray[np.bool_], min_moves: int = 50,
+                      min_step_m: float = 0.02) -> bool:
+    """True when the odometry ``(N, 3)`` never reports backward travel: of the measured
+    increments (``valid`` ``(N,)``, increment into scan k) moving more than ``min_step_m``, at
+    least ``min_moves`` and none backward. Such odometry reports the travelled distance without
+    its sign (Freiburg 079, ACES: the corrected poses drive backward for metres while every
+    odometry increment is forward), so a reversing robot must be sampled explicitly.
+
+    >>> o = np.column_stack([np.arange(100) * 0.1, np.zeros(100), np.zeros(100)])
+    >>> odometry_unsigned(o, np.ones(100, bool)), odometry_unsigned(o[::-1].copy(), np.ones(100, bool))
+    (True, False)
+    """
+    d = relative(odom[:-1], odom[1:])[np.asarray(valid[1:], bool)]
+    moving = np.hypot(d[:, 0], d[:, 1]) > min_step_m
+    return bool(moving.sum() >= min_moves and not np.any(d[moving, 0] < 0.0))
 
 
 def map_table(grid: Grid, config: MatcherConfig) -> LookupTable:
@@ -145,50 +183,85 @@ def localize(log: RobotLog, grid: Grid, config: LocalizeConfig, rng: np.random.G
     odom = log.odom_pose
     last_upd = 0  # scan of the last filter update
     n_updates = 0
+    # the beam model's likelihood of a return exactly on a wall: the absolute scale of "lost"
+    peak = (pfc.z_hit / (math.sqrt(2.0 * math.pi) * pfc.sigma_hit_m) + pfc.z_rand / rmax)
+    w_slow = w_fast = 0.0
+    n_injected = 0
+    rev = config.reverse_fraction if (config.reverse_mode == "always" or (
+        config.reverse_mode == "auto" and odometry_unsigned(odom, log.odom_valid))) else 0.0
     for k in range(n):
         if k > 0 and log.odom_valid[k]:
             d = relative(odom[last_upd], odom[k])
             if (math.hypot(d[0], d[1]) < config.update_min_d_m and abs(d[2]) < config.update_min_a_rad
                     and k < n - 1):
-                out[k] = compose(out[last_upd], d)  # AMCL's update_min_d / update_min_a
+                # AMCL's update_min_d / update_min_a: no filter update; the previous scan's
+                # estimate composed with the odometry since, polished against the map
+                out[k] = compose(out[k - 1], relative(odom[k - 1], odom[k]))
+                if config.polish and config.polish_between:
+                    if table is None:
+                        table = map_table(grid, config.matcher)
+                    out[k] = _polish(table, log.hit_points(k, rmax), out[k], config)
                 npart[k] = pf.particles_.shape[0]
                 lik[k] = lik[last_upd]
                 if progress is not None:
                     progress(1)
                 continue
+            before = pf.particles_
             pf.predict(odom[last_upd], odom[k])
+            if rev > 0.0:
+                _reverse(pf, before, d, rev)
             _glitch(pf, config)
         elif k > 0:
             if table is None:
                 table = map_table(grid, config.matcher)
             prev = out[k - 1]
-            # constant velocity: the previous estimated increment is the prior
-            vel = relative(out[k - 2], prev) if k >= 2 else np.zeros(3)
+            # no measured increment: the scan is matched to the map in a window around the
+            # previous estimate as wide as the robot can move between two scans of such a log
+            # (Orebro's scans are up to 3.3 m and 1.3 rad apart; a constant-velocity prior
+            # fails where the robot stops turning and drives on)
             pts = log.hit_points(k, rmax)
-            m = match(table, pts, compose(prev, vel), config.matcher)
+            m = match(table, pts, prev, config.matcher, config.no_odom_window_xy_m,
+                      config.no_odom_window_yaw_rad)
             q = refine(table, pts, m.pose, config.matcher)
             pf.predict(prev, q)
             n_matched += 1
         last_upd = k
         n_updates += 1
         r = np.where(np.isfinite(log.ranges_m[k]), log.ranges_m[k], np.nan).astype(float)
-        pf.update(r, angles, mount[0], rmax)
+        # while the set is larger than the tracking set (global start, recovery) the scan is
+        # weighted with fewer beams (AMCL's max_beams 30): a sharper likelihood collapses
+        # 30 000 particles onto the best-fitting of several similar corridors at once
+        spread = pf.particles_.shape[0] > pfc.n_particles
+        if spread and config.global_max_beams < pfc.max_beams:
+            pf.config = replace(pf.config, max_beams=config.global_max_beams)
+        elif pf.config.max_beams != pfc.max_beams:
+            pf.config = replace(pf.config, max_beams=pfc.max_beams)
+        if spread and config.global_min_neff > 0:
+            _tempered_update(pf, r, angles, mount[0], rmax, config.global_min_neff)
+        else:
+            pf.update(r, angles, mount[0], rmax)
         if pf.n_resamples_ > 0 and pf.particles_.shape[0] > pfc.n_particles:
             _shrink(pf, config, pfc.n_particles)
-        est = pf.estimate()
+        est = mode_estimate(pf.particles_, pf.weights_)
         if config.polish:
             if table is None:
                 table = map_table(grid, config.matcher)
-            pts = log.hit_points(k, rmax)
-            mm = match(table, pts, est, config.matcher, config.polish_window_xy_m,
-                       config.polish_window_yaw_rad)
-            est = refine(table, pts, mm.pose, config.matcher)
+            est = _polish(table, log.hit_points(k, rmax), est, config)
         out[k] = est
         npart[k] = pf.particles_.shape[0]
         lik[k] = _beam_likelihood(pf, est, r, angles, mount[0], rmax)
+        if config.recovery and config.alpha_slow > 0:
+            # AMCL's recovery: long- and short-term averages of the measurement likelihood;
+            # when the short one drops below the long one, that share of random particles
+            w_slow = lik[k] if w_slow == 0.0 else w_slow + config.alpha_slow * (lik[k] - w_slow)
+            w_fast = lik[k] if w_fast == 0.0 else w_fast + config.alpha_fast * (lik[k] - w_fast)
+            p_inject = max(0.0, 1.0 - w_fast / w_slow) if w_slow > 0 else 0.0
+            if p_inject > 0.0:
+                n_injected += _inject_uniform(pf, p_inject)
         if config.recovery and n_updates > 20:
             med = float(np.median(hist[-200:])) if hist else lik[k]
-            bad_run = bad_run + 1 if lik[k] < config.lost_threshold * med else 0
+            bad = lik[k] < config.lost_threshold * med or lik[k] < config.lost_abs_fraction * peak
+            bad_run = bad_run + 1 if bad else 0
             if bad_run >= config.lost_patience:
                 pf.config = replace(pf.config, n_particles=config.n_global)
                 pf.reset_global()
@@ -200,7 +273,132 @@ def localize(log: RobotLog, grid: Grid, config: LocalizeConfig, rng: np.random.G
             hist.append(lik[k])
         if progress is not None:
             progress(1)
-    return LocalizeResult(out, npart, lik, n_matched, n_rec, {"n_filter_updates": n_updates})
+    return LocalizeResult(out, npart, lik, n_matched, n_rec, {"n_filter_updates": n_updates, "n_injected": n_injected,
+                                                                  "reverse_fraction": rev})
+
+
+def _polish(table: LookupTable, pts: NDArray[np.float64], prior: NDArray[np.float64],
+            config: LocalizeConfig) -> NDArray[np.float64]:
+    mm = match(table, pts, prior, config.matcher, config.polish_window_xy_m, config.polish_window_yaw_rad)
+    return refine(table, pts, mm.pose, config.matcher)
+
+
+def mode_estimate(particles: NDArray[np.float64], weights: NDArray[np.float64],
+                  bin_m: float = 0.25, bin_rad: float = math.radians(15.0),
+                  radius_m: float = 0.4, radius_rad: float = 0.3) -> NDArray[np.float64]:
+    """The weighted mean ``(3,)`` of the particles ``(N, 3)`` near the heaviest
+    ``bin_m x bin_m x bin_rad`` bin (AMCL reports its heaviest cluster, not the mean of all: a
+    cloud split between the forward and the reversed odometry, or between two corridors, has
+    its mean in neither).
+
+    >>> p = np.array([[0.0, 0, 0], [0.02, 0, 0], [5.0, 0, 0]])
+    >>> mode_estimate(p, np.array([0.3, 0.3, 0.4])).round(3).tolist()
+    [0.01, 0.0, 0.0]
+    """
+    w = np.asarray(weights, float)
+    bx = np.floor(particles[:, 0] / bin_m).astype(np.int64)
+    by = np.floor(particles[:, 1] / bin_m).astype(np.int64)
+    bt = np.floor((particles[:, 2] + math.pi) / bin_rad).astype(np.int64)
+    bx -= bx.min()
+    by -= by.min()
+    key = (bx * (int(by.max()) + 1) + by) * (int(bt.max()) + 1) + bt
+    _, inv = np.unique(key, return_inverse=True)
+    inv = inv.reshape(-1)
+    mass = np.bincount(inv, weights=w)
+    top = int(np.argmax(mass))
+    sel = inv == top
+    ws = w[sel]
+    c = np.array([np.dot(ws, particles[sel, 0]), np.dot(ws, particles[sel, 1])]) / ws.sum()
+    th = math.atan2(float(np.dot(ws, np.sin(particles[sel, 2]))), float(np.dot(ws, np.cos(particles[sel, 2]))))
+    near = ((np.hypot(particles[:, 0] - c[0], particles[:, 1] - c[1]) <= radius_m)
+            & (np.abs(np.asarray(wrap_to_pi(particles[:, 2] - th))) <= radius_rad))
+    wn = w[near]
+    if wn.sum() <= 0:
+        return np.array([c[0], c[1], th])
+    return np.array([float(np.dot(wn, particles[near, 0]) / wn.sum()),
+                     float(np.dot(wn, particles[near, 1]) / wn.sum()),
+                     math.atan2(float(np.dot(wn, np.sin(particles[near, 2]))),
+                                float(np.dot(wn, np.cos(particles[near, 2]))))])
+
+
+def _tempered_update(pf: ParticleFilter, r: NDArray[np.float64], angles: NDArray[np.float64],
+                     mount_x: float, rmax: float, min_neff: float) -> float:
+    """The filter's update with the scan's log-likelihood scaled by the largest ``beta`` in
+    (0, 1] that keeps the effective sample size >= ``min_neff`` of the set (likelihood
+    tempering): one scan of many independent beams would put all weight on the best of several
+    similar places at once, before the motion could tell them apart. Returns ``beta``."""
+    from ftnav.perception.particle_filter import score_particles
+
+    field, far = pf._field_for(float(rmax))
+    rr, aa = pf.select_beams(r, angles, rmax)
+    if rr.size == 0 or pf._map is None or pf._field is None:
+        return 1.0
+    score = score_particles(pf.particles_, rr, aa, mount_x, field, far, pf._map.resolution_m,
+                            pf._map.origin_xy_m, pf._field[3], pf.config.parallel)
+    logw0 = np.log(np.maximum(pf.weights_, 1e-300))
+    n = score.shape[0]
+
+    def weights(beta: float) -> NDArray[np.float64]:
+        lw = logw0 + beta * score
+        lw -= lw.max()
+        w = np.exp(lw)
+        return w / w.sum()
+
+    beta = 1.0
+    w = weights(beta)
+    if 1.0 / np.sum(w * w) < min_neff * n:
+        lo, hi = 0.0, 1.0
+        for _ in range(20):
+            mid = 0.5 * (lo + hi)
+            if 1.0 / np.sum(weights(mid) ** 2) >= min_neff * n:
+                lo = mid
+            else:
+                hi = mid
+        beta = lo
+        w = weights(beta)
+    pf.weights_ = w
+    pf.n_eff_ = float(1.0 / np.sum(w * w))
+    if pf.n_eff_ < pf.config.resample_threshold * n:
+        idx = low_variance_resample(w, pf.rng)
+        pf.particles_ = pf.particles_[idx]
+        pf._reset_weights()
+        pf.n_resamples_ += 1
+    return beta
+
+
+def _inject_uniform(pf: ParticleFilter, fraction: float) -> int:
+    """Replace a ``fraction`` of the particles (each with that probability) by poses uniform
+    over the map's free cells (AMCL's random particles); their weights become the mean."""
+    free = pf._free
+    n = pf.particles_.shape[0]
+    sel = pf.rng.random(n) < fraction
+    m = int(sel.sum())
+    if m == 0 or free is None or pf._map is None:
+        return 0
+    iy, ix = np.nonzero(free)
+    if ix.size == 0:
+        return 0
+    g = pf._map
+    c = pf.rng.integers(0, ix.size, m)
+    u = pf.rng.random((m, 3))
+    pf.particles_[sel] = np.column_stack([g.origin_xy_m[0] + (ix[c] + u[:, 0]) * g.resolution_m,
+                                          g.origin_xy_m[1] + (iy[c] + u[:, 1]) * g.resolution_m,
+                                          -math.pi + 2 * math.pi * u[:, 2]])
+    pf.weights_[sel] = 1.0 / n
+    pf.weights_ /= pf.weights_.sum()
+    return m
+
+
+def _reverse(pf: ParticleFilter, before: NDArray[np.float64], d: NDArray[np.float64], fraction: float) -> None:
+    """Unsigned odometry: a ``fraction`` of the particles moves by the reversed increment
+    ``(-dx, -dy, dtheta)`` of the robot-frame increment ``d`` ``(3,)`` (a backward arc the
+    odometry reported as forward) from their poses ``before`` ``(N, 3)``, with the same noise."""
+    n = before.shape[0]
+    sel = pf.rng.random(n) < fraction
+    if sel.any():
+        pf.particles_[sel] = sample_motion_model_odometry(
+            before[sel], np.zeros(3), np.array([-d[0], -d[1], d[2]]), pf.config.alphas, pf.rng,
+            pf.config.min_trans_for_rot1_m)
 
 
 def _glitch(pf: ParticleFilter, config: LocalizeConfig) -> None:
