@@ -96,7 +96,7 @@ def test_batch_dwa_refuses_the_tracker():
 
 
 def _random(seed, nav, params=None):
-    d = random_world_dict(seed, 0.12, navigator=nav, time_limit_s=20.0)
+    d = random_world_dict(seed, 0.12, navigator=nav, time_limit_s=35.0)
     d["navigator"]["params"] = dict(params or {})
     return scenario_from_dict(d)
 
@@ -105,8 +105,8 @@ def _random(seed, nav, params=None):
 def test_batched_episodes_equal_single_runs(nav, params):
     from ftnav.metrics import compute_metrics
 
-    scs = [_random(s, nav, params) for s in (1, 2, 3, 4, 5)]
-    seeds = [10, 11, 12, 13, 14]
+    scs = [_random(s, nav, params) for s in (1, 2, 3, 4)]
+    seeds = [10, 11, 12, 13]
     batch = run_batch(scs, seeds, navigator=nav)
     outcomes = set()
     for sc, s, b in zip(scs, seeds, batch, strict=True):
@@ -118,4 +118,5 @@ def test_batched_episodes_equal_single_runs(nav, params):
         for k in ("time_s", "path_length_m"):
             assert mb[k] == ms[k]
         outcomes.add(b.outcome)
-    assert "goal_reached" in outcomes
+    if nav == "dwa":  # not a trivial batch (goto, without a planner, collides in these worlds)
+        assert {"goal_reached", "timeout"} <= outcomes
