@@ -382,28 +382,31 @@ def run_batch(
     accept_other_builds: bool = False,
     keep_errors: bool = False,
     on_step: Callable[[Any], Any] | None = None,
+    batched: bool = True,
 ) -> list[dict[str, Any]]:
     """Run ``jobs`` not yet recorded under ``out``; returns every record of these jobs.
 
     A record counts as done only when it was made by this ftnav build (:func:`build_id`),
     unless ``accept_other_builds``, and when its run did not raise, unless ``keep_errors``.
     Without a scheduler the runs go to a pool of ``workers`` processes, or, when ``in_process``
-    (default: ``workers <= 1``), in this process: jobs of a navigator with a batched form (no
-    fault) all at once on the batched simulator (:func:`run_jobs_batched`, same records), the
-    others one after another. Raises :class:`BatchLocked` when another batch holds ``out``."""
+    (default: ``workers <= 1``), in this process, one after another. Unless ``batched`` is False
+    (``ftnav batch --no-batched``) or a scheduler or ``on_step`` is given, the jobs of a navigator
+    with a batched form (no fault) run all at once in this process on the batched simulator
+    (:func:`run_jobs_batched`, the same records but ``wall_time_s``), while the others go to the
+    workers. Raises :class:`BatchLocked` when another batch holds ``out``."""
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise InputError(str(out), "--out", "is a file, not a folder")
     (out / "runs").mkdir(parents=True, exist_ok=True)
     with _FolderLock(out):
         return _run_batch_locked(jobs, out, workers, scheduler, progress, on_record, in_process,
-                                 accept_other_builds, keep_errors, on_step)
+                                 accept_other_builds, keep_errors, on_step, batched)
 
 
 def _run_batch_locked(jobs: list[Job], out: Path, workers: int, scheduler: str | None, progress: bool,
                       on_record: Callable[[dict[str, Any]], None] | None, in_process: bool | None,
                       accept_other_builds: bool, keep_errors: bool,
-                      on_step: Callable[[Any], Any] | None) -> list[dict[str, Any]]:
+                      on_step: Callable[[Any], Any] | None, batched: bool = True) -> list[dict[str, Any]]:
     build = build_id()
     old = load_records(out)
     done = {r["key"] for r in old if (accept_other_builds or r.get("build") == build)
@@ -443,7 +446,7 @@ def _run_batch_locked(jobs: list[Job], out: Path, workers: int, scheduler: str |
 
     try:
         live = (None, True) if on_step is not None else (scheduler, workers <= 1 if in_process is None else in_process)
-        for rec in _execute(todo, workers, *live, on_step=on_step):  # on_step (live view): here, one by one
+        for rec in _execute(todo, workers, *live, on_step=on_step, batched=batched):  # on_step (live view): here, one by one
             store(rec)
     finally:
         if bar is not None:
@@ -454,7 +457,8 @@ def _run_batch_locked(jobs: list[Job], out: Path, workers: int, scheduler: str |
 
 
 def _execute(
-    todo: list[Job], workers: int, scheduler: str | None, in_process: bool, on_step: Any = None
+    todo: list[Job], workers: int, scheduler: str | None, in_process: bool, on_step: Any = None,
+    batched: bool = True,
 ) -> Iterable[dict[str, Any]]:
     if not todo:
         return
@@ -473,9 +477,9 @@ def _execute(
             for j in todo:
                 yield run_job(j, on_step)
             return
-        batched, rest = split_batched(todo)
-        if batched:
-            yield from run_jobs_batched(batched)
+        take, rest = split_batched(todo) if batched else ([], todo)
+        if take:
+            yield from run_jobs_batched(take)
         for j in rest:
             yield run_job(j)
         return
@@ -483,9 +487,15 @@ def _execute(
     from concurrent.futures import ProcessPoolExecutor
     from concurrent.futures import as_completed as fut_done
 
+    take, rest = split_batched(todo) if batched else ([], todo)
+    if not rest:
+        yield from run_jobs_batched(take)
+        return
     ctx = mp.get_context("spawn")
     with ProcessPoolExecutor(max_workers=max(1, workers), mp_context=ctx) as ex:
-        futs = [ex.submit(run_job, j) for j in todo]
+        futs = [ex.submit(run_job, j) for j in rest]
+        if take:  # the batched jobs here while the workers run the others
+            yield from run_jobs_batched(take)
         for f in fut_done(futs):
             yield f.result()
 

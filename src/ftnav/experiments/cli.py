@@ -41,7 +41,7 @@ def cmd_batch(args: argparse.Namespace) -> int:
         recs = run_batch(jobs, args.out, workers=args.workers, scheduler=args.scheduler,
                          progress=not args.no_progress,
                          accept_other_builds=args.accept_other_builds, keep_errors=args.keep_errors,
-                         on_step=on_step)
+                         on_step=on_step, batched=not args.no_batched)
     rows = summarize(recs)
     keys = ["navigator", "fault", "runs", "success", "collision", "timeout", "other", "path_length_m", "sm1_m",
             "sm2_m", "tbe", "time_s"]
@@ -80,6 +80,9 @@ def _add_batch_args(b: argparse.ArgumentParser, default_navs: str) -> None:
                    help="results folder: runs/ (one JSON record per run, resumable), results.csv, "
                         "results.parquet, summary.csv")
     b.add_argument("--no-progress", action="store_true", help="no progress bar or progress lines")
+    b.add_argument("--no-batched", action="store_true",
+                   help="run every job through the single-robot loop (default: jobs of navigators with a batched "
+                        "form, goto and dwa, without a fault run together on the batched simulator, same records)")
     b.add_argument("--accept-other-builds", action="store_true",
                    help="resume with run records made by another ftnav build (default: recompute them)")
     b.add_argument("--keep-errors", action="store_true",
