@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from ftnav.control.base import NavContext, Observation
-from ftnav.control.batched import DWA_MODES, BatchDWA, batched_dwa_applies
+from ftnav.control.batched import DWA_MODES, BatchDWA
 from ftnav.control.dwa import DWAConfig, DWANavigator
 from ftnav.errors import InputError
 from ftnav.experiments.random_worlds import random_world_dict
@@ -84,15 +84,66 @@ def test_batch_dwa_commands_equal_dwa_navigator():
     assert set(DWA_MODES) == seen
 
 
-def test_batch_dwa_refuses_the_tracker():
-    assert not batched_dwa_applies(DWAConfig())
-    ctx = NavContext(preset("qbot2"), LaserConfig(n_beams=5), None, 0.1, np.array([[1.0, 0.0]]), 0.2,
-                     np.zeros(3), 0.5)
-    with pytest.raises(InputError, match="predict_obstacles"):
-        BatchDWA(DWAConfig()).reset([ctx])
-    # the runner falls back to one DWANavigator per robot for such configs
-    assert batched_navigator("dwa", [{}], ["x"]) is None
+def _circle_ranges(pose, angles, mount_x, centre, radius, r_max):
+    """Ranges ``(M,)`` of the beams from ``pose`` to one circle (``r_max`` where they miss)."""
+    x, y, th = pose
+    ox, oy = x + mount_x * np.cos(th), y + mount_x * np.sin(th)
+    dx, dy = np.cos(th + angles), np.sin(th + angles)
+    fx, fy = ox - centre[0], oy - centre[1]
+    b = fx * dx + fy * dy
+    c = fx * fx + fy * fy - radius * radius
+    disc = b * b - c
+    t = -b - np.sqrt(np.maximum(disc, 0.0))
+    return np.where((disc >= 0) & (t > 0), np.minimum(t, r_max), r_max)
+
+
+def test_batch_dwa_with_trackers_equals_dwa_navigator():
+    """predict_obstacles on: per-robot trackers see a circle crossing the robot's way."""
+    rng = np.random.default_rng(8)
+    n = 12
+    robot = preset("qbot2")
+    lz = LaserConfig(n_beams=120)
+    cfgs = [DWAConfig(n_v=11, n_w=11, delta=[0.5, 2.0][i % 2]) for i in range(n)]
+    contexts, navs = [], []
+    for i in range(n):
+        ctx = NavContext(robot, lz, None, 0.1, np.array([[3.0, 0.2 * i - 1.0]]), 0.2, np.zeros(3), 0.5)
+        nav = DWANavigator(cfgs[i])
+        nav.reset(ctx, np.random.default_rng(0))
+        contexts.append(ctx)
+        navs.append(nav)
+    batch = BatchDWA(cfgs)
+    batch.reset(contexts)
+    poses = np.zeros((n, 3))
+    centres = np.column_stack([rng.uniform(1.0, 2.0, n), rng.uniform(-2.5, -1.5, n)])
+    vel = np.column_stack([rng.uniform(-0.1, 0.1, n), rng.uniform(0.3, 0.5, n)])
+    n_moving = 0
+    for step in range(40):
+        t = np.full(n, 0.1 * step)
+        c = centres + vel * t[:, None]
+        ranges = np.stack([_circle_ranges(poses[i], lz.angles_rad, lz.mount_x_m, c[i], 0.25, lz.range_max_m)
+                           for i in range(n)])
+        no_ret = ranges >= lz.range_max_m
+        v, w, mode = batch.step(poses, t, np.zeros((n, 2)), ranges, no_ret, np.ones(n, dtype=bool))
+        for i in range(n):
+            scan = LaserScan(ranges[i].copy(), lz.angles_rad, no_ret[i].copy(), lz.range_min_m, lz.range_max_m,
+                             lz.mount_x_m)
+            cmd = navs[i].step(Observation(float(t[i]), poses[i].copy(), poses[i].copy(), np.zeros(2), 0.0, scan))
+            assert (v[i], w[i], batch.mode_name(mode[i])) == (cmd.v_mps, cmd.w_radps, cmd.mode), (step, i)
+            n_moving += navs[i].telemetry["n_moving"] > 0
+        for i in range(n):  # drive on the commands (exact arcs are not needed here)
+            poses[i, 2] += w[i] * 0.1
+            poses[i, 0] += v[i] * 0.1 * np.cos(poses[i, 2])
+            poses[i, 1] += v[i] * 0.1 * np.sin(poses[i, 2])
+    assert n_moving > 50  # the moving-obstacle term was exercised
+
+
+def test_batched_navigator_forms():
+    assert isinstance(batched_navigator("dwa", [{}], ["x"]), BatchDWA)
     assert isinstance(batched_navigator("dwa", [STATIC], ["x"]), BatchDWA)
+    assert batched_navigator("gap", [{}], ["x"]) is None
+    with pytest.raises(InputError):
+        BatchDWA([DWAConfig()] * 2).reset([NavContext(preset("qbot2"), LaserConfig(n_beams=5), None, 0.1,
+                                                      np.array([[1.0, 0.0]]), 0.2, np.zeros(3), 0.5)])
 
 
 def _random(seed, nav, params=None):
@@ -101,7 +152,7 @@ def _random(seed, nav, params=None):
     return scenario_from_dict(d)
 
 
-@pytest.mark.parametrize("nav,params", [("dwa", STATIC), ("goto", None)])
+@pytest.mark.parametrize("nav,params", [("dwa", STATIC), ("dwa", None), ("goto", None)])
 def test_batched_episodes_equal_single_runs(nav, params):
     from ftnav.metrics import compute_metrics
 

@@ -10,11 +10,13 @@ the single navigator's arithmetic in the same order with the same libm functions
 contact kernel, so its commands equal the single navigator's bit for bit (a test checks it over
 many steps; the plain-numpy reference is :class:`DWANavigator` itself).
 
-**Scope.** Only the static part of DWA is batched: the moving-obstacle prediction
-(``predict_obstacles: true``, a per-robot :class:`ftnav.perception.tracking.Tracker`) is not.
-:class:`BatchDWA` refuses such configs with an :class:`~ftnav.errors.InputError`, and
-:func:`batched_dwa_applies` tells the batch runner to fall back to one
-:class:`DWANavigator` per robot for them (same records, no speed-up).
+**Moving obstacles.** The tracker of ``predict_obstacles: true`` (a
+:class:`ftnav.perception.tracking.Tracker` per robot, clustering and data association) is not
+batched: :class:`BatchDWA` updates one tracker per robot in Python each step (only for robots
+whose single navigator would, i.e. past the pose and goal checks) and hands the predicted
+obstacles ``(N, M, T, 3)`` to the kernel, which scores them as
+``DWANavigator._moving_clearance`` does. The speed-up is therefore largest with
+``predict_obstacles: false`` (no Python per robot per step).
 
 :class:`ftnav.sim.batch.BatchGoto` is the batched :class:`ftnav.control.goto.GotoNavigator`
 (re-exported here).
@@ -34,8 +36,10 @@ from ftnav.control.base import NavContext, goal_stop_tolerance
 from ftnav.control.dwa import _STRAIGHT, DWAConfig, _arc_contact_kernel
 from ftnav.control.goto import validate_waypoints
 from ftnav.errors import InputError
+from ftnav.perception.tracking import Tracker, TrackerConfig
+from ftnav.sensors.types import LaserScan
 
-__all__ = ["BatchDWA", "DWA_MODES", "batched_dwa_applies", "dwa_batch"]
+__all__ = ["BatchDWA", "DWA_MODES", "dwa_batch"]
 
 _SRC = "navigator dwa (batched)"
 #: Mode codes of :func:`dwa_batch` (index) to the single navigator's mode strings.
@@ -45,8 +49,9 @@ _M_DWA, _M_RECOVER, _M_NOADM, _M_GOAL, _M_INVALID, _M_BADPOSE = range(6)
 # columns of the per-robot parameter table ``dpar`` (N, _NP)
 (_V_MAX, _V_MIN, _W_MAX, _A_V, _A_W, _DT, _GOAL_TOL, _RADIUS, _HARD, _B, _VWM, _ALPHA, _BETA, _GAMMA,
  _DIST_CAP, _WP_TOL, _GBF, _MIN_VALID, _STUCK, _PROGRESS, _RECOVERY, _MEASURED, _SIM_T, _NV, _NW,
- _RMIN, _RMAX, _MOUNT) = range(28)
-_NP = 28
+ _RMIN, _RMAX, _MOUNT, _PRED_DT, _DELTA, _DYN_CLEAR) = range(31)
+_NP = 31
+_OVERLAP_PENALTY = 10.0  # ftnav.control.dwa's
 
 
 @njit(cache=True, inline="always")
@@ -88,9 +93,23 @@ def _linspace(lo: float, hi: float, num: int, out: NDArray[np.float64]) -> None:
     out[num - 1] = hi
 
 
+@njit(cache=True, inline="always")
+def _arc_end(v: float, w: float, t: float) -> tuple[float, float, float]:  # pragma: no cover - numba
+    """``ftnav.control.dwa._arc_endpoints`` of one sample: ``(x, y, heading)`` after ``t``."""
+    dth = w * t
+    if abs(dth) < 1e-6:
+        sx = 1.0 - dth * dth / 6.0
+        cy = dth / 2.0 - math.pow(dth, 3.0) / 24.0
+    else:
+        sx = math.sin(dth) / dth
+        cy = (1.0 - math.cos(dth)) / dth
+    d = v * t
+    return d * sx, d * cy, dth
+
+
 @njit(cache=True)
 def _dwa_one(i, est, t_s, wheel_meas, ranges, no_return, angles, n_beams, wps, wp_off, dpar, index, last_cmd,
-             best_dist, t_best, recover_until):  # pragma: no cover - numba
+             best_dist, t_best, recover_until, moving, n_moving, n_pred):  # pragma: no cover - numba
     """One robot's :meth:`DWANavigator.step` without the tracker; returns ``(v, w, mode)``
     before wheel saturation and updates robot ``i``'s state rows."""
     x = est[i, 0]
@@ -253,16 +272,9 @@ def _dwa_one(i, est, t_s, wheel_meas, ranges, no_return, angles, n_beams, wps, w
     v_max_t = -np.inf
     for s in range(s_n):
         t_pred = min(sim_t, d_target / max(abs(v[s]), 1e-9))
-        dth = w[s] * t_pred
-        if abs(dth) < 1e-6:
-            sx = 1.0 - dth * dth / 6.0
-            cy = dth / 2.0 - math.pow(dth, 3.0) / 24.0
-        else:
-            sx = math.sin(dth) / dth
-            cy = (1.0 - math.cos(dth)) / dth
-        d = v[s] * t_pred
-        ex = tl0 - d * sx
-        ey = tl1 - d * cy
+        ax, ay, dth = _arc_end(v[s], w[s], t_pred)
+        ex = tl0 - ax
+        ey = tl1 - ay
         err = (math.atan2(ey, ex) - dth + np.pi) % (2.0 * np.pi) - np.pi
         heading[s] = np.pi - abs(err)
         clear[s] = min(dist[s], credit[s])
@@ -273,6 +285,20 @@ def _dwa_one(i, est, t_s, wheel_meas, ranges, no_return, angles, n_beams, wps, w
             v_max_t = max(v_max_t, vel[s])
     beta = dpar[i, _BETA]
     gamma = dpar[i, _GAMMA]
+    n_mov = n_moving[i]
+    n_t = n_pred[i]
+    ox = np.empty((n_t, n_mov))
+    oy = np.empty((n_t, n_mov))
+    for kt in range(n_t):  # to_local of the predicted obstacle centres
+        for jm in range(n_mov):
+            qx = moving[i, jm, kt, 0] - x
+            qy = moving[i, jm, kt, 1] - y
+            ox[kt, jm] = c_th * qx + s_th * qy
+            oy[kt, jm] = -s_th * qx + c_th * qy
+    p_dt = dpar[i, _PRED_DT]
+    radius = dpar[i, _RADIUS]
+    delta_w = dpar[i, _DELTA]
+    dyn_c = dpar[i, _DYN_CLEAR]
     best = -np.inf
     i_best = 0
     for s in range(s_n):
@@ -282,6 +308,15 @@ def _dwa_one(i, est, t_s, wheel_meas, ranges, no_return, angles, n_beams, wps, w
         c_n = clear[s] / c_max if c_max > 0 else 0.0
         v_n = vel[s] / v_max_t if v_max_t > 0 else 0.0
         g = alpha * h_n + beta * c_n + gamma * v_n
+        if n_mov > 0:  # DWANavigator._moving_clearance and its term
+            gap = np.inf
+            for kt in range(n_t):
+                rx, ry, _h = _arc_end(v[s], w[s], (kt + 1.0) * p_dt)
+                for jm in range(n_mov):
+                    gk = np.hypot(rx - ox[kt, jm], ry - oy[kt, jm]) - moving[i, jm, kt, 2] - radius
+                    if gk < gap:
+                        gap = gk
+            g = (g + delta_w * min(max(gap / dyn_c, 0.0), 1.0)) - (_OVERLAP_PENALTY if gap < 0.0 else 0.0)
         if g > best:
             best = g
             i_best = s
@@ -294,7 +329,8 @@ def _dwa_one(i, est, t_s, wheel_meas, ranges, no_return, angles, n_beams, wps, w
 
 @njit(cache=True)
 def dwa_batch(active, est, t_s, wheel_meas, ranges, no_return, angles, n_beams, wps, wp_off, dpar, index,
-              last_cmd, best_dist, t_best, recover_until, out_v, out_w, out_mode):  # pragma: no cover - numba
+              last_cmd, best_dist, t_best, recover_until, moving, n_moving, n_pred, out_v, out_w,
+              out_mode):  # pragma: no cover - numba
     """:meth:`ftnav.control.dwa.DWANavigator.step` (``predict_obstacles`` off) for N robots.
 
     Inputs per robot ``i`` (rows): ``est`` ``(N, 3)`` pose estimates, ``t_s`` ``(N,)``,
@@ -310,7 +346,7 @@ def dwa_batch(active, est, t_s, wheel_meas, ranges, no_return, angles, n_beams, 
         if not active[i]:
             continue
         v, w, mode = _dwa_one(i, est, t_s, wheel_meas, ranges, no_return, angles, n_beams, wps, wp_off, dpar,
-                              index, last_cmd, best_dist, t_best, recover_until)
+                              index, last_cmd, best_dist, t_best, recover_until, moving, n_moving, n_pred)
         # saturate_wheels (DWANavigator._emit)
         half = 0.5 * dpar[i, _B]
         vwm = dpar[i, _VWM]
@@ -324,18 +360,12 @@ def dwa_batch(active, est, t_s, wheel_meas, ranges, no_return, angles, n_beams, 
         out_mode[i] = mode
 
 
-def batched_dwa_applies(config: DWAConfig) -> bool:
-    """Whether :class:`BatchDWA` can take ``config`` (the tracker-based moving-obstacle
-    prediction is not batched: ``predict_obstacles`` must be off)."""
-    return not config.predict_obstacles
-
-
 class BatchDWA:
     """:class:`ftnav.control.dwa.DWANavigator` for N robots, one :func:`dwa_batch` call per
     step; commands equal the single navigator's bit for bit.
 
-    ``configs`` is one :class:`~ftnav.control.dwa.DWAConfig` or one per robot; every config
-    must have ``predict_obstacles: false`` (else :class:`~ftnav.errors.InputError`).
+    ``configs`` is one :class:`~ftnav.control.dwa.DWAConfig` or one per robot (the robots with
+    ``predict_obstacles`` on keep a Python :class:`~ftnav.perception.tracking.Tracker` each).
     """
 
     name = "dwa"
@@ -354,11 +384,6 @@ class BatchDWA:
                 raise InputError(_SRC, "configs", f"{len(cfgs)} configs for {n} robots")
         else:
             cfgs = [self.configs if self.configs is not None else DWAConfig()] * n
-        for cfg in cfgs:
-            if not batched_dwa_applies(cfg):
-                raise InputError(_SRC, "predict_obstacles",
-                                 "the batched DWA has no moving-obstacle tracker; set predict_obstacles: false "
-                                 "or run one DWANavigator per robot (ftnav batch --no-batched)")
         self.dpar = np.zeros((n, _NP))
         wps = []
         m_max = 1
@@ -367,6 +392,10 @@ class BatchDWA:
                 m_max = max(m_max, ctx.laser.n_beams)
         self.angles = np.zeros((n, m_max))
         self.n_beams = np.zeros(n, dtype=np.int64)
+        self.lasers = [ctx.laser for ctx in contexts]
+        self.trackers: list[Tracker | None] = [None] * n
+        self.n_pred = np.zeros(n, dtype=np.int64)
+        self.pred_dt = np.array([c.predict_dt_s for c in cfgs], dtype=float)
         for i, (ctx, cfg) in enumerate(zip(contexts, cfgs, strict=True)):
             rb = ctx.robot
             row = self.dpar[i]
@@ -392,6 +421,10 @@ class BatchDWA:
             row[_MEASURED] = 1.0 if cfg.use_measured_velocity else 0.0
             row[_SIM_T] = cfg.sim_time_s
             row[_NV], row[_NW] = cfg.n_v, cfg.n_w
+            row[_PRED_DT], row[_DELTA], row[_DYN_CLEAR] = cfg.predict_dt_s, cfg.delta, cfg.dynamic_clearance_m
+            if cfg.predict_obstacles:
+                self.trackers[i] = Tracker(TrackerConfig(), ctx.known_map)
+                self.n_pred[i] = int(np.ceil(cfg.predict_horizon_s / cfg.predict_dt_s - 1e-9))
             lz = ctx.laser
             if lz is not None:
                 row[_RMIN], row[_RMAX], row[_MOUNT] = lz.range_min_m, lz.range_max_m, lz.mount_x_m
@@ -414,6 +447,8 @@ class BatchDWA:
         self.best_dist[i] = np.inf
         self.t_best[i] = -np.inf
         self.recover_until[i] = -np.inf
+        if self.trackers[i] is not None:
+            self.trackers[i] = Tracker(TrackerConfig(), context.known_map)
 
     def step(self, est_pose: NDArray[np.float64], t_s: NDArray[np.float64], wheel_meas: NDArray[np.float64],
              ranges_m: NDArray[np.float64], no_return: NDArray[np.bool_],
@@ -427,14 +462,52 @@ class BatchDWA:
         nr = np.ascontiguousarray(np.asarray(no_return, dtype=np.bool_)[:, :m])
         if r.shape[1] < m:
             raise InputError(_SRC, "ranges_m", f"has {r.shape[1]} columns, the lasers have up to {m} beams")
+        act = np.asarray(active, dtype=np.bool_)
+        moving, n_moving = self._predict(est_pose, t_s, r, nr, act)
         v = np.zeros(n)
         w = np.zeros(n)
         mode = np.zeros(n, dtype=np.int64)
-        dwa_batch(np.asarray(active, dtype=np.bool_), np.ascontiguousarray(est_pose, dtype=float),
+        dwa_batch(act, np.ascontiguousarray(est_pose, dtype=float),
                   np.ascontiguousarray(t_s, dtype=float), np.ascontiguousarray(wheel_meas, dtype=float), r, nr,
                   self.angles, self.n_beams, self.wps, self.wp_off, self.dpar, self.index, self.last_cmd,
-                  self.best_dist, self.t_best, self.recover_until, v, w, mode)
+                  self.best_dist, self.t_best, self.recover_until, moving, n_moving, self.n_pred, v, w, mode)
         return v, w, mode
+
+    def _predict(self, est_pose: NDArray[np.float64], t_s: NDArray[np.float64], ranges: NDArray[np.float64],
+                 no_return: NDArray[np.bool_], active: NDArray[np.bool_]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+        """Update the trackers (Python, one per robot, as ``DWANavigator.step`` does: after the
+        pose and goal checks) and return their predictions ``(N, M_max, T_max, 3)`` and counts."""
+        n = est_pose.shape[0]
+        n_moving = np.zeros(n, dtype=np.int64)
+        preds: dict[int, NDArray[np.float64]] = {}
+        for i in np.flatnonzero(active).tolist():
+            tr = self.trackers[i]
+            if tr is None:
+                continue
+            pose = np.asarray(est_pose[i], dtype=float).copy()
+            if not np.all(np.isfinite(pose)):
+                continue
+            goal = self.wps[self.wp_off[i + 1] - 1]
+            if float(np.hypot(*(goal - pose[:2]))) <= self.dpar[i, _GOAL_TOL]:
+                continue
+            lz = self.lasers[i]
+            scan = None
+            if lz is not None:
+                m = lz.n_beams
+                scan = LaserScan(ranges[i, :m].copy(), lz.angles_rad, no_return[i, :m].copy(), lz.range_min_m,
+                                 lz.range_max_m, lz.mount_x_m)
+            t = float(t_s[i]) if np.isfinite(t_s[i]) else 0.0
+            tr.update(t, pose, scan)
+            p = tr.predict(int(self.n_pred[i]), float(self.pred_dt[i]))  # (T, M, 3)
+            if p.shape[1]:
+                preds[i] = p
+                n_moving[i] = p.shape[1]
+        m_max = max((p.shape[1] for p in preds.values()), default=0)
+        t_max = int(self.n_pred.max()) if n else 0
+        moving = np.zeros((n, max(m_max, 1), max(t_max, 1), 3))
+        for i, p in preds.items():
+            moving[i, : p.shape[1], : p.shape[0]] = np.transpose(p, (1, 0, 2))
+        return moving, n_moving
 
     def decide(self, sim: Any, active: NDArray[np.bool_]) -> tuple[NDArray, NDArray, NDArray]:
         """:meth:`step` on a :class:`ftnav.sim.batch.BatchSimulator`'s current observations."""

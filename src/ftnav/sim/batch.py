@@ -17,9 +17,9 @@ perform the single-robot arithmetic in the same order (see :mod:`ftnav.sim.batch
 A test compares whole runs against :func:`ftnav.sim.loop.run`.
 
 :func:`run_batch` is :func:`ftnav.sim.loop.run` for N (scenario, seed) pairs; navigators with a
-batched form (:data:`BATCHED_NAVIGATORS`: ``goto``, and ``dwa`` with ``predict_obstacles: false``, see
-:mod:`ftnav.control.batched`) decide for all robots in one kernel, any other navigator (and DWA with its
-moving-obstacle tracker) runs one instance per robot on the batched physics and sensing.
+batched form (:data:`BATCHED_NAVIGATORS`: ``goto``, ``dwa``, see :mod:`ftnav.control.batched`; DWA's
+moving-obstacle trackers still run one per robot in Python) decide for all robots in one kernel, any
+other navigator runs one instance per robot on the batched physics and sensing.
 
 Not supported (a typed :class:`~ftnav.errors.InputError` says so): dynamic obstacles, the depth
 camera, the diagnosis layer.
@@ -62,8 +62,7 @@ __all__ = [
 STREAMS = ("actuators", "laser", "depth", "encoders", "heading", "navigator", "diagnoser")
 #: Outcome code (``BatchSimulator.outcome``) to the loop's outcome name ("" = still running).
 OUTCOME_NAMES = ("", "goal_reached", "collision", "stuck", "timeout")
-#: Navigators with a batched decision kernel (DWA's only when ``predict_obstacles`` is off; with it
-#: the runs still use the batched simulator, with one DWANavigator per robot).
+#: Navigators with a batched decision kernel (DWA's trackers, ``predict_obstacles``, stay per robot).
 BATCHED_NAVIGATORS = ("goto", "dwa")
 STUCK_WINDOW_S = 60.0
 #: Time limit (s) the batched simulator accepts (its kernel rounds time below 2**52 ns).
@@ -566,18 +565,16 @@ class BatchGoto:
 def batched_navigator(name: str, params: Sequence[dict[str, Any] | None], sources: Sequence[str]) -> Any:
     """The batched form of navigator ``name`` for N robots with ``params`` (one dict per robot,
     validated as the single navigator's, errors naming ``sources[i]``), or None when ``name``
-    has no batched form (or, for ``dwa``, when a config has ``predict_obstacles`` on)."""
+    has no batched form."""
     from ftnav.control.registry import navigator_config
 
     if name == "goto":
         return BatchGoto([navigator_config("goto", dict(p or {}), src)
                           for p, src in zip(params, sources, strict=True)])
     if name == "dwa":
-        from ftnav.control.batched import BatchDWA, batched_dwa_applies
+        from ftnav.control.batched import BatchDWA
 
-        cfgs = [navigator_config("dwa", dict(p or {}), src) for p, src in zip(params, sources, strict=True)]
-        if all(batched_dwa_applies(c) for c in cfgs):
-            return BatchDWA(cfgs)
+        return BatchDWA([navigator_config("dwa", dict(p or {}), src) for p, src in zip(params, sources, strict=True)])
     return None
 
 
