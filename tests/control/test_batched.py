@@ -171,3 +171,19 @@ def test_batched_episodes_equal_single_runs(nav, params):
         outcomes.add(b.outcome)
     if nav == "dwa":  # not a trivial batch (goto, without a planner, collides in these worlds)
         assert {"goal_reached", "timeout"} <= outcomes
+
+
+def test_ftnav_batch_dwa_records_from_the_batched_path_equal_run_job():
+    from ftnav.experiments.batch import make_jobs, parse_faults, run_job, run_jobs_batched, split_batched
+    from ftnav.experiments.suites import suite_worlds
+
+    jobs = make_jobs(suite_worlds("random", 1), ["dwa"], [0, 1], parse_faults("none"))
+    take, rest = split_batched(jobs)
+    assert len(take) == 2 and not rest
+    by_key = {r["key"]: r for r in run_jobs_batched(take)}
+    for j in take:
+        single = run_job(j)
+        rec = by_key[j.key]
+        assert single.keys() == rec.keys()
+        assert all(rec[k] == single[k] or (rec[k] != rec[k] and single[k] != single[k])
+                   for k in single if k != "wall_time_s")

@@ -33,7 +33,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from ftnav.control.base import NavContext, goal_stop_tolerance
-from ftnav.control.dwa import _STRAIGHT, DWAConfig, _arc_contact_kernel
+from ftnav.control.dwa import DWAConfig, _arc_contact_kernel
 from ftnav.control.goto import validate_waypoints
 from ftnav.errors import InputError
 from ftnav.perception.tracking import Tracker, TrackerConfig
@@ -474,7 +474,8 @@ class BatchDWA:
         return v, w, mode
 
     def _predict(self, est_pose: NDArray[np.float64], t_s: NDArray[np.float64], ranges: NDArray[np.float64],
-                 no_return: NDArray[np.bool_], active: NDArray[np.bool_]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+                 no_return: NDArray[np.bool_],
+                 active: NDArray[np.bool_]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
         """Update the trackers (Python, one per robot, as ``DWANavigator.step`` does: after the
         pose and goal checks) and return their predictions ``(N, M_max, T_max, 3)`` and counts."""
         n = est_pose.shape[0]

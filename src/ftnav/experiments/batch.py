@@ -446,7 +446,8 @@ def _run_batch_locked(jobs: list[Job], out: Path, workers: int, scheduler: str |
 
     try:
         live = (None, True) if on_step is not None else (scheduler, workers <= 1 if in_process is None else in_process)
-        for rec in _execute(todo, workers, *live, on_step=on_step, batched=batched):  # on_step (live view): here, one by one
+        # on_step (live view): here, one by one
+        for rec in _execute(todo, workers, *live, on_step=on_step, batched=batched):
             store(rec)
     finally:
         if bar is not None:
