@@ -1,13 +1,13 @@
 """Batched navigators: runs per second, single loop against the batched simulator (issue #20.3).
 
 ``python benchmarks/bench_batchnav.py [--quick]``: N seeded random worlds (density 0.12, 6 x 6 m,
-``time_limit_s`` 25 s, 10 s with ``--quick``), one run each, for ``goto`` and ``dwa`` (``predict_obstacles: false``,
+``time_limit_s`` 25 s, 8 s with ``--quick``), one run each, for ``goto`` and ``dwa`` (``predict_obstacles: false``,
 the part of DWA with a batched kernel):
 
 * **single**: :func:`ftnav.sim.loop.run` one run after another (on the first ``n_single``
   worlds; runs/s over those);
 * **batched physics**: :func:`ftnav.sim.batch.run_batch` with ``batched=False`` (the batched
-  simulator, one Python navigator per robot);
+  simulator, one Python navigator per robot; not with ``--quick``);
 * **batched**: :func:`ftnav.sim.batch.run_batch` (the batched simulator and the batched
   navigator kernel, :mod:`ftnav.control.batched`).
 
@@ -19,6 +19,7 @@ N = 256 (64 with ``--quick``), one serial core (``parallel=False``). Writes
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from pathlib import Path
@@ -51,28 +52,31 @@ def summary(res) -> tuple[str, float, float]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="64 worlds, 10 s runs, 8 single runs (< 1 min)")
+    ap.add_argument("--quick", action="store_true",
+                    help="64 worlds, 8 s runs, 8 single runs, no batched-physics mode (< 1 min)")
     args = ap.parse_args()
-    n, t_lim, n_single = (64, 10.0, 8) if args.quick else (256, 25.0, 32)
+    n, t_lim, n_single = (64, 8.0, 8) if args.quick else (256, 25.0, 32)
     seeds = list(range(n))
     rows, out = [], {}
     for nav in ("goto", "dwa"):
         scs = worlds(nav, n, t_lim)
         run_batch(scs[:2], seeds[:2], navigator=nav, parallel=False)  # compile / load the kernels
-        run_batch(scs[:2], seeds[:2], navigator=nav, parallel=False, batched=False)
         run(scs[0], seed=0, record_telemetry=False)
         t0 = time.perf_counter()
         single = [run(sc, seed=s, record_telemetry=False) for sc, s in zip(scs[:n_single], seeds, strict=False)]
         t_single = time.perf_counter() - t0
         t0 = time.perf_counter()
-        phys = run_batch(scs, seeds, navigator=nav, parallel=False, batched=False)
-        t_phys = time.perf_counter() - t0
-        t0 = time.perf_counter()
         fast = run_batch(scs, seeds, navigator=nav, parallel=False)
         t_fast = time.perf_counter() - t0
         ref = [summary(r) for r in single]
-        same = ([summary(r) for r in fast[:n_single]] == ref and [summary(r) for r in phys[:n_single]] == ref
-                and [summary(r) for r in fast] == [summary(r) for r in phys])
+        same = [summary(r) for r in fast[:n_single]] == ref
+        t_phys = math.nan
+        if not args.quick:
+            run_batch(scs[:2], seeds[:2], navigator=nav, parallel=False, batched=False)
+            t0 = time.perf_counter()
+            phys = run_batch(scs, seeds, navigator=nav, parallel=False, batched=False)
+            t_phys = time.perf_counter() - t0
+            same = same and [summary(r) for r in fast] == [summary(r) for r in phys]
         outcomes: dict[str, int] = {}
         for r in fast:
             outcomes[r.outcome] = outcomes.get(r.outcome, 0) + 1
