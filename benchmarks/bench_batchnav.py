@@ -82,8 +82,9 @@ def main() -> None:
             outcomes[r.outcome] = outcomes.get(r.outcome, 0) + 1
         rs, rp, rf = n_single / t_single, n / t_phys, n / t_fast
         out[nav] = {"n": n, "n_single": n_single, "time_limit_s": t_lim, "single_runs_per_s": rs,
-                    "batched_physics_runs_per_s": rp, "batched_runs_per_s": rf, "speedup_batched": rf / rs,
-                    "speedup_batched_physics": rp / rs, "equal_to_single": same, "outcomes": outcomes}
+                    "batched_physics_runs_per_s": rp if math.isfinite(rp) else None, "batched_runs_per_s": rf,
+                    "speedup_batched": rf / rs, "speedup_batched_physics": rp / rs if math.isfinite(rp) else None,
+                    "equal_to_single": same, "outcomes": outcomes}
         rows.append([nav, n, f"{rs:.2f}", f"{rp:.2f}", f"{rf:.2f}", f"{rf / rs:.1f}x", same])
         print(f"{nav}: single {rs:.2f} runs/s ({n_single} runs, {t_single:.1f} s), batched physics {rp:.2f} runs/s, "
               f"batched {rf:.2f} runs/s ({n} runs, {t_fast:.1f} s), {rf / rs:.1f}x, equal: {same}, {outcomes}",
