@@ -43,6 +43,7 @@ from ftnav.config import ConfigError, config_dataclass
 from ftnav.control.base import Command, NavContext, Observation, goal_stop_tolerance
 from ftnav.errors import InputError
 from ftnav.geometry import angle_diff, wrap_to_pi
+from ftnav.control.shield import Shield, ShieldConfig, scan_points
 from ftnav.robot.footprint import Footprint
 from ftnav.robot.wheel_limits import scale_to_wheel_limit
 from ftnav.sensors.sectors import check_scan, sector_edges, sectorize_kernel
@@ -192,6 +193,29 @@ class GapConfig:
         turns in place toward the chosen direction instead of driving.
     brake_margin_m : float
         Distance kept free ahead of the footprint when braking (m).
+    brake_mode : {"shield", "straight"}
+        How ``brake_to_stop`` brakes (beyond the paper). ``"shield"`` (default): the footprint
+        shield of :mod:`ftnav.control.shield` checks each command's one-period hold plus full
+        braking, with the whole footprint on the commanded arc (not only straight ahead) against
+        every laser return and the remembered returns in the blind sector; in an arc mode the
+        speed is the largest safe fraction of the drive speed on the chosen arc, a turn in
+        place when none is safe, and the final command is filtered (never faster than asked).
+        ``"straight"``: the earlier cap, :func:`braking_speed_cap` of the straight-ahead corridor
+        only (a BARN robot turning hard swept a front corner into a cylinder with it).
+    shield_margin_m : float
+        Clearance the shield keeps between the footprint and every return (m).
+    shield_memory_s : float
+        The shield also checks the returns of the last ``shield_memory_s`` seconds that are now
+        outside the laser's field of view (s).
+    shield_back_mps : float
+        When the shield stops a command that wanted to move (no slower arc and no turn in place
+        is clear: the footprint is wedged), back out straight at this speed if that is clear
+        (m/s); 0 = never reverse.
+    speed_from_range : bool
+        Beyond the paper, with ``brake_mode="shield"``: the drive speed is capped so that the robot
+        stops within ``R_safe`` (``v dt + v^2 / (2 a) <= R_safe - brake_margin_m``): the gap
+        method reacts only to obstacles within ``R_safe``, so it must not drive faster than it
+        can stop inside what it reacts to.
     """
 
     r_safe_m: float = 0.5
@@ -228,6 +252,11 @@ class GapConfig:
     follow_max_m: float = 12.0
     brake_to_stop: bool = True
     brake_margin_m: float = 0.05
+    brake_mode: Literal["shield", "straight"] = "shield"
+    shield_margin_m: float = 0.02
+    shield_memory_s: float = 3.0
+    shield_back_mps: float = 0.2
+    speed_from_range: bool = True
 
     def __post_init__(self) -> None:
         def bad(name: str, reason: str) -> ConfigError:
@@ -241,7 +270,8 @@ class GapConfig:
             if not (np.isfinite(val) and val > 0):
                 raise bad(name, f"must be finite and > 0, got {val}")
         for name in ("margin_m", "d_safe2_m", "r_min_m", "c2", "straight_tol_rad",
-                     "escape_commit_m", "no_progress_min_m", "brake_margin_m"):
+                     "escape_commit_m", "no_progress_min_m", "brake_margin_m", "shield_margin_m",
+                     "shield_memory_s", "shield_back_mps"):
             val = getattr(self, name)
             if not (np.isfinite(val) and val >= 0):
                 raise bad(name, f"must be finite and >= 0, got {val}")
@@ -265,6 +295,8 @@ class GapConfig:
             raise bad("n_sectors", f"must be >= 1 or None, got {self.n_sectors}")
         if self.r_min_m >= self.r_large_m:
             raise bad("r_min_m", "must be < r_large_m")
+        if self.brake_mode not in ("shield", "straight"):
+            raise bad("brake_mode", f"must be 'shield' or 'straight', got {self.brake_mode!r}")
         if self.trap_strategy not in _TRAP_STRATEGIES:
             raise bad("trap_strategy", f"must be one of {_TRAP_STRATEGIES}, got "
                       f"{self.trap_strategy!r}")
@@ -1194,6 +1226,8 @@ class GapNavigator:
     follow_start_m_: float = field(default=0.0, init=False)
     follow_tangent_: float = field(default=float("nan"), init=False)
     spin_dir_: float = field(default=0.0, init=False)
+    shield_: Shield | None = field(default=None, init=False, repr=False)
+    """The footprint shield (``brake_to_stop`` with ``brake_mode="shield"``), else None."""
     frame_: GapFrame | None = field(default=None, init=False, repr=False)
     """The last step's :class:`GapFrame`; None before the first step and after a safe stop."""
 
@@ -1225,6 +1259,13 @@ class GapNavigator:
         rob = context.robot
         radius = rob.radius_m + cfg.margin_m
         v = min(cfg.v_mps if cfg.v_mps is not None else math.inf, context.v_max_mps, rob.v_wheel_max_mps)
+        use_shield = cfg.brake_to_stop and cfg.brake_mode == "shield"
+        if use_shield and cfg.speed_from_range:
+            v = min(v, braking_speed_cap(cfg.r_safe_m, float(rob.a_wheel_max_mps2), float(context.control_dt_s),
+                                         cfg.brake_margin_m))
+        self.shield_ = (Shield(rob, float(context.control_dt_s),
+                               ShieldConfig(margin_m=cfg.shield_margin_m, memory_s=cfg.shield_memory_s))
+                        if use_shield else None)
         self.geom_ = GapGeometry(
             n=n, fov=fov, edges=edges, centres=centres, rays=rays, radius=radius,
             diameter=2.0 * rob.radius_m, half_base=rob.wheel_base_m / 2.0,
@@ -1256,10 +1297,11 @@ class GapNavigator:
     # -- helpers -------------------------------------------------------------------------
     def brake_cap(self, scan: Any) -> float:
         """The braking-distance speed cap (m/s) for ``scan`` (:func:`braking_speed_cap` of
-        :func:`free_distance_ahead`); ``inf`` when ``brake_to_stop`` is off."""
+        :func:`free_distance_ahead`); ``inf`` when ``brake_to_stop`` is off or the shield
+        brakes instead (``brake_mode="shield"``)."""
         g, cfg = self.geom_, self.config
         assert g is not None
-        if not cfg.brake_to_stop or g.footprint is None:
+        if not cfg.brake_to_stop or g.footprint is None or self.shield_ is not None:
             return math.inf
         r = np.asarray(scan.ranges_m, dtype=float)
         with np.errstate(invalid="ignore"):
@@ -1378,6 +1420,8 @@ class GapNavigator:
         raises inside the loop."""
         self.telemetry = {"mode": mode, "reason": reason}
         self.frame_ = None
+        if self.shield_ is not None and w_radps == 0.0:
+            self.shield_.last_cmd_ = (0.0, 0.0)  # the wheel model follows the stop
         return Command(0.0, w_radps, mode)
 
     def step(self, obs: Observation) -> Command:
@@ -1418,9 +1462,16 @@ class GapNavigator:
             cfg.rays_per_sector, g.centres, g.radius, cfg.invalid_rule == "occupied", g.diameter,
             cfg.wide_factor, cfg.medium_factor)
         sec = SectorScan(d_s, b_s, valid, range_max, float(scan.mount_x_m))
+        if self.shield_ is not None:
+            r_all = np.asarray(scan.ranges_m, dtype=float)
+            with np.errstate(invalid="ignore"):
+                ok = ~np.asarray(scan.no_return, dtype=bool) & np.isfinite(r_all) & (r_all >= float(scan.range_min_m))
+            self.shield_.observe(scan_points(r_all, scan.angles_rad, ok, float(scan.mount_x_m)), pose,
+                                 float(obs.t_s), g.fov / 2.0, float(scan.mount_x_m))
         if not valid.any():
             # nothing valid in the whole view: do not drive blind, turn in place to look around
-            return self._safe_stop("invalid_scan", "no valid laser return in any sector", g.w_escape)
+            w_turn = g.w_escape if self.shield_ is None else self.shield_.filter(0.0, g.w_escape).w_radps
+            return self._safe_stop("invalid_scan", "no valid laser return in any sector", w_turn)
         gaps = Gaps(g_st, g_en, g_wd, g_cl)
         blocked = g_st.size == 0
 
@@ -1490,6 +1541,14 @@ class GapNavigator:
             if v_brake < v:
                 v = v_brake
                 brake_bound = True
+            if self.shield_ is not None and v > 0.0:
+                # the largest safe fraction of the speed on the chosen arc (footprint, braking)
+                w_arc = 0.0 if np.isinf(r_c) or abs(r_c) < max(cfg.r_min_m, 1e-9) else v / r_c
+                v_arc, w_arc = self._limit(v, w_arc)
+                frac = self.shield_.safe_scale(v_arc, w_arc)
+                if frac < 1.0:
+                    v *= frac
+                    brake_bound = True
             if v <= 0.0 and not abs(r_c) < max(cfg.r_min_m, 1e-9):
                 r_c = 0.0  # cannot drive ahead without hitting: turn toward the chosen direction
             if np.isinf(r_c):
@@ -1508,6 +1567,16 @@ class GapNavigator:
                 w = v / r_c
                 self.spin_dir_ = 0.0
         v, w = self._limit(v, w)
+        shield_active, shield_clear = False, math.inf
+        if self.shield_ is not None:
+            verdict = self.shield_.filter(v, w)
+            if verdict.v_mps == 0.0 and verdict.w_radps == 0.0 and (v != 0.0 or w != 0.0) and cfg.shield_back_mps > 0:
+                # wedged: neither the arc nor a turn in place is clear; back out straight (the blind
+                # sector behind is covered by the remembered returns), else stay stopped
+                back = self.shield_.filter(-cfg.shield_back_mps, 0.0)
+                if back.v_mps < 0.0:
+                    verdict, mode = back, "shield_back"
+            v, w, shield_active, shield_clear = verdict.v_mps, verdict.w_radps, verdict.active, verdict.clearance_m
 
         self.telemetry = {
             "mode": mode,
@@ -1538,6 +1607,8 @@ class GapNavigator:
             "waypoint_index": int(self.waypoint_index_),
             "dist_to_waypoint_m": dist,
             "brake_bound": brake_bound,
+            "shield_active": bool(shield_active),
+            "shield_clearance_m": float(shield_clear),
         }
         self.frame_ = GapFrame(mode, sec.distances_m, sec.bearings_rad, sec.valid, float(gamma_ref), float(l_min),
                                float(r_c), int(self.waypoint_index_), dist)

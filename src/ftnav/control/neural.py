@@ -540,7 +540,20 @@ class NeuralNavigator:
             else:
                 v = min(self._speed(frame.L_min_m), gap.brake_cap(obs.laser))
                 v, w = self._limit(v, v * kappa_cmd)
-                cmd = Command(float(v), float(w), "neural_shielded" if shield_active else "neural")
+                mode = "neural_shielded" if shield_active else "neural"
+                fp_shield = gap.shield_
+                if fp_shield is not None:
+                    # the footprint shield (gap navigator's brake_mode "shield"): the network's arc,
+                    # slower where needed; where no forward speed on it is safe, the geometric
+                    # layer's (already shielded) command, which turns in place toward its direction
+                    verdict = fp_shield.filter(v, w)
+                    if verdict.v_mps <= 0.0 and v > 0.0:
+                        verdict = fp_shield.filter(cmd_gap.v_mps, cmd_gap.w_radps)
+                        mode = "neural_footprint_gap"
+                    elif verdict.active:
+                        mode = "neural_footprint"
+                    v, w = verdict.v_mps, verdict.w_radps
+                cmd = Command(float(v), float(w), mode)
                 # a clamped output does not depend on the weights: its gradient is 0
                 self.prev_kappa_ = kappa_cmd
                 self.prev_grad_ = np.zeros_like(grad) if shield_active else grad

@@ -1,0 +1,445 @@
+"""A footprint-aware braking shield for the reactive navigators (beyond the paper).
+
+The paper's gap navigator (section 2.1) and the neural navigator built on it react only to the
+sector readings within ``R_safe`` and treat the robot as a disc; at BARN's 2 m/s with the
+Jackal's 0.458 x 0.416 m box they swept a front corner into a cylinder while turning hard
+(``docs/gap_navigator.md``, "Footprint shield"). The shield checks a command before it is sent:
+
+* **Rollout.** From the wheel speeds the robot has now (an internal model of the actuators:
+  each wheel moves toward its command at most ``a_wheel_max * dt`` per physics step, as
+  :class:`ftnav.robot.actuator.Actuators` does without lag), the command ``(vL, vR)`` is held
+  for one control period and then both wheels brake to 0 at the same limit. The footprint is
+  placed at every ``sub_dt_s`` pose of that rollout (:func:`rollout_poses`).
+* **Check.** A rollout is safe when the footprint's convex hull (the disc for a circle
+  footprint) stays ``margin_m`` clear of every laser return and of the remembered returns of
+  the last ``memory_s`` seconds that are now outside the laser's field of view (the Jackal's
+  laser sees 270 deg from 0.12 m ahead of the axle: the rear corners are in its blind sector)
+  (:func:`rollout_clearance`).
+* **Filter.** :meth:`Shield.filter` returns the command itself when it is safe, else the first
+  safe one of ``(s v, s w)`` for the ``scales`` (same arc, slower), then the turn in place
+  ``(0, w)`` and ``(0, -w)``, else the stop ``(0, 0)``. It never raises ``|v|`` or ``|w|``.
+  Since every sent command was checked together with the braking that follows it, the stop is
+  the continuation of an already checked rollout (for a static world seen by the laser).
+
+:func:`rollout_clearance` is a ``numba`` kernel; :func:`rollout_clearance_reference` is its
+plain-numpy reference (a test compares them).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
+from numpy.typing import ArrayLike, NDArray
+
+from ftnav.config import ConfigError, config_dataclass
+from ftnav.robot.footprint import Footprint
+
+__all__ = [
+    "ShieldConfig",
+    "ShieldVerdict",
+    "Shield",
+    "convex_hull",
+    "rollout_poses",
+    "rollout_clearance",
+    "rollout_clearance_reference",
+    "scan_points",
+]
+
+
+@config_dataclass
+class ShieldConfig:
+    """Parameters of :class:`Shield`.
+
+    Attributes
+    ----------
+    margin_m : float
+        Clearance the footprint must keep from every return over the rollout (m): covers the
+        laser noise (0.01 m in BARN) and the gaps between beams.
+    memory_s : float
+        Returns of the last ``memory_s`` seconds, now outside the field of view, are also
+        checked (s); 0 = off.
+    sub_dt_s : float
+        Step of the rollout (s), the simulator's physics step.
+    scales : tuple of float
+        Fractions of the command tried, in order, when the command itself is unsafe.
+    """
+
+    margin_m: float = 0.02
+    memory_s: float = 3.0
+    sub_dt_s: float = 0.02
+    scales: tuple[float, ...] = (0.75, 0.5, 0.3, 0.15)
+
+    def __post_init__(self) -> None:
+        for name in ("margin_m", "memory_s"):
+            val = getattr(self, name)
+            if not (math.isfinite(val) and val >= 0):
+                raise ConfigError("ShieldConfig", name, f"must be finite and >= 0, got {val}")
+        if not (math.isfinite(self.sub_dt_s) and self.sub_dt_s > 0):
+            raise ConfigError("ShieldConfig", "sub_dt_s", f"must be finite and > 0, got {self.sub_dt_s}")
+        object.__setattr__(self, "scales", tuple(float(s) for s in self.scales))
+        if not all(0.0 < s < 1.0 for s in self.scales):
+            raise ConfigError("ShieldConfig", "scales", f"each must be in (0, 1), got {self.scales}")
+
+
+def convex_hull(points_m: ArrayLike) -> NDArray[np.float64]:
+    """Convex hull ``(H, 2)``, counter-clockwise, of ``(K, 2)`` points (monotone chain).
+
+    >>> convex_hull([[0, 0], [1, 0], [0.5, 0.2], [1, 1], [0, 1]]).tolist()
+    [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]
+    """
+    p = np.unique(np.asarray(points_m, dtype=float).reshape(-1, 2), axis=0)
+    if p.shape[0] < 3:
+        return p
+
+    def cross(o: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
+        return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
+
+    lower: list[NDArray[np.float64]] = []
+    for q in p:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], q) <= 0:
+            lower.pop()
+        lower.append(q)
+    upper: list[NDArray[np.float64]] = []
+    for q in p[::-1]:
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], q) <= 0:
+            upper.pop()
+        upper.append(q)
+    return np.array(lower[:-1] + upper[:-1])
+
+
+def _wheel_toward(s: float, u: float, dv: float) -> float:
+    return s + min(max(u - s, -dv), dv)
+
+
+def rollout_poses(wl0: float, wr0: float, wl_cmd: float, wr_cmd: float, hold_s: float, a_max_mps2: float,
+                  sub_dt_s: float, wheel_base_m: float) -> NDArray[np.float64]:
+    """Poses ``(T, 3)`` (robot frame at the start, ``x`` forward) of holding the wheel command
+    ``(wl_cmd, wr_cmd)`` for ``hold_s`` from the wheel speeds ``(wl0, wr0)`` and then braking both
+    wheels to 0, each wheel changing by at most ``a_max_mps2 * sub_dt_s`` per step (plain numpy;
+    the kernel inlines the same steps). The first row is the start pose.
+
+    >>> p = rollout_poses(1.0, 1.0, 1.0, 1.0, 0.1, 5.0, 0.05, 0.4)
+    >>> p.shape, round(float(p[-1, 0]), 4)  # 0.1 s at 1 m/s, then 0.8, 0.6, 0.4, 0.2, 0 m/s steps
+    ((7, 3), 0.2)
+    """
+    dv = a_max_mps2 * sub_dt_s
+    x = y = th = 0.0
+    wl, wr = float(wl0), float(wr0)
+    out = [(x, y, th)]
+    t = 0.0
+    for _ in range(100000):
+        if t < hold_s - 1e-12:
+            wl, wr = _wheel_toward(wl, wl_cmd, dv), _wheel_toward(wr, wr_cmd, dv)
+        else:
+            if wl == 0.0 and wr == 0.0:
+                break
+            wl, wr = _wheel_toward(wl, 0.0, dv), _wheel_toward(wr, 0.0, dv)
+        v, w = 0.5 * (wl + wr), (wr - wl) / wheel_base_m
+        if abs(w) < 1e-9:
+            x += v * math.cos(th) * sub_dt_s
+            y += v * math.sin(th) * sub_dt_s
+        else:
+            x += v / w * (math.sin(th + w * sub_dt_s) - math.sin(th))
+            y -= v / w * (math.cos(th + w * sub_dt_s) - math.cos(th))
+        th += w * sub_dt_s
+        t += sub_dt_s
+        out.append((x, y, th))
+    return np.array(out)
+
+
+def _point_hull_sd(qx: float, qy: float, hull: NDArray[np.float64]) -> float:
+    """Signed distance (m) from a point to a convex CCW polygon (negative inside)."""
+    n = hull.shape[0]
+    best = math.inf
+    inside = True
+    for i in range(n):
+        ax, ay = hull[i]
+        bx, by = hull[(i + 1) % n]
+        ex, ey = bx - ax, by - ay
+        if ex * (qy - ay) - ey * (qx - ax) < 0.0:
+            inside = False
+        ll = ex * ex + ey * ey
+        t = 0.0 if ll <= 0.0 else min(max(((qx - ax) * ex + (qy - ay) * ey) / ll, 0.0), 1.0)
+        best = min(best, math.hypot(qx - ax - t * ex, qy - ay - t * ey))
+    return -best if inside else best
+
+
+def rollout_clearance_reference(points_xy_m: ArrayLike, hull_m: ArrayLike, radius_m: float,
+                                poses: ArrayLike) -> float:
+    """Smallest signed distance (m) between the footprint and the points over the poses
+    (the reference of :func:`rollout_clearance`, without its early exit and culling).
+
+    ``points_xy_m`` ``(M, 2)`` in the start frame; ``hull_m`` ``(H, 2)`` the footprint's convex hull
+    (``H = 0``: the disc of ``radius_m``); ``poses`` ``(T, 3)``; ``inf`` without points.
+    """
+    pts = np.asarray(points_xy_m, dtype=float).reshape(-1, 2)
+    hull = np.asarray(hull_m, dtype=float).reshape(-1, 2)
+    best = math.inf
+    for x, y, th in np.asarray(poses, dtype=float).reshape(-1, 3):
+        c, s = math.cos(th), math.sin(th)
+        dx, dy = pts[:, 0] - x, pts[:, 1] - y
+        qx, qy = c * dx + s * dy, -s * dx + c * dy
+        if hull.shape[0] == 0:
+            d = np.hypot(qx, qy) - radius_m
+        else:
+            d = np.array([_point_hull_sd(float(a), float(b), hull) for a, b in zip(qx, qy)])
+        if d.size:
+            best = min(best, float(d.min()))
+    return best
+
+
+@njit(cache=True)
+def _clearance_kernel(px, py, hull, radius, wl0, wr0, wl1, wr1, hold, a_max, sub_dt, base, stop_below):  # pragma: no cover
+    n = hull.shape[0]
+    dv = a_max * sub_dt
+    x = 0.0
+    y = 0.0
+    th = 0.0
+    wl = wl0
+    wr = wr0
+    t = 0.0
+    best = np.inf
+    for _ in range(100000):
+        if t < hold - 1e-12:
+            wl = wl + min(max(wl1 - wl, -dv), dv)
+            wr = wr + min(max(wr1 - wr, -dv), dv)
+        else:
+            if wl == 0.0 and wr == 0.0:
+                break
+            wl = wl + min(max(-wl, -dv), dv)
+            wr = wr + min(max(-wr, -dv), dv)
+        v = 0.5 * (wl + wr)
+        w = (wr - wl) / base
+        if abs(w) < 1e-9:
+            x += v * np.cos(th) * sub_dt
+            y += v * np.sin(th) * sub_dt
+        else:
+            x += v / w * (np.sin(th + w * sub_dt) - np.sin(th))
+            y -= v / w * (np.cos(th + w * sub_dt) - np.cos(th))
+        th += w * sub_dt
+        t += sub_dt
+        c = np.cos(th)
+        s = np.sin(th)
+        for j in range(px.shape[0]):
+            dx = px[j] - x
+            dy = py[j] - y
+            r = np.sqrt(dx * dx + dy * dy)
+            if r - radius >= best:
+                continue  # outside the circumscribed circle by more than the best so far
+            qx = c * dx + s * dy
+            qy = -s * dx + c * dy
+            if n == 0:
+                d = r - radius
+            else:
+                dmin = np.inf
+                inside = True
+                for i in range(n):
+                    ax = hull[i, 0]
+                    ay = hull[i, 1]
+                    bx = hull[(i + 1) % n, 0]
+                    by = hull[(i + 1) % n, 1]
+                    ex = bx - ax
+                    ey = by - ay
+                    if ex * (qy - ay) - ey * (qx - ax) < 0.0:
+                        inside = False
+                    ll = ex * ex + ey * ey
+                    u = 0.0
+                    if ll > 0.0:
+                        u = min(max(((qx - ax) * ex + (qy - ay) * ey) / ll, 0.0), 1.0)
+                    hx = qx - ax - u * ex
+                    hy = qy - ay - u * ey
+                    dd = np.sqrt(hx * hx + hy * hy)
+                    if dd < dmin:
+                        dmin = dd
+                d = -dmin if inside else dmin
+            if d < best:
+                best = d
+                if best < stop_below:
+                    return best
+    return best
+
+
+def rollout_clearance(points_xy_m: ArrayLike, hull_m: ArrayLike, radius_m: float, wl0: float, wr0: float,
+                      wl_cmd: float, wr_cmd: float, hold_s: float, a_max_mps2: float, sub_dt_s: float,
+                      wheel_base_m: float, stop_below_m: float = -math.inf) -> float:
+    """Smallest signed distance (m) between the footprint and ``points_xy_m`` ``(M, 2)`` over the
+    rollout of :func:`rollout_poses` (the start pose excluded); it returns as soon as the
+    distance falls below ``stop_below_m`` (then it is only known to be below it). ``hull_m``
+    ``(H, 2)`` is the footprint's convex hull, ``H = 0`` the disc of ``radius_m`` (for a polygon
+    ``radius_m`` must be its circumscribed radius: points beyond it are culled).
+
+    >>> hull = convex_hull([[-0.2, -0.1], [0.2, -0.1], [0.2, 0.1], [-0.2, 0.1]])
+    >>> pts = np.array([[0.5, 0.0]])
+    >>> round(rollout_clearance(pts, hull, 0.224, 1.0, 1.0, 1.0, 1.0, 0.1, 5.0, 0.05, 0.4), 4)
+    0.1
+    """
+    pts = np.ascontiguousarray(np.asarray(points_xy_m, dtype=np.float64).reshape(-1, 2))
+    hull = np.ascontiguousarray(np.asarray(hull_m, dtype=np.float64).reshape(-1, 2))
+    return float(_clearance_kernel(np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1]), hull,
+                                   float(radius_m), float(wl0), float(wr0), float(wl_cmd), float(wr_cmd),
+                                   float(hold_s), float(a_max_mps2), float(sub_dt_s), float(wheel_base_m),
+                                   float(stop_below_m)))
+
+
+def scan_points(ranges_m: ArrayLike, angles_rad: ArrayLike, valid: ArrayLike, mount_x_m: float) -> NDArray[np.float64]:
+    """The valid returns ``(M, 2)`` in the base frame (the sensor at ``(mount_x_m, 0)``).
+
+    >>> scan_points([1.0, 2.0], [0.0, np.pi / 2], [True, False], 0.1).tolist()
+    [[1.1, 0.0]]
+    """
+    r = np.asarray(ranges_m, dtype=float).reshape(-1)
+    a = np.asarray(angles_rad, dtype=float).reshape(-1)
+    ok = np.asarray(valid, dtype=bool).reshape(-1) & np.isfinite(r) & np.isfinite(a)
+    return np.column_stack([mount_x_m + r[ok] * np.cos(a[ok]), r[ok] * np.sin(a[ok])])
+
+
+@dataclass(frozen=True, slots=True)
+class ShieldVerdict:
+    """What :meth:`Shield.filter` did: the command returned, whether it differs from the one
+    asked for, and the clearance (m) of the returned command's rollout (``inf``: nothing near)."""
+
+    v_mps: float
+    w_radps: float
+    active: bool
+    clearance_m: float
+
+
+@dataclass
+class Shield:
+    """The braking shield of one run (state: the modelled wheel speeds, the remembered returns).
+
+    Call :meth:`observe` once per control step with the scan and pose estimate, then
+    :meth:`filter` (or :meth:`safe_scale`) any number of times; the command of the last
+    :meth:`filter` call of a step is taken as the one sent (it drives the wheel model).
+
+    >>> from ftnav.robot.diffdrive import preset
+    >>> sh = Shield(preset("jackal"), 0.1)
+    >>> sh.observe(np.array([[0.6, 0.0]]), np.zeros(3), 0.0, np.pi)
+    >>> v = sh.filter(2.0, 0.0)
+    >>> v.active, v.v_mps < 2.0
+    (True, True)
+    """
+
+    robot: object
+    control_dt_s: float
+    config: ShieldConfig = field(default_factory=ShieldConfig)
+
+    hull_: NDArray[np.float64] = field(init=False, repr=False)
+    radius_: float = field(init=False)
+    wheels_: tuple[float, float] = field(default=(0.0, 0.0), init=False)
+    last_cmd_: tuple[float, float] = field(default=(0.0, 0.0), init=False)
+    points_: NDArray[np.float64] = field(init=False, repr=False)
+    memory_: list[tuple[float, NDArray[np.float64]]] = field(default_factory=list, init=False, repr=False)
+    t_s_: float = field(default=-math.inf, init=False)
+
+    def __post_init__(self) -> None:
+        fp = getattr(self.robot, "footprint", None)
+        if fp is None:
+            fp = Footprint.circle(float(getattr(self.robot, "radius_m")))
+        if fp.is_circle:
+            self.hull_ = np.zeros((0, 2))
+            self.radius_ = float(fp.radius_m)
+        else:
+            self.hull_ = convex_hull(fp.points_m)
+            self.radius_ = float(np.max(np.hypot(self.hull_[:, 0], self.hull_[:, 1])))
+        self.points_ = np.zeros((0, 2))
+
+    # -- state ---------------------------------------------------------------------------
+    def _advance_wheels(self) -> None:
+        """Move the wheel model over one control period under the last sent command."""
+        r = self.robot
+        dv = float(getattr(r, "a_wheel_max_mps2")) * self.config.sub_dt_s
+        vmax = float(getattr(r, "v_wheel_max_mps"))
+        wl, wr = self.wheels_
+        ul, ur = (min(max(u, -vmax), vmax) for u in self.last_cmd_)
+        for _ in range(max(int(round(self.control_dt_s / self.config.sub_dt_s)), 1)):
+            wl, wr = _wheel_toward(wl, ul, dv), _wheel_toward(wr, ur, dv)
+        self.wheels_ = (wl, wr)
+
+    def observe(self, points_xy_m: ArrayLike, pose: ArrayLike, t_s: float, fov_half_rad: float,
+                mount_x_m: float = 0.0) -> None:
+        """Take this step's returns ``(M, 2)`` (base frame) at the pose estimate ``(3,)``.
+
+        Also advances the wheel model by one control period (not on the first call) and adds
+        the remembered returns now outside ``+-fov_half_rad`` as seen from the sensor."""
+        if math.isfinite(self.t_s_):
+            self._advance_wheels()
+        self.t_s_ = float(t_s)
+        pts = np.asarray(points_xy_m, dtype=float).reshape(-1, 2)
+        x, y, th = (float(p) for p in np.asarray(pose, dtype=float).reshape(3))
+        cfg = self.config
+        reach = self.radius_ + 2.0 * float(getattr(self.robot, "v_wheel_max_mps")) + 1.0
+        if cfg.memory_s <= 0 or not (math.isfinite(x) and math.isfinite(y) and math.isfinite(th)):
+            self.points_ = pts
+            return
+        c, s = math.cos(th), math.sin(th)
+        near = pts[np.hypot(pts[:, 0], pts[:, 1]) <= reach]
+        self.memory_ = [(t, p) for t, p in self.memory_ if t_s - t <= cfg.memory_s]
+        old = [p for _, p in self.memory_]
+        self.memory_.append((float(t_s), np.column_stack([x + c * near[:, 0] - s * near[:, 1],
+                                                          y + s * near[:, 0] + c * near[:, 1]])))
+        if not old:
+            self.points_ = pts
+            return
+        w = np.concatenate(old)
+        dx, dy = w[:, 0] - x, w[:, 1] - y
+        bx, by = c * dx + s * dy, -s * dx + c * dy  # base frame
+        blind = (np.abs(np.arctan2(by, bx - mount_x_m)) > fov_half_rad) & (np.hypot(bx, by) <= reach)
+        if not blind.any():
+            self.points_ = pts
+            return
+        cells = np.unique(np.round(np.column_stack([bx[blind], by[blind]]) / 0.01), axis=0) * 0.01
+        self.points_ = np.concatenate([pts, cells])
+
+    # -- checks --------------------------------------------------------------------------
+    def _wheels_of(self, v: float, w: float) -> tuple[float, float]:
+        half = 0.5 * float(getattr(self.robot, "wheel_base_m"))
+        return v - w * half, v + w * half
+
+    def clearance(self, v_mps: float, w_radps: float, stop_below_m: float = -math.inf) -> float:
+        """Clearance (m) of the rollout of command ``(v, w)`` from the modelled wheel speeds."""
+        r = self.robot
+        wl, wr = self._wheels_of(v_mps, w_radps)
+        vmax = float(getattr(r, "v_wheel_max_mps"))
+        wl, wr = min(max(wl, -vmax), vmax), min(max(wr, -vmax), vmax)
+        return rollout_clearance(self.points_, self.hull_, self.radius_, self.wheels_[0], self.wheels_[1], wl, wr,
+                                 self.control_dt_s, float(getattr(r, "a_wheel_max_mps2")), self.config.sub_dt_s,
+                                 float(getattr(r, "wheel_base_m")), stop_below_m)
+
+    def safe(self, v_mps: float, w_radps: float) -> bool:
+        """Whether the rollout of ``(v, w)`` keeps ``margin_m`` from every point."""
+        m = self.config.margin_m
+        return self.clearance(v_mps, w_radps, m) >= m
+
+    def safe_scale(self, v_mps: float, w_radps: float) -> float:
+        """The largest of ``1, *scales`` whose scaled command ``(s v, s w)`` is safe, else 0."""
+        for s in (1.0, *self.config.scales):
+            if self.safe(s * v_mps, s * w_radps):
+                return s
+        return 0.0
+
+    def filter(self, v_mps: float, w_radps: float) -> ShieldVerdict:
+        """The command to send instead of ``(v, w)``: itself when safe, else the first safe of
+        ``(s v, s w)`` (``scales``), ``(0, w)``, ``(0, -w)``, else ``(0, 0)``; ``|v|`` and ``|w|``
+        never grow. The returned command becomes the one the wheel model follows."""
+        v, w = float(v_mps), float(w_radps)
+        cands: list[tuple[float, float]] = [(v, w)] + [(s * v, s * w) for s in self.config.scales]
+        if v != 0.0 and w != 0.0:
+            cands.append((0.0, w))
+        if w != 0.0:
+            cands.append((0.0, -w))
+        m = self.config.margin_m
+        out = (0.0, 0.0)
+        clear = math.inf
+        for c in cands:
+            d = self.clearance(c[0], c[1], m)
+            if d >= m:
+                out, clear = c, d
+                break
+        else:
+            clear = self.clearance(0.0, 0.0)
+        self.last_cmd_ = self._wheels_of(*out)
+        return ShieldVerdict(out[0], out[1], out != (v, w), clear)
