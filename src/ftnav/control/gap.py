@@ -254,7 +254,7 @@ class GapConfig:
     brake_margin_m: float = 0.05
     brake_mode: Literal["shield", "straight"] = "shield"
     shield_margin_m: float = 0.02
-    shield_memory_s: float = 3.0
+    shield_memory_s: float = 30.0
     shield_back_mps: float = 0.2
     speed_from_range: bool = True
 

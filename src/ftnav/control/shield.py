@@ -17,7 +17,9 @@ Jackal's 0.458 x 0.416 m box they swept a front corner into a cylinder while tur
   (:func:`rollout_clearance`).
 * **Filter.** :meth:`Shield.filter` returns the command itself when it is safe, else the first
   safe one of ``(s v, s w)`` for the ``scales`` (same arc, slower), then the turn in place
-  ``(0, w)`` and ``(0, -w)``, else the stop ``(0, 0)``. It never raises ``|v|`` or ``|w|``.
+  ``(0, w)``, else the stop ``(0, 0)``. It never raises ``|v|`` or ``|w|``.
+  Where the robot is already within ``margin_m`` (the stop's own rollout is nearer), a command
+  is safe when it gets no nearer than the stop (:meth:`Shield.threshold`).
   Since every sent command was checked together with the braking that follows it, the stop is
   the continuation of an already checked rollout (for a static world seen by the laser).
 
@@ -36,6 +38,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from ftnav.config import ConfigError, config_dataclass
 from ftnav.robot.footprint import Footprint
+
+_CELL_M = 0.01
+"""Cell size of the shield's memory of returns (m)."""
 
 __all__ = [
     "ShieldConfig",
@@ -58,9 +63,14 @@ class ShieldConfig:
     margin_m : float
         Clearance the footprint must keep from every return over the rollout (m): covers the
         laser noise (0.01 m in BARN) and the gaps between beams.
+    floor_m : float
+        Smallest clearance any accepted rollout keeps (m), see :meth:`Shield.threshold`.
     memory_s : float
         Returns of the last ``memory_s`` seconds, now outside the field of view, are also
-        checked (s); 0 = off.
+        checked (s); 0 = off. Long (30 s): a robot turning in place slowly next to an obstacle
+        in its blind sector forgot it with 3 s and swung a rear corner into it.
+    memory_reach_m : float
+        Only returns within this distance of the circumscribed circle are remembered (m).
     sub_dt_s : float
         Step of the rollout (s), the simulator's physics step.
     scales : tuple of float
@@ -68,12 +78,14 @@ class ShieldConfig:
     """
 
     margin_m: float = 0.02
-    memory_s: float = 3.0
+    floor_m: float = 0.01
+    memory_s: float = 30.0
+    memory_reach_m: float = 0.5
     sub_dt_s: float = 0.02
     scales: tuple[float, ...] = (0.75, 0.5, 0.3, 0.15)
 
     def __post_init__(self) -> None:
-        for name in ("margin_m", "memory_s"):
+        for name in ("margin_m", "floor_m", "memory_s", "memory_reach_m"):
             val = getattr(self, name)
             if not (math.isfinite(val) and val >= 0):
                 raise ConfigError("ShieldConfig", name, f"must be finite and >= 0, got {val}")
@@ -332,8 +344,11 @@ class Shield:
     wheels_: tuple[float, float] = field(default=(0.0, 0.0), init=False)
     last_cmd_: tuple[float, float] = field(default=(0.0, 0.0), init=False)
     points_: NDArray[np.float64] = field(init=False, repr=False)
-    memory_: list[tuple[float, NDArray[np.float64]]] = field(default_factory=list, init=False, repr=False)
+    memory_cells_: NDArray[np.int64] = field(default_factory=lambda: np.zeros((0, 2), np.int64), init=False,
+                                             repr=False)
+    memory_t_: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0), init=False, repr=False)
     t_s_: float = field(default=-math.inf, init=False)
+    threshold_: float | None = field(default=None, init=False)
 
     def __post_init__(self) -> None:
         fp = getattr(self.robot, "footprint", None)
@@ -367,32 +382,34 @@ class Shield:
         the remembered returns now outside ``+-fov_half_rad`` as seen from the sensor."""
         if math.isfinite(self.t_s_):
             self._advance_wheels()
+        self.threshold_ = None
         self.t_s_ = float(t_s)
         pts = np.asarray(points_xy_m, dtype=float).reshape(-1, 2)
         x, y, th = (float(p) for p in np.asarray(pose, dtype=float).reshape(3))
         cfg = self.config
-        reach = self.radius_ + 2.0 * float(getattr(self.robot, "v_wheel_max_mps")) + 1.0
         if cfg.memory_s <= 0 or not (math.isfinite(x) and math.isfinite(y) and math.isfinite(th)):
             self.points_ = pts
             return
+        # remember the returns near the body, as 1 cm cells in the odometry frame of the pose
+        # estimate with the time they were last seen
+        reach = self.radius_ + cfg.memory_reach_m
         c, s = math.cos(th), math.sin(th)
         near = pts[np.hypot(pts[:, 0], pts[:, 1]) <= reach]
-        self.memory_ = [(t, p) for t, p in self.memory_ if t_s - t <= cfg.memory_s]
-        old = [p for _, p in self.memory_]
-        self.memory_.append((float(t_s), np.column_stack([x + c * near[:, 0] - s * near[:, 1],
-                                                          y + s * near[:, 0] + c * near[:, 1]])))
-        if not old:
-            self.points_ = pts
-            return
-        w = np.concatenate(old)
+        cells = np.round(np.column_stack([x + c * near[:, 0] - s * near[:, 1],
+                                          y + s * near[:, 0] + c * near[:, 1]]) / _CELL_M).astype(np.int64)
+        mem_c = np.concatenate([self.memory_cells_, cells])
+        mem_t = np.concatenate([self.memory_t_, np.full(cells.shape[0], float(t_s))])
+        order = np.lexsort((-mem_t, mem_c[:, 1], mem_c[:, 0]))  # newest first within a cell
+        mem_c, mem_t = mem_c[order], mem_t[order]
+        first = np.ones(mem_c.shape[0], dtype=bool)
+        first[1:] = np.any(mem_c[1:] != mem_c[:-1], axis=1)
+        keep = first & (t_s - mem_t <= cfg.memory_s)
+        self.memory_cells_, self.memory_t_ = mem_c[keep], mem_t[keep]
+        w = self.memory_cells_ * _CELL_M
         dx, dy = w[:, 0] - x, w[:, 1] - y
         bx, by = c * dx + s * dy, -s * dx + c * dy  # base frame
         blind = (np.abs(np.arctan2(by, bx - mount_x_m)) > fov_half_rad) & (np.hypot(bx, by) <= reach)
-        if not blind.any():
-            self.points_ = pts
-            return
-        cells = np.unique(np.round(np.column_stack([bx[blind], by[blind]]) / 0.01), axis=0) * 0.01
-        self.points_ = np.concatenate([pts, cells])
+        self.points_ = np.concatenate([pts, np.column_stack([bx[blind], by[blind]])]) if blind.any() else pts
 
     # -- checks --------------------------------------------------------------------------
     def _wheels_of(self, v: float, w: float) -> tuple[float, float]:
@@ -409,9 +426,22 @@ class Shield:
                                  self.control_dt_s, float(getattr(r, "a_wheel_max_mps2")), self.config.sub_dt_s,
                                  float(getattr(r, "wheel_base_m")), stop_below_m)
 
+    def threshold(self) -> float:
+        """The clearance (m) a rollout must keep: ``margin_m``, or, when the robot is already
+        closer than that (the stop from the current wheel speeds ends nearer), the stop's own
+        clearance: a command may then move only in ways that get no closer than stopping does
+        (away from the obstacle, or a turn whose corners swing clear), so a robot that ended up
+        within the margin is not frozen there; never below ``floor_m`` (the laser noise and the
+        pose estimate's drift made a threshold that followed the stop ratchet down into a
+        contact)."""
+        if self.threshold_ is None:
+            m = self.config.margin_m
+            self.threshold_ = max(min(m, self.clearance(0.0, 0.0) - 1e-4), self.config.floor_m)
+        return self.threshold_
+
     def safe(self, v_mps: float, w_radps: float) -> bool:
-        """Whether the rollout of ``(v, w)`` keeps ``margin_m`` from every point."""
-        m = self.config.margin_m
+        """Whether the rollout of ``(v, w)`` keeps :meth:`threshold` from every point."""
+        m = self.threshold()
         return self.clearance(v_mps, w_radps, m) >= m
 
     def safe_scale(self, v_mps: float, w_radps: float) -> float:
@@ -423,15 +453,14 @@ class Shield:
 
     def filter(self, v_mps: float, w_radps: float) -> ShieldVerdict:
         """The command to send instead of ``(v, w)``: itself when safe, else the first safe of
-        ``(s v, s w)`` (``scales``), ``(0, w)``, ``(0, -w)``, else ``(0, 0)``; ``|v|`` and ``|w|``
-        never grow. The returned command becomes the one the wheel model follows."""
+        ``(s v, s w)`` (``scales``), ``(0, w)``, else ``(0, 0)``; ``|v|`` and ``|w|`` never grow
+        and the sign of ``w`` is kept (turning the other way made the robot dither in place while
+        its navigator asked for the blocked turn again). The returned command becomes the one the wheel model follows."""
         v, w = float(v_mps), float(w_radps)
         cands: list[tuple[float, float]] = [(v, w)] + [(s * v, s * w) for s in self.config.scales]
         if v != 0.0 and w != 0.0:
             cands.append((0.0, w))
-        if w != 0.0:
-            cands.append((0.0, -w))
-        m = self.config.margin_m
+        m = self.threshold()
         out = (0.0, 0.0)
         clear = math.inf
         for c in cands:
