@@ -134,8 +134,8 @@ def rollout_poses(wl0: float, wr0: float, wl_cmd: float, wr_cmd: float, hold_s: 
     the kernel inlines the same steps). The first row is the start pose.
 
     >>> p = rollout_poses(1.0, 1.0, 1.0, 1.0, 0.1, 5.0, 0.05, 0.4)
-    >>> p.shape, round(float(p[-1, 0]), 4)  # 0.1 s at 1 m/s, then 0.8, 0.6, 0.4, 0.2, 0 m/s steps
-    ((7, 3), 0.2)
+    >>> p.shape, round(float(p[-1, 0]), 4)  # 2 steps at 1 m/s, then 0.75, 0.5, 0.25, 0 m/s
+    ((7, 3), 0.175)
     """
     dv = a_max_mps2 * sub_dt_s
     x = y = th = 0.0
@@ -286,7 +286,7 @@ def rollout_clearance(points_xy_m: ArrayLike, hull_m: ArrayLike, radius_m: float
     >>> hull = convex_hull([[-0.2, -0.1], [0.2, -0.1], [0.2, 0.1], [-0.2, 0.1]])
     >>> pts = np.array([[0.5, 0.0]])
     >>> round(rollout_clearance(pts, hull, 0.224, 1.0, 1.0, 1.0, 1.0, 0.1, 5.0, 0.05, 0.4), 4)
-    0.1
+    0.125
     """
     pts = np.ascontiguousarray(np.asarray(points_xy_m, dtype=np.float64).reshape(-1, 2))
     hull = np.ascontiguousarray(np.asarray(hull_m, dtype=np.float64).reshape(-1, 2))
@@ -329,7 +329,8 @@ class Shield:
 
     >>> from ftnav.robot.diffdrive import preset
     >>> sh = Shield(preset("jackal"), 0.1)
-    >>> sh.observe(np.array([[0.6, 0.0]]), np.zeros(3), 0.0, np.pi)
+    >>> sh.observe(np.array([[0.9, 0.0]]), np.zeros(3), 0.0, np.pi)
+    >>> sh.wheels_ = (2.0, 2.0)  # driving at 2 m/s (the model starts at rest)
     >>> v = sh.filter(2.0, 0.0)
     >>> v.active, v.v_mps < 2.0
     (True, True)
