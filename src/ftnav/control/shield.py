@@ -41,6 +41,9 @@ from ftnav.robot.footprint import Footprint
 
 _CELL_M = 0.01
 """Cell size of the shield's memory of returns (m)."""
+_KEY_OFF = 1 << 20
+_KEY_MUL = 1 << 21
+"""A memory cell ``(i, j)`` is the key ``(i + OFF) * MUL + (j + OFF)`` (|i|, |j| < 2^20 cells, 10 km)."""
 
 __all__ = [
     "ShieldConfig",
@@ -80,7 +83,7 @@ class ShieldConfig:
     margin_m: float = 0.02
     floor_m: float = 0.01
     memory_s: float = 30.0
-    memory_reach_m: float = 0.5
+    memory_reach_m: float = 0.3
     sub_dt_s: float = 0.02
     scales: tuple[float, ...] = (0.75, 0.5, 0.3, 0.15)
 
@@ -345,8 +348,8 @@ class Shield:
     wheels_: tuple[float, float] = field(default=(0.0, 0.0), init=False)
     last_cmd_: tuple[float, float] = field(default=(0.0, 0.0), init=False)
     points_: NDArray[np.float64] = field(init=False, repr=False)
-    memory_cells_: NDArray[np.int64] = field(default_factory=lambda: np.zeros((0, 2), np.int64), init=False,
-                                             repr=False)
+    memory_keys_: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, np.int64), init=False,
+                                            repr=False)
     memory_t_: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0), init=False, repr=False)
     t_s_: float = field(default=-math.inf, init=False)
     threshold_: float | None = field(default=None, init=False)
@@ -398,15 +401,23 @@ class Shield:
         near = pts[np.hypot(pts[:, 0], pts[:, 1]) <= reach]
         cells = np.round(np.column_stack([x + c * near[:, 0] - s * near[:, 1],
                                           y + s * near[:, 0] + c * near[:, 1]]) / _CELL_M).astype(np.int64)
-        mem_c = np.concatenate([self.memory_cells_, cells])
-        mem_t = np.concatenate([self.memory_t_, np.full(cells.shape[0], float(t_s))])
-        order = np.lexsort((-mem_t, mem_c[:, 1], mem_c[:, 0]))  # newest first within a cell
-        mem_c, mem_t = mem_c[order], mem_t[order]
-        first = np.ones(mem_c.shape[0], dtype=bool)
-        first[1:] = np.any(mem_c[1:] != mem_c[:-1], axis=1)
-        keep = first & (t_s - mem_t <= cfg.memory_s)
-        self.memory_cells_, self.memory_t_ = mem_c[keep], mem_t[keep]
-        w = self.memory_cells_ * _CELL_M
+        keys = np.unique((cells[:, 0] + _KEY_OFF) * _KEY_MUL + (cells[:, 1] + _KEY_OFF))
+        mk, mt = self.memory_keys_, self.memory_t_
+        fresh = t_s - mt <= cfg.memory_s
+        mk, mt = mk[fresh], mt[fresh]
+        pos = np.searchsorted(mk, keys)
+        hit = (pos < mk.size) & (mk[np.minimum(pos, max(mk.size - 1, 0))] == keys) if mk.size else \
+            np.zeros(keys.size, dtype=bool)
+        mt[pos[hit]] = float(t_s)
+        new = keys[~hit]
+        if new.size:
+            mk = np.concatenate([mk, new])
+            mt = np.concatenate([mt, np.full(new.size, float(t_s))])
+            order = np.argsort(mk, kind="stable")
+            mk, mt = mk[order], mt[order]
+        self.memory_keys_, self.memory_t_ = mk, mt
+        cells_all = np.column_stack([mk // _KEY_MUL - _KEY_OFF, mk % _KEY_MUL - _KEY_OFF])
+        w = cells_all * _CELL_M
         dx, dy = w[:, 0] - x, w[:, 1] - y
         bx, by = c * dx + s * dy, -s * dx + c * dy  # base frame
         blind = (np.abs(np.arctan2(by, bx - mount_x_m)) > fov_half_rad) & (np.hypot(bx, by) <= reach)
