@@ -41,9 +41,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from ftnav.config import ConfigError, config_dataclass
 from ftnav.control.base import Command, NavContext, Observation, goal_stop_tolerance
+from ftnav.control.shield import Shield, ShieldConfig, scan_points
 from ftnav.errors import InputError
 from ftnav.geometry import angle_diff, wrap_to_pi
-from ftnav.control.shield import Shield, ShieldConfig, scan_points
 from ftnav.robot.footprint import Footprint
 from ftnav.robot.wheel_limits import scale_to_wheel_limit
 from ftnav.sensors.sectors import check_scan, sector_edges, sectorize_kernel

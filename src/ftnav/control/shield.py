@@ -37,6 +37,7 @@ from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from ftnav.config import ConfigError, config_dataclass
+from ftnav.robot.diffdrive import RobotParams
 from ftnav.robot.footprint import Footprint
 
 _CELL_M = 0.01
@@ -200,14 +201,15 @@ def rollout_clearance_reference(points_xy_m: ArrayLike, hull_m: ArrayLike, radiu
         if hull.shape[0] == 0:
             d = np.hypot(qx, qy) - radius_m
         else:
-            d = np.array([_point_hull_sd(float(a), float(b), hull) for a, b in zip(qx, qy)])
+            d = np.array([_point_hull_sd(float(a), float(b), hull) for a, b in zip(qx, qy, strict=True)])
         if d.size:
             best = min(best, float(d.min()))
     return best
 
 
 @njit(cache=True)
-def _clearance_kernel(px, py, hull, radius, wl0, wr0, wl1, wr1, hold, a_max, sub_dt, base, stop_below):  # pragma: no cover
+def _clearance_kernel(px, py, hull, radius, wl0, wr0, wl1, wr1, hold, a_max, sub_dt, base,  # pragma: no cover
+                      stop_below):
     n = hull.shape[0]
     dv = a_max * sub_dt
     x = 0.0
@@ -339,7 +341,7 @@ class Shield:
     (True, True)
     """
 
-    robot: object
+    robot: RobotParams
     control_dt_s: float
     config: ShieldConfig = field(default_factory=ShieldConfig)
 
@@ -355,9 +357,9 @@ class Shield:
     threshold_: float | None = field(default=None, init=False)
 
     def __post_init__(self) -> None:
-        fp = getattr(self.robot, "footprint", None)
+        fp = self.robot.footprint
         if fp is None:
-            fp = Footprint.circle(float(getattr(self.robot, "radius_m")))
+            fp = Footprint.circle(float(self.robot.radius_m))
         if fp.is_circle:
             self.hull_ = np.zeros((0, 2))
             self.radius_ = float(fp.radius_m)
@@ -370,8 +372,8 @@ class Shield:
     def _advance_wheels(self) -> None:
         """Move the wheel model over one control period under the last sent command."""
         r = self.robot
-        dv = float(getattr(r, "a_wheel_max_mps2")) * self.config.sub_dt_s
-        vmax = float(getattr(r, "v_wheel_max_mps"))
+        dv = float(r.a_wheel_max_mps2) * self.config.sub_dt_s
+        vmax = float(r.v_wheel_max_mps)
         wl, wr = self.wheels_
         ul, ur = (min(max(u, -vmax), vmax) for u in self.last_cmd_)
         for _ in range(max(int(round(self.control_dt_s / self.config.sub_dt_s)), 1)):
@@ -425,18 +427,18 @@ class Shield:
 
     # -- checks --------------------------------------------------------------------------
     def _wheels_of(self, v: float, w: float) -> tuple[float, float]:
-        half = 0.5 * float(getattr(self.robot, "wheel_base_m"))
+        half = 0.5 * float(self.robot.wheel_base_m)
         return v - w * half, v + w * half
 
     def clearance(self, v_mps: float, w_radps: float, stop_below_m: float = -math.inf) -> float:
         """Clearance (m) of the rollout of command ``(v, w)`` from the modelled wheel speeds."""
         r = self.robot
         wl, wr = self._wheels_of(v_mps, w_radps)
-        vmax = float(getattr(r, "v_wheel_max_mps"))
+        vmax = float(r.v_wheel_max_mps)
         wl, wr = min(max(wl, -vmax), vmax), min(max(wr, -vmax), vmax)
         return rollout_clearance(self.points_, self.hull_, self.radius_, self.wheels_[0], self.wheels_[1], wl, wr,
-                                 self.control_dt_s, float(getattr(r, "a_wheel_max_mps2")), self.config.sub_dt_s,
-                                 float(getattr(r, "wheel_base_m")), stop_below_m)
+                                 self.control_dt_s, float(r.a_wheel_max_mps2), self.config.sub_dt_s,
+                                 float(r.wheel_base_m), stop_below_m)
 
     def threshold(self) -> float:
         """The clearance (m) a rollout must keep: ``margin_m``, or, when the robot is already
@@ -467,7 +469,8 @@ class Shield:
         """The command to send instead of ``(v, w)``: itself when safe, else the first safe of
         ``(s v, s w)`` (``scales``), ``(0, w)``, else ``(0, 0)``; ``|v|`` and ``|w|`` never grow
         and the sign of ``w`` is kept (turning the other way made the robot dither in place while
-        its navigator asked for the blocked turn again). The returned command becomes the one the wheel model follows."""
+        its navigator asked for the blocked turn again). The returned command becomes the one the
+        wheel model follows."""
         v, w = float(v_mps), float(w_radps)
         cands: list[tuple[float, float]] = [(v, w)] + [(s * v, s * w) for s in self.config.scales]
         if v != 0.0 and w != 0.0:
