@@ -666,9 +666,13 @@ def test_gap_navigator_brakes_before_a_wall_at_jackal_speed():
         scan = LaserScan(r, a, r >= 30.0, 0.05, 30.0, 0.12)
         return nav.step(Observation(0.0, np.zeros(3), np.zeros(3), np.zeros(2), 0.0, scan)), nav
 
-    far, _ = cmd_for(25.0)
+    # the straight-ahead cap (brake_mode "straight"); the default shield is tested in test_shield.py
+    far, _ = cmd_for(25.0, brake_mode="straight")
     assert far.v_mps == pytest.approx(2.0)
-    near, nav = cmd_for(0.7)
+    # with the shield the drive speed stops within R_safe (speed_from_range): 0.1 v + v^2 / 8 = 0.45
+    shielded, _ = cmd_for(25.0)
+    assert shielded.v_mps == pytest.approx(-0.4 + math.sqrt(0.16 + 8 * 0.45))
+    near, nav = cmd_for(0.7, brake_mode="straight")
     free = 0.7 - float(preset("jackal").footprint.points_m[:, 0].max())
     a = preset("jackal").a_wheel_max_mps2
     assert 0 < near.v_mps < 2.0 and near.v_mps * 0.1 + near.v_mps ** 2 / (2 * a) <= free - 0.05 + 1e-9

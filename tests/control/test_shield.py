@@ -185,7 +185,7 @@ def test_navigator_commands_never_exceed_what_they_asked_the_shield():
     class Spy(GapNavigator):
         def step(self, obs):  # type: ignore[override]
             cmd = super().step(obs)
-            seen.append((cmd.v_mps, cmd.w_radps, self.telemetry.get("shield_active", False)))
+            seen.append((cmd.v_mps, cmd.w_radps, self.telemetry.get("footprint_shield_active", False)))
             return cmd
 
     res = run(sc, Spy(GapConfig()), seed=0)

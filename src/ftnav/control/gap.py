@@ -26,6 +26,19 @@ is listed with its reason in ``docs/gap_navigator.md``.
 :func:`safe_curvature_interval` gives, from the same sector data, the set of arc curvatures
 whose swept path stays clear of the C-obstacles over a look-ahead distance (for a safety
 shield around another navigator).
+
+Changes to the paper's method (all off with ``brake_to_stop=False``, as in the paper scenarios
+``paper_exp1..5`` and the DRNN's ``DATA_GAP_PARAMS``; on by default, hence in BARN and the scale
+suite; see ``docs/gap_navigator.md``, "Footprint shield"):
+
+* the C-obstacle radius ``R`` is the footprint's circumscribed radius (``RobotParams.radius_m``);
+* ``brake_mode="shield"``: every command is checked by :class:`ftnav.control.shield.Shield`
+  (one held control period plus full braking under the wheel acceleration limit, the whole
+  footprint against every laser return and the remembered blind-sector returns); in the arc
+  modes the speed is the largest safe fraction on the chosen arc, a turn in place when none is,
+  a straight back-out when even that is blocked; ``brake_mode="straight"`` is the earlier cap
+  (:func:`braking_speed_cap` of the straight-ahead corridor);
+* ``speed_from_range``: the drive speed lets the robot stop within ``R_safe``.
 """
 
 from __future__ import annotations
@@ -1607,8 +1620,8 @@ class GapNavigator:
             "waypoint_index": int(self.waypoint_index_),
             "dist_to_waypoint_m": dist,
             "brake_bound": brake_bound,
-            "shield_active": bool(shield_active),
-            "shield_clearance_m": float(shield_clear),
+            "footprint_shield_active": bool(shield_active),
+            "footprint_clearance_m": float(shield_clear),
         }
         self.frame_ = GapFrame(mode, sec.distances_m, sec.bearings_rad, sec.valid, float(gamma_ref), float(l_min),
                                float(r_c), int(self.waypoint_index_), dist)
