@@ -203,3 +203,20 @@ def test_shield_off_in_the_paper_setting():
                      np.zeros(3), 0.3)
     nav.reset(ctx, np.random.default_rng(0))
     assert nav.shield_ is None and nav.geometry.v == 0.03
+
+
+def test_back_out_only_over_ground_the_body_covered():
+    sh = Shield(JACKAL, 0.1)
+    sh.observe(np.zeros((0, 2)), np.zeros(3), 0.0, math.radians(135), 0.12)
+    sh.wheels_ = (0.0, 0.0)
+    # no trail: the whole strip behind is unknown, so the back-out is refused
+    assert sh.uncovered_behind(0.05).shape[0] > 0
+    assert sh.filter_back(0.2).v_mps == 0.0
+    # after driving 0.3 m forward the strip behind lies inside earlier footprints
+    sh2 = Shield(JACKAL, 0.1)
+    for k in range(7):
+        sh2.observe(np.zeros((0, 2)), np.array([0.05 * k, 0.0, 0.0]), 0.1 * k, math.radians(135), 0.12)
+    sh2.wheels_ = (0.0, 0.0)
+    assert sh2.uncovered_behind(0.05).shape[0] == 0
+    assert sh2.filter_back(0.2).v_mps < 0.0
+    assert sh2.points_.shape[0] == 0  # the virtual points are not kept

@@ -224,6 +224,11 @@ class GapConfig:
         When the shield stops a command that wanted to move (no slower arc and no turn in place
         is clear: the footprint is wedged), back out straight at this speed if that is clear
         (m/s); 0 = never reverse.
+    shield_back_trail : bool
+        Back out only over ground the footprint has covered in the last ``shield_memory_s``
+        (:meth:`ftnav.control.shield.Shield.filter_back`: the strip behind the body that no
+        earlier footprint covered counts as an obstacle). Off by default: measured only on the
+        worlds where backing out collided (docs/gap_navigator.md), not on all 300.
     speed_from_range : bool
         Beyond the paper, with ``brake_mode="shield"``: the drive speed is capped so that the robot
         stops within ``R_safe`` (``v dt + v^2 / (2 a) <= R_safe - brake_margin_m``): the gap
@@ -269,6 +274,7 @@ class GapConfig:
     shield_margin_m: float = 0.02
     shield_memory_s: float = 30.0
     shield_back_mps: float = 0.2
+    shield_back_trail: bool = False
     speed_from_range: bool = True
 
     def __post_init__(self) -> None:
@@ -1586,7 +1592,8 @@ class GapNavigator:
             if verdict.v_mps == 0.0 and verdict.w_radps == 0.0 and (v != 0.0 or w != 0.0) and cfg.shield_back_mps > 0:
                 # wedged: neither the arc nor a turn in place is clear; back out straight (the blind
                 # sector behind is covered by the remembered returns), else stay stopped
-                back = self.shield_.filter(-cfg.shield_back_mps, 0.0)
+                back = (self.shield_.filter_back(cfg.shield_back_mps) if cfg.shield_back_trail
+                        else self.shield_.filter(-cfg.shield_back_mps, 0.0))
                 if back.v_mps < 0.0:
                     verdict, mode = back, "shield_back"
             v, w, shield_active, shield_clear = verdict.v_mps, verdict.w_radps, verdict.active, verdict.clearance_m

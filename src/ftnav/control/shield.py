@@ -354,6 +354,7 @@ class Shield:
                                             repr=False)
     memory_t_: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0), init=False, repr=False)
     t_s_: float = field(default=-math.inf, init=False)
+    trail_: list[tuple[float, float, float, float]] = field(default_factory=list, init=False, repr=False)
     threshold_: float | None = field(default=None, init=False)
 
     def __post_init__(self) -> None:
@@ -393,6 +394,10 @@ class Shield:
         pts = np.asarray(points_xy_m, dtype=float).reshape(-1, 2)
         x, y, th = (float(p) for p in np.asarray(pose, dtype=float).reshape(3))
         cfg = self.config
+        if math.isfinite(x) and math.isfinite(y) and math.isfinite(th):
+            self.trail_.append((float(t_s), x, y, th))
+            while self.trail_ and t_s - self.trail_[0][0] > cfg.memory_s:
+                self.trail_.pop(0)
         if cfg.memory_s <= 0 or not (math.isfinite(x) and math.isfinite(y) and math.isfinite(th)):
             self.points_ = pts
             return
@@ -464,6 +469,43 @@ class Shield:
             if self.safe(s * v_mps, s * w_radps):
                 return s
         return 0.0
+
+    def uncovered_behind(self, depth_m: float, step_m: float = 0.02) -> NDArray[np.float64]:
+        """Points ``(P, 2)`` (base frame) of the strip ``depth_m`` deep behind the footprint's
+        hull that no earlier footprint of the trail (the pose estimates of the last ``memory_s``)
+        covered: space behind the robot it has not driven over and may never have seen."""
+        if self.hull_.shape[0] == 0:
+            back, half = -self.radius_, self.radius_
+        else:
+            back, half = float(np.min(self.hull_[:, 0])), float(np.max(np.abs(self.hull_[:, 1])))
+        xs = np.arange(back - depth_m, back + 1e-9, step_m)
+        ys = np.linspace(-half, half, max(int(round(2 * half / step_m)) + 1, 2))
+        g = np.array([(a, b) for a in xs for b in ys])
+        if not self.trail_:
+            return g
+        _, x, y, th = self.trail_[-1]
+        c, s = math.cos(th), math.sin(th)
+        wx, wy = x + c * g[:, 0] - s * g[:, 1], y + s * g[:, 0] + c * g[:, 1]
+        covered = np.zeros(g.shape[0], dtype=bool)
+        lo_x, hi_x = (back, float(np.max(self.hull_[:, 0]))) if self.hull_.shape[0] else (-self.radius_, self.radius_)
+        for _, px, py, pth in self.trail_[:-1]:
+            cc, ss = math.cos(pth), math.sin(pth)
+            dx, dy = wx - px, wy - py
+            bx, by = cc * dx + ss * dy, -ss * dx + cc * dy
+            covered |= (bx >= lo_x) & (bx <= hi_x) & (np.abs(by) <= half)
+        return g[~covered]
+
+    def filter_back(self, v_back_mps: float) -> ShieldVerdict:
+        """:meth:`filter` of the straight back-out ``(-v_back, 0)`` with the strip behind the body
+        that the trail has not covered counted as obstacles (the laser does not see behind)."""
+        depth = float(v_back_mps) * self.control_dt_s + v_back_mps ** 2 / (2 * float(self.robot.a_wheel_max_mps2))
+        extra = self.uncovered_behind(depth + self.config.margin_m + 0.02)
+        saved = self.points_
+        self.points_ = np.concatenate([saved, extra]) if extra.size else saved
+        try:
+            return self.filter(-float(v_back_mps), 0.0)
+        finally:
+            self.points_ = saved
 
     def filter(self, v_mps: float, w_radps: float) -> ShieldVerdict:
         """The command to send instead of ``(v, w)``: itself when safe, else the first safe of
