@@ -73,11 +73,15 @@ def main() -> int:
     ap.add_argument("--from", dest="from_dir", default=None, help="summarise this `ftnav suite barn --out` folder")
     ap.add_argument("--out", default="/tmp/reactive-bench-barn", help="run folder (resumable)")
     ap.add_argument("--random", type=int, default=None, help="random worlds to compare (default 0)")
+    ap.add_argument("--random-json", default=None,
+                    help="embed an earlier random-world comparison (the JSON of _random_compare) instead of running it")
     ap.add_argument("--workers", type=int, default=1)
     args = ap.parse_args()
     t0 = time.perf_counter()
     if args.from_dir:
         recs = [r for r in load_records(args.from_dir) if r["navigator"] in NAVS]
+        both = set.intersection(*({r["world"] for r in recs if r["navigator"] == n} for n in NAVS))
+        recs = [r for r in recs if r["world"] in both]  # a run still in progress: the worlds both finished
         source = f"ftnav suite barn --out {args.from_dir}"
     else:
         worlds = suite_worlds("barn", None, args.barn)
@@ -92,6 +96,10 @@ def main() -> int:
                   for r in recs if r["outcome"] == "collision")
     n_random = args.random or 0
     rnd = _random_compare(n_random) if n_random > 0 else None
+    if args.random_json:
+        import json
+
+        rnd = json.loads(Path(args.random_json).read_text())
     table = markdown_table([[r["navigator"], r["runs"], r["success"], r["collision"], r["timeout"], r["other"],
                              r["barn_score"], r["barn_score_2022"]] for r in rows],
                            ["navigator", "runs", "success", "collision", "timeout", "other", "score (2 OT)",
@@ -108,6 +116,8 @@ def main() -> int:
         "source": source,
         "machine": machine_info(),
         "barn_worlds": worlds_n,
+        "barn_complete": worlds_n == 300 or bool(args.quick),
+        "barn_world_ids": sorted({r["world"] for r in recs}),
         "barn": rows,
         "barn_collisions": coll,
         "random_worlds": rnd,
@@ -115,7 +125,7 @@ def main() -> int:
         "table": table,
     }
     if not args.quick:
-        write_result("reactive_barn300" if worlds_n == 300 else f"reactive_barn{worlds_n}", payload)
+        write_result("reactive_barn300", payload)  # barn_complete says whether all 300 ran
     else:
         write_result("reactive_barn_quick", payload)
     return 0 if math.isfinite(payload["wall_s"]) else 1
