@@ -227,8 +227,9 @@ class GapConfig:
     shield_back_trail : bool
         Back out only over ground the footprint has covered in the last ``shield_memory_s``
         (:meth:`ftnav.control.shield.Shield.filter_back`: the strip behind the body that no
-        earlier footprint covered counts as an obstacle). Off by default: measured only on the
-        worlds where backing out collided (docs/gap_navigator.md), not on all 300.
+        earlier footprint covered counts as an obstacle; the laser does not see behind). On by
+        default; measured on the worlds where backing out collided without it
+        (docs/gap_navigator.md), not yet on all 300.
     speed_from_range : bool
         Beyond the paper, with ``brake_mode="shield"``: the drive speed is capped so that the robot
         stops within ``R_safe`` (``v dt + v^2 / (2 a) <= R_safe - brake_margin_m``): the gap
@@ -274,7 +275,7 @@ class GapConfig:
     shield_margin_m: float = 0.02
     shield_memory_s: float = 30.0
     shield_back_mps: float = 0.2
-    shield_back_trail: bool = False
+    shield_back_trail: bool = True
     speed_from_range: bool = True
 
     def __post_init__(self) -> None:
