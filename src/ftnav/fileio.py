@@ -7,26 +7,34 @@ In: :func:`read_input_bytes` opens only regular files (no devices, FIFOs or fold
 refuses one larger than its limit before reading it; :func:`load_yaml` parses with libyaml's C
 loader where present, rejects duplicate keys, aliases, nesting deeper than ``max_depth`` and
 documents of more than ``max_nodes`` nodes, checked on the event stream before any object is
-built. Errors are :class:`ftnav.errors.InputError` (or the subclass the caller names) with file,
+built; :func:`read_npz` / :func:`read_npy` read the array headers (shape, dtype) before
+allocating anything, refuse sizes over their limit and object arrays, and read only the
+members asked for. Errors are :class:`ftnav.errors.InputError` (or the subclass the caller names) with file,
 field and reason, and never quote the file's content.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import stat
 import tempfile
-from collections.abc import Iterator
+import zipfile
+import zlib
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
+import numpy as np
 import yaml
+from numpy.typing import NDArray
 
 from ftnav.errors import InputError
 
 __all__ = ["atomic_path", "atomic_write_bytes", "atomic_write_text", "read_input_bytes", "load_yaml",
-           "MAX_YAML_BYTES", "MAX_YAML_DEPTH", "MAX_YAML_NODES"]
+           "read_npz", "read_npy", "MAX_YAML_BYTES", "MAX_YAML_DEPTH", "MAX_YAML_NODES",
+           "MAX_NPZ_FILE_BYTES", "MAX_NPZ_ARRAY_BYTES", "MAX_NPZ_MEMBERS"]
 
 MAX_YAML_BYTES = 16 * 2**20
 """Largest YAML file read (bytes): a scenario of 10^4 obstacles is about 0.6 MB."""
@@ -34,6 +42,18 @@ MAX_YAML_DEPTH = 32
 """Deepest nesting of lists and mappings in a YAML file (a scenario needs 5)."""
 MAX_YAML_NODES = 500_000
 """Most scalars, lists and mappings in one YAML document."""
+
+MAX_NPZ_FILE_BYTES = 512 * 2**20
+"""Largest ``.npz`` / ``.npy`` file opened (bytes, as stored on disk)."""
+MAX_NPZ_ARRAY_BYTES = 512 * 2**20
+"""Most bytes of array data read from one ``.npz`` / ``.npy`` (all members read, uncompressed),
+checked against the headers before anything is allocated or decompressed."""
+MAX_NPZ_MEMBERS = 4096
+"""Most members in one ``.npz`` archive."""
+
+_NPY_KINDS = "biufU"
+"""dtype kinds an array file may hold: bool, integers, floats and unicode strings (never object
+arrays, structured records, bytes or dates)."""
 
 _Loader: Any = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
@@ -57,6 +77,21 @@ class _UniqueKeyLoader(_Loader):  # type: ignore[misc, valid-type]
         return super().construct_mapping(node, deep=deep)
 
 
+def _check_regular(p: Path, field: str, max_bytes: int, error: type[InputError], what: str) -> None:
+    try:
+        st = p.stat()
+    except FileNotFoundError:
+        raise error(str(p), field, f"{what} not found") from None
+    except OSError as exc:
+        raise error(str(p), field, f"cannot read: {exc.strerror or exc}") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise error(str(p), field, "is a folder, not a file")
+    if not stat.S_ISREG(st.st_mode):
+        raise error(str(p), field, "is not a regular file (a device, FIFO or socket)")
+    if st.st_size > max_bytes:
+        raise error(str(p), field, f"is {st.st_size} bytes, more than the {max_bytes} this reader accepts")
+
+
 def read_input_bytes(path: str | os.PathLike[str], field: str, max_bytes: int,
                      error: type[InputError] = InputError, what: str = "file") -> bytes:
     """The bytes of the regular file ``path``, at most ``max_bytes`` of them.
@@ -70,18 +105,7 @@ def read_input_bytes(path: str | os.PathLike[str], field: str, max_bytes: int,
     ftnav.errors.InputError: /dev/zero: world.map.file: is not a regular file (a device, FIFO or socket)
     """
     p = Path(path)
-    try:
-        st = p.stat()
-    except FileNotFoundError:
-        raise error(str(p), field, f"{what} not found") from None
-    except OSError as exc:
-        raise error(str(p), field, f"cannot read: {exc.strerror or exc}") from None
-    if stat.S_ISDIR(st.st_mode):
-        raise error(str(p), field, "is a folder, not a file")
-    if not stat.S_ISREG(st.st_mode):
-        raise error(str(p), field, "is not a regular file (a device, FIFO or socket)")
-    if st.st_size > max_bytes:
-        raise error(str(p), field, f"is {st.st_size} bytes, more than the {max_bytes} this reader accepts")
+    _check_regular(p, field, max_bytes, error, what)
     try:
         with open(p, "rb") as f:
             data = f.read(max_bytes + 1)
@@ -159,6 +183,127 @@ def load_yaml(text: str | bytes, source: str, field: str = "", *, error: type[In
         raise error(source, field, "YAML too large or too deeply nested to read") from None
     except ValueError as exc:  # e.g. an integer of more digits than Python converts
         raise error(source, field, f"invalid value: {str(exc).splitlines()[0][:120]}") from None
+
+
+def _read_npy_member(f: IO[bytes], fname: str, field: str, budget: int, kinds: str,
+                     error: type[InputError]) -> NDArray[Any]:
+    """One array from the ``.npy`` stream ``f``: its header first (shape, dtype), refused when
+    it claims more than ``budget`` bytes, then exactly that many bytes read."""
+    try:
+        version = np.lib.format.read_magic(f)
+        if version == (1, 0):
+            shape, fortran, dtype = np.lib.format.read_array_header_1_0(f)
+        elif version in ((2, 0), (3, 0)):
+            shape, fortran, dtype = np.lib.format.read_array_header_2_0(f)
+        else:
+            raise error(fname, field, f"unsupported .npy format version {version}")
+    except InputError:
+        raise
+    except (ValueError, SyntaxError, TypeError, OSError, EOFError, zipfile.BadZipFile, RecursionError,
+            MemoryError, UnicodeDecodeError, KeyError, AttributeError) as exc:
+        raise error(fname, field, f"not a valid .npy array header ({type(exc).__name__})") from None
+    if dtype.hasobject or dtype.kind not in kinds or dtype.fields is not None or dtype.subdtype is not None:
+        raise error(fname, field, f"dtype {dtype.str} is not accepted (object, record and byte-string "
+                    "arrays are refused)")
+    if any(int(n) < 0 for n in shape):
+        raise error(fname, field, f"negative size in shape {shape}")
+    count = math.prod(int(n) for n in shape)
+    nbytes = count * dtype.itemsize
+    if nbytes > budget:
+        raise error(fname, field, f"shape {shape} of {dtype.str} is {nbytes} bytes, more than the "
+                    f"{budget} left of this reader's limit")
+    try:
+        data = f.read(nbytes + 1)
+    except (OSError, EOFError, zipfile.BadZipFile, ValueError, zlib.error) as exc:
+        raise error(fname, field, f"array data unreadable ({type(exc).__name__})") from None
+    if len(data) < nbytes:
+        raise error(fname, field, f"truncated: {len(data)} of {nbytes} bytes of array data")
+    if len(data) > nbytes:
+        raise error(fname, field, "more bytes after the array data than its header states")
+    arr = np.frombuffer(data, dtype=dtype, count=count)
+    return arr.reshape(shape, order="F" if fortran else "C").copy()
+
+
+def read_npz(path: str | os.PathLike[str], required: Sequence[str], optional: Sequence[str] | None = (), *,
+             error: type[InputError] = InputError, max_file_bytes: int = MAX_NPZ_FILE_BYTES,
+             max_array_bytes: int = MAX_NPZ_ARRAY_BYTES, kinds: str = _NPY_KINDS) -> dict[str, NDArray[Any]]:
+    """The ``required`` and ``optional`` members of the ``.npz`` archive ``path`` (names without
+    ``.npy``); ``optional=None`` reads every member.
+
+    Before any array is allocated or decompressed: the file must be a regular file of at most
+    ``max_file_bytes``, a zip of at most :data:`MAX_NPZ_MEMBERS` members, and the headers
+    (shape, dtype) of the members read must together claim at most ``max_array_bytes``. Object,
+    record and byte-string arrays are refused (never unpickled); members not asked for are never
+    read. Errors are ``error(file, member, reason)``, one line, never quoting content.
+
+    Returns
+    -------
+    dict of name -> array, in the archive's order.
+
+    >>> import io, tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> np.savez(d / "w.npz", a=np.arange(3.0), b=np.zeros((2, 2)))
+    >>> read_npz(d / "w.npz", ["a"])["a"].tolist()
+    [0.0, 1.0, 2.0]
+    >>> read_npz(d / "w.npz", ["a", "c"])  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ftnav.errors.InputError: .../w.npz: c: missing
+    """
+    p = Path(path)
+    fname = str(p)
+    _check_regular(p, "", max_file_bytes, error, "file")
+    want = None if optional is None else [*required, *optional]
+    out: dict[str, NDArray[Any]] = {}
+    budget = max_array_bytes
+    try:
+        with zipfile.ZipFile(p) as zf:
+            infos = zf.infolist()
+            if len(infos) > MAX_NPZ_MEMBERS:
+                raise error(fname, "", f"{len(infos)} members, more than the {MAX_NPZ_MEMBERS} accepted")
+            members = {}
+            for info in infos:
+                name = info.filename[:-4] if info.filename.endswith(".npy") else info.filename
+                members.setdefault(name, info)
+            for name in required:
+                if name not in members:
+                    raise error(fname, name, "missing")
+            names = [n for n in members if want is None or n in want]
+            for name in names:
+                info = members[name]
+                if info.flag_bits & 0x1:
+                    raise error(fname, name, "encrypted members are not read")
+                with zf.open(info) as f:
+                    arr = _read_npy_member(f, fname, name, budget, kinds, error)
+                budget -= arr.nbytes
+                out[name] = arr
+    except InputError:
+        raise
+    except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, EOFError, ValueError, zlib.error,
+            NotImplementedError, RuntimeError, UnicodeDecodeError) as exc:
+        raise error(fname, "", f"not a readable .npz archive ({type(exc).__name__})") from None
+    return out
+
+
+def read_npy(path: str | os.PathLike[str], field: str = "", *, error: type[InputError] = InputError,
+             max_file_bytes: int = MAX_NPZ_FILE_BYTES, max_array_bytes: int = MAX_NPZ_ARRAY_BYTES,
+             kinds: str = _NPY_KINDS) -> NDArray[Any]:
+    """The one array of the ``.npy`` file ``path``, with the checks of :func:`read_npz`.
+
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> np.save(d / "a.npy", np.array([[1, 2]]))
+    >>> read_npy(d / "a.npy").tolist()
+    [[1, 2]]
+    """
+    p = Path(path)
+    fname = str(p)
+    _check_regular(p, field, max_file_bytes, error, "file")
+    try:
+        with open(p, "rb") as f:
+            return _read_npy_member(f, fname, field, max_array_bytes, kinds, error)
+    except OSError as exc:
+        raise error(fname, field, f"cannot read: {exc.strerror or exc}") from None
 
 
 @contextmanager

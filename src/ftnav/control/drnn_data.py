@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import json
 import os
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -25,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ftnav.errors import InputError
-from ftnav.fileio import atomic_path
+from ftnav.fileio import atomic_path, read_npz
 
 __all__ = ["DrnnDataset", "save_npz_atomic", "load_npz_checked", "DATASET_FORMAT"]
 
@@ -81,32 +80,14 @@ def load_npz_checked(
     (pickle is never allowed) or its metadata is not a JSON object.
     """
     fname = str(path)
-    try:
-        npz = np.load(path, allow_pickle=False)
-    except FileNotFoundError:
-        raise InputError(fname, "", "file not found") from None
-    except (zipfile.BadZipFile, ValueError, OSError, EOFError) as exc:
-        raise InputError(fname, "", f"not a readable .npz file ({exc})") from None
-    if not isinstance(npz, np.lib.npyio.NpzFile):
-        raise InputError(fname, "", "a single .npy array, expected an .npz archive")
-    arrays: dict[str, NDArray[Any]] = {}
-    with npz:
-        names = set(npz.files)
-        for name in [*required, "metadata"]:
-            if name not in names:
-                raise InputError(fname, name, "missing")
-        for name in npz.files:
-            try:
-                arrays[name] = npz[name]
-            except (ValueError, zipfile.BadZipFile, OSError, EOFError) as exc:
-                raise InputError(fname, name, f"cannot be read without pickle ({exc})") from None
+    arrays = read_npz(path, [*required, "metadata"])
     raw = arrays.pop("metadata")
     if raw.ndim != 0 or raw.dtype.kind != "U":
         raise InputError(fname, "metadata", "must be a 0-d JSON string array")
     try:
         meta = json.loads(str(raw))
-    except json.JSONDecodeError as exc:
-        raise InputError(fname, "metadata", f"invalid JSON ({exc})") from None
+    except (json.JSONDecodeError, RecursionError) as exc:
+        raise InputError(fname, "metadata", f"invalid JSON ({str(exc)[:80]})") from None
     if not isinstance(meta, dict):
         raise InputError(fname, "metadata", "must be a JSON object")
     return arrays, meta

@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ftnav.errors import InputError
-from ftnav.fileio import atomic_write_bytes
+from ftnav.fileio import atomic_write_bytes, read_npz
 
 __all__ = ["RunLog"]
 
@@ -58,12 +58,19 @@ class RunLog:
 
     @classmethod
     def load(cls, path: str | Path) -> RunLog:
-        try:
-            with np.load(path, allow_pickle=False) as z:
-                arrays = {k: z[k] for k in z.files if k != "__metadata__"}
-                meta = json.loads(str(z["__metadata__"])) if "__metadata__" in z.files else {}
-        except (OSError, ValueError, json.JSONDecodeError) as e:
-            raise InputError(str(path), "", f"not a ftnav run log: {e}") from None
+        arrays = read_npz(path, ["t_s"], None)
+        raw = arrays.pop("__metadata__", None)
+        meta: dict[str, Any] = {}
+        if raw is not None:
+            if raw.ndim != 0 or raw.dtype.kind != "U":
+                raise InputError(str(path), "__metadata__", "must be a 0-d JSON string array")
+            try:
+                loaded = json.loads(str(raw))
+            except (json.JSONDecodeError, RecursionError):
+                raise InputError(str(path), "__metadata__", "invalid JSON") from None
+            if not isinstance(loaded, dict):
+                raise InputError(str(path), "__metadata__", "must be a JSON object")
+            meta = loaded
         if "t_s" not in arrays:
             raise InputError(str(path), "t_s", "missing")
         return cls(arrays, meta)

@@ -39,7 +39,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ftnav.errors import InputError, MapFormatError, ScenarioError
-from ftnav.fileio import read_input_bytes
+from ftnav.fileio import read_input_bytes, read_npy
 from ftnav.geometry import polyline_length
 from ftnav.world.grid import Grid
 from ftnav.world.shapes import Circle
@@ -297,15 +297,7 @@ def _read_grid(path: Path) -> NDArray[np.bool_]:
 
 def _read_path(path: Path) -> NDArray[np.int64]:
     fname = str(path)
-    try:
-        arr = np.load(path, allow_pickle=False)
-    except FileNotFoundError:
-        raise MapFormatError(fname, "file", "not found") from None
-    except (ValueError, OSError, EOFError) as exc:
-        msg = " ".join(str(exc).split())[:120]
-        raise MapFormatError(fname, "file", f"not a readable .npy array: {msg}") from None
-    if not isinstance(arr, np.ndarray):
-        raise MapFormatError(fname, "file", "expected one .npy array, not an archive")
+    arr = read_npy(path, "file", error=MapFormatError, max_file_bytes=2**20, max_array_bytes=2**20)
     if arr.ndim != 2 or arr.shape[1] != 2 or arr.shape[0] < 2:
         raise MapFormatError(fname, "shape", f"expected (n >= 2, 2), got {arr.shape}")
     if not np.issubdtype(arr.dtype, np.integer):
