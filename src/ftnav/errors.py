@@ -18,6 +18,7 @@ __all__ = [
     "OutOfMap",
     "NoPath",
     "GoalUnreachable",
+    "SimulationError",
 ]
 
 
@@ -74,3 +75,17 @@ class GoalUnreachable(PlanningError):
     with outcome ``unreachable`` and the error's message as the reason."""
 
     reason = "unreachable"
+
+
+class SimulationError(FtnavError):
+    """The simulator's state stopped being physical (a non-finite pose, speed, wheel reading
+    or scan): raised by the per-step invariant check, naming the ``cause``, the control step
+    ``step`` and the time ``t_s``. The loop ends the run with outcome ``invariant_violation``.
+
+    >>> str(SimulationError("pose is not finite: [nan, 0.0, 0.0]", 12, 1.2))
+    'step 12 (t=1.20 s): pose is not finite: [nan, 0.0, 0.0]'
+    """
+
+    def __init__(self, cause: str, step: int, t_s: float) -> None:
+        self.cause, self.step, self.t_s = cause, int(step), float(t_s)
+        super().__init__(f"step {self.step} (t={self.t_s:.2f} s): {cause}")

@@ -26,6 +26,7 @@ from ftnav.fileio import MAX_YAML_BYTES, load_yaml, read_input_bytes
 from ftnav.robot.actuator import ActuatorConfig, WheelFault
 from ftnav.robot.diffdrive import PRESETS, RobotParams
 from ftnav.robot.proprio import EncoderConfig, HeadingConfig
+from ftnav.sensors.faults import SensorFault
 from ftnav.sensors.types import DepthConfig, LaserConfig
 from ftnav.world.shapes import Circle, Polygon, Rect, Shape, Wall
 from ftnav.world.world import DynamicObstacle, World
@@ -193,12 +194,30 @@ class NavigatorModel(_M):
 
 
 class FaultModel(_M):
+    """One injected fault. ``kind: wheel`` (the default) is an actuator fault (bias and gain per
+    wheel); the sensor kinds (:data:`ftnav.sensors.faults.SENSOR_FAULT_KINDS`) are
+    ``frozen_laser`` (the last scan before onset repeats), ``stuck_encoder`` (the ``wheel``
+    encoder's ticks stop advancing) and ``invalid_depth_row`` (every depth column NaN)."""
+
+    kind: Literal["wheel", "frozen_laser", "stuck_encoder", "invalid_depth_row"] = "wheel"
     onset_s: NonNeg
     end_s: Pos | None = None
     bias_left_mps: Bias = 0.0
     bias_right_mps: Bias = 0.0
     gain_left: Annotated[float, Field(ge=0, le=2)] = 1.0
     gain_right: Annotated[float, Field(ge=0, le=2)] = 1.0
+    wheel: Literal["left", "right", "both"] | None = None
+
+    @model_validator(mode="after")
+    def _fields_of_kind(self) -> FaultModel:
+        actuator = {"bias_left_mps": 0.0, "bias_right_mps": 0.0, "gain_left": 1.0, "gain_right": 1.0}
+        if self.kind != "wheel":
+            for name, neutral in actuator.items():
+                if getattr(self, name) != neutral:
+                    raise ValueError(f"{name} applies to kind 'wheel' only, not {self.kind!r}")
+        if self.wheel is not None and self.kind != "stuck_encoder":
+            raise ValueError(f"wheel applies to kind 'stuck_encoder' only, not {self.kind!r}")
+        return self
 
 
 class DiagnosisModel(_M):
@@ -262,6 +281,9 @@ class Scenario:
     faults: list[WheelFault] = field(default_factory=list)
     navigator_config: Any = None
     """``navigator.params`` validated into the registered navigator's config (at load)."""
+    sensor_faults: tuple[SensorFault, ...] = ()
+    """The injected sensor faults (``faults:`` entries of a sensor kind); ``faults`` holds the
+    actuator ones."""
 
     @property
     def name(self) -> str:
@@ -450,7 +472,18 @@ def scenario_from_dict(raw: Any, source: str = "<dict>") -> Scenario:
             f.end_s if f.end_s is not None else math.inf,
         )
         for f in m.faults
+        if f.kind == "wheel"
     ]
+    sensor_faults = []
+    for i, f in enumerate(m.faults):
+        if f.kind == "wheel":
+            continue
+        if f.kind == "frozen_laser" and laser is None:
+            raise ScenarioError(source, f"faults[{i}].kind", "frozen_laser needs a laser in sensors")
+        if f.kind == "invalid_depth_row" and depth is None:
+            raise ScenarioError(source, f"faults[{i}].kind", "invalid_depth_row needs a depth sensor in sensors")
+        sensor_faults.append(SensorFault(f.kind, f.onset_s, f.end_s if f.end_s is not None else math.inf,
+                                         f.wheel or "both"))
     return Scenario(
         model=m,
         source=source,
@@ -467,6 +500,7 @@ def scenario_from_dict(raw: Any, source: str = "<dict>") -> Scenario:
         waypoints_xy_m=wps,
         faults=faults,
         navigator_config=nav_config,
+        sensor_faults=tuple(sensor_faults),
     )
 
 

@@ -22,14 +22,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ftnav.control.base import Command, NavContext, Observation
-from ftnav.errors import FtnavError, PlanningError
+from ftnav.diagnosis.sensor_faults import SensorFaultGuard
+from ftnav.errors import FtnavError, PlanningError, SimulationError
 from ftnav.geometry import angle_diff
 from ftnav.robot.actuator import Actuators
 from ftnav.robot.diffdrive import arc_step
 from ftnav.robot.proprio import HeadingSensor, Odometry
 from ftnav.robot.wheel_limits import limit_wheels
 from ftnav.scenario import Scenario
+from ftnav.sensors.faults import SensorFaultInjector
 from ftnav.sensors.simulate import scan_depth, scan_laser
+from ftnav.sim.invariants import check_readings, check_state
 from ftnav.sim.log import RunLog
 from ftnav.sim.record import EpisodeRecorder, StepRecord, record_histories, run_metadata
 from ftnav.world.shapes import point_distance_kernel
@@ -37,7 +40,8 @@ from ftnav.world.shapes import point_distance_kernel
 __all__ = ["Simulator", "RunResult", "RunStep", "StepRecord", "run", "OUTCOMES"]
 
 #: Every way a run can end.
-OUTCOMES = ("goal_reached", "collision", "timeout", "stuck", "unreachable", "navigator_error", "stopped")
+OUTCOMES = ("goal_reached", "collision", "timeout", "stuck", "unreachable", "navigator_error", "stopped",
+            "sensor_fault", "invariant_violation")
 
 #: A run ends as ``stuck`` when the robot's true position moved less than ``STUCK_DISTANCE_M``
 #: over the last ``max(STUCK_WINDOW_S, 20 control periods)`` (boxed in, or a navigator that
@@ -124,6 +128,7 @@ class Simulator:
         self.odometry = Odometry(sc.robot, sc.encoders, rngs["encoders"])
         self.odometry.reset(self.pose)
         self.heading = HeadingSensor(sc.heading, rngs["heading"])
+        self.injector = SensorFaultInjector(sc.sensor_faults)  # injected sensor faults (tests, benches)
         self.est_pose = self.pose.copy()
         self.wheel_meas = np.zeros(2)
         self.done = False
@@ -170,6 +175,11 @@ class Simulator:
         sc = self.scenario
         laser = scan_laser(sc.world, self.pose, self.t_s, sc.laser, self.rngs["laser"]) if sc.laser else None
         depth = scan_depth(sc.world, self.pose, self.t_s, sc.depth, self.rngs["depth"]) if sc.depth else None
+        # ---- invariant (ftnav.sim.invariants), then injected sensor faults (ftnav.sensors.faults)
+        check_readings(self.k, self.t_s, laser, depth)
+        if self.injector:
+            laser, depth = self.injector.laser(laser, self.t_s), self.injector.depth(depth, self.t_s)
+        # ----
         return Observation(
             t_s=self.t_s,
             pose=self.est_pose.copy(),
@@ -203,7 +213,7 @@ class Simulator:
             self.pose = np.array(
                 arc_step(self.pose[0], self.pose[1], self.pose[2], 0.5 * (vr + vl), (vr - vl) / r.wheel_base_m, dt)
             )
-            self.odometry.accumulate(wheels, dt)
+            self.odometry.accumulate(self.injector.encoder_wheels(wheels, self.t_s) if self.injector else wheels, dt)
             self.t_s += dt
             c = self._clearance(self.pose, self.t_s)
             min_clear = min(min_clear, c)
@@ -225,6 +235,10 @@ class Simulator:
         mid = self.est_pose[2] + 0.5 * float(angle_diff(heading, self.est_pose[2]))
         d = 0.5 * (float(travel[0]) + float(travel[1]))  # = np.mean of the two
         self.est_pose = np.array([self.est_pose[0] + d * math.cos(mid), self.est_pose[1] + d * math.sin(mid), heading])
+        # ---- per-step invariant (ftnav.sim.invariants): finite state or a SimulationError
+        check_state(self.k, self.t_s, pose=self.pose, wheel_speeds=self.last_actual, wheel_readings=self.wheel_meas,
+                    pose_estimate=self.est_pose)
+        # ----
         self._trail.append((self.t_s, float(self.pose[0]), float(self.pose[1])))
         window = max(STUCK_WINDOW_S, 20 * sc.model.control_dt_s)
         while len(self._trail) > 1 and self._trail[1][0] <= self.t_s - window:
@@ -254,6 +268,7 @@ def run(
     record_telemetry: bool = True,
     callback: Any = None,
     on_step: Callable[[RunStep], Any] | None = None,
+    sensor_guard: bool = True,
 ) -> RunResult:
     """Run ``scenario`` to its end with ``navigator`` (default: the scenario's own).
 
@@ -264,6 +279,11 @@ def run(
     recorded (live streaming); it must not change what it is given, so the run is the same with
     and without it. A true return value ends the run there as ``stopped`` (e.g. on Ctrl-C), with
     the usual final row.
+
+    ``sensor_guard`` (default on): a :class:`~ftnav.diagnosis.sensor_faults.SensorFaultGuard`
+    watches every observation; on a detected sensor fault it stops the robot instead of the
+    navigator and the run ends as ``sensor_fault`` once the robot is at rest (telemetry under
+    ``tel/sensor/``). A non-finite simulator state ends the run as ``invariant_violation``.
 
     >>> from ftnav.scenario import load_scenario
     >>> res = run(load_scenario("default"), seed=0)
@@ -294,6 +314,10 @@ def run(
 
         bar = Progress(n_max, scenario.name, unit="step", leave=False)
     outcome, reason = "", ""
+    # ---- sensor-fault guard (ftnav.diagnosis.sensor_faults): the one safe stop for every navigator
+    guard = SensorFaultGuard.for_scenario(scenario) if sensor_guard else None
+    log_guard = guard is not None and bool(scenario.sensor_faults)  # fault-free logs stay as they were
+    # ----
 
     def emit(o: Observation, pose: NDArray[np.float64], c: Command, final: bool) -> bool:
         if on_step is None:
@@ -305,7 +329,7 @@ def run(
     try:
         for _ in range(n_max):
             try:
-                cmd = navigator.step(obs)
+                cmd = navigator.step(obs) if guard is None else guard.command(obs, navigator.step)
             except PlanningError as e:  # the navigator gave up on the goal
                 outcome, reason = "unreachable", f"{e.reason}: {e}"
                 cmd = Command.stop(f"abort:{reason}")
@@ -314,22 +338,36 @@ def run(
             if cmd.mode.startswith("abort") and not outcome:  # a navigator that stops the run
                 outcome, reason = "stopped", cmd.mode.partition(":")[2] or cmd.mode
             rec.command(obs, sim.pose, cmd, getattr(navigator, "telemetry", {}))
+            if guard is not None and (log_guard or guard.fault is not None):
+                log_guard = True
+                rec.add_group("tel/sensor/", guard.telemetry)
             diag_tel = getattr(diagnoser, "telemetry", {}) if diagnoser is not None else None
             if outcome:
                 rec.stopped(sim.last_clearance, diag_tel)
                 emit(obs, sim.pose.copy(), cmd, True)
                 break
             seen = (obs, sim.pose.copy()) if on_step is not None else None
-            obs, step = sim.step(cmd)
+            try:
+                obs, step = sim.step(cmd)
+            except SimulationError as e:  # the per-step invariant
+                outcome, reason = "invariant_violation", str(e)
+                rec.stopped(sim.last_clearance, diag_tel)
+                emit(obs, sim.pose.copy(), cmd, True)
+                break
             rec.stepped(step, getattr(diagnoser, "telemetry", {}) if diagnoser is not None else None)
             stop = seen is not None and emit(seen[0], seen[1], cmd, False)
             if callback is not None:
                 callback(sim, obs, cmd)
             if bar is not None:
                 bar.update(1)
-            if step.done or stop:
+            faulted = guard is not None and not step.done and guard.done(sim.t_s, sim.last_actual)
+            if step.done or stop or faulted:
                 if step.done:
                     outcome, reason = step.outcome, step.reason
+                    if guard is not None and guard.fault is not None:
+                        reason = f"{reason} (after the sensor fault {guard.fault})"
+                elif faulted:
+                    outcome, reason = "sensor_fault", guard.reason()  # type: ignore[union-attr]
                 else:
                     outcome, reason = "stopped", "stopped by the on_step hook"
                 rec.end(obs, sim.pose, step.min_clearance_m)
