@@ -34,6 +34,7 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Any
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -41,7 +42,7 @@ from ftnav.control.base import Command, Observation
 from ftnav.geometry import angle_diff
 
 __all__ = ["SensorFaultConfig", "SensorFaultReport", "SensorFaultMonitor", "SensorFaultGuard",
-           "invalid_fraction", "SENSOR_FAULT_CAUSES"]
+           "invalid_fraction", "scan_summary", "scan_summary_reference", "SENSOR_FAULT_CAUSES"]
 
 SENSOR_FAULT_CAUSES = ("frozen_laser", "stale_laser_stamp", "invalid_laser", "invalid_depth_row",
                        "encoder_heading_disagree", "encoder_scan_disagree")
@@ -75,6 +76,9 @@ class SensorFaultConfig:
             raise ValueError("SensorFaultConfig.invalid_fraction must be in (0, 1]")
 
 
+_EMPTY = np.zeros(0)
+
+
 @dataclass(frozen=True, slots=True)
 class SensorFaultReport:
     """A detected sensor fault: ``cause`` (one of :data:`SENSOR_FAULT_CAUSES`), the time
@@ -98,6 +102,44 @@ def invalid_fraction(values: NDArray[np.float64]) -> float:
     if v.size == 0:
         return 0.0
     return float(np.count_nonzero(~(np.isfinite(v) & (v >= 0.0)))) / v.size
+
+
+@numba.njit(cache=True)
+def scan_summary(ranges_m: NDArray[np.float64], prev_m: NDArray[np.float64], range_min_m: float,
+                 no_return: NDArray[np.bool_]) -> tuple[int, bool, int]:
+    """One pass over a scan ``(n,)``: ``(n_invalid, identical, n_returns)``: beams NaN, inf or
+    negative; whether ``ranges_m`` equals ``prev_m`` ``(n,)`` element for element (NaN equal to
+    NaN; False when the lengths differ); beams with a valid return (finite, ``>= range_min_m``,
+    not ``no_return`` ``(n,)``). :func:`scan_summary_reference` is the plain-numpy version.
+
+    >>> scan_summary(np.array([1.0, np.nan, 2.0]), np.array([1.0, np.nan, 2.0]), 0.02, np.zeros(3, np.bool_))
+    (1, True, 2)
+    """
+    n = ranges_m.shape[0]
+    same = prev_m.shape[0] == n
+    bad = 0
+    ret = 0
+    for i in range(n):
+        v = ranges_m[i]
+        if not (np.isfinite(v) and v >= 0.0):
+            bad += 1
+        elif v >= range_min_m and not no_return[i]:
+            ret += 1
+        if same:
+            p = prev_m[i]
+            if not (v == p or (np.isnan(v) and np.isnan(p))):
+                same = False
+    return bad, same, ret
+
+
+def scan_summary_reference(ranges_m: NDArray[np.float64], prev_m: NDArray[np.float64], range_min_m: float,
+                           no_return: NDArray[np.bool_]) -> tuple[int, bool, int]:
+    """Plain-numpy :func:`scan_summary` (the reference its test compares against)."""
+    r = np.asarray(ranges_m, dtype=float)
+    valid = np.isfinite(r) & (r >= 0.0)
+    same = prev_m.shape == r.shape and bool(np.array_equal(r, prev_m, equal_nan=True))
+    returns = valid & (r >= range_min_m) & ~np.asarray(no_return, dtype=bool)
+    return int(np.count_nonzero(~valid)), same, int(np.count_nonzero(returns))
 
 
 class SensorFaultMonitor:
@@ -140,8 +182,10 @@ class SensorFaultMonitor:
         self._bad_laser = 0
         self._bad_depth = 0
         self._yaw: deque[tuple[float, float]] = deque(maxlen=c.window_periods)
-        # (cumulative wheel travel (m), ranges (n,) with NaN where invalid)
-        self._scans: deque[tuple[float, NDArray[np.float64]]] = deque(maxlen=c.scan_window_periods + 1)
+        self._enc_sum = self._head_sum = 0.0  # running sums over self._yaw
+        # (cumulative wheel travel (m), ranges (n,), no_return (n,), range_min_m)
+        self._scans: deque[tuple[float, NDArray[np.float64], NDArray[np.bool_], float]] = deque(
+            maxlen=c.scan_window_periods + 1)
         self._travel_m = 0.0
         self.telemetry: dict[str, Any] = {"fault": False, "cause": "", "laser_invalid_frac": 0.0,
                                           "depth_invalid_frac": 0.0, "yaw_disagree_rad": 0.0,
@@ -154,20 +198,27 @@ class SensorFaultMonitor:
         c, tel, t = self.config, self.telemetry, float(obs.t_s)
         found: tuple[str, str] | None = None
         dt = self.control_dt_s
-        wheels = np.asarray(obs.wheel_speeds_mps, dtype=float)
-        travel = float(np.sum(np.abs(wheels))) * dt if np.all(np.isfinite(wheels)) else 0.0
+        wl, wr = float(obs.wheel_speeds_mps[0]), float(obs.wheel_speeds_mps[1])
+        wheels_ok = math.isfinite(wl) and math.isfinite(wr)
+        travel = (abs(wl) + abs(wr)) * dt if wheels_ok else 0.0
         self._travel_m += travel
         heading = float(obs.heading_rad)
         dhead = 0.0
-        if self._prev_heading is not None and math.isfinite(heading):
-            dhead = float(angle_diff(heading, self._prev_heading))
         if math.isfinite(heading):
+            if self._prev_heading is not None:
+                dhead = float(angle_diff(heading, self._prev_heading))
             self._prev_heading = heading
         # -- encoders against the heading sensor
-        if np.all(np.isfinite(wheels)):
-            self._yaw.append(((float(wheels[1]) - float(wheels[0])) / self.wheel_base_m * dt, dhead))
-            enc = sum(a for a, _ in self._yaw)
-            head = sum(b for _, b in self._yaw)
+        if wheels_ok:
+            if len(self._yaw) == c.window_periods:
+                a0, b0 = self._yaw[0]
+                self._enc_sum -= a0
+                self._head_sum -= b0
+            a1 = (wr - wl) / self.wheel_base_m * dt
+            self._yaw.append((a1, dhead))
+            self._enc_sum += a1
+            self._head_sum += dhead
+            enc, head = self._enc_sum, self._head_sum
             tel["yaw_disagree_rad"] = abs(enc - head)
             if len(self._yaw) == c.window_periods and abs(enc - head) > self.yaw_threshold_rad:
                 found = ("encoder_heading_disagree",
@@ -176,8 +227,12 @@ class SensorFaultMonitor:
         # -- the laser
         scan = obs.laser
         if scan is not None:
-            r = np.asarray(scan.ranges_m, dtype=float)
-            frac = invalid_fraction(r)
+            r = np.asarray(scan.ranges_m, dtype=np.float64)
+            no_ret = np.asarray(scan.no_return, dtype=np.bool_)
+            prev = self._prev_ranges if self._prev_ranges is not None else _EMPTY
+            n_bad, same, returns = scan_summary(r, prev, float(scan.range_min_m), no_ret)
+            same = same and self._prev_ranges is not None
+            frac = n_bad / r.size if r.size else 0.0
             tel["laser_invalid_frac"] = frac
             self._bad_laser = self._bad_laser + 1 if frac > c.invalid_fraction else 0
             if found is None and self._bad_laser >= c.invalid_periods:
@@ -189,7 +244,6 @@ class SensorFaultMonitor:
                                                                                      laser_stamp_s)
                 if found is None and self._stale >= c.frozen_scans:
                     found = ("stale_laser_stamp", f"scan stamp has not advanced for {self._stale} periods")
-            same = self._prev_ranges is not None and np.array_equal(r, self._prev_ranges, equal_nan=True)
             if same:
                 self._same += 1
                 self._moved_m += travel
@@ -197,17 +251,15 @@ class SensorFaultMonitor:
             else:
                 self._same, self._moved_m, self._turned_rad = 0, 0.0, 0.0
             tel["same_scans"] = self._same
-            ok = np.isfinite(r) & (r >= scan.range_min_m) & ~np.asarray(scan.no_return, dtype=bool)
-            returns = int(np.count_nonzero(ok))
             if (found is None and self._same >= c.frozen_scans and returns >= c.min_returns
                     and (self._moved_m >= c.frozen_motion_m or self._turned_rad >= c.frozen_turn_rad)):
                 found = ("frozen_laser",
                          f"{self._same + 1} identical scans while the robot moved {self._moved_m:.2f} m and "
                          f"turned {self._turned_rad:.2f} rad")
-            self._prev_ranges = r.copy()
-            # -- encoders against scan-to-scan motion
-            masked = np.where(ok, r, np.nan)
-            self._scans.append((self._travel_m, masked))
+            r = r.copy()
+            self._prev_ranges = r
+            # -- encoders against scan-to-scan motion (only while the encoders report no travel)
+            self._scans.append((self._travel_m, r, no_ret, float(scan.range_min_m)))
             tel["scan_motion_m"] = 0.0
             if found is None and not same and len(self._scans) > c.scan_min_periods:
                 # the oldest scan since which the encoders report (almost) no wheel travel
@@ -215,10 +267,11 @@ class SensorFaultMonitor:
                 while j > 0 and self._travel_m - self._scans[j - 1][0] < c.encoder_still_m:
                     j -= 1
                 if len(self._scans) - 1 - j >= c.scan_min_periods:
-                    t0, old = self._scans[j]
-                    both = np.isfinite(old) & np.isfinite(masked)
-                    if np.count_nonzero(both) >= c.min_returns:
-                        motion = float(np.median(np.abs(masked[both] - old[both])))
+                    t0, old, old_nr, old_min = self._scans[j]
+                    both = (np.isfinite(old) & (old >= old_min) & ~old_nr & np.isfinite(r)
+                            & (r >= scan.range_min_m) & ~no_ret) if old.shape == r.shape else None
+                    if both is not None and np.count_nonzero(both) >= c.min_returns:
+                        motion = float(np.median(np.abs(r[both] - old[both])))
                         tel["scan_motion_m"] = motion
                         if motion > self.scan_threshold_m:
                             found = ("encoder_scan_disagree",
@@ -228,7 +281,9 @@ class SensorFaultMonitor:
         # -- the depth row
         row = obs.depth
         if row is not None:
-            frac = invalid_fraction(row.depth_m)
+            d = np.asarray(row.depth_m, dtype=np.float64)
+            n_bad = scan_summary(d, _EMPTY, 0.0, np.zeros(d.shape[0], np.bool_))[0] if d.size else 0
+            frac = n_bad / d.size if d.size else 0.0
             tel["depth_invalid_frac"] = frac
             self._bad_depth = self._bad_depth + 1 if frac > c.invalid_fraction else 0
             if found is None and self._bad_depth >= c.invalid_periods:

@@ -20,7 +20,7 @@ batched form (:data:`BATCHED_NAVIGATORS`: ``goto``) decide for all robots in one
 other navigator runs one instance per robot on the batched physics and sensing.
 
 Not supported (a typed :class:`~ftnav.errors.InputError` says so): dynamic obstacles, the depth
-camera, the diagnosis layer.
+camera, the diagnosis layer, injected sensor faults (and so the sensor-fault guard of the loop).
 
 >>> from ftnav.scenario import load_scenario
 >>> sim = BatchSimulator([load_scenario("default")] * 3)
@@ -200,6 +200,8 @@ def _check_scenario(sc: Scenario) -> None:
         raise InputError(sc.source, "sensors.laser", "the batched simulator needs a laser")
     if sc.model.diagnosis.enabled:
         raise InputError(sc.source, "diagnosis.enabled", "the batched simulator has no diagnosis layer")
+    if sc.sensor_faults:  # injected sensor faults and their guard live in ftnav.sim.loop only
+        raise InputError(sc.source, "faults", "the batched simulator has no sensor faults (use ftnav.sim.loop.run)")
     n_sub = sc.model.control_dt_s / sc.model.physics_dt_s
     if abs(n_sub - round(n_sub)) > 1e-9:
         raise InputError(sc.source, "control_dt_s", "must be a whole multiple of physics_dt_s")
