@@ -122,6 +122,57 @@ class PolygonModel(_M):
     type: Literal["polygon"]
     points: list[XY] = Field(min_length=3, max_length=MAX_ITEMS)
 
+    @model_validator(mode="after")
+    def _simple(self) -> PolygonModel:
+        reason = _polygon_problem(np.asarray(self.points, dtype=float))
+        if reason:
+            raise ValueError(reason)
+        return self
+
+
+def _polygon_problem(p: np.ndarray) -> str:
+    """Why the polygon ``p`` ``(n, 2)`` (vertices in order, not closed) is not a simple polygon
+    of positive area, or ``""``: a repeated consecutive vertex, (near) zero area, or two edges
+    that cross or touch other than at their shared vertex.
+
+    >>> _polygon_problem(np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float))
+    ''
+    >>> _polygon_problem(np.array([[0, 0], [2, 1], [2, 0], [0, 2]], float))
+    'edges 0 and 2 cross (the polygon is self-intersecting)'
+    """
+    n = len(p)
+    q = np.roll(p, -1, axis=0)
+    d = q - p
+    scale = max(float(np.abs(p).max()), 1.0)
+    if np.any(np.hypot(d[:, 0], d[:, 1]) <= 1e-12 * scale):
+        return "has a repeated consecutive vertex (a zero-length edge)"
+    area = 0.5 * abs(float(np.sum(p[:, 0] * q[:, 1] - q[:, 0] * p[:, 1])))
+    if area <= 1e-12 * scale * scale:
+        return "has zero area"
+    if n > 4000:  # the O(n^2) edge test below is for hand-written polygons
+        return ""
+
+    def orient(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+        return np.sign((b[..., 0] - a[..., 0]) * (c[..., 1] - a[..., 1])
+                       - (b[..., 1] - a[..., 1]) * (c[..., 0] - a[..., 0]))
+
+    for i in range(n - 2):
+        j = np.arange(i + 2, n if i > 0 else n - 1)  # skip the two edges sharing a vertex with i
+        if j.size == 0:
+            continue
+        a, b, c, e = p[i], q[i], p[j], q[j]
+        o1, o2 = orient(a, b, c), orient(a, b, e)
+        o3, o4 = orient(c, e, a[None, :]), orient(c, e, b[None, :])
+        cross = (o1 * o2 <= 0) & (o3 * o4 <= 0)
+        # collinear but disjoint segments pass the sign test: require overlapping bounding boxes
+        lo1, hi1 = np.minimum(a, b), np.maximum(a, b)
+        lo2, hi2 = np.minimum(c, e), np.maximum(c, e)
+        boxes = np.all((lo1 <= hi2) & (lo2 <= hi1), axis=1)
+        hit = np.flatnonzero(cross & boxes)
+        if hit.size:
+            return f"edges {i} and {int(j[hit[0]])} cross (the polygon is self-intersecting)"
+    return ""
+
 
 class WallModel(_M):
     type: Literal["wall"]
