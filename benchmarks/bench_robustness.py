@@ -46,6 +46,7 @@ import numpy as np
 import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import RESULTS_DIR as RESULTS  # noqa: E402
 from _common import machine_info, write_result  # noqa: E402
 
 SECRET = "SECRET-CONTENT-7731"
@@ -674,9 +675,13 @@ def main() -> int:
         print(f"corpus: {n_all} files in {root}; running {len(cases)}", file=sys.stderr)
         results: list[dict] = []
         run_fn: Callable[[Case], dict] = run_case
-        with ThreadPoolExecutor(args.workers) as ex:
+        jsonl = RESULTS / ("robustness_cases_quick.jsonl" if args.quick else "robustness_cases.jsonl")
+        jsonl.unlink(missing_ok=True)
+        with ThreadPoolExecutor(args.workers) as ex, open(jsonl, "a") as f:
             for rec in ex.map(run_fn, cases):
                 results.append(rec)
+                f.write(json.dumps(rec) + "\n")
+                f.flush()
                 if rec["verdict"] != "clean":
                     print(f"  {rec['verdict'].upper():9s} [{rec['class']}] {rec['case']}: {rec['stderr'][-300:]}",
                           file=sys.stderr, flush=True)

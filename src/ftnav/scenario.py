@@ -36,14 +36,14 @@ __all__ = ["ScenarioModel", "Scenario", "load_scenario", "builtin_names", "scena
 # Physical ranges: every number that loads is one the simulator can integrate without overflow or
 # NaN (1e6 m / 1e6 s is far beyond any robot scene; speeds and biases are robot-sized).
 LIMIT = 1e6
-Pos = Annotated[float, Field(gt=0, le=LIMIT, allow_inf_nan=False)]
-NonNeg = Annotated[float, Field(ge=0, le=LIMIT, allow_inf_nan=False)]
-Finite = Annotated[float, Field(ge=-LIMIT, le=LIMIT, allow_inf_nan=False)]
-Speed = Annotated[float, Field(ge=0, le=100.0, allow_inf_nan=False)]
+Pos = Annotated[float, Field(strict=True, gt=0, le=LIMIT, allow_inf_nan=False)]
+NonNeg = Annotated[float, Field(strict=True, ge=0, le=LIMIT, allow_inf_nan=False)]
+Finite = Annotated[float, Field(strict=True, ge=-LIMIT, le=LIMIT, allow_inf_nan=False)]
+Speed = Annotated[float, Field(strict=True, ge=0, le=100.0, allow_inf_nan=False)]
 """m/s: up to 100 (a robot, not a projectile)."""
-Bias = Annotated[float, Field(ge=-10.0, le=10.0, allow_inf_nan=False)]
+Bias = Annotated[float, Field(strict=True, ge=-10.0, le=10.0, allow_inf_nan=False)]
 """m/s: a wheel-speed bias up to 10 in magnitude."""
-Resolution = Annotated[float, Field(ge=1e-4, le=1e3, allow_inf_nan=False)]
+Resolution = Annotated[float, Field(strict=True, ge=1e-4, le=1e3, allow_inf_nan=False)]
 """m per cell."""
 XY = tuple[Finite, Finite]
 MAX_ITEMS = 100_000
@@ -70,18 +70,18 @@ class ActuatorModel(_M):
 
 
 class LaserModel(_M):
-    fov_deg: Annotated[float, Field(gt=0, le=360)] = 200.0
-    n_beams: Annotated[int, Field(ge=1, le=100_000)] = 200
+    fov_deg: Annotated[float, Field(strict=True, gt=0, le=360)] = 200.0
+    n_beams: Annotated[int, Field(strict=True, ge=1, le=100_000)] = 200
     range_min_m: NonNeg = 0.02
     range_max_m: Pos = 4.0
     noise_std_m: NonNeg = 0.005
     mount_x_m: Finite | None = None  # default: the robot's front (its radius for a disc, as in the paper)
-    n_sectors: Annotated[int, Field(ge=0, le=3600)] = 20
+    n_sectors: Annotated[int, Field(strict=True, ge=0, le=3600)] = 20
 
 
 class DepthModel(_M):
-    n_cols: Annotated[int, Field(ge=1, le=10_000)] = 640
-    fov_deg: Annotated[float, Field(gt=0, lt=180)] = 57.0
+    n_cols: Annotated[int, Field(strict=True, ge=1, le=10_000)] = 640
+    fov_deg: Annotated[float, Field(strict=True, gt=0, lt=180)] = 57.0
     range_min_m: NonNeg = 0.5
     range_max_m: Pos = 6.0
     noise_std_m: NonNeg = 0.005
@@ -89,7 +89,7 @@ class DepthModel(_M):
 
 
 class EncoderModel(_M):
-    ticks_per_rev: Annotated[int, Field(ge=1, le=10**8)] = 2578
+    ticks_per_rev: Annotated[int, Field(strict=True, ge=1, le=10**8)] = 2578
     slip_std: NonNeg = 0.002
 
 
@@ -255,8 +255,8 @@ class FaultModel(_M):
     end_s: Pos | None = None
     bias_left_mps: Bias = 0.0
     bias_right_mps: Bias = 0.0
-    gain_left: Annotated[float, Field(ge=0, le=2)] = 1.0
-    gain_right: Annotated[float, Field(ge=0, le=2)] = 1.0
+    gain_left: Annotated[float, Field(strict=True, ge=0, le=2)] = 1.0
+    gain_right: Annotated[float, Field(strict=True, ge=0, le=2)] = 1.0
     wheel: Literal["left", "right", "both"] | None = None
 
     @model_validator(mode="after")
@@ -293,18 +293,21 @@ class ScenarioModel(_M):
     goal: PointModel
     waypoints: Annotated[list[PointModel], Field(max_length=MAX_ITEMS)] = []
     goal_tolerance_m: Pos = 0.1
-    time_limit_s: Annotated[float, Field(gt=0, le=1e6)] = 300.0
-    physics_dt_s: Annotated[float, Field(gt=0, le=1.0)] = 0.01
-    control_dt_s: Annotated[float, Field(gt=0, le=10.0)] = 0.1
-    v_max_mps: Annotated[float, Field(gt=0, le=100.0, allow_inf_nan=False)] | None = None
+    time_limit_s: Annotated[float, Field(strict=True, gt=0, le=1e6)] = 300.0
+    physics_dt_s: Annotated[float, Field(strict=True, ge=1e-5, le=1.0)] = 0.01
+    control_dt_s: Annotated[float, Field(strict=True, gt=0, le=10.0)] = 0.1
+    v_max_mps: Annotated[float, Field(strict=True, gt=0, le=100.0, allow_inf_nan=False)] | None = None
     navigator: NavigatorModel = NavigatorModel()
     faults: Annotated[list[FaultModel], Field(max_length=1000)] = []
     diagnosis: DiagnosisModel = DiagnosisModel()
-    seed: Annotated[int, Field(ge=0, le=2**63 - 1)] = 0
+    seed: Annotated[int, Field(strict=True, ge=0, le=2**63 - 1)] = 0
 
     @model_validator(mode="after")
     def _timing(self) -> ScenarioModel:
         ratio = self.control_dt_s / self.physics_dt_s
+        if ratio > 10_000:
+            raise ConfigError("", "physics_dt_s", f"control_dt_s / physics_dt_s must be at most 10000 physics "
+                              f"steps per control period, got {ratio:.3g}")
         if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
             raise ConfigError(
                 "",

@@ -339,7 +339,7 @@ def _floats(tok: list[str], lo: int, hi: int, what: str) -> list[float]:
 
 def _finite(vals: list[float], what: str) -> None:
     if not all(math.isfinite(v) for v in vals):
-        raise ValueError(f"{what}: non-finite pose value")
+        raise ValueError(f"{what}: non-finite pose or time value")
 
 
 def carmen_beam_angles(n: int, start_rad: float = -math.pi / 2,
@@ -549,7 +549,7 @@ def _carmen_laser(tok: list[str], name: str):
             raise ValueError(f"{name}: expected {need + 1} fields for {nb} beams, got {len(tok)}")
         rng = np.asarray(_floats(tok, 2, 2 + nb, name), dtype=np.float32)
         v = _floats(tok, 2 + nb, 2 + nb + 7, name)
-        _finite(v[:6], name)
+        _finite(v[:7], name)
         yaw = math.pi if name == "RLASER" else 0.0
         return (rng, (v[0], v[1], v[2]), (v[3], v[4], v[5]), v[6],
                 (nb, -math.pi / 2, None), (0.0, 0.0, yaw))
@@ -573,7 +573,7 @@ def _carmen_laser(tok: list[str], name: str):
     if nrem < 0 or len(tok) < base + 13:
         raise ValueError(f"{name}: expected {base + 14} fields, got {len(tok)}")
     v = _floats(tok, base, base + 12, name)
-    _finite(v[:6], name)
+    _finite([*v[:6], v[11]], name)
     laser_pose = np.array(v[0:3])
     robot_pose = np.array(v[3:6])
     m = relative(robot_pose, laser_pose)

@@ -63,6 +63,13 @@ __all__ = [
 MODES = ("trinary", "scale", "raw")
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 _PGM_WHITESPACE = b" \t\n\r\v\f"
+MIN_RESOLUTION_M = 1e-6
+"""Finest map resolution accepted (m per cell)."""
+MAX_RESOLUTION_M = 1000.0
+"""Coarsest map resolution accepted (m per cell)."""
+MAX_EXTENT_M = 1e7
+"""Largest map extent and origin coordinate accepted (m): beyond it metres lose centimetres."""
+
 _REQUIRED = ("image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh")
 _KNOWN = (*_REQUIRED, "mode")
 
@@ -345,13 +352,13 @@ def _read_bytes(path: str | os.PathLike[str], field: str) -> bytes:
 def _number(doc: dict, key: str, fname: str) -> float:
     v = doc[key]
     if isinstance(v, bool) or not isinstance(v, int | float | str):
-        raise MapFormatError(fname, key, f"expected a number, got {type(v).__name__} {v!r}")
+        raise MapFormatError(fname, key, f"expected a number, got {type(v).__name__} {str(v)[:40]!r}")
     try:
         x = float(v)  # yaml-cpp also reads '5e-2', which PyYAML's YAML 1.1 leaves a string
     except ValueError:
-        raise MapFormatError(fname, key, f"expected a number, got {v!r}") from None
+        raise MapFormatError(fname, key, f"expected a number, got {str(v)[:40]!r}") from None
     if not math.isfinite(x):
-        raise MapFormatError(fname, key, f"must be finite, got {v!r}")
+        raise MapFormatError(fname, key, f"must be finite, got {str(v)[:40]!r}")
     return x
 
 
@@ -422,10 +429,16 @@ def load_ros_map(yaml_path: str | os.PathLike[str]) -> RosMap:
     resolution = _number(doc, "resolution", fname)
     if resolution <= 0:
         raise MapFormatError(fname, "resolution", f"must be > 0, got {doc['resolution']!r}")
+    if not MIN_RESOLUTION_M <= resolution <= MAX_RESOLUTION_M:
+        raise MapFormatError(fname, "resolution", f"must be in [{MIN_RESOLUTION_M:g}, {MAX_RESOLUTION_M:g}] m "
+                             f"per cell, got {resolution:g}")
     origin = doc["origin"]
     if not isinstance(origin, list) or len(origin) != 3:
-        raise MapFormatError(fname, "origin", f"expected [x, y, yaw], got {origin!r}")
+        raise MapFormatError(fname, "origin", f"expected [x, y, yaw], got {str(origin)[:60]}")
     ox, oy, oyaw = (_number({"origin": o}, "origin", fname) for o in origin)
+    if max(abs(ox), abs(oy)) > MAX_EXTENT_M or abs(oyaw) > 100.0:
+        raise MapFormatError(fname, "origin", f"must be within {MAX_EXTENT_M:g} m (and a yaw within 100 rad), "
+                             f"got [{ox:g}, {oy:g}, {oyaw:g}]")
     negate = doc["negate"]
     if negate not in (0, 1) or not isinstance(negate, int):  # bool is an int
         raise MapFormatError(fname, "negate", f"expected 0, 1, true or false, got {negate!r}")
@@ -441,6 +454,9 @@ def load_ros_map(yaml_path: str | os.PathLike[str]) -> RosMap:
     cells = lut[grey]
     if alpha is not None and mode != "raw":
         cells[alpha < 255] = -1
+    if max(cells.shape) * resolution > MAX_EXTENT_M:
+        raise MapFormatError(fname, "resolution", f"{cells.shape[1]} x {cells.shape[0]} cells of {resolution:g} m "
+                             f"span more than {MAX_EXTENT_M:g} m")
     grid = Grid(np.ascontiguousarray(cells[::-1]), resolution, (ox, oy), oyaw)
     extra = tuple(sorted(str(k) for k in doc if k not in _KNOWN))
     return RosMap(grid, ypath, image_path, resolution, (ox, oy, oyaw), bool(negate),
