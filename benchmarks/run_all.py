@@ -37,6 +37,8 @@ PLAN = [
     ("bench_batch.py", "batch", ".venv"),
     ("bench_scale.py", "scale", ".venv"),
     ("bench_batchsim.py", "batchsim", ".venv"),
+    ("bench_sensor_faults.py", "sensor_faults", ".venv"),
+    ("bench_robustness.py", "robustness", ".venv"),
 ]
 
 

@@ -20,10 +20,8 @@ __all__ = ["check_state", "check_readings"]
 
 
 def _finite(a: NDArray[np.float64]) -> bool:
-    for v in a.flat:
-        if not math.isfinite(v):
-            return False
-    return True
+    # a sum is finite iff every term is (the state is bounded far below overflow by the schema)
+    return math.isfinite(sum(a.tolist()))  # tolist + sum: faster than numpy on a few values
 
 
 def check_state(step: int, t_s: float, **arrays: NDArray[np.float64]) -> None:
@@ -36,6 +34,11 @@ def check_state(step: int, t_s: float, **arrays: NDArray[np.float64]) -> None:
     ...
     ftnav.errors.SimulationError: step 3 (t=0.30 s): pose is not finite: [0, inf, 0.5]
     """
+    total = 0.0
+    for a in arrays.values():
+        total += sum(a.tolist())
+    if math.isfinite(total):
+        return
     for name, a in arrays.items():
         if not _finite(a):
             vals = ", ".join(f"{float(v):.4g}" for v in np.ravel(a)[:6])
@@ -45,9 +48,9 @@ def check_state(step: int, t_s: float, **arrays: NDArray[np.float64]) -> None:
 def check_readings(step: int, t_s: float, laser: LaserScan | None, depth: DepthRow | None) -> None:
     """Raise :class:`SimulationError` when the simulated laser or depth reading holds a NaN
     (the simulator's own sensors never produce one; an injected fault is applied after this)."""
-    if laser is not None and np.isnan(laser.ranges_m).any():
+    if laser is not None and math.isnan(laser.ranges_m.sum()):
         n = int(np.count_nonzero(np.isnan(laser.ranges_m)))
         raise SimulationError(f"laser scan has {n} NaN ranges", step, t_s)
-    if depth is not None and np.isnan(depth.depth_m).any():
+    if depth is not None and math.isnan(depth.depth_m.sum()):
         n = int(np.count_nonzero(np.isnan(depth.depth_m)))
         raise SimulationError(f"depth row has {n} NaN columns", step, t_s)
