@@ -5,12 +5,13 @@ half (a killed run loses nothing already written).
 
 In: :func:`read_input_bytes` opens only regular files (no devices, FIFOs or folders) and
 refuses one larger than its limit before reading it; :func:`load_yaml` parses with libyaml's C
-loader where present, rejects duplicate keys, aliases, nesting deeper than ``max_depth`` and
-documents of more than ``max_nodes`` nodes, checked on the event stream before any object is
-built; :func:`read_npz` / :func:`read_npy` read the array headers (shape, dtype) before
-allocating anything, refuse sizes over their limit and object arrays, and read only the
-members asked for. Errors are :class:`ftnav.errors.InputError` (or the subclass the caller names) with file,
-field and reason, and never quote the file's content.
+loader where present, rejects duplicate keys, aliases, nesting deeper than ``max_depth``,
+documents of more than ``max_nodes`` nodes and mappings of more than ``max_keys`` keys,
+checked on the event stream before any object is built; :func:`read_npz` / :func:`read_npy`
+read the array headers (shape, dtype) before allocating anything, refuse sizes over their
+limit and object arrays, and read only the members asked for. Errors are
+:class:`ftnav.errors.InputError` (or the subclass the caller names) with file, field and
+reason, and never quote the file's content.
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ from numpy.typing import NDArray
 from ftnav.errors import InputError
 
 __all__ = ["atomic_path", "atomic_write_bytes", "atomic_write_text", "read_input_bytes", "load_yaml",
-           "read_npz", "read_npy", "MAX_YAML_BYTES", "MAX_YAML_DEPTH", "MAX_YAML_NODES",
+           "read_npz", "read_npy", "MAX_YAML_BYTES", "MAX_YAML_DEPTH", "MAX_YAML_NODES", "MAX_YAML_KEYS",
            "MAX_NPZ_FILE_BYTES", "MAX_NPZ_ARRAY_BYTES", "MAX_NPZ_MEMBERS"]
 
 MAX_YAML_BYTES = 16 * 2**20
@@ -42,6 +43,8 @@ MAX_YAML_DEPTH = 32
 """Deepest nesting of lists and mappings in a YAML file (a scenario needs 5)."""
 MAX_YAML_NODES = 500_000
 """Most scalars, lists and mappings in one YAML document."""
+MAX_YAML_KEYS = 10_000
+"""Most keys in one YAML mapping (a scenario's largest has about 30; long data are lists)."""
 
 MAX_NPZ_FILE_BYTES = 512 * 2**20
 """Largest ``.npz`` / ``.npy`` file opened (bytes, as stored on disk)."""
@@ -54,6 +57,8 @@ MAX_NPZ_MEMBERS = 4096
 _NPY_KINDS = "biufU"
 """dtype kinds an array file may hold: bool, integers, floats and unicode strings (never object
 arrays, structured records, bytes or dates)."""
+
+_NODE_EVENTS = (yaml.ScalarEvent, yaml.SequenceStartEvent, yaml.MappingStartEvent)
 
 _Loader: Any = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
@@ -117,7 +122,8 @@ def read_input_bytes(path: str | os.PathLike[str], field: str, max_bytes: int,
 
 
 def load_yaml(text: str | bytes, source: str, field: str = "", *, error: type[InputError] = InputError,
-              max_depth: int = MAX_YAML_DEPTH, max_nodes: int = MAX_YAML_NODES) -> Any:
+              max_depth: int = MAX_YAML_DEPTH, max_nodes: int = MAX_YAML_NODES,
+              max_keys: int = MAX_YAML_KEYS) -> Any:
     r"""Parse one YAML document safely (see the module docstring); ``field`` names what is
     parsed in the error (``""`` for a whole file).
 
@@ -147,19 +153,27 @@ def load_yaml(text: str | bytes, source: str, field: str = "", *, error: type[In
 
     try:
         depth = nodes = 0
+        # per open collection: the number of children seen in it, or -1 for a sequence
+        children: list[int] = []
         loader = _UniqueKeyLoader(text)
         try:
             while loader.check_event():
                 ev = loader.get_event()
                 if isinstance(ev, yaml.AliasEvent):
                     raise fail(ev.start_mark, "YAML aliases (*name) are not accepted")
+                if children and children[-1] >= 0 and isinstance(ev, _NODE_EVENTS):
+                    children[-1] += 1
+                    if children[-1] > 2 * max_keys:
+                        raise fail(ev.start_mark, f"a mapping of more than {max_keys} keys")
                 if isinstance(ev, (yaml.SequenceStartEvent, yaml.MappingStartEvent)):
                     depth += 1
                     nodes += 1
+                    children.append(0 if isinstance(ev, yaml.MappingStartEvent) else -1)
                     if depth > max_depth:
                         raise fail(ev.start_mark, f"nested more than {max_depth} levels deep")
                 elif isinstance(ev, (yaml.SequenceEndEvent, yaml.MappingEndEvent)):
                     depth -= 1
+                    children.pop()
                 elif isinstance(ev, yaml.ScalarEvent):
                     nodes += 1
                 if nodes > max_nodes:

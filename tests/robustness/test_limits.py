@@ -121,3 +121,10 @@ def test_cli_numbers_give_the_one_line_error(args, needle, capsys):
         code = e.code
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and err[0].startswith("ftnav: error: ") and needle in err[0]
+
+
+def test_a_mapping_of_too_many_keys_is_refused_before_it_is_built():
+    text = "\n".join(f"k{i}: {i}" for i in range(10_001))
+    with pytest.raises(InputError, match="line 10001: a mapping of more than 10000 keys"):
+        load_yaml(text, "big.yaml")
+    assert len(load_yaml("a: [" + ", ".join(["1"] * 20_000) + "]", "long.yaml")["a"]) == 20_000  # lists may be long
