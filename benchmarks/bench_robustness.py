@@ -662,6 +662,8 @@ def main() -> int:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--only", default=None, help="comma list of classes to run")
     ap.add_argument("--keep", action="store_true", help="keep the corpus folder")
+    ap.add_argument("--case", action="append", default=[],
+                    help="only the cases whose name contains this text (repeatable)")
     args = ap.parse_args()
     root = Path(tempfile.mkdtemp(prefix="ftnav-hostile-"))
     t0 = time.perf_counter()
@@ -670,6 +672,8 @@ def main() -> int:
         n_all = len(cases)
         if args.only:
             cases = [k for k in cases if k.cls in args.only.split(",")]
+        if args.case:
+            cases = [k for k in cases if any(t in k.name for t in args.case)]
         if args.quick:
             cases = cases[::25]
         print(f"corpus: {n_all} files in {root}; running {len(cases)}", file=sys.stderr)

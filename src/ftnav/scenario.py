@@ -71,16 +71,16 @@ class ActuatorModel(_M):
 
 class LaserModel(_M):
     fov_deg: Annotated[float, Field(strict=True, gt=0, le=360)] = 200.0
-    n_beams: Annotated[int, Field(strict=True, ge=1, le=100_000)] = 200
+    n_beams: Annotated[int, Field(ge=1, le=100_000)] = 200
     range_min_m: NonNeg = 0.02
     range_max_m: Pos = 4.0
     noise_std_m: NonNeg = 0.005
     mount_x_m: Finite | None = None  # default: the robot's front (its radius for a disc, as in the paper)
-    n_sectors: Annotated[int, Field(strict=True, ge=0, le=3600)] = 20
+    n_sectors: Annotated[int, Field(ge=0, le=3600)] = 20
 
 
 class DepthModel(_M):
-    n_cols: Annotated[int, Field(strict=True, ge=1, le=10_000)] = 640
+    n_cols: Annotated[int, Field(ge=1, le=10_000)] = 640
     fov_deg: Annotated[float, Field(strict=True, gt=0, lt=180)] = 57.0
     range_min_m: NonNeg = 0.5
     range_max_m: Pos = 6.0
@@ -89,7 +89,7 @@ class DepthModel(_M):
 
 
 class EncoderModel(_M):
-    ticks_per_rev: Annotated[int, Field(strict=True, ge=1, le=10**8)] = 2578
+    ticks_per_rev: Annotated[int, Field(ge=1, le=10**8)] = 2578
     slip_std: NonNeg = 0.002
 
 
@@ -300,7 +300,7 @@ class ScenarioModel(_M):
     navigator: NavigatorModel = NavigatorModel()
     faults: Annotated[list[FaultModel], Field(max_length=1000)] = []
     diagnosis: DiagnosisModel = DiagnosisModel()
-    seed: Annotated[int, Field(strict=True, ge=0, le=2**63 - 1)] = 0
+    seed: Annotated[int, Field(ge=0, le=2**63 - 1)] = 0
 
     @model_validator(mode="after")
     def _timing(self) -> ScenarioModel:
