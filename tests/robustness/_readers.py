@@ -56,6 +56,18 @@ def _npy(p: Path) -> Any:
     return _read_path(p)
 
 
+def _barn_cylinders(p: Path) -> Any:
+    from ftnav.world.barn import _read_cylinders
+
+    return _read_cylinders(p)
+
+
+def _barn_grid(p: Path) -> Any:
+    from ftnav.world.barn import _read_grid
+
+    return _read_grid(p)
+
+
 def _carmen(p: Path) -> Any:
     from ftnav.io.robotlog import read_carmen
 
@@ -70,7 +82,8 @@ def _breezyslam(p: Path) -> Any:
 
 READERS: dict[str, Callable[[Path], Any]] = {
     "scenario": _scenario, "movingai_map": _movingai_map, "movingai_scen": _movingai_scen,
-    "ros_map": _ros_map, "drnn_weights": _drnn_weights, "npy": _npy, "carmen": _carmen,
+    "ros_map": _ros_map, "drnn_weights": _drnn_weights, "npy": _npy, "barn_cylinders": _barn_cylinders,
+    "barn_grid": _barn_grid, "carmen": _carmen,
     "breezyslam": _breezyslam,
 }
 

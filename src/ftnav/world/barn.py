@@ -240,6 +240,10 @@ def _read_text(path: Path) -> str:
     return text.replace("\r\n", "\n").replace("\r", "\n")  # universal newlines, as text mode reads
 
 
+_MAX_COORD_M = 100.0
+_MAX_RADIUS_M = 10.0
+
+
 def _read_cylinders(path: Path) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
     """``x,y,radius,kind`` CSV -> ``(K, 3)`` [x, y, r] and ``(K,)`` is-wall."""
     fname = str(path)
@@ -259,11 +263,14 @@ def _read_cylinders(path: Path) -> tuple[NDArray[np.float64], NDArray[np.bool_]]
         try:
             x, y, r = (float(v) for v in row[:3])
         except ValueError:
-            raise MapFormatError(fname, f"line {lineno}", f"not a number in {row[:3]}") from None
+            raise MapFormatError(fname, f"line {lineno}", f"not a number in {str(row[:3])[:80]}") from None
         if not all(math.isfinite(v) for v in (x, y, r)):
             raise MapFormatError(fname, f"line {lineno}", "x, y and radius must be finite")
         if r <= 0:
             raise MapFormatError(fname, f"line {lineno}", f"radius must be > 0, got {r}")
+        if max(abs(x), abs(y)) > _MAX_COORD_M or r > _MAX_RADIUS_M:
+            raise MapFormatError(fname, f"line {lineno}", f"x, y within {_MAX_COORD_M:g} m and radius up to "
+                                 f"{_MAX_RADIUS_M:g} m expected (BARN is 4.5 m x 15 m), got {x:g}, {y:g}, {r:g}")
         kind = row[3].strip()
         if kind not in ("wall", "obstacle"):
             raise MapFormatError(
