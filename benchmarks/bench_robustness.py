@@ -263,7 +263,8 @@ def ros_cases(c: Corpus) -> None:
         for v in vals:
             add(f"{fld} = {str(v)[:30]}", dict(GOOD_ROS, **{fld: v}))
     add("missing image key", {k: v for k, v in GOOD_ROS.items() if k != "image"})
-    add("unknown key", dict(GOOD_ROS, colour="red"))
+    # (an unknown key is not a corpus case: map_server ignores extra keys and so does the reader, which
+    # lists them in RosMap.extra_keys)
     add("duplicate key", yaml.safe_dump(GOOD_ROS) + "resolution: 0.1\n")
     add("deep nesting", "image: " + "[" * 20000 + "]" * 20000)
     add("yaml is binary", os.urandom(512))
