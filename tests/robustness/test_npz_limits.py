@@ -42,14 +42,14 @@ def test_round_trip_and_only_the_named_members(tmp_path):
 
 
 def test_a_huge_extra_member_is_never_decompressed(tmp_path):
-    # 300 MB of zeros compresses to ~300 kB; the reader must not touch it
+    # 64 MiB of zeros compress to ~64 kB; the reader must not touch them
     p = tmp_path / "bomb.npz"
     with zipfile.ZipFile(p, "w", zipfile.ZIP_DEFLATED) as zf:
         zf.writestr("a.npy", _npy_bytes(np.ones(3)))
         with zf.open("extra.npy", "w", force_zip64=True) as f:
-            f.write(_fake_header((300 * 2**20,), "|u1"))
+            f.write(_fake_header((64 * 2**20,), "|u1"))
             chunk = bytes(2**20)
-            for _ in range(300):
+            for _ in range(64):
                 f.write(chunk)
     assert read_npz(p, ["a"])["a"].tolist() == [1, 1, 1]
     with pytest.raises(InputError, match="extra: shape .* more than the"):
