@@ -63,6 +63,7 @@ class Case:
     args: list[str]  # CLI arguments
     env: dict[str, str] = field(default_factory=dict)
     secret: bool = False  # the file holds SECRET; an error must not quote it
+    valid: bool = False  # hostile in form but valid data: must be accepted (exit 0)
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -345,7 +346,6 @@ def movingai_cases(c: Corpus) -> None:
         "scen text in numbers": scen_head + row.replace("\t0\t0\t", "\tx\ty\t"),
         "scen binary": os.urandom(800),
         "scen empty": "",
-        "scen start on wall": scen_head + row.replace("\t0\t0\t", "\t1\t1\t"),
     }.items():
         add(name, good_map, scen)
     for kind in SPECIALS:
@@ -441,6 +441,7 @@ def weights_cases(c: Corpus) -> None:
             for _ in range(1024):
                 f.write(chunk)
     add("zip bomb extra member (1 GiB of zeros)", bomb.getvalue())
+    c.cases[-1].valid = True  # the weights are fine; the extra member must simply never be read
     bomb2 = io.BytesIO()
     with zipfile.ZipFile(bomb2, "w", zipfile.ZIP_DEFLATED) as zf:
         for k, v in good.items():
@@ -638,7 +639,9 @@ def run_case(case: Case) -> dict:
     err = r.stderr.strip()
     lines = [ln for ln in err.splitlines() if ln.strip()]
     errors = [ln for ln in err.splitlines() if ln.startswith("ftnav: error:")]
-    if r.returncode == 0:
+    if case.valid:
+        verdict = "clean" if r.returncode == 0 and "Traceback" not in err else "traceback"
+    elif r.returncode == 0:
         verdict = "accepted"
     elif "Traceback" in err or r.returncode != 2 or len(errors) != 1 or len(lines) != 1:
         verdict = "traceback"

@@ -128,3 +128,12 @@ def test_a_mapping_of_too_many_keys_is_refused_before_it_is_built():
     with pytest.raises(InputError, match="line 10001: a mapping of more than 10000 keys"):
         load_yaml(text, "big.yaml")
     assert len(load_yaml("a: [" + ", ".join(["1"] * 20_000) + "]", "long.yaml")["a"]) == 20_000  # lists may be long
+
+
+def test_plan_coordinates_of_400_digits_are_a_clean_error():
+    from ftnav.planning.plan_cli import _pair
+
+    with pytest.raises(InputError, match="--start: must be finite and within"):
+        _pair("9" * 400 + ",0", "--start", True)
+    with pytest.raises(InputError, match="--goal: must be finite"):
+        _pair("nan,0", "--goal", False)

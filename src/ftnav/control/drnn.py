@@ -162,6 +162,10 @@ def build_input(
 # ----------------------------------------------------------------------------------------------
 
 
+MAX_WEIGHT = 1e6
+"""Largest weight magnitude a weight file may hold (trained networks stay below 100)."""
+
+
 @dataclass(frozen=True, slots=True)
 class DRNNConfig:
     """Architecture and initialisation of a :class:`DRNN`.
@@ -719,6 +723,9 @@ class DRNN:
                 raise InputError(fname, name, f"shape {a.shape}, architecture needs {shape}")
             if not np.all(np.isfinite(a)):
                 raise InputError(fname, name, "contains NaN or inf")
+            if a.size and float(np.max(np.abs(a))) > MAX_WEIGHT:
+                raise InputError(fname, name, f"a weight of magnitude over {MAX_WEIGHT:g} (the network would "
+                                 "overflow at run time)")
             w[name] = np.array(a, dtype=np.float64)
         norm = _get(meta, "normalisation", dict, fname)
         norms = {}

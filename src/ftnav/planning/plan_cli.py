@@ -79,9 +79,10 @@ def _pair(text: str, field: str, as_int: bool) -> tuple[float, float]:
         vals = [int(v) if as_int else float(v) for v in parts]
     except ValueError:
         kind = "integers" if as_int else "numbers"
-        raise InputError("<command line>", field, f"expected X,Y {kind}, got {text!r}") from None
-    if not all(np.isfinite(vals)) or max(abs(v) for v in vals) > 1e7:
-        raise InputError("<command line>", field, f"must be finite and within +-1e7, got {text!r}")
+        raise InputError("<command line>", field, f"expected X,Y {kind}, got {text[:40]!r}") from None
+    # magnitude first: math.isfinite of a 400-digit integer raises OverflowError
+    if max(abs(v) for v in vals) > 1e7 or not all(math.isfinite(v) for v in vals):
+        raise InputError("<command line>", field, f"must be finite and within +-1e7, got {text[:40]!r}")
     return vals[0], vals[1]
 
 

@@ -63,6 +63,8 @@ __all__ = [
 MODES = ("trinary", "scale", "raw")
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 _PGM_WHITESPACE = b" \t\n\r\v\f"
+_EOL = re.compile(rb"[\r\n]")
+
 MIN_RESOLUTION_M = 1e-6
 """Finest map resolution accepted (m per cell)."""
 MAX_RESOLUTION_M = 1000.0
@@ -191,8 +193,8 @@ def read_pgm(path: str | os.PathLike[str], data: bytes | None = None) -> tuple[N
             while pos < len(data) and data[pos] in _PGM_WHITESPACE:
                 pos += 1
             if pos < len(data) and data[pos] == ord("#"):
-                while pos < len(data) and data[pos] not in b"\r\n":
-                    pos += 1
+                m = _EOL.search(data, pos)  # not byte by byte: a comment may be megabytes long
+                pos = m.start() if m else len(data)
                 continue
             break
         if pos >= len(data):
@@ -202,6 +204,8 @@ def read_pgm(path: str | os.PathLike[str], data: bytes | None = None) -> tuple[N
         tok_start = pos
         while pos < len(data) and data[pos] not in _PGM_WHITESPACE and data[pos] != ord("#"):
             pos += 1
+            if pos - tok_start > 20:
+                raise MapFormatError(fname, name, "expected a decimal integer of at most 20 digits")
         tok = data[tok_start:pos]
         if not tok:
             raise MapFormatError(fname, name, "truncated: file ends in the header")
