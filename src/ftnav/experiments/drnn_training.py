@@ -292,8 +292,8 @@ def train_default(
     epochs = DEFAULT_EPOCHS if epochs is None else int(epochs)
     if isinstance(dataset, DrnnDataset):
         ds = dataset
-    elif dataset is not None and Path(dataset).is_file():
-        ds = DrnnDataset.load(dataset)
+    elif dataset is not None and (Path(dataset).is_file() or os.path.lexists(dataset)):
+        ds = DrnnDataset.load(dataset)  # a folder, FIFO or device is refused here, before any work
         if progress:
             stage(f"data set: read {dataset} ({ds.n_episodes} episodes)")
     else:

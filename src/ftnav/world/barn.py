@@ -241,6 +241,7 @@ def _read_text(path: Path) -> str:
 
 
 _MAX_COORD_M = 100.0
+_MAX_ROWS = 10_000
 _MAX_RADIUS_M = 10.0
 
 
@@ -251,6 +252,8 @@ def _read_cylinders(path: Path) -> tuple[NDArray[np.float64], NDArray[np.bool_]]
         rows = list(csv.reader(io.StringIO(_read_text(path))))
     except csv.Error as exc:
         raise MapFormatError(fname, "file", f"not a CSV file ({exc})") from None
+    if len(rows) > _MAX_ROWS:
+        raise MapFormatError(fname, f"line {_MAX_ROWS + 1}", f"more than {_MAX_ROWS} cylinders (BARN has at most 900)")
     if not rows or [h.strip() for h in rows[0]] != ["x", "y", "radius", "kind"]:
         raise MapFormatError(fname, "line 1", "expected header 'x,y,radius,kind'")
     xyr: list[tuple[float, float, float]] = []
