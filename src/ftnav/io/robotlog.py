@@ -41,6 +41,7 @@ from __future__ import annotations
 import gzip
 import math
 import os
+import stat
 import zlib
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
@@ -264,6 +265,10 @@ def _chain(start: NDArray[np.float64], inc: NDArray[np.float64]) -> NDArray[np.f
 # ------------------------------------------------------------------------------ line sources
 
 
+MAX_LINE_BYTES = 64 * 2**20
+"""Longest line read from a log (bytes; a 100,000-beam scan line is about 1 MB)."""
+
+
 class _Lines:
     """Numbered text lines of a plain or gzip file, read as a stream; decoding and truncation
     problems become :class:`LogFormatError` with the line number."""
@@ -274,6 +279,8 @@ class _Lines:
 
     def _open(self) -> tuple[IO[bytes], IO[bytes]]:
         try:
+            if not stat.S_ISREG(os.stat(self.path).st_mode):  # a FIFO would block, a device never end
+                raise LogFormatError(self.path, "", "is not a regular file (a folder, device, FIFO or socket)")
             raw = open(self.path, "rb")  # noqa: SIM115 - closed in __iter__
         except OSError as e:
             raise LogFormatError(self.path, "", f"cannot open: {e.strerror or e}") from None
@@ -288,12 +295,15 @@ class _Lines:
         try:
             while True:
                 try:
-                    chunk = f.readline()
+                    chunk = f.readline(MAX_LINE_BYTES + 1)  # bounded: a gzip bomb may be one huge line
                 except (EOFError, OSError, zlib.error, gzip.BadGzipFile) as e:
                     raise LogFormatError(self.path, f"line {self.lineno + 1}",
                                          f"truncated or corrupt compressed data ({e})") from None
                 if not chunk:
                     return
+                if len(chunk) > MAX_LINE_BYTES:
+                    raise LogFormatError(self.path, f"line {self.lineno + 1}",
+                                         f"longer than {MAX_LINE_BYTES} bytes")
                 self.lineno += 1
                 try:
                     text = chunk.decode("utf-8")
