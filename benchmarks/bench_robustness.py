@@ -683,7 +683,8 @@ def main() -> int:
         print(f"corpus: {n_all} files in {root}; running {len(cases)}", file=sys.stderr)
         results: list[dict] = []
         run_fn: Callable[[Case], dict] = run_case
-        jsonl = RESULTS / ("robustness_cases_quick.jsonl" if args.quick else "robustness_cases.jsonl")
+        jsonl = RESULTS / (("robustness_cases_quick" if args.quick else "robustness_cases")
+                           + ("_rerun" if args.case else "") + ".jsonl")
         jsonl.unlink(missing_ok=True)
         with ThreadPoolExecutor(args.workers) as ex, open(jsonl, "a") as f:
             for rec in ex.map(run_fn, cases):
@@ -708,7 +709,7 @@ def main() -> int:
           f"echoed content {summary['echoed_content']}")
     for cls, v in per_class.items():
         print(f"  {cls:14s} {v}")
-    write_result("robustness_quick" if args.quick else "robustness",
+    write_result(("robustness_quick" if args.quick else "robustness") + ("_rerun" if args.case else ""),
                  {"benchmark": "hostile input corpus through the CLI (60 s timeout, 1 GB RLIMIT_AS)",
                   "machine": machine_info(), "wall_s": time.perf_counter() - t0, "summary": summary,
                   "per_class": per_class, "failures": [r for r in results if r["verdict"] != "clean"],
