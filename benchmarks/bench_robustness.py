@@ -650,7 +650,7 @@ def run_case(case: Case) -> dict:
     else:
         verdict = "clean"
     return {"class": case.cls, "case": case.name, "verdict": verdict, "rc": r.returncode, "wall_s": round(wall, 2),
-            "stderr": (errors[0] if verdict == "clean" else err[-600:])}
+            "stderr": ((errors[0] if errors else "") if verdict == "clean" else err[-600:])}
 
 
 def build_corpus(root: Path) -> list[Case]:
