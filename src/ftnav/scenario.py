@@ -26,6 +26,7 @@ from ftnav.fileio import MAX_YAML_BYTES, load_yaml, read_input_bytes
 from ftnav.robot.actuator import ActuatorConfig, WheelFault
 from ftnav.robot.diffdrive import PRESETS, RobotParams
 from ftnav.robot.proprio import EncoderConfig, HeadingConfig
+from ftnav.sensors.faults import SensorFault
 from ftnav.sensors.types import DepthConfig, LaserConfig
 from ftnav.world.shapes import Circle, Polygon, Rect, Shape, Wall
 from ftnav.world.world import DynamicObstacle, World
@@ -35,14 +36,14 @@ __all__ = ["ScenarioModel", "Scenario", "load_scenario", "builtin_names", "scena
 # Physical ranges: every number that loads is one the simulator can integrate without overflow or
 # NaN (1e6 m / 1e6 s is far beyond any robot scene; speeds and biases are robot-sized).
 LIMIT = 1e6
-Pos = Annotated[float, Field(gt=0, le=LIMIT, allow_inf_nan=False)]
-NonNeg = Annotated[float, Field(ge=0, le=LIMIT, allow_inf_nan=False)]
-Finite = Annotated[float, Field(ge=-LIMIT, le=LIMIT, allow_inf_nan=False)]
-Speed = Annotated[float, Field(ge=0, le=100.0, allow_inf_nan=False)]
+Pos = Annotated[float, Field(strict=True, gt=0, le=LIMIT, allow_inf_nan=False)]
+NonNeg = Annotated[float, Field(strict=True, ge=0, le=LIMIT, allow_inf_nan=False)]
+Finite = Annotated[float, Field(strict=True, ge=-LIMIT, le=LIMIT, allow_inf_nan=False)]
+Speed = Annotated[float, Field(strict=True, ge=0, le=100.0, allow_inf_nan=False)]
 """m/s: up to 100 (a robot, not a projectile)."""
-Bias = Annotated[float, Field(ge=-10.0, le=10.0, allow_inf_nan=False)]
+Bias = Annotated[float, Field(strict=True, ge=-10.0, le=10.0, allow_inf_nan=False)]
 """m/s: a wheel-speed bias up to 10 in magnitude."""
-Resolution = Annotated[float, Field(ge=1e-4, le=1e3, allow_inf_nan=False)]
+Resolution = Annotated[float, Field(strict=True, ge=1e-4, le=1e3, allow_inf_nan=False)]
 """m per cell."""
 XY = tuple[Finite, Finite]
 MAX_ITEMS = 100_000
@@ -69,7 +70,7 @@ class ActuatorModel(_M):
 
 
 class LaserModel(_M):
-    fov_deg: Annotated[float, Field(gt=0, le=360)] = 200.0
+    fov_deg: Annotated[float, Field(strict=True, gt=0, le=360)] = 200.0
     n_beams: Annotated[int, Field(ge=1, le=100_000)] = 200
     range_min_m: NonNeg = 0.02
     range_max_m: Pos = 4.0
@@ -80,7 +81,7 @@ class LaserModel(_M):
 
 class DepthModel(_M):
     n_cols: Annotated[int, Field(ge=1, le=10_000)] = 640
-    fov_deg: Annotated[float, Field(gt=0, lt=180)] = 57.0
+    fov_deg: Annotated[float, Field(strict=True, gt=0, lt=180)] = 57.0
     range_min_m: NonNeg = 0.5
     range_max_m: Pos = 6.0
     noise_std_m: NonNeg = 0.005
@@ -120,6 +121,57 @@ class RectModel(_M):
 class PolygonModel(_M):
     type: Literal["polygon"]
     points: list[XY] = Field(min_length=3, max_length=MAX_ITEMS)
+
+    @model_validator(mode="after")
+    def _simple(self) -> PolygonModel:
+        reason = _polygon_problem(np.asarray(self.points, dtype=float))
+        if reason:
+            raise ValueError(reason)
+        return self
+
+
+def _polygon_problem(p: np.ndarray) -> str:
+    """Why the polygon ``p`` ``(n, 2)`` (vertices in order, not closed) is not a simple polygon
+    of positive area, or ``""``: a repeated consecutive vertex, (near) zero area, or two edges
+    that cross or touch other than at their shared vertex.
+
+    >>> _polygon_problem(np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float))
+    ''
+    >>> _polygon_problem(np.array([[0, 0], [2, 1], [2, 0], [0, 2]], float))
+    'edges 0 and 2 cross (the polygon is self-intersecting)'
+    """
+    n = len(p)
+    q = np.roll(p, -1, axis=0)
+    d = q - p
+    scale = max(float(np.abs(p).max()), 1.0)
+    if np.any(np.hypot(d[:, 0], d[:, 1]) <= 1e-12 * scale):
+        return "has a repeated consecutive vertex (a zero-length edge)"
+    area = 0.5 * abs(float(np.sum(p[:, 0] * q[:, 1] - q[:, 0] * p[:, 1])))
+    if area <= 1e-12 * scale * scale:
+        return "has zero area"
+    if n > 4000:  # the O(n^2) edge test below is for hand-written polygons
+        return ""
+
+    def orient(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+        return np.sign((b[..., 0] - a[..., 0]) * (c[..., 1] - a[..., 1])
+                       - (b[..., 1] - a[..., 1]) * (c[..., 0] - a[..., 0]))
+
+    for i in range(n - 2):
+        j = np.arange(i + 2, n if i > 0 else n - 1)  # skip the two edges sharing a vertex with i
+        if j.size == 0:
+            continue
+        a, b, c, e = p[i], q[i], p[j], q[j]
+        o1, o2 = orient(a, b, c), orient(a, b, e)
+        o3, o4 = orient(c, e, a[None, :]), orient(c, e, b[None, :])
+        cross = (o1 * o2 <= 0) & (o3 * o4 <= 0)
+        # collinear but disjoint segments pass the sign test: require overlapping bounding boxes
+        lo1, hi1 = np.minimum(a, b), np.maximum(a, b)
+        lo2, hi2 = np.minimum(c, e), np.maximum(c, e)
+        boxes = np.all((lo1 <= hi2) & (lo2 <= hi1), axis=1)
+        hit = np.flatnonzero(cross & boxes)
+        if hit.size:
+            return f"edges {i} and {int(j[hit[0]])} cross (the polygon is self-intersecting)"
+    return ""
 
 
 class WallModel(_M):
@@ -193,12 +245,30 @@ class NavigatorModel(_M):
 
 
 class FaultModel(_M):
+    """One injected fault. ``kind: wheel`` (the default) is an actuator fault (bias and gain per
+    wheel); the sensor kinds (:data:`ftnav.sensors.faults.SENSOR_FAULT_KINDS`) are
+    ``frozen_laser`` (the last scan before onset repeats), ``stuck_encoder`` (the ``wheel``
+    encoder's ticks stop advancing) and ``invalid_depth_row`` (every depth column NaN)."""
+
+    kind: Literal["wheel", "frozen_laser", "stuck_encoder", "invalid_depth_row"] = "wheel"
     onset_s: NonNeg
     end_s: Pos | None = None
     bias_left_mps: Bias = 0.0
     bias_right_mps: Bias = 0.0
-    gain_left: Annotated[float, Field(ge=0, le=2)] = 1.0
-    gain_right: Annotated[float, Field(ge=0, le=2)] = 1.0
+    gain_left: Annotated[float, Field(strict=True, ge=0, le=2)] = 1.0
+    gain_right: Annotated[float, Field(strict=True, ge=0, le=2)] = 1.0
+    wheel: Literal["left", "right", "both"] | None = None
+
+    @model_validator(mode="after")
+    def _fields_of_kind(self) -> FaultModel:
+        actuator = {"bias_left_mps": 0.0, "bias_right_mps": 0.0, "gain_left": 1.0, "gain_right": 1.0}
+        if self.kind != "wheel":
+            for name, neutral in actuator.items():
+                if getattr(self, name) != neutral:
+                    raise ValueError(f"{name} applies to kind 'wheel' only, not {self.kind!r}")
+        if self.wheel is not None and self.kind != "stuck_encoder":
+            raise ValueError(f"wheel applies to kind 'stuck_encoder' only, not {self.kind!r}")
+        return self
 
 
 class DiagnosisModel(_M):
@@ -223,10 +293,10 @@ class ScenarioModel(_M):
     goal: PointModel
     waypoints: Annotated[list[PointModel], Field(max_length=MAX_ITEMS)] = []
     goal_tolerance_m: Pos = 0.1
-    time_limit_s: Annotated[float, Field(gt=0, le=1e6)] = 300.0
-    physics_dt_s: Annotated[float, Field(gt=0, le=1.0)] = 0.01
-    control_dt_s: Annotated[float, Field(gt=0, le=10.0)] = 0.1
-    v_max_mps: Annotated[float, Field(gt=0, le=100.0, allow_inf_nan=False)] | None = None
+    time_limit_s: Annotated[float, Field(strict=True, gt=0, le=1e6)] = 300.0
+    physics_dt_s: Annotated[float, Field(strict=True, ge=1e-5, le=1.0)] = 0.01
+    control_dt_s: Annotated[float, Field(strict=True, gt=0, le=10.0)] = 0.1
+    v_max_mps: Annotated[float, Field(strict=True, gt=0, le=100.0, allow_inf_nan=False)] | None = None
     navigator: NavigatorModel = NavigatorModel()
     faults: Annotated[list[FaultModel], Field(max_length=1000)] = []
     diagnosis: DiagnosisModel = DiagnosisModel()
@@ -235,6 +305,9 @@ class ScenarioModel(_M):
     @model_validator(mode="after")
     def _timing(self) -> ScenarioModel:
         ratio = self.control_dt_s / self.physics_dt_s
+        if ratio > 10_000:
+            raise ConfigError("", "physics_dt_s", f"control_dt_s / physics_dt_s must be at most 10000 physics "
+                              f"steps per control period, got {ratio:.3g}")
         if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
             raise ConfigError(
                 "",
@@ -262,6 +335,9 @@ class Scenario:
     faults: list[WheelFault] = field(default_factory=list)
     navigator_config: Any = None
     """``navigator.params`` validated into the registered navigator's config (at load)."""
+    sensor_faults: tuple[SensorFault, ...] = ()
+    """The injected sensor faults (``faults:`` entries of a sensor kind); ``faults`` holds the
+    actuator ones."""
 
     @property
     def name(self) -> str:
@@ -450,7 +526,18 @@ def scenario_from_dict(raw: Any, source: str = "<dict>") -> Scenario:
             f.end_s if f.end_s is not None else math.inf,
         )
         for f in m.faults
+        if f.kind == "wheel"
     ]
+    sensor_faults = []
+    for i, f in enumerate(m.faults):
+        if f.kind == "wheel":
+            continue
+        if f.kind == "frozen_laser" and laser is None:
+            raise ScenarioError(source, f"faults[{i}].kind", "frozen_laser needs a laser in sensors")
+        if f.kind == "invalid_depth_row" and depth is None:
+            raise ScenarioError(source, f"faults[{i}].kind", "invalid_depth_row needs a depth sensor in sensors")
+        sensor_faults.append(SensorFault(f.kind, f.onset_s, f.end_s if f.end_s is not None else math.inf,
+                                         f.wheel or "both"))
     return Scenario(
         model=m,
         source=source,
@@ -467,6 +554,7 @@ def scenario_from_dict(raw: Any, source: str = "<dict>") -> Scenario:
         waypoints_xy_m=wps,
         faults=faults,
         navigator_config=nav_config,
+        sensor_faults=tuple(sensor_faults),
     )
 
 

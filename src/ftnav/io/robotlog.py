@@ -41,6 +41,7 @@ from __future__ import annotations
 import gzip
 import math
 import os
+import stat
 import zlib
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
@@ -264,6 +265,10 @@ def _chain(start: NDArray[np.float64], inc: NDArray[np.float64]) -> NDArray[np.f
 # ------------------------------------------------------------------------------ line sources
 
 
+MAX_LINE_BYTES = 64 * 2**20
+"""Longest line read from a log (bytes; a 100,000-beam scan line is about 1 MB)."""
+
+
 class _Lines:
     """Numbered text lines of a plain or gzip file, read as a stream; decoding and truncation
     problems become :class:`LogFormatError` with the line number."""
@@ -274,6 +279,8 @@ class _Lines:
 
     def _open(self) -> tuple[IO[bytes], IO[bytes]]:
         try:
+            if not stat.S_ISREG(os.stat(self.path).st_mode):  # a FIFO would block, a device never end
+                raise LogFormatError(self.path, "", "is not a regular file (a folder, device, FIFO or socket)")
             raw = open(self.path, "rb")  # noqa: SIM115 - closed in __iter__
         except OSError as e:
             raise LogFormatError(self.path, "", f"cannot open: {e.strerror or e}") from None
@@ -288,12 +295,15 @@ class _Lines:
         try:
             while True:
                 try:
-                    chunk = f.readline()
+                    chunk = f.readline(MAX_LINE_BYTES + 1)  # bounded: a gzip bomb may be one huge line
                 except (EOFError, OSError, zlib.error, gzip.BadGzipFile) as e:
                     raise LogFormatError(self.path, f"line {self.lineno + 1}",
                                          f"truncated or corrupt compressed data ({e})") from None
                 if not chunk:
                     return
+                if len(chunk) > MAX_LINE_BYTES:
+                    raise LogFormatError(self.path, f"line {self.lineno + 1}",
+                                         f"longer than {MAX_LINE_BYTES} bytes")
                 self.lineno += 1
                 try:
                     text = chunk.decode("utf-8")
@@ -348,7 +358,7 @@ def _ranges32(vals: list[float], what: str) -> NDArray[np.float32]:
 
 def _finite(vals: list[float], what: str) -> None:
     if not all(math.isfinite(v) for v in vals):
-        raise ValueError(f"{what}: non-finite pose value")
+        raise ValueError(f"{what}: non-finite pose or time value")
 
 
 def carmen_beam_angles(n: int, start_rad: float = -math.pi / 2,
@@ -558,7 +568,7 @@ def _carmen_laser(tok: list[str], name: str):
             raise ValueError(f"{name}: expected {need + 1} fields for {nb} beams, got {len(tok)}")
         rng = _ranges32(_floats(tok, 2, 2 + nb, name), name)
         v = _floats(tok, 2 + nb, 2 + nb + 7, name)
-        _finite(v[:6], name)
+        _finite(v[:7], name)
         yaw = math.pi if name == "RLASER" else 0.0
         return (rng, (v[0], v[1], v[2]), (v[3], v[4], v[5]), v[6],
                 (nb, -math.pi / 2, None), (0.0, 0.0, yaw))
@@ -582,7 +592,7 @@ def _carmen_laser(tok: list[str], name: str):
     if nrem < 0 or len(tok) < base + 13:
         raise ValueError(f"{name}: expected {base + 14} fields, got {len(tok)}")
     v = _floats(tok, base, base + 12, name)
-    _finite(v[:6], name)
+    _finite([*v[:6], v[11]], name)
     laser_pose = np.array(v[0:3])
     robot_pose = np.array(v[3:6])
     m = relative(robot_pose, laser_pose)

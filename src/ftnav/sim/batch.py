@@ -22,7 +22,7 @@ moving-obstacle trackers still run one per robot in Python) decide for all robot
 other navigator runs one instance per robot on the batched physics and sensing.
 
 Not supported (a typed :class:`~ftnav.errors.InputError` says so): dynamic obstacles, the depth
-camera, the diagnosis layer.
+camera, the diagnosis layer, injected sensor faults (and so the sensor-fault guard of the loop).
 
 >>> from ftnav.scenario import load_scenario
 >>> sim = BatchSimulator([load_scenario("default")] * 3)
@@ -185,6 +185,8 @@ def _check_scenario(sc: Scenario) -> None:
         raise InputError(sc.source, "diagnosis.enabled", "the batched simulator has no diagnosis layer")
     if sc.model.time_limit_s >= MAX_TIME_S:
         raise InputError(sc.source, "time_limit_s", f"the batched simulator keeps time below {MAX_TIME_S:g} s")
+    if sc.sensor_faults:  # injected sensor faults and their guard live in ftnav.sim.loop only
+        raise InputError(sc.source, "faults", "the batched simulator has no sensor faults (use ftnav.sim.loop.run)")
     n_sub = sc.model.control_dt_s / sc.model.physics_dt_s
     if abs(n_sub - round(n_sub)) > 1e-9:
         raise InputError(sc.source, "control_dt_s", "must be a whole multiple of physics_dt_s")

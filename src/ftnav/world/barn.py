@@ -39,7 +39,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ftnav.errors import InputError, MapFormatError, ScenarioError
-from ftnav.fileio import read_input_bytes
+from ftnav.fileio import read_input_bytes, read_npy
 from ftnav.geometry import polyline_length
 from ftnav.world.grid import Grid
 from ftnav.world.shapes import Circle
@@ -240,6 +240,11 @@ def _read_text(path: Path) -> str:
     return text.replace("\r\n", "\n").replace("\r", "\n")  # universal newlines, as text mode reads
 
 
+_MAX_COORD_M = 100.0
+_MAX_ROWS = 10_000
+_MAX_RADIUS_M = 10.0
+
+
 def _read_cylinders(path: Path) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
     """``x,y,radius,kind`` CSV -> ``(K, 3)`` [x, y, r] and ``(K,)`` is-wall."""
     fname = str(path)
@@ -247,6 +252,8 @@ def _read_cylinders(path: Path) -> tuple[NDArray[np.float64], NDArray[np.bool_]]
         rows = list(csv.reader(io.StringIO(_read_text(path))))
     except csv.Error as exc:
         raise MapFormatError(fname, "file", f"not a CSV file ({exc})") from None
+    if len(rows) > _MAX_ROWS:
+        raise MapFormatError(fname, f"line {_MAX_ROWS + 1}", f"more than {_MAX_ROWS} cylinders (BARN has at most 900)")
     if not rows or [h.strip() for h in rows[0]] != ["x", "y", "radius", "kind"]:
         raise MapFormatError(fname, "line 1", "expected header 'x,y,radius,kind'")
     xyr: list[tuple[float, float, float]] = []
@@ -259,11 +266,14 @@ def _read_cylinders(path: Path) -> tuple[NDArray[np.float64], NDArray[np.bool_]]
         try:
             x, y, r = (float(v) for v in row[:3])
         except ValueError:
-            raise MapFormatError(fname, f"line {lineno}", f"not a number in {row[:3]}") from None
+            raise MapFormatError(fname, f"line {lineno}", f"not a number in {str(row[:3])[:80]}") from None
         if not all(math.isfinite(v) for v in (x, y, r)):
             raise MapFormatError(fname, f"line {lineno}", "x, y and radius must be finite")
         if r <= 0:
             raise MapFormatError(fname, f"line {lineno}", f"radius must be > 0, got {r}")
+        if max(abs(x), abs(y)) > _MAX_COORD_M or r > _MAX_RADIUS_M:
+            raise MapFormatError(fname, f"line {lineno}", f"x, y within {_MAX_COORD_M:g} m and radius up to "
+                                 f"{_MAX_RADIUS_M:g} m expected (BARN is 4.5 m x 15 m), got {x:g}, {y:g}, {r:g}")
         kind = row[3].strip()
         if kind not in ("wall", "obstacle"):
             raise MapFormatError(
@@ -297,15 +307,7 @@ def _read_grid(path: Path) -> NDArray[np.bool_]:
 
 def _read_path(path: Path) -> NDArray[np.int64]:
     fname = str(path)
-    try:
-        arr = np.load(path, allow_pickle=False)
-    except FileNotFoundError:
-        raise MapFormatError(fname, "file", "not found") from None
-    except (ValueError, OSError, EOFError) as exc:
-        msg = " ".join(str(exc).split())[:120]
-        raise MapFormatError(fname, "file", f"not a readable .npy array: {msg}") from None
-    if not isinstance(arr, np.ndarray):
-        raise MapFormatError(fname, "file", "expected one .npy array, not an archive")
+    arr = read_npy(path, "file", error=MapFormatError, max_file_bytes=2**20, max_array_bytes=2**20)
     if arr.ndim != 2 or arr.shape[1] != 2 or arr.shape[0] < 2:
         raise MapFormatError(fname, "shape", f"expected (n >= 2, 2), got {arr.shape}")
     if not np.issubdtype(arr.dtype, np.integer):
