@@ -89,6 +89,7 @@ def test_killed_batch_resumes_and_loses_nothing(tmp_path):
         "--out",
         str(out),
         "--no-progress",
+        "--no-batched",  # one record per run; the batched path writes per chunk (test below)
     ]
     env = dict(os.environ, PYTHONWARNINGS="ignore")
     p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
@@ -317,3 +318,13 @@ def test_world_selection():
             parse_world_selection(bad)
     with pytest.raises(InputError, match="no world 5"):
         suite_worlds("paper", select="5")
+
+
+def test_batched_path_in_chunks_gives_the_same_records():
+    from ftnav.experiments.batch import FaultSpec, Job, _batched_in_chunks, run_jobs_batched
+    from ftnav.experiments.suites import suite_worlds
+
+    jobs = [Job(w, "goto", s, FaultSpec()) for w in suite_worlds("random", 3) for s in (0, 1)]
+    strip = lambda recs: sorted(tuple(sorted((k, str(v)) for k, v in r.items() if k != "wall_time_s"))  # noqa: E731
+                                 for r in recs)
+    assert strip(_batched_in_chunks(jobs, size=4)) == strip(run_jobs_batched(jobs))

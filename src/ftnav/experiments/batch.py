@@ -26,7 +26,7 @@ import math
 import sys
 import time
 import traceback
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -351,6 +351,16 @@ def run_jobs_batched(jobs: list[Job]) -> list[dict[str, Any]]:
     return out
 
 
+BATCH_CHUNK = 32
+"""Jobs per batched-simulator call in ``ftnav batch``: each chunk's records are written when it
+ends, so a killed batch keeps every finished chunk (a resume recomputes only the rest)."""
+
+
+def _batched_in_chunks(jobs: list[Job], size: int = BATCH_CHUNK) -> Iterator[dict[str, Any]]:
+    for i in range(0, len(jobs), size):
+        yield from run_jobs_batched(jobs[i:i + size])
+
+
 def _clean(v: Any) -> Any:
     if isinstance(v, float) and not math.isfinite(v):
         return None
@@ -480,7 +490,7 @@ def _execute(
             return
         take, rest = split_batched(todo) if batched else ([], todo)
         if take:
-            yield from run_jobs_batched(take)
+            yield from _batched_in_chunks(take)
         for j in rest:
             yield run_job(j)
         return
@@ -490,13 +500,13 @@ def _execute(
 
     take, rest = split_batched(todo) if batched else ([], todo)
     if not rest:
-        yield from run_jobs_batched(take)
+        yield from _batched_in_chunks(take)
         return
     ctx = mp.get_context("spawn")
     with ProcessPoolExecutor(max_workers=max(1, workers), mp_context=ctx) as ex:
         futs = [ex.submit(run_job, j) for j in rest]
         if take:  # the batched jobs here while the workers run the others
-            yield from run_jobs_batched(take)
+            yield from _batched_in_chunks(take)
         for f in fut_done(futs):
             yield f.result()
 
