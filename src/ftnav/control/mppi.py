@@ -92,6 +92,7 @@ __all__ = [
     "MPPIFollowerConfig",
     "MPPIFollower",
     "resolve_controller_config",
+    "scaled_to_speed",
 ]
 
 _SRC = "navigator mppi"
@@ -209,6 +210,26 @@ class MPPIControllerConfig:
     @property
     def horizon_s(self) -> float:
         return self.time_steps * self.model_dt_s
+
+
+def scaled_to_speed(cfg: MPPIControllerConfig) -> MPPIControllerConfig:
+    """``cfg`` with Nav2's sampling noise and temperature scaled to a speed limit below Nav2's
+    0.5 m/s by ``k = vx_max / 0.5``: ``vx_std_mps``, ``temperature`` and ``gamma`` times ``k``.
+    The distance-based critics' spread between samples shrinks by ``k`` with the noise, so the
+    temperature follows it; the control cost ``gamma / std^2 sum u eps`` does not shrink (``u``
+    and ``eps`` both scale by ``k``), so ``gamma`` must, or it outweighs the critics ``1 / k``
+    times more than at Nav2's speed and holds ``u`` near zero (at 0.03 m/s the robot crept at
+    a tenth of its limit). Unchanged at 0.5 m/s and above.
+
+    >>> c = scaled_to_speed(MPPIControllerConfig(vx_max_mps=0.05))
+    >>> round(c.vx_std_mps, 3), round(c.temperature, 3), round(c.gamma, 4)
+    (0.02, 0.03, 0.0015)
+    """
+    if cfg.vx_max_mps >= _NAV2_VX_MAX_MPS:
+        return cfg
+    k = cfg.vx_max_mps / _NAV2_VX_MAX_MPS
+    return dataclasses.replace(cfg, vx_std_mps=cfg.vx_std_mps * k, temperature=cfg.temperature * k,
+                               gamma=cfg.gamma * k)
 
 
 def braked_command(last: tuple[float, float], brake: tuple[float, float]) -> tuple[float, float]:
@@ -559,6 +580,14 @@ class MPPIConfig(MPPIControllerConfig):
         Below this fraction of valid beams the scan is not trusted and the robot brakes.
     plan_cost_weight : float
         Cost-map penalty of the local plan (:func:`local_plan`).
+    predict_obstacles : bool
+        Track moving obstacles with :class:`ftnav.perception.tracking.Tracker` on the robot's own
+        laser (with the scenario's known map when it has one) and give their predictions to the
+        obstacles critic (a ``predictor`` given to the constructor takes precedence).
+    scale_to_speed : bool
+        As :class:`MPPIFollowerConfig`: below Nav2's 0.5 m/s, ``vx_std_mps`` and ``temperature``
+        are scaled by ``vx_max / 0.5``, and the path critics' point offsets by the fraction of
+        Nav2's horizon distance (0.5 m/s x 2.8 s) that this horizon covers.
     """
 
     speed_from_scenario: bool = True
@@ -568,6 +597,8 @@ class MPPIConfig(MPPIControllerConfig):
     goal_tolerance_m: float | None = None
     min_valid_fraction: float = 0.5
     plan_cost_weight: float = 3.0
+    predict_obstacles: bool = True
+    scale_to_speed: bool = True
 
     def __post_init__(self) -> None:
         MPPIControllerConfig.__post_init__(self)
@@ -620,6 +651,7 @@ class MPPINavigator:
         self.context_: NavContext | None = None
         self.controller_: MPPIController | None = None
         self.costmap_: LocalCostmap | None = None
+        self.tracker_: Any = None
         self.waypoints_ = np.zeros((1, 2))
         self.index_ = 0
         self.last_cmd_ = (0.0, 0.0)
@@ -654,8 +686,15 @@ class MPPINavigator:
         cfg = self.config
         self.context_ = context
         ccfg = self.controller_config(context)
+        if cfg.scale_to_speed:
+            ccfg = scaled_to_speed(ccfg)
         self.controller_ = MPPIController(ccfg, context.robot)
         self.controller_.reset(rng)
+        self.tracker_ = None
+        if cfg.predict_obstacles and self.predictor is None:
+            from ftnav.perception.tracking import Tracker, TrackerConfig
+
+            self.tracker_ = Tracker(TrackerConfig(), context.known_map)
         poly, r = robot_footprint(context.robot)
         inscribed = footprint_radii(poly)[0] if len(poly) else r
         width = cfg.costmap_width_m
@@ -711,10 +750,17 @@ class MPPINavigator:
         if r.size == 0 or n_valid < cfg.min_valid_fraction * r.size:
             return self._brake("invalid_scan", goal_distance_m=d_goal,
                                reason=f"{r.size - n_valid} of {r.size} beams invalid")
+        if self.tracker_ is not None:
+            self.tracker_.update(float(obs.t_s), pose, obs.laser)
         grid = self.costmap_.update(pose, obs.laser)
         plan, planned = local_plan(grid, pose[:2], wp[k:], cfg.plan_cost_weight)
         self.controller_.set_plan(plan)
-        pred = self.predictor(obs) if self.predictor is not None else None
+        ccfg = self.controller_.config
+        pred = None
+        if self.predictor is not None:
+            pred = self.predictor(obs)
+        elif self.tracker_ is not None:
+            pred = self.tracker_.predict(ccfg.time_steps, ccfg.model_dt_s)
         v, w = self.controller_.compute(pose, np.array(self.last_cmd_), grid, pred)
         info = self.controller_.info_
         if info["status"] == "no_valid_control":
@@ -722,6 +768,7 @@ class MPPINavigator:
                               reason="every sampled trajectory collides")
         extra = {key: val for key, val in info.items() if key.startswith("critic_")}
         return self._emit(v, w, "mppi", goal_distance_m=d_goal, local_plan=bool(planned),
+                          n_predicted=int(pred.shape[1]) if pred is not None else 0,
                           collide_fraction=info["collide_fraction"], min_cost=info["min_cost"],
                           centre_cost=int(_centre_cost(grid, pose)), **extra)
 
@@ -900,9 +947,8 @@ class MPPIFollower:
         ccfg = resolve_controller_config(cfg, context, speed_from_scenario=cfg.speed_from_scenario,
                                          inflation_radius_m=self.inflation_[0],
                                          cost_scaling_factor=self.inflation_[1])
-        if cfg.scale_to_speed and ccfg.vx_max_mps < _NAV2_VX_MAX_MPS:
-            k = ccfg.vx_max_mps / _NAV2_VX_MAX_MPS
-            ccfg = dataclasses.replace(ccfg, vx_std_mps=ccfg.vx_std_mps * k, temperature=ccfg.temperature * k)
+        if cfg.scale_to_speed:
+            ccfg = scaled_to_speed(ccfg)
         self.controller_ = MPPIController(ccfg, context.robot)
         self.controller_.reset(rng)
         self.goal_tol_ = goal_stop_tolerance(cfg.goal_tolerance_m, context)
