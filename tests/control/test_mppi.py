@@ -344,3 +344,55 @@ def test_footprint_cost_agrees_with_planning_footprint_check():
         a = K.footprint_cell_cost(g, 0.05, (0.0, 0.0), poly, poses)
         b = poses_cost(g, 0.0, 0.0, 0.05, poly, poses)
         assert a.tolist() == b.tolist()
+
+
+# --------------------------------------------------------------------------- issue 16: scale
+
+
+def _probe_scenario(v_max, dynamic=(), time_limit=40.0, obstacles=(), params=None):
+    return scenario_from_dict({
+        "name": "mppi_probe", "robot": {"preset": "qbot2"},
+        "sensors": {"laser": {"fov_deg": 360, "n_beams": 360, "range_max_m": 4.0, "noise_std_m": 0.005,
+                              "n_sectors": 0}},
+        "world": {"bounds": [-1, 4.5, -2.5, 2.5], "walls_around": True, "obstacles": list(obstacles)},
+        "dynamic_obstacles": list(dynamic),
+        "start": {"x_m": 0.0, "y_m": 0.0}, "goal": {"x_m": 3.0, "y_m": 0.0},
+        "goal_tolerance_m": 0.15, "time_limit_s": time_limit, "control_dt_s": 0.1, "physics_dt_s": 0.02,
+        "v_max_mps": v_max, "navigator": {"name": "mppi", "params": params or {"batch_size": 300}}})
+
+
+def test_navigator_moves_at_a_low_speed_limit():
+    """At the thesis' 0.03 m/s the robot covers most of what the limit allows (it crept at a
+    tenth of it when the control cost was not scaled with the noise)."""
+    res = run(_probe_scenario(0.03, time_limit=20.0), make_navigator("mppi", {"batch_size": 300}), seed=0)
+    x = res.log["pose_true"][:, 0]
+    assert x[-1] > 0.5 * 0.03 * 20.0, x[-1]
+    assert res.log["cmd_v_mps"].max() <= 0.03 + 1e-9
+
+
+def test_navigator_moves_with_a_one_second_horizon():
+    """With a 1 s horizon (20 steps of 0.05 s) the robot still drives to a goal 3 m away."""
+    nav = make_navigator("mppi", {"batch_size": 300, "time_steps": 20})
+    res = run(_probe_scenario(0.2, time_limit=30.0), nav, seed=0)
+    assert res.outcome == "goal_reached", res.reason
+    print("time", res.log["t_s"][-1])
+
+
+def test_navigator_predicts_and_avoids_a_crossing_obstacle():
+    """A 0.15 m disc crosses the start-goal line at x = 1.5 m at 0.15 m/s, timed to meet the
+    robot there. With its laser tracker's predictions (the navigator never reads the world) the
+    robot reaches the goal; blind to the motion it collides with it."""
+    speed, t_meet = 0.15, 7.0
+    dyn = [{"shape": {"type": "circle", "center": [1.5, speed * t_meet], "radius": 0.15}, "appear_s": 0.0,
+            "path": [[1.5, speed * t_meet], [1.5, -2.0]], "speed_mps": speed}]
+    seen = []
+
+    def on_step(st):
+        seen.append(len(st.navigator.tracker_.moving_tracks()))
+
+    res = run(_probe_scenario(0.3, dyn), make_navigator("mppi", {"batch_size": 400}), seed=0, on_step=on_step)
+    assert res.outcome == "goal_reached", res.reason
+    assert max(seen) == 1  # the obstacle was tracked and predicted, nothing else
+    blind = run(_probe_scenario(0.3, dyn), make_navigator("mppi", {"batch_size": 400, "predict_obstacles": False}),
+                seed=0)
+    assert blind.outcome == "collision", blind.reason

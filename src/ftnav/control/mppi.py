@@ -24,7 +24,8 @@ One control cycle (:meth:`MPPIController.compute`):
                        centre at >= 253 and the centre cost elsewhere (dropped within
                        ``cost_near_goal_distance_m`` of the goal); mean times ``w / 254``
    goal                within ``goal_threshold_m`` of the goal: ``w`` mean distance to the goal
-   goal angle          within ``goal_angle_threshold_m``: ``w`` mean ``|heading - goal yaw|``
+   goal angle          within ``goal_angle_threshold_m``: ``w`` mean ``|heading - goal yaw|``;
+                       only with ``goal_yaw_from_plan`` (our tasks give no goal yaw: see below)
    path align          beyond ``path_align_threshold_m`` of the goal, once the batch reaches
                        ``path_align_offset`` path points and at most ``path_align_max_occupancy``
                        of them are blocked: ``w`` mean distance of every
@@ -57,8 +58,10 @@ Differences from Nav2: no Savitzky-Golay smoothing of ``u``; the noise of a cycl
 a bank made at reset, by rows the caller's generator picks (Nav2's default reuses one set); the
 robot state used is the one passed in (the navigator passes its last command, Nav2's
 ``open_loop``), and the first step's acceleration bound is one ``model_dt`` (Nav2: one
-controller period); the goal yaw, which our tasks do not give, is the heading of the plan's last
-segment; cells outside the cost map read as free (the navigator sizes its window to hold the
+controller period); our tasks give no goal yaw, so the goal angle critic is off unless
+``goal_yaw_from_plan`` makes the heading of the plan's last segment the goal yaw (an artefact of
+the plan: 0.2 m from the goal, facing along a last segment that points away from it, the critic
+outweighed the goal critic and the robot stopped there until the run was declared stuck); cells outside the cost map read as free (the navigator sizes its window to hold the
 horizon); the obstacles critic is ours.
 """
 
@@ -114,7 +117,9 @@ class MPPIControllerConfig:
     :meth:`MPPIController.compute` calls (None: ``model_dt_s``), ``prune_distance_m`` the length
     of plan kept ahead of the robot, ``path_resolution_m`` the spacing the plan is resampled to.
     ``inflation_radius_m`` and ``cost_scaling_factor`` must be those of the cost map's inflation
-    (they give the possible-collision cost). Critic weights and thresholds: module docstring.
+    (they give the possible-collision cost). Critic weights and thresholds: module docstring
+    (``goal_yaw_from_plan``: the goal angle critic's goal yaw is the heading of the plan's last
+    segment; False, the default: the critic is off).
     """
 
     batch_size: int = 2000
@@ -150,6 +155,7 @@ class MPPIControllerConfig:
     goal_threshold_m: float = 1.4
     goal_angle_weight: float = 3.0
     goal_angle_threshold_m: float = 0.5
+    goal_yaw_from_plan: bool = False
     path_align_weight: float = 14.0
     path_align_threshold_m: float = 0.5
     path_align_offset: int = 20
@@ -521,7 +527,7 @@ class MPPIController:
             cfg.constraint_weight, cfg.vx_min_mps, cfg.vx_max_mps, self.half_base_, self.v_wheel_max_,
             cfg.cost_weight / 254.0, cfg.cost_critical_cost, cfg.cost_collision_cost,
             cfg.goal_weight if d_goal < cfg.goal_threshold_m else 0.0,
-            cfg.goal_angle_weight if d_goal < cfg.goal_angle_threshold_m else 0.0,
+            cfg.goal_angle_weight if cfg.goal_yaw_from_plan and d_goal < cfg.goal_angle_threshold_m else 0.0,
             cfg.path_align_weight if align_on else 0.0,
             cfg.path_follow_weight if d_goal >= cfg.path_follow_threshold_m else 0.0,
             cfg.path_angle_weight if angle_on else 0.0,
@@ -570,7 +576,9 @@ class MPPIConfig(MPPIControllerConfig):
         always capped by the wheels (``2 v_wheel_max / b``, ``a_wheel``, ``2 a_wheel / b``).
     costmap_width_m : float or None
         Side of the rolling window (m); None: twice the distance the horizon covers at
-        ``vx_max`` plus the circumscribed radius and 0.5 m, at least 3 m (Nav2's default).
+        ``vx_max`` plus the circumscribed radius and 0.5 m, at least 5 m (Nav2's default is
+        3 m; with it the local plan aimed only 0.75 m ahead, inside the window, and chose
+        narrow high-cost gaps the robot then stalled in front of).
     costmap_resolution_m : float
     waypoint_tolerance_m : float
         Intermediate waypoints count as reached within this distance (m).
@@ -699,7 +707,7 @@ class MPPINavigator:
         inscribed = footprint_radii(poly)[0] if len(poly) else r
         width = cfg.costmap_width_m
         if width is None:
-            width = max(3.0, 2.0 * (ccfg.vx_max_mps * ccfg.horizon_s + r + 0.5))
+            width = max(5.0, 2.0 * (ccfg.vx_max_mps * ccfg.horizon_s + r + 0.5))
         self.costmap_ = LocalCostmap(LocalCostmapConfig(
             width_m=float(width), resolution_m=cfg.costmap_resolution_m, inscribed_radius_m=float(inscribed),
             inflation_radius_m=ccfg.inflation_radius_m, cost_scaling_factor=ccfg.cost_scaling_factor))
