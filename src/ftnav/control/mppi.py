@@ -25,7 +25,7 @@ One control cycle (:meth:`MPPIController.compute`):
                        ``cost_near_goal_distance_m`` of the goal); mean times ``w / 254``
    goal                within ``goal_threshold_m`` of the goal: ``w`` mean distance to the goal
    goal angle          within ``goal_angle_threshold_m``: ``w`` mean ``|heading - goal yaw|``;
-                       only with ``goal_yaw_from_plan`` (our tasks give no goal yaw: see below)
+                       the goal yaw is ``goal_yaw``'s (our tasks give none: see below)
    path align          beyond ``path_align_threshold_m`` of the goal, once the batch reaches
                        ``path_align_offset`` path points and at most ``path_align_max_occupancy``
                        of them are blocked: ``w`` mean distance of every
@@ -58,10 +58,12 @@ Differences from Nav2: no Savitzky-Golay smoothing of ``u``; the noise of a cycl
 a bank made at reset, by rows the caller's generator picks (Nav2's default reuses one set); the
 robot state used is the one passed in (the navigator passes its last command, Nav2's
 ``open_loop``), and the first step's acceleration bound is one ``model_dt`` (Nav2: one
-controller period); our tasks give no goal yaw, so the goal angle critic is off unless
-``goal_yaw_from_plan`` makes the heading of the plan's last segment the goal yaw (an artefact of
-the plan: 0.2 m from the goal, facing along a last segment that points away from it, the critic
-outweighed the goal critic and the robot stopped there until the run was declared stuck); cells outside the cost map read as free (the navigator sizes its window to hold the
+controller period); our tasks give no goal yaw, so by default (``goal_yaw="bearing"``) the goal
+angle critic's goal yaw is the bearing from the robot to the goal, which turns the robot
+towards a goal it is beside (``"plan"``: the heading of the plan's last segment, an artefact of
+the plan: 0.2 m from the goal and facing along a last segment that pointed away from it, the
+critic outweighed the goal critic and the robot stopped there until the run was declared
+stuck; ``"none"``: the critic is off); cells outside the cost map read as free (the navigator sizes its window to hold the
 horizon); the obstacles critic is ours.
 """
 
@@ -118,8 +120,8 @@ class MPPIControllerConfig:
     of plan kept ahead of the robot, ``path_resolution_m`` the spacing the plan is resampled to.
     ``inflation_radius_m`` and ``cost_scaling_factor`` must be those of the cost map's inflation
     (they give the possible-collision cost). Critic weights and thresholds: module docstring
-    (``goal_yaw_from_plan``: the goal angle critic's goal yaw is the heading of the plan's last
-    segment; False, the default: the critic is off).
+    (``goal_yaw``: ``"bearing"`` from the robot to the goal, ``"plan"`` the heading of the
+    plan's last segment, ``"none"`` the goal angle critic off).
     """
 
     batch_size: int = 2000
@@ -155,7 +157,7 @@ class MPPIControllerConfig:
     goal_threshold_m: float = 1.4
     goal_angle_weight: float = 3.0
     goal_angle_threshold_m: float = 0.5
-    goal_yaw_from_plan: bool = False
+    goal_yaw: str = "bearing"
     path_align_weight: float = 14.0
     path_align_threshold_m: float = 0.5
     path_align_offset: int = 20
@@ -205,6 +207,8 @@ class MPPIControllerConfig:
             v = getattr(self, f)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise InputError(name, f, f"must be a finite number >= 0, got {v!r}")
+        if self.goal_yaw not in ("bearing", "plan", "none"):
+            raise InputError(name, "goal_yaw", f"must be 'bearing', 'plan' or 'none', got {self.goal_yaw!r}")
         if not (math.isfinite(self.vx_min_mps) and self.vx_min_mps <= self.vx_max_mps):
             raise InputError(name, "vx_min_mps", f"must be finite and <= vx_max_mps, got {self.vx_min_mps}")
         if not (math.isfinite(self.ax_min_mps2) and self.ax_min_mps2 < 0):
@@ -482,7 +486,9 @@ class MPPIController:
 
     def _goal(self, path: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
         g = self.plan_[-1]
-        if len(self.plan_) >= 2:
+        if self.config.goal_yaw == "bearing" and np.hypot(g[0] - x[0], g[1] - x[1]) > 1e-9:
+            yaw = math.atan2(g[1] - x[1], g[0] - x[0])
+        elif len(self.plan_) >= 2:
             a = self.plan_[-2]
             yaw = math.atan2(g[1] - a[1], g[0] - a[0])
         else:
@@ -527,7 +533,7 @@ class MPPIController:
             cfg.constraint_weight, cfg.vx_min_mps, cfg.vx_max_mps, self.half_base_, self.v_wheel_max_,
             cfg.cost_weight / 254.0, cfg.cost_critical_cost, cfg.cost_collision_cost,
             cfg.goal_weight if d_goal < cfg.goal_threshold_m else 0.0,
-            cfg.goal_angle_weight if cfg.goal_yaw_from_plan and d_goal < cfg.goal_angle_threshold_m else 0.0,
+            cfg.goal_angle_weight if cfg.goal_yaw != "none" and d_goal < cfg.goal_angle_threshold_m else 0.0,
             cfg.path_align_weight if align_on else 0.0,
             cfg.path_follow_weight if d_goal >= cfg.path_follow_threshold_m else 0.0,
             cfg.path_angle_weight if angle_on else 0.0,
