@@ -170,6 +170,8 @@ def main() -> int:
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--label", default="")
     args = ap.parse_args()
+    from ftnav.experiments.batch import build_id
+
     params = json.loads(args.params)
     navs = [n for n in args.navigators.split(",") if n]
     specs = world_specs(args.n, args.seed_base)
@@ -182,21 +184,27 @@ def main() -> int:
     jobs = [(s, nav, batch, params) for s in specs for nav in navs]
     t0 = time.perf_counter()
     runs = []
+    name = "mppi_scale" + ("_quick" if args.quick else "") + (f"_{args.label}" if args.label else "")
+
+    def save(complete: bool) -> list[dict[str, Any]]:
+        summary = summarize(runs)
+        write_result(name, {
+            "benchmark": "mppi and planned + mppi on the scale check's random worlds, failures classified",
+            "complete": complete, "jobs": len(jobs), "command": " ".join(sys.argv), "build": build_id(),
+            "seed_base": args.seed_base, "navigators": navs, "batch_size": batch, "params": params,
+            "numba_threads": os.environ.get("NUMBA_NUM_THREADS"), "machine": machine_info(),
+            "wall_s": time.perf_counter() - t0, "summary": summary, "runs": runs})
+        return summary
+
     with ProcessPoolExecutor(max_workers=max(1, args.workers)) as ex:
         for i, rec in enumerate(ex.map(run_one, jobs)):
             runs.append(rec)
+            save(False)  # a partial result survives an interrupted run
             extra = f" {rec.get('collision_kind', '')}" + (" predicted" if rec.get("predicted") else "")
             print(f"[{i + 1}/{len(jobs)}] {rec['world']} s{rec['seed']} {rec['navigator']}: {rec['outcome']}{extra}"
                   f" t={rec['time_s']:.0f}s ft={rec['false_track_steps']} wall={rec['wall_s']:.0f}s",
                   file=sys.stderr, flush=True)
-    wall = time.perf_counter() - t0
-    summary = summarize(runs)
-    name = "mppi_scale" + ("_quick" if args.quick else "") + (f"_{args.label}" if args.label else "")
-    write_result(name, {
-        "benchmark": "mppi and planned + mppi on the scale check's random worlds, failures classified",
-        "seed_base": args.seed_base, "navigators": navs, "batch_size": batch, "params": params,
-        "numba_threads": os.environ.get("NUMBA_NUM_THREADS"), "machine": machine_info(),
-        "wall_s": wall, "summary": summary, "runs": runs})
+    summary = save(True)
     for row in summary:
         print(json.dumps({k: (round(v, 3) if isinstance(v, float) and math.isfinite(v) else v)
                           for k, v in row.items()}))

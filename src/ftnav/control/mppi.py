@@ -63,8 +63,8 @@ angle critic's goal yaw is the bearing from the robot to the goal, which turns t
 towards a goal it is beside (``"plan"``: the heading of the plan's last segment, an artefact of
 the plan: 0.2 m from the goal and facing along a last segment that pointed away from it, the
 critic outweighed the goal critic and the robot stopped there until the run was declared
-stuck; ``"none"``: the critic is off); cells outside the cost map read as free (the navigator sizes its window to hold the
-horizon); the obstacles critic is ours.
+stuck; ``"none"``: the critic is off); cells outside the cost map read as free (the navigator
+sizes its window to hold the horizon); the obstacles critic is ours.
 """
 
 from __future__ import annotations
@@ -98,6 +98,7 @@ __all__ = [
     "MPPIFollower",
     "resolve_controller_config",
     "scaled_to_speed",
+    "tracker_config",
 ]
 
 _SRC = "navigator mppi"
@@ -240,6 +241,23 @@ def scaled_to_speed(cfg: MPPIControllerConfig) -> MPPIControllerConfig:
     k = cfg.vx_max_mps / _NAV2_VX_MAX_MPS
     return dataclasses.replace(cfg, vx_std_mps=cfg.vx_std_mps * k, temperature=cfg.temperature * k,
                                gamma=cfg.gamma * k)
+
+
+def tracker_config(context: NavContext) -> Any:
+    """The laser tracker's :class:`~ftnav.perception.tracking.TrackerConfig` for a task: the
+    defaults with the laser's range noise (so static surfaces' scattered returns make no track).
+
+    >>> from ftnav.robot.diffdrive import preset
+    >>> from ftnav.sensors.types import LaserConfig
+    >>> ctx = NavContext(preset("qbot2"), LaserConfig(noise_std_m=0.02), None, 0.1, np.zeros((1, 2)), 0.2,
+    ...                  np.zeros(3), 0.5)
+    >>> tracker_config(ctx).range_noise_std_m
+    0.02
+    """
+    from ftnav.perception.tracking import TrackerConfig
+
+    noise = float(getattr(context.laser, "noise_std_m", 0.0) or 0.0) if context.laser is not None else 0.0
+    return TrackerConfig(range_noise_std_m=noise if math.isfinite(noise) and noise > 0 else 0.0)
 
 
 def braked_command(last: tuple[float, float], brake: tuple[float, float]) -> tuple[float, float]:
@@ -706,9 +724,9 @@ class MPPINavigator:
         self.controller_.reset(rng)
         self.tracker_ = None
         if cfg.predict_obstacles and self.predictor is None:
-            from ftnav.perception.tracking import Tracker, TrackerConfig
+            from ftnav.perception.tracking import Tracker
 
-            self.tracker_ = Tracker(TrackerConfig(), context.known_map)
+            self.tracker_ = Tracker(tracker_config(context), context.known_map)
         poly, r = robot_footprint(context.robot)
         inscribed = footprint_radii(poly)[0] if len(poly) else r
         width = cfg.costmap_width_m
@@ -954,7 +972,7 @@ class MPPIFollower:
         self.inflation_ = (float(inflation_radius_m), float(cost_scaling_factor))
 
     def reset(self, context: NavContext, rng: np.random.Generator) -> None:
-        from ftnav.perception.tracking import Tracker, TrackerConfig
+        from ftnav.perception.tracking import Tracker
 
         cfg = self.config
         self.context_ = context
@@ -967,7 +985,7 @@ class MPPIFollower:
         self.controller_.reset(rng)
         self.goal_tol_ = goal_stop_tolerance(cfg.goal_tolerance_m, context)
         self.brake_ = (-ccfg.ax_min_mps2 * context.control_dt_s, ccfg.az_max_radps2 * context.control_dt_s)
-        self.tracker_ = Tracker(TrackerConfig(), context.known_map) if cfg.predict_obstacles else None
+        self.tracker_ = Tracker(tracker_config(context), context.known_map) if cfg.predict_obstacles else None
         self.last_cmd_ = (0.0, 0.0)
         self.plan_ = np.zeros((0, 2))
         self.telemetry = {}

@@ -136,6 +136,13 @@ class TrackerConfig:
         jitters about one spot) (m).
     radius_smoothing : float
         Weight of the newest cluster radius in the track's running radius, in (0, 1].
+    range_noise_std_m : float
+        The laser's range noise (m), when known (a navigator passes its laser's). A static
+        surface's returns scatter by it about the surface, some into cells other beams saw
+        free: the evidence neighbourhood grows to at least ``3 sigma`` (``evidence_cells`` at
+        least ``ceil(3 sigma / memory_resolution_m)``), and with a map ``map_match_m`` to at least
+        ``3 sigma``. At 0.005 m (the default laser) nothing changes; at 0.02-0.05 m, without it,
+        static worlds showed confirmed "moving" tracks on most scans.
     """
 
     max_range_m: float = 6.0
@@ -163,6 +170,7 @@ class TrackerConfig:
     max_speed_mps: float = 1.5
     min_travel_m: float = 0.1
     radius_smoothing: float = 0.3
+    range_noise_std_m: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -176,7 +184,7 @@ class TrackerConfig:
             if not getattr(self, name) > 0:
                 raise InputError(_SRC, name, f"must be > 0, got {getattr(self, name)}")
         for name in ("centre_offset_fraction", "map_match_m", "free_margin_m", "range_edge_m",
-                     "moving_speed_mps", "evidence_cells", "min_travel_m"):
+                     "moving_speed_mps", "evidence_cells", "min_travel_m", "range_noise_std_m"):
             if getattr(self, name) < 0:
                 raise InputError(_SRC, name, f"must be >= 0, got {getattr(self, name)}")
         for name in ("min_cluster_points", "min_free_views", "min_dynamic_points", "n_confirm",
@@ -456,6 +464,8 @@ class Tracker:
             # distance (m) from each cell centre to the nearest occupied cell centre
             self.map_dist_ = ndimage.distance_transform_edt(~occ) * self.static_map.resolution_m
         self.mem_res_ = float(cfg.memory_resolution_m)
+        self.evidence_cells_ = max(int(cfg.evidence_cells),
+                                   int(np.ceil(3.0 * cfg.range_noise_std_m / self.mem_res_ - 1e-9)))
         side = int(np.ceil(2.0 * (cfg.max_range_m + 2.0) / self.mem_res_))
         self.mem_n_ = side
         self.n_free_ = np.zeros((side, side), np.int32)
@@ -497,7 +507,7 @@ class Tracker:
         ix = np.floor((xy[:, 0] - self.mem_origin_[0]) / res).astype(np.int64)
         iy = np.floor((xy[:, 1] - self.mem_origin_[1]) / res).astype(np.int64)
         ok = (ix >= 0) & (iy >= 0) & (ix < n) & (iy < n)
-        k = int(cfg.evidence_cells)
+        k = self.evidence_cells_
         out = ok.copy()
         # the whole neighbourhood must have been free (the free region eroded by a square);
         # evaluated at the points' cells only, a cell outside the grid counts as not free
@@ -514,7 +524,8 @@ class Tracker:
         assert self.static_map is not None and self.map_dist_ is not None
         ix, iy, ok = self.static_map.world_to_cell(xy)
         out = np.zeros(xy.shape[0], dtype=bool)
-        out[ok] = self.map_dist_[iy[ok], ix[ok]] <= self.config.map_match_m
+        out[ok] = self.map_dist_[iy[ok], ix[ok]] <= max(self.config.map_match_m,
+                                                         3.0 * self.config.range_noise_std_m)
         return out
 
     # -- filter ------------------------------------------------------------------------------
