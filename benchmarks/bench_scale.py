@@ -13,8 +13,13 @@ Runs go through :mod:`ftnav.experiments.batch` (resumable, results under
 
 from __future__ import annotations
 
-import argparse
 import os
+
+# one numba thread per worker process: the MPPI kernels' thread pool on a loaded 2-core machine
+# cost ~25 ms of wall time per call whatever the batch (benchmarks/bench_mppi_scale.py)
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
 import sys
 import time
 from collections import Counter
@@ -26,7 +31,7 @@ from _common import RESULTS_DIR, machine_info, markdown_table, write_result  # n
 from ftnav.experiments.batch import FaultSpec, Job, run_batch, summarize  # noqa: E402
 from ftnav.experiments.suites import WorldSpec, suite_worlds  # noqa: E402
 
-NAVIGATORS = ("goto", "gap", "neural", "dwa", "planned")
+NAVIGATORS = ("goto", "gap", "neural", "dwa", "planned", "mppi", "planned+mppi")
 
 
 def random_specs(n: int, densities=(0.05, 0.1, 0.15, 0.2)) -> list[WorldSpec]:

@@ -396,3 +396,15 @@ def test_navigator_predicts_and_avoids_a_crossing_obstacle():
     blind = run(_probe_scenario(0.3, dyn), make_navigator("mppi", {"batch_size": 400, "predict_obstacles": False}),
                 seed=0)
     assert blind.outcome == "collision", blind.reason
+
+
+def test_planned_mppi_reaches_the_goal_in_thesis_static_nofault():
+    """The thesis scenario at its 0.03 m/s with the MPPI follower (it timed out when the control
+    cost was not scaled with the speed). A small batch keeps the test short."""
+    from ftnav.scenario import load_scenario
+
+    sc = load_scenario("thesis_static_nofault")
+    p = dict(sc.model.navigator.params)
+    p.update({"follower": "mppi", "follower_params": {"batch_size": 100}})
+    res = run(sc.with_navigator("planned", p), seed=0, record_telemetry=False)
+    assert res.outcome == "goal_reached", res.reason

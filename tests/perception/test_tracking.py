@@ -175,3 +175,42 @@ def test_missing_or_hostile_scans_do_not_raise():
     assert tr.predict(3, 0.1).shape == (3, 0, 3)
     with pytest.raises(InputError, match="predict"):
         tr.predict(3, 0.0)
+
+
+@pytest.mark.parametrize("noise_m", [0.005, 0.02, 0.05])
+def test_no_confirmed_track_in_a_static_random_world_with_range_noise(noise_m):
+    """A dense static random world, the robot driving and turning, the laser's range noise up to
+    10x the default: no track is ever confirmed. (Without ``range_noise_std_m`` the 0.02 m run
+    confirmed tracks on 61 of 276 scans and 0.05 m on 268.)"""
+    from ftnav.experiments.random_worlds import random_world_dict
+
+    d = random_world_dict(6001, 0.2, 0)  # a tuning seed of bench_mppi_scale, not the suite's
+    d["sensors"] = {"laser": {"fov_deg": 200, "n_beams": 200, "range_max_m": 4.0, "noise_std_m": noise_m,
+                              "mount_x_m": 0.175}}
+    sim = Simulator(scenario_from_dict(d, "static_noise"))
+    obs = sim.reset(0)
+    tr = Tracker(TrackerConfig(range_noise_std_m=noise_m))
+    confirmed = []
+    for k in range(250):
+        tr.update(obs.t_s, obs.pose, obs.laser)
+        confirmed.append(sum(t.confirmed for t in tr.tracks))
+        obs, done = sim.step(Command(0.08, 0.25 * np.sin(0.05 * k)))
+        assert not done, sim.reason
+    assert max(confirmed) == 0
+
+
+def test_a_crossing_obstacle_is_still_tracked_with_range_noise():
+    sc = scenario_from_dict({
+        "name": "tracking", "robot": {"preset": "paper"},
+        "sensors": {"laser": {"fov_deg": 200, "n_beams": 200, "range_max_m": 4.0, "noise_std_m": 0.05}},
+        "world": {"bounds": [0, 6, 0, 4], "walls_around": True, "obstacles": OBSTACLES},
+        "dynamic_obstacles": [_crossing(2.5, 0.5, 3.5, 0.1)],
+        "start": {"x_m": 0.5, "y_m": 2.0, "theta_deg": 0}, "goal": {"x_m": 5.5, "y_m": 2.0},
+        "time_limit_s": 60, "control_dt_s": 0.1, "physics_dt_s": 0.02, "v_max_mps": 0.2,
+        "navigator": {"name": "dwa"}}, "test_tracking_noise")
+    rows = _drive(sc, 140, Tracker(TrackerConfig(range_noise_std_m=0.05)))
+    first = next(k for k, r in enumerate(rows) if r[1])
+    assert first <= N_SCANS
+    assert all(len(mov) == 1 for _, mov, _, _ in rows[first:])
+    _, mov, truth, _ = rows[-1]
+    assert np.hypot(*(mov[0].state[:2] - truth[0][0])) < 0.15

@@ -116,6 +116,12 @@ def parse_seeds(text: str) -> list[int]:
     return seeds
 
 
+NAVIGATOR_VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
+    "planned+mppi": ("planned", {"follower": "mppi"}),  # planner + controller, as Nav2 composes them
+}
+"""Job navigator names that stand for a registered navigator with parameters."""
+
+
 @dataclass(frozen=True, slots=True)
 class Job:
     world: WorldSpec
@@ -271,7 +277,10 @@ def run_job(job: Job, on_step: Any = None) -> dict[str, Any]:
         from ftnav.sim.loop import run
 
         sc = _apply_fault(job.world.build(job.barn_dir), job.fault)
-        sc = sc.with_navigator(job.navigator) if sc.model.navigator.name != job.navigator else sc
+        if job.navigator in NAVIGATOR_VARIANTS:
+            sc = sc.with_navigator(*NAVIGATOR_VARIANTS[job.navigator])
+        elif sc.model.navigator.name != job.navigator:
+            sc = sc.with_navigator(job.navigator)
         res = run(sc, seed=job.seed, record_telemetry=job.fault.wheel != "none", on_step=on_step)
         m = compute_metrics(res)
         rec.update({k: m[k] for k in RESULT_KEYS})
