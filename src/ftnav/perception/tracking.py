@@ -19,7 +19,8 @@ Every scan goes through five stages (all positions in the world frame, metres):
    ``cluster_gap_m`` are connected; the clusters are the connected components). A cluster
    with fewer than ``min_cluster_points`` points, wider than ``max_cluster_radius_m`` (walls,
    large static structure), or cut by the laser's range limit or the edge of its field of view
-   (a partial view whose centre slides with the robot) is dropped. Its centre is the centroid
+   (a partial view whose centre slides with the robot), or partly hidden behind a nearer return
+   on a neighbouring beam (``occlusion_gap_m``: the same sliding) is dropped. Its centre is the centroid
    pushed away from the sensor by ``centre_offset_fraction`` of its half extent (a circle of
    radius ``r`` seen from one side has its visible points' centroid about ``pi r / 4`` in front
    of its centre); its radius is the
@@ -38,8 +39,9 @@ Every scan goes through five stages (all positions in the world frame, metres):
    (tentative tracks after their first miss).
 
 :meth:`Tracker.predict` extrapolates the confirmed tracks whose speed exceeds
-``moving_speed_mps`` (and have travelled ``min_travel_m``): a ``(T, M, 3)`` array of ``[x_m, y_m, radius_m]`` at times
-``(k + 1) dt_s``, ``k = 0 .. T-1``, after the last scan. This is the only source of
+``moving_speed_mps`` (and have travelled ``min_travel_m``; without a map, their cluster
+showed motion within the last ``evidence_memory_scans`` scans): a ``(T, M, 3)`` array of
+``[x_m, y_m, radius_m]`` at times ``(k + 1) dt_s``, ``k = 0 .. T-1``, after the last scan. This is the only source of
 moving-obstacle information for a navigator: nothing here reads the simulated world.
 """
 
@@ -136,6 +138,14 @@ class TrackerConfig:
         jitters about one spot) (m).
     radius_smoothing : float
         Weight of the newest cluster radius in the track's running radius, in (0, 1].
+    occlusion_gap_m : float
+        A cluster whose end point's neighbouring beam returns more than this much closer is
+        partly hidden behind a nearer object (m): as the robot moves the visible part, and so
+        the centre, slides along the hidden obstacle, so it is ignored like a cut cluster.
+    evidence_memory_scans : int
+        Without a map, a confirmed track is predicted only while one of its clusters of the
+        last this many scans showed motion (as a birth must): a static obstacle's track never
+        does, even when its centre slides.
     range_noise_std_m : float
         The laser's range noise (m), when known (a navigator passes its laser's). A static
         surface's returns scatter by it about the surface, some into cells other beams saw
@@ -170,6 +180,8 @@ class TrackerConfig:
     max_speed_mps: float = 1.5
     min_travel_m: float = 0.1
     radius_smoothing: float = 0.3
+    occlusion_gap_m: float = 0.3
+    evidence_memory_scans: int = 10
     range_noise_std_m: float = 0.0
 
     def __post_init__(self) -> None:
@@ -184,11 +196,12 @@ class TrackerConfig:
             if not getattr(self, name) > 0:
                 raise InputError(_SRC, name, f"must be > 0, got {getattr(self, name)}")
         for name in ("centre_offset_fraction", "map_match_m", "free_margin_m", "range_edge_m",
-                     "moving_speed_mps", "evidence_cells", "min_travel_m", "range_noise_std_m"):
+                     "moving_speed_mps", "evidence_cells", "min_travel_m", "range_noise_std_m",
+                     "occlusion_gap_m"):
             if getattr(self, name) < 0:
                 raise InputError(_SRC, name, f"must be >= 0, got {getattr(self, name)}")
         for name in ("min_cluster_points", "min_free_views", "min_dynamic_points", "n_confirm",
-                     "max_misses"):
+                     "max_misses", "evidence_memory_scans"):
             if int(getattr(self, name)) < 1:
                 raise InputError(_SRC, name, f"must be an integer >= 1, got {getattr(self, name)}")
         if not 0.0 <= self.min_dynamic_fraction <= 1.0:
@@ -456,6 +469,7 @@ class Tracker:
         self.misses_: list[int] = []
         self.ids_: list[int] = []
         self.born_: list[NDArray[np.float64]] = []  # (2,) birth positions
+        self.evidence_scan_: list[int] = []  # the last scan whose cluster showed motion
         self.n_scans_ = 0
         self.last_clusters_: NDArray[np.float64] = np.zeros((0, 3))
         self.map_dist_: NDArray[np.float64] | None = None
@@ -612,18 +626,25 @@ class Tracker:
                 if cost[i, j] > cfg.gate_m:
                     continue
                 self._correct(int(i), clusters[j][0], clusters[j][1])
+                if self._shows_motion(maybe_moving[kept[clusters[j][2]]]):
+                    self.evidence_scan_[int(i)] = self.n_scans_
                 assigned_tracks.add(int(i))
                 used[j] = True
         self._miss_all(assigned_tracks)
         # births
         for j, (centre, radius, members) in enumerate(clusters):
-            if used[j]:
-                continue
-            ev = maybe_moving[kept[members]]
-            if self.static_map is None and (float(np.mean(ev)) < cfg.min_dynamic_fraction
-                                            or int(np.count_nonzero(ev)) < cfg.min_dynamic_points):
+            if used[j] or not self._shows_motion(maybe_moving[kept[members]]):
                 continue
             self._birth(centre, radius)
+
+    def _shows_motion(self, ev: NDArray[np.bool_]) -> bool:
+        """Whether a cluster whose points' motion evidence is ``ev`` ``(n,)`` may be moving
+        (always with a static map: it is not in the map)."""
+        cfg = self.config
+        if self.static_map is not None:
+            return True
+        return bool(ev.size and float(np.mean(ev)) >= cfg.min_dynamic_fraction
+                    and int(np.count_nonzero(ev)) >= cfg.min_dynamic_points)
 
     def _cut_points(self, scan: LaserScan, beams: NDArray[np.int64]) -> NDArray[np.bool_]:
         """(P,) True for returns next to a beam without return (or beyond ``max_range_m``) while
@@ -642,6 +663,10 @@ class Tracker:
         left = np.where(b > 0, b - 1, n - 1 if full else b)
         right = np.where(b < n - 1, b + 1, 0 if full else b)
         cut = (far[left] | far[right]) & (r[b] > limit - cfg.range_edge_m)
+        # partly hidden behind a nearer return on either side
+        with np.errstate(invalid="ignore"):
+            near = np.where(far | ~np.isfinite(r), np.inf, r)
+        cut |= (near[left] < r[b] - cfg.occlusion_gap_m) | (near[right] < r[b] - cfg.occlusion_gap_m)
         if not full:
             cut |= (b == 0) | (b == n - 1)
         return cut
@@ -692,7 +717,7 @@ class Tracker:
             confirmed = self.hits_[i] >= cfg.n_confirm
             limit = cfg.max_misses if confirmed else 1
             keep.append(self.misses_[i] < limit or (i in assigned))
-        for name in ("x_", "P_", "radius_", "hits_", "misses_", "ids_", "born_"):
+        for name in ("x_", "P_", "radius_", "hits_", "misses_", "ids_", "born_", "evidence_scan_"):
             lst = getattr(self, name)
             setattr(self, name, [v for v, k in zip(lst, keep, strict=True) if k])
 
@@ -706,6 +731,7 @@ class Tracker:
         self.misses_.append(0)
         self.ids_.append(self.next_id_)
         self.born_.append(np.array(z[:2], dtype=float))
+        self.evidence_scan_.append(self.n_scans_)
         self.next_id_ += 1
 
     # -- output ------------------------------------------------------------------------------
@@ -720,10 +746,13 @@ class Tracker:
 
     def moving_tracks(self) -> list[Track]:
         """Confirmed tracks with a speed in ``(moving_speed_mps, max_speed_mps]`` that have
-        travelled ``min_travel_m`` since birth: the ones :meth:`predict` returns."""
+        travelled ``min_travel_m`` since birth and (without a map) showed motion within the
+        last ``evidence_memory_scans`` scans: the ones :meth:`predict` returns."""
         c = self.config
+        recent = {self.ids_[i] for i in range(len(self.x_))
+                  if self.n_scans_ - self.evidence_scan_[i] < c.evidence_memory_scans}
         return [tr for tr in self.tracks if tr.confirmed and c.moving_speed_mps < tr.speed_mps
-                <= c.max_speed_mps and tr.travel_m >= c.min_travel_m]
+                <= c.max_speed_mps and tr.travel_m >= c.min_travel_m and tr.track_id in recent]
 
     def predict(self, horizon_steps: int, dt_s: float) -> NDArray[np.float64]:
         """Predicted ``[x_m, y_m, radius_m]`` of the moving tracks, ``(T, M, 3)``, world frame.
