@@ -398,13 +398,19 @@ def test_navigator_predicts_and_avoids_a_crossing_obstacle():
     assert blind.outcome == "collision", blind.reason
 
 
-def test_planned_mppi_reaches_the_goal_in_thesis_static_nofault():
-    """The thesis scenario at its 0.03 m/s with the MPPI follower (it timed out when the control
-    cost was not scaled with the speed). A small batch keeps the test short."""
+def test_planned_mppi_follows_at_the_thesis_speed():
+    """thesis_static_nofault (0.03 m/s) with the MPPI follower, its first 50 s: after the
+    mapping turn the robot follows the plan at most of the speed limit. The whole run reaches the
+    goal at t = 335 s (too long for a unit test; README). Before the control cost was scaled
+    with the speed, MPPI at 0.03 m/s crept at 0.0035 m/s (an empty-world probe)."""
     from ftnav.scenario import load_scenario
 
     sc = load_scenario("thesis_static_nofault")
     p = dict(sc.model.navigator.params)
     p.update({"follower": "mppi", "follower_params": {"batch_size": 100}})
-    res = run(sc.with_navigator("planned", p), seed=0, record_telemetry=False)
-    assert res.outcome == "goal_reached", res.reason
+    res = run(sc.with_navigator("planned", p).with_overrides(time_limit_s=50.0), seed=0, record_telemetry=False)
+    follow = res.log["mode"] == "follow"
+    t_follow = float(np.count_nonzero(follow)) * 0.1
+    assert t_follow > 15.0
+    x = res.log["pose_true"][:, 0]
+    assert x[-1] > 0.5 * 0.03 * t_follow, (x[-1], t_follow)
