@@ -1014,6 +1014,20 @@ class MPPIFollower:
     def _brake(self, mode: str, **extra: Any) -> Command:
         return self._emit(*braked_command(self.last_cmd_, self.brake_), mode, **extra)
 
+    def observe(self, obs: Observation, pose: ArrayLike | None = None) -> None:
+        """Feed the laser tracker one observation (``pose``: the planner's estimate; default
+        ``obs.pose``). The planner calls it on every step, also while it spins or plans, so the
+        tracker's free-space memory covers what the robot saw before it started following (a
+        scan is taken once, however often it is offered)."""
+        if self.tracker_ is None or obs.laser is None:
+            return
+        t = float(obs.t_s)
+        if self.tracker_.t_s_ is not None and t <= self.tracker_.t_s_:
+            return
+        p = np.asarray(obs.pose if pose is None else pose, dtype=float)
+        if p.shape == (3,) and np.all(np.isfinite(p)):
+            self.tracker_.update(t, p, obs.laser)
+
     def step(self, obs: Observation) -> Command:
         ctl = self.controller_
         if ctl is None or self.costmap_fn_ is None:
@@ -1024,8 +1038,7 @@ class MPPIFollower:
         if len(self.plan_) == 0:
             return self._brake("no_plan")
         d_goal = float(np.hypot(*(self.plan_[-1] - pose[:2])))
-        if self.tracker_ is not None and obs.laser is not None:
-            self.tracker_.update(float(obs.t_s), pose, obs.laser)
+        self.observe(obs, pose)
         if d_goal <= self.goal_tol_:
             return self._brake("goal", goal_distance_m=d_goal)
         pred = None

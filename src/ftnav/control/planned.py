@@ -535,6 +535,9 @@ class PlannedNavigator:
             return Command.stop("invalid_pose")
         self.pose_ = pose
         self._map(pose, obs)
+        observe = getattr(self.follower_, "observe", None)
+        if observe is not None:  # a follower that tracks moving obstacles sees every scan, spin included
+            observe(obs, pose)
         if t >= self._next_snap_t:
             self._snapshot(t)
             self._next_snap_t = t + self._snap_period
