@@ -18,7 +18,7 @@ MPPI runs with ``--batch-size`` samples (default 1000; Nav2's 2000 at 56 steps c
 twice the CPU) and numba on one thread per process (``NUMBA_NUM_THREADS=1``: on a loaded
 2-core machine the kernels' thread pool made a call ~25 ms of wall time whatever the batch).
 ``--quick``: 4 worlds (2 static, 2 dynamic), ``mppi`` only, batch 300, under a minute on an
-idle core. Writes ``benchmarks/results/mppi_scale[_quick|_LABEL].json``.
+idle core. ``--thesis``: planned + mppi in ``thesis_static_nofault`` instead. Writes ``benchmarks/results/mppi_scale[_quick|_LABEL].json``.
 
 Run from the repository root::
 
@@ -158,6 +158,27 @@ def summarize(runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
+def thesis_run() -> int:
+    """planned + mppi with the follower's defaults in thesis_static_nofault (0.03 m/s, 400 s);
+    writes ``benchmarks/results/mppi_scale_thesis.json``."""
+    from ftnav.metrics import compute_metrics
+    from ftnav.scenario import load_scenario
+    from ftnav.sim.loop import run
+
+    sc = load_scenario("thesis_static_nofault")
+    p = dict(sc.model.navigator.params)
+    p.update({"follower": "mppi"})
+    t0 = time.perf_counter()
+    res = run(sc.with_navigator("planned", p), seed=0, record_telemetry=False)
+    m = compute_metrics(res)
+    rec = {"scenario": "thesis_static_nofault", "navigator": "planned", "params": p, "outcome": res.outcome,
+           "reason": res.reason, "time_s": float(m["time_s"]), "path_length_m": float(m["path_length_m"]),
+           "wall_s": time.perf_counter() - t0, "machine": machine_info()}
+    write_result("mppi_scale_thesis", rec)
+    print(json.dumps({k: v for k, v in rec.items() if k != "machine"}))
+    return 0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="4 worlds, mppi only, batch 300")
@@ -169,7 +190,11 @@ def main() -> int:
     ap.add_argument("--params", default="{}", help='JSON {"mppi": {...}, "planned": {...}}')
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--label", default="")
+    ap.add_argument("--thesis", action="store_true",
+                    help="instead: planned + mppi (the follower's defaults) in thesis_static_nofault")
     args = ap.parse_args()
+    if args.thesis:
+        return thesis_run()
     from ftnav.experiments.batch import build_id
 
     params = json.loads(args.params)
