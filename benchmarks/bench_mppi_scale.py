@@ -18,7 +18,8 @@ MPPI runs with ``--batch-size`` samples (default 1000; Nav2's 2000 at 56 steps c
 twice the CPU) and numba on one thread per process (``NUMBA_NUM_THREADS=1``: on a loaded
 2-core machine the kernels' thread pool made a call ~25 ms of wall time whatever the batch).
 ``--quick``: 4 worlds (2 static, 2 dynamic), ``mppi`` only, batch 300, under a minute on an
-idle core. ``--thesis``: planned + mppi in ``thesis_static_nofault`` instead. Writes ``benchmarks/results/mppi_scale[_quick|_LABEL].json``.
+idle core. ``--thesis``: planned + mppi in ``thesis_static_nofault`` instead.
+Writes ``benchmarks/results/mppi_scale[_quick|_LABEL].json``.
 
 Run from the repository root::
 
