@@ -24,7 +24,8 @@ One control cycle (:meth:`MPPIController.compute`):
                        centre at >= 253 and the centre cost elsewhere (dropped within
                        ``cost_near_goal_distance_m`` of the goal); mean times ``w / 254``
    goal                within ``goal_threshold_m`` of the goal: ``w`` mean distance to the goal
-   goal angle          within ``goal_angle_threshold_m``: ``w`` mean ``|heading - goal yaw|``
+   goal angle          within ``goal_angle_threshold_m``: ``w`` mean ``|heading - goal yaw|``;
+                       the goal yaw is ``goal_yaw``'s (our tasks give none: see below)
    path align          beyond ``path_align_threshold_m`` of the goal, once the batch reaches
                        ``path_align_offset`` path points and at most ``path_align_max_occupancy``
                        of them are blocked: ``w`` mean distance of every
@@ -57,9 +58,13 @@ Differences from Nav2: no Savitzky-Golay smoothing of ``u``; the noise of a cycl
 a bank made at reset, by rows the caller's generator picks (Nav2's default reuses one set); the
 robot state used is the one passed in (the navigator passes its last command, Nav2's
 ``open_loop``), and the first step's acceleration bound is one ``model_dt`` (Nav2: one
-controller period); the goal yaw, which our tasks do not give, is the heading of the plan's last
-segment; cells outside the cost map read as free (the navigator sizes its window to hold the
-horizon); the obstacles critic is ours.
+controller period); our tasks give no goal yaw, so by default (``goal_yaw="bearing"``) the goal
+angle critic's goal yaw is the bearing from the robot to the goal, which turns the robot
+towards a goal it is beside (``"plan"``: the heading of the plan's last segment, an artefact of
+the plan: 0.2 m from the goal and facing along a last segment that pointed away from it, the
+critic outweighed the goal critic and the robot stopped there until the run was declared
+stuck; ``"none"``: the critic is off); cells outside the cost map read as free (the navigator
+sizes its window to hold the horizon); the obstacles critic is ours.
 """
 
 from __future__ import annotations
@@ -92,6 +97,8 @@ __all__ = [
     "MPPIFollowerConfig",
     "MPPIFollower",
     "resolve_controller_config",
+    "scaled_to_speed",
+    "tracker_config",
 ]
 
 _SRC = "navigator mppi"
@@ -113,7 +120,9 @@ class MPPIControllerConfig:
     :meth:`MPPIController.compute` calls (None: ``model_dt_s``), ``prune_distance_m`` the length
     of plan kept ahead of the robot, ``path_resolution_m`` the spacing the plan is resampled to.
     ``inflation_radius_m`` and ``cost_scaling_factor`` must be those of the cost map's inflation
-    (they give the possible-collision cost). Critic weights and thresholds: module docstring.
+    (they give the possible-collision cost). Critic weights and thresholds: module docstring
+    (``goal_yaw``: ``"bearing"`` from the robot to the goal, ``"plan"`` the heading of the
+    plan's last segment, ``"none"`` the goal angle critic off).
     """
 
     batch_size: int = 2000
@@ -149,6 +158,7 @@ class MPPIControllerConfig:
     goal_threshold_m: float = 1.4
     goal_angle_weight: float = 3.0
     goal_angle_threshold_m: float = 0.5
+    goal_yaw: str = "bearing"
     path_align_weight: float = 14.0
     path_align_threshold_m: float = 0.5
     path_align_offset: int = 20
@@ -198,6 +208,8 @@ class MPPIControllerConfig:
             v = getattr(self, f)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise InputError(name, f, f"must be a finite number >= 0, got {v!r}")
+        if self.goal_yaw not in ("bearing", "plan", "none"):
+            raise InputError(name, "goal_yaw", f"must be 'bearing', 'plan' or 'none', got {self.goal_yaw!r}")
         if not (math.isfinite(self.vx_min_mps) and self.vx_min_mps <= self.vx_max_mps):
             raise InputError(name, "vx_min_mps", f"must be finite and <= vx_max_mps, got {self.vx_min_mps}")
         if not (math.isfinite(self.ax_min_mps2) and self.ax_min_mps2 < 0):
@@ -209,6 +221,43 @@ class MPPIControllerConfig:
     @property
     def horizon_s(self) -> float:
         return self.time_steps * self.model_dt_s
+
+
+def scaled_to_speed(cfg: MPPIControllerConfig) -> MPPIControllerConfig:
+    """``cfg`` with Nav2's sampling noise and temperature scaled to a speed limit below Nav2's
+    0.5 m/s by ``k = vx_max / 0.5``: ``vx_std_mps``, ``temperature`` and ``gamma`` times ``k``.
+    The distance-based critics' spread between samples shrinks by ``k`` with the noise, so the
+    temperature follows it; the control cost ``gamma / std^2 sum u eps`` does not shrink (``u``
+    and ``eps`` both scale by ``k``), so ``gamma`` must, or it outweighs the critics ``1 / k``
+    times more than at Nav2's speed and holds ``u`` near zero (at 0.03 m/s the robot crept at
+    a tenth of its limit). Unchanged at 0.5 m/s and above.
+
+    >>> c = scaled_to_speed(MPPIControllerConfig(vx_max_mps=0.05))
+    >>> round(c.vx_std_mps, 3), round(c.temperature, 3), round(c.gamma, 4)
+    (0.02, 0.03, 0.0015)
+    """
+    if cfg.vx_max_mps >= _NAV2_VX_MAX_MPS:
+        return cfg
+    k = cfg.vx_max_mps / _NAV2_VX_MAX_MPS
+    return dataclasses.replace(cfg, vx_std_mps=cfg.vx_std_mps * k, temperature=cfg.temperature * k,
+                               gamma=cfg.gamma * k)
+
+
+def tracker_config(context: NavContext) -> Any:
+    """The laser tracker's :class:`~ftnav.perception.tracking.TrackerConfig` for a task: the
+    defaults with the laser's range noise (so static surfaces' scattered returns make no track).
+
+    >>> from ftnav.robot.diffdrive import preset
+    >>> from ftnav.sensors.types import LaserConfig
+    >>> ctx = NavContext(preset("qbot2"), LaserConfig(noise_std_m=0.02), None, 0.1, np.zeros((1, 2)), 0.2,
+    ...                  np.zeros(3), 0.5)
+    >>> tracker_config(ctx).range_noise_std_m
+    0.02
+    """
+    from ftnav.perception.tracking import TrackerConfig
+
+    noise = float(getattr(context.laser, "noise_std_m", 0.0) or 0.0) if context.laser is not None else 0.0
+    return TrackerConfig(range_noise_std_m=noise if math.isfinite(noise) and noise > 0 else 0.0)
 
 
 def braked_command(last: tuple[float, float], brake: tuple[float, float]) -> tuple[float, float]:
@@ -455,7 +504,9 @@ class MPPIController:
 
     def _goal(self, path: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
         g = self.plan_[-1]
-        if len(self.plan_) >= 2:
+        if self.config.goal_yaw == "bearing" and np.hypot(g[0] - x[0], g[1] - x[1]) > 1e-9:
+            yaw = math.atan2(g[1] - x[1], g[0] - x[0])
+        elif len(self.plan_) >= 2:
             a = self.plan_[-2]
             yaw = math.atan2(g[1] - a[1], g[0] - a[0])
         else:
@@ -500,7 +551,7 @@ class MPPIController:
             cfg.constraint_weight, cfg.vx_min_mps, cfg.vx_max_mps, self.half_base_, self.v_wheel_max_,
             cfg.cost_weight / 254.0, cfg.cost_critical_cost, cfg.cost_collision_cost,
             cfg.goal_weight if d_goal < cfg.goal_threshold_m else 0.0,
-            cfg.goal_angle_weight if d_goal < cfg.goal_angle_threshold_m else 0.0,
+            cfg.goal_angle_weight if cfg.goal_yaw != "none" and d_goal < cfg.goal_angle_threshold_m else 0.0,
             cfg.path_align_weight if align_on else 0.0,
             cfg.path_follow_weight if d_goal >= cfg.path_follow_threshold_m else 0.0,
             cfg.path_angle_weight if angle_on else 0.0,
@@ -545,7 +596,9 @@ class MPPIConfig(MPPIControllerConfig):
         always capped by the wheels (``2 v_wheel_max / b``, ``a_wheel``, ``2 a_wheel / b``).
     costmap_width_m : float or None
         Side of the rolling window (m); None: twice the distance the horizon covers at
-        ``vx_max`` plus the circumscribed radius and 0.5 m, at least 3 m (Nav2's default).
+        ``vx_max`` plus the circumscribed radius and 0.5 m, at least 5 m (Nav2's default is
+        3 m; with it the local plan aimed only 0.75 m ahead, inside the window, and chose
+        narrow high-cost gaps the robot then stalled in front of).
     costmap_resolution_m : float
     waypoint_tolerance_m : float
         Intermediate waypoints count as reached within this distance (m).
@@ -555,6 +608,14 @@ class MPPIConfig(MPPIControllerConfig):
         Below this fraction of valid beams the scan is not trusted and the robot brakes.
     plan_cost_weight : float
         Cost-map penalty of the local plan (:func:`local_plan`).
+    predict_obstacles : bool
+        Track moving obstacles with :class:`ftnav.perception.tracking.Tracker` on the robot's own
+        laser (with the scenario's known map when it has one) and give their predictions to the
+        obstacles critic (a ``predictor`` given to the constructor takes precedence).
+    scale_to_speed : bool
+        As :class:`MPPIFollowerConfig`: below Nav2's 0.5 m/s, ``vx_std_mps`` and ``temperature``
+        are scaled by ``vx_max / 0.5``, and the path critics' point offsets by the fraction of
+        Nav2's horizon distance (0.5 m/s x 2.8 s) that this horizon covers.
     """
 
     speed_from_scenario: bool = True
@@ -564,6 +625,8 @@ class MPPIConfig(MPPIControllerConfig):
     goal_tolerance_m: float | None = None
     min_valid_fraction: float = 0.5
     plan_cost_weight: float = 3.0
+    predict_obstacles: bool = True
+    scale_to_speed: bool = True
 
     def __post_init__(self) -> None:
         MPPIControllerConfig.__post_init__(self)
@@ -616,6 +679,7 @@ class MPPINavigator:
         self.context_: NavContext | None = None
         self.controller_: MPPIController | None = None
         self.costmap_: LocalCostmap | None = None
+        self.tracker_: Any = None
         self.waypoints_ = np.zeros((1, 2))
         self.index_ = 0
         self.last_cmd_ = (0.0, 0.0)
@@ -650,13 +714,20 @@ class MPPINavigator:
         cfg = self.config
         self.context_ = context
         ccfg = self.controller_config(context)
+        if cfg.scale_to_speed:
+            ccfg = scaled_to_speed(ccfg)
         self.controller_ = MPPIController(ccfg, context.robot)
         self.controller_.reset(rng)
+        self.tracker_ = None
+        if cfg.predict_obstacles and self.predictor is None:
+            from ftnav.perception.tracking import Tracker
+
+            self.tracker_ = Tracker(tracker_config(context), context.known_map)
         poly, r = robot_footprint(context.robot)
         inscribed = footprint_radii(poly)[0] if len(poly) else r
         width = cfg.costmap_width_m
         if width is None:
-            width = max(3.0, 2.0 * (ccfg.vx_max_mps * ccfg.horizon_s + r + 0.5))
+            width = max(5.0, 2.0 * (ccfg.vx_max_mps * ccfg.horizon_s + r + 0.5))
         self.costmap_ = LocalCostmap(LocalCostmapConfig(
             width_m=float(width), resolution_m=cfg.costmap_resolution_m, inscribed_radius_m=float(inscribed),
             inflation_radius_m=ccfg.inflation_radius_m, cost_scaling_factor=ccfg.cost_scaling_factor))
@@ -707,10 +778,17 @@ class MPPINavigator:
         if r.size == 0 or n_valid < cfg.min_valid_fraction * r.size:
             return self._brake("invalid_scan", goal_distance_m=d_goal,
                                reason=f"{r.size - n_valid} of {r.size} beams invalid")
+        if self.tracker_ is not None:
+            self.tracker_.update(float(obs.t_s), pose, obs.laser)
         grid = self.costmap_.update(pose, obs.laser)
         plan, planned = local_plan(grid, pose[:2], wp[k:], cfg.plan_cost_weight)
         self.controller_.set_plan(plan)
-        pred = self.predictor(obs) if self.predictor is not None else None
+        ccfg = self.controller_.config
+        pred = None
+        if self.predictor is not None:
+            pred = self.predictor(obs)
+        elif self.tracker_ is not None:
+            pred = self.tracker_.predict(ccfg.time_steps, ccfg.model_dt_s)
         v, w = self.controller_.compute(pose, np.array(self.last_cmd_), grid, pred)
         info = self.controller_.info_
         if info["status"] == "no_valid_control":
@@ -718,6 +796,7 @@ class MPPINavigator:
                               reason="every sampled trajectory collides")
         extra = {key: val for key, val in info.items() if key.startswith("critic_")}
         return self._emit(v, w, "mppi", goal_distance_m=d_goal, local_plan=bool(planned),
+                          n_predicted=int(pred.shape[1]) if pred is not None else 0,
                           collide_fraction=info["collide_fraction"], min_cost=info["min_cost"],
                           centre_cost=int(_centre_cost(grid, pose)), **extra)
 
@@ -889,21 +968,20 @@ class MPPIFollower:
         self.inflation_ = (float(inflation_radius_m), float(cost_scaling_factor))
 
     def reset(self, context: NavContext, rng: np.random.Generator) -> None:
-        from ftnav.perception.tracking import Tracker, TrackerConfig
+        from ftnav.perception.tracking import Tracker
 
         cfg = self.config
         self.context_ = context
         ccfg = resolve_controller_config(cfg, context, speed_from_scenario=cfg.speed_from_scenario,
                                          inflation_radius_m=self.inflation_[0],
                                          cost_scaling_factor=self.inflation_[1])
-        if cfg.scale_to_speed and ccfg.vx_max_mps < _NAV2_VX_MAX_MPS:
-            k = ccfg.vx_max_mps / _NAV2_VX_MAX_MPS
-            ccfg = dataclasses.replace(ccfg, vx_std_mps=ccfg.vx_std_mps * k, temperature=ccfg.temperature * k)
+        if cfg.scale_to_speed:
+            ccfg = scaled_to_speed(ccfg)
         self.controller_ = MPPIController(ccfg, context.robot)
         self.controller_.reset(rng)
         self.goal_tol_ = goal_stop_tolerance(cfg.goal_tolerance_m, context)
         self.brake_ = (-ccfg.ax_min_mps2 * context.control_dt_s, ccfg.az_max_radps2 * context.control_dt_s)
-        self.tracker_ = Tracker(TrackerConfig(), context.known_map) if cfg.predict_obstacles else None
+        self.tracker_ = Tracker(tracker_config(context), context.known_map) if cfg.predict_obstacles else None
         self.last_cmd_ = (0.0, 0.0)
         self.plan_ = np.zeros((0, 2))
         self.telemetry = {}
@@ -932,6 +1010,20 @@ class MPPIFollower:
     def _brake(self, mode: str, **extra: Any) -> Command:
         return self._emit(*braked_command(self.last_cmd_, self.brake_), mode, **extra)
 
+    def observe(self, obs: Observation, pose: ArrayLike | None = None) -> None:
+        """Feed the laser tracker one observation (``pose``: the planner's estimate; default
+        ``obs.pose``). The planner calls it on every step, also while it spins or plans, so the
+        tracker's free-space memory covers what the robot saw before it started following (a
+        scan is taken once, however often it is offered)."""
+        if self.tracker_ is None or obs.laser is None:
+            return
+        t = float(obs.t_s)
+        if self.tracker_.t_s_ is not None and t <= self.tracker_.t_s_:
+            return
+        p = np.asarray(obs.pose if pose is None else pose, dtype=float)
+        if p.shape == (3,) and np.all(np.isfinite(p)):
+            self.tracker_.update(t, p, obs.laser)
+
     def step(self, obs: Observation) -> Command:
         ctl = self.controller_
         if ctl is None or self.costmap_fn_ is None:
@@ -942,8 +1034,7 @@ class MPPIFollower:
         if len(self.plan_) == 0:
             return self._brake("no_plan")
         d_goal = float(np.hypot(*(self.plan_[-1] - pose[:2])))
-        if self.tracker_ is not None and obs.laser is not None:
-            self.tracker_.update(float(obs.t_s), pose, obs.laser)
+        self.observe(obs, pose)
         if d_goal <= self.goal_tol_:
             return self._brake("goal", goal_distance_m=d_goal)
         pred = None
