@@ -164,3 +164,14 @@ def _mppi_follower(mppi_cfg: Any, _: Any) -> PathFollower:
 register_follower("mppi", "ftnav.control.mppi:MPPIFollowerConfig", _mppi_follower,
                   description="MPPI on the planned navigator's Nav2 cost map, with laser-tracked "
                               "moving obstacles (follower_params: MPPIFollowerConfig)")
+
+
+def _rpp_follower(rpp_cfg: Any, _: Any) -> PathFollower:
+    from ftnav.control.rpp import RPPFollower
+
+    return RPPFollower(rpp_cfg)
+
+
+register_follower("rpp", "ftnav.control.rpp:RPPConfig", _rpp_follower,
+                  description="Nav2's Regulated Pure Pursuit with an exact-footprint collision check on the "
+                              "planned navigator's cost map (follower_params: RPPConfig)")

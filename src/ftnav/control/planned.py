@@ -554,7 +554,7 @@ class PlannedNavigator:
         if self.mode_ in ("plan", "unreachable"):
             plan_mode = "plan" if self.mode_ == "plan" else "replan"
         elif self.mode_ == "follow":
-            if cfg.replan_on_block and self._blocked(pose):
+            if cfg.replan_on_block and (self._blocked(pose) or getattr(self.follower_, "replan_requested_", False)):
                 plan_mode = "replan"
             elif cfg.replan_period_s > 0 and t - self.last_plan_t_ >= cfg.replan_period_s - 1e-9:
                 plan_mode = "replan"

@@ -22,16 +22,33 @@ from numpy.typing import ArrayLike
 
 from ftnav.world.barn_scenario import barn_scenario_dict
 
-__all__ = ["barn_scenario_dict", "barn_scenario", "barn_record_score", "barn_summary", "barn_timer_start_s"]
+__all__ = ["BARN_NAVIGATOR_PARAMS", "barn_scenario_dict", "barn_scenario", "barn_record_score", "barn_summary", "barn_timer_start_s"]
 
 BARN_2022_LOWER_CLIP = 4.0
 """The 2022-2023 challenge's lower clip factor (the 2024 rule's is 2, ``barn_score``'s default)."""
 
 
-def barn_scenario(index: int, data_dir: Any = None) -> Any:
+BARN_NAVIGATOR_PARAMS: dict[str, dict[str, Any]] = {
+    # Nav2's standard composition, on the map the laser builds (unknown = free, no prior map):
+    # hybrid-A* (Smac-like) with the exact footprint + Regulated Pure Pursuit (ftnav.control.rpp).
+    # Tuned on the training worlds 3, 9, ..., 297 (index % 6 == 3) only.
+    "planned": {"planner": "se2", "follower": "rpp", "spin": False, "mapping_sensor": "laser",
+                "unknown_is_obstacle": False},
+}
+"""The parameters each navigator runs with in the BARN suite (navigators not named here run with
+their defaults). ``planned`` is the planner + controller composition: the thesis' defaults
+(grid A*, P controller, initial spin, unknown = obstacle) stay for the thesis scenarios."""
+
+
+def barn_scenario(index: int, data_dir: Any = None, navigator: str | None = None) -> Any:
+    """BARN world ``index`` as a scenario; with ``navigator`` it runs that navigator with its
+    :data:`BARN_NAVIGATOR_PARAMS` (else the scenario's default navigator, ``gap``)."""
     from ftnav.scenario import scenario_from_dict
 
-    return scenario_from_dict(barn_scenario_dict(index, data_dir), f"barn:{index}")
+    d = barn_scenario_dict(index, data_dir)
+    if navigator is not None:
+        d["navigator"] = {"name": navigator, "params": dict(BARN_NAVIGATOR_PARAMS.get(navigator, {}))}
+    return scenario_from_dict(d, f"barn:{index}")
 
 
 def barn_timer_start_s(t_s: ArrayLike, xy_m: ArrayLike, distance_m: float = 0.1) -> float:

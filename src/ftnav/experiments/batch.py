@@ -270,7 +270,7 @@ def run_job(job: Job, on_step: Any = None) -> dict[str, Any]:
         from ftnav.metrics import compute_metrics
         from ftnav.sim.loop import run
 
-        sc = _apply_fault(job.world.build(job.barn_dir), job.fault)
+        sc = _apply_fault(job.world.build(job.barn_dir, job.navigator), job.fault)
         sc = sc.with_navigator(job.navigator) if sc.model.navigator.name != job.navigator else sc
         res = run(sc, seed=job.seed, record_telemetry=job.fault.wheel != "none", on_step=on_step)
         m = compute_metrics(res)
@@ -322,7 +322,7 @@ def run_jobs_batched(jobs: list[Job]) -> list[dict[str, Any]]:
     by_nav: dict[str, list[tuple[Job, Any]]] = {}
     for j in jobs:
         try:
-            sc = j.world.build(j.barn_dir)
+            sc = j.world.build(j.barn_dir, j.navigator)
             sc = sc.with_navigator(j.navigator) if sc.model.navigator.name != j.navigator else sc
             BatchSimulator(sc)  # raises for what it cannot simulate
         except Exception:  # noqa: BLE001 - run_job records the failure or runs it the usual way

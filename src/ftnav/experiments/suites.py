@@ -71,8 +71,8 @@ class WorldSpec:
     kind: str
     arg: Any = None
 
-    def build(self, barn_dir: str | None = None) -> Any:
-        return build_scenario(self, barn_dir)
+    def build(self, barn_dir: str | None = None, navigator: str | None = None) -> Any:
+        return build_scenario(self, barn_dir, navigator)
 
 
 def suite_worlds(suite: str, n: int | None = None, barn_dir: str | None = None,
@@ -118,7 +118,9 @@ def suite_worlds(suite: str, n: int | None = None, barn_dir: str | None = None,
     return out[:n] if n else out
 
 
-def build_scenario(spec: WorldSpec, barn_dir: str | None = None) -> Any:
+def build_scenario(spec: WorldSpec, barn_dir: str | None = None, navigator: str | None = None) -> Any:
+    """The scenario of ``spec``; a BARN world runs ``navigator`` (when given) with the suite's
+    parameters for it (:data:`ftnav.experiments.barn_suite.BARN_NAVIGATOR_PARAMS`)."""
     from ftnav.scenario import load_scenario, scenario_from_dict
 
     if spec.kind == "builtin":
@@ -140,5 +142,5 @@ def build_scenario(spec: WorldSpec, barn_dir: str | None = None) -> Any:
     if spec.kind == "barn":
         from ftnav.experiments.barn_suite import barn_scenario
 
-        return barn_scenario(int(spec.arg), barn_dir or os.environ.get("FTNAV_BARN_DIR"))
+        return barn_scenario(int(spec.arg), barn_dir or os.environ.get("FTNAV_BARN_DIR"), navigator)
     raise InputError("suite", "kind", f"unknown world kind {spec.kind!r}")

@@ -1,0 +1,583 @@
+"""Regulated Pure Pursuit (Macenski et al. 2023; Nav2's ``RegulatedPurePursuitController``).
+
+A path follower (:class:`~ftnav.control.base.PathFollower`) for the planned navigator,
+``navigator: {name: planned, params: {follower: rpp, follower_params: {...}}}``. One step:
+
+1. **Where on the path.** The closest path point to the robot, searched forward from the last
+   one within ``max_robot_pose_search_dist_m`` of path length (the plan is never walked back);
+   the path before it is dropped (:func:`closest_path_index`).
+2. **Lookahead (the carrot).** ``L = clip(|v| * lookahead_time_s, min_lookahead_dist_m,
+   max_lookahead_dist_m)`` with ``v`` the last commanded speed (Nav2's
+   ``use_velocity_scaled_lookahead_dist``; with it False, ``L = lookahead_dist_m``); the carrot
+   is where the circle of radius ``L`` around the robot leaves the path, interpolated on the
+   segment (Nav2's ``use_interpolation``), or the path's end (:func:`carrot_point`).
+3. **Rotate to heading.** When the carrot lies more than ``rotate_to_heading_min_angle_rad``
+   off the robot's heading, turn in place at ``rotate_to_heading_angular_vel_radps`` (within
+   ``max_angular_accel_radps2``).
+4. **Pure pursuit.** Curvature ``k = 2 y / L^2`` of the arc through the carrot ``(x, y)`` in
+   the robot frame (:func:`pursuit_curvature`); ``w = v k``.
+5. **Regulation** of ``v`` (:func:`regulated_linear_velocity`): the curvature heuristic
+   (below ``regulated_linear_scaling_min_radius_m`` the speed falls as ``r / r_min``), the
+   cost heuristic (the obstacle distance implied by the cost of the robot's centre cell,
+   Nav2's inverse of the inflation law, ``d = r_in - ln(c / 252) / cost_scaling_factor``;
+   below ``cost_scaling_dist_m`` the speed falls as ``gain * d / cost_scaling_dist_m``), both
+   not below ``regulated_linear_scaling_min_speed_mps``; then the approach heuristic (within
+   ``approach_velocity_scaling_dist_m`` of the path's end, ``v * remaining / dist``, not below
+   ``min_approach_linear_velocity_mps``).
+6. **Limits.** ``v`` within ``+- max_linear_accel_mps2 * dt`` of the last command, ``w``
+   within ``+- max_angular_accel_radps2 * dt``; both scaled together so that each wheel stays
+   within the robot's ``v_wheel_max_mps`` (the turning radius is kept).
+7. **Collision check.** The arc of ``(v, w)`` is projected for
+   ``max_allowed_time_to_collision_up_to_carrot_s``, but no farther than the carrot's distance,
+   and the robot's **exact footprint** (polygon) is checked along it on the planned
+   navigator's Nav2 cost map (:func:`ftnav.planning.footprint_check.trajectory_first_collision`,
+   unknown cells free), and at least over the braking distance ``v^2 / (2 a_b) + v dt +
+   stop_margin_m``. Where Nav2 aborts the control cycle, this follower caps the speed so that
+   it can brake (at ``a_b = braking_fraction * max_linear_accel``) ``stop_margin_m`` before the
+   first contact, ``v dt + v^2 / (2 a_b) <= free - stop_margin_m`` (the turn rate scaled with it, so
+   the arc is kept); only when that is 0 does it stop and ask its navigator for a new plan
+   (``replan_requested_``).
+
+Differences from Nav2, on purpose: no reversing; the projected arc is checked with the exact
+polygon (Nav2 uses its footprint checker too, but aborts instead of slowing); a linear
+acceleration limit is applied here (Nav2 leaves it to its velocity smoother); the goal has no
+heading, so there is no final rotate-to-goal-heading.
+
+Defaults are Nav2's (docs.nav2.org, "Regulated Pure Pursuit") except where noted in
+:class:`RPPConfig`.
+
+>>> from ftnav.robot.diffdrive import preset
+>>> ctx = NavContext(preset("jackal"), None, None, 0.1, np.array([[3.0, 0.0]]), 1.0,
+...                  np.zeros(3), 2.0)
+>>> rpp = RPPFollower(RPPConfig())
+>>> rpp.reset(ctx, np.random.default_rng(0))
+>>> rpp.set_plan(np.array([[1.0, 0.0], [2.0, 0.0], [3.0, 0.0]]))
+>>> cmd = rpp.step(Observation(0.0, np.zeros(3), np.zeros(3), np.zeros(2), 0.0))
+>>> cmd.mode, round(cmd.v_mps, 3), round(cmd.w_radps, 3)   # speeds up at 4 m/s^2 for 0.1 s
+('follow', 0.4, 0.0)
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Annotated, Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from pydantic import Field
+
+from ftnav.config import ConfigError, NonNegFloat, PosFloat, config_dataclass
+from ftnav.control.base import Command, NavContext, Observation, PathProgress, goal_stop_tolerance
+from ftnav.errors import InputError
+from ftnav.geometry import wrap_to_pi
+from ftnav.planning.layers import INSCRIBED, LETHAL, NO_INFORMATION
+from ftnav.robot.wheel_limits import scale_to_wheel_limit
+from ftnav.world.grid import Grid
+
+__all__ = [
+    "RPPConfig",
+    "RPPFollower",
+    "lookahead_distance",
+    "closest_path_index",
+    "carrot_point",
+    "pursuit_curvature",
+    "regulated_linear_velocity",
+    "cost_to_distance_m",
+    "project_arc",
+    "braking_speed_mps",
+]
+
+_SRC = "follower rpp"
+
+
+@config_dataclass
+class RPPConfig:
+    """Parameters of the Regulated Pure Pursuit follower (Nav2's names, SI units in the name).
+
+    Attributes
+    ----------
+    desired_linear_vel_mps : float or None
+        Top speed (m/s); None (default) = the scenario's ``v_max_mps`` capped by the wheels
+        (Nav2: 0.5).
+    lookahead_dist_m : float
+        Fixed lookahead when ``use_velocity_scaled_lookahead_dist`` is False (Nav2: 0.6).
+    min_lookahead_dist_m, max_lookahead_dist_m : float
+        Bounds of the speed-scaled lookahead (m) (Nav2: 0.3, 0.9).
+    lookahead_time_s : float
+        Lookahead gain: ``L = |v| * lookahead_time_s`` (Nav2: 1.5).
+    use_velocity_scaled_lookahead_dist : bool
+        Scale the lookahead with speed (default True; Nav2's default False).
+    rotate_to_heading_angular_vel_radps, rotate_to_heading_min_angle_rad : float
+        Turn in place at this rate when the carrot is more than that angle off the heading
+        (Nav2: 1.8 rad/s, 0.785 rad).
+    use_rotate_to_heading : bool
+    max_angular_accel_radps2 : float
+        Angular acceleration limit (rad/s^2) (Nav2: 3.2).
+    max_linear_accel_mps2 : float or None
+        Linear acceleration limit (m/s^2); None = the robot's ``a_wheel_max_mps2``.
+    use_regulated_linear_velocity_scaling : bool
+        The curvature heuristic (Nav2: True).
+    regulated_linear_scaling_min_radius_m : float
+        Below this turning radius the speed is scaled down (m) (Nav2: 0.9).
+    regulated_linear_scaling_min_speed_mps : float
+        Floor of the regulated speed (m/s) (Nav2: 0.25).
+    use_cost_regulated_linear_velocity_scaling : bool
+        The proximity heuristic (default True; Nav2's default False).
+    cost_scaling_dist_m, cost_scaling_gain : float
+        Below this obstacle distance of the robot's centre the speed is scaled by
+        ``gain * d / cost_scaling_dist_m`` (Nav2: 0.3 m, 1.0).
+    min_approach_linear_velocity_mps, approach_velocity_scaling_dist_m : float
+        The approach heuristic (Nav2: 0.05 m/s, 0.6 m).
+    use_collision_detection : bool
+    max_allowed_time_to_collision_up_to_carrot_s : float
+        Horizon of the projected-arc collision check (s) (Nav2: 1.0).
+    braking_fraction : float
+        Fraction of the linear acceleration limit assumed for braking in the collision check.
+    stop_margin_m : float
+        Distance (m) kept to the first contact on the projected arc: the speed is capped at
+        ``v dt + v^2 / (2 a_b) <= free - stop_margin_m`` (:func:`braking_speed_mps`).
+    contact_speed_mps : float
+        Speed cap (m/s) when the footprint already touches a lethal cell at the current pose
+        and the arc stays in contact (the grid is up to a cell conservative; stopping there
+        would be a deadlock).
+    unknown_speed_mps : float
+        The same cap counts unknown (unseen) cells as obstacles too, but never below this speed
+        (m/s): the robot slows to it where its arc enters space the laser has not seen.
+    replan_request_period_s : float
+        Minimum time (s) between two requests for a new plan while the robot stands before a
+        collision.
+    max_robot_pose_search_dist_m : float
+        Path length ahead of the last closest point searched for the new one (m).
+    goal_tolerance_m : float or None
+        Distance to the path's end at which the follower stops with mode ``goal`` (m); None =
+        half the scenario's goal tolerance (:func:`~ftnav.control.base.goal_stop_tolerance`).
+    """
+
+    desired_linear_vel_mps: PosFloat | None = None
+    lookahead_dist_m: PosFloat = 0.6
+    min_lookahead_dist_m: PosFloat = 0.3
+    max_lookahead_dist_m: PosFloat = 0.9
+    lookahead_time_s: PosFloat = 1.5
+    use_velocity_scaled_lookahead_dist: bool = True
+    rotate_to_heading_angular_vel_radps: PosFloat = 1.8
+    rotate_to_heading_min_angle_rad: PosFloat = 0.785
+    use_rotate_to_heading: bool = True
+    max_angular_accel_radps2: PosFloat = 3.2
+    max_linear_accel_mps2: PosFloat | None = None
+    use_regulated_linear_velocity_scaling: bool = True
+    regulated_linear_scaling_min_radius_m: PosFloat = 0.9
+    regulated_linear_scaling_min_speed_mps: NonNegFloat = 0.25
+    use_cost_regulated_linear_velocity_scaling: bool = True
+    cost_scaling_dist_m: PosFloat = 0.3
+    cost_scaling_gain: PosFloat = 1.0
+    min_approach_linear_velocity_mps: PosFloat = 0.05
+    approach_velocity_scaling_dist_m: NonNegFloat = 0.6
+    use_collision_detection: bool = True
+    max_allowed_time_to_collision_up_to_carrot_s: PosFloat = 1.0
+    braking_fraction: Annotated[float, Field(gt=0, le=1)] = 0.8
+    stop_margin_m: NonNegFloat = 0.05
+    unknown_speed_mps: NonNegFloat = 0.5
+    contact_speed_mps: NonNegFloat = 0.2
+    max_robot_pose_search_dist_m: PosFloat = 2.0
+    replan_request_period_s: NonNegFloat = 1.0
+    goal_tolerance_m: PosFloat | None = None
+
+    def __post_init__(self) -> None:
+        if self.min_lookahead_dist_m > self.max_lookahead_dist_m:
+            raise ConfigError("RPPConfig", "min_lookahead_dist_m",
+                             f"must be <= max_lookahead_dist_m ({self.max_lookahead_dist_m}), "
+                             f"got {self.min_lookahead_dist_m}")
+
+
+# --------------------------------------------------------------------------- pure functions
+
+
+def lookahead_distance(v_mps: float, cfg: RPPConfig) -> float:
+    """The lookahead distance (m) at speed ``v_mps``.
+
+    >>> lookahead_distance(0.4, RPPConfig()), lookahead_distance(2.0, RPPConfig())
+    (0.6, 0.9)
+    """
+    if not cfg.use_velocity_scaled_lookahead_dist:
+        return float(cfg.lookahead_dist_m)
+    return float(min(max(abs(v_mps) * cfg.lookahead_time_s, cfg.min_lookahead_dist_m), cfg.max_lookahead_dist_m))
+
+
+def closest_path_index(path_xy_m: ArrayLike, xy_m: ArrayLike, start: int, search_dist_m: float) -> int:
+    """Index of the path point ``(K, 2)`` closest to ``xy_m`` ``(2,)``, among the points from
+    ``start`` up to ``search_dist_m`` of path length beyond it (the first is always searched).
+
+    >>> p = np.array([[0.0, 0], [1, 0], [2, 0], [3, 0]])
+    >>> closest_path_index(p, [2.2, 0.3], 0, 5.0), closest_path_index(p, [2.2, 0.3], 0, 1.5)
+    (2, 1)
+    """
+    p = np.asarray(path_xy_m, dtype=float).reshape(-1, 2)
+    s = min(max(int(start), 0), len(p) - 1)
+    seg = np.hypot(*np.diff(p[s:], axis=0).T) if len(p) - s > 1 else np.zeros(0)
+    along = np.concatenate([[0.0], np.cumsum(seg)])
+    n = int(np.searchsorted(along, search_dist_m, side="right"))
+    cand = p[s:s + max(n, 1)]
+    d = np.hypot(cand[:, 0] - float(np.asarray(xy_m)[0]), cand[:, 1] - float(np.asarray(xy_m)[1]))
+    return s + int(np.argmin(d))
+
+
+def carrot_point(path_xy_m: ArrayLike, xy_m: ArrayLike, start: int, lookahead_m: float) -> NDArray[np.float64]:
+    """The carrot ``(2,)``: the first point after ``start`` where the path ``(K, 2)`` leaves the
+    circle of radius ``lookahead_m`` around ``xy_m``, interpolated on its segment; the path's
+    last point when all of the rest is inside.
+
+    >>> p = np.array([[0.0, 0], [1, 0], [2, 0]])
+    >>> carrot_point(p, [0.0, 0.0], 0, 1.5).tolist(), carrot_point(p, [0.0, 0.0], 0, 5.0).tolist()
+    ([1.5, 0.0], [2.0, 0.0])
+    """
+    p = np.asarray(path_xy_m, dtype=float).reshape(-1, 2)
+    c = np.asarray(xy_m, dtype=float).reshape(2)
+    s = min(max(int(start), 0), len(p) - 1)
+    d = np.hypot(p[s:, 0] - c[0], p[s:, 1] - c[1])
+    out = np.flatnonzero(d >= lookahead_m)
+    if out.size == 0:
+        return p[-1].copy()
+    k = s + int(out[0])
+    if k == s:
+        return p[k].copy()
+    a, b = p[k - 1] - c, p[k] - c  # |a| < L <= |b|: solve |a + t (b - a)| = L for t in (0, 1]
+    u = b - a
+    qa, qb, qc = float(u @ u), 2.0 * float(a @ u), float(a @ a) - lookahead_m**2
+    if qa <= 1e-18:
+        return p[k].copy()
+    t = (-qb + math.sqrt(max(qb * qb - 4 * qa * qc, 0.0))) / (2 * qa)
+    return c + a + min(max(t, 0.0), 1.0) * u
+
+
+def pursuit_curvature(pose: ArrayLike, carrot_xy_m: ArrayLike) -> tuple[float, float, float]:
+    """``(curvature 1/m, carrot x m, carrot y m)``: the carrot in the robot frame of ``pose``
+    ``(3,)`` and the curvature ``2 y / (x^2 + y^2)`` of the arc from the robot through it.
+
+    >>> [round(v, 6) for v in pursuit_curvature([0.0, 0.0, 0.0], [1.0, 1.0])]
+    [1.0, 1.0, 1.0]
+    """
+    x, y, th = (float(v) for v in np.asarray(pose, dtype=float).reshape(3))
+    dx, dy = float(carrot_xy_m[0]) - x, float(carrot_xy_m[1]) - y
+    c, s = math.cos(th), math.sin(th)
+    xr, yr = c * dx + s * dy, -s * dx + c * dy
+    d2 = xr * xr + yr * yr
+    return (2.0 * yr / d2 if d2 > 1e-12 else 0.0), xr, yr
+
+
+def cost_to_distance_m(cost: int, inscribed_radius_m: float, cost_scaling_factor: float) -> float:
+    """Obstacle distance (m) implied by a Nav2 inflation cost (the inverse of
+    :func:`ftnav.planning.layers.compute_cost`): ``inf`` for free or unknown cells, 0 for
+    lethal, the inscribed radius for inscribed cells.
+
+    >>> round(cost_to_distance_m(93, 0.155, 10.0), 4), cost_to_distance_m(0, 0.155, 10.0)
+    (0.2547, inf)
+    """
+    c = int(cost)
+    if c == 0 or c == NO_INFORMATION:
+        return math.inf
+    if c >= LETHAL:
+        return 0.0
+    if c >= INSCRIBED:
+        return float(inscribed_radius_m)
+    return float(inscribed_radius_m - math.log(c / (INSCRIBED - 1)) / cost_scaling_factor)
+
+
+def regulated_linear_velocity(v_mps: float, curvature_1pm: float, obstacle_dist_m: float,
+                              remaining_m: float, cfg: RPPConfig) -> float:
+    """Nav2's three speed heuristics applied to the desired speed ``v_mps`` (m/s): curvature
+    and cost (not below ``regulated_linear_scaling_min_speed_mps``), then the approach to the
+    path's end ``remaining_m`` away.
+
+    >>> cfg = RPPConfig()
+    >>> regulated_linear_velocity(2.0, 0.0, math.inf, 10.0, cfg)   # straight, free, far
+    2.0
+    >>> regulated_linear_velocity(2.0, 1 / 0.45, math.inf, 10.0, cfg)   # r = r_min / 2
+    1.0
+    >>> regulated_linear_velocity(2.0, 0.0, 0.15, 10.0, cfg)   # d = cost_scaling_dist / 2
+    1.0
+    >>> regulated_linear_velocity(2.0, 0.0, math.inf, 0.3, cfg)   # half the approach distance
+    1.0
+    """
+    v = float(v_mps)
+    vc = v
+    if cfg.use_regulated_linear_velocity_scaling and abs(curvature_1pm) > 1e-12:
+        r = 1.0 / abs(curvature_1pm)
+        if r < cfg.regulated_linear_scaling_min_radius_m:
+            vc = v * r / cfg.regulated_linear_scaling_min_radius_m
+    vd = v
+    if cfg.use_cost_regulated_linear_velocity_scaling and obstacle_dist_m < cfg.cost_scaling_dist_m:
+        vd = v * cfg.cost_scaling_gain * obstacle_dist_m / cfg.cost_scaling_dist_m
+    v_reg = min(vc, vd)
+    if v_reg < v:
+        v_reg = max(v_reg, min(cfg.regulated_linear_scaling_min_speed_mps, v))
+    if cfg.approach_velocity_scaling_dist_m > 0 and remaining_m < cfg.approach_velocity_scaling_dist_m:
+        v_app = v_reg * remaining_m / cfg.approach_velocity_scaling_dist_m
+        v_reg = min(v_reg, max(v_app, cfg.min_approach_linear_velocity_mps))
+    return float(v_reg)
+
+
+def braking_speed_mps(distance_m: float, decel_mps2: float, dt_s: float) -> float:
+    """The highest speed (m/s) from which the robot, driving one more control period ``dt_s``
+    at it and then braking at ``decel_mps2``, stops within ``distance_m``:
+    ``v dt + v^2 / (2 a) <= d``.
+
+    >>> round(braking_speed_mps(1.0, 2.0, 0.0), 6), round(braking_speed_mps(1.0, 2.0, 0.1), 4), braking_speed_mps(-1, 2, 0.1)
+    (2.0, 1.8099, 0.0)
+    """
+    if distance_m <= 0:
+        return 0.0
+    a = float(decel_mps2)
+    return float(a * (-dt_s + math.sqrt(dt_s * dt_s + 2.0 * distance_m / a)))
+
+
+def project_arc(pose: ArrayLike, v_mps: float, w_radps: float, duration_s: float,
+                max_dist_m: float, step_m: float) -> NDArray[np.float64]:
+    """Poses ``(N, 3)`` of the constant ``(v, w)`` arc from ``pose`` ``(3,)`` over
+    ``duration_s`` but no farther than ``max_dist_m`` of arc length, every ``step_m`` of arc
+    (the first row is ``pose``; headings wrapped with :func:`~ftnav.geometry.wrap_to_pi`).
+
+    >>> project_arc([0.0, 0.0, 0.0], 1.0, 0.0, 1.0, 0.5, 0.25).round(3).tolist()
+    [[0.0, 0.0, 0.0], [0.25, 0.0, 0.0], [0.5, 0.0, 0.0]]
+    """
+    x, y, th = (float(v) for v in np.asarray(pose, dtype=float).reshape(3))
+    length = min(abs(v_mps) * duration_s, max_dist_m)
+    if length <= 0:
+        return np.array([[x, y, th]])
+    n = max(int(math.ceil(length / step_m)), 1)
+    s = np.linspace(0.0, length, n + 1) * math.copysign(1.0, v_mps)
+    k = w_radps / v_mps
+    if abs(k) < 1e-9:
+        xs, ys, ths = x + s * math.cos(th), y + s * math.sin(th), np.full_like(s, th)
+    else:
+        ths = th + k * s
+        xs = x + (np.sin(ths) - math.sin(th)) / k
+        ys = y - (np.cos(ths) - math.cos(th)) / k
+    return np.column_stack([xs, ys, wrap_to_pi(ths)])
+
+
+# ------------------------------------------------------------------------------- follower
+
+
+class RPPFollower:
+    """Regulated Pure Pursuit over a plan (module docstring). Implements
+    :class:`~ftnav.control.base.PathFollower`; ``bind_costmap`` gives it the planned
+    navigator's Nav2 cost map for the cost heuristic and the collision check (without one it
+    runs without both)."""
+
+    def __init__(self, config: RPPConfig | None = None) -> None:
+        self.config = config if config is not None else RPPConfig()
+        self.telemetry: dict[str, Any] = {}
+        self.costmap_fn_: Callable[[], Grid] | None = None
+        self.cost_scaling_factor_ = 10.0
+        self.path_: NDArray[np.float64] = np.zeros((0, 2))
+        self.index_ = 0
+        self.replan_requested_ = False
+
+    def bind_costmap(self, costmap_fn: Callable[[], Grid], inflation_radius_m: float,
+                     cost_scaling_factor: float) -> None:
+        """Read costs from ``costmap_fn()`` (a Nav2 ``uint8`` :class:`Grid`), inflated with
+        ``cost_scaling_factor`` (1/m)."""
+        self.costmap_fn_ = costmap_fn
+        self.cost_scaling_factor_ = float(cost_scaling_factor)
+
+    def reset(self, context: NavContext, rng: np.random.Generator) -> None:
+        cfg = self.config
+        rob = context.robot
+        self.context_ = context
+        v_top = min(float(context.v_max_mps), float(rob.v_wheel_max_mps))
+        self.v_top_ = float(min(cfg.desired_linear_vel_mps, v_top) if cfg.desired_linear_vel_mps else v_top)
+        self.a_lin_ = float(cfg.max_linear_accel_mps2 or rob.a_wheel_max_mps2)
+        self.dt_ = float(context.control_dt_s)
+        self.half_base_ = 0.5 * float(rob.wheel_base_m)
+        self.w_top_ = float(rob.w_max_radps)
+        fp = rob.footprint
+        self.fp_ = (np.asarray(fp.as_polygon(16), dtype=float) if fp is not None
+                    else np.array([[0.1, 0.1], [-0.1, 0.1], [-0.1, -0.1], [0.1, -0.1]]))
+        self.r_in_ = float(fp.inscribed_radius_m) if fp is not None else float(rob.radius_m)
+        self.goal_tol_ = goal_stop_tolerance(cfg.goal_tolerance_m, context)
+        self.path_ = np.asarray(context.waypoints_xy_m, dtype=float).reshape(-1, 2).copy()
+        self.index_ = 0
+        self.v_ = 0.0
+        self.w_ = 0.0
+        self.replan_requested_ = False
+        self.last_request_t_ = -math.inf
+        self._cm_src: Grid | None = None
+        self._cm: NDArray[np.uint8] | None = None
+        self._cm_unknown: NDArray[np.uint8] = np.zeros((1, 1), np.uint8)
+        self.telemetry = {}
+
+    def set_plan(self, path_xy_m: ArrayLike) -> None:
+        p = np.asarray(path_xy_m, dtype=float).reshape(-1, 2)
+        if len(p) == 0 or not np.all(np.isfinite(p)):
+            raise InputError(_SRC, "path_xy_m", f"needs a non-empty finite (K, 2) path, got shape {p.shape}")
+        self.path_ = densify(p, 0.05)
+        self.index_ = 0
+        self.replan_requested_ = False
+
+    def progress(self) -> PathProgress:
+        k = min(self.index_, len(self.path_) - 1)
+        return PathProgress(k, self.path_[k:])
+
+    # -- cost map --------------------------------------------------------------------------
+    def _costmap(self) -> tuple[NDArray[np.uint8], Grid] | None:
+        if self.costmap_fn_ is None:
+            return None
+        g = self.costmap_fn_()
+        if g is not self._cm_src:  # unknown = free for the collision check (the map is optimistic)
+            raw = np.asarray(g.data, dtype=np.uint8)
+            unknown = raw == NO_INFORMATION
+            c = raw.copy()
+            c[unknown] = 0
+            cu = raw.copy()
+            cu[unknown] = LETHAL
+            self._cm, self._cm_unknown, self._cm_src = c, cu, g
+        assert self._cm is not None
+        return self._cm, g
+
+    def _centre_cost(self, cm: NDArray[np.uint8], g: Grid, xy: NDArray[np.float64]) -> int:
+        ix, iy, ok = g.world_to_cell(np.asarray(xy, dtype=float).reshape(1, 2))
+        return int(cm[int(iy[0]), int(ix[0])]) if bool(ok[0]) else LETHAL
+
+    def _arc_free_length(self, cm: NDArray[np.uint8], g: Grid, pose: NDArray[np.float64], v: float, w: float,
+                         length_m: float) -> float:
+        """Arc length (m) of the ``(v, w)`` arc from ``pose`` that the footprint can drive before
+        it first touches a lethal cell; ``inf`` when the checked ``length_m`` is free."""
+        from ftnav.planning.footprint_check import trajectory_first_collision
+
+        step = g.resolution_m
+        arc = project_arc(pose, v, w, math.inf, length_m, step)
+        i = trajectory_first_collision(cm, g.origin_xy_m[0], g.origin_xy_m[1], g.resolution_m, self.fp_, arc)
+        if i == 0:
+            # the footprint already touches a lethal cell (cells count when partly covered, so
+            # the map is up to a cell conservative): judge the arc by the poses that leave it
+            if len(arc) < 3:
+                return math.inf
+            j = trajectory_first_collision(cm, g.origin_xy_m[0], g.origin_xy_m[1], g.resolution_m, self.fp_,
+                                           arc[2:])
+            return math.inf if j < 0 else -1.0
+        if i < 0:
+            return math.inf
+        return max(i - 1, 0) * float(np.hypot(*(arc[1, :2] - arc[0, :2]))) if len(arc) > 1 else 0.0
+
+    # -- one step --------------------------------------------------------------------------
+    def step(self, obs: Observation) -> Command:
+        cfg = self.config
+        pose = np.asarray(obs.pose, dtype=float).reshape(3)
+        xy = pose[:2]
+        path = self.path_
+        if float(np.hypot(*(path[-1] - xy))) <= self.goal_tol_:
+            self.v_ = self.w_ = 0.0
+            self._tele("goal", 0.0, 0.0, 0.0, math.inf)
+            return Command.stop("goal")
+        self.index_ = closest_path_index(path, xy, self.index_, cfg.max_robot_pose_search_dist_m)
+        rest = path[self.index_:]
+        remaining = float(np.hypot(*(rest[0] - xy))) + float(np.sum(np.hypot(*np.diff(rest, axis=0).T)))
+        L = lookahead_distance(self.v_, cfg)
+        carrot = carrot_point(path, xy, self.index_, L)
+        k, xr, yr = pursuit_curvature(pose, carrot)
+        carrot_dist = math.hypot(xr, yr)
+        angle = math.atan2(yr, xr)
+        dt = self.dt_
+        mode = "follow"
+        cm = self._costmap()
+        if cfg.use_rotate_to_heading and abs(angle) > cfg.rotate_to_heading_min_angle_rad:
+            mode = "rotate"
+            v_des = 0.0
+            w_des = math.copysign(min(cfg.rotate_to_heading_angular_vel_radps, self.w_top_), angle)
+            # do not overshoot: the turn rate from which the heading error can still be braked away
+            w_des = math.copysign(min(abs(w_des), math.sqrt(2 * cfg.max_angular_accel_radps2 * abs(angle))), angle)
+            dist = math.inf
+        else:
+            dist = math.inf
+            if cm is not None:
+                dist = cost_to_distance_m(self._centre_cost(cm[0], cm[1], xy), self.r_in_, self.cost_scaling_factor_)
+            v_des = regulated_linear_velocity(self.v_top_, k, dist, remaining, cfg)
+            w_des = v_des * k
+        # acceleration limits, then the wheels' limit (turning radius kept)
+        v = min(max(v_des, self.v_ - self.a_lin_ * dt), self.v_ + self.a_lin_ * dt)
+        v = max(v, 0.0)
+        if mode == "follow":
+            w = v * k
+            aw = cfg.max_angular_accel_radps2 * dt
+            if abs(w - self.w_) > aw and v > 0:  # keep the arc: slow down instead of missing the turn rate
+                w_lim = min(max(w, self.w_ - aw), self.w_ + aw)
+                if abs(k) > 1e-9:
+                    v = min(v, abs(w_lim / k))
+                w = v * k
+        else:
+            w = min(max(w_des, self.w_ - cfg.max_angular_accel_radps2 * dt), self.w_ + cfg.max_angular_accel_radps2 * dt)
+        if abs(w) > self.w_top_:
+            s = self.w_top_ / abs(w)
+            v, w = v * s, w * s
+        v, w = scale_to_wheel_limit(v, w, self.half_base_, float(self.context_.robot.v_wheel_max_mps))
+        # collision check of the projected arc with the exact footprint: over the carrot's
+        # distance (at most max_allowed_time... of driving) and at least the braking distance;
+        # the speed is capped so that the robot can stop before the first contact
+        collided = False
+        free = math.inf
+        if cfg.use_collision_detection and cm is not None and v > 0:
+            a_b = cfg.braking_fraction * self.a_lin_
+            margin = cfg.stop_margin_m
+            length = max(min(v * cfg.max_allowed_time_to_collision_up_to_carrot_s, carrot_dist),
+                         v * v / (2 * a_b) + v * dt + margin)
+            free = self._arc_free_length(cm[0], cm[1], pose, v, w, length)
+            if free < 0:  # touching already, and the arc does not get clear: creep
+                free = math.inf
+                if v > cfg.contact_speed_mps:
+                    s = cfg.contact_speed_mps / v
+                    v, w = v * s, w * s
+            if free < math.inf:
+                v_cap = braking_speed_mps(free - margin, a_b, dt)
+                if v_cap < v:
+                    s = v_cap / v
+                    v, w = v * s, w * s
+                if v < 1e-3:
+                    collided = True
+                    v, w = 0.0, 0.0
+                    mode = "collision_ahead"
+                    if float(obs.t_s) - self.last_request_t_ >= cfg.replan_request_period_s:
+                        self.replan_requested_ = True
+                        self.last_request_t_ = float(obs.t_s)
+            if v > cfg.unknown_speed_mps:
+                # unseen space: brake for what may hide there, down to unknown_speed_mps
+                free_u = self._arc_free_length(self._cm_unknown, cm[1], pose, v, w, length)
+                if free_u < math.inf:
+                    v_cap = max(braking_speed_mps(free_u - margin, a_b, dt), cfg.unknown_speed_mps)
+                    if v_cap < v:
+                        s = v_cap / v
+                        v, w = v * s, w * s
+        if v < self.v_ - self.a_lin_ * dt:  # never ask for more braking than the wheels give
+            v_floor = self.v_ - self.a_lin_ * dt
+            if v > 1e-9:
+                w *= v_floor / v
+            elif mode != "rotate":
+                w = v_floor * k
+            v = v_floor
+        self.v_, self.w_ = float(v), float(w)
+        self._tele(mode, L, k, float(collided), dist)
+        self.telemetry["rpp_free_m"] = float(min(free, 1e3))
+        return Command(self.v_, self.w_, mode)
+
+    def _tele(self, mode: str, lookahead_m: float, curvature: float, collision_ahead: float, dist_m: float) -> None:
+        self.telemetry = {"rpp_mode": mode, "rpp_lookahead_m": float(lookahead_m),
+                          "rpp_curvature_1pm": float(curvature), "rpp_collision_ahead": bool(collision_ahead),
+                          "rpp_obstacle_dist_m": float(min(dist_m, 1e3)), "rpp_index": int(self.index_)}
+
+
+def densify(path_xy_m: ArrayLike, step_m: float) -> NDArray[np.float64]:
+    """The polyline ``(K, 2)`` with points inserted so that no segment is longer than ``step_m``
+    (the original points kept, in order).
+
+    >>> densify([[0.0, 0.0], [0.3, 0.0]], 0.1).round(3).tolist()
+    [[0.0, 0.0], [0.1, 0.0], [0.2, 0.0], [0.3, 0.0]]
+    """
+    p = np.asarray(path_xy_m, dtype=float).reshape(-1, 2)
+    if len(p) < 2:
+        return p.copy()
+    out = [p[:1]]
+    for a, b in zip(p[:-1], p[1:], strict=True):
+        n = max(int(math.ceil(float(np.hypot(*(b - a))) / step_m - 1e-9)), 1)
+        t = np.arange(1, n + 1)[:, None] / n
+        out.append(a + t * (b - a))
+    return np.vstack(out)

@@ -1,0 +1,200 @@
+"""Regulated Pure Pursuit: limits, regulation, the footprint collision check, planned + rpp."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ftnav.config import ConfigError
+from ftnav.control.base import NavContext, Observation, PathFollower
+from ftnav.control.follower import follower_names, make_follower
+from ftnav.control.planned import PlannedConfig
+from ftnav.control.rpp import (
+    RPPConfig,
+    RPPFollower,
+    carrot_point,
+    closest_path_index,
+    cost_to_distance_m,
+    project_arc,
+    pursuit_curvature,
+    regulated_linear_velocity,
+)
+from ftnav.planning.footprint_check import poses_cost
+from ftnav.planning.layers import LETHAL, compute_cost, inflation_costs
+from ftnav.robot.diffdrive import preset
+from ftnav.scenario import scenario_from_dict
+from ftnav.sim.loop import run
+from ftnav.world.grid import Grid
+
+JACKAL = preset("jackal")
+DT = 0.1
+
+
+def _context(goal=(6.0, 0.0), v_max=2.0):
+    return NavContext(JACKAL, None, None, DT, np.array([list(goal)], float), 1.0, np.zeros(3), v_max)
+
+
+def _drive(rpp, pose, n_steps, a_max=None):
+    """Close the loop with the unicycle model (the commands applied exactly, integrated in
+    10 sub-steps); returns the poses (n+1, 3) and the commands (n, 2)."""
+    poses, cmds = [pose.copy()], []
+    for k in range(n_steps):
+        cmd = rpp.step(Observation(k * DT, pose.copy(), pose.copy(), np.zeros(2), float(pose[2])))
+        cmds.append((cmd.v_mps, cmd.w_radps))
+        if cmd.mode == "goal":
+            break
+        for _ in range(10):
+            pose = pose + np.array([cmd.v_mps * math.cos(pose[2]), cmd.v_mps * math.sin(pose[2]), cmd.w_radps]) * DT / 10
+        poses.append(pose.copy())
+    return np.array(poses), np.array(cmds)
+
+
+def _wheels_ok(cmds, robot=JACKAL):
+    v, w = cmds[:, 0], cmds[:, 1]
+    return np.all(np.abs(v) + np.abs(w) * robot.wheel_base_m / 2 <= robot.v_wheel_max_mps + 1e-9)
+
+
+def test_rpp_is_a_registered_follower():
+    assert "rpp" in follower_names()
+    f = make_follower(PlannedConfig(follower="rpp", follower_params={"lookahead_time_s": 1.0}))
+    assert isinstance(f, RPPFollower) and isinstance(f, PathFollower) and f.config.lookahead_time_s == 1.0
+    with pytest.raises(ConfigError, match="min_lookahead_dist_m"):
+        RPPConfig(min_lookahead_dist_m=2.0, max_lookahead_dist_m=1.0)
+
+
+def test_empty_world_converges_to_the_goal_within_the_limits():
+    rpp = RPPFollower(RPPConfig())
+    ctx = _context(goal=(4.0, 3.0))
+    rpp.reset(ctx, np.random.default_rng(0))
+    rpp.set_plan([[1.0, 1.0], [2.0, 2.5], [4.0, 3.0]])
+    poses, cmds = _drive(rpp, np.array([0.0, 0.0, -1.0]), 200)
+    assert np.hypot(*(poses[-1, :2] - [4.0, 3.0])) <= 0.5 + 0.05  # stopped within half the 1 m tolerance
+    assert cmds[-1].tolist() == [0.0, 0.0]
+    assert np.all(cmds[:, 0] >= 0) and np.all(cmds[:, 0] <= 2.0 + 1e-9) and _wheels_ok(cmds)
+    a = np.diff(np.concatenate([[0.0], cmds[:, 0]])) / DT
+    assert np.all(a <= JACKAL.a_wheel_max_mps2 + 1e-6)  # speeds up within the acceleration limit
+    assert cmds[:, 0].max() > 1.0  # and does get fast on the way
+
+
+def test_rotates_in_place_first_when_the_path_is_behind():
+    rpp = RPPFollower(RPPConfig())
+    rpp.reset(_context(goal=(-3.0, 0.0)), np.random.default_rng(0))
+    rpp.set_plan([[-1.0, 0.0], [-3.0, 0.0]])
+    cmd = rpp.step(Observation(0.0, np.zeros(3), np.zeros(3), np.zeros(2), 0.0))
+    assert cmd.mode == "rotate" and cmd.v_mps == 0.0 and 0 < abs(cmd.w_radps) <= 3.2 * DT + 1e-9
+
+
+def test_regulation_heuristics():
+    cfg = RPPConfig(cost_scaling_dist_m=0.6)
+    free = regulated_linear_velocity(2.0, 0.0, math.inf, 10.0, cfg)
+    near = regulated_linear_velocity(2.0, 0.0, 0.3, 10.0, cfg)
+    nearer = regulated_linear_velocity(2.0, 0.0, 0.2, 10.0, cfg)
+    assert free == 2.0 and nearer < near < free
+    assert regulated_linear_velocity(2.0, 0.0, 0.0, 10.0, cfg) == cfg.regulated_linear_scaling_min_speed_mps
+    assert regulated_linear_velocity(2.0, 1 / 0.3, math.inf, 10.0, cfg) == pytest.approx(2.0 * 0.3 / 0.9)
+    # the cost inverts the inflation law
+    for d in (0.2, 0.3, 0.45):
+        assert cost_to_distance_m(compute_cost(d, 0.155, 10.0), 0.155, 10.0) == pytest.approx(d, abs=0.01)
+
+
+def _wall_costmap(wall_x_m, res=0.05, factor=10.0, extent=(-2.0, 10.0, -3.0, 3.0)):
+    x0, x1, y0, y1 = extent
+    w, h = int(round((x1 - x0) / res)), int(round((y1 - y0) / res))
+    lethal = np.zeros((h, w), bool)
+    lethal[:, int((wall_x_m - x0) / res)] = True
+    data = inflation_costs(lethal, res, 0.155, 0.8, factor)
+    return Grid(data, res, (x0, y0))
+
+
+def test_slows_down_near_obstacles():
+    """A straight path along a wall 0.45 m to its side: slower than the same path in the open."""
+    res = 0.05
+    x0, y0 = -2.0, -3.0
+    lethal = np.zeros((120, 240), bool)
+    lethal[int((0.45 - y0) / res), :] = True  # the wall y = 0.45 m
+    grid = Grid(inflation_costs(lethal, res, 0.155, 0.8, 10.0), res, (x0, y0))
+    speeds = []
+    for cm in (None, grid):
+        rpp = RPPFollower(RPPConfig(cost_scaling_dist_m=0.6))
+        if cm is not None:
+            rpp.bind_costmap(lambda g=cm: g, 0.8, 10.0)
+        rpp.reset(_context(goal=(8.0, 0.0)), np.random.default_rng(0))
+        rpp.set_plan([[0.0, 0.0], [8.0, 0.0]])
+        _, cmds = _drive(rpp, np.zeros(3), 30)
+        speeds.append(cmds[:, 0].max())
+    assert speeds[0] == pytest.approx(2.0) and speeds[1] < 0.8 * speeds[0]
+
+
+@pytest.mark.parametrize("wall_x_m", [2.0, 3.5])
+def test_collision_check_stops_before_a_wall(wall_x_m):
+    """The plan runs through a wall: the footprint check brakes the robot to a stop before it
+    (within the acceleration limit) and asks for a new plan; the footprint never touches it."""
+    grid = _wall_costmap(wall_x_m)
+    rpp = RPPFollower(RPPConfig(use_cost_regulated_linear_velocity_scaling=False))
+    rpp.bind_costmap(lambda: grid, 0.8, 10.0)
+    rpp.reset(_context(goal=(8.0, 0.0)), np.random.default_rng(0))
+    rpp.set_plan([[0.0, 0.0], [8.0, 0.0]])
+    poses, cmds = _drive(rpp, np.zeros(3), 60)
+    assert cmds[:, 0].max() > 1.0  # it was going fast
+    assert cmds[-1, 0] == 0.0 and rpp.replan_requested_
+    a = np.diff(cmds[:, 0]) / DT
+    assert np.all(np.abs(a) <= JACKAL.a_wheel_max_mps2 + 1e-6)  # braked within the limit
+    cost = poses_cost(grid.data, *grid.origin_xy_m, grid.resolution_m, JACKAL.footprint.points_m, poses)
+    assert np.all(cost < LETHAL)
+    front = poses[-1, 0] + JACKAL.footprint.points_m[:, 0].max()
+    assert wall_x_m - 0.25 < front < wall_x_m
+
+
+@settings(derandomize=True, max_examples=60, deadline=None)
+@given(st.floats(-3, 3), st.floats(-3, 3), st.floats(-3.1, 3.1), st.floats(0.1, 2.0), st.floats(-3, 3))
+def test_project_arc_matches_integration(x, y, th, v, w):
+    arc = project_arc([x, y, th], v, w, 1.0, 10.0, 0.05)
+    # the reference: many small Euler steps of the unicycle
+    n = 4000
+    p = np.array([x, y, th])
+    for _ in range(n):
+        p = p + np.array([v * math.cos(p[2]), v * math.sin(p[2]), w]) / n
+    assert np.allclose(arc[-1, :2], p[:2], atol=2e-3)
+    assert abs(math.remainder(arc[-1, 2] - p[2], 2 * math.pi)) < 1e-6
+
+
+def test_path_helpers():
+    p = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [2.0, 1.0]])
+    assert closest_path_index(p, [1.9, 0.6], 1, 5.0) == 3
+    assert closest_path_index(p, [0.0, 0.0], 2, 5.0) == 2  # never walks back
+    c = carrot_point(p, [1.5, 0.0], 1, 1.0)
+    assert np.hypot(*(c - [1.5, 0.0])) == pytest.approx(1.0) and c[0] == pytest.approx(2.0)
+    k, xr, yr = pursuit_curvature([0.0, 0.0, math.pi / 2], [1.0, 1.0])
+    assert xr == pytest.approx(1.0) and yr == pytest.approx(-1.0) and k == pytest.approx(-1.0)
+
+
+def test_planned_with_rpp_reaches_the_goal_in_a_barn_like_world():
+    """The Jackal polygon through a BARN-like field of cylinders at up to 2 m/s, on the map its
+    laser builds (unknown = free), with the SE(2) planner: goal, no collision, no unreachable."""
+    rng = np.random.default_rng(3)
+    obstacles = []
+    for cx in np.arange(-1.5, 1.6, 0.75):
+        for cy in np.arange(1.5, 5.6, 0.75):
+            jit = rng.uniform(-0.15, 0.15, 2)
+            if abs(cx + jit[0]) < 0.45 and rng.uniform() < 0.6:
+                continue  # keep a winding channel open near the middle
+            obstacles.append({"type": "circle", "center": [float(cx + jit[0]), float(cy + jit[1])], "radius": 0.15})
+    sc = scenario_from_dict({
+        "name": "barn_like", "robot": {"preset": "jackal"},
+        "sensors": {"laser": {"fov_deg": 270, "n_beams": 720, "range_max_m": 30.0, "noise_std_m": 0.01,
+                              "mount_x_m": 0.12, "n_sectors": 20}},
+        "world": {"bounds": [-2.5, 2.5, -1.0, 8.0], "walls_around": True, "obstacles": obstacles},
+        "start": {"x_m": 0.0, "y_m": 0.0, "theta_deg": 90}, "goal": {"x_m": 0.0, "y_m": 7.0},
+        "goal_tolerance_m": 1.0, "time_limit_s": 60, "control_dt_s": 0.1, "physics_dt_s": 0.02,
+        "v_max_mps": 2.0,
+        "navigator": {"name": "planned", "params": {"planner": "se2", "follower": "rpp", "spin": False,
+                                                    "mapping_sensor": "laser", "unknown_is_obstacle": False}},
+    }, "barn_like")
+    res = run(sc, seed=0)
+    assert res.outcome == "goal_reached", res.reason
+    assert res.log["min_clearance_m"].min() > 0.0
+    assert "unreachable" not in set(res.log["tel/nav/mode"].tolist())
