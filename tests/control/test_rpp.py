@@ -172,9 +172,7 @@ def test_path_helpers():
     assert xr == pytest.approx(1.0) and yr == pytest.approx(-1.0) and k == pytest.approx(-1.0)
 
 
-def test_planned_with_rpp_reaches_the_goal_in_a_barn_like_world():
-    """The Jackal polygon through a BARN-like field of cylinders at up to 2 m/s, on the map its
-    laser builds (unknown = free), with the SE(2) planner: goal, no collision, no unreachable."""
+def barn_like_scenario():
     rng = np.random.default_rng(3)
     obstacles = []
     for cx in np.arange(-1.5, 1.6, 0.75):
@@ -183,7 +181,7 @@ def test_planned_with_rpp_reaches_the_goal_in_a_barn_like_world():
             if abs(cx + jit[0]) < 0.45 and rng.uniform() < 0.6:
                 continue  # keep a winding channel open near the middle
             obstacles.append({"type": "circle", "center": [float(cx + jit[0]), float(cy + jit[1])], "radius": 0.15})
-    sc = scenario_from_dict({
+    return scenario_from_dict({
         "name": "barn_like", "robot": {"preset": "jackal"},
         "sensors": {"laser": {"fov_deg": 270, "n_beams": 720, "range_max_m": 30.0, "noise_std_m": 0.01,
                               "mount_x_m": 0.12, "n_sectors": 20}},
@@ -194,7 +192,12 @@ def test_planned_with_rpp_reaches_the_goal_in_a_barn_like_world():
         "navigator": {"name": "planned", "params": {"planner": "se2", "follower": "rpp", "spin": False,
                                                     "mapping_sensor": "laser", "unknown_is_obstacle": False}},
     }, "barn_like")
-    res = run(sc, seed=0)
+
+
+def test_planned_with_rpp_reaches_the_goal_in_a_barn_like_world():
+    """The Jackal polygon through a BARN-like field of cylinders at up to 2 m/s, on the map its
+    laser builds (unknown = free), with the SE(2) planner: goal, no collision, no unreachable."""
+    res = run(barn_like_scenario(), seed=0)
     assert res.outcome == "goal_reached", res.reason
     assert res.log["min_clearance_m"].min() > 0.0
     assert "unreachable" not in set(res.log["tel/nav/mode"].tolist())

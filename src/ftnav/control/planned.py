@@ -410,7 +410,10 @@ class PlannedNavigator:
             cost_radius_m=cfg.cost_radius_m, cost_scaling_factor=cfg.cost_scaling_factor)
         margin = 0.5 * cfg.buffer_m if cfg.block_margin_m is None else cfg.block_margin_m
         self._offsets = disk_offsets(max(radius + cfg.buffer_m - margin, 0.0), res)
-        self._foot = disk_offsets(radius, res)
+        fp0 = context.robot.footprint
+        # the cells the body covers are free; for a polygon only its inscribed disc (the
+        # circumscribed one would erase obstacles beside the body, within its corners' reach)
+        self._foot = disk_offsets(radius if fp0 is None or fp0.is_circle else float(fp0.inscribed_radius_m), res)
         self._skip_m = radius if cfg.check_skip_m is None else cfg.check_skip_m
         self._goal_snap_m = float(context.goal_tolerance_m)
         # the Nav2 cost map (built on demand, see nav2_costmap): footprint radii and inflation

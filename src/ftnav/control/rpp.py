@@ -147,6 +147,10 @@ class RPPConfig:
     replan_request_period_s : float
         Minimum time (s) between two requests for a new plan while the robot stands before a
         collision.
+    use_recovery, recovery_speed_mps, recovery_time_s :
+        When the pursuit arc is blocked and the robot stands, drive the best free slow arc
+        (forward or backward at up to ``recovery_speed_mps``, checked over ``recovery_time_s``)
+        towards the carrot instead of waiting (see :meth:`RPPFollower._recovery_command`).
     max_robot_pose_search_dist_m : float
         Path length ahead of the last closest point searched for the new one (m).
     goal_tolerance_m : float or None
@@ -181,6 +185,9 @@ class RPPConfig:
     contact_speed_mps: NonNegFloat = 0.2
     max_robot_pose_search_dist_m: PosFloat = 2.0
     replan_request_period_s: NonNegFloat = 1.0
+    use_recovery: bool = True
+    recovery_speed_mps: PosFloat = 0.25
+    recovery_time_s: PosFloat = 1.0
     goal_tolerance_m: PosFloat | None = None
 
     def __post_init__(self) -> None:
@@ -460,6 +467,50 @@ class RPPFollower:
             return math.inf
         return max(i - 1, 0) * float(np.hypot(*(arc[1, :2] - arc[0, :2]))) if len(arc) > 1 else 0.0
 
+    def _recovery_command(self, cm: NDArray[np.uint8], g: Grid, pose: NDArray[np.float64],
+                          carrot: NDArray[np.float64]) -> tuple[float, float] | None:
+        """When the pursuit arc is blocked and the robot stands: the slow command (forward or
+        backward, ``recovery_speed_mps``) among a few turn rates whose arc over
+        ``recovery_time_s`` is free for the exact footprint (unknown cells counted as obstacles:
+        the laser does not see behind the robot) and ends best placed for the carrot
+        (distance plus heading error, backing up penalised); None when every arc collides."""
+        cfg = self.config
+        vr = cfg.recovery_speed_mps
+        w_reach = min(self.w_top_, 2.0 * self.a_lin_ / (2 * self.half_base_) * self.dt_ + abs(self.w_))
+        from ftnav.planning.footprint_check import poses_cost
+
+        best, best_score = None, math.inf
+        touching = poses_cost(self._cm_unknown, g.origin_xy_m[0], g.origin_xy_m[1], g.resolution_m, self.fp_,
+                              pose[None])[0] >= LETHAL
+        # in contact (on the conservative grid) only straight moves: turning swings the corners
+        turn_rates = np.zeros(1) if touching else np.linspace(-w_reach, w_reach, 9)
+        for v in (vr, 0.5 * vr, -0.5 * vr, -vr):
+            for w in turn_rates:
+                length = abs(v) * cfg.recovery_time_s
+                if self._arc_free_length(self._cm_unknown, g, pose, v, float(w), length + cfg.stop_margin_m) < math.inf:
+                    end = project_arc(pose, v, float(w), math.inf, length, length)[-1]
+                    d = float(np.hypot(*(carrot - end[:2])))
+                    head = abs(float(wrap_to_pi(math.atan2(carrot[1] - end[1], carrot[0] - end[0]) - end[2])))
+                    score = d + 0.2 * head + (0.3 if v < 0 else 0.0)
+                    if score < best_score:
+                        best, best_score = (float(v), float(w)), score
+        return best
+
+    def _rotation_collides(self, cm: NDArray[np.uint8], g: Grid, pose: NDArray[np.float64], w: float) -> bool:
+        """Whether turning in place at ``w`` for one control period and braking at the angular
+        acceleration limit sweeps the footprint over a lethal cell (also when it touches one
+        already: the grid is conservative, but a turn there is where the corners hit)."""
+        from ftnav.planning.footprint_check import poses_cost
+
+        alpha = self.config.max_angular_accel_radps2
+        sweep = abs(w) * self.dt_ + w * w / (2 * alpha) + 0.05
+        r = float(np.max(np.hypot(self.fp_[:, 0], self.fp_[:, 1])))
+        n = max(int(math.ceil(sweep * r / (0.5 * g.resolution_m))), 1)
+        th = pose[2] + math.copysign(1.0, w) * np.linspace(0.0, sweep, n + 1)
+        poses = np.column_stack([np.full(n + 1, pose[0]), np.full(n + 1, pose[1]), wrap_to_pi(th)])
+        c = poses_cost(cm, g.origin_xy_m[0], g.origin_xy_m[1], g.resolution_m, self.fp_, poses)
+        return bool(np.any(c >= LETHAL))
+
     # -- one step --------------------------------------------------------------------------
     def step(self, obs: Observation) -> Command:
         cfg = self.config
@@ -481,18 +532,24 @@ class RPPFollower:
         dt = self.dt_
         mode = "follow"
         cm = self._costmap()
+        v_top = self.v_top_
+        w_des = 0.0
         if cfg.use_rotate_to_heading and abs(angle) > cfg.rotate_to_heading_min_angle_rad:
             mode = "rotate"
-            v_des = 0.0
             w_des = math.copysign(min(cfg.rotate_to_heading_angular_vel_radps, self.w_top_), angle)
             # do not overshoot: the turn rate from which the heading error can still be braked away
             w_des = math.copysign(min(abs(w_des), math.sqrt(2 * cfg.max_angular_accel_radps2 * abs(angle))), angle)
-            dist = math.inf
+            if cm is not None and cfg.use_collision_detection and self._rotation_collides(cm[0], cm[1], pose, w_des):
+                # the corners would sweep into an obstacle: creep along the pursuit arc instead
+                mode = "follow"
+                v_top = min(v_top, cfg.contact_speed_mps)
+        dist = math.inf
+        if mode == "rotate":
+            v_des = 0.0
         else:
-            dist = math.inf
             if cm is not None:
                 dist = cost_to_distance_m(self._centre_cost(cm[0], cm[1], xy), self.r_in_, self.cost_scaling_factor_)
-            v_des = regulated_linear_velocity(self.v_top_, k, dist, remaining, cfg)
+            v_des = regulated_linear_velocity(v_top, k, dist, remaining, cfg)
             w_des = v_des * k
         # acceleration limits, then the wheels' limit (turning radius kept)
         v = min(max(v_des, self.v_ - self.a_lin_ * dt), self.v_ + self.a_lin_ * dt)
@@ -522,11 +579,8 @@ class RPPFollower:
             length = max(min(v * cfg.max_allowed_time_to_collision_up_to_carrot_s, carrot_dist),
                          v * v / (2 * a_b) + v * dt + margin)
             free = self._arc_free_length(cm[0], cm[1], pose, v, w, length)
-            if free < 0:  # touching already, and the arc does not get clear: creep
-                free = math.inf
-                if v > cfg.contact_speed_mps:
-                    s = cfg.contact_speed_mps / v
-                    v, w = v * s, w * s
+            if free < 0:  # touching already, and the arc does not get clear: stop (and recover)
+                free = 0.0
             if free < math.inf:
                 v_cap = braking_speed_mps(free - margin, a_b, dt)
                 if v_cap < v:
@@ -539,6 +593,11 @@ class RPPFollower:
                     if float(obs.t_s) - self.last_request_t_ >= cfg.replan_request_period_s:
                         self.replan_requested_ = True
                         self.last_request_t_ = float(obs.t_s)
+                    if cfg.use_recovery and self.v_ <= self.a_lin_ * dt + 1e-9:
+                        rec = self._recovery_command(cm[0], cm[1], pose, carrot)
+                        if rec is not None:
+                            v, w = rec
+                            mode = "recover"
             if v > cfg.unknown_speed_mps:
                 # unseen space: brake for what may hide there, down to unknown_speed_mps
                 free_u = self._arc_free_length(self._cm_unknown, cm[1], pose, v, w, length)
