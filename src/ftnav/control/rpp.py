@@ -487,7 +487,7 @@ class RPPFollower:
         for v in (vr, 0.5 * vr, -0.5 * vr, -vr):
             for w in turn_rates:
                 length = abs(v) * cfg.recovery_time_s
-                if self._arc_free_length(self._cm_unknown, g, pose, v, float(w), length + cfg.stop_margin_m) < math.inf:
+                if self._arc_free_length(self._cm_unknown, g, pose, v, float(w), length + cfg.stop_margin_m) == math.inf:
                     end = project_arc(pose, v, float(w), math.inf, length, length)[-1]
                     d = float(np.hypot(*(carrot - end[:2])))
                     head = abs(float(wrap_to_pi(math.atan2(carrot[1] - end[1], carrot[0] - end[0]) - end[2])))
