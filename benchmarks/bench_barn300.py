@@ -12,7 +12,9 @@ outcome counts, the worlds that did not succeed, and the wall time per run. ``pl
 with the suite's BARN parameters (:data:`ftnav.experiments.barn_suite.BARN_NAVIGATOR_PARAMS`:
 SE(2) hybrid A* + Regulated Pure Pursuit on the laser's map, unknown = free).
 
-``--quick``: worlds 0, 3, 6, 9, 12, 15 (6 worlds; about a minute on a quiet core) into
+``--worlds SEL`` runs only those worlds (e.g. ``public``, or ``0:150`` when there is not time for all
+300; the JSON names the selection). ``--quick``: worlds 0, 3, 6, 9, 12, 15 (6 worlds; about a
+minute on a quiet core) into
 ``benchmarks/results/barn300_quick.json``; the full run writes ``benchmarks/results/barn300.json``.
 """
 
@@ -60,8 +62,9 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--out", default="")
     ap.add_argument("--data", default=str(DATA))
+    ap.add_argument("--worlds", default="all", help="ftnav suite --worlds selection (default: all 300)")
     a = ap.parse_args()
-    worlds = "0,3,6,9,12,15" if a.quick else "all"
+    worlds = "0,3,6,9,12,15" if a.quick else a.worlds
     out = Path(a.out or (ROOT / "out" / ("barn300_quick" if a.quick else "barn300")))
     cmd = [sys.executable, "-m", "ftnav.cli", "suite", "barn", "--data", a.data, "--worlds", worlds,
            "--navigators", a.navigators, "--workers", str(a.workers), "--out", str(out), "--no-progress"]
@@ -98,6 +101,7 @@ def main() -> int:
         "machine": machine_info(),
         "load_average_at_start": [round(v, 2) for v in load0],
         "load_average_at_end": [round(v, 2) for v in os.getloadavg()],
+        "worlds": worlds,
         "wall_s": round(wall, 1),
         "all_worlds": summary,
         "public_test_50": public,
