@@ -63,11 +63,15 @@ def main() -> int:
     ap.add_argument("--out", default="")
     ap.add_argument("--data", default=str(DATA))
     ap.add_argument("--worlds", default="all", help="ftnav suite --worlds selection (default: all 300)")
+    ap.add_argument("--accept-other-builds", action="store_true",
+                    help="reuse run records of another ftnav build (passed to ftnav suite)")
     a = ap.parse_args()
     worlds = "0,3,6,9,12,15" if a.quick else a.worlds
     out = Path(a.out or (ROOT / "out" / ("barn300_quick" if a.quick else "barn300")))
     cmd = [sys.executable, "-m", "ftnav.cli", "suite", "barn", "--data", a.data, "--worlds", worlds,
            "--navigators", a.navigators, "--workers", str(a.workers), "--out", str(out), "--no-progress"]
+    if a.accept_other_builds:
+        cmd.append("--accept-other-builds")
     env = dict(os.environ, FTNAV_BARN_DIR=a.data)
     load0 = os.getloadavg()
     t0 = time.perf_counter()
@@ -103,7 +107,7 @@ def main() -> int:
         "load_average_at_end": [round(v, 2) for v in os.getloadavg()],
         "worlds": worlds,
         "wall_s": round(wall, 1),
-        "all_worlds": summary,
+        "selected_worlds": summary,  # the --worlds selection (all 300 unless named)
         "public_test_50": public,
         "tuning_worlds_i_mod_6_eq_3": train,
         "per_navigator": per_nav,
@@ -111,7 +115,7 @@ def main() -> int:
     }
     path = write_result("barn300_quick" if a.quick else "barn300", payload)
     headers = list(KEYS)
-    for title, tab in (("all worlds", summary), ("public 50", public), ("tuning worlds", train)):
+    for title, tab in ((f"worlds {worlds}", summary), ("public 50", public), ("tuning worlds", train)):
         print(f"\n{title}\n" + markdown_table([[r.get(k, "") for k in headers] for r in tab], headers))
     print(f"\nwrote {path} ({wall:.0f} s wall)")
     return proc.returncode

@@ -48,7 +48,8 @@ def _drive(rpp, pose, n_steps, a_max=None):
         if cmd.mode == "goal":
             break
         for _ in range(10):
-            pose = pose + np.array([cmd.v_mps * math.cos(pose[2]), cmd.v_mps * math.sin(pose[2]), cmd.w_radps]) * DT / 10
+            rate = np.array([cmd.v_mps * math.cos(pose[2]), cmd.v_mps * math.sin(pose[2]), cmd.w_radps])
+            pose = pose + rate * DT / 10
         poses.append(pose.copy())
     return np.array(poses), np.array(cmds)
 

@@ -14,9 +14,11 @@ scenario loads. Built in: ``p`` (the thesis' proportional way-point controller,
 ``dwa`` (the Dynamic Window Approach over the plan's way points, with
 :class:`~ftnav.control.dwa.DWAConfig` as ``follower_params``) and ``mppi``
 (:class:`~ftnav.control.mppi.MPPIFollower`, with
-:class:`~ftnav.control.mppi.MPPIFollowerConfig`). A follower that scores on a cost map has a
-``bind_costmap(costmap_fn, inflation_radius_m, cost_scaling_factor)`` method: the planned
-navigator calls it before ``reset`` with a function returning its own Nav2 cost map.
+:class:`~ftnav.control.mppi.MPPIFollowerConfig`) and ``rpp`` (Nav2's Regulated Pure Pursuit,
+:class:`~ftnav.control.rpp.RPPFollower` with :class:`~ftnav.control.rpp.RPPConfig`). A follower
+that scores on a cost map has a ``bind_costmap(costmap_fn, inflation_radius_m,
+cost_scaling_factor)`` method: the planned navigator calls it before ``reset`` with a function
+returning its own Nav2 cost map.
 
 >>> follower_names()[:3]
 ('p', 'dwa', 'mppi')

@@ -124,7 +124,9 @@ class PlannedConfig:
     p_hit, p_miss, p_min, p_max, occupied_thresh, free_thresh : float
         Log-odds model, passed to :class:`~ftnav.perception.occupancy.OccupancyConfig`.
     clear_footprint : bool
-        Make the cells under the robot at least as free as one free observation each step.
+        Make the cells under the robot at least as free as one free observation each step (a
+        circle robot: its disc; a polygon: its inscribed disc, so obstacles within reach of
+        its corners are not erased).
     buffer_m : float
         Clearance added to the robot radius for inflation (m), the thesis' buffer layer.
     unknown_is_obstacle : bool
@@ -192,11 +194,15 @@ class PlannedConfig:
         Bound on the number of snapshots kept (when full, every other one is dropped).
     follower : str
         The path follower (:mod:`ftnav.control.follower`): ``"p"`` (default, the thesis'
-        proportional controller with the gains above) or ``"dwa"``, or any registered one.
+        proportional controller with the gains above), ``"dwa"``, ``"mppi"``, ``"rpp"`` (Nav2's
+        Regulated Pure Pursuit, :mod:`ftnav.control.rpp`) or any registered one. A follower
+        with a true ``replan_requested_`` attribute (RPP, when its footprint check blocks it)
+        makes the navigator replan, like a blocked path.
     follower_params : dict
         Parameters of the follower, validated against its registered config (``dwa``:
         :class:`~ftnav.control.dwa.DWAConfig`; ``mppi``:
-        :class:`~ftnav.control.mppi.MPPIFollowerConfig`; ``p`` takes none).
+        :class:`~ftnav.control.mppi.MPPIFollowerConfig`; ``rpp``:
+        :class:`~ftnav.control.rpp.RPPConfig`; ``p`` takes none).
     planner : {"grid", "costmap", "se2"}
         The global planner. ``grid`` (default, the thesis): A* on the binary map inflated by
         robot radius + ``buffer_m`` (:func:`plan_on_map`). ``costmap``: cost-aware A*

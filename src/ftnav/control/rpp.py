@@ -203,7 +203,7 @@ class RPPConfig:
 def lookahead_distance(v_mps: float, cfg: RPPConfig) -> float:
     """The lookahead distance (m) at speed ``v_mps``.
 
-    >>> lookahead_distance(0.4, RPPConfig()), lookahead_distance(2.0, RPPConfig())
+    >>> round(lookahead_distance(0.4, RPPConfig()), 9), lookahead_distance(2.0, RPPConfig())
     (0.6, 0.9)
     """
     if not cfg.use_velocity_scaled_lookahead_dist:
@@ -299,11 +299,11 @@ def regulated_linear_velocity(v_mps: float, curvature_1pm: float, obstacle_dist_
     >>> cfg = RPPConfig()
     >>> regulated_linear_velocity(2.0, 0.0, math.inf, 10.0, cfg)   # straight, free, far
     2.0
-    >>> regulated_linear_velocity(2.0, 1 / 0.45, math.inf, 10.0, cfg)   # r = r_min / 2
+    >>> round(regulated_linear_velocity(2.0, 1 / 0.45, math.inf, 10.0, cfg), 9)   # r = r_min / 2
     1.0
-    >>> regulated_linear_velocity(2.0, 0.0, 0.15, 10.0, cfg)   # d = cost_scaling_dist / 2
+    >>> round(regulated_linear_velocity(2.0, 0.0, 0.15, 10.0, cfg), 9)   # d = cost_scaling_dist / 2
     1.0
-    >>> regulated_linear_velocity(2.0, 0.0, math.inf, 0.3, cfg)   # half the approach distance
+    >>> round(regulated_linear_velocity(2.0, 0.0, math.inf, 0.3, cfg), 9)   # half the approach distance
     1.0
     """
     v = float(v_mps)
@@ -329,8 +329,10 @@ def braking_speed_mps(distance_m: float, decel_mps2: float, dt_s: float) -> floa
     at it and then braking at ``decel_mps2``, stops within ``distance_m``:
     ``v dt + v^2 / (2 a) <= d``.
 
-    >>> round(braking_speed_mps(1.0, 2.0, 0.0), 6), round(braking_speed_mps(1.0, 2.0, 0.1), 4), braking_speed_mps(-1, 2, 0.1)
-    (2.0, 1.8099, 0.0)
+    >>> round(braking_speed_mps(1.0, 2.0, 0.0), 6), round(braking_speed_mps(1.0, 2.0, 0.1), 4)
+    (2.0, 1.81)
+    >>> braking_speed_mps(-1.0, 2.0, 0.1)
+    0.0
     """
     if distance_m <= 0:
         return 0.0
@@ -487,7 +489,8 @@ class RPPFollower:
         for v in (vr, 0.5 * vr, -0.5 * vr, -vr):
             for w in turn_rates:
                 length = abs(v) * cfg.recovery_time_s
-                if self._arc_free_length(self._cm_unknown, g, pose, v, float(w), length + cfg.stop_margin_m) == math.inf:
+                free = self._arc_free_length(self._cm_unknown, g, pose, v, float(w), length + cfg.stop_margin_m)
+                if free == math.inf:
                     end = project_arc(pose, v, float(w), math.inf, length, length)[-1]
                     d = float(np.hypot(*(carrot - end[:2])))
                     head = abs(float(wrap_to_pi(math.atan2(carrot[1] - end[1], carrot[0] - end[0]) - end[2])))
@@ -563,7 +566,8 @@ class RPPFollower:
                     v = min(v, abs(w_lim / k))
                 w = v * k
         else:
-            w = min(max(w_des, self.w_ - cfg.max_angular_accel_radps2 * dt), self.w_ + cfg.max_angular_accel_radps2 * dt)
+            aw = cfg.max_angular_accel_radps2 * dt
+            w = min(max(w_des, self.w_ - aw), self.w_ + aw)
         if abs(w) > self.w_top_:
             s = self.w_top_ / abs(w)
             v, w = v * s, w * s

@@ -22,7 +22,8 @@ from numpy.typing import ArrayLike
 
 from ftnav.world.barn_scenario import barn_scenario_dict
 
-__all__ = ["BARN_NAVIGATOR_PARAMS", "barn_scenario_dict", "barn_scenario", "barn_record_score", "barn_summary", "barn_timer_start_s"]
+__all__ = ["BARN_NAVIGATOR_PARAMS", "barn_scenario_dict", "barn_scenario", "barn_record_score", "barn_summary",
+           "barn_timer_start_s"]
 
 BARN_2022_LOWER_CLIP = 4.0
 """The 2022-2023 challenge's lower clip factor (the 2024 rule's is 2, ``barn_score``'s default)."""
