@@ -124,7 +124,9 @@ class PlannedConfig:
     p_hit, p_miss, p_min, p_max, occupied_thresh, free_thresh : float
         Log-odds model, passed to :class:`~ftnav.perception.occupancy.OccupancyConfig`.
     clear_footprint : bool
-        Make the cells under the robot at least as free as one free observation each step.
+        Make the cells under the robot at least as free as one free observation each step (a
+        circle robot: its disc; a polygon: its inscribed disc, so obstacles within reach of
+        its corners are not erased).
     buffer_m : float
         Clearance added to the robot radius for inflation (m), the thesis' buffer layer.
     unknown_is_obstacle : bool
@@ -192,11 +194,15 @@ class PlannedConfig:
         Bound on the number of snapshots kept (when full, every other one is dropped).
     follower : str
         The path follower (:mod:`ftnav.control.follower`): ``"p"`` (default, the thesis'
-        proportional controller with the gains above) or ``"dwa"``, or any registered one.
+        proportional controller with the gains above), ``"dwa"``, ``"mppi"``, ``"rpp"`` (Nav2's
+        Regulated Pure Pursuit, :mod:`ftnav.control.rpp`) or any registered one. A follower
+        with a true ``replan_requested_`` attribute (RPP, when its footprint check blocks it)
+        makes the navigator replan, like a blocked path.
     follower_params : dict
         Parameters of the follower, validated against its registered config (``dwa``:
         :class:`~ftnav.control.dwa.DWAConfig`; ``mppi``:
-        :class:`~ftnav.control.mppi.MPPIFollowerConfig`; ``p`` takes none).
+        :class:`~ftnav.control.mppi.MPPIFollowerConfig`; ``rpp``:
+        :class:`~ftnav.control.rpp.RPPConfig`; ``p`` takes none).
     planner : {"grid", "costmap", "se2"}
         The global planner. ``grid`` (default, the thesis): A* on the binary map inflated by
         robot radius + ``buffer_m`` (:func:`plan_on_map`). ``costmap``: cost-aware A*
@@ -410,7 +416,10 @@ class PlannedNavigator:
             cost_radius_m=cfg.cost_radius_m, cost_scaling_factor=cfg.cost_scaling_factor)
         margin = 0.5 * cfg.buffer_m if cfg.block_margin_m is None else cfg.block_margin_m
         self._offsets = disk_offsets(max(radius + cfg.buffer_m - margin, 0.0), res)
-        self._foot = disk_offsets(radius, res)
+        fp0 = context.robot.footprint
+        # the cells the body covers are free; for a polygon only its inscribed disc (the
+        # circumscribed one would erase obstacles beside the body, within its corners' reach)
+        self._foot = disk_offsets(radius if fp0 is None or fp0.is_circle else float(fp0.inscribed_radius_m), res)
         self._skip_m = radius if cfg.check_skip_m is None else cfg.check_skip_m
         self._goal_snap_m = float(context.goal_tolerance_m)
         # the Nav2 cost map (built on demand, see nav2_costmap): footprint radii and inflation
@@ -557,7 +566,7 @@ class PlannedNavigator:
         if self.mode_ in ("plan", "unreachable"):
             plan_mode = "plan" if self.mode_ == "plan" else "replan"
         elif self.mode_ == "follow":
-            if cfg.replan_on_block and self._blocked(pose):
+            if cfg.replan_on_block and (self._blocked(pose) or getattr(self.follower_, "replan_requested_", False)):
                 plan_mode = "replan"
             elif cfg.replan_period_s > 0 and t - self.last_plan_t_ >= cfg.replan_period_s - 1e-9:
                 plan_mode = "replan"
