@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 from ftnav.errors import InputError
 from ftnav.sensors.types import LaserScan, SectorScan
 
-__all__ = ["check_scan", "sectorize", "sectorize_kernel", "sector_edges"]
+__all__ = ["check_scan", "sectorize", "sectorize_kernel", "sector_edges", "sector_of_bearing"]
 
 
 def sector_edges(n_sectors: int, fov_rad: float) -> NDArray[np.float64]:
@@ -47,6 +47,26 @@ def check_scan(scan: LaserScan, n_sectors: int, fov_rad: float) -> None:
 
 
 @njit(cache=True)
+def sector_of_bearing(a: float, half: float, width: float, n_sectors: int) -> int:  # pragma: no cover
+    """The sector index of bearing ``a`` (rad, already wrapped to ``[-pi, pi)`` by the caller,
+    as ``(a + pi) % (2 pi) - pi``) for sectors of ``width`` from ``-half`` (the module's
+    convention), or -1 outside the field of view.
+
+    >>> int(sector_of_bearing(0.1, 1.0, 0.5, 4)), int(sector_of_bearing(1.2, 1.0, 0.5, 4))
+    (2, -1)
+    """
+    u = (a + half) / width
+    if u < -1e-9 or u > n_sectors + 1e-9:
+        return -1
+    j = int(np.floor(u))
+    if j < 0:
+        j = 0
+    elif j >= n_sectors:
+        j = n_sectors - 1
+    return j
+
+
+@njit(cache=True)
 def sectorize_kernel(ranges, angles, range_min, range_max, n_sectors, fov):  # pragma: no cover
     width = fov / n_sectors
     half = fov / 2.0
@@ -61,14 +81,9 @@ def sectorize_kernel(ranges, angles, range_min, range_max, n_sectors, fov):  # p
         if not (np.isfinite(r) and np.isfinite(a)) or r <= 0.0 or r < lo_r:
             continue
         a = (a + np.pi) % (2.0 * np.pi) - np.pi
-        u = (a + half) / width
-        if u < -1e-9 or u > n_sectors + 1e-9:
-            continue
-        j = int(np.floor(u))
+        j = sector_of_bearing(a, half, width, n_sectors)
         if j < 0:
-            j = 0
-        elif j >= n_sectors:
-            j = n_sectors - 1
+            continue
         if r > range_max:
             r = range_max
         if r < d[j]:

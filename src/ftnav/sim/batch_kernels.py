@@ -37,7 +37,7 @@ import numpy as np
 from numba import njit, prange
 
 from ftnav.sensors.raycast_shapes import cast_rays_grouped
-from ftnav.sensors.sectors import sectorize_kernel
+from ftnav.sensors.sectors import sector_of_bearing, sectorize_kernel
 from ftnav.world.shapes import point_distance_kernel
 from ftnav.world.world import raster_point_distance_kernel
 
@@ -828,16 +828,7 @@ def sector_index(angles, n_beams, n_sectors, fov, out_idx):  # pragma: no cover 
             a = angles[i, k]
             if not np.isfinite(a):
                 continue
-            a = (a + np.pi) % (2.0 * np.pi) - np.pi
-            u = (a + half) / width
-            if u < -1e-9 or u > n_sectors + 1e-9:
-                continue
-            j = int(np.floor(u))
-            if j < 0:
-                j = 0
-            elif j >= n_sectors:
-                j = n_sectors - 1
-            out_idx[i, k] = j
+            out_idx[i, k] = sector_of_bearing((a + np.pi) % (2.0 * np.pi) - np.pi, half, width, n_sectors)
 
 
 @njit(cache=True)
