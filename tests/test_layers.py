@@ -114,3 +114,21 @@ def test_no_private_imports_across_packages():
 
 def test_cycle_finder_finds_a_cycle():
     assert find_cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+
+
+def test_test_oracles_are_not_public():
+    """The plain-numpy references (``*_reference``) that tests compare kernels against stay
+    importable by module path but are in no package's or module's ``__all__``."""
+    import importlib
+    import pkgutil
+
+    import ftnav
+
+    public = []
+    for mod in pkgutil.walk_packages(ftnav.__path__, "ftnav."):
+        if mod.name.endswith("__main__") or mod.name == "ftnav.cli_main":
+            continue
+        m = importlib.import_module(mod.name)
+        public += [f"{mod.name}.{n}" for n in getattr(m, "__all__", ()) if n.endswith("_reference")
+                   and n != "paper_reference"]  # the paper's published numbers, not an oracle
+    assert public == []

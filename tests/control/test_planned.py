@@ -15,13 +15,13 @@ from ftnav.control.planned import (
     PlannedNavigator,
     disk_offsets,
     path_blocked,
-    path_blocked_reference,
     plan_on_map,
     polyline_cells,
 )
 from ftnav.errors import GoalOccupied, NoPath, OutOfMap, ScenarioError
 from ftnav.perception.pose_error import pose_errors
 from ftnav.planning.costmap import CostmapConfig
+from ftnav.planning.costmap_query import path_blocked_reference
 from ftnav.robot.diffdrive import preset
 from ftnav.scenario import load_scenario, scenario_from_dict
 from ftnav.sensors.types import DepthConfig, DepthRow, LaserConfig, LaserScan

@@ -517,11 +517,3 @@ class BatchDWA:
     @staticmethod
     def mode_name(code: int) -> str:
         return DWA_MODES[int(code)]
-
-
-def __getattr__(name: str) -> Any:  # BatchGoto lives with the batched simulator
-    if name == "BatchGoto":
-        from ftnav.sim.batch import BatchGoto
-
-        return BatchGoto
-    raise AttributeError(name)

@@ -65,7 +65,6 @@ __all__ = [
     "online_step",
     "quadratic_model_bound",
     "sequence_grad",
-    "sequence_grad_reference",
     "output_gradient",
 ]
 

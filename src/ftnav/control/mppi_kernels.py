@@ -50,17 +50,11 @@ __all__ = [
     "N_CRITICS",
     "CRITIC_NAMES",
     "rollout",
-    "rollout_reference",
     "footprint_cell_cost",
-    "footprint_cell_cost_reference",
     "polygon_signed_distance",
-    "polygon_signed_distance_reference",
     "furthest_path_index",
-    "furthest_path_index_reference",
     "score",
-    "score_reference",
     "weighted_mean_control",
-    "weighted_mean_control_reference",
 ]
 
 CRITIC_NAMES = ("constraint", "cost", "goal", "goal_angle", "path_align", "path_follow",

@@ -78,7 +78,6 @@ from ftnav.planning.costmap import CostmapConfig
 from ftnav.planning.costmap_query import (
     disk_offsets,
     path_blocked,
-    path_blocked_reference,
     plan_on_map,
     polyline_cells,
 )
@@ -93,7 +92,6 @@ __all__ = [
     "PLANNERS",
     "disk_offsets",
     "path_blocked",
-    "path_blocked_reference",
     "plan_on_map",
     "polyline_cells",
     "polyline_length",

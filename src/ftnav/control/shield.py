@@ -53,7 +53,6 @@ __all__ = [
     "convex_hull",
     "rollout_poses",
     "rollout_clearance",
-    "rollout_clearance_reference",
     "scan_points",
 ]
 

@@ -42,7 +42,7 @@ from ftnav.control.base import Command, Observation
 from ftnav.geometry import angle_diff
 
 __all__ = ["SensorFaultConfig", "SensorFaultReport", "SensorFaultMonitor", "SensorFaultGuard",
-           "invalid_fraction", "scan_summary", "scan_summary_reference", "SENSOR_FAULT_CAUSES"]
+           "invalid_fraction", "scan_summary", "SENSOR_FAULT_CAUSES"]
 
 SENSOR_FAULT_CAUSES = ("frozen_laser", "stale_laser_stamp", "invalid_laser", "invalid_depth_row",
                        "encoder_heading_disagree", "encoder_scan_disagree")

@@ -28,7 +28,7 @@ from scipy.ndimage import distance_transform_edt, maximum_filter
 
 from ftnav.errors import InputError
 
-__all__ = ["MatcherConfig", "LookupTable", "make_table", "match", "match_reference", "refine", "refine_reference",
+__all__ = ["MatcherConfig", "LookupTable", "make_table", "match", "refine",
            "transform_points", "MatchResult"]
 
 

@@ -41,7 +41,6 @@ __all__ = [
     "low_variance_resample",
     "likelihood_field",
     "score_particles",
-    "score_particles_reference",
     "pad_field",
 ]
 
