@@ -645,10 +645,6 @@ class MPPIConfig(MPPIControllerConfig):
             raise InputError(_SRC, "min_valid_fraction", "must be in [0, 1]")
 
 
-def _controller_fields(cfg: MPPIConfig) -> dict[str, Any]:
-    return {f.name: getattr(cfg, f.name) for f in dataclasses.fields(MPPIControllerConfig)}
-
-
 class MPPINavigator:
     """Goal-directed MPPI on a rolling laser cost map (:mod:`ftnav.perception.local_costmap`).
 
@@ -687,23 +683,9 @@ class MPPINavigator:
     def controller_config(self, context: NavContext) -> MPPIControllerConfig:
         """The controller's parameters with the limits resolved against the robot and task."""
         cfg = self.config
-        rb = context.robot
-        a_wheel = rb.a_wheel_max_mps2 if math.isfinite(rb.a_wheel_max_mps2) else np.inf
-        v_max = min(context.v_max_mps, rb.v_wheel_max_mps) if cfg.speed_from_scenario else cfg.vx_max_mps
-        v_max = min(v_max, rb.v_wheel_max_mps)
-        kw = _controller_fields(cfg)
-        kw.update(
-            vx_max_mps=float(v_max),
-            vx_min_mps=float(max(cfg.vx_min_mps, -v_max)),
-            wz_max_radps=float(min(cfg.wz_max_radps, rb.w_max_radps)),
-            ax_max_mps2=float(min(cfg.ax_max_mps2, a_wheel)),
-            ax_min_mps2=float(max(cfg.ax_min_mps2, -a_wheel)),
-            az_max_radps2=float(min(cfg.az_max_radps2, 2.0 * a_wheel / rb.wheel_base_m)),
-            control_dt_s=float(context.control_dt_s),
-            prune_distance_m=float(max(cfg.prune_distance_m, 1.2 * v_max * cfg.horizon_s)),
-            inflation_radius_m=self._inflation_radius(context),
-        )
-        return MPPIControllerConfig(**kw)
+        return resolve_controller_config(cfg, context, speed_from_scenario=cfg.speed_from_scenario,
+                                         inflation_radius_m=self._inflation_radius(context),
+                                         cost_scaling_factor=cfg.cost_scaling_factor)
 
     def _inflation_radius(self, context: NavContext) -> float:
         poly, r = robot_footprint(context.robot)
