@@ -189,7 +189,11 @@ def start_live(tmp: Path, *args: str) -> tuple[subprocess.Popen[str], int]:
     port = free_port()
     env = {**os.environ, "PYTHONPATH": SRC}
     proc = subprocess.Popen(
-        [sys.executable, "-m", "ftnav.cli", *args, "--live", "--port", str(port), "--no-progress", "--out", str(tmp)],
+        # the clients below leave when they read "Ended", and the server lingers until then; with
+        # a backlog longer than any run here, a client that fell behind on a loaded machine
+        # (--rate 0) still gets every message
+        [sys.executable, "-m", "ftnav.cli", *args, "--live", "--port", str(port), "--linger", "120",
+         "--backlog", "1000000", "--no-progress", "--out", str(tmp)],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
     line = proc.stdout.readline() if proc.stdout else ""  # printed once the server listens
@@ -275,10 +279,8 @@ def live_fault(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
         n_paused = len(s.msgs["/ground_truth"])
         s.playback(False, "p2")
         s.pump(lambda: len(s.msgs["/ground_truth"]) > n_paused + 5)
-        try:
-            s.pump(lambda: False, timeout_s=240)
-        except (ConnectionError, OSError):
-            pass  # the server stops when the run ends
+        # to the end: the server says "Ended" and lingers until this client has left
+        s.pump(lambda: any(st["status"] == 3 for st in s.states), timeout_s=240)
     finally:
         s.ws.close()
     finish(proc)
@@ -340,10 +342,7 @@ def test_scan_ranges_match_the_log(tmp_path: Path) -> None:
     proc, port = start_live(tmp_path, "run", "default", "--rate", "0")
     s = FoxgloveSession(port)
     try:
-        try:
-            s.pump(lambda: False, timeout_s=120)
-        except (ConnectionError, OSError):
-            pass
+        s.pump(lambda: any(st["status"] == 3 for st in s.states), timeout_s=120)  # to "Ended"
     finally:
         s.ws.close()
     finish(proc)
@@ -379,6 +378,22 @@ def test_port_in_use_is_a_one_line_error(tmp_path: Path) -> None:
                            env={**os.environ, "PYTHONPATH": SRC}, capture_output=True, text=True, timeout=120)
     assert r.returncode == 2
     assert r.stderr.count("\n") == 1 and r.stderr.startswith("ftnav: error: --live: cannot serve on 127.0.0.1:")
+
+
+def test_bad_backlog_is_a_one_line_error(capsys: pytest.CaptureFixture[str]) -> None:
+    from ftnav.cli import main
+
+    assert main(["run", "default", "--live", "--port", "0", "--backlog", "3"]) == 2
+    assert capsys.readouterr().err == "ftnav: error: --backlog: 3: must be an integer in [16, 10000000]\n"
+
+
+def test_close_without_a_client_does_not_linger() -> None:
+    from ftnav.io.live import LiveStream
+
+    stream = LiveStream(port=0, handle_sigint=False)
+    t0 = time.monotonic()
+    stream.close(linger_s=30.0)
+    assert time.monotonic() - t0 < 10.0  # no client subscribed: stops at once, not after 30 s
 
 
 def test_missing_extra_is_a_one_line_error(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
@@ -451,7 +466,10 @@ function request(pause, id) {
 ws.on("open", () => { out.protocol = ws.protocol; });
 ws.on("message", (data, isBinary) => {
   const b = new Uint8Array(data instanceof ArrayBuffer ? data : data.buffer);
-  if (isBinary && b[0] === 0x05) out.states.push(b[1]);
+  if (isBinary && b[0] === 0x05) {
+    out.states.push(b[1]);
+    if (b[1] === 3) ws.close();  // "Ended": every message of the run came before it
+  }
 });
 client.on("serverInfo", (i) => { out.capabilities = i.capabilities; });
 function sub(c) { subs.set(client.subscribe(c.id), c); }
@@ -548,10 +566,9 @@ def test_foxglove_ws_protocol_client(node_modules: Path, tmp_path: Path) -> None
         assert truth[int(t_ns[k])] == tuple(log["pose_true"][k, :2])
     first_alarm = min(int(t) for t, a in got["alarm"] if a == 1.0)
     assert first_alarm == int(t_ns[np.argmax(np.asarray(log["tel/diag/alarm"], dtype=float) == 1.0)])
-    # paused, then playing again; the final "Ended" can race the client's own close at the end of
-    # the run (seen on a loaded fresh clone), so it is asserted by the Python client's test
+    # paused, then playing again, then "Ended" (the server lingers until this client has left)
     states = got["states"]
-    assert 1 in states and 0 in states[states.index(1):], states
+    assert 1 in states and 0 in states[states.index(1):] and states[-1] == 3, states
 
 
 def test_mcap_read_by_mcap_core(node_modules: Path, tmp_path: Path) -> None:

@@ -48,6 +48,9 @@ __all__ = ["LiveError", "LiveStream", "layout_json", "run_meta", "DEFAULT_PORT",
            "fast_cdr"]
 
 DEFAULT_PORT = 8765
+DEFAULT_BACKLOG = 16384  # messages per client (the SDK's default, 1024, is ~20 steps of every topic)
+MAX_BACKLOG = 10_000_000
+LINGER_S = 2.0  # close(): default wait for the connected viewers to receive the end of the run
 
 
 class LiveError(FtnavError):
@@ -110,6 +113,10 @@ class LiveStream:
         TCP port; 0 picks a free one (see :attr:`port`).
     rate : float
         Pace: simulated seconds per wall second (1.0 real time, 0 as fast as possible).
+    backlog : int
+        Messages the server buffers per client (the SDK's ``message_backlog_size``). A client
+        that falls further behind (likely at ``rate=0``) loses the oldest messages; the default
+        holds about 350 steps of every topic.
     start_time_ns : int
         Epoch of ``t_s = 0`` (ns), as for :func:`~ftnav.io.mcap_log.write_mcap` (default 0).
     wait_for_client_s : float or None
@@ -134,6 +141,7 @@ class LiveStream:
         host: str = "127.0.0.1",
         port: int = DEFAULT_PORT,
         rate: float = 1.0,
+        backlog: int = DEFAULT_BACKLOG,
         start_time_ns: int = 0,
         wait_for_client_s: float | None = 0.0,
         handle_sigint: bool = True,
@@ -142,6 +150,8 @@ class LiveStream:
     ) -> None:
         if not (rate >= 0.0):
             raise LiveError(f"--rate: {rate}: must be >= 0")
+        if not (isinstance(backlog, int) and 16 <= backlog <= MAX_BACKLOG):
+            raise LiveError(f"--backlog: {backlog}: must be an integer in [16, {MAX_BACKLOG}]")
         fg = _sdk()
         from foxglove.websocket import Capability
 
@@ -156,6 +166,7 @@ class LiveStream:
         self._speed = 1.0
         self._stop = False
         self._subscribed = False
+        self._live_subs: set[tuple[int, int]] = set()  # (client id, channel id) now subscribed
         self._resend: set[str] = set()
         self._channels: dict[str, Any] = {}
         self._encoders: dict[str, Any] = {}
@@ -175,6 +186,7 @@ class LiveStream:
                 server_listener=_Listener(self),
                 context=self._ctx,
                 playback_time_range=(self.t0_ns, self.t0_ns + 10**18),
+                message_backlog_size=int(backlog),
             )
         except Exception as e:  # the SDK raises a plain RuntimeError on a bind failure
             reason = str(e).splitlines()[0] if str(e) else type(e).__name__
@@ -222,6 +234,11 @@ class LiveStream:
             self._cv.notify_all()
             status = PlaybackStatus.Paused if self._paused else PlaybackStatus.Playing
             return PlaybackState(status, int(self._t_ns), self._speed, False, req.request_id)
+
+    def _client_sub(self, client_id: int, channel_id: int, on: bool) -> None:
+        with self._cv:
+            (self._live_subs.add if on else self._live_subs.discard)((int(client_id), int(channel_id)))
+            self._cv.notify_all()
 
     def _subscribe(self, topic: str) -> None:
         with self._cv:
@@ -390,17 +407,26 @@ class LiveStream:
                     self._cv.wait(timeout=0.5)
             return self._stop
 
-    def close(self) -> None:
-        """Tell clients the run ended, stop the server, restore the SIGINT handler."""
+    def close(self, linger_s: float = LINGER_S) -> None:
+        """Tell clients the run ended, stop the server, restore the SIGINT handler.
+
+        The SDK sends from its own threads and drops what is still queued when the server stops:
+        a viewer that fell behind (``rate=0``) would lose the last steps and the "Ended" state.
+        So with a client subscribed, close() keeps serving until every client has left,
+        ``linger_s`` has passed or Ctrl-C; with no client it stops at once."""
         from foxglove.websocket import PlaybackState, PlaybackStatus
 
-        if self._old_sigint is not None:
-            signal.signal(signal.SIGINT, self._old_sigint)
-            self._old_sigint = None
         try:
             self.server.broadcast_playback_state(PlaybackState(PlaybackStatus.Ended, self._t_ns, self._speed, False,
                                                                None))
+            end = time.monotonic() + max(0.0, linger_s)
+            with self._cv:
+                while self._live_subs and not self._stop and (left := end - time.monotonic()) > 0:
+                    self._cv.wait(timeout=left)
         finally:
+            if self._old_sigint is not None:
+                signal.signal(signal.SIGINT, self._old_sigint)
+                self._old_sigint = None
             self.server.stop()
 
     def __enter__(self) -> LiveStream:
@@ -417,10 +443,11 @@ class _Listener:
         self.stream = stream
 
     def on_subscribe(self, client: Any, channel: Any) -> None:
+        self.stream._client_sub(client.id, channel.id, True)
         self.stream._subscribe(channel.topic)
 
     def on_unsubscribe(self, client: Any, channel: Any) -> None:
-        return None
+        self.stream._client_sub(client.id, channel.id, False)
 
     def on_playback_control_request(self, request: Any) -> Any:
         return self.stream._playback(request)
@@ -469,11 +496,17 @@ def _plain(v: Any) -> Any:
 
 
 def add_live_arguments(p: Any) -> None:
-    """``--live``, ``--host``, ``--port``, ``--rate`` on an argparse (sub)parser."""
+    """``--live``, ``--host``, ``--port``, ``--rate``, ``--backlog``, ``--linger`` on an argparse (sub)parser."""
     p.add_argument("--live", action="store_true", help="stream the run to Foxglove (WebSocket; extra `live`)")
     p.add_argument("--host", default="127.0.0.1", help="--live: address to bind (default: loopback only)")
     p.add_argument("--port", type=int, default=DEFAULT_PORT, help=f"--live: port (default {DEFAULT_PORT}; 0 = any)")
     p.add_argument("--rate", type=float, default=1.0, help="--live: sim seconds per wall second (0 = no pacing)")
+    p.add_argument("--backlog", type=int, default=DEFAULT_BACKLOG, metavar="N",
+                   help="--live: messages buffered per viewer; one that falls further behind loses the oldest "
+                        f"(default {DEFAULT_BACKLOG}, about 350 steps of every topic)")
+    p.add_argument("--linger", type=float, default=LINGER_S, metavar="SECONDS",
+                   help="--live: after the run, keep serving until every viewer has disconnected or SECONDS "
+                        f"have passed, so a viewer that fell behind still gets the last steps (default {LINGER_S:g})")
 
 
 @contextlib.contextmanager
@@ -484,7 +517,8 @@ def live_from_args(args: Any, interrupt: bool = False, scenario: Any = None) -> 
     if not getattr(args, "live", False):
         yield None
         return
-    stream = LiveStream(host=args.host, port=args.port, rate=args.rate, wait_for_client_s=None, interrupt=interrupt)
+    stream = LiveStream(host=args.host, port=args.port, rate=args.rate,
+                        backlog=getattr(args, "backlog", DEFAULT_BACKLOG), wait_for_client_s=None, interrupt=interrupt)
     try:
         if scenario is not None:
             stream.prepare(scenario)
@@ -493,4 +527,4 @@ def live_from_args(args: Any, interrupt: bool = False, scenario: Any = None) -> 
               flush=True)
         yield stream
     finally:
-        stream.close()
+        stream.close(linger_s=getattr(args, "linger", LINGER_S))
