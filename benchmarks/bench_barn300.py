@@ -55,6 +55,13 @@ def _subset(rows: list[dict[str, str]], nav: str, keep) -> dict[str, object]:
             "barn_score": mean("barn_score"), "barn_score_2022": mean("barn_score_2022")}
 
 
+def _navigator_params() -> dict[str, object]:
+    """The BARN suite's navigator parameters of this build (what ``planned`` ran with)."""
+    from ftnav.experiments.barn_suite import BARN_NAVIGATOR_PARAMS
+
+    return dict(BARN_NAVIGATOR_PARAMS)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--navigators", default="planned")
@@ -96,6 +103,7 @@ def main() -> int:
             "wall_s_per_run_median": walls[len(walls) // 2] if walls else None,
             "wall_s_per_run_max": walls[-1] if walls else None,
             "wall_s_total": round(sum(walls), 1),
+            "unreachable_worlds": sorted(_world_index(r["world"]) for r in mine if r["outcome"] == "unreachable"),
         }
     public = [_subset(rows, nav, lambda i: i % 6 == 0) for nav in navs]
     train = [_subset(rows, nav, lambda i: i % 6 == 3) for nav in navs]
@@ -111,7 +119,9 @@ def main() -> int:
         "public_test_50": public,
         "tuning_worlds_i_mod_6_eq_3": train,
         "per_navigator": per_nav,
-        "tuning_note": "planned's BARN parameters were tuned on worlds with index % 6 == 3 only",
+        "tuning_note": "planned's BARN parameters were tuned on worlds with index % 6 == 3 only "
+                       "(session 6: a 30-world check on 3, 9, ..., 177)",
+        "navigator_params": _navigator_params(),
     }
     path = write_result("barn300_quick" if a.quick else "barn300", payload)
     headers = list(KEYS)

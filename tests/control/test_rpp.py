@@ -236,3 +236,69 @@ def test_planned_with_rpp_reaches_the_goal_in_a_barn_world():
 def test_planned_with_rpp_in_synthetic_barn_like_worlds(kind):
     res = run(barn_like_scenario(kind), seed=0)
     assert res.outcome == "goal_reached", res.reason
+
+
+# --------------------------------------------------------------------------- exact point check
+
+_HALF_W = 0.238  # corridor half-width: the Jackal's half-width (0.208 m) + 3 cm
+
+
+def _corridor_scan(pose, n=720, fov=1.5 * math.pi, mount_x=0.12):
+    """A 270-degree scan of the walls y = +-_HALF_W from the sensor of ``pose`` (3,)."""
+    from ftnav.sensors.types import LaserScan
+
+    ang = np.linspace(-fov / 2, fov / 2, n)
+    sx = pose[0] + mount_x * math.cos(pose[2])
+    sy = pose[1] + mount_x * math.sin(pose[2])
+    s = np.sin(pose[2] + ang)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.where(s > 1e-9, (_HALF_W - sy) / s, np.where(s < -1e-9, (-_HALF_W - sy) / s, np.inf))
+    r = np.where(np.isfinite(r) & (r > 0) & (r < 30.0), r, 30.0)
+    return LaserScan(r, ang, r >= 30.0, 0.05, 30.0, mount_x)
+
+
+def _corridor_run(exact: bool):
+    """RPP along the corridor y in [-_HALF_W, _HALF_W], x in [-1, 8] on a 5 cm cost map whose wall
+    cells (any cell the wall line passes through) reach into the footprint: on the grid the
+    robot touches the walls all along, though it has 3 cm on each side."""
+    from ftnav.sensors.types import LaserConfig
+
+    res, x0, y0 = 0.05, -2.0, -1.0
+    lethal = np.zeros((40, 240), bool)
+    for yw in (_HALF_W, -_HALF_W):
+        lethal[int(math.floor((yw - y0) / res)), :] = True
+    grid = Grid(inflation_costs(lethal, res, 0.155, 0.55, 10.0), res, (x0, y0))
+    las = LaserConfig(fov_rad=1.5 * math.pi, n_beams=720, range_max_m=30.0)
+    ctx = NavContext(JACKAL, las, None, DT, np.array([[7.0, 0.0]]), 1.0, np.zeros(3), 2.0)
+    rpp = RPPFollower(RPPConfig(exact_point_check=exact))
+    rpp.bind_costmap(lambda: grid, 0.55, 10.0)
+    rpp.reset(ctx, np.random.default_rng(0))
+    rpp.set_plan([[0.0, 0.0], [7.0, 0.0]])
+    pose = np.zeros(3)
+    poses = [pose.copy()]
+    for k in range(260):
+        obs = Observation(k * DT, pose.copy(), pose.copy(), np.zeros(2), float(pose[2]), laser=_corridor_scan(pose))
+        rpp.observe(obs, pose)
+        cmd = rpp.step(obs)
+        if cmd.mode == "goal":
+            break
+        for _ in range(10):
+            pose = pose + np.array([cmd.v_mps * math.cos(pose[2]), cmd.v_mps * math.sin(pose[2]), cmd.w_radps]) * DT / 10
+        poses.append(pose.copy())
+    return np.array(poses), grid
+
+
+def test_exact_point_check_drives_a_corridor_the_grid_calls_touching():
+    poses, grid = _corridor_run(exact=True)
+    fp = JACKAL.footprint.points_m
+    # the grid says the footprint touches a lethal cell at the start (so the grid-only follower stands)
+    assert poses_cost(grid.data, *grid.origin_xy_m, grid.resolution_m, fp, poses[:1])[0] >= LETHAL
+    assert poses[-1, 0] > 5.5  # drove through (to the goal tolerance)
+    c, s = np.cos(poses[:, 2])[:, None], np.sin(poses[:, 2])[:, None]
+    ys = poses[:, 1:2] + s * fp[None, :, 0] + c * fp[None, :, 1]
+    assert np.abs(ys).max() < _HALF_W  # the true footprint never reached a wall
+
+
+def test_without_the_point_check_the_grid_keeps_the_robot_standing():
+    poses, _ = _corridor_run(exact=False)
+    assert poses[-1, 0] < 0.5

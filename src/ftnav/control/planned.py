@@ -196,6 +196,14 @@ class PlannedConfig:
         Regulated Pure Pursuit, :mod:`ftnav.control.rpp`) or any registered one. A follower
         with a true ``replan_requested_`` attribute (RPP, when its footprint check blocks it)
         makes the navigator replan, like a blocked path.
+    no_progress_timeout_s : float or None
+        No-progress detection (None = off, the thesis' default): when the estimated distance
+        to the current goal has not fallen by ``no_progress_distance_m`` below its best value
+        for this long (s), the navigator ends the run with the command mode ``abort:stuck``
+        (outcome ``stuck``, :func:`ftnav.sim.loop.run`), instead of waiting for the
+        simulator's 60 s stand-still window or the time limit.
+    no_progress_distance_m : float
+        Progress (m) towards the goal that resets the no-progress clock.
     follower_params : dict
         Parameters of the follower, validated against its registered config (``dwa``:
         :class:`~ftnav.control.dwa.DWAConfig`; ``mppi``:
@@ -279,6 +287,8 @@ class PlannedConfig:
     planner_params: dict[str, Any] = dataclasses.field(default_factory=dict)
     inflation_radius_m: float | None = None
     inflation_cost_scaling_factor: float = 10.0
+    no_progress_timeout_s: float | None = None
+    no_progress_distance_m: float = 0.3
 
     def __post_init__(self) -> None:
         def bad(name: str, why: str) -> ConfigError:
@@ -298,8 +308,11 @@ class PlannedConfig:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise bad(name, "must be a finite number >= 0")
+        if not (isinstance(self.no_progress_distance_m, (int, float))
+                and math.isfinite(self.no_progress_distance_m) and self.no_progress_distance_m > 0):
+            raise bad("no_progress_distance_m", "must be a finite number > 0")
         for name in ("check_skip_m", "block_margin_m", "unreachable_patience_s", "v_max_mps",
-                     "inflation_radius_m"):
+                     "inflation_radius_m", "no_progress_timeout_s"):
             v = getattr(self, name)
             lo = 1e-12 if name == "v_max_mps" else 0.0
             if v is not None and not (math.isfinite(v) and v >= lo):
@@ -427,6 +440,8 @@ class PlannedNavigator:
         auto_r = max(0.55, self._r_out + (math.sqrt(2.0) + 1.0) * res)
         self.inflation_radius_m_ = float(auto_r if cfg.inflation_radius_m is None else cfg.inflation_radius_m)
         self._nav2: Grid | None = None
+        self._lethal_prev: NDArray[np.bool_] | None = None
+        self._infl: NDArray[np.uint8] | None = None
         self._map_version = 0
         self._nav2_version = -1
         self.path_poses_: NDArray[np.float64] | None = None
@@ -465,6 +480,8 @@ class PlannedNavigator:
         self._plans: list[tuple[float, NDArray[np.float64]]] = []
         self._snap_period = cfg.map_snapshot_period_s
         self._next_snap_t = 0.0
+        self.best_goal_dist_m_ = math.inf
+        self.best_goal_t_s_ = 0.0
         self.telemetry = {}
 
     @property
@@ -498,11 +515,37 @@ class PlannedNavigator:
             L = m.logodds_
             lethal = L > self._l_occ_thresh
             unknown = (L >= self._l_free_thresh) & ~lethal
-            data = inflation_costs(lethal, m.resolution_m, self._r_in, self.inflation_radius_m_,
-                                   self.config.inflation_cost_scaling_factor, unknown)
+            base = self._inflated(lethal)
+            data = base.copy()
+            data[unknown & (base < INSCRIBED)] = NO_INFORMATION  # = inflation_costs(..., unknown)
             self._nav2 = Grid(data, m.resolution_m, tuple(m.origin_xy_m))
             self._nav2_version = self._map_version
         return self._nav2
+
+    def _inflated(self, lethal: NDArray[np.bool_]) -> NDArray[np.uint8]:
+        """``inflation_costs(lethal, ...)`` without the unknown mask, ``(H, W)``, updated only in
+        the window the changed cells reach: a cell's cost depends only on the lethal cells within
+        the inflation reach of it, so the window of changed cells grown by one reach is recomputed
+        from the lethal cells of that window grown by two (exact, equal to a full recomputation)."""
+        m = self.mapper_
+        reach = max(self.inflation_radius_m_, self._r_in)
+        args = (m.resolution_m, self._r_in, self.inflation_radius_m_, self.config.inflation_cost_scaling_factor)
+        prev = self._lethal_prev
+        if prev is None or prev.shape != lethal.shape or self._infl is None:
+            self._infl = inflation_costs(lethal, *args)
+        else:
+            changed = np.argwhere(prev != lethal)
+            if changed.size == 0:
+                return self._infl
+            r = int(math.ceil(reach / m.resolution_m)) + 1
+            h, w = lethal.shape
+            (y0, x0), (y1, x1) = changed.min(axis=0), changed.max(axis=0) + 1
+            iy0, ix0, iy1, ix1 = max(y0 - r, 0), max(x0 - r, 0), min(y1 + r, h), min(x1 + r, w)
+            oy0, ox0, oy1, ox1 = max(y0 - 2 * r, 0), max(x0 - 2 * r, 0), min(y1 + 2 * r, h), min(x1 + 2 * r, w)
+            sub = inflation_costs(np.ascontiguousarray(lethal[oy0:oy1, ox0:ox1]), *args)
+            self._infl[iy0:iy1, ix0:ix1] = sub[iy0 - oy0:iy1 - oy0, ix0 - ox0:ix1 - ox0]
+        self._lethal_prev = lethal
+        return self._infl
 
     # -- histories -----------------------------------------------------------------------
     def map_history(self) -> list[tuple[float, Grid]]:
@@ -541,6 +584,11 @@ class PlannedNavigator:
                               "n_plans": int(self.n_plans_), "n_replans": int(self.n_replans_)}
             return Command.stop("invalid_pose")
         self.pose_ = pose
+        if cfg.no_progress_timeout_s is not None and self._no_progress(t, pose):
+            self._tele("stuck", obs)
+            return Command.stop(f"abort:stuck: the distance to goal {self.goal_index_} did not fall by "
+                                f"{cfg.no_progress_distance_m:g} m in {cfg.no_progress_timeout_s:g} s "
+                                f"(best {self.best_goal_dist_m_:.2f} m)")
         self._map(pose, obs)
         observe = getattr(self.follower_, "observe", None)
         if observe is not None:  # a follower that tracks moving obstacles sees every scan, spin included
@@ -576,11 +624,25 @@ class PlannedNavigator:
         if cmd.mode == "goal" and self.goal_index_ < len(self.goals_) - 1:
             self.goal_index_ += 1
             self.mode_ = "plan"
+            self.best_goal_dist_m_ = math.inf
             cmd = Command.stop("plan")
         mode = plan_mode or cmd.mode
         cmd = Command(cmd.v_mps, cmd.w_radps, mode)
         self._tele(mode, obs)
         return cmd
+
+    def _no_progress(self, t: float, pose: NDArray[np.float64]) -> bool:
+        """Whether the estimated distance to the current goal has not fallen by
+        ``no_progress_distance_m`` below its best for ``no_progress_timeout_s`` (the clock
+        restarts at every new best and every new goal)."""
+        cfg = self.config
+        goal = self.goals_[self.goal_index_]
+        d = float(math.hypot(float(pose[0]) - float(goal[0]), float(pose[1]) - float(goal[1])))
+        if d <= self.best_goal_dist_m_ - cfg.no_progress_distance_m or not math.isfinite(self.best_goal_dist_m_):
+            self.best_goal_dist_m_, self.best_goal_t_s_ = d, t
+            return False
+        assert cfg.no_progress_timeout_s is not None
+        return t - self.best_goal_t_s_ >= cfg.no_progress_timeout_s - 1e-9
 
     # -- stages ---------------------------------------------------------------------------
     def _localize(self, obs: Observation) -> NDArray[np.float64]:

@@ -156,6 +156,20 @@ class RPPConfig:
     goal_tolerance_m : float or None
         Distance to the path's end at which the follower stops with mode ``goal`` (m); None =
         half the scenario's goal tolerance (:func:`~ftnav.control.base.goal_stop_tolerance`).
+    exact_point_check : bool
+        Beyond Nav2 (default False): judge clearance also against the laser's returns themselves
+        (:class:`ftnav.control.shield.Shield`: the footprint's hull over a one-period hold plus
+        braking, against this scan's returns and the remembered ones in the blind sector). The
+        cost-map check counts a cell as an obstacle when the footprint covers any part of it, so
+        in BARN's passages (about 2 cm to spare) the robot "touches" the grid and stops, or may
+        not turn, though it is clear. With this on, where the grid stops the pursuit arc or
+        blocks the turn in place, the command is still driven (at most ``exact_speed_mps``)
+        when the returns say it keeps ``exact_margin_m``; and any command the returns say is
+        unsafe is slowed along its arc (or stopped).
+    exact_speed_mps : float
+        Speed cap (m/s) of a pursuit arc that only the point check passes.
+    exact_margin_m : float
+        Clearance (m) the point check keeps from every return.
     """
 
     desired_linear_vel_mps: PosFloat | None = None
@@ -189,6 +203,9 @@ class RPPConfig:
     recovery_speed_mps: PosFloat = 0.25
     recovery_time_s: PosFloat = 1.0
     goal_tolerance_m: PosFloat | None = None
+    exact_point_check: bool = False
+    exact_speed_mps: PosFloat = 0.3
+    exact_margin_m: NonNegFloat = 0.02
 
     def __post_init__(self) -> None:
         if self.min_lookahead_dist_m > self.max_lookahead_dist_m:
@@ -414,7 +431,35 @@ class RPPFollower:
         self._cm_src: Grid | None = None
         self._cm: NDArray[np.uint8] | None = None
         self._cm_unknown: NDArray[np.uint8] = np.zeros((1, 1), np.uint8)
+        self.shield_: Any = None
+        self.fov_half_rad_ = math.pi
+        if cfg.exact_point_check and context.laser is not None:
+            from ftnav.control.shield import Shield, ShieldConfig
+
+            self.shield_ = Shield(rob, self.dt_, ShieldConfig(margin_m=cfg.exact_margin_m,
+                                                              floor_m=min(0.01, cfg.exact_margin_m)))
+            self.fov_half_rad_ = 0.5 * float(context.laser.fov_rad)
+        self._shield_seen = False
         self.telemetry = {}
+
+    def observe(self, obs: Observation, pose: ArrayLike) -> None:
+        """Take this step's laser scan at the pose estimate ``(3,)`` for the point check
+        (``exact_point_check``); a no-op without it."""
+        if self.shield_ is None or obs.laser is None:
+            return
+        from ftnav.control.shield import scan_points
+
+        scan = obs.laser
+        r = np.asarray(scan.ranges_m, dtype=float)
+        with np.errstate(invalid="ignore"):
+            ok = ~np.asarray(scan.no_return, dtype=bool) & np.isfinite(r) & (r >= float(scan.range_min_m))
+        self.shield_.observe(scan_points(r, scan.angles_rad, ok, float(scan.mount_x_m)), np.asarray(pose, float),
+                             float(obs.t_s), self.fov_half_rad_, float(scan.mount_x_m))
+        self._shield_seen = True
+
+    def _exact_safe(self, v: float, w: float) -> bool:
+        """Whether the point check passes ``(v, w)`` (False without one or before a scan)."""
+        return self.shield_ is not None and self._shield_seen and bool(self.shield_.safe(v, w))
 
     def set_plan(self, path_xy_m: ArrayLike) -> None:
         p = np.asarray(path_xy_m, dtype=float).reshape(-1, 2)
@@ -499,6 +544,18 @@ class RPPFollower:
                         best, best_score = (float(v), float(w)), score
         return best
 
+    def _exact_pursuit(self, v: float, w: float) -> tuple[float, float] | None:
+        """Where the grid stops the pursuit arc ``(v, w)``: the fastest of it capped at
+        ``exact_speed_mps`` and scaled by 1, 1/2, 1/4 (same arc) that the point check passes;
+        None without one."""
+        if self.shield_ is None or not self._shield_seen or v <= 0:
+            return None
+        s0 = min(1.0, self.config.exact_speed_mps / v)
+        for s in (s0, 0.5 * s0, 0.25 * s0):
+            if self._exact_safe(v * s, w * s):
+                return v * s, w * s
+        return None
+
     def _rotation_collides(self, cm: NDArray[np.uint8], g: Grid, pose: NDArray[np.float64], w: float) -> bool:
         """Whether turning in place at ``w`` for one control period and braking at the angular
         acceleration limit sweeps the footprint over a lethal cell (also when it touches one
@@ -543,11 +600,15 @@ class RPPFollower:
             # do not overshoot: the turn rate from which the heading error can still be braked away
             w_des = math.copysign(min(abs(w_des), math.sqrt(2 * cfg.max_angular_accel_radps2 * abs(angle))), angle)
             if cm is not None and cfg.use_collision_detection and self._rotation_collides(cm[0], cm[1], pose, w_des):
-                # the corners would sweep into an obstacle: creep along the pursuit arc instead
-                mode = "follow"
-                v_top = min(v_top, cfg.contact_speed_mps)
+                aw0 = cfg.max_angular_accel_radps2 * self.dt_
+                if self._exact_safe(0.0, min(max(w_des, self.w_ - aw0), self.w_ + aw0)):
+                    mode = "rotate_exact"  # the grid is conservative; the returns say the turn is clear
+                else:
+                    # the corners would sweep into an obstacle: creep along the pursuit arc instead
+                    mode = "follow"
+                    v_top = min(v_top, cfg.contact_speed_mps)
         dist = math.inf
-        if mode == "rotate":
+        if mode in ("rotate", "rotate_exact"):
             v_des = 0.0
         else:
             if cm is not None:
@@ -577,13 +638,15 @@ class RPPFollower:
         # the speed is capped so that the robot can stop before the first contact
         collided = False
         free = math.inf
+        v_pre, w_pre = v, w
         if cfg.use_collision_detection and cm is not None and v > 0:
             a_b = cfg.braking_fraction * self.a_lin_
             margin = cfg.stop_margin_m
             length = max(min(v * cfg.max_allowed_time_to_collision_up_to_carrot_s, carrot_dist),
                          v * v / (2 * a_b) + v * dt + margin)
             free = self._arc_free_length(cm[0], cm[1], pose, v, w, length)
-            if free < 0:  # touching already, and the arc does not get clear: stop (and recover)
+            touching = free < 0
+            if touching:  # touching already, and the arc does not get clear: stop (and recover)
                 free = 0.0
             if free < math.inf:
                 v_cap = braking_speed_mps(free - margin, a_b, dt)
@@ -594,10 +657,17 @@ class RPPFollower:
                     collided = True
                     v, w = 0.0, 0.0
                     mode = "collision_ahead"
-                    if float(obs.t_s) - self.last_request_t_ >= cfg.replan_request_period_s:
+                    # the point check overrides the grid only where the footprint "touches" a
+                    # cell now (the grid is up to a cell conservative), not for an obstacle the
+                    # grid sees ahead on the arc (creeping on into it deadlocked in dead ends)
+                    exact = self._exact_pursuit(v_pre, w_pre) if touching else None
+                    if exact is not None:
+                        v, w = exact
+                        mode, collided = "follow_exact", False
+                    elif float(obs.t_s) - self.last_request_t_ >= cfg.replan_request_period_s:
                         self.replan_requested_ = True
                         self.last_request_t_ = float(obs.t_s)
-                    if cfg.use_recovery and self.v_ <= self.a_lin_ * dt + 1e-9:
+                    if mode != "follow_exact" and cfg.use_recovery and self.v_ <= self.a_lin_ * dt + 1e-9:
                         rec = self._recovery_command(cm[0], cm[1], pose, carrot)
                         if rec is not None:
                             v, w = rec
@@ -610,13 +680,26 @@ class RPPFollower:
                     if v_cap < v:
                         s = v_cap / v
                         v, w = v * s, w * s
+        if self.shield_ is not None and self._shield_seen and (v != 0.0 or w != 0.0) and mode != "recover":
+            # the returns themselves: slow an unsafe command along its arc, but not below
+            # exact_speed_mps (at creeping speed the grid's check decides: the point check, which
+            # keeps exact_margin_m from every return, deadlocked beside a cylinder it was within
+            # the margin of)
+            if abs(v) > cfg.exact_speed_mps:
+                sc = self.shield_.safe_scale(v, w)
+                if sc < 1.0:
+                    s_min = cfg.exact_speed_mps / abs(v)
+                    sc = max(sc, s_min)
+                    v, w = v * sc, w * sc
         if v < self.v_ - self.a_lin_ * dt:  # never ask for more braking than the wheels give
             v_floor = self.v_ - self.a_lin_ * dt
             if v > 1e-9:
                 w *= v_floor / v
-            elif mode != "rotate":
+            elif mode not in ("rotate", "rotate_exact"):
                 w = v_floor * k
             v = v_floor
+        if self.shield_ is not None:  # the command sent drives the point check's wheel model
+            self.shield_.last_cmd_ = (float(v) - float(w) * self.half_base_, float(v) + float(w) * self.half_base_)
         self.v_, self.w_ = float(v), float(w)
         self._tele(mode, L, k, float(collided), dist)
         self.telemetry["rpp_free_m"] = float(min(free, 1e3))

@@ -33,8 +33,13 @@ BARN_NAVIGATOR_PARAMS: dict[str, dict[str, Any]] = {
     # Nav2's standard composition, on the map the laser builds (unknown = free, no prior map):
     # hybrid-A* (Smac-like) with the exact footprint + Regulated Pure Pursuit (ftnav.control.rpp).
     # Tuned on the training worlds 3, 9, ..., 297 (index % 6 == 3) only.
+    # Session 6: RPP also judges clearance against the laser's returns (exact_point_check: the grid
+    # is up to a cell conservative and BARN's passages leave about 2 cm), and a run that has not
+    # gained 0.3 m on the goal in 15 s ends as `stuck` (no_progress_timeout_s) instead of after
+    # the simulator's 60 s stand-still window.
     "planned": {"planner": "se2", "follower": "rpp", "spin": False, "mapping_sensor": "laser",
-                "unknown_is_obstacle": False},
+                "unknown_is_obstacle": False, "no_progress_timeout_s": 15.0,
+                "follower_params": {"exact_point_check": True}},
 }
 """The parameters each navigator runs with in the BARN suite (navigators not named here run with
 their defaults). ``planned`` is the planner + controller composition: the thesis' defaults

@@ -337,6 +337,8 @@ def run(
                 cmd, outcome, reason = Command.stop("error"), "navigator_error", str(e)
             if cmd.mode.startswith("abort") and not outcome:  # a navigator that stops the run
                 outcome, reason = "stopped", cmd.mode.partition(":")[2] or cmd.mode
+                if cmd.mode.startswith("abort:stuck"):  # its own no-progress detection
+                    outcome, reason = "stuck", reason.partition(":")[2].strip() or reason
             rec.command(obs, sim.pose, cmd, getattr(navigator, "telemetry", {}))
             if guard is not None and (log_guard or guard.fault is not None):
                 log_guard = True
