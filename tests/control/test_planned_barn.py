@@ -12,7 +12,6 @@ from ftnav.scenario import scenario_from_dict
 from ftnav.sim.loop import STUCK_WINDOW_S, run
 
 
-
 def _obs(t, x):
     return Observation(t, np.array([x, 0.0, 0.0]), np.zeros(3), np.zeros(2), 0.0)
 

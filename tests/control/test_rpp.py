@@ -248,7 +248,6 @@ def _corridor_scan(pose, n=720, fov=1.5 * math.pi, mount_x=0.12):
     from ftnav.sensors.types import LaserScan
 
     ang = np.linspace(-fov / 2, fov / 2, n)
-    sx = pose[0] + mount_x * math.cos(pose[2])
     sy = pose[1] + mount_x * math.sin(pose[2])
     s = np.sin(pose[2] + ang)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -283,7 +282,8 @@ def _corridor_run(exact: bool):
         if cmd.mode == "goal":
             break
         for _ in range(10):
-            pose = pose + np.array([cmd.v_mps * math.cos(pose[2]), cmd.v_mps * math.sin(pose[2]), cmd.w_radps]) * DT / 10
+            rate = np.array([cmd.v_mps * math.cos(pose[2]), cmd.v_mps * math.sin(pose[2]), cmd.w_radps])
+            pose = pose + rate * DT / 10
         poses.append(pose.copy())
     return np.array(poses), grid
 
