@@ -556,6 +556,43 @@ class RPPFollower:
                 return v * s, w * s
         return None
 
+    def _exact_recovery(self, pose: NDArray[np.float64], carrot: NDArray[np.float64]) -> tuple[float, float] | None:
+        """When no recovery arc is free on the grid: the same candidates (``recovery_speed_mps``
+        forward or backward, a few turn rates, scored the same way) judged by the point check
+        alone; backward moves count the strip behind the body that the trail has not covered as
+        obstacles (:meth:`ftnav.control.shield.Shield.uncovered_behind`). None without a point
+        check or when none passes."""
+        sh = self.shield_
+        if sh is None or not self._shield_seen:
+            return None
+        cfg = self.config
+        vr = cfg.recovery_speed_mps
+        w_reach = min(self.w_top_, 2.0 * self.a_lin_ / (2 * self.half_base_) * self.dt_ + abs(self.w_))
+        depth = vr * self.dt_ + vr * vr / (2 * self.a_lin_) + cfg.exact_margin_m + 0.02
+        behind = sh.uncovered_behind(depth)
+        best, best_score = None, math.inf
+        for v in (vr, 0.5 * vr, -0.5 * vr, -vr):
+            saved = sh.points_
+            if v < 0 and behind.size:
+                sh.points_ = np.concatenate([saved, behind])
+                sh.threshold_ = None
+            try:
+                for w in np.linspace(-w_reach, w_reach, 9):
+                    if not sh.safe(float(v), float(w)):
+                        continue
+                    length = abs(v) * cfg.recovery_time_s
+                    end = project_arc(pose, v, float(w), math.inf, length, length)[-1]
+                    d = float(np.hypot(*(carrot - end[:2])))
+                    head = abs(float(wrap_to_pi(math.atan2(carrot[1] - end[1], carrot[0] - end[0]) - end[2])))
+                    score = d + 0.2 * head + (0.3 if v < 0 else 0.0)
+                    if score < best_score:
+                        best, best_score = (float(v), float(w)), score
+            finally:
+                if sh.points_ is not saved:
+                    sh.points_ = saved
+                    sh.threshold_ = None
+        return best
+
     def _rotation_collides(self, cm: NDArray[np.uint8], g: Grid, pose: NDArray[np.float64], w: float) -> bool:
         """Whether turning in place at ``w`` for one control period and braking at the angular
         acceleration limit sweeps the footprint over a lethal cell (also when it touches one
@@ -669,6 +706,8 @@ class RPPFollower:
                         self.last_request_t_ = float(obs.t_s)
                     if mode != "follow_exact" and cfg.use_recovery and self.v_ <= self.a_lin_ * dt + 1e-9:
                         rec = self._recovery_command(cm[0], cm[1], pose, carrot)
+                        if rec is None:
+                            rec = self._exact_recovery(pose, carrot)
                         if rec is not None:
                             v, w = rec
                             mode = "recover"
