@@ -70,6 +70,8 @@ def main() -> int:
     ap.add_argument("--out", default="")
     ap.add_argument("--data", default=str(DATA))
     ap.add_argument("--worlds", default="all", help="ftnav suite --worlds selection (default: all 300)")
+    ap.add_argument("--result-name", default="",
+                    help="name of the JSON in benchmarks/results (default barn300, barn300_quick with --quick)")
     ap.add_argument("--accept-other-builds", action="store_true",
                     help="reuse run records of another ftnav build (passed to ftnav suite)")
     a = ap.parse_args()
@@ -123,7 +125,7 @@ def main() -> int:
                        "(session 6: a 30-world check on 3, 9, ..., 177)",
         "navigator_params": _navigator_params(),
     }
-    path = write_result("barn300_quick" if a.quick else "barn300", payload)
+    path = write_result(a.result_name or ("barn300_quick" if a.quick else "barn300"), payload)
     headers = list(KEYS)
     for title, tab in ((f"worlds {worlds}", summary), ("public 50", public), ("tuning worlds", train)):
         print(f"\n{title}\n" + markdown_table([[r.get(k, "") for k in headers] for r in tab], headers))

@@ -302,3 +302,32 @@ def test_exact_point_check_drives_a_corridor_the_grid_calls_touching():
 def test_without_the_point_check_the_grid_keeps_the_robot_standing():
     poses, _ = _corridor_run(exact=False)
     assert poses[-1, 0] < 0.5
+
+
+def test_exact_recovery_finds_the_free_move_the_grid_refuses():
+    """In the corridor the grid's recovery finds no free arc (the footprint "touches" both wall
+    rows); the point check's recovery drives forward along the corridor, and never backward into
+    the strip behind the robot that it has not driven over."""
+    from ftnav.sensors.types import LaserConfig
+
+    res, x0, y0 = 0.05, -2.0, -1.0
+    lethal = np.zeros((40, 240), bool)
+    for yw in (_HALF_W, -_HALF_W):
+        lethal[int(math.floor((yw - y0) / res)), :] = True
+    grid = Grid(inflation_costs(lethal, res, 0.155, 0.55, 10.0), res, (x0, y0))
+    las = LaserConfig(fov_rad=1.5 * math.pi, n_beams=720, range_max_m=30.0)
+    ctx = NavContext(JACKAL, las, None, DT, np.array([[7.0, 0.0]]), 1.0, np.zeros(3), 2.0)
+    rpp = RPPFollower(RPPConfig(exact_point_check=True))
+    rpp.bind_costmap(lambda: grid, 0.55, 10.0)
+    rpp.reset(ctx, np.random.default_rng(0))
+    rpp.set_plan([[0.0, 0.0], [7.0, 0.0]])
+    pose = np.zeros(3)
+    rpp.observe(Observation(0.0, pose, pose, np.zeros(2), 0.0, laser=_corridor_scan(pose)), pose)
+    cm, g = rpp._costmap()
+    carrot = np.array([1.0, 0.0])
+    assert rpp._recovery_command(cm, g, pose, carrot) is None
+    v, w = rpp._exact_recovery(pose, carrot)
+    assert v > 0 and abs(w) < 0.5
+    # the carrot behind: backing up is refused (unseen, not driven over); turning is refused too
+    back = rpp._exact_recovery(pose, np.array([-1.0, 0.0]))
+    assert back is None or back[0] > 0
