@@ -31,6 +31,15 @@ def _resolve(mod: str, node: ast.ImportFrom, is_pkg: bool) -> str:
     return ".".join(base + ([node.module] if node.module else []))
 
 
+def _same_package(own_pkg: str, src_pkg: str) -> bool:
+    """A private name may be imported within its package, and from a subpackage of the
+    importer's package below the top level (``ftnav.control.batched`` may import
+    ``ftnav.control.gap._front_kernel``: splitting a module into a subpackage does not make its
+    names foreign to the package it was part of); ``ftnav.cli`` may not import
+    ``ftnav.sim._x``."""
+    return own_pkg == src_pkg or (own_pkg != "ftnav" and src_pkg.startswith(own_pkg + "."))
+
+
 def import_graph() -> tuple[dict[str, set[str]], list[tuple[str, str, str]]]:
     """``{module: imported ftnav modules}`` and the ``(module, source, name)`` private imports."""
     mods = _modules()
@@ -56,7 +65,7 @@ def import_graph() -> tuple[dict[str, set[str]], list[tuple[str, str, str]]]:
                             own_pkg = mod.rsplit(".", 1)[0] if not is_pkg else mod
                             src_is_pkg = src in mods and mods[src].name == "__init__.py"
                             src_pkg = src if src_is_pkg or src not in mods else src.rsplit(".", 1)[0]
-                            if own_pkg != src_pkg:
+                            if not _same_package(own_pkg, src_pkg):
                                 private.append((mod, src, a.name))
     for m in graph:
         graph[m].discard(m)
@@ -110,6 +119,14 @@ def test_no_import_cycles():
 def test_no_private_imports_across_packages():
     _, private = import_graph()
     assert private == []
+
+
+def test_private_imports_allowed_within_a_package_and_its_subpackages_only():
+    assert _same_package("ftnav.control", "ftnav.control")
+    assert _same_package("ftnav.control", "ftnav.control.gap")
+    assert not _same_package("ftnav.control.gap", "ftnav.control")
+    assert not _same_package("ftnav.control", "ftnav.sim")
+    assert not _same_package("ftnav", "ftnav.sim")
 
 
 def test_cycle_finder_finds_a_cycle():
