@@ -141,7 +141,7 @@ def test_bad_toy_params_fail_at_load(tmp_path, toy, params, field, reason):
 @pytest.mark.parametrize(
     "name, params, field, reason",
     [
-        ("gap", "{r_safe_m: -0.5}", "navigator.params.r_safe_m", "must be finite and > 0, got -0.5"),
+        ("gap", "{r_safe_m: -0.5}", "navigator.params.r_safe_m", "must be > 0, got -0.5"),
         ("gap", "{invalid_rule: maybe}", "navigator.params.invalid_rule", "must be one of"),
         ("gap", "{rsafe_m: 1}", "navigator.params.rsafe_m", "did you mean 'r_safe_m'?"),
         ("neural", "{gap: {r_safe_m: x}}", "navigator.params.gap.r_safe_m", "must be a number"),

@@ -3,16 +3,18 @@
 from __future__ import annotations
 
 import math
-from typing import Literal
+from typing import Annotated, Literal
 
-import numpy as np
+from pydantic import Field
 
-from ftnav.config import ConfigError, config_dataclass
+from ftnav.config import ConfigError, FiniteFloat, Fraction, NonNegFloat, PosFloat, PosInt, config_dataclass
 
 __all__ = ["GapConfig"]
 
 _INVALID_RULES = ("free", "occupied")
 _TRAP_STRATEGIES = ("commit", "follow")
+_HalfTurn = Annotated[float, Field(gt=0, le=math.pi, allow_inf_nan=False)]
+"""An angle in ``(0, pi]`` (rad)."""
 
 
 @config_dataclass
@@ -154,97 +156,50 @@ class GapConfig:
         can stop inside what it reacts to.
     """
 
-    r_safe_m: float = 0.5
-    margin_m: float = 0.0
-    sensor_offset_m: float | None = None
-    d_safe2_m: float = 0.05
-    r_large_m: float = 5.0
-    r_min_m: float = 0.02
-    c1: float = 1.0
-    c2: float = 0.2
-    wide_factor: float = 2.0
-    medium_factor: float = 1.2
-    v_mps: float | None = None
-    w_escape_radps: float = 0.3
+    r_safe_m: PosFloat = 0.5
+    margin_m: NonNegFloat = 0.0
+    sensor_offset_m: FiniteFloat | None = None
+    d_safe2_m: NonNegFloat = 0.05
+    r_large_m: PosFloat = 5.0
+    r_min_m: NonNegFloat = 0.02
+    c1: PosFloat = 1.0
+    c2: NonNegFloat = 0.2
+    wide_factor: PosFloat = 2.0
+    medium_factor: PosFloat = 1.2
+    v_mps: PosFloat | None = None
+    w_escape_radps: PosFloat = 0.3
     invalid_rule: Literal["free", "occupied"] = "free"
-    rays_per_sector: int = 1
-    lookahead_m: float | None = None
-    straight_tol_rad: float = 1e-3
-    goal_behind_rad: float | None = None
-    escape_commit_m: float = 0.5
+    rays_per_sector: PosInt = 1
+    lookahead_m: PosFloat | None = None
+    straight_tol_rad: NonNegFloat = 1e-3
+    goal_behind_rad: PosFloat | None = None
+    escape_commit_m: NonNegFloat = 0.5
     speed_modulation: bool = False
-    slow_down_m: float | None = None
-    v_min_frac: float = 0.25
-    no_progress_window_s: float = 30.0
-    no_progress_min_m: float = 0.05
-    waypoint_tolerance_m: float | None = None
-    goal_tolerance_m: float | None = None
-    n_sectors: int | None = None
+    slow_down_m: PosFloat | None = None
+    v_min_frac: Fraction = 0.25
+    no_progress_window_s: PosFloat = 30.0
+    no_progress_min_m: NonNegFloat = 0.05
+    waypoint_tolerance_m: PosFloat | None = None
+    goal_tolerance_m: PosFloat | None = None
+    n_sectors: PosInt | None = None
     trap_strategy: Literal["commit", "follow"] = "follow"
-    follow_distance_m: float = 0.35
-    follow_gain_radpm: float = 2.0
-    follow_angle_rad: float = math.pi / 4
-    follow_leave_margin_m: float = 0.05
-    follow_max_m: float = 12.0
+    follow_distance_m: NonNegFloat = 0.35
+    follow_gain_radpm: NonNegFloat = 2.0
+    follow_angle_rad: _HalfTurn = math.pi / 4
+    follow_leave_margin_m: NonNegFloat = 0.05
+    follow_max_m: PosFloat = 12.0
     brake_to_stop: bool = True
-    brake_margin_m: float = 0.05
+    brake_margin_m: NonNegFloat = 0.05
     brake_mode: Literal["shield", "straight"] = "shield"
-    shield_margin_m: float = 0.02
-    shield_memory_s: float = 30.0
-    shield_back_mps: float = 0.2
+    shield_margin_m: NonNegFloat = 0.02
+    shield_memory_s: NonNegFloat = 30.0
+    shield_back_mps: NonNegFloat = 0.2
     shield_back_trail: bool = True
     speed_from_range: bool = True
 
-    def __post_init__(self) -> None:
-        def bad(name: str, reason: str) -> ConfigError:
-            return ConfigError("GapConfig", name, reason)
-
-        if self.v_mps is not None and not (np.isfinite(self.v_mps) and self.v_mps > 0):
-            raise bad("v_mps", f"must be finite and > 0 (or null for the scenario's v_max_mps), got {self.v_mps}")
-        for name in ("r_safe_m", "r_large_m", "w_escape_radps", "c1",
-                     "no_progress_window_s"):
-            val = getattr(self, name)
-            if not (np.isfinite(val) and val > 0):
-                raise bad(name, f"must be finite and > 0, got {val}")
-        for name in ("margin_m", "d_safe2_m", "r_min_m", "c2", "straight_tol_rad",
-                     "escape_commit_m", "no_progress_min_m", "brake_margin_m", "shield_margin_m",
-                     "shield_memory_s", "shield_back_mps"):
-            val = getattr(self, name)
-            if not (np.isfinite(val) and val >= 0):
-                raise bad(name, f"must be finite and >= 0, got {val}")
-        for name in ("sensor_offset_m", "lookahead_m", "goal_behind_rad", "slow_down_m",
-                     "waypoint_tolerance_m", "goal_tolerance_m"):
-            val = getattr(self, name)
-            if val is not None and not np.isfinite(val):
-                raise bad(name, f"must be finite or None, got {val}")
-            if val is not None and name != "sensor_offset_m" and val <= 0:
-                raise bad(name, f"must be > 0 or None, got {val}")
-        if not (0 < self.medium_factor <= self.wide_factor):
-            raise bad("medium_factor", "need 0 < medium_factor <= wide_factor, got "
-                      f"{self.medium_factor} and {self.wide_factor}")
-        if self.invalid_rule not in _INVALID_RULES:
-            raise bad("invalid_rule", f"must be one of {_INVALID_RULES}, got {self.invalid_rule!r}")
-        if self.rays_per_sector < 1:
-            raise bad("rays_per_sector", f"must be >= 1, got {self.rays_per_sector}")
-        if not (0 < self.v_min_frac <= 1):
-            raise bad("v_min_frac", f"must be in (0, 1], got {self.v_min_frac}")
-        if self.n_sectors is not None and self.n_sectors < 1:
-            raise bad("n_sectors", f"must be >= 1 or None, got {self.n_sectors}")
+    def __post_init__(self) -> None:  # the bounds that join two fields (the others are in the types)
+        if self.medium_factor > self.wide_factor:
+            raise ConfigError("GapConfig", "medium_factor", "need 0 < medium_factor <= wide_factor, got "
+                              f"{self.medium_factor} and {self.wide_factor}")
         if self.r_min_m >= self.r_large_m:
-            raise bad("r_min_m", "must be < r_large_m")
-        if self.brake_mode not in ("shield", "straight"):
-            raise bad("brake_mode", f"must be 'shield' or 'straight', got {self.brake_mode!r}")
-        if self.trap_strategy not in _TRAP_STRATEGIES:
-            raise bad("trap_strategy", f"must be one of {_TRAP_STRATEGIES}, got "
-                      f"{self.trap_strategy!r}")
-        for name in ("follow_distance_m", "follow_gain_radpm"):
-            val = getattr(self, name)
-            if not (np.isfinite(val) and val >= 0):
-                raise bad(name, f"must be finite and >= 0, got {val}")
-        if not (np.isfinite(self.follow_angle_rad) and 0 < self.follow_angle_rad <= math.pi):
-            raise bad("follow_angle_rad", f"must be in (0, pi], got {self.follow_angle_rad}")
-        if not (np.isfinite(self.follow_leave_margin_m) and self.follow_leave_margin_m >= 0):
-            raise bad("follow_leave_margin_m", f"must be finite and >= 0, got "
-                      f"{self.follow_leave_margin_m}")
-        if not (np.isfinite(self.follow_max_m) and self.follow_max_m > 0):
-            raise bad("follow_max_m", f"must be finite and > 0, got {self.follow_max_m}")
+            raise ConfigError("GapConfig", "r_min_m", "must be < r_large_m")

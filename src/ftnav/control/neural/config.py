@@ -3,19 +3,23 @@
 
 from __future__ import annotations
 
-import math
-import os
 from dataclasses import field
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
-from ftnav.config import ConfigError, config_dataclass
+from pydantic import Field
+
+from ftnav.config import ConfigError, Fraction, NonNegFloat, PosFloat, config_dataclass
 from ftnav.control.gap import GapConfig
 from ftnav.control.neural.network import KAPPA_MAX_1PM, N_SECTORS
-from ftnav.control.neural.online import SENSITIVITY_MODES, OnlineConfig
+from ftnav.control.neural.online import OnlineConfig
 from ftnav.errors import InputError
 
 __all__ = ["NeuralConfig"]
+
+_PosOrInf = Annotated[float, Field(gt=0)]
+"""A number > 0, ``inf`` included (off)."""
+_AtLeastThree = Annotated[int, Field(ge=3)]
 
 
 @config_dataclass
@@ -84,59 +88,25 @@ class NeuralConfig:
 
     weights_path: str | Path | None = None
     online: bool = False
-    online_fraction: float = 0.5
-    online_eta_cap: float = 0.05
+    online_fraction: Fraction = 0.5
+    online_eta_cap: PosFloat = 0.05
     online_quadratic_guard: bool = False
     online_sensitivity: Literal["samples", "arc_sign", "arc"] = "arc"
-    online_output_step_max: float = 0.5
+    online_output_step_max: _PosOrInf = 0.5
     carry_weights: bool = False
     shield: bool = True
-    shield_lookahead_m: float | None = None
-    shield_clearance_m: float = 0.02
-    shield_grid_n: int = 161
+    shield_lookahead_m: PosFloat | None = None
+    shield_clearance_m: NonNegFloat = 0.02
+    shield_grid_n: _AtLeastThree = 161
     shield_points: Literal["beams", "sectors"] = "beams"
-    shield_memory_s: float = 3.0
-    kappa_max_1pm: float = KAPPA_MAX_1PM
-    input_range_m: float | None = 4.0
+    shield_memory_s: NonNegFloat = 3.0
+    kappa_max_1pm: PosFloat = KAPPA_MAX_1PM
+    input_range_m: PosFloat | None = 4.0
     gap: GapConfig = field(default_factory=GapConfig)
 
-    def __post_init__(self) -> None:
-        def bad(name: str, reason: str) -> ConfigError:
-            return ConfigError("NeuralConfig", name, reason)
-
-        if isinstance(self.gap, dict):
-            object.__setattr__(self, "gap", GapConfig(**self.gap))
-        elif not isinstance(self.gap, GapConfig):
-            raise bad("gap", f"must be a GapConfig or a mapping, got {type(self.gap).__name__}")
-        if self.weights_path is not None and not isinstance(self.weights_path, (str, os.PathLike)):
-            raise bad("weights_path", "must be a path or None")
-        if not 0 < self.online_fraction <= 1:
-            raise bad("online_fraction", f"must be in (0, 1], got {self.online_fraction}")
-        if not (math.isfinite(self.online_eta_cap) and self.online_eta_cap > 0):
-            raise bad("online_eta_cap", f"must be finite and > 0, got {self.online_eta_cap}")
-        if self.shield_lookahead_m is not None and not (
-                math.isfinite(self.shield_lookahead_m) and self.shield_lookahead_m > 0):
-            raise bad("shield_lookahead_m", f"must be > 0 or None, got {self.shield_lookahead_m}")
-        if not (math.isfinite(self.shield_clearance_m) and self.shield_clearance_m >= 0):
-            raise bad("shield_clearance_m", f"must be finite and >= 0, got "
-                      f"{self.shield_clearance_m}")
-        if not (math.isfinite(self.shield_memory_s) and self.shield_memory_s >= 0):
-            raise bad("shield_memory_s", f"must be finite and >= 0, got {self.shield_memory_s}")
-        if self.shield_points not in ("beams", "sectors"):
-            raise bad("shield_points", f"must be 'beams' or 'sectors', got {self.shield_points!r}")
-        if self.shield_grid_n < 3:
-            raise bad("shield_grid_n", f"must be >= 3, got {self.shield_grid_n}")
-        if not (math.isfinite(self.kappa_max_1pm) and self.kappa_max_1pm > 0):
-            raise bad("kappa_max_1pm", f"must be finite and > 0, got {self.kappa_max_1pm}")
-        if self.input_range_m is not None and not (math.isfinite(self.input_range_m) and self.input_range_m > 0):
-            raise bad("input_range_m", f"must be > 0 or None, got {self.input_range_m}")
-        if self.online_sensitivity not in SENSITIVITY_MODES:
-            raise bad("online_sensitivity", f"must be one of {SENSITIVITY_MODES}, got "
-                      f"{self.online_sensitivity!r}")
-        if not self.online_output_step_max > 0:
-            raise bad("online_output_step_max", f"must be > 0, got {self.online_output_step_max}")
+    def __post_init__(self) -> None:  # a bound that joins two configs (the others are in the types)
         if self.gap.n_sectors not in (None, N_SECTORS):
-            raise bad("gap.n_sectors", f"the network takes {N_SECTORS} sectors")
+            raise ConfigError("NeuralConfig", "gap.n_sectors", f"the network takes {N_SECTORS} sectors")
 
     @property
     def online_config(self) -> OnlineConfig:

@@ -1,0 +1,78 @@
+"""The gap, neural and planned configs carry their bounds in their field types: a bad value in a
+scenario file fails at ``load_scenario`` with the one-line ``FILE: navigator.params.FIELD: REASON``."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from ftnav.config import ConfigError
+from ftnav.control.gap import GapConfig
+from ftnav.control.neural import NeuralConfig
+from ftnav.errors import ScenarioError
+from ftnav.scenario import load_scenario
+
+SCENARIO = """\
+name: ranges
+robot: {preset: paper}
+sensors:
+  laser: {fov_deg: 200, n_beams: 200, range_max_m: 4.0, n_sectors: 20}
+world:
+  bounds: [-0.6, 3.4, -1.6, 1.6]
+  walls_around: true
+start: {x_m: 0.0, y_m: 0.0, theta_deg: 0}
+goal: {x_m: 2.8, y_m: 0.0}
+time_limit_s: 10
+navigator: {name: %s, params: %s}
+"""
+
+
+def _load(tmp_path, name, params):
+    p = tmp_path / "s.yaml"
+    p.write_text(SCENARIO % (name, params))
+    return p, load_scenario(p)
+
+
+@pytest.mark.parametrize(
+    ("name", "params", "field", "reason"),
+    [
+        ("gap", "{r_safe_m: -0.5}", "r_safe_m", "must be > 0, got -0.5"),
+        ("gap", "{margin_m: .nan}", "margin_m", "must be a finite number"),
+        ("gap", "{v_mps: 0}", "v_mps", "must be > 0, got 0"),
+        ("gap", "{v_min_frac: 1.5}", "v_min_frac", "must be <= 1, got 1.5"),
+        ("gap", "{rays_per_sector: 0}", "rays_per_sector", "must be >= 1, got 0"),
+        ("gap", "{follow_angle_rad: 4.0}", "follow_angle_rad", "must be <= 3.14159, got 4.0"),
+        ("gap", "{brake_to_stop: maybe}", "brake_to_stop", "must be true or false"),
+        ("gap", "{medium_factor: 3.0}", "medium_factor", "need 0 < medium_factor <= wide_factor"),
+        ("gap", "{r_min_m: 6.0}", "r_min_m", "must be < r_large_m"),
+        ("neural", "{online_fraction: 0}", "online_fraction", "must be > 0, got 0"),
+        ("neural", "{shield_grid_n: 2}", "shield_grid_n", "must be >= 3, got 2"),
+        ("neural", "{input_range_m: -1}", "input_range_m", "must be > 0, got -1"),
+        ("neural", "{online_output_step_max: .nan}", "online_output_step_max", "must be > 0"),
+        ("neural", "{gap: {r_safe_m: 0}}", "gap.r_safe_m", "must be > 0, got 0"),
+        ("neural", "{gap: {n_sectors: 10}}", "gap.n_sectors", "the network takes 20 sectors"),
+        ("neural", "{gap: {medium_factor: 3.0}}", "gap.medium_factor", "need 0 < medium_factor"),
+    ],
+)
+def test_a_bad_value_fails_at_load_naming_file_and_field(tmp_path, name, params, field, reason):
+    with pytest.raises(ScenarioError) as e:
+        _load(tmp_path, name, params)
+    msg = str(e.value)
+    assert "\n" not in msg and "Value error" not in msg and "Input should" not in msg, msg
+    assert msg.startswith(f"{tmp_path / 's.yaml'}: navigator.params.{field}: "), msg
+    assert reason in msg, msg
+
+
+def test_good_values_load_with_the_nested_gap_config(tmp_path):
+    _, sc = _load(tmp_path, "neural", "{online_output_step_max: .inf, gap: {r_safe_m: 0.7, v_mps: 0.03}}")
+    cfg = sc.navigator_config
+    assert isinstance(cfg, NeuralConfig) and isinstance(cfg.gap, GapConfig)
+    assert cfg.gap.r_safe_m == 0.7 and cfg.gap.v_mps == 0.03 and math.isinf(cfg.online_output_step_max)
+
+
+def test_direct_construction_raises_the_one_config_error():
+    with pytest.raises(ConfigError, match="GapConfig: shield_back_mps: must be >= 0, got -0.1"):
+        GapConfig(shield_back_mps=-0.1)
+    with pytest.raises(ConfigError, match="NeuralConfig: gap.c1: must be > 0, got 0"):
+        NeuralConfig(gap={"c1": 0})
