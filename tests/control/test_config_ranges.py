@@ -10,6 +10,8 @@ import pytest
 from ftnav.config import ConfigError
 from ftnav.control.gap import GapConfig
 from ftnav.control.neural import NeuralConfig
+from ftnav.control.planned import PlannedConfig
+from ftnav.perception.localization import LocalizerConfig
 from ftnav.errors import ScenarioError
 from ftnav.scenario import load_scenario
 
@@ -53,6 +55,17 @@ def _load(tmp_path, name, params):
         ("neural", "{gap: {r_safe_m: 0}}", "gap.r_safe_m", "must be > 0, got 0"),
         ("neural", "{gap: {n_sectors: 10}}", "gap.n_sectors", "the network takes 20 sectors"),
         ("neural", "{gap: {medium_factor: 3.0}}", "gap.medium_factor", "need 0 < medium_factor"),
+        ("planned", "{map_resolution_m: 0}", "map_resolution_m", "must be > 0, got 0"),
+        ("planned", "{max_map_snapshots: 1}", "max_map_snapshots", "must be >= 2, got 1"),
+        ("planned", "{v_max_mps: -0.1}", "v_max_mps", "must be > 0, got -0.1"),
+        ("planned", "{check_skip_m: -1}", "check_skip_m", "must be >= 0, got -1"),
+        ("planned", "{localization: {mode: pf, n_particles: 0}}", "localization.n_particles", "must be >= 1, got 0"),
+        ("planned", "{localization: {mode: pf, n_particle: 5}}", "localization.n_particle",
+         "unknown key; did you mean 'n_particles'?"),
+        ("planned", "{localization: {alphas: [0.1, -0.1, 0.1, 0.1]}}", "localization.alphas[1]", "must be >= 0"),
+        ("planned", "{localization: {map_resolution_m: 0.1}}", "localization.map_resolution_m",
+         "set map_resolution_m"),
+        ("planned", "{pf_gate_m: -1}", "localization.gate_m", "must be >= 0, got -1"),
     ],
 )
 def test_a_bad_value_fails_at_load_naming_file_and_field(tmp_path, name, params, field, reason):
@@ -76,3 +89,28 @@ def test_direct_construction_raises_the_one_config_error():
         GapConfig(shield_back_mps=-0.1)
     with pytest.raises(ConfigError, match="NeuralConfig: gap.c1: must be > 0, got 0"):
         NeuralConfig(gap={"c1": 0})
+
+
+def test_planned_localization_is_one_nested_config(tmp_path):
+    _, nested = _load(tmp_path, "planned", "{localization: {mode: pf, n_particles: 50, sensor: laser, gate_m: 0.2}}")
+    _, flat = _load(tmp_path, "planned", "{localization: pf, pf_n_particles: 50, pf_sensor: laser, pf_gate_m: 0.2}")
+    _, name_only = _load(tmp_path, "planned", "{localization: pf_known_map}")
+    want = LocalizerConfig(mode="pf", n_particles=50, sensor="laser", gate_m=0.2)
+    assert nested.navigator_config.localization == want
+    assert flat.navigator_config == nested.navigator_config  # the deprecated flat keys map onto it
+    assert name_only.navigator_config.localization == LocalizerConfig(mode="pf_known_map")
+    assert PlannedConfig().localization == LocalizerConfig()
+
+
+def test_planned_localizer_takes_the_map_resolution():
+    from ftnav.control.planned import PlannedNavigator
+
+    nav = PlannedNavigator(PlannedConfig(map_resolution_m=0.1, localization={"mode": "pf", "min_beams": 3}))
+    loc = nav.localizer_config()
+    assert loc.map_resolution_m == 0.1 and loc.min_beams == 3 and loc.mode == "pf"
+
+
+@pytest.mark.parametrize("name", ["thesis_static", "thesis_dynamic_accommodated"])
+def test_packaged_planned_scenarios_load_the_same_localization(name):
+    cfg = load_scenario(name).navigator_config
+    assert cfg.localization == LocalizerConfig(mode="odometry")

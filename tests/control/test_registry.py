@@ -150,8 +150,8 @@ def test_bad_toy_params_fail_at_load(tmp_path, toy, params, field, reason):
         ("goto", "{k_rho: 0}", "navigator.params.k_rho", "must be > 0, got 0"),
         ("dwa", "{n_v: 1}", "navigator.params.n_v", "must be >= 2, got 1"),
         ("dwa", "{n_v: 2.5}", "navigator.params.n_v", "must be an integer"),
-        ("planned", "{buffer_m: -1}", "navigator.params.buffer_m", "must be a finite number >= 0"),
-        ("planned", "{localization: gps}", "navigator.params.localization", "must be one of"),
+        ("planned", "{buffer_m: -1}", "navigator.params.buffer_m", "must be >= 0, got -1"),
+        ("planned", "{localization: gps}", "navigator.params.localization.mode", "must be one of"),
         ("planned", "{p_hit: 0.2}", "navigator.params.p_hit", ""),
     ],
 )

@@ -14,9 +14,9 @@ Pipeline of one control step (:meth:`PlannedNavigator.step`)
    * ``"pf_known_map"`` — AMCL-like: the filter localizes on ``NavContext.known_map``; the
      robot's own map is seeded from it and keeps being updated (so new obstacles still show).
 
-   The filter is updated only after the robot moved ``pf_update_min_d_m`` or turned
-   ``pf_update_min_a_rad`` (as AMCL does), and its likelihood field is recomputed from the map
-   at most every ``pf_map_period_s``.
+   The filter is updated only after the robot moved ``localization.update_min_d_m`` or turned
+   ``update_min_a_rad`` (as AMCL does), and its likelihood field is recomputed from the map
+   at most every ``map_period_s``.
 2. **Map**: the depth row (thesis), the laser or both update a log-odds
    :class:`~ftnav.perception.occupancy.OccupancyMapper` from the pose estimate; the cells under
    the robot's footprint are made at least as free as one free observation ("the path where
@@ -61,12 +61,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
+from pydantic import Field, model_validator
+from pydantic_core import ArgsKwargs
 
-from ftnav.config import ConfigError, build_config, config_dataclass, did_you_mean
+from ftnav.config import ConfigError, NonNegFloat, PosFloat, build_config, config_dataclass, did_you_mean
 from ftnav.control.base import Command, NavContext, Observation
 from ftnav.control.follower import follower_config, follower_names, make_follower
 from ftnav.errors import GoalOccupied, GoalUnreachable, InputError, NoPath, OutOfMap, PlanningError, StartOccupied
@@ -101,6 +103,7 @@ _SRC = "navigator planned"
 _EPS = 1e-9  # same slack as ftnav.planning.costmap.inflate
 MODES = ("spin", "plan", "follow", "replan", "unreachable", "goal")
 PLANNERS = ("grid", "costmap", "se2")
+_AtLeastTwo = Annotated[int, Field(ge=2)]
 
 
 @config_dataclass
@@ -140,28 +143,11 @@ class PlannedConfig:
         Keep only the line-of-sight corners of the A* path.
     start_snap_radius_m : float
         Radius within which an occupied start cell snaps to a free one (m).
-    localization : {"odometry", "pf", "pf_known_map"}
-    pf_n_particles : int
-    pf_sensor : {"auto", "laser", "depth"}
-        Readings the filter weighs with; ``auto`` = the laser when present, else the depth row.
-    pf_alphas : (4,) tuple
-        Odometry motion noise (see :class:`~ftnav.perception.particle_filter.ParticleFilterConfig`).
-    pf_sigma_hit_m, pf_max_beams :
-        Likelihood-field width (m) and beams per update.
-    pf_init_spread : (3,) tuple
-        Standard deviations of the initial cloud around the start pose (m, m, rad).
-    pf_update_min_d_m, pf_update_min_a_rad : float
-        Motion since the last filter update that triggers the next one.
-    pf_map_period_s : float
-        Minimum time between recomputations of the likelihood field from the map (s).
-    pf_gate_m : float
-        In ``"pf"`` mode only beams ending within this distance of an obstacle already in the
-        map weigh the particles (m); see :meth:`ftnav.perception.localization.ParticleFilterLocalizer.gate_beams`.
-    pf_min_beams : int
-        Fewer usable beams than this skip the update (the filter only predicts).
-    pf_parallel : bool
-        Score particles in a numba parallel region (worth it only for thousands of particles;
-        a few hundred score faster serially, and a busy machine can stall a parallel region).
+    localization : LocalizerConfig, mapping or {"odometry", "pf", "pf_known_map"}
+        Where the robot is (:class:`~ftnav.perception.localization.LocalizerConfig`: ``mode``,
+        ``n_particles``, ``sensor``, ``alphas``, ...); a mode name alone is ``{mode: NAME}``.
+        The former flat keys ``pf_n_particles``, ``pf_sensor``, ... (``pf_`` + a field of it)
+        are deprecated: they still load, into ``localization``.
     spin : bool
         Turn once in place before the first plan (thesis).
     spin_angle_rad, spin_w_radps : float
@@ -224,9 +210,9 @@ class PlannedConfig:
         Nav2's ``cost_scaling_factor`` of that map (1/m).
     """
 
-    map_size_m: float = 12.0
-    map_resolution_m: float = 0.05
-    map_margin_m: float = 2.0
+    map_size_m: PosFloat = 12.0
+    map_resolution_m: PosFloat = 0.05
+    map_margin_m: NonNegFloat = 2.0
     mapping_sensor: Literal["auto", "depth", "laser", "both"] = "auto"
     p_hit: float = 0.7
     p_miss: float = 0.4
@@ -235,93 +221,40 @@ class PlannedConfig:
     occupied_thresh: float = 0.65
     free_thresh: float = 0.35
     clear_footprint: bool = True
-    buffer_m: float = 0.1
+    buffer_m: NonNegFloat = 0.1
     unknown_is_obstacle: bool = True
     unknown_fallback: bool = True
-    unknown_cost: float = 2.0
-    cost_radius_m: float = 0.0
-    cost_scaling_factor: float = 3.0
+    unknown_cost: NonNegFloat = 2.0
+    cost_radius_m: NonNegFloat = 0.0
+    cost_scaling_factor: NonNegFloat = 3.0
     prune: bool = True
-    start_snap_radius_m: float = 0.5
-    localization: Literal["odometry", "pf", "pf_known_map"] = "odometry"
-    pf_n_particles: int = 300
-    pf_sensor: Literal["auto", "laser", "depth"] = "auto"
-    pf_alphas: tuple[float, float, float, float] = (0.02, 0.02, 0.02, 0.02)
-    pf_sigma_hit_m: float = 0.08
-    pf_max_beams: int = 40
-    pf_init_spread: tuple[float, float, float] = (0.02, 0.02, 0.02)
-    pf_update_min_d_m: float = 0.03
-    pf_update_min_a_rad: float = 0.05
-    pf_map_period_s: float = 1.0
-    pf_gate_m: float = 0.15
-    pf_min_beams: int = 8
-    pf_parallel: bool = False
+    start_snap_radius_m: NonNegFloat = 0.5
+    localization: LocalizerConfig = dataclasses.field(default_factory=LocalizerConfig)
     spin: bool = True
-    spin_angle_rad: float = 2.0 * math.pi
-    spin_w_radps: float = 0.3
+    spin_angle_rad: NonNegFloat = 2.0 * math.pi
+    spin_w_radps: PosFloat = 0.3
     replan_on_block: bool = True
-    replan_period_s: float = 0.0
-    check_skip_m: float | None = None
-    block_margin_m: float | None = None
-    unreachable_patience_s: float | None = None
-    k_rho: float = 0.5
-    k_alpha: float = 1.5
-    w_max_radps: float = 1.0
-    waypoint_tolerance_m: float = 0.1
-    rotate_threshold_rad: float = math.pi / 4
-    v_max_mps: float | None = None
-    map_snapshot_period_s: float = 5.0
-    max_map_snapshots: int = 40
+    replan_period_s: NonNegFloat = 0.0
+    check_skip_m: NonNegFloat | None = None
+    block_margin_m: NonNegFloat | None = None
+    unreachable_patience_s: NonNegFloat | None = None
+    k_rho: PosFloat = 0.5
+    k_alpha: PosFloat = 1.5
+    w_max_radps: PosFloat = 1.0
+    waypoint_tolerance_m: PosFloat = 0.1
+    rotate_threshold_rad: PosFloat = math.pi / 4
+    v_max_mps: PosFloat | None = None
+    map_snapshot_period_s: PosFloat = 5.0
+    max_map_snapshots: _AtLeastTwo = 40
     follower: str = "p"
     follower_params: dict[str, Any] = dataclasses.field(default_factory=dict)
     planner: str = "grid"
-    planner_cost_penalty: float = 2.0
+    planner_cost_penalty: NonNegFloat = 2.0
     planner_params: dict[str, Any] = dataclasses.field(default_factory=dict)
-    inflation_radius_m: float | None = None
-    inflation_cost_scaling_factor: float = 10.0
+    inflation_radius_m: NonNegFloat | None = None
+    inflation_cost_scaling_factor: NonNegFloat = 10.0
 
     def __post_init__(self) -> None:
-        def bad(name: str, why: str) -> ConfigError:
-            return ConfigError("PlannedConfig", name, f"{why}, got {getattr(self, name)!r}")
-
-        for name in ("map_size_m", "map_resolution_m", "spin_w_radps", "pf_sigma_hit_m",
-                     "k_rho", "k_alpha", "w_max_radps", "waypoint_tolerance_m",
-                     "rotate_threshold_rad", "map_snapshot_period_s"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise bad(name, "must be a finite number > 0")
-        for name in ("map_margin_m", "buffer_m", "cost_radius_m", "cost_scaling_factor",
-                     "planner_cost_penalty", "inflation_cost_scaling_factor",
-                     "start_snap_radius_m", "pf_update_min_d_m", "unknown_cost",
-                     "pf_update_min_a_rad",
-                     "pf_map_period_s", "pf_gate_m", "spin_angle_rad", "replan_period_s"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                raise bad(name, "must be a finite number >= 0")
-        for name in ("check_skip_m", "block_margin_m", "unreachable_patience_s", "v_max_mps",
-                     "inflation_radius_m"):
-            v = getattr(self, name)
-            lo = 1e-12 if name == "v_max_mps" else 0.0
-            if v is not None and not (math.isfinite(v) and v >= lo):
-                raise bad(name, "must be None or a finite number >= 0 (> 0 for v_max_mps)")
-        if self.mapping_sensor not in ("auto", "depth", "laser", "both"):
-            raise bad("mapping_sensor", "must be 'auto', 'depth', 'laser' or 'both'")
-        if self.localization not in ("odometry", "pf", "pf_known_map"):
-            raise bad("localization", "must be 'odometry', 'pf' or 'pf_known_map'")
-        if self.pf_sensor not in ("auto", "laser", "depth"):
-            raise bad("pf_sensor", "must be 'auto', 'laser' or 'depth'")
-        if not (isinstance(self.pf_n_particles, int) and self.pf_n_particles >= 1):
-            raise bad("pf_n_particles", "must be an integer >= 1")
-        if not (isinstance(self.pf_min_beams, int) and self.pf_min_beams >= 1):
-            raise bad("pf_min_beams", "must be an integer >= 1")
-        if not (isinstance(self.pf_max_beams, int) and self.pf_max_beams >= 1):
-            raise bad("pf_max_beams", "must be an integer >= 1")
-        if not (isinstance(self.max_map_snapshots, int) and self.max_map_snapshots >= 2):
-            raise bad("max_map_snapshots", "must be an integer >= 2")
-        if len(tuple(self.pf_alphas)) != 4 or any(not (a >= 0) for a in self.pf_alphas):
-            raise bad("pf_alphas", "must be 4 numbers >= 0")
-        if len(tuple(self.pf_init_spread)) != 3 or any(not (s >= 0) for s in self.pf_init_spread):
-            raise bad("pf_init_spread", "must be 3 numbers >= 0")
         if self.follower not in follower_names():
             raise ConfigError("PlannedConfig", "follower", f"unknown follower {self.follower!r}"
                               f"{did_you_mean(self.follower, follower_names())}")
@@ -333,7 +266,8 @@ class PlannedConfig:
             raise ConfigError("PlannedConfig", "planner", f"unknown planner {self.planner!r}"
                               f"{did_you_mean(self.planner, PLANNERS)}")
         if self.planner_params and self.planner != "se2":
-            raise bad("planner_params", "is used only with planner 'se2'")
+            raise ConfigError("PlannedConfig", "planner_params", "is used only with planner 'se2', got "
+                              f"{self.planner_params!r}")
         try:
             self.se2_config()
         except InputError as e:
@@ -343,6 +277,30 @@ class PlannedConfig:
             self.occupancy()
         except InputError as e:
             raise ConfigError("PlannedConfig", e.field, e.reason) from None
+
+    @model_validator(mode="before")
+    @classmethod
+    def _nest_localization(cls, data: Any) -> Any:
+        """``localization: NAME`` is ``{mode: NAME}``; the deprecated flat ``pf_*`` keys go into
+        ``localization`` (``pf_n_particles`` -> ``localization.n_particles``)."""
+        kw = data.kwargs if isinstance(data, ArgsKwargs) else data
+        if not isinstance(kw, dict):
+            return data
+        kw = dict(kw)
+        loc = kw.get("localization")
+        if isinstance(loc, str):
+            loc = {"mode": loc}
+        flat = {k.removeprefix("pf_"): kw.pop(k) for k in list(kw) if k.startswith("pf_")}
+        if flat:
+            if isinstance(loc, LocalizerConfig):
+                loc = dataclasses.asdict(loc)
+            loc = {**(loc if isinstance(loc, dict) else {}), **flat}
+        if isinstance(loc, dict) and "map_resolution_m" in loc:
+            raise ConfigError("PlannedConfig", "localization.map_resolution_m",
+                              "is the map's: set map_resolution_m")
+        if loc is not None:
+            kw["localization"] = loc
+        return ArgsKwargs(data.args, kw) if isinstance(data, ArgsKwargs) else kw
 
     def se2_config(self) -> HybridAStarConfig:
         """The hybrid-A* parameters of ``planner_params``."""
@@ -473,14 +431,9 @@ class PlannedNavigator:
         return int(self.localizer_.n_updates_)
 
     def localizer_config(self) -> LocalizerConfig:
-        """The localization settings of this config (``localization``, ``pf_*``)."""
+        """The localization settings of this config (``localization``, on this map's resolution)."""
         cfg = self.config
-        return LocalizerConfig(
-            mode=cfg.localization, n_particles=cfg.pf_n_particles, sensor=cfg.pf_sensor, alphas=cfg.pf_alphas,
-            sigma_hit_m=cfg.pf_sigma_hit_m, max_beams=cfg.pf_max_beams, init_spread=cfg.pf_init_spread,
-            update_min_d_m=cfg.pf_update_min_d_m, update_min_a_rad=cfg.pf_update_min_a_rad,
-            map_period_s=cfg.pf_map_period_s, gate_m=cfg.pf_gate_m, min_beams=cfg.pf_min_beams,
-            parallel=cfg.pf_parallel, map_resolution_m=cfg.map_resolution_m)
+        return dataclasses.replace(cfg.localization, map_resolution_m=cfg.map_resolution_m)
 
     def _seed_map(self, km: Grid) -> None:
         """Start the robot's map from the known map (sampled at the mapper's cell centres)."""

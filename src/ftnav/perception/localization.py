@@ -12,12 +12,12 @@ known map (``"pf_known_map"``, AMCL-like). The planned navigator holds one
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
+from ftnav.config import NonNegFloat, PosFloat, PosInt, config_dataclass
 from ftnav.errors import InputError
 from ftnav.geometry import angle_diff
 from ftnav.perception.occupancy import OccupancyMapper, depth_row_rays
@@ -28,24 +28,56 @@ __all__ = ["LocalizerConfig", "OdometryLocalizer", "ParticleFilterLocalizer", "m
 _SRC = "navigator planned"
 
 
-@dataclass(frozen=True, slots=True)
+@config_dataclass
 class LocalizerConfig:
-    """The particle filter's settings (see :class:`~ftnav.control.planned.PlannedConfig`)."""
+    """Where the robot is: the planned navigator's ``localization`` (nested in
+    :class:`~ftnav.control.planned.PlannedConfig`; the former flat ``pf_*`` keys map onto it).
+
+    Attributes
+    ----------
+    mode : {"odometry", "pf", "pf_known_map"}
+        ``odometry``: the robot's dead reckoning; ``pf``: a particle filter on the robot's own
+        map (SLAM-like); ``pf_known_map``: on the scenario's known map (AMCL-like).
+    n_particles : int
+    sensor : {"auto", "laser", "depth"}
+        Readings the filter weighs with; ``auto`` = the laser when present, else the depth row.
+    alphas : (4,) tuple
+        Odometry motion noise (see :class:`~ftnav.perception.particle_filter.ParticleFilterConfig`).
+    sigma_hit_m, max_beams :
+        Likelihood-field width (m) and beams per update.
+    init_spread : (3,) tuple
+        Standard deviations of the initial cloud around the start pose (m, m, rad).
+    update_min_d_m, update_min_a_rad : float
+        Motion since the last filter update that triggers the next one.
+    map_period_s : float
+        Minimum time between recomputations of the likelihood field from the map (s).
+    gate_m : float
+        In ``"pf"`` mode only beams ending within this distance of an obstacle already in the
+        map weigh the particles (m); see :meth:`ParticleFilterLocalizer.gate_beams`.
+    min_beams : int
+        Fewer usable beams than this skip the update (the filter only predicts).
+    parallel : bool
+        Score particles in a numba parallel region (worth it only for thousands of particles;
+        a few hundred score faster serially, and a busy machine can stall a parallel region).
+    map_resolution_m : float
+        The resolution of the map the gate looks up (m); the planned navigator sets its own
+        ``map_resolution_m`` here (a scenario does not set it in ``localization``).
+    """
 
     mode: Literal["odometry", "pf", "pf_known_map"] = "odometry"
-    n_particles: int = 300
+    n_particles: PosInt = 300
     sensor: Literal["auto", "laser", "depth"] = "auto"
-    alphas: tuple[float, float, float, float] = (0.02, 0.02, 0.02, 0.02)
-    sigma_hit_m: float = 0.08
-    max_beams: int = 40
-    init_spread: tuple[float, float, float] = (0.02, 0.02, 0.02)
-    update_min_d_m: float = 0.03
-    update_min_a_rad: float = 0.05
-    map_period_s: float = 1.0
-    gate_m: float = 0.15
-    min_beams: int = 8
+    alphas: tuple[NonNegFloat, NonNegFloat, NonNegFloat, NonNegFloat] = (0.02, 0.02, 0.02, 0.02)
+    sigma_hit_m: PosFloat = 0.08
+    max_beams: PosInt = 40
+    init_spread: tuple[NonNegFloat, NonNegFloat, NonNegFloat] = (0.02, 0.02, 0.02)
+    update_min_d_m: NonNegFloat = 0.03
+    update_min_a_rad: NonNegFloat = 0.05
+    map_period_s: NonNegFloat = 1.0
+    gate_m: NonNegFloat = 0.15
+    min_beams: PosInt = 8
     parallel: bool = False
-    map_resolution_m: float = 0.05
+    map_resolution_m: PosFloat = 0.05
 
 
 class OdometryLocalizer:
