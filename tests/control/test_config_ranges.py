@@ -11,8 +11,8 @@ from ftnav.config import ConfigError
 from ftnav.control.gap import GapConfig
 from ftnav.control.neural import NeuralConfig
 from ftnav.control.planned import PlannedConfig
-from ftnav.perception.localization import LocalizerConfig
 from ftnav.errors import ScenarioError
+from ftnav.perception.localization import LocalizerConfig
 from ftnav.scenario import load_scenario
 
 SCENARIO = """\
