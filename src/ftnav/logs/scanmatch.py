@@ -28,7 +28,7 @@ from scipy.ndimage import distance_transform_edt, maximum_filter
 
 from ftnav.errors import InputError
 
-__all__ = ["MatcherConfig", "LookupTable", "make_table", "match", "refine",
+__all__ = ["MatcherConfig", "LookupTable", "make_table", "match", "refine", "score_surface", "match_ambiguity",
            "transform_points", "MatchResult"]
 
 
@@ -496,3 +496,89 @@ def refine_reference(table: LookupTable, pts: NDArray[np.float64], pose: NDArray
         return p0
     q[2] = float(wrap_to_pi(q[2]))
     return q
+
+
+@njit(cache=True)
+def _surface_kernel(fine, bx, by, wc):  # pragma: no cover - numba
+    """Sum of ``fine`` at the points' cells ``bx``, ``by`` ``(J, K)`` shifted by every
+    translation ``(ty, tx)`` in ``[-wc, wc]^2``: ``(J, 2 wc + 1, 2 wc + 1)``."""
+    nj, nk = bx.shape
+    h, w = fine.shape
+    n = 2 * wc + 1
+    out = np.zeros((nj, n, n))
+    for j in range(nj):
+        for a in range(n):
+            for b in range(n):
+                acc = 0.0
+                for k in range(nk):
+                    iy = min(max(by[j, k] + a - wc, 0), h - 1)
+                    ix = min(max(bx[j, k] + b - wc, 0), w - 1)
+                    acc += fine[iy, ix]
+                out[j, a, b] = acc
+    return out
+
+
+def _surface_cells(table: LookupTable, pts: NDArray[np.float64], pose: NDArray[np.float64],
+                   yaws: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    th = pose[2] + yaws
+    c, s = np.cos(th)[:, None], np.sin(th)[:, None]
+    gx = (pose[0] + c * pts[None, :, 0] - s * pts[None, :, 1] - table.origin_xy_m[0]) / table.resolution_m
+    gy = (pose[1] + s * pts[None, :, 0] + c * pts[None, :, 1] - table.origin_xy_m[1]) / table.resolution_m
+    return np.floor(gx).astype(np.int64), np.floor(gy).astype(np.int64)
+
+
+def score_surface(table: LookupTable, pts: NDArray[np.float64], pose: NDArray[np.float64],
+                  config: MatcherConfig, half_xy_m: float, yaws: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Mean likelihood of ``pts`` ``(K, 2)`` (subsampled as in :func:`match`) at ``pose`` ``(3,)``
+    shifted by every fine-grid translation within ``half_xy_m`` and rotated by each of ``yaws``
+    ``(J,)``: ``(J, 2 w + 1, 2 w + 1)``, axis 1 = y, axis 2 = x, ``w = ceil(half_xy_m / res)``."""
+    pts = _subsample(np.asarray(pts, dtype=float), config.max_points)
+    wc = int(math.ceil(half_xy_m / table.resolution_m))
+    bx, by = _surface_cells(table, pts, np.asarray(pose, float), np.asarray(yaws, float))
+    return _surface_kernel(table.fine, bx, by, wc) / max(pts.shape[0], 1)
+
+
+def score_surface_reference(table: LookupTable, pts: NDArray[np.float64], pose: NDArray[np.float64],
+                            config: MatcherConfig, half_xy_m: float,
+                            yaws: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Plain-numpy :func:`score_surface` (for the tests)."""
+    pts = _subsample(np.asarray(pts, dtype=float), config.max_points)
+    wc = int(math.ceil(half_xy_m / table.resolution_m))
+    bx, by = _surface_cells(table, pts, np.asarray(pose, float), np.asarray(yaws, float))
+    h, w = table.fine.shape
+    out = np.zeros((len(yaws), 2 * wc + 1, 2 * wc + 1))
+    for j in range(len(yaws)):
+        for a in range(2 * wc + 1):
+            for b in range(2 * wc + 1):
+                iy = np.clip(by[j] + a - wc, 0, h - 1)
+                ix = np.clip(bx[j] + b - wc, 0, w - 1)
+                out[j, a, b] = float(table.fine[iy, ix].astype(np.float64).sum())
+    return out / max(pts.shape[0], 1)
+
+
+def match_ambiguity(table: LookupTable, pts: NDArray[np.float64], pose: NDArray[np.float64],
+                    config: MatcherConfig, half_xy_m: float, drop: float = 0.05,
+                    yaw_step_rad: float = 0.01) -> tuple[NDArray[np.float64], float]:
+    """How well a match at ``pose`` ``(3,)`` pins the translation: the covariance ``(2, 2)``
+    (world frame, m^2) of the translations within ``half_xy_m`` whose mean likelihood is
+    within ``drop`` of the best, over the rotations ``pose[2] + (-1, 0, 1) yaw_step_rad`` (the
+    near-optimal set's second moment about ``pose``, uniform weights), and its largest standard
+    deviation (m). In a corridor the set is a line along it: a large deviation along the
+    corridor, a small one across (Olson 2009 estimates the covariance from the same surface).
+
+    >>> t = make_table(np.column_stack([np.linspace(-3, 3, 121), np.full(121, 1.0)]), MatcherConfig())
+    >>> pts = np.column_stack([np.linspace(-1, 1, 41), np.full(41, 1.0)])
+    >>> cov, sd = match_ambiguity(t, pts, np.zeros(3), MatcherConfig(), 0.5)
+    >>> bool(cov[0, 0] > 10 * cov[1, 1]), bool(sd > 0.2)  # a wall constrains only y
+    (True, True)
+    """
+    yaws = np.array([-yaw_step_rad, 0.0, yaw_step_rad])
+    surf = score_surface(table, pts, pose, config, half_xy_m, yaws)
+    wc = (surf.shape[1] - 1) // 2
+    best = surf.max()
+    _, a, b = np.nonzero(surf >= best - drop)
+    dy = (a - wc) * table.resolution_m
+    dx = (b - wc) * table.resolution_m
+    d = np.column_stack([dx, dy])
+    cov = d.T @ d / d.shape[0] + np.eye(2) * table.resolution_m ** 2 / 12.0
+    return cov, float(math.sqrt(max(np.linalg.eigvalsh(cov)[-1], 0.0)))

@@ -13,7 +13,12 @@ local refinement, pose-graph loop closure.
 * Loop closure: every ``loop_every`` keyframes, the nearest old keyframe (at least
   ``loop_min_separation`` keyframes back, within ``loop_search_m``) gives a submap of its
   neighbours; the current keyframe is matched to it in a wide window, and a match scoring at
-  least ``loop_min_score`` adds an edge. The graph (sequential edges from scan matching, loop
+  least ``loop_min_score`` adds an edge, unless the match is *ambiguous*: the translations
+  within 0.05 of its best mean likelihood (:func:`ftnav.logs.scanmatch.match_ambiguity`) spread
+  by more than ``loop_max_ambiguity_m`` (standard deviation along their principal axis). In a
+  corridor the score is flat along it, and such a closure slides; on Freiburg 079, 22 of its 31
+  closures that were more than 0.3 m wrong (against the corrected poses) were ambiguous, 5 of
+  its 125 right ones. The graph (sequential edges from scan matching, loop
   edges, a prior on the first pose) is solved by Gauss-Newton with sparse normal equations
   (``scipy.sparse.linalg.spsolve``), loop edges down-weighted by a Cauchy kernel (IRLS) so a
   wrong closure cannot pull the map apart.
@@ -33,7 +38,7 @@ from scipy.sparse.linalg import spsolve
 from ftnav.errors import InputError
 from ftnav.geometry import wrap_to_pi
 from ftnav.io.robotlog import RobotLog, compose, relative
-from ftnav.logs.scanmatch import MatcherConfig, make_table, match, refine, transform_points
+from ftnav.logs.scanmatch import MatcherConfig, make_table, match, match_ambiguity, refine, transform_points
 
 __all__ = ["SlamConfig", "SlamResult", "run_slam", "optimize_pose_graph", "Edge"]
 
@@ -57,6 +62,7 @@ class SlamConfig:
     loop_window_xy_m: float = 2.0
     loop_window_yaw_rad: float = 0.5
     loop_min_score: float = 0.55
+    loop_max_ambiguity_m: float = 0.1
     loop_confirm: bool = False
     reverse_unsigned: bool = True
     reverse_margin: float = 0.1
@@ -85,6 +91,7 @@ class SlamResult:
     kf_poses: NDArray[np.float64]
     edges: list[Edge]
     stats: dict[str, float]
+    loops: list[dict[str, float]] = field(default_factory=list)  # every closure attempt
 
 
 def _edge_residual(xi, xj, z):
@@ -187,6 +194,7 @@ def run_slam(log: RobotLog, config: SlamConfig | None = None,
     unsigned = bool(cfg.reverse_unsigned and odometry_unsigned(odom, log.odom_valid))
     pending: tuple[Edge, NDArray[np.float64], int] | None = None
     scores: list[float] = []
+    loops: list[dict[str, float]] = []
     missing_since_kf = False
     table = None
     table_kf, table_at, n_tables = 0, start, 0
@@ -252,7 +260,10 @@ def run_slam(log: RobotLog, config: SlamConfig | None = None,
                 world = np.vstack([transform_points(kf_pose[i], kf_pts[i]) for i in range(lo, hi)])
                 ltable = make_table(world, mc, margin_m=cfg.loop_window_xy_m + 1.0)
                 mm = match(ltable, pts, pose, mc, cfg.loop_window_xy_m, cfg.loop_window_yaw_rad)
-                if mm.score >= cfg.loop_min_score:
+                cov, amb = match_ambiguity(ltable, pts, mm.pose, mc, cfg.loop_window_xy_m)
+                loops.append({"i": c, "j": cur, "score": mm.score, "ambiguity_m": amb,
+                              "x": float(mm.pose[0] - pose[0]), "y": float(mm.pose[1] - pose[1])})
+                if mm.score >= cfg.loop_min_score and amb <= cfg.loop_max_ambiguity_m:
                     q = refine(ltable, pts, mm.pose, mc)
                     edge = Edge(c, cur, relative(kf_pose[c], q), cfg.sigma_loop, True)
                     corr = compose(q, relative(pose, np.zeros(3)))  # world-frame correction
@@ -294,4 +305,4 @@ def run_slam(log: RobotLog, config: SlamConfig | None = None,
              "odometry_unsigned": unsigned, "n_reversed_matches": n_reversed,
              "mean_match_score": float(np.mean(scores)) if scores else math.nan,
              "loop_closure": bool(cfg.loop_closure), "scan_matching": bool(cfg.scan_matching)}
-    return SlamResult(poses, kf_idx, kfp, edges, stats)
+    return SlamResult(poses, kf_idx, kfp, edges, stats, loops)
