@@ -10,12 +10,24 @@
   relations files are not in the shared data);
 * throughput of every command (log duration / wall time);
 * fault injection on the BreezySLAM encoder ticks (thresholds calibrated on the other run);
-* fuzzed and truncated files: every one gives a one-line LogFormatError.
+* fuzzed and truncated files: every one gives a one-line LogFormatError;
+* Orebro (no odometry in 219 of its 236 steps): why SLAM cannot work there. Each step without
+  odometry is matched as the SLAM would, in the wide window, but against a submap built from the
+  *corrected* poses of the 40 scans before it, from the corrected previous pose (no SLAM error
+  can enter): the step is wrong when the found pose is > 0.3 m / 0.05 rad from the corrected
+  one, and unobservable when the corrected pose scores below the found one (the matcher's
+  objective itself prefers the wrong pose).
+
+Every SLAM run also scores its loop closures against the corrected poses (an accepted closure
+is wrong when its relative pose is > 0.3 m or > 0.1 rad from theirs): counts only, never used
+by the SLAM.
 
 ``--quick`` runs the first 40 scans of each log, 2 seeds of global localization over 30 scans,
-SLAM with loop closure only, 20 fuzz cases and no fault study (about a minute: a smoke test of
+SLAM with loop closure only, 20 fuzz cases, the Orebro study over its first 20 scans and no
+fault study (about a minute: a smoke test of
 every part, not a measurement). The long mode runs every scan, 20 seeds over the first 100
-scans, both fault studies. Writes ``benchmarks/results/reallogs.json`` after each part.
+scans, both fault studies. Writes ``benchmarks/results/reallogs.json`` (the one results file of
+this benchmark) after each part.
 
 Throughput is reported twice: ``realtime_factor`` = log duration / wall time and
 ``realtime_factor_cpu`` = log duration / the process's CPU time. The machine is shared (2
@@ -37,11 +49,13 @@ from pathlib import Path
 
 import numpy as np
 
+from ftnav.geometry import wrap_to_pi
 from ftnav.io.robotlog import LogFormatError, read_log, relative
 from ftnav.logs.faults import FaultConfig, run_fault_study
 from ftnav.logs.localize import LocalizeConfig, localize
 from ftnav.logs.mapping import build_map
-from ftnav.logs.slam import SlamConfig, run_slam
+from ftnav.logs.scanmatch import make_table, match, score_surface, transform_points
+from ftnav.logs.slam import SlamConfig, _points, run_slam
 from ftnav.logs.trajectory import relations_error, trajectory_errors
 
 HERE = Path(__file__).resolve().parent
@@ -146,6 +160,8 @@ def bench_slam(name: str, log, quick: bool, dur: float) -> dict:
                 p, stats = sr.poses, sr.stats
         ev = trajectory_errors(p, log.ref_pose, align=True)
         rr = relations_error(t_rel, p, rel)
+        if cfg is not None and cfg.loop_closure:
+            stats = {**stats, **loop_check(log, sr)}
         slam[key] = {"ape_trans_rmse_m": ev["ape_trans_rmse_m"], "ape_rot_rmse_deg": ev["ape_rot_rmse_deg"],
                      "relations_trans_abs_mean_m": rr.trans_abs_mean_m, "relations_trans_abs_std_m": rr.trans_abs_std_m,
                      "relations_rot_abs_mean_deg": rr.rot_abs_mean_deg, "relations_rot_abs_std_deg": rr.rot_abs_std_deg,
@@ -155,6 +171,69 @@ def bench_slam(name: str, log, quick: bool, dur: float) -> dict:
         slam["loop_closure_better_than_scan_matching"] = bool(
             slam["loop_closure"]["ape_trans_rmse_m"] < slam["scan_matching"]["ape_trans_rmse_m"])
     return slam
+
+
+def loop_check(log, sr) -> dict:
+    """Accepted loop closures of a SLAM result against the corrected poses (counts)."""
+    ref = log.ref_pose[sr.keyframes]
+    wrong = 0
+    loops = [e for e in sr.edges if e.robust]
+    for e in loops:
+        d = e.z - relative(ref[e.i], ref[e.j])
+        wrong += int(math.hypot(d[0], d[1]) > 0.3 or abs(float(wrap_to_pi(d[2]))) > 0.1)
+    amb = [lp["ambiguity_m"] for lp in sr.loops]
+    return {"n_loops_wrong_vs_corrected": wrong, "n_loops_accepted": len(loops),
+            "loop_ambiguity_median_m": float(np.median(amb)) if amb else None}
+
+
+def orebro_observability(log, history: int = 40) -> dict:
+    """Steps without odometry matched against a submap at the corrected poses (see the module
+    doc), in the window of the filter's map match (3.5 m, 1.6 rad: wider than every Orebro step)."""
+    cfg = SlamConfig()
+    mc = cfg.matcher
+    lc = LocalizeConfig()
+    wxy, wyaw = lc.no_odom_window_xy_m, lc.no_odom_window_yaw_rad
+    rmax = min(cfg.max_range_m, log.laser.range_max_m)
+    ref = log.ref_pose
+    steps = [k for k in range(1, log.n_scans) if not log.odom_valid[k]]
+    wrong = unobservable = 0
+    rows = []
+    for k in steps:
+        pts = _points(log, k, rmax, mc.resolution_m)
+        lo = max(0, k - history)
+        world = np.vstack([transform_points(ref[i], _points(log, i, rmax, mc.resolution_m)) for i in range(lo, k)])
+        tab = make_table(world, mc, margin_m=wxy + 1.0)
+        mm = match(tab, pts, ref[k - 1], mc, wxy, wyaw)
+        e = relative(ref[k], mm.pose)
+        bad = bool(math.hypot(e[0], e[1]) > 0.3 or abs(e[2]) > 0.05)
+        s_true = float(score_surface(tab, pts, ref[k], mc, 0.0, np.zeros(1))[0, 0, 0])
+        step = relative(ref[k - 1], ref[k])
+        wrong += int(bad)
+        unobservable += int(bad and s_true < mm.score)
+        rows.append({"scan": k, "step_m": float(math.hypot(step[0], step[1])), "step_rad": float(step[2]),
+                     "error_m": float(math.hypot(e[0], e[1])), "error_rad": float(e[2]),
+                     "score_found": mm.score, "score_corrected": s_true})
+    inside = [r for r in rows if r["step_m"] <= wxy and abs(r["step_rad"]) <= wyaw]
+    return {"steps_without_odometry": len(steps), "history_scans": history,
+            "window_xy_m": wxy, "window_yaw_rad": wyaw, "max_range_m": rmax,
+            "steps_inside_window": len(inside), "steps_wrong": wrong,
+            "steps_wrong_inside_window": int(sum(r["error_m"] > 0.3 or abs(r["error_rad"]) > 0.05 for r in inside)),
+            "steps_wrong_with_corrected_pose_scoring_lower": unobservable, "steps": rows}
+
+
+def machine() -> dict:
+    import os
+
+    cpu = ""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"machine": platform.machine(), "cpu": cpu, "cores": os.cpu_count(),
+            "python": platform.python_version(), "load_average_1min_start": os.getloadavg()[0]}
 
 
 def bench_faults(quick: bool) -> dict:
@@ -174,6 +253,8 @@ def bench_faults(quick: bool) -> dict:
             "gain_faults_detected": f"{sum(r['detected'] for r in gain5)}/{len(gain5)}",
             "isolated_correctly": f"{sum(r['isolated_correctly'] for r in inj)}/{len(inj)}",
             "gain_threshold": st["gain_threshold"], "gain_mean": st["gain_mean"],
+            "reference_lateral_std_m": st["reference_lateral_std_m"],
+            "reference_vs_encoder_step_std_m": st["reference_vs_encoder_step_std_m"],
             "injected": inj, "wall_s": wall, "realtime_factor": rt(log.duration_s, wall)}
         print(f"faults {Path(log.path).name}: {out[Path(log.path).name]['gain_faults_detected']} detected, "
               f"{st['false_alarms_clean']} false alarms", flush=True)
@@ -225,7 +306,7 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--logs", default=",".join(CARMEN))
     ap.add_argument("--out", default=str(HERE / "results" / "reallogs.json"))
-    ap.add_argument("--sections", default="carmen,faults,fuzz",
+    ap.add_argument("--sections", default="carmen,faults,fuzz,orebro",
                     help="which parts to run (slam: only the SLAM part of carmen)")
     args = ap.parse_args()
     if not DATA.exists():
@@ -233,8 +314,8 @@ def main() -> int:
         return 1
     seeds, gscans = (2, 30) if args.quick else (20, 100)
     t0 = time.perf_counter()
-    res: dict = {"mode": "quick" if args.quick else "full", "machine": platform.machine(),
-                 "python": platform.python_version(), "logs": {}}
+    res: dict = {"mode": "quick" if args.quick else "full", "command": " ".join(sys.argv),
+                 **machine(), "logs": {}}
     sections = set(args.sections.split(","))
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -253,6 +334,18 @@ def main() -> int:
         for name in args.logs.split(","):
             res["logs"][name] = bench_carmen(name, args.quick, seeds, gscans, "carmen" not in sections)
             save()
+    if "orebro" in sections:
+        lg = read_log(DATA / "radish" / "orebro-corrected.log.gz")
+        if args.quick:
+            lg = lg.subset(slice(0, 20))
+        with Clock() as co:
+            res["orebro_observability"] = orebro_observability(lg)
+        res["orebro_observability"]["wall_s"] = co.wall_s
+        ob = res["orebro_observability"]
+        print(f"orebro: {ob['steps_wrong']} of {ob['steps_without_odometry']} steps wrong against the corrected "
+              f"submap, {ob['steps_wrong_with_corrected_pose_scoring_lower']} with the corrected pose scoring lower",
+              flush=True)
+        save()
     try:
         import os
 

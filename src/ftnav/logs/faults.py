@@ -152,6 +152,13 @@ def run_fault_study(log: RobotLog, config: FaultConfig, *, gains: list[float], s
     cal = calibrate(wheel_statistics(clog.ticks, clog.t_s, ckf, ckfp, clog.robot, config.window), config)
     clean = wheel_statistics(log.ticks, log.t_s, kf, kfp, robot, config.window)
     alarm, _ = detect(clean, cal)
+    # the reference's own noise: a differential-drive robot cannot move sideways, so the
+    # scan-matched keyframe steps' lateral component is matcher error; and the spread of the
+    # encoder's forward travel about the scan-matched one (after the mean ratio)
+    rel = relative(kfp[:-1], kfp[1:])
+    per_tick = 2 * math.pi * robot["wheel_radius_m"] / robot["ticks_per_rev"]
+    enc_ds = np.diff(log.ticks[kf].astype(float), axis=0).mean(axis=1) * per_tick
+    ratio = float(enc_ds.sum() / rel[:, 0].sum()) if abs(rel[:, 0].sum()) > 1e-9 else 1.0
     onset = int(config.onset_fraction * log.n_scans)
     t_on = float(log.t_s[onset])
     faults = [("gain", w, g) for g in gains for w in ("left", "right")]
@@ -178,5 +185,7 @@ def run_fault_study(log: RobotLog, config: FaultConfig, *, gains: list[float], s
             "bias_mean_mps": cal["bias_mps_mean"].tolist(), "window_keyframes": config.window,
             "n_keyframes": int(kf.size), "false_alarms_clean": int(alarm.sum()),
             "windows_clean": int(alarm.size), "onset_s": t_on, "calibration_log": clog.path,
+            "reference_lateral_std_m": float(np.std(rel[:, 1])),
+            "reference_vs_encoder_step_std_m": float(np.std(enc_ds - ratio * rel[:, 0])),
             "injected": rows, "odometry_from_ticks_m": float(np.sum(np.hypot(*np.diff(
                 ticks_to_odometry(log.ticks, robot)[:, :2], axis=0).T))), "seed": seed}

@@ -188,6 +188,7 @@ def run_slam(log: RobotLog, config: SlamConfig | None = None,
     n_loops = 0
     n_loop_tries = 0
     n_loops_rejected = 0
+    n_ambiguous = 0
     n_reversed = 0
     from ftnav.logs.localize import odometry_unsigned
 
@@ -263,6 +264,7 @@ def run_slam(log: RobotLog, config: SlamConfig | None = None,
                 cov, amb = match_ambiguity(ltable, pts, mm.pose, mc, cfg.loop_window_xy_m)
                 loops.append({"i": c, "j": cur, "score": mm.score, "ambiguity_m": amb,
                               "x": float(mm.pose[0] - pose[0]), "y": float(mm.pose[1] - pose[1])})
+                n_ambiguous += int(mm.score >= cfg.loop_min_score and amb > cfg.loop_max_ambiguity_m)
                 if mm.score >= cfg.loop_min_score and amb <= cfg.loop_max_ambiguity_m:
                     q = refine(ltable, pts, mm.pose, mc)
                     edge = Edge(c, cur, relative(kf_pose[c], q), cfg.sigma_loop, True)
@@ -302,6 +304,7 @@ def run_slam(log: RobotLog, config: SlamConfig | None = None,
         poses[k] = kfp[i] if kf_idx[i] == k else compose(kfp[i], relative(odom[kf_idx[i]], odom[k]))
     stats = {"n_keyframes": int(kf_idx.size), "n_submap_tables": n_tables, "n_loop_closures": n_loops,
              "n_loop_attempts": n_loop_tries, "n_loops_unconfirmed": n_loops_rejected,
+             "n_loops_ambiguous": n_ambiguous,
              "odometry_unsigned": unsigned, "n_reversed_matches": n_reversed,
              "mean_match_score": float(np.mean(scores)) if scores else math.nan,
              "loop_closure": bool(cfg.loop_closure), "scan_matching": bool(cfg.scan_matching)}
