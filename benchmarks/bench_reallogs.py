@@ -255,6 +255,7 @@ def bench_faults(quick: bool) -> dict:
             "gain_threshold": st["gain_threshold"], "gain_mean": st["gain_mean"],
             "reference_lateral_std_m": st["reference_lateral_std_m"],
             "reference_vs_encoder_step_std_m": st["reference_vs_encoder_step_std_m"],
+            **{k: st[k] for k in ("step_noise_std_m", "noise_gain_threshold_window", "min_detectable_gain_whole_run")},
             "injected": inj, "wall_s": wall, "realtime_factor": rt(log.duration_s, wall)}
         print(f"faults {Path(log.path).name}: {out[Path(log.path).name]['gain_faults_detected']} detected, "
               f"{st['false_alarms_clean']} false alarms", flush=True)

@@ -92,3 +92,24 @@ def test_slam_rejects_ambiguous_corridor_closures() -> None:
     assert all(lp["ambiguity_m"] > cfg.loop_max_ambiguity_m for lp in res.loops if lp["score"] >= cfg.loop_min_score)
     off = run_slam(log, replace(cfg, loop_max_ambiguity_m=math.inf))
     assert off.stats["n_loop_closures"] > 0  # without the test they are taken
+
+
+def test_gain_noise_floor_scales_with_the_step_noise() -> None:
+    from ftnav.io.robotlog import BREEZY_ROBOT, ticks_to_odometry
+    from ftnav.logs.faults import FaultConfig, gain_noise_floor
+
+    per_tick = 2 * math.pi * BREEZY_ROBOT["wheel_radius_m"] / BREEZY_ROBOT["ticks_per_rev"]
+    n = 400
+    ticks = np.column_stack([np.arange(n) * 0.04 / per_tick, np.arange(n) * 0.04 / per_tick]).round().astype(np.int64)
+    kf = np.arange(0, n, 10)  # 0.4 m steps
+    truth = ticks_to_odometry(ticks, BREEZY_ROBOT)[kf]
+    out = {}
+    for s in (0.01, 0.04):
+        noisy = truth.copy()
+        noisy[:, 0] += np.random.default_rng(1).normal(0, s, kf.size)
+        out[s] = gain_noise_floor(ticks, kf, noisy, BREEZY_ROBOT, FaultConfig())
+    for s, o in out.items():
+        assert abs(o["step_noise_std_m"][0] / (s * math.sqrt(2)) - 1) < 0.3  # a step differences two poses
+    ratio = out[0.04]["min_detectable_gain_whole_run"][0] / out[0.01]["min_detectable_gain_whole_run"][0]
+    assert 3.0 < ratio < 5.0
+    assert out[0.01]["noise_gain_threshold_window"][0] > out[0.01]["min_detectable_gain_whole_run"][0]

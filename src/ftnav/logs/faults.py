@@ -38,7 +38,7 @@ from ftnav.io.robotlog import RobotLog, relative, ticks_to_odometry
 from ftnav.logs.slam import SlamConfig, run_slam
 
 __all__ = ["FaultConfig", "inject_fault", "reference_motion", "wheel_statistics", "calibrate",
-           "detect", "run_fault_study"]
+           "detect", "gain_noise_floor", "run_fault_study"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -132,6 +132,29 @@ def detect(stats: dict[str, NDArray[np.float64]], cal: dict[str, NDArray[np.floa
     return alarm, [isolate(zz, 1.0) for zz in z]
 
 
+def gain_noise_floor(ticks: NDArray[np.int64], kf: NDArray[np.int64], kf_poses: NDArray[np.float64],
+                     robot: dict[str, float], config: FaultConfig) -> dict[str, Any]:
+    """The gain threshold derived from the measured noise (as the thesis derives its threshold
+    from the noise model): on a clean run, the per-step mismatch of each wheel's encoder travel
+    ``e`` and laser-seen travel ``d`` after the run's mean ratio has a standard deviation
+    ``s`` (m per keyframe step); the least-squares gain over steps ``d_i`` then has the standard
+    deviation ``s / sqrt(sum d_i^2)``. Returned: ``s`` per wheel, ``k_sigma`` times that over
+    the median window (the noise-derived window threshold) and over the *whole* run (the
+    smallest gain fault any window of this run could show at ``k_sigma``)."""
+    per_tick = 2 * math.pi * robot["wheel_radius_m"] / robot["ticks_per_rev"]
+    b = robot["wheel_base_m"]
+    rel = relative(kf_poses[:-1], kf_poses[1:])
+    d = np.column_stack([rel[:, 0] - 0.5 * b * rel[:, 2], rel[:, 0] + 0.5 * b * rel[:, 2]])
+    e = np.diff(ticks[kf].astype(float), axis=0) * per_tick
+    g = (e * d).sum(axis=0) / np.maximum((d * d).sum(axis=0), 1e-12)
+    s = (e - g * d).std(axis=0)
+    w = config.window
+    win = np.array([(d[i:i + w] ** 2).sum(axis=0) for i in range(d.shape[0] - w + 1)])
+    return {"step_noise_std_m": s.tolist(),
+            "noise_gain_threshold_window": (config.k_sigma * s / np.sqrt(np.median(win, axis=0))).tolist(),
+            "min_detectable_gain_whole_run": (config.k_sigma * s / np.sqrt((d * d).sum(axis=0))).tolist()}
+
+
 def run_fault_study(log: RobotLog, config: FaultConfig, *, gains: list[float], seed: int = 0,
                     calibration: RobotLog | None = None,
                     progress: Callable[[int], None] | None = None) -> dict[str, Any]:
@@ -159,6 +182,7 @@ def run_fault_study(log: RobotLog, config: FaultConfig, *, gains: list[float], s
     per_tick = 2 * math.pi * robot["wheel_radius_m"] / robot["ticks_per_rev"]
     enc_ds = np.diff(log.ticks[kf].astype(float), axis=0).mean(axis=1) * per_tick
     ratio = float(enc_ds.sum() / rel[:, 0].sum()) if abs(rel[:, 0].sum()) > 1e-9 else 1.0
+    noise = gain_noise_floor(clog.ticks, ckf, ckfp, clog.robot, config)
     onset = int(config.onset_fraction * log.n_scans)
     t_on = float(log.t_s[onset])
     faults = [("gain", w, g) for g in gains for w in ("left", "right")]
@@ -185,7 +209,7 @@ def run_fault_study(log: RobotLog, config: FaultConfig, *, gains: list[float], s
             "bias_mean_mps": cal["bias_mps_mean"].tolist(), "window_keyframes": config.window,
             "n_keyframes": int(kf.size), "false_alarms_clean": int(alarm.sum()),
             "windows_clean": int(alarm.size), "onset_s": t_on, "calibration_log": clog.path,
-            "reference_lateral_std_m": float(np.std(rel[:, 1])),
+            "reference_lateral_std_m": float(np.std(rel[:, 1])), **noise,
             "reference_vs_encoder_step_std_m": float(np.std(enc_ds - ratio * rel[:, 0])),
             "injected": rows, "odometry_from_ticks_m": float(np.sum(np.hypot(*np.diff(
                 ticks_to_odometry(log.ticks, robot)[:, :2], axis=0).T))), "seed": seed}
