@@ -181,7 +181,7 @@ def loop_check(log, sr) -> dict:
     for e in loops:
         d = e.z - relative(ref[e.i], ref[e.j])
         wrong += int(math.hypot(d[0], d[1]) > 0.3 or abs(float(wrap_to_pi(d[2]))) > 0.1)
-    amb = [lp["ambiguity_m"] for lp in sr.loops]
+    amb = [lp["ambiguity_m"] for lp in sr.loops if math.isfinite(lp["ambiguity_m"])]
     return {"n_loops_wrong_vs_corrected": wrong, "n_loops_accepted": len(loops),
             "loop_ambiguity_median_m": float(np.median(amb)) if amb else None}
 

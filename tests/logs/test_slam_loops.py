@@ -113,3 +113,14 @@ def test_gain_noise_floor_scales_with_the_step_noise() -> None:
     ratio = out[0.04]["min_detectable_gain_whole_run"][0] / out[0.01]["min_detectable_gain_whole_run"][0]
     assert 3.0 < ratio < 5.0
     assert out[0.01]["noise_gain_threshold_window"][0] > out[0.01]["min_detectable_gain_whole_run"][0]
+
+
+@settings(derandomize=True, max_examples=10, deadline=None)
+@given(st.integers(0, 10_000), st.integers(5, 40), st.integers(5, 40))
+def test_pyramid_levels_equal_block_max(seed: int, h: int, w: int) -> None:
+    from ftnav.logs.scanmatch import _pyramid, block_max_reference
+
+    a = np.random.default_rng(seed).random((h, w)).astype(np.float32)
+    pyr = _pyramid(a, 6)
+    for lev in range(6):
+        np.testing.assert_array_equal(pyr[lev], block_max_reference(a, 1 << lev))

@@ -112,6 +112,26 @@ def _block_max(a: NDArray[np.float32], f: int) -> NDArray[np.float32]:
     return np.ascontiguousarray(maximum_filter(a, size=f, origin=-(f // 2), mode="constant", cval=0.0))
 
 
+def _pyramid(fine: NDArray[np.float32], levels: int) -> NDArray[np.float32]:
+    """``(levels, H, W)``: level ``h`` = :func:`_block_max` of ``fine`` over ``2^h`` cells, each
+    level from the one below (a ``2^h`` block starting at a cell is the maximum of the four
+    ``2^(h-1)`` blocks starting at it and ``2^(h-1)`` cells on; exact, and much cheaper than a
+    ``2^h`` maximum filter per level)."""
+    h, w = fine.shape
+    out = np.zeros((levels, h, w), dtype=fine.dtype)
+    out[0] = fine
+    for lev in range(1, levels):
+        prev = out[lev - 1]
+        s = 1 << (lev - 1)
+        cur = prev.copy()
+        if s < h:
+            np.maximum(cur[:-s, :], prev[s:, :], out=cur[:-s, :])
+        if s < w:
+            np.maximum(cur[:, :-s], cur[:, s:].copy(), out=cur[:, :-s])
+        out[lev] = cur
+    return out
+
+
 def block_max_reference(a: NDArray[np.float32], f: int) -> NDArray[np.float32]:
     """Plain loops over :func:`_block_max`'s definition (for the tests)."""
     h, w = a.shape
@@ -159,7 +179,7 @@ def make_table(points_world: NDArray[np.float64], config: MatcherConfig,
             raise InputError("make_table", "occupied", "no occupied cell")
     d = (distance_transform_edt(~occ) * res).astype(np.float32)
     fine = np.exp(-0.5 * (d / config.sigma_m) ** 2).astype(np.float32)
-    pyr = np.stack([fine] + [_block_max(fine, 1 << h) for h in range(1, config.pyramid_levels)])
+    pyr = _pyramid(fine, config.pyramid_levels)
     return LookupTable(fine, _block_max(fine, f), np.minimum(d, np.float32(config.max_dist_m)),
                        org, res, f, pyr)
 

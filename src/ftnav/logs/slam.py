@@ -261,10 +261,12 @@ def run_slam(log: RobotLog, config: SlamConfig | None = None,
                 world = np.vstack([transform_points(kf_pose[i], kf_pts[i]) for i in range(lo, hi)])
                 ltable = make_table(world, mc, margin_m=cfg.loop_window_xy_m + 1.0)
                 mm = match(ltable, pts, pose, mc, cfg.loop_window_xy_m, cfg.loop_window_yaw_rad)
-                cov, amb = match_ambiguity(ltable, pts, mm.pose, mc, cfg.loop_window_xy_m)
+                amb = math.nan  # only a candidate that scores well enough is tested
+                if mm.score >= cfg.loop_min_score:
+                    _, amb = match_ambiguity(ltable, pts, mm.pose, mc, cfg.loop_window_xy_m)
                 loops.append({"i": c, "j": cur, "score": mm.score, "ambiguity_m": amb,
                               "x": float(mm.pose[0] - pose[0]), "y": float(mm.pose[1] - pose[1])})
-                n_ambiguous += int(mm.score >= cfg.loop_min_score and amb > cfg.loop_max_ambiguity_m)
+                n_ambiguous += int(amb > cfg.loop_max_ambiguity_m)
                 if mm.score >= cfg.loop_min_score and amb <= cfg.loop_max_ambiguity_m:
                     q = refine(ltable, pts, mm.pose, mc)
                     edge = Edge(c, cur, relative(kf_pose[c], q), cfg.sigma_loop, True)
