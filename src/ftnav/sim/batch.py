@@ -17,7 +17,8 @@ perform the single-robot arithmetic in the same order (see :mod:`ftnav.sim.batch
 A test compares whole runs against :func:`ftnav.sim.loop.run`.
 
 :func:`run_batch` is :func:`ftnav.sim.loop.run` for N (scenario, seed) pairs; navigators with a
-batched form (:data:`BATCHED_NAVIGATORS`: ``goto``, ``dwa``, see :mod:`ftnav.control.batched`; DWA's
+batched form (:data:`BATCHED_NAVIGATORS`: ``goto``, ``dwa``, ``gap``, see :mod:`ftnav.control.batched`
+and :mod:`ftnav.control.batched_gap`; DWA's
 moving-obstacle trackers still run one per robot in Python) decide for all robots in one kernel, any
 other navigator runs one instance per robot on the batched physics and sensing.
 
@@ -63,7 +64,7 @@ STREAMS = ("actuators", "laser", "depth", "encoders", "heading", "navigator", "d
 #: Outcome code (``BatchSimulator.outcome``) to the loop's outcome name ("" = still running).
 OUTCOME_NAMES = ("", "goal_reached", "collision", "stuck", "timeout")
 #: Navigators with a batched decision kernel (DWA's trackers, ``predict_obstacles``, stay per robot).
-BATCHED_NAVIGATORS = ("goto", "dwa")
+BATCHED_NAVIGATORS = ("goto", "dwa", "gap")
 STUCK_WINDOW_S = 60.0
 #: Time limit (s) the batched simulator accepts (its kernel rounds time below 2**52 ns).
 MAX_TIME_S = 4.0e6
@@ -577,6 +578,10 @@ def batched_navigator(name: str, params: Sequence[dict[str, Any] | None], source
         from ftnav.control.batched import BatchDWA
 
         return BatchDWA([navigator_config("dwa", dict(p or {}), src) for p, src in zip(params, sources, strict=True)])
+    if name == "gap":
+        from ftnav.control.batched_gap import BatchGap
+
+        return BatchGap([navigator_config("gap", dict(p or {}), src) for p, src in zip(params, sources, strict=True)])
     return None
 
 
