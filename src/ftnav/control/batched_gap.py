@@ -104,9 +104,16 @@ def py_hypot(x: float, y: float) -> float:  # pragma: no cover - numba
     if mx == 0.0:
         return mx
     _, max_e = math.frexp(mx)
-    if max_e < -1023:  # subnormal inputs: CPython rescales by DBL_MIN first
-        dmin = 2.2250738585072014e-308
-        return dmin * py_hypot(ax / dmin, ay / dmin)
+    if max_e < -1023:  # subnormal inputs: CPython rescales by DBL_MIN first (no recursion here:
+        dmin = 2.2250738585072014e-308  # numba's cache does not load recursive functions safely)
+        return dmin * _vector_norm2(ax / dmin, ay / dmin, mx / dmin)
+    return _vector_norm2(ax, ay, mx)
+
+
+@njit(cache=True)
+def _vector_norm2(ax: float, ay: float, mx: float) -> float:  # pragma: no cover - numba
+    """CPython 3.11's ``vector_norm`` for two finite values ``|x|, |y|`` with maximum ``mx > 0``."""
+    _, max_e = math.frexp(mx)
     scale = math.ldexp(1.0, -max_e)
     csum = 1.0
     frac1 = 0.0
@@ -161,34 +168,75 @@ def np_pairwise_sum(a: NDArray[np.float64], n: int) -> float:  # pragma: no cove
 
 
 @njit(cache=True)
-def _pairwise(a, lo, n):  # pragma: no cover - numba
+def _pairwise_block(a, lo, n):  # pragma: no cover - numba
+    """numpy's ``pairwise_sum`` of ``a[lo:lo + n]`` for ``n <= 128`` (no further split)."""
     if n < 8:
         res = 0.0
         for i in range(n):
             res += a[lo + i]
         return res
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    i = 8
+    while i < n - (n % 8):
+        r0 += a[lo + i]
+        r1 += a[lo + i + 1]
+        r2 += a[lo + i + 2]
+        r3 += a[lo + i + 3]
+        r4 += a[lo + i + 4]
+        r5 += a[lo + i + 5]
+        r6 += a[lo + i + 6]
+        r7 += a[lo + i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[lo + i]
+        i += 1
+    return res
+
+
+@njit(cache=True)
+def _pairwise(a, lo, n):  # pragma: no cover - numba
+    """numpy's recursive halving (``sum(a, n2) + sum(a + n2, n - n2)``, ``n2`` a multiple of 8)
+    as an explicit post-order walk: numba's cache does not load recursive functions safely."""
     if n <= 128:
-        r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
-        r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
-        i = 8
-        while i < n - (n % 8):
-            r0 += a[lo + i]
-            r1 += a[lo + i + 1]
-            r2 += a[lo + i + 2]
-            r3 += a[lo + i + 3]
-            r4 += a[lo + i + 4]
-            r5 += a[lo + i + 5]
-            r6 += a[lo + i + 6]
-            r7 += a[lo + i + 7]
-            i += 8
-        res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-        while i < n:
-            res += a[lo + i]
-            i += 1
-        return res
-    n2 = n // 2
-    n2 -= n2 % 8
-    return _pairwise(a, lo, n2) + _pairwise(a, lo + n2, n - n2)
+        return _pairwise_block(a, lo, n)
+    cap = 128
+    s_lo = np.empty(cap, dtype=np.int64)
+    s_n = np.empty(cap, dtype=np.int64)
+    s_state = np.zeros(cap, dtype=np.int64)  # 0: new, 1: left done
+    vals = np.empty(cap)
+    top = 0
+    nv = 0
+    s_lo[0] = lo
+    s_n[0] = n
+    s_state[0] = 0
+    while top >= 0:
+        cl = s_lo[top]
+        cn = s_n[top]
+        if cn <= 128:
+            vals[nv] = _pairwise_block(a, cl, cn)
+            nv += 1
+            top -= 1
+            continue
+        n2 = cn // 2
+        n2 -= n2 % 8
+        if s_state[top] == 0:
+            s_state[top] = 1
+            top += 1
+            s_lo[top], s_n[top], s_state[top] = cl, n2, 0
+        elif s_state[top] == 1:
+            s_state[top] = 2
+            top += 1
+            s_lo[top], s_n[top], s_state[top] = cl + n2, cn - n2, 0
+        else:
+            right = vals[nv - 1]
+            left = vals[nv - 2]
+            nv -= 2
+            vals[nv] = left + right
+            nv += 1
+            top -= 1
+    return vals[0]
 
 
 @njit(cache=True, inline="always")
