@@ -140,7 +140,7 @@ def test_batch_dwa_with_trackers_equals_dwa_navigator():
 def test_batched_navigator_forms():
     assert isinstance(batched_navigator("dwa", [{}], ["x"]), BatchDWA)
     assert isinstance(batched_navigator("dwa", [STATIC], ["x"]), BatchDWA)
-    assert batched_navigator("gap", [{}], ["x"]) is None
+    assert batched_navigator("rpp", [{}], ["x"]) is None
     with pytest.raises(InputError):
         BatchDWA([DWAConfig()] * 2).reset([NavContext(preset("qbot2"), LaserConfig(n_beams=5), None, 0.1,
                                                       np.array([[1.0, 0.0]]), 0.2, np.zeros(3), 0.5)])
