@@ -168,8 +168,8 @@ def test_the_batched_simulator_refuses_sensor_faults():
     from ftnav.sim.batch import BatchSimulator
 
     m = load_scenario("default").model.model_dump()
-    m["faults"] = [{"kind": "frozen_laser", "onset_s": 1.0}]
-    with pytest.raises(InputError, match="faults: the batched simulator has no sensor faults"):
+    m["faults"] = [{"kind": "stuck_encoder", "onset_s": 1.0, "wheel": "left"}]  # frozen_laser is injected there
+    with pytest.raises(InputError, match="faults: the batched simulator injects only frozen_laser"):
         BatchSimulator([scenario_from_dict(m, "x.yaml")])
 
 

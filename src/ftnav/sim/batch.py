@@ -23,7 +23,9 @@ moving-obstacle trackers still run one per robot in Python) decide for all robot
 other navigator runs one instance per robot on the batched physics and sensing.
 
 Not supported (a typed :class:`~ftnav.errors.InputError` says so): dynamic obstacles, the depth
-camera, the diagnosis layer, injected sensor faults (and so the sensor-fault guard of the loop).
+camera, the diagnosis layer, injected sensor faults other than ``frozen_laser``. The loop's
+sensor-fault guard runs in :func:`run_batch` (:class:`ftnav.sim.batch_guard.BatchSensorGuard`, one
+kernel call per step): per robot, a ``sensor_fault`` ending as in :func:`ftnav.sim.loop.run`.
 
 >>> from ftnav.scenario import load_scenario
 >>> sim = BatchSimulator([load_scenario("default")] * 3)
@@ -186,8 +188,10 @@ def _check_scenario(sc: Scenario) -> None:
         raise InputError(sc.source, "diagnosis.enabled", "the batched simulator has no diagnosis layer")
     if sc.model.time_limit_s >= MAX_TIME_S:
         raise InputError(sc.source, "time_limit_s", f"the batched simulator keeps time below {MAX_TIME_S:g} s")
-    if sc.sensor_faults:  # injected sensor faults and their guard live in ftnav.sim.loop only
-        raise InputError(sc.source, "faults", "the batched simulator has no sensor faults (use ftnav.sim.loop.run)")
+    other = sorted({f.kind for f in sc.sensor_faults if f.kind != "frozen_laser"})
+    if other:  # a stuck encoder would act inside the odometry kernel; a depth row needs the camera
+        raise InputError(sc.source, "faults", f"the batched simulator injects only frozen_laser sensor faults, not "
+                         f"{other} (use ftnav.sim.loop.run)")
     n_sub = sc.model.control_dt_s / sc.model.physics_dt_s
     if abs(n_sub - round(n_sub)) > 1e-9:
         raise InputError(sc.source, "control_dt_s", "must be a whole multiple of physics_dt_s")
@@ -294,6 +298,12 @@ class BatchSimulator:
         for _, gidx in self._grid_groups:
             self._has_grid[gidx] = True
         self._grid_r = np.zeros((n_rob, m_max))
+        # injected frozen-laser faults (ftnav.sensors.faults.SensorFaultInjector.laser, per robot)
+        self._frozen_spans = [tuple((f.onset_s, f.end_s) for f in sc.sensor_faults if f.kind == "frozen_laser")
+                              for sc in scs]
+        self._frozen_idx = [i for i, sp in enumerate(self._frozen_spans) if sp]
+        self._frozen_r: dict[int, NDArray[np.float64]] = {}
+        self._frozen_nr: dict[int, NDArray[np.bool_]] = {}
         self._l_scratch = np.zeros((n_rob, 3, m_max))  # the laser kernel's work space
         self._l_seen = np.zeros((n_rob, m_max), dtype=np.bool_)
         # noise streams
@@ -406,6 +416,9 @@ class BatchSimulator:
         self.last_clearance[idx] = self._clearance_now(idx)
         mask = np.zeros(self.n, dtype=np.bool_)
         mask[idx] = True
+        for i in idx.tolist():
+            self._frozen_r.pop(i, None)
+            self._frozen_nr.pop(i, None)
         self._sense(mask)
 
     def _clearance_now(self, idx: NDArray[np.int64]) -> NDArray[np.float64]:
@@ -432,6 +445,19 @@ class BatchSimulator:
                              self._laser.buf, self._laser.cur, self.wid, w.circles, w.c_off, w.segments, w.s_off,
                              w.groups, w.g_off, w.bounds, self.laser_ranges_m, self.laser_no_return,
                              self._l_scratch, self._l_seen)
+        for i in self._frozen_idx:  # the injector's frozen laser: the last scan before onset is repeated
+            if not mask[i]:
+                continue
+            t = float(self.t_s[i])
+            if any(a <= t < b for a, b in self._frozen_spans[i]):
+                if i not in self._frozen_r:
+                    self._frozen_r[i] = self.laser_ranges_m[i].copy()
+                    self._frozen_nr[i] = self.laser_no_return[i].copy()
+                self.laser_ranges_m[i] = self._frozen_r[i]
+                self.laser_no_return[i] = self._frozen_nr[i]
+            else:
+                self._frozen_r[i] = self.laser_ranges_m[i].copy()
+                self._frozen_nr[i] = self.laser_no_return[i].copy()
 
     # -- one control period ----------------------------------------------------------------------
     def step(self, v_mps: ArrayLike, w_radps: ArrayLike, active: ArrayLike | None = None) -> None:
@@ -642,6 +668,7 @@ def run_batch(
     params: dict[str, Any] | None = None,
     batched: bool = True,
     parallel: bool | None = None,
+    sensor_guard: bool = True,
 ) -> list[Any]:
     """:func:`ftnav.sim.loop.run` for N robots at once: robot ``i`` runs ``scenarios[i]`` with
     ``seeds[i]`` and returns a :class:`~ftnav.sim.loop.RunResult` whose log arrays (``t_s``,
@@ -651,7 +678,11 @@ def run_batch(
     ``navigator`` (default: each scenario's own; then all must name the same one) with ``params``
     (default: the scenarios' own params for that navigator, which must agree) is decided
     in one kernel per step when it has a batched form and ``batched`` is True, else by one
-    navigator instance per robot. ``parallel`` as in :class:`BatchSimulator`.
+    navigator instance per robot. ``parallel`` as in :class:`BatchSimulator`. ``sensor_guard``
+    (default on, as in :func:`~ftnav.sim.loop.run`): the loop's sensor-fault guard per robot
+    (:class:`~ftnav.sim.batch_guard.BatchSensorGuard`): after a detected fault the robot is
+    stopped (mode ``sensor_fault:<cause>``, its navigator no longer stepped) and its run ends as
+    ``sensor_fault`` once at rest, with the loop's reason strings.
 
     >>> from ftnav.scenario import load_scenario
     >>> res = run_batch([load_scenario("default")] * 2, seeds=[0, 1], navigator="gap")
@@ -679,6 +710,12 @@ def run_batch(
     sim = BatchSimulator(scs, parallel=parallel)
     sim.reset(seeds)
     n = sim.n
+    guard = None
+    if sensor_guard:
+        from ftnav.sim.batch_guard import BatchSensorGuard
+
+        guard = BatchSensorGuard(scs)
+    faulted = np.zeros(n, dtype=np.bool_)
     bnav = batched_navigator(name, per, [sc.source for sc in scs]) if batched else None
     if bnav is not None:
         bnav.parallel = sim.parallel
@@ -703,14 +740,20 @@ def run_batch(
         w = np.zeros(n)
         modes: list[str] = [""] * n
         go = np.zeros(n, dtype=np.bool_)
+        if guard is not None:
+            faulted = guard.update(sim, running)
         if bnav is not None:
-            bv, bw, bm = bnav.decide(sim, running)
-            v[idx], w[idx] = bv[idx], bw[idx]
-            for i in idx.tolist():
+            ok = running & ~faulted
+            bv, bw, bm = bnav.decide(sim, ok)
+            for i in np.flatnonzero(ok).tolist():
+                v[i], w[i] = bv[i], bw[i]
                 modes[i] = bnav.mode_name(int(bm[i]))
         for i in idx.tolist():
             outcome, reason = "", ""
-            if bnav is None:
+            if faulted[i]:  # the guard's stop replaces the navigator's command
+                v[i], w[i] = 0.0, 0.0
+                modes[i] = guard.mode(i)  # type: ignore[union-attr]
+            elif bnav is None:
                 try:
                     cmd = navs[i].step(sim.observation(i))
                 except FtnavError as e:
@@ -737,12 +780,20 @@ def run_batch(
             r.add("wheel_actual_mps", sim.last_actual[i].copy())
             r.add("min_clearance_m", float(sim.last_clearance[i]))
             steps[i] += 1
-            if sim.done[i]:
+            ended_by_guard = (guard is not None and not sim.done[i]
+                              and guard.done(i, float(sim.t_s[i]), sim.last_actual[i]))
+            if sim.done[i] or ended_by_guard:
                 _obs_row(r, sim, i, 0.0, 0.0, "end")
                 for key in ("wheel_cmd_mps", "wheel_sent_mps", "wheel_actual_mps"):
                     r.add(key, np.zeros(2))
                 r.add("min_clearance_m", float(sim.last_clearance[i]))
-                results[i] = _result(sim, i, r, sim.outcome_name(i), sim.reason[i], name)
+                if ended_by_guard:
+                    outcome, reason = "sensor_fault", guard.reason(i)  # type: ignore[union-attr]
+                else:
+                    outcome, reason = sim.outcome_name(i), sim.reason[i]
+                    if guard is not None and guard.fault[i]:
+                        reason = f"{reason} (after the sensor fault {guard.report(i)})"
+                results[i] = _result(sim, i, r, outcome, reason, name)
                 running[i] = False
             elif steps[i] >= n_max[i]:
                 tl = scs[i].model.time_limit_s
