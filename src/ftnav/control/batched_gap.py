@@ -954,6 +954,7 @@ class BatchGap:
         self.wp_off[1:] = np.cumsum([len(w) for w in wps])
         self.m_max = m_max
         self.p_max = p_max
+        self.n_sectors = np.array([g.n for g in geoms], dtype=np.int64)
         self.n_sectors_max = n_max
         dts = np.array([ctx.control_dt_s for ctx in contexts], dtype=float)
         wins = np.array([c.no_progress_window_s for c in cfgs], dtype=float)

@@ -152,6 +152,13 @@ def add_experiment_parsers(sub: Any) -> None:
                    help="data set file: read it if it exists, else generate the data set and save it there")
     t.add_argument("--online-worlds", type=int, default=DEFAULT_ONLINE_WORLDS,
                    help="phase-2 (online learning) training worlds after the offline fit; 0 = phase 1 only")
+    t.add_argument("--no-batched", dest="batched", action="store_false",
+                   help="phase 1 one world after another on the single-robot loop, not the static worlds together "
+                        "on the batched simulator (the same data set either way)")
+    t.add_argument("--online-batch", type=int, default=1,
+                   help="phase-2 worlds per round on the batched simulator, their final weights averaged into "
+                        "the next round; 1 = the sequential phase (weights carried world to world), larger "
+                        "values are faster but train different weights")
     t.set_defaults(func=cmd_train)
 
     fmt = DefaultsHelpFormatter

@@ -264,6 +264,8 @@ def train_default(
     figure: bool = True,
     online_worlds: int | None = None,
     progress: bool = False,
+    batched: bool = True,
+    online_batch: int = 1,
 ) -> TrainResult:
     """Generate (or load) the data set, fit the DRNN (phase 1), run phase 2 over
     ``online_worlds`` training worlds (:func:`online_phase`, default
@@ -277,6 +279,12 @@ def train_default(
     src/ftnav/data/drnn_default.npz`` in a source checkout). A ``dataset``
     path that exists is loaded; one that does not exist is generated and saved there. The
     training-curve PNG goes next to the weights (``<stem>_training.png``) when ``figure``.
+
+    ``batched`` (default): phase 1's static worlds run together on the batched simulator
+    (:func:`ftnav.experiments.drnn_batched.generate_dataset_batched`, the same data set).
+    ``online_batch > 1``: phase 2 in rounds of that many worlds on the batched simulator, weights
+    averaged per round (:func:`ftnav.experiments.drnn_batched.online_phase_batched`; different
+    weights from the default sequential phase).
     """
     from ftnav.control.neural import phase1_weights_path
 
@@ -296,6 +304,10 @@ def train_default(
         ds = DrnnDataset.load(dataset)  # a folder, FIFO or device is refused here, before any work
         if progress:
             stage(f"data set: read {dataset} ({ds.n_episodes} episodes)")
+    elif batched:
+        from ftnav.experiments.drnn_batched import generate_dataset_batched
+
+        ds = generate_dataset_batched(n_worlds, seed, progress=progress)
     else:
         ds = generate_dataset(n_worlds, seed, progress=progress)
         if dataset is not None:
@@ -316,12 +328,22 @@ def train_default(
         # the network before any online learning: where the learning curves start
         phase1_path = phase1_weights_path(path)
         net.save(phase1_path)
-        online = online_phase(net, n_online, seed, progress=progress)
+        if online_batch > 1:
+            from ftnav.experiments.drnn_batched import online_phase_batched
+
+            online = online_phase_batched(net, n_online, seed, round_size=online_batch, progress=progress)
+        else:
+            online = online_phase(net, n_online, seed, progress=progress)
         net.metadata_["training"]["phase2"] = {
             "method": "online eqs. 12-16 with the eq. 28 bound, while driving",
             "generator": "ftnav.experiments.drnn_training.online_phase",
             "n_worlds": n_online, "seed": int(seed), "gap_params": dict(DATA_GAP_PARAMS),
             "neural_params": dict(ONLINE_TRAINING_PARAMS), **online.to_dict()}
+        if online_batch > 1:  # (the sequential phase's metadata stay as they were)
+            net.metadata_["training"]["phase2"].update(
+                generator="ftnav.experiments.drnn_batched.online_phase_batched", round_size=int(online_batch),
+                method="online eqs. 12-16 with the eq. 28 bound, while driving; rounds of parallel worlds, "
+                       "weights averaged per round")
     net.save(path)
     fig_path = None
     if figure:
@@ -341,7 +363,8 @@ def train_drnn_cli(args: argparse.Namespace) -> int:
     res = train_default(int(args.seed), args.out or DEFAULT_WEIGHTS_OUT, n_worlds=args.episodes,
                         epochs=args.epochs, dataset=args.dataset,
                         online_worlds=getattr(args, "online_worlds", None),
-                        progress=getattr(args, "progress", True))
+                        progress=getattr(args, "progress", True), batched=getattr(args, "batched", True),
+                        online_batch=int(getattr(args, "online_batch", 1) or 1))
     ds, h = res.dataset, res.history
     print(f"data set: {ds.targets.shape[0]} control steps from {ds.n_episodes} random worlds "
           f"(seed {ds.seed}); train episodes {h.train_episodes.size}, "

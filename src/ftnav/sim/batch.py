@@ -669,6 +669,8 @@ def run_batch(
     batched: bool = True,
     parallel: bool | None = None,
     sensor_guard: bool = True,
+    navigators: Sequence[Any] | None = None,
+    on_decide: Any = None,
 ) -> list[Any]:
     """:func:`ftnav.sim.loop.run` for N robots at once: robot ``i`` runs ``scenarios[i]`` with
     ``seeds[i]`` and returns a :class:`~ftnav.sim.loop.RunResult` whose log arrays (``t_s``,
@@ -683,6 +685,13 @@ def run_batch(
     (:class:`~ftnav.sim.batch_guard.BatchSensorGuard`): after a detected fault the robot is
     stopped (mode ``sensor_fault:<cause>``, its navigator no longer stepped) and its run ends as
     ``sensor_fault`` once at rest, with the loop's reason strings.
+
+    ``navigators`` (optional): one ready navigator instance per robot (reset here with the
+    robot's context and navigator generator, as :func:`~ftnav.sim.loop.run` resets the one it is
+    given), instead of building them from ``navigator`` / ``params`` (which then only name the
+    log's navigator). ``on_decide(i, nav, v, w, mode)`` (optional) is called each time robot
+    ``i``'s navigator decided (not after a sensor fault), with ``nav`` the batched navigator or
+    robot ``i``'s instance (a data-collecting caller reads the telemetry there).
 
     >>> from ftnav.scenario import load_scenario
     >>> res = run_batch([load_scenario("default")] * 2, seeds=[0, 1], navigator="gap")
@@ -699,6 +708,12 @@ def run_batch(
         scs = scs * len(seeds)
     if len(seeds) != len(scs):
         raise InputError("run_batch", "seeds", f"need one seed per scenario ({len(scs)}), got {len(seeds)}")
+    if navigators is not None:
+        navigators = list(navigators)
+        if len(navigators) != len(scs):
+            raise InputError("run_batch", "navigators", f"need one per scenario ({len(scs)}), got {len(navigators)}")
+        if navigator is None:
+            navigator = str(getattr(navigators[0], "name", type(navigators[0]).__name__))
     names = {navigator} if navigator else {sc.model.navigator.name for sc in scs}
     if len(names) != 1:
         raise InputError("run_batch", "navigator", f"scenarios name different navigators {sorted(names)}; pass one")
@@ -716,7 +731,7 @@ def run_batch(
 
         guard = BatchSensorGuard(scs)
     faulted = np.zeros(n, dtype=np.bool_)
-    bnav = batched_navigator(name, per, [sc.source for sc in scs]) if batched else None
+    bnav = batched_navigator(name, per, [sc.source for sc in scs]) if batched and navigators is None else None
     if bnav is not None:
         bnav.parallel = sim.parallel
     navs: list[Any] = []
@@ -724,7 +739,7 @@ def run_batch(
         bnav.reset([sim.context(i) for i in range(n)])
     else:
         for i in range(n):
-            nav = make_navigator(name, per[i], scs[i].source)
+            nav = navigators[i] if navigators is not None else make_navigator(name, per[i], scs[i].source)
             nav.reset(sim.context(i), sim.rngs[i]["navigator"])
             navs.append(nav)
     rows = [_Rows() for _ in range(n)]
@@ -748,6 +763,8 @@ def run_batch(
             for i in np.flatnonzero(ok).tolist():
                 v[i], w[i] = bv[i], bw[i]
                 modes[i] = bnav.mode_name(int(bm[i]))
+                if on_decide is not None:
+                    on_decide(i, bnav, float(v[i]), float(w[i]), modes[i])
         for i in idx.tolist():
             outcome, reason = "", ""
             if faulted[i]:  # the guard's stop replaces the navigator's command
@@ -759,6 +776,8 @@ def run_batch(
                 except FtnavError as e:
                     cmd, outcome, reason = Command.stop("error"), "navigator_error", str(e)
                 v[i], w[i], modes[i] = cmd.v_mps, cmd.w_radps, cmd.mode
+                if on_decide is not None:
+                    on_decide(i, navs[i], float(cmd.v_mps), float(cmd.w_radps), cmd.mode)
             mode = modes[i]
             if mode.startswith("abort"):
                 outcome = "unreachable" if "unreachable" in mode else "stopped"
