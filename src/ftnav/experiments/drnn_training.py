@@ -304,12 +304,13 @@ def train_default(
         ds = DrnnDataset.load(dataset)  # a folder, FIFO or device is refused here, before any work
         if progress:
             stage(f"data set: read {dataset} ({ds.n_episodes} episodes)")
-    elif batched:
-        from ftnav.experiments.drnn_batched import generate_dataset_batched
-
-        ds = generate_dataset_batched(n_worlds, seed, progress=progress)
     else:
-        ds = generate_dataset(n_worlds, seed, progress=progress)
+        if batched:
+            from ftnav.experiments.drnn_batched import generate_dataset_batched
+
+            ds = generate_dataset_batched(n_worlds, seed, progress=progress)
+        else:
+            ds = generate_dataset(n_worlds, seed, progress=progress)
         if dataset is not None:
             ds.save(dataset)
     meta = {"seed": int(ds.seed), "params": ds.params, "n_rows": int(ds.targets.shape[0]),
