@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from ftnav.control.drnn import DRNN
-from ftnav.control.neural import default_weights_path, load_network
+from ftnav.control.neural import default_weights_path
 from ftnav.errors import InputError
 from ftnav.experiments.drnn_batched import generate_dataset_batched, online_phase_batched
 from ftnav.experiments.drnn_training import generate_dataset, online_phase, train_drnn_cli

@@ -181,7 +181,7 @@ def test_ftnav_batch_records_from_the_batched_path_equal_run_job():
     from ftnav.experiments.batch import make_jobs, parse_faults, run_job, run_jobs_batched, split_batched
     from ftnav.experiments.suites import suite_worlds
 
-    jobs = make_jobs(suite_worlds("random", 3), ["goto", "gap"], [0, 1], parse_faults("none,both:0.1@5"))
+    jobs = make_jobs(suite_worlds("random", 3), ["goto", "rpp"], [0, 1], parse_faults("none,both:0.1@5"))
     take, rest = split_batched(jobs)
     assert {j.navigator for j in take} == {"goto"} and all(j.fault.wheel == "none" for j in take)
     assert len(take) + len(rest) == len(jobs)

@@ -161,7 +161,7 @@ def np_pairwise_sum(a: NDArray[np.float64], n: int) -> float:  # pragma: no cove
     (a plain loop below 8 values, 8 accumulators up to 128, halves beyond).
 
     >>> x = np.linspace(0.1, 3.0, 37)
-    >>> np_pairwise_sum(x, 37) == np.sum(x)
+    >>> bool(np_pairwise_sum(x, 37) == np.sum(x))
     True
     """
     return _pairwise(a, 0, n)

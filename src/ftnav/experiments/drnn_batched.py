@@ -118,8 +118,8 @@ def generate_dataset_batched(
             continue
         nav = _Recording(GapNavigator(gcfg))
         res = run(scs[i], nav, seed=int(world_seeds[i]), record_telemetry=False)
-        X, Y = _episode_rows(nav.rows)
-        per_world[i] = (X, Y, res.outcome)
+        Xd, Yd = _episode_rows(nav.rows)
+        per_world[i] = (Xd, Yd, res.outcome)
         if bar is not None:
             bar.update()
     if bar is not None:
@@ -168,7 +168,7 @@ def online_phase_batched(
     gp = dict(DATA_GAP_PARAMS if gap_params is None else gap_params)
     p = dict(ONLINE_TRAINING_PARAMS if neural_params is None else neural_params)
     p.update(online=True, carry_weights=True)
-    cfg = NeuralConfig(gap=GapConfig(**gp), **p)
+    cfg = NeuralConfig(gap=GapConfig(**gp), **p)  # type: ignore[call-arg]  # (as online_phase builds it)
     rng = np.random.default_rng(np.random.SeedSequence([seed, 2]))
     world_seeds = [int(v) for v in rng.integers(2 * 10**6, 3 * 10**6, size=n_worlds)]
     outcomes = [""] * n_worlds
