@@ -11,7 +11,7 @@ from ftnav.control.drnn import DRNN
 from ftnav.control.neural import default_weights_path
 from ftnav.errors import InputError
 from ftnav.experiments.drnn_batched import generate_dataset_batched, online_phase_batched
-from ftnav.experiments.drnn_training import generate_dataset, online_phase, train_drnn_cli
+from ftnav.experiments.drnn_training import generate_dataset, online_phase
 
 
 def test_batched_data_set_equals_the_single_loops():
@@ -64,7 +64,9 @@ def test_train_cli_takes_the_batch_flags(tmp_path, capsys):
     out = tmp_path / "w.npz"
     args = argparse.Namespace(seed=2, out=str(out), episodes=2, epochs=1, dataset=str(tmp_path / "ds.npz"),
                               online_worlds=0, batched=True, online_batch=2)
-    assert train_drnn_cli(args) == 0  # phase 1 on the batched simulator (phase 2 is tested above)
+    from ftnav.experiments.cli import cmd_train
+
+    assert cmd_train(args) == 0  # phase 1 on the batched simulator (phase 2 is tested above)
     assert "data set" in capsys.readouterr().out
     from ftnav.control.drnn_data import DrnnDataset
 
@@ -74,3 +76,9 @@ def test_train_cli_takes_the_batch_flags(tmp_path, capsys):
 
     ns = build_parser().parse_args(["train", "drnn", "--no-batched", "--online-batch", "4"])
     assert ns.batched is False and ns.online_batch == 4
+    from ftnav.experiments.drnn_batched import training_hooks
+
+    hooks = training_hooks(False, 4)
+    assert hooks["make_dataset"] is None and hooks["online_meta"]["round_size"] == 4
+    with pytest.raises(InputError, match="online-batch"):
+        training_hooks(True, 0)

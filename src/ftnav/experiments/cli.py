@@ -105,9 +105,10 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def cmd_train(args: argparse.Namespace) -> int:
+    from ftnav.experiments.drnn_batched import training_hooks
     from ftnav.experiments.drnn_training import train_drnn_cli
 
-    return train_drnn_cli(args)
+    return train_drnn_cli(args, **training_hooks(getattr(args, "batched", True), int(getattr(args, "online_batch", 1))))
 
 
 def add_experiment_parsers(sub: Any) -> None:

@@ -45,11 +45,35 @@ from ftnav.experiments.drnn_training import (
 )
 from ftnav.progress import Progress
 
-__all__ = ["generate_dataset_batched", "online_phase_batched", "BATCH_ROUND"]
+__all__ = ["generate_dataset_batched", "online_phase_batched", "training_hooks", "BATCH_ROUND"]
 
 _DRIVE_MODES = ("gap", "straight_to_goal")
 BATCH_ROUND = 64
 """Static worlds per batched-simulator call in phase 1."""
+
+
+def training_hooks(batched: bool = True, online_batch: int = 1) -> dict[str, Any]:
+    """The ``make_dataset`` / ``run_online`` / ``online_meta`` arguments of
+    :func:`ftnav.experiments.drnn_training.train_default` for ``ftnav train drnn``: phase 1 on the
+    batched simulator when ``batched``, phase 2 in rounds of ``online_batch`` worlds when it is
+    above 1 (else the sequential phase, its metadata unchanged).
+
+    >>> sorted(k for k, v in training_hooks(True, 1).items() if v is not None)
+    ['make_dataset']
+    """
+    if online_batch < 1:
+        raise InputError("ftnav train drnn", "--online-batch", f"must be >= 1, got {online_batch}")
+    out: dict[str, Any] = {"make_dataset": None, "run_online": None, "online_meta": None}
+    if batched:
+        out["make_dataset"] = lambda n, seed, progress: generate_dataset_batched(n, seed, progress=progress)
+    if online_batch > 1:
+        out["run_online"] = lambda net, n, seed, progress: online_phase_batched(net, n, seed, round_size=online_batch,
+                                                                               progress=progress)
+        out["online_meta"] = {"generator": "ftnav.experiments.drnn_batched.online_phase_batched",
+                              "round_size": int(online_batch),
+                              "method": "online eqs. 12-16 with the eq. 28 bound, while driving; rounds of "
+                                        "parallel worlds, weights averaged per round"}
+    return out
 
 
 def _is_static(i: int, dynamic_every: int) -> bool:

@@ -264,8 +264,9 @@ def train_default(
     figure: bool = True,
     online_worlds: int | None = None,
     progress: bool = False,
-    batched: bool = True,
-    online_batch: int = 1,
+    make_dataset: Any = None,
+    run_online: Any = None,
+    online_meta: dict[str, Any] | None = None,
 ) -> TrainResult:
     """Generate (or load) the data set, fit the DRNN (phase 1), run phase 2 over
     ``online_worlds`` training worlds (:func:`online_phase`, default
@@ -280,11 +281,10 @@ def train_default(
     path that exists is loaded; one that does not exist is generated and saved there. The
     training-curve PNG goes next to the weights (``<stem>_training.png``) when ``figure``.
 
-    ``batched`` (default): phase 1's static worlds run together on the batched simulator
-    (:func:`ftnav.experiments.drnn_batched.generate_dataset_batched`, the same data set).
-    ``online_batch > 1``: phase 2 in rounds of that many worlds on the batched simulator, weights
-    averaged per round (:func:`ftnav.experiments.drnn_batched.online_phase_batched`; different
-    weights from the default sequential phase).
+    ``make_dataset(n_worlds, seed, progress)`` and ``run_online(net, n_worlds, seed, progress)``
+    replace :func:`generate_dataset` and :func:`online_phase` (``ftnav train drnn`` passes the
+    batched-simulator forms of :func:`ftnav.experiments.drnn_batched.training_hooks`), and
+    ``online_meta`` is merged into the phase-2 metadata.
     """
     from ftnav.control.neural import phase1_weights_path
 
@@ -305,10 +305,8 @@ def train_default(
         if progress:
             stage(f"data set: read {dataset} ({ds.n_episodes} episodes)")
     else:
-        if batched:
-            from ftnav.experiments.drnn_batched import generate_dataset_batched
-
-            ds = generate_dataset_batched(n_worlds, seed, progress=progress)
+        if make_dataset is not None:
+            ds = make_dataset(n_worlds, seed, progress)
         else:
             ds = generate_dataset(n_worlds, seed, progress=progress)
         if dataset is not None:
@@ -329,10 +327,8 @@ def train_default(
         # the network before any online learning: where the learning curves start
         phase1_path = phase1_weights_path(path)
         net.save(phase1_path)
-        if online_batch > 1:
-            from ftnav.experiments.drnn_batched import online_phase_batched
-
-            online = online_phase_batched(net, n_online, seed, round_size=online_batch, progress=progress)
+        if run_online is not None:
+            online = run_online(net, n_online, seed, progress)
         else:
             online = online_phase(net, n_online, seed, progress=progress)
         net.metadata_["training"]["phase2"] = {
@@ -340,11 +336,8 @@ def train_default(
             "generator": "ftnav.experiments.drnn_training.online_phase",
             "n_worlds": n_online, "seed": int(seed), "gap_params": dict(DATA_GAP_PARAMS),
             "neural_params": dict(ONLINE_TRAINING_PARAMS), **online.to_dict()}
-        if online_batch > 1:  # (the sequential phase's metadata stay as they were)
-            net.metadata_["training"]["phase2"].update(
-                generator="ftnav.experiments.drnn_batched.online_phase_batched", round_size=int(online_batch),
-                method="online eqs. 12-16 with the eq. 28 bound, while driving; rounds of parallel worlds, "
-                       "weights averaged per round")
+        if online_meta:
+            net.metadata_["training"]["phase2"].update(online_meta)
     net.save(path)
     fig_path = None
     if figure:
@@ -354,7 +347,7 @@ def train_default(
     return TrainResult(net, hist, ds, path, fig_path, online, phase1_path)
 
 
-def train_drnn_cli(args: argparse.Namespace) -> int:
+def train_drnn_cli(args: argparse.Namespace, **hooks: Any) -> int:
     """``ftnav train drnn [--seed N] [--out FILE] [--episodes N] [--epochs N] [--dataset FILE]
     [--online-worlds N]``.
 
@@ -364,8 +357,7 @@ def train_drnn_cli(args: argparse.Namespace) -> int:
     res = train_default(int(args.seed), args.out or DEFAULT_WEIGHTS_OUT, n_worlds=args.episodes,
                         epochs=args.epochs, dataset=args.dataset,
                         online_worlds=getattr(args, "online_worlds", None),
-                        progress=getattr(args, "progress", True), batched=getattr(args, "batched", True),
-                        online_batch=int(getattr(args, "online_batch", 1) or 1))
+                        progress=getattr(args, "progress", True), **hooks)
     ds, h = res.dataset, res.history
     print(f"data set: {ds.targets.shape[0]} control steps from {ds.n_episodes} random worlds "
           f"(seed {ds.seed}); train episodes {h.train_episodes.size}, "
