@@ -264,6 +264,9 @@ def train_default(
     figure: bool = True,
     online_worlds: int | None = None,
     progress: bool = False,
+    make_dataset: Any = None,
+    run_online: Any = None,
+    online_meta: dict[str, Any] | None = None,
 ) -> TrainResult:
     """Generate (or load) the data set, fit the DRNN (phase 1), run phase 2 over
     ``online_worlds`` training worlds (:func:`online_phase`, default
@@ -277,6 +280,11 @@ def train_default(
     src/ftnav/data/drnn_default.npz`` in a source checkout). A ``dataset``
     path that exists is loaded; one that does not exist is generated and saved there. The
     training-curve PNG goes next to the weights (``<stem>_training.png``) when ``figure``.
+
+    ``make_dataset(n_worlds, seed, progress)`` and ``run_online(net, n_worlds, seed, progress)``
+    replace :func:`generate_dataset` and :func:`online_phase` (``ftnav train drnn`` passes the
+    batched-simulator forms of :func:`ftnav.experiments.drnn_batched.training_hooks`), and
+    ``online_meta`` is merged into the phase-2 metadata.
     """
     from ftnav.control.neural import phase1_weights_path
 
@@ -297,7 +305,10 @@ def train_default(
         if progress:
             stage(f"data set: read {dataset} ({ds.n_episodes} episodes)")
     else:
-        ds = generate_dataset(n_worlds, seed, progress=progress)
+        if make_dataset is not None:
+            ds = make_dataset(n_worlds, seed, progress)
+        else:
+            ds = generate_dataset(n_worlds, seed, progress=progress)
         if dataset is not None:
             ds.save(dataset)
     meta = {"seed": int(ds.seed), "params": ds.params, "n_rows": int(ds.targets.shape[0]),
@@ -316,12 +327,17 @@ def train_default(
         # the network before any online learning: where the learning curves start
         phase1_path = phase1_weights_path(path)
         net.save(phase1_path)
-        online = online_phase(net, n_online, seed, progress=progress)
+        if run_online is not None:
+            online = run_online(net, n_online, seed, progress)
+        else:
+            online = online_phase(net, n_online, seed, progress=progress)
         net.metadata_["training"]["phase2"] = {
             "method": "online eqs. 12-16 with the eq. 28 bound, while driving",
             "generator": "ftnav.experiments.drnn_training.online_phase",
             "n_worlds": n_online, "seed": int(seed), "gap_params": dict(DATA_GAP_PARAMS),
             "neural_params": dict(ONLINE_TRAINING_PARAMS), **online.to_dict()}
+        if online_meta:
+            net.metadata_["training"]["phase2"].update(online_meta)
     net.save(path)
     fig_path = None
     if figure:
@@ -331,7 +347,7 @@ def train_default(
     return TrainResult(net, hist, ds, path, fig_path, online, phase1_path)
 
 
-def train_drnn_cli(args: argparse.Namespace) -> int:
+def train_drnn_cli(args: argparse.Namespace, **hooks: Any) -> int:
     """``ftnav train drnn [--seed N] [--out FILE] [--episodes N] [--epochs N] [--dataset FILE]
     [--online-worlds N]``.
 
@@ -341,7 +357,7 @@ def train_drnn_cli(args: argparse.Namespace) -> int:
     res = train_default(int(args.seed), args.out or DEFAULT_WEIGHTS_OUT, n_worlds=args.episodes,
                         epochs=args.epochs, dataset=args.dataset,
                         online_worlds=getattr(args, "online_worlds", None),
-                        progress=getattr(args, "progress", True))
+                        progress=getattr(args, "progress", True), **hooks)
     ds, h = res.dataset, res.history
     print(f"data set: {ds.targets.shape[0]} control steps from {ds.n_episodes} random worlds "
           f"(seed {ds.seed}); train episodes {h.train_episodes.size}, "

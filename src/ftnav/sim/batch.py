@@ -17,12 +17,15 @@ perform the single-robot arithmetic in the same order (see :mod:`ftnav.sim.batch
 A test compares whole runs against :func:`ftnav.sim.loop.run`.
 
 :func:`run_batch` is :func:`ftnav.sim.loop.run` for N (scenario, seed) pairs; navigators with a
-batched form (:data:`BATCHED_NAVIGATORS`: ``goto``, ``dwa``, see :mod:`ftnav.control.batched`; DWA's
+batched form (:data:`BATCHED_NAVIGATORS`: ``goto``, ``dwa``, ``gap``, see :mod:`ftnav.control.batched`
+and :mod:`ftnav.control.batched_gap`; DWA's
 moving-obstacle trackers still run one per robot in Python) decide for all robots in one kernel, any
 other navigator runs one instance per robot on the batched physics and sensing.
 
 Not supported (a typed :class:`~ftnav.errors.InputError` says so): dynamic obstacles, the depth
-camera, the diagnosis layer, injected sensor faults (and so the sensor-fault guard of the loop).
+camera, the diagnosis layer, injected sensor faults other than ``frozen_laser``. The loop's
+sensor-fault guard runs in :func:`run_batch` (:class:`ftnav.sim.batch_guard.BatchSensorGuard`, one
+kernel call per step): per robot, a ``sensor_fault`` ending as in :func:`ftnav.sim.loop.run`.
 
 >>> from ftnav.scenario import load_scenario
 >>> sim = BatchSimulator([load_scenario("default")] * 3)
@@ -63,7 +66,7 @@ STREAMS = ("actuators", "laser", "depth", "encoders", "heading", "navigator", "d
 #: Outcome code (``BatchSimulator.outcome``) to the loop's outcome name ("" = still running).
 OUTCOME_NAMES = ("", "goal_reached", "collision", "stuck", "timeout")
 #: Navigators with a batched decision kernel (DWA's trackers, ``predict_obstacles``, stay per robot).
-BATCHED_NAVIGATORS = ("goto", "dwa")
+BATCHED_NAVIGATORS = ("goto", "dwa", "gap")
 STUCK_WINDOW_S = 60.0
 #: Time limit (s) the batched simulator accepts (its kernel rounds time below 2**52 ns).
 MAX_TIME_S = 4.0e6
@@ -185,8 +188,10 @@ def _check_scenario(sc: Scenario) -> None:
         raise InputError(sc.source, "diagnosis.enabled", "the batched simulator has no diagnosis layer")
     if sc.model.time_limit_s >= MAX_TIME_S:
         raise InputError(sc.source, "time_limit_s", f"the batched simulator keeps time below {MAX_TIME_S:g} s")
-    if sc.sensor_faults:  # injected sensor faults and their guard live in ftnav.sim.loop only
-        raise InputError(sc.source, "faults", "the batched simulator has no sensor faults (use ftnav.sim.loop.run)")
+    other = sorted({f.kind for f in sc.sensor_faults if f.kind != "frozen_laser"})
+    if other:  # a stuck encoder would act inside the odometry kernel; a depth row needs the camera
+        raise InputError(sc.source, "faults", f"the batched simulator injects only frozen_laser sensor faults, not "
+                         f"{other} (use ftnav.sim.loop.run)")
     n_sub = sc.model.control_dt_s / sc.model.physics_dt_s
     if abs(n_sub - round(n_sub)) > 1e-9:
         raise InputError(sc.source, "control_dt_s", "must be a whole multiple of physics_dt_s")
@@ -293,6 +298,12 @@ class BatchSimulator:
         for _, gidx in self._grid_groups:
             self._has_grid[gidx] = True
         self._grid_r = np.zeros((n_rob, m_max))
+        # injected frozen-laser faults (ftnav.sensors.faults.SensorFaultInjector.laser, per robot)
+        self._frozen_spans = [tuple((f.onset_s, f.end_s) for f in sc.sensor_faults if f.kind == "frozen_laser")
+                              for sc in scs]
+        self._frozen_idx = [i for i, sp in enumerate(self._frozen_spans) if sp]
+        self._frozen_r: dict[int, NDArray[np.float64]] = {}
+        self._frozen_nr: dict[int, NDArray[np.bool_]] = {}
         self._l_scratch = np.zeros((n_rob, 3, m_max))  # the laser kernel's work space
         self._l_seen = np.zeros((n_rob, m_max), dtype=np.bool_)
         # noise streams
@@ -405,6 +416,9 @@ class BatchSimulator:
         self.last_clearance[idx] = self._clearance_now(idx)
         mask = np.zeros(self.n, dtype=np.bool_)
         mask[idx] = True
+        for i in idx.tolist():
+            self._frozen_r.pop(i, None)
+            self._frozen_nr.pop(i, None)
         self._sense(mask)
 
     def _clearance_now(self, idx: NDArray[np.int64]) -> NDArray[np.float64]:
@@ -431,6 +445,19 @@ class BatchSimulator:
                              self._laser.buf, self._laser.cur, self.wid, w.circles, w.c_off, w.segments, w.s_off,
                              w.groups, w.g_off, w.bounds, self.laser_ranges_m, self.laser_no_return,
                              self._l_scratch, self._l_seen)
+        for i in self._frozen_idx:  # the injector's frozen laser: the last scan before onset is repeated
+            if not mask[i]:
+                continue
+            t = float(self.t_s[i])
+            if any(a <= t < b for a, b in self._frozen_spans[i]):
+                if i not in self._frozen_r:
+                    self._frozen_r[i] = self.laser_ranges_m[i].copy()
+                    self._frozen_nr[i] = self.laser_no_return[i].copy()
+                self.laser_ranges_m[i] = self._frozen_r[i]
+                self.laser_no_return[i] = self._frozen_nr[i]
+            else:
+                self._frozen_r[i] = self.laser_ranges_m[i].copy()
+                self._frozen_nr[i] = self.laser_no_return[i].copy()
 
     # -- one control period ----------------------------------------------------------------------
     def step(self, v_mps: ArrayLike, w_radps: ArrayLike, active: ArrayLike | None = None) -> None:
@@ -577,6 +604,10 @@ def batched_navigator(name: str, params: Sequence[dict[str, Any] | None], source
         from ftnav.control.batched import BatchDWA
 
         return BatchDWA([navigator_config("dwa", dict(p or {}), src) for p, src in zip(params, sources, strict=True)])
+    if name == "gap":
+        from ftnav.control.batched_gap import BatchGap
+
+        return BatchGap([navigator_config("gap", dict(p or {}), src) for p, src in zip(params, sources, strict=True)])
     return None
 
 
@@ -637,6 +668,9 @@ def run_batch(
     params: dict[str, Any] | None = None,
     batched: bool = True,
     parallel: bool | None = None,
+    sensor_guard: bool = True,
+    navigators: Sequence[Any] | None = None,
+    on_decide: Any = None,
 ) -> list[Any]:
     """:func:`ftnav.sim.loop.run` for N robots at once: robot ``i`` runs ``scenarios[i]`` with
     ``seeds[i]`` and returns a :class:`~ftnav.sim.loop.RunResult` whose log arrays (``t_s``,
@@ -646,7 +680,18 @@ def run_batch(
     ``navigator`` (default: each scenario's own; then all must name the same one) with ``params``
     (default: the scenarios' own params for that navigator, which must agree) is decided
     in one kernel per step when it has a batched form and ``batched`` is True, else by one
-    navigator instance per robot. ``parallel`` as in :class:`BatchSimulator`.
+    navigator instance per robot. ``parallel`` as in :class:`BatchSimulator`. ``sensor_guard``
+    (default on, as in :func:`~ftnav.sim.loop.run`): the loop's sensor-fault guard per robot
+    (:class:`~ftnav.sim.batch_guard.BatchSensorGuard`): after a detected fault the robot is
+    stopped (mode ``sensor_fault:<cause>``, its navigator no longer stepped) and its run ends as
+    ``sensor_fault`` once at rest, with the loop's reason strings.
+
+    ``navigators`` (optional): one ready navigator instance per robot (reset here with the
+    robot's context and navigator generator, as :func:`~ftnav.sim.loop.run` resets the one it is
+    given), instead of building them from ``navigator`` / ``params`` (which then only name the
+    log's navigator). ``on_decide(i, nav, v, w, mode)`` (optional) is called each time robot
+    ``i``'s navigator decided (not after a sensor fault), with ``nav`` the batched navigator or
+    robot ``i``'s instance (a data-collecting caller reads the telemetry there).
 
     >>> from ftnav.scenario import load_scenario
     >>> res = run_batch([load_scenario("default")] * 2, seeds=[0, 1], navigator="gap")
@@ -663,6 +708,12 @@ def run_batch(
         scs = scs * len(seeds)
     if len(seeds) != len(scs):
         raise InputError("run_batch", "seeds", f"need one seed per scenario ({len(scs)}), got {len(seeds)}")
+    if navigators is not None:
+        navigators = list(navigators)
+        if len(navigators) != len(scs):
+            raise InputError("run_batch", "navigators", f"need one per scenario ({len(scs)}), got {len(navigators)}")
+        if navigator is None:
+            navigator = str(getattr(navigators[0], "name", type(navigators[0]).__name__))
     names = {navigator} if navigator else {sc.model.navigator.name for sc in scs}
     if len(names) != 1:
         raise InputError("run_batch", "navigator", f"scenarios name different navigators {sorted(names)}; pass one")
@@ -674,7 +725,13 @@ def run_batch(
     sim = BatchSimulator(scs, parallel=parallel)
     sim.reset(seeds)
     n = sim.n
-    bnav = batched_navigator(name, per, [sc.source for sc in scs]) if batched else None
+    guard = None
+    if sensor_guard:
+        from ftnav.sim.batch_guard import BatchSensorGuard
+
+        guard = BatchSensorGuard(scs)
+    faulted = np.zeros(n, dtype=np.bool_)
+    bnav = batched_navigator(name, per, [sc.source for sc in scs]) if batched and navigators is None else None
     if bnav is not None:
         bnav.parallel = sim.parallel
     navs: list[Any] = []
@@ -682,7 +739,7 @@ def run_batch(
         bnav.reset([sim.context(i) for i in range(n)])
     else:
         for i in range(n):
-            nav = make_navigator(name, per[i], scs[i].source)
+            nav = navigators[i] if navigators is not None else make_navigator(name, per[i], scs[i].source)
             nav.reset(sim.context(i), sim.rngs[i]["navigator"])
             navs.append(nav)
     rows = [_Rows() for _ in range(n)]
@@ -698,19 +755,29 @@ def run_batch(
         w = np.zeros(n)
         modes: list[str] = [""] * n
         go = np.zeros(n, dtype=np.bool_)
+        if guard is not None:
+            faulted = guard.update(sim, running)
         if bnav is not None:
-            bv, bw, bm = bnav.decide(sim, running)
-            v[idx], w[idx] = bv[idx], bw[idx]
-            for i in idx.tolist():
+            ok = running & ~faulted
+            bv, bw, bm = bnav.decide(sim, ok)
+            for i in np.flatnonzero(ok).tolist():
+                v[i], w[i] = bv[i], bw[i]
                 modes[i] = bnav.mode_name(int(bm[i]))
+                if on_decide is not None:
+                    on_decide(i, bnav, float(v[i]), float(w[i]), modes[i])
         for i in idx.tolist():
             outcome, reason = "", ""
-            if bnav is None:
+            if faulted[i]:  # the guard's stop replaces the navigator's command
+                v[i], w[i] = 0.0, 0.0
+                modes[i] = guard.mode(i)  # type: ignore[union-attr]
+            elif bnav is None:
                 try:
                     cmd = navs[i].step(sim.observation(i))
                 except FtnavError as e:
                     cmd, outcome, reason = Command.stop("error"), "navigator_error", str(e)
                 v[i], w[i], modes[i] = cmd.v_mps, cmd.w_radps, cmd.mode
+                if on_decide is not None:
+                    on_decide(i, navs[i], float(cmd.v_mps), float(cmd.w_radps), cmd.mode)
             mode = modes[i]
             if mode.startswith("abort"):
                 outcome = "unreachable" if "unreachable" in mode else "stopped"
@@ -732,12 +799,20 @@ def run_batch(
             r.add("wheel_actual_mps", sim.last_actual[i].copy())
             r.add("min_clearance_m", float(sim.last_clearance[i]))
             steps[i] += 1
-            if sim.done[i]:
+            ended_by_guard = (guard is not None and not sim.done[i]
+                              and guard.done(i, float(sim.t_s[i]), sim.last_actual[i]))
+            if sim.done[i] or ended_by_guard:
                 _obs_row(r, sim, i, 0.0, 0.0, "end")
                 for key in ("wheel_cmd_mps", "wheel_sent_mps", "wheel_actual_mps"):
                     r.add(key, np.zeros(2))
                 r.add("min_clearance_m", float(sim.last_clearance[i]))
-                results[i] = _result(sim, i, r, sim.outcome_name(i), sim.reason[i], name)
+                if ended_by_guard:
+                    outcome, reason = "sensor_fault", guard.reason(i)  # type: ignore[union-attr]
+                else:
+                    outcome, reason = sim.outcome_name(i), sim.reason[i]
+                    if guard is not None and guard.fault[i]:
+                        reason = f"{reason} (after the sensor fault {guard.report(i)})"
+                results[i] = _result(sim, i, r, outcome, reason, name)
                 running[i] = False
             elif steps[i] >= n_max[i]:
                 tl = scs[i].model.time_limit_s
