@@ -35,6 +35,10 @@ FAULTS = (
     ("invalid_depth_row", {"kind": "invalid_depth_row"}),
 )
 ONSET_S = 2.0
+# The false-alarm sweep's navigators: the scale suite's five of the 400-run plan (80 worlds x 5).
+# mppi and planned+mppi joined bench_scale later and cost ~10x more per run; they are in the
+# fault matrix above and can be added with --navigators.
+SWEEP_NAVIGATORS = ("goto", "gap", "neural", "dwa", "planned")
 
 
 def fault_scenario(fault: dict | None, navigator: str):
@@ -80,7 +84,8 @@ def false_alarm_case(args: tuple[tuple, str]) -> dict:
                 "false_alarm": False, "wall_s": time.perf_counter() - t0}
     flagged = first_flag_t(r) is not None
     return {"world": spec.world_id, "navigator": nav, "outcome": r.outcome, "reason": r.reason[:200],
-            "false_alarm": flagged or r.outcome == "sensor_fault", "wall_s": round(time.perf_counter() - t0, 2)}
+            "false_alarm": flagged or r.outcome == "sensor_fault", "sim_s": round(float(r.log["t_s"][-1]), 2),
+            "wall_s": round(time.perf_counter() - t0, 2)}
 
 
 def main() -> int:
@@ -89,9 +94,12 @@ def main() -> int:
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--worlds", type=int, default=None, help="random worlds (default 80, quick 4)")
     ap.add_argument("--skip-matrix", action="store_true")
+    ap.add_argument("--navigators", default=",".join(SWEEP_NAVIGATORS),
+                    help="comma-separated navigators of the false-alarm sweep (default: %(default)s)")
     args = ap.parse_args()
-    from bench_scale import NAVIGATORS as SCALE_NAVS
     from bench_scale import random_specs
+
+    sweep_navs = tuple(n for n in args.navigators.split(",") if n)
 
     n_worlds = args.worlds or (4 if args.quick else 80)
     t0 = time.perf_counter()
@@ -108,7 +116,7 @@ def main() -> int:
     specs = [(s.suite, s.world_id, s.kind, s.arg) for s in random_specs(n_worlds)]
     runs: list[dict] = []
     with ProcessPoolExecutor(args.workers) as ex, open(jsonl, "a") as f:
-        for rec in ex.map(false_alarm_case, [(s, nav) for s in specs for nav in SCALE_NAVS]):
+        for rec in ex.map(false_alarm_case, [(s, nav) for s in specs for nav in sweep_navs]):
             runs.append(rec)
             f.write(json.dumps(rec) + "\n")
             f.flush()
@@ -119,14 +127,18 @@ def main() -> int:
         "matrix_max_latency_s": max((m["latency_s"] for m in det), default=None),
         "matrix_within_1s": sum(1 for m in det if m["latency_s"] <= 1.0),
         "matrix_collisions_after_detection": sum(m["collision_after_detection"] for m in matrix),
+        "false_alarm_navigators": list(sweep_navs),
+        "false_alarm_worlds": n_worlds,
         "false_alarm_runs": len(runs),
         "false_alarms": sum(r["false_alarm"] for r in runs),
+        "false_alarm_sim_s": round(sum(r.get("sim_s", 0.0) for r in runs), 1),
         "false_alarm_exceptions": sum(r["outcome"] == "exception" for r in runs),
         "false_alarm_outcomes": {o: sum(r["outcome"] == o for r in runs) for o in sorted({r["outcome"] for r in runs})},
     }
     print(json.dumps(summary, indent=1))
     write_result("sensor_faults_quick" if args.quick else "sensor_faults",
                  {"benchmark": "sensor-fault detection: fault matrix and false alarms on random worlds",
+                  "command": "python benchmarks/bench_sensor_faults.py " + " ".join(sys.argv[1:]),
                   "machine": machine_info(), "wall_s": time.perf_counter() - t0, "summary": summary,
                   "matrix": matrix, "false_alarm_runs": [r for r in runs if r["false_alarm"] or
                                                          r["outcome"] == "exception"]})
