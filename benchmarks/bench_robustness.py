@@ -64,6 +64,7 @@ class Case:
     env: dict[str, str] = field(default_factory=dict)
     secret: bool = False  # the file holds SECRET; an error must not quote it
     valid: bool = False  # hostile in form but valid data: must be accepted (exit 0)
+    warn: bool = False  # what real logs have (a cut last line): exit 0 with a warning naming the line
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -582,20 +583,38 @@ def robotlog_cases(c: Corpus) -> None:
               "ODOM 0.0 0.0 0.0 0.0 0.0 0.0 1.1 host 1.1\n") * 20
     breezy = ("1000 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 " + " ".join(["1500"] * 682) + "\n") * 20
 
-    def add(name: str, text: str | bytes, suffix: str) -> None:
+    def add(name: str, text: str | bytes, suffix: str, **kw) -> None:
         p = c.path(suffix)
         p.write_bytes(text.encode() if isinstance(text, str) else text)
-        c.add("robot_log", name, ["logs", "info", "--no-progress", str(p)])
+        c.add("robot_log", name, ["logs", "info", "--no-progress", str(p)], **kw)
+
+    def backwards(good: str, step_s: float) -> str:  # each scan's time stamp step_s before the last
+        out, k = [], 0
+        for ln in good.splitlines(keepends=True):
+            if ln.startswith("FLASER"):
+                ln = ln.replace("1.0 host 1.0", f"{1000.0 - step_s * k} host 1.0")
+                k += 1
+            elif not ln.startswith("ODOM"):  # BreezySLAM: time stamp in us
+                ln = f"{int(round((1000.0 - step_s * k) * 1e6))}" + ln[len("1000"):]
+                k += 1
+            out.append(ln)
+        return "".join(out)
 
     for suffix, good, tag in ((".log", carmen, "carmen"), (".dat", breezy, "breezyslam")):
-        for frac in (0.1, 0.5, 0.93):
-            add(f"{tag} truncated {frac:.0%}", good[: int(len(good) * frac)], suffix)
+        for frac in (0.1, 0.5, 0.93):  # cut mid-line: the last line is dropped with a warning
+            cut = int(len(good) * frac)
+            cut += 7 if good[cut - 1] == "\n" else 0
+            add(f"{tag} truncated {frac:.0%}", good[:cut], suffix, warn=True)
+        add(f"{tag} truncated at a line boundary (a shorter log)", good[: len(good) // 2], suffix, valid=True)
+        # small steps back (Intel has four of up to 0.86 s): kept, with a warning naming the line
+        add(f"{tag} time stamps step back 0.25 s", backwards(good, 0.25), suffix, warn=True)
         for name, text in {
             "NaN ranges": good.replace("1.5 ", "nan ", 5).replace("1500 ", "nan ", 5),
             "inf ranges": good.replace("1.5 ", "inf ", 5).replace("1500 ", "inf ", 5),
             "1e308 values": good.replace("0.0 0.0", "1e308 1e308", 3).replace(" 0 0 ", " 1e308 1e308 ", 3),
             "negative count": good.replace("FLASER 180", "FLASER -180").replace("1000 0", "-1000 0"),
-            "huge count": good.replace("FLASER 180", "FLASER 1000000000"),
+            "huge count": good.replace("FLASER 180", "FLASER 1000000000").replace(
+                " 1500\n", " 1500" + " 1500" * 10**5 + "\n", 1),
             "5000-digit number": good.replace("1.5 ", "9" * 5000 + " ", 1).replace("1500 ", "9" * 5000 + " ", 1),
             "text tokens": good.replace("1.5 ", "abc ", 3).replace("1500 ", "abc ", 3),
             "binary garbage": os.urandom(5000),
@@ -603,7 +622,11 @@ def robotlog_cases(c: Corpus) -> None:
             "one huge line": "FLASER " + "1.0 " * (5 * 2**20),
             "NUL bytes": good.replace("1.5", "\x00\x00\x00", 4).replace("1500", "\x00\x00\x00", 4),
             "no scans": "# comment only\n",
-            "time going backwards": good.replace("1.0 host 1.0", "-5.0 host -5.0").replace("1000 0", "-1 0"),
+            "negative time": good.replace("1.0 host 1.0", "-5.0 host -5.0").replace("1000 0", "-1 0"),
+            "time going backwards": backwards(good, 10.0),
+            "time 1e300": good.replace("1.0 host 1.0", "1e300 host 1.0").replace("1000 0", "9" * 19 + " 0"),
+            "huge range or encoder ticks": good.replace("FLASER 180 1.5", "FLASER 180 1e20").replace(
+                "1000 0 0 0 ", "1000 0 1000000000000000000 0 "),
         }.items():
             add(f"{tag} {name}", text, suffix)
     add("gzip truncated", gzip.compress(carmen.encode())[:100], ".log.gz")
@@ -639,8 +662,11 @@ def run_case(case: Case) -> dict:
     err = r.stderr.strip()
     lines = [ln for ln in err.splitlines() if ln.strip()]
     errors = [ln for ln in err.splitlines() if ln.startswith("ftnav: error:")]
+    warnings = [ln for ln in lines if ln.startswith("ftnav: warning:") and ": line " in ln]
     if case.valid:
         verdict = "clean" if r.returncode == 0 and "Traceback" not in err else "traceback"
+    elif case.warn and r.returncode == 0:
+        verdict = "warned" if warnings and "Traceback" not in err else "accepted"
     elif r.returncode == 0:
         verdict = "accepted"
     elif "Traceback" in err or r.returncode != 2 or len(errors) != 1 or len(lines) != 1:
@@ -650,7 +676,8 @@ def run_case(case: Case) -> dict:
     else:
         verdict = "clean"
     return {"class": case.cls, "case": case.name, "verdict": verdict, "rc": r.returncode, "wall_s": round(wall, 2),
-            "stderr": ((errors[0] if errors else "") if verdict == "clean" else err[-600:])}
+            "stderr": ((errors[0] if errors else "") if verdict == "clean" else
+                       (warnings[0] if verdict == "warned" else err[-600:]))}
 
 
 def build_corpus(root: Path) -> list[Case]:
@@ -691,7 +718,7 @@ def main() -> int:
                 results.append(rec)
                 f.write(json.dumps(rec) + "\n")
                 f.flush()
-                if rec["verdict"] != "clean":
+                if rec["verdict"] not in ("clean", "warned"):
                     print(f"  {rec['verdict'].upper():9s} [{rec['class']}] {rec['case']}: {rec['stderr'][-300:]}",
                           file=sys.stderr, flush=True)
     finally:
@@ -703,16 +730,18 @@ def main() -> int:
                  for cls in sorted({r["class"] for r in results})}
     summary = {"corpus_files": n_all, "tried": len(results), "clean": counts["clean"],
                "traceback": counts["traceback"], "hang": counts["hang"], "accepted_nonsense": counts["accepted"],
-               "echoed_content": counts["echoed"], "max_wall_s": max((r["wall_s"] for r in results), default=0)}
+               "echoed_content": counts["echoed"],
+               "accepted_with_warning": counts["warned"], "max_wall_s": max((r["wall_s"] for r in results), default=0)}
     print(f"tried {summary['tried']} / clean error {summary['clean']} / traceback {summary['traceback']} / "
           f"hang {summary['hang']} / accepted-nonsense {summary['accepted_nonsense']} / "
-          f"echoed content {summary['echoed_content']}")
+          f"echoed content {summary['echoed_content']} (and {summary['accepted_with_warning']} "
+          "accepted with a warning naming the line, as designed: a cut last line)")
     for cls, v in per_class.items():
         print(f"  {cls:14s} {v}")
     write_result(("robustness_quick" if args.quick else "robustness") + ("_rerun" if args.case else ""),
                  {"benchmark": "hostile input corpus through the CLI (60 s timeout, 1 GB RLIMIT_AS)",
                   "machine": machine_info(), "wall_s": time.perf_counter() - t0, "summary": summary,
-                  "per_class": per_class, "failures": [r for r in results if r["verdict"] != "clean"],
+                  "per_class": per_class, "failures": [r for r in results if r["verdict"] not in ("clean", "warned")],
                   "cases": [{k: r[k] for k in ("class", "case", "verdict")} for r in results]})
     bad = summary["traceback"] + summary["hang"] + summary["accepted_nonsense"] + summary["echoed_content"]
     return 1 if bad else 0

@@ -29,7 +29,19 @@ Reward per control step (:class:`RewardConfig`)::
         - collision_penalty (on a collision)
 
 with ``d`` the *true* distance (m) from the robot to the goal. ``terminated`` is True on
-``goal_reached`` or ``collision``; ``truncated`` on the scenario's ``time_limit_s``.
+``goal_reached`` or ``collision``; ``truncated`` on the scenario's ``time_limit_s`` and on a
+sensor fault (below).
+
+Sensor-fault guard (``sensor_guard=True``, the default, as in :func:`ftnav.sim.loop.run`): a
+:class:`~ftnav.diagnosis.sensor_faults.SensorFaultGuard` watches every observation (frozen or
+stale scans, invalid ranges, an invalid depth row, stuck or disagreeing encoders). From the
+step whose observation confirms a fault, the env ignores the action and sends a stop (mode
+``sensor_fault:<cause>``), and ``info`` carries ``"sensor_fault"`` (the cause) and
+``"sensor_fault_reason"``; once the robot is at rest (or the guard's brake time passed) the
+episode ends with ``truncated=True`` and ``info["outcome"] == "sensor_fault"``: the task did not
+end, the sensors did, so a learner should not treat it as a terminal state. Fault-free
+episodes are unchanged (no extra ``info`` key). The vector env (:mod:`ftnav.gym_vector`, on
+the batched simulator) has no guard; the batched simulator refuses scenarios with sensor faults.
 
 Seeding: ``reset(seed=s)`` runs the simulator with seed ``s`` (its ``SeedSequence`` spawns the
 noise streams), so ``NavigatorPolicy(make_navigator("gap"))`` through the env reproduces
@@ -59,6 +71,7 @@ except ImportError:  # pragma: no cover - exercised by test with gymnasium hidde
     raise MissingExtraError("ftnav.gym (the Gymnasium environment)", "gymnasium", "gym") from None
 
 from ftnav.control.base import Command, Observation
+from ftnav.diagnosis.sensor_faults import SensorFaultGuard
 from ftnav.geometry import to_local
 from ftnav.scenario import Scenario, load_scenario
 from ftnav.sensors.sectors import sectorize
@@ -105,6 +118,8 @@ class NavigateEnv(gymnasium.Env):  # type: ignore[misc]
     render_mode : {None, "rgb_array"}
     record : bool
         Keep the episode log for :meth:`episode_result` (cheap; no drawing).
+    sensor_guard : bool
+        Stop the robot and end the episode on a detected sensor fault (module docstring).
 
     Examples
     --------
@@ -129,6 +144,7 @@ class NavigateEnv(gymnasium.Env):  # type: ignore[misc]
         reward: RewardConfig | None = None,
         render_mode: str | None = None,
         record: bool = True,
+        sensor_guard: bool = True,
     ) -> None:
         sc = scenario if isinstance(scenario, Scenario) else load_scenario(str(scenario))
         if sc.laser is None or sc.laser.n_sectors < 1:
@@ -145,6 +161,10 @@ class NavigateEnv(gymnasium.Env):  # type: ignore[misc]
         self.reward_config = reward or RewardConfig()
         self.render_mode = render_mode
         self.record = bool(record)
+        self.sensor_guard = bool(sensor_guard)
+        self.guard: SensorFaultGuard | None = None
+        self._log_guard = False
+        self._guard_ended = False
         self.v_max = float(sc.v_max_mps)
         self.w_max = float(2.0 * sc.robot.v_wheel_max_mps / sc.robot.wheel_base_m)
         self.kappa_max = float(2.0 / sc.robot.wheel_base_m)
@@ -206,13 +226,27 @@ class NavigateEnv(gymnasium.Env):  # type: ignore[misc]
             out["wheel_speeds"] = np.clip(o.wheel_speeds_mps, -hi, hi).astype(np.float32)
         return out
 
+    def _outcome(self) -> tuple[str, str]:
+        """``(outcome, reason)`` of the episode so far ("" while it runs), as ``run`` names them."""
+        g = self.guard
+        if self._guard_ended and g is not None:
+            return "sensor_fault", g.reason()
+        reason = self.sim.reason
+        if self.sim.outcome and g is not None and g.fault is not None:
+            reason = f"{reason} (after the sensor fault {g.fault})"
+        return self.sim.outcome, reason
+
     def _info(self) -> dict[str, Any]:
-        return {
+        info: dict[str, Any] = {
             "t_s": float(self.sim.t_s),
-            "outcome": self.sim.outcome,
+            "outcome": self._outcome()[0],
             "sim_seed": int(self.sim.seed),
             "distance_to_goal_m": self._goal_distance_true(),
         }
+        if self.guard is not None and self.guard.fault is not None:
+            info["sensor_fault"] = self.guard.fault.cause
+            info["sensor_fault_reason"] = str(self.guard.fault)
+        return info
 
     def action_to_command(self, action: Any) -> Command:
         """The :class:`Command` an action means (clipped to the action space)."""
@@ -244,32 +278,44 @@ class NavigateEnv(gymnasium.Env):  # type: ignore[misc]
         sim_seed = int(seed) if seed is not None else int(self.np_random.integers(0, 2**31 - 1))
         self.sim_obs = self.sim.reset(sim_seed)
         self._recorder = EpisodeRecorder(telemetry=True)
+        self.guard = SensorFaultGuard.for_scenario(self.scenario) if self.sensor_guard else None
+        self._log_guard = self.guard is not None and bool(self.scenario.sensor_faults)  # as run() logs it
+        self._guard_ended = False
         self._d_prev = self._goal_distance_true()
         return self._observe(self.sim_obs), self._info()
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         if self.sim_obs is None:
             raise RuntimeError("call reset() before step()")
-        if self.sim.done:
+        if self.sim.done or self._guard_ended:
             raise RuntimeError("the episode has ended: call reset()")
         cmd = action if isinstance(action, Command) else self.action_to_command(action)
+        guard = self.guard
+        if guard is not None:  # the observation the action answers; a stop once it shows a fault
+            agent_cmd = cmd
+            cmd = guard.command(self.sim_obs, lambda _obs: agent_cmd)
         rec = self._recorder if self.record else None
         if rec is not None:
             rec.command(self.sim_obs, self.sim.pose, cmd)
+            if guard is not None and (self._log_guard or guard.fault is not None):
+                self._log_guard = True
+                rec.add_group("tel/sensor/", guard.telemetry)
         self.sim_obs, step = self.sim.step(cmd)
         done = step.done
+        if guard is not None and not done and guard.done(self.sim.t_s, self.sim.last_actual):
+            self._guard_ended = True
         if rec is not None:
             diag = self.sim.diagnoser
             rec.stepped(step, getattr(diag, "telemetry", {}) if diag is not None else None)
-            if done:
+            if done or self._guard_ended:
                 rec.end(self.sim_obs, self.sim.pose, step.min_clearance_m)
         d = self._goal_distance_true()
         rc = self.reward_config
         reward = rc.progress_weight * (self._d_prev - d) - rc.time_penalty
         self._d_prev = d
-        outcome = self.sim.outcome if done else ""
+        outcome = self._outcome()[0]
         terminated = outcome in ("goal_reached", "collision")
-        truncated = outcome == "timeout"
+        truncated = outcome in ("timeout", "sensor_fault")
         if outcome == "goal_reached":
             reward += rc.goal_bonus
         elif outcome == "collision":
@@ -294,11 +340,10 @@ class NavigateEnv(gymnasium.Env):  # type: ignore[misc]
             raise RuntimeError("NavigateEnv(record=False) keeps no episode log")
         arrays = self._recorder.arrays()
         sc = self.scenario
-        outcome = self.sim.outcome or "stopped"
-        meta = run_metadata(sc, navigator_name, int(self.sim.seed), outcome, self.sim.reason)
-        return RunResult(
-            RunLog(arrays, meta), outcome, self.sim.reason, sc, navigator_name, int(self.sim.seed)
-        )
+        outcome, reason = self._outcome()
+        outcome = outcome or "stopped"
+        meta = run_metadata(sc, navigator_name, int(self.sim.seed), outcome, reason)
+        return RunResult(RunLog(arrays, meta), outcome, reason, sc, navigator_name, int(self.sim.seed))
 
 
 class NavigatorPolicy:

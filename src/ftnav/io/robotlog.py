@@ -33,7 +33,17 @@ relative to the pose of scan ``k - 1``; a scan with no ``ODOM`` between the rest
 has no measured increment.
 
 Errors: a malformed line raises :class:`LogFormatError` ``FILE: line N: REASON`` in strict mode;
-``strict=False`` skips it and counts it in :attr:`RobotLog.n_bad_lines`.
+``strict=False`` skips it and counts it in :attr:`RobotLog.n_bad_lines`. Malformed includes values
+no real log has (text logs): a non-finite number, a range over :data:`MAX_RANGE_M` (or negative in
+BreezySLAM), a pose coordinate over :data:`MAX_POSE_XY_M` or heading over
+:data:`MAX_POSE_THETA_RAD`, a scan time stamp that is negative, over :data:`MAX_TIME_S`, or more
+than :data:`MAX_TIME_BACKSTEP_S` earlier than an earlier scan's, encoder ticks over
+:data:`MAX_TICKS`, an integer of more than 19 digits.
+
+Warnings (:attr:`RobotLog.warnings`, printed by ``ftnav logs`` as ``ftnav: warning: FILE: line N:
+...``), for what real logs do have: a last line without its newline (a logger killed
+mid-write) is dropped, since it may be cut short; scan time stamps that step back by at most
+:data:`MAX_TIME_BACKSTEP_S` are kept in file order (the Intel log has four, of up to 0.86 s).
 """
 
 from __future__ import annotations
@@ -67,6 +77,17 @@ __all__ = [
     "relative",
     "BREEZY_ROBOT",
 ]
+
+
+#: Limits of a plausible text log (a value beyond one is a bad line, see the module docstring).
+MAX_RANGE_M = 1.0e4
+MAX_POSE_XY_M = 1.0e6
+MAX_POSE_THETA_RAD = 1.0e3
+MAX_TIME_S = 1.0e10  # the year 2286 as a Unix time
+MAX_TIME_BACKSTEP_S = 5.0
+MAX_TICKS = 10**15
+_MAX_INT_DIGITS = 19
+_BREEZY_EXTRA_FIELDS = 16  # fields after the ranges a BreezySLAM row may have (the real ones: 1)
 
 
 class LogFormatError(InputError):
@@ -140,6 +161,9 @@ class RobotLog:
         ``PARAM`` values / reader notes.
     n_bad_lines : int
         Lines skipped in lenient mode (``bad_examples`` keeps the first few reasons).
+    warnings : tuple of str
+        ``FILE: line N: REASON`` of what was read but is unusual (a dropped unterminated last
+        line, time stamps stepping back a little); empty for a clean log.
     """
 
     path: str
@@ -160,6 +184,7 @@ class RobotLog:
     robot: dict[str, float] = field(default_factory=dict)
     n_bad_lines: int = 0
     bad_examples: tuple[str, ...] = ()
+    warnings: tuple[str, ...] = ()
 
     @property
     def n_scans(self) -> int:
@@ -218,7 +243,7 @@ class RobotLog:
                         self.no_return[idx], self.laser, cut(self.log_pose), cut(self.odom_pose),
                         ov, self.odom_source, cut(self.ticks), cut(self.ref_pose),
                         self.ref_source, dict(self.counts), dict(self.params), dict(self.robot),
-                        self.n_bad_lines, self.bad_examples)
+                        self.n_bad_lines, self.bad_examples, self.warnings)
 
 
 # ------------------------------------------------------------------------------- pose algebra
@@ -271,11 +296,13 @@ MAX_LINE_BYTES = 64 * 2**20
 
 class _Lines:
     """Numbered text lines of a plain or gzip file, read as a stream; decoding and truncation
-    problems become :class:`LogFormatError` with the line number."""
+    problems become :class:`LogFormatError` with the line number. A last line without its
+    newline is not yielded: :attr:`cut_last_line` is its number (0: none)."""
 
     def __init__(self, path: str | os.PathLike[str]) -> None:
         self.path = str(path)
         self.lineno = 0
+        self.cut_last_line = 0
 
     def _open(self) -> tuple[IO[bytes], IO[bytes]]:
         try:
@@ -305,6 +332,10 @@ class _Lines:
                     raise LogFormatError(self.path, f"line {self.lineno + 1}",
                                          f"longer than {MAX_LINE_BYTES} bytes")
                 self.lineno += 1
+                if not chunk.endswith(b"\n"):  # only at the end of the file (length checked above)
+                    if chunk.strip():
+                        self.cut_last_line = self.lineno
+                    return
                 try:
                     text = chunk.decode("utf-8")
                 except UnicodeDecodeError:
@@ -337,28 +368,93 @@ class _Errors:
 
 
 def _floats(tok: list[str], lo: int, hi: int, what: str) -> list[float]:
+    """Fields ``lo .. hi - 1`` as finite floats (a NaN, an inf or an overflow is a bad line)."""
     out = []
     for i in range(lo, hi):
         try:
             v = float(tok[i])
         except ValueError:
             raise ValueError(f"{what}: field {i}: cannot read {tok[i][:20]!r} as a number") from None
+        if not math.isfinite(v):
+            raise ValueError(f"{what}: field {i}: not a finite number ({tok[i][:20]!r}"
+                             f"{'...' if len(tok[i]) > 20 else ''})")
         out.append(v)
     return out
 
 
-def _ranges32(vals: list[float], what: str) -> NDArray[np.float32]:
-    """Ranges as float32; a finite value float32 cannot hold is a bad line (not a warning)."""
+def _ranges32(vals: list[float], what: str, field0: int) -> NDArray[np.float32]:
+    """Ranges (fields ``field0 ..``) as float32; one over :data:`MAX_RANGE_M` is a bad line."""
     a = np.asarray(vals, dtype=np.float64)
-    big = np.isfinite(a) & (np.abs(a) > 1e30)
+    big = np.abs(a) > MAX_RANGE_M
     if big.any():
-        raise ValueError(f"{what}: range {a[big][0]:g} out of range")
+        j = int(np.argmax(big))
+        raise ValueError(f"{what}: field {field0 + j}: range {a[j]:g} m is over {MAX_RANGE_M:g} m")
     return a.astype(np.float32)
 
 
-def _finite(vals: list[float], what: str) -> None:
-    if not all(math.isfinite(v) for v in vals):
-        raise ValueError(f"{what}: non-finite pose or time value")
+def _pose(vals: list[float], what: str, field0: int, label: str) -> tuple[float, float, float]:
+    """``(x_m, y_m, theta_rad)`` from fields ``field0 .. field0 + 2``, within the plausible limits."""
+    x, y, th = vals[0], vals[1], vals[2]
+    for j, (v, lim) in enumerate(((x, MAX_POSE_XY_M), (y, MAX_POSE_XY_M), (th, MAX_POSE_THETA_RAD))):
+        if abs(v) > lim:
+            unit = "rad" if j == 2 else "m"
+            raise ValueError(f"{what}: field {field0 + j} ({label} {'xy'[j] if j < 2 else 'theta'}): "
+                             f"{v:g} {unit} is beyond +-{lim:g} {unit}")
+    return (x, y, th)
+
+
+def _time(t: float, what: str, fld: int) -> float:
+    if t < 0 or t > MAX_TIME_S:
+        raise ValueError(f"{what}: field {fld} (time stamp): {t:g} s is outside 0 .. {MAX_TIME_S:g} s")
+    return t
+
+
+class _Clock:
+    """Scan time stamps in file order: a step back of more than :data:`MAX_TIME_BACKSTEP_S`
+    below the latest so far is a bad line; smaller ones are counted for one warning."""
+
+    def __init__(self) -> None:
+        self.latest = -math.inf
+        self.n_back = 0
+        self.max_back_s = 0.0
+        self.first_back_line = 0
+
+    def check(self, t: float, what: str, fld: int, lineno: int) -> None:
+        back = self.latest - t
+        if back > MAX_TIME_BACKSTEP_S:
+            raise ValueError(f"{what}: field {fld} (time stamp): {t:.6g} s is {back:.6g} s before an "
+                             f"earlier scan's {self.latest:.6g} s (time going backwards; "
+                             f"more than {MAX_TIME_BACKSTEP_S:g} s)")
+        if back > 0:
+            self.n_back += 1
+            self.max_back_s = max(self.max_back_s, back)
+            self.first_back_line = self.first_back_line or lineno
+
+    def commit(self, t: float) -> None:
+        self.latest = max(self.latest, t)
+
+    def warning(self, path: str) -> list[str]:
+        if not self.n_back:
+            return []
+        return [f"{path}: line {self.first_back_line}: scan time stamps step back {self.n_back} "
+                f"time(s), by at most {self.max_back_s:.6g} s (kept in file order)"]
+
+
+def _cut_warning(src: _Lines) -> list[str]:
+    if not src.cut_last_line:
+        return []
+    return [f"{src.path}: line {src.cut_last_line}: the last line has no newline (cut short, e.g. "
+            "by a logger killed mid-write): dropped"]
+
+
+def _int(tokv: str, what: str) -> int:
+    """A decimal integer of at most 19 digits (a longer one is a bad line, never a big int)."""
+    digits = tokv[1:] if tokv[:1] in "+-" else tokv
+    if not digits.isdigit() or not digits.isascii():
+        raise ValueError(f"{what}: cannot read {tokv[:20]!r} as an integer")
+    if len(digits) > _MAX_INT_DIGITS:
+        raise ValueError(f"{what}: an integer of {len(digits)} digits (at most {_MAX_INT_DIGITS})")
+    return int(tokv)
 
 
 def carmen_beam_angles(n: int, start_rad: float = -math.pi / 2,
@@ -431,6 +527,7 @@ def read_carmen(path: str | os.PathLike[str], *, strict: bool = True, laser: str
     last_true: tuple[float, float, float] | None = None
     n_since = 0
     rmax_seen = 0.0
+    clock = _Clock()
     for line in src:
         if progress is not None and src.lineno % 1000 == 0:
             progress(src.lineno)
@@ -442,9 +539,7 @@ def read_carmen(path: str | os.PathLike[str], *, strict: bool = True, laser: str
             if name == "ODOM":
                 if len(tok) < 8:
                     raise ValueError(f"ODOM: expected >= 8 fields, got {len(tok)}")
-                v = _floats(tok, 1, 4, "ODOM")
-                _finite(v, "ODOM")
-                o = (v[0], v[1], v[2])
+                o = _pose(_floats(tok, 1, 4, "ODOM"), "ODOM", 1, "odometry")
                 if n_since == 0:
                     first_odom = o
                 last_odom = o
@@ -452,9 +547,7 @@ def read_carmen(path: str | os.PathLike[str], *, strict: bool = True, laser: str
             elif name == "TRUEPOS":
                 if len(tok) < 8:
                     raise ValueError(f"TRUEPOS: expected >= 8 fields, got {len(tok)}")
-                v = _floats(tok, 1, 4, "TRUEPOS")
-                _finite(v, "TRUEPOS")
-                last_true = (v[0], v[1], v[2])
+                last_true = _pose(_floats(tok, 1, 4, "TRUEPOS"), "TRUEPOS", 1, "true pose")
             elif name == "PARAM":
                 if len(tok) >= 3:
                     params[tok[1]] = tok[2]
@@ -465,7 +558,8 @@ def read_carmen(path: str | os.PathLike[str], *, strict: bool = True, laser: str
                     counts[name] = counts.get(name, 0) + 1
                     continue
                 msg = _carmen_laser(tok, name)
-                rng, pose, odom, t, g, mnt = msg
+                rng, pose, odom, t, g, mnt, t_field = msg
+                clock.check(t, name, t_field, src.lineno)
                 if geom is None:
                     geom = g
                     mount_l = mnt
@@ -474,6 +568,7 @@ def read_carmen(path: str | os.PathLike[str], *, strict: bool = True, laser: str
                 fin = rng[np.isfinite(rng)]
                 if fin.size:
                     rmax_seen = max(rmax_seen, float(fin.max()))
+                clock.commit(t)
                 t_l.append(t)
                 r_l.append(rng)
                 pose_l.append(pose)
@@ -491,7 +586,9 @@ def read_carmen(path: str | os.PathLike[str], *, strict: bool = True, laser: str
             continue
         counts[name] = counts.get(name, 0) + 1
     if not t_l:
-        raise LogFormatError(p, "", "no laser scan (FLASER, RLASER or ROBOTLASER1) in the file")
+        raise LogFormatError(p, "", "no laser scan (FLASER, RLASER or ROBOTLASER1) in the file"
+                             + (f" (line {src.cut_last_line}, the last, has no newline: dropped as cut short)"
+                                if src.cut_last_line else ""))
     assert geom is not None and mount_l is not None
     n_beams, start, fov = geom
     if max_range_m is None:
@@ -549,11 +646,12 @@ def read_carmen(path: str | os.PathLike[str], *, strict: bool = True, laser: str
     params["_laser_message"] = kind or ""
     return RobotLog(p, "carmen", np.asarray(t_l, dtype=float), ranges, no_ret, geometry, poses,
                     _chain(start_pose, inc), valid, source, None, ref, ref_source, counts,
-                    params, {}, err.n, tuple(err.examples))
+                    params, {}, err.n, tuple(err.examples),
+                    tuple(_cut_warning(src) + clock.warning(p)))
 
 
 def _carmen_laser(tok: list[str], name: str):
-    """(ranges (B,) float32, pose, odom, t, (n, start, fov), mount) of a laser line."""
+    """(ranges (B,) float32, pose, odom, t, (n, start, fov), mount, field of t) of a laser line."""
     if name in ("FLASER", "RLASER"):
         if len(tok) < 2:
             raise ValueError(f"{name}: no beam count")
@@ -566,12 +664,14 @@ def _carmen_laser(tok: list[str], name: str):
         need = 2 + nb + 6 + 1 + 1  # ranges, pose, odom, timestamp, host (logger ts optional)
         if len(tok) < need:
             raise ValueError(f"{name}: expected {need + 1} fields for {nb} beams, got {len(tok)}")
-        rng = _ranges32(_floats(tok, 2, 2 + nb, name), name)
-        v = _floats(tok, 2 + nb, 2 + nb + 7, name)
-        _finite(v[:7], name)
+        rng = _ranges32(_floats(tok, 2, 2 + nb, name), name, 2)
+        f0 = 2 + nb
+        v = _floats(tok, f0, f0 + 7, name)
+        pose = _pose(v[0:3], name, f0, "pose")
+        odom = _pose(v[3:6], name, f0 + 3, "odometry")
         yaw = math.pi if name == "RLASER" else 0.0
-        return (rng, (v[0], v[1], v[2]), (v[3], v[4], v[5]), v[6],
-                (nb, -math.pi / 2, None), (0.0, 0.0, yaw))
+        return (rng, pose, odom, _time(v[6], name, f0 + 6),
+                (nb, -math.pi / 2, None), (0.0, 0.0, yaw), f0 + 6)
     # ROBOTLASER1 type start fov res maxrange acc remission_mode n r... m rem... laser(3)
     # robot(3) tv rv fsafe ssafe turn ts host logger_ts
     if len(tok) < 10:
@@ -583,7 +683,7 @@ def _carmen_laser(tok: list[str], name: str):
         raise ValueError(f"{name}: beam count {tok[8][:20]!r} is not an integer") from None
     if nb < 1 or nb > 100000 or len(tok) < 10 + nb:
         raise ValueError(f"{name}: beam count {nb} does not fit the line ({len(tok)} fields)")
-    rng = _ranges32(_floats(tok, 9, 9 + nb, name), name)
+    rng = _ranges32(_floats(tok, 9, 9 + nb, name), name, 9)
     try:
         nrem = int(tok[9 + nb])
     except ValueError:
@@ -592,15 +692,15 @@ def _carmen_laser(tok: list[str], name: str):
     if nrem < 0 or len(tok) < base + 13:
         raise ValueError(f"{name}: expected {base + 14} fields, got {len(tok)}")
     v = _floats(tok, base, base + 12, name)
-    _finite([*v[:6], v[11]], name)
-    laser_pose = np.array(v[0:3])
-    robot_pose = np.array(v[3:6])
+    laser_pose = np.array(_pose(v[0:3], name, base, "laser pose"))
+    robot_pose = np.array(_pose(v[3:6], name, base + 3, "robot pose"))
+    _time(v[11], name, base + 11)
     m = relative(robot_pose, laser_pose)
     start, fov = hdr[0], hdr[1]
     if not (math.isfinite(start) and math.isfinite(fov) and 0 < fov <= 2 * math.pi + 1e-6):
         raise ValueError(f"{name}: bad start angle / field of view {start} {fov}")
     return (rng, (v[3], v[4], v[5]), (v[3], v[4], v[5]), v[11], (nb, start, fov),
-            (float(m[0]), float(m[1]), float(m[2])))
+            (float(m[0]), float(m[1]), float(m[2])), base + 11)
 
 
 # -------------------------------------------------------------------------------- BreezySLAM
@@ -632,6 +732,8 @@ def read_breezyslam(path: str | os.PathLike[str], *, strict: bool = True,
     t_l: list[float] = []
     tick_l: list[tuple[int, int]] = []
     r_l: list[NDArray[np.float32]] = []
+    clock = _Clock()
+    max_mm = MAX_RANGE_M * 1000.0
     for line in src:
         if progress is not None and src.lineno % 200 == 0:
             progress(src.lineno)
@@ -639,26 +741,34 @@ def read_breezyslam(path: str | os.PathLike[str], *, strict: bool = True,
         if not tok:
             continue
         try:
-            if len(tok) < 24 + nb:
-                raise ValueError(f"expected >= {24 + nb} fields, got {len(tok)}")
-            try:
-                t_us = int(tok[0])
-                left, right = int(tok[2]), int(tok[3])
-                rr = np.asarray([int(x) for x in tok[24:24 + nb]], dtype=np.float32)
-            except ValueError:
-                bad = next((x for x in [tok[0], tok[2], tok[3], *tok[24:24 + nb]]
-                            if not x.lstrip("-").isdigit()), "?")
-                raise ValueError(f"cannot read {bad[:20]!r} as an integer") from None
-            if np.any(rr < 0):
-                raise ValueError("negative range")
+            if not 24 + nb <= len(tok) <= 24 + nb + _BREEZY_EXTRA_FIELDS:
+                raise ValueError(f"expected {24 + nb} to {24 + nb + _BREEZY_EXTRA_FIELDS} fields, got {len(tok)}")
+            t_us = _int(tok[0], "field 0 (time stamp, us)")
+            t = _time(t_us * 1e-6, "scan", 0)
+            left = _int(tok[2], "field 2 (left encoder ticks)")
+            right = _int(tok[3], "field 3 (right encoder ticks)")
+            for j, v in ((2, left), (3, right)):
+                if abs(v) > MAX_TICKS:
+                    raise ValueError(f"field {j} ({'left' if j == 2 else 'right'} encoder ticks): {v} "
+                                     f"is beyond +-{MAX_TICKS:.0e}")
+            rr = np.asarray([_int(x, f"field {24 + j} (range, mm)") for j, x in enumerate(tok[24:24 + nb])],
+                            dtype=np.float64)
+            bad = (rr < 0) | (rr > max_mm)
+            if bad.any():
+                j = int(np.argmax(bad))
+                raise ValueError(f"field {24 + j} (range, mm): {int(rr[j])} is outside 0 .. {max_mm:.0f} mm")
+            clock.check(t, "scan", 0, src.lineno)
         except ValueError as e:
             err.bad(src.lineno, str(e))
             continue
+        clock.commit(t)
         t_l.append(t_us * 1e-6)
         tick_l.append((left, right))
-        r_l.append(rr / 1000.0)
+        r_l.append(rr.astype(np.float32) / 1000.0)
     if not t_l:
-        raise LogFormatError(p, "", "no scan row in the file")
+        raise LogFormatError(p, "", "no scan row in the file"
+                             + (f" (line {src.cut_last_line}, the last, has no newline: dropped as cut short)"
+                                if src.cut_last_line else ""))
     ticks = np.asarray(tick_l, dtype=np.int64)
     ranges = np.vstack(r_l).astype(np.float32)
     rmax = float(rb["range_max_m"])
@@ -670,7 +780,8 @@ def read_breezyslam(path: str | os.PathLike[str], *, strict: bool = True,
     odom = ticks_to_odometry(ticks, rb)
     return RobotLog(p, "breezyslam", np.asarray(t_l), ranges, no_ret, geom, None, odom,
                     np.ones(len(t_l), dtype=bool), "wheel encoders", ticks, None, "",
-                    {"scan": len(t_l)}, {}, rb, err.n, tuple(err.examples))
+                    {"scan": len(t_l)}, {}, rb, err.n, tuple(err.examples),
+                    tuple(_cut_warning(src) + clock.warning(p)))
 
 
 def ticks_to_odometry(ticks: NDArray[np.int64] | NDArray[np.float64], robot: dict[str, float],

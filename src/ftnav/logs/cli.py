@@ -45,6 +45,8 @@ def _read(args: argparse.Namespace):
         log = read_log(args.log, strict=not args.lenient, progress=tick)
     if log.n_bad_lines:
         print(f"skipped {log.n_bad_lines} bad lines, e.g. {log.bad_examples[0]}", file=sys.stderr)
+    for w in log.warnings:
+        print(f"ftnav: warning: {w}", file=sys.stderr)
     return log
 
 
