@@ -226,7 +226,7 @@ def test_range_too_large_for_float32_is_a_bad_line(tmp_path) -> None:
 
     p = tmp_path / "big.log"
     p.write_text("FLASER 3 1.0 1e300 2.0 0 0 0 0 0 0 1.0 host 1.0\n")
-    with pytest.raises(LogFormatError, match=r"line 1: FLASER: range 1e\+300 out of range"):
+    with pytest.raises(LogFormatError, match=r"line 1: FLASER: field 3: range 1e\+300 m is over 10000 m"):
         read_log(p)
 
 
