@@ -15,6 +15,10 @@ limit of 1 GB (``resource.setrlimit(RLIMIT_AS)``), and is classed as:
 * ``accepted``: exit 0 (accepted nonsense: every corpus file is invalid by construction);
 * ``echoed``: a clean-looking error that quotes the file's secret content.
 
+* ``warned``: a case marked ``warn`` (what real logs have: a robot log whose last line lost its
+  newline, scan time stamps stepping back by <= 5 s) exited 0 with a ``ftnav: warning: FILE: line N``
+  line on stderr, as designed (exit 0 without that line is ``accepted``).
+
 Target: 0 tracebacks, 0 hangs, 0 accepted, 0 echoed. ``--quick`` runs every 25th case, 13 cases
 over every class (about a minute on an idle 2-core machine; CLI start-up dominates). Results:
 ``benchmarks/results/robustness[_quick].json``.
@@ -710,8 +714,9 @@ def main() -> int:
         print(f"corpus: {n_all} files in {root}; running {len(cases)}", file=sys.stderr)
         results: list[dict] = []
         run_fn: Callable[[Case], dict] = run_case
-        jsonl = RESULTS / (("robustness_cases_quick" if args.quick else "robustness_cases")
-                           + ("_rerun" if args.case else "") + ".jsonl")
+        # a partial run (--only / --case) never overwrites the full run's files
+        suffix = ("_rerun" if args.case else "") + ("_only_" + args.only.replace(",", "_") if args.only else "")
+        jsonl = RESULTS / (("robustness_cases_quick" if args.quick else "robustness_cases") + suffix + ".jsonl")
         jsonl.unlink(missing_ok=True)
         with ThreadPoolExecutor(args.workers) as ex, open(jsonl, "a") as f:
             for rec in ex.map(run_fn, cases):
@@ -735,11 +740,12 @@ def main() -> int:
     print(f"tried {summary['tried']} / clean error {summary['clean']} / traceback {summary['traceback']} / "
           f"hang {summary['hang']} / accepted-nonsense {summary['accepted_nonsense']} / "
           f"echoed content {summary['echoed_content']} (and {summary['accepted_with_warning']} "
-          "accepted with a warning naming the line, as designed: a cut last line)")
+          "accepted with a warning naming the line, as designed: a cut last line, small time steps back)")
     for cls, v in per_class.items():
         print(f"  {cls:14s} {v}")
-    write_result(("robustness_quick" if args.quick else "robustness") + ("_rerun" if args.case else ""),
+    write_result(("robustness_quick" if args.quick else "robustness") + suffix,
                  {"benchmark": "hostile input corpus through the CLI (60 s timeout, 1 GB RLIMIT_AS)",
+                  "command": "python benchmarks/bench_robustness.py " + " ".join(sys.argv[1:]),
                   "machine": machine_info(), "wall_s": time.perf_counter() - t0, "summary": summary,
                   "per_class": per_class, "failures": [r for r in results if r["verdict"] not in ("clean", "warned")],
                   "cases": [{k: r[k] for k in ("class", "case", "verdict")} for r in results]})

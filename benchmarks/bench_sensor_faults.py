@@ -10,8 +10,10 @@
    a run that ends as ``sensor_fault`` (or flags a fault at any row) is a false alarm.
 
 ``--quick``: 4 random worlds. Results: ``benchmarks/results/sensor_faults[_quick].json``; each
-false-alarm run is also appended to a JSON-lines file as it
-finishes (``results/sensor_faults_runs.jsonl``), so a stopped long run still says how many it did.
+matrix case and each false-alarm run is also appended to a JSON-lines file as it finishes
+(``results/sensor_faults_matrix.jsonl``, ``results/sensor_faults_runs.jsonl``), so a stopped
+long run still says how many it did: ``--resume`` runs only the missing ones, ``--summarize``
+writes the summary of what is there without running anything.
 """
 
 from __future__ import annotations
@@ -88,6 +90,12 @@ def false_alarm_case(args: tuple[tuple, str]) -> dict:
             "wall_s": round(time.perf_counter() - t0, 2)}
 
 
+def _read_jsonl(path: Path) -> list[dict]:
+    if not path.exists():
+        return []
+    return [json.loads(ln) for ln in path.read_text().splitlines() if ln.strip()]
+
+
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
@@ -96,47 +104,75 @@ def main() -> int:
     ap.add_argument("--skip-matrix", action="store_true")
     ap.add_argument("--navigators", default=",".join(SWEEP_NAVIGATORS),
                     help="comma-separated navigators of the false-alarm sweep (default: %(default)s)")
+    ap.add_argument("--resume", action="store_true",
+                    help="keep the runs already in the JSON-lines files and run only the missing ones")
+    ap.add_argument("--summarize", action="store_true",
+                    help="run nothing: the summary of what the JSON-lines files hold (a stopped long run)")
     args = ap.parse_args()
     from bench_scale import random_specs
 
     sweep_navs = tuple(n for n in args.navigators.split(",") if n)
-
     n_worlds = args.worlds or (4 if args.quick else 80)
+    tag = "_quick" if args.quick else ""
+    jsonl = RESULTS_DIR / f"sensor_faults_runs{tag}.jsonl"
+    mjsonl = RESULTS_DIR / f"sensor_faults_matrix{tag}.jsonl"
+    keep = args.resume or args.summarize
+    if not keep:
+        jsonl.unlink(missing_ok=True)
+        if not args.skip_matrix:
+            mjsonl.unlink(missing_ok=True)
     t0 = time.perf_counter()
-    matrix: list[dict] = []
-    if not args.skip_matrix:
-        cases = [(n, f) for n in NAVIGATORS for f, _ in FAULTS]
-        with ProcessPoolExecutor(args.workers) as ex:
-            for rec in ex.map(matrix_case, cases):
-                matrix.append(rec)
-                print(f"{rec['navigator']:8s} {rec['fault']:20s} detected={rec['detected']} "
-                      f"latency={rec['latency_s']} outcome={rec['outcome']}", flush=True)
-    jsonl = RESULTS_DIR / ("sensor_faults_runs_quick.jsonl" if args.quick else "sensor_faults_runs.jsonl")
-    jsonl.unlink(missing_ok=True)
-    specs = [(s.suite, s.world_id, s.kind, s.arg) for s in random_specs(n_worlds)]
-    runs: list[dict] = []
-    with ProcessPoolExecutor(args.workers) as ex, open(jsonl, "a") as f:
-        for rec in ex.map(false_alarm_case, [(s, nav) for s in specs for nav in sweep_navs]):
-            runs.append(rec)
-            f.write(json.dumps(rec) + "\n")
-            f.flush()
+    matrix = _read_jsonl(mjsonl)
+    runs = _read_jsonl(jsonl)
+    if not args.summarize:
+        if not args.skip_matrix:
+            done = {(m["navigator"], m["fault"]) for m in matrix}
+            cases = [(n, f) for n in NAVIGATORS for f, _ in FAULTS if (n, f) not in done]
+            with ProcessPoolExecutor(args.workers) as ex, open(mjsonl, "a") as f:
+                for rec in ex.map(matrix_case, cases):
+                    matrix.append(rec)
+                    f.write(json.dumps(rec) + "\n")
+                    f.flush()
+                    print(f"{rec['navigator']:8s} {rec['fault']:20s} detected={rec['detected']} "
+                          f"latency={rec['latency_s']} outcome={rec['outcome']}", flush=True)
+        specs = [(s.suite, s.world_id, s.kind, s.arg) for s in random_specs(n_worlds)]
+        done = {(r["world"], r["navigator"]) for r in runs}
+        todo = [(s, nav) for s in specs for nav in sweep_navs if (s[1], nav) not in done]
+        with ProcessPoolExecutor(args.workers) as ex, open(jsonl, "a") as f:
+            for rec in ex.map(false_alarm_case, todo):
+                runs.append(rec)
+                f.write(json.dumps(rec) + "\n")
+                f.flush()
+    planned = n_worlds * len(sweep_navs)
+    runs = [r for r in runs if r["navigator"] in sweep_navs]
     det = [m for m in matrix if m["detected"]]
+    lat = sorted(m["latency_s"] for m in det)
+    sim_h = sum(r.get("sim_s", 0.0) for r in runs) / 3600.0
+    n_fa = sum(r["false_alarm"] for r in runs)
     summary = {
         "matrix_cases": len(matrix),
         "matrix_detected": len(det),
-        "matrix_max_latency_s": max((m["latency_s"] for m in det), default=None),
-        "matrix_within_1s": sum(1 for m in det if m["latency_s"] <= 1.0),
+        "matrix_latency_s_min_median_max": [lat[0], lat[len(lat) // 2], lat[-1]] if lat else None,
+        "matrix_max_latency_s": lat[-1] if lat else None,
+        "matrix_within_1s": sum(1 for x in lat if x <= 1.0),
+        "matrix_sensor_fault_outcomes": sum(m["outcome"] == "sensor_fault" for m in matrix),
         "matrix_collisions_after_detection": sum(m["collision_after_detection"] for m in matrix),
         "false_alarm_navigators": list(sweep_navs),
-        "false_alarm_worlds": n_worlds,
+        "false_alarm_worlds_planned": n_worlds,
+        "false_alarm_runs_planned": planned,
         "false_alarm_runs": len(runs),
-        "false_alarms": sum(r["false_alarm"] for r in runs),
-        "false_alarm_sim_s": round(sum(r.get("sim_s", 0.0) for r in runs), 1),
+        "false_alarm_worlds_done": len({r["world"] for r in runs}),
+        "false_alarms": n_fa,
+        "false_alarm_rate_per_run": n_fa / len(runs) if runs else None,
+        "false_alarm_sim_h": round(sim_h, 3),
         "false_alarm_exceptions": sum(r["outcome"] == "exception" for r in runs),
         "false_alarm_outcomes": {o: sum(r["outcome"] == o for r in runs) for o in sorted({r["outcome"] for r in runs})},
     }
+    if len(runs) < planned:
+        summary["note"] = (f"partial: {len(runs)} of the {planned} planned fault-free runs are in {jsonl.name} "
+                           "(the long run was stopped); counts are of the runs done")
     print(json.dumps(summary, indent=1))
-    write_result("sensor_faults_quick" if args.quick else "sensor_faults",
+    write_result(f"sensor_faults{tag}",
                  {"benchmark": "sensor-fault detection: fault matrix and false alarms on random worlds",
                   "command": "python benchmarks/bench_sensor_faults.py " + " ".join(sys.argv[1:]),
                   "machine": machine_info(), "wall_s": time.perf_counter() - t0, "summary": summary,
