@@ -13,8 +13,7 @@ limit of 1 GB (``resource.setrlimit(RLIMIT_AS)``), and is classed as:
 * ``traceback``: a traceback, any other exit status, or a kill by a signal (e.g. out of memory);
 * ``hang``: still running after 60 s;
 * ``accepted``: exit 0 (accepted nonsense: every corpus file is invalid by construction);
-* ``echoed``: a clean-looking error that quotes the file's secret content.
-
+* ``echoed``: a clean-looking error that quotes the file's secret content;
 * ``warned``: a case marked ``warn`` (what real logs have: a robot log whose last line lost its
   newline, scan time stamps stepping back by <= 5 s) exited 0 with a ``ftnav: warning: FILE: line N``
   line on stderr, as designed (exit 0 without that line is ``accepted``).

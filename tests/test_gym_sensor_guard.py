@@ -43,7 +43,7 @@ def test_agent_actions_are_overridden_and_the_episode_truncated() -> None:
     obs, info = env.reset(seed=0)
     assert "sensor_fault" not in info
     flagged_at = None
-    for k in range(400):  # an agent that keeps turning on the spot, whatever it sees
+    for _ in range(400):  # an agent that keeps turning on the spot, whatever it sees
         obs, r, term, trunc, info = env.step(np.array([0.0, 0.5], np.float32))
         if flagged_at is None and "sensor_fault" in info:
             flagged_at = info["t_s"]
