@@ -116,3 +116,11 @@ def test_cli_prints_the_warning_and_exits_0(tmp_path):
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     assert f"ftnav: warning: {p}: line 2: the last line has no newline" in r.stderr
+
+
+def test_other_line_readers_keep_an_unterminated_last_line(tmp_path):
+    from ftnav.logs.trajectory import read_relations
+
+    p = tmp_path / "r.relations"
+    p.write_text("1.0 2.0 0.5 0 0 0 0 0.1\n2.0 3.0 0.5 0 0 0 0 0.2")  # no newline at the end
+    assert read_relations(p).shape == (2, 5)

@@ -296,12 +296,13 @@ MAX_LINE_BYTES = 64 * 2**20
 
 class _Lines:
     """Numbered text lines of a plain or gzip file, read as a stream; decoding and truncation
-    problems become :class:`LogFormatError` with the line number. A last line without its
-    newline is not yielded: :attr:`cut_last_line` is its number (0: none)."""
+    problems become :class:`LogFormatError` with the line number. With ``drop_cut_last``, a
+    last line without its newline is not yielded: :attr:`cut_last_line` is its number (0: none)."""
 
-    def __init__(self, path: str | os.PathLike[str]) -> None:
+    def __init__(self, path: str | os.PathLike[str], drop_cut_last: bool = False) -> None:
         self.path = str(path)
         self.lineno = 0
+        self.drop_cut_last = drop_cut_last
         self.cut_last_line = 0
 
     def _open(self) -> tuple[IO[bytes], IO[bytes]]:
@@ -332,7 +333,7 @@ class _Lines:
                     raise LogFormatError(self.path, f"line {self.lineno + 1}",
                                          f"longer than {MAX_LINE_BYTES} bytes")
                 self.lineno += 1
-                if not chunk.endswith(b"\n"):  # only at the end of the file (length checked above)
+                if self.drop_cut_last and not chunk.endswith(b"\n"):  # only at the end of the file
                     if chunk.strip():
                         self.cut_last_line = self.lineno
                     return
@@ -506,7 +507,7 @@ def read_carmen(path: str | os.PathLike[str], *, strict: bool = True, laser: str
     (True, [0.1, 0.0, 0.0])
     """
     p = str(path)
-    src = _Lines(p)
+    src = _Lines(p, drop_cut_last=True)
     err = _Errors(p, strict)
     counts: dict[str, int] = {}
     params: dict[str, str] = {}
@@ -727,7 +728,7 @@ def read_breezyslam(path: str | os.PathLike[str], *, strict: bool = True,
     p = str(path)
     rb = dict(BREEZY_ROBOT if robot is None else robot)
     nb = int(rb["n_beams"])
-    src = _Lines(p)
+    src = _Lines(p, drop_cut_last=True)
     err = _Errors(p, strict)
     t_l: list[float] = []
     tick_l: list[tuple[int, int]] = []
