@@ -106,6 +106,7 @@ def main() -> int:
                     help="comma-separated navigators of the false-alarm sweep (default: %(default)s)")
     ap.add_argument("--resume", action="store_true",
                     help="keep the runs already in the JSON-lines files and run only the missing ones")
+    ap.add_argument("--skip-sweep", action="store_true", help="only the fault matrix")
     ap.add_argument("--summarize", action="store_true",
                     help="run nothing: the summary of what the JSON-lines files hold (a stopped long run)")
     args = ap.parse_args()
@@ -137,7 +138,7 @@ def main() -> int:
                           f"latency={rec['latency_s']} outcome={rec['outcome']}", flush=True)
         specs = [(s.suite, s.world_id, s.kind, s.arg) for s in random_specs(n_worlds)]
         done = {(r["world"], r["navigator"]) for r in runs}
-        todo = [(s, nav) for s in specs for nav in sweep_navs if (s[1], nav) not in done]
+        todo = [] if args.skip_sweep else [(s, nav) for s in specs for nav in sweep_navs if (s[1], nav) not in done]
         with ProcessPoolExecutor(args.workers) as ex, open(jsonl, "a") as f:
             for rec in ex.map(false_alarm_case, todo):
                 runs.append(rec)

@@ -11,6 +11,7 @@ from hypothesis.extra import numpy as hnp
 
 from ftnav.control.base import Command, Observation
 from ftnav.diagnosis.sensor_faults import (
+    SensorFaultConfig,
     SensorFaultMonitor,
     scan_summary,
     scan_summary_reference,
@@ -250,3 +251,20 @@ def test_a_nan_in_the_simulated_scan_is_caught(monkeypatch):
     r = run(load_scenario("default"), seed=0)
     assert r.outcome == "invariant_violation"
     assert r.reason == "step 5 (t=0.50 s): laser scan has 1 NaN ranges"
+
+
+def test_a_moving_obstacle_over_half_the_scan_is_not_encoder_motion():
+    # the robot is at rest; an obstacle close by fills 55 % of the beams (one block, as in the
+    # sweep's two false alarms) and moves 0.1 m per period; the rest of the scan is still: no
+    # fault (the median of the range changes would say the scan moved)
+    n = BASE.size
+    block = np.arange(int(0.55 * n))
+    for q, expect in ((0.5, "encoder_scan_disagree"), (SensorFaultConfig().scan_motion_quantile, None)):
+        m = SensorFaultMonitor(0.23, 0.1, SensorFaultConfig(scan_motion_quantile=q), laser_noise_std_m=0.005)
+        rng = np.random.default_rng(4)
+        out = None
+        for k in range(20):
+            r = _noisy(rng).copy()
+            r[block] = 0.5 + 0.1 * (k % 10)
+            out = m.update(_obs(0.1 * k, r)) or out
+        assert (out.cause if out else None) == expect, (q, out)

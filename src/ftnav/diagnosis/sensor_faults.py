@@ -18,8 +18,13 @@ each over consecutive control periods so one odd reading is not an alarm:
   ``yaw_disagree_rad + 4 sqrt(2) sigma_heading`` (a stuck or slipping encoder).
 * **encoders vs scan motion**: the encoders report less than ``encoder_still_m`` of wheel travel
   since a scan at least ``scan_min_periods`` (at most ``scan_window_periods``) periods old, while
-  the median range change since that scan of the beams valid in both exceeds
-  ``scan_motion_m + 3 sqrt(2) sigma_laser`` (both encoders stuck while the robot drives straight).
+  the range change since that scan of the beams valid in both exceeds
+  ``scan_motion_m + 3 sqrt(2) sigma_laser`` at its ``scan_motion_quantile`` (0.25: three beams in
+  four changed; both encoders stuck while the robot drives straight). Not the median: a moving
+  obstacle passing close to a robot at rest can cover half the field of view (two false alarms
+  in the fault-free sweep, ``benchmarks/bench_sensor_faults.py``); ego-motion changes nearly
+  every beam (driving straight by ``d``, a wall beam at bearing ``b`` changes by about
+  ``d cos b``).
 
 :class:`SensorFaultGuard` is what the simulation loop uses: once the monitor reports a fault it
 replaces every navigator's command by a stop until the robot is at rest (or ``brake_time_s``
@@ -63,6 +68,7 @@ class SensorFaultConfig:
     scan_window_periods: int = 15
     scan_min_periods: int = 3
     scan_motion_m: float = 0.03
+    scan_motion_quantile: float = 0.25
     encoder_still_m: float = 0.004
     brake_time_s: float = 3.0
     rest_speed_mps: float = 0.005
@@ -74,6 +80,8 @@ class SensorFaultConfig:
                 raise ValueError(f"SensorFaultConfig.{name} must be >= 1")
         if not 0.0 < self.invalid_fraction <= 1.0:
             raise ValueError("SensorFaultConfig.invalid_fraction must be in (0, 1]")
+        if not 0.0 <= self.scan_motion_quantile <= 1.0:
+            raise ValueError("SensorFaultConfig.scan_motion_quantile must be in [0, 1]")
 
 
 _EMPTY = np.zeros(0)
@@ -271,13 +279,13 @@ class SensorFaultMonitor:
                     both = (np.isfinite(old) & (old >= old_min) & ~old_nr & np.isfinite(r)
                             & (r >= scan.range_min_m) & ~no_ret) if old.shape == r.shape else None
                     if both is not None and np.count_nonzero(both) >= c.min_returns:
-                        motion = float(np.median(np.abs(r[both] - old[both])))
+                        motion = float(np.quantile(np.abs(r[both] - old[both]), c.scan_motion_quantile))
                         tel["scan_motion_m"] = motion
                         if motion > self.scan_threshold_m:
                             found = ("encoder_scan_disagree",
                                      f"encoders report {self._travel_m - t0:.3f} m of wheel travel over "
                                      f"{(len(self._scans) - 1 - j) * dt:.1f} s while the scan moved {motion:.2f} m "
-                                     "(median range change)")
+                                     f"({100 * (1 - c.scan_motion_quantile):.0f}% of the beams changed more)")
         # -- the depth row
         row = obs.depth
         if row is not None:
