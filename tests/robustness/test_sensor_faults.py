@@ -11,7 +11,6 @@ from hypothesis.extra import numpy as hnp
 
 from ftnav.control.base import Command, Observation
 from ftnav.diagnosis.sensor_faults import (
-    SensorFaultConfig,
     SensorFaultMonitor,
     scan_summary,
     scan_summary_reference,
@@ -253,18 +252,41 @@ def test_a_nan_in_the_simulated_scan_is_caught(monkeypatch):
     assert r.reason == "step 5 (t=0.50 s): laser scan has 1 NaN ranges"
 
 
-def test_a_moving_obstacle_over_half_the_scan_is_not_encoder_motion():
-    # the robot is at rest; an obstacle close by fills 55 % of the beams (one block, as in the
-    # sweep's two false alarms) and moves 0.1 m per period; the rest of the scan is still: no
-    # fault (the median of the range changes would say the scan moved)
+def test_a_moving_obstacle_over_half_the_scan_is_not_encoder_motion(monkeypatch):
+    # the robot is at rest; an obstacle close by fills 55 % of the beams (one block from the
+    # right end, as in the sweep's two false alarms) and moves 0.1 m per period; the rest of the
+    # scan is still: no fault, though the median of all range changes says the scan moved
     n = BASE.size
     block = np.arange(int(0.55 * n))
-    for q, expect in ((0.5, "encoder_scan_disagree"), (SensorFaultConfig().scan_motion_quantile, None)):
-        m = SensorFaultMonitor(0.23, 0.1, SensorFaultConfig(scan_motion_quantile=q), laser_noise_std_m=0.005)
+
+    def run_monitor():
+        m = SensorFaultMonitor(0.23, 0.1, laser_noise_std_m=0.005)
         rng = np.random.default_rng(4)
         out = None
         for k in range(20):
             r = _noisy(rng).copy()
             r[block] = 0.5 + 0.1 * (k % 10)
             out = m.update(_obs(0.1 * k, r)) or out
-        assert (out.cause if out else None) == expect, (q, out)
+        return out, m
+
+    out, m = run_monitor()
+    assert out is None and m.telemetry["scan_motion_m"] > m.scan_threshold_m
+    # the same scans with the change on both sides (as ego-motion makes it) are a fault
+    block = np.r_[np.arange(int(0.3 * n)), n - 1 - np.arange(int(0.3 * n))]
+    out, _ = run_monitor()
+    assert out is not None and out.cause == "encoder_scan_disagree"
+
+
+def test_scan_motion_needs_commanded_travel_when_commands_are_known():
+    from ftnav.control.base import Command
+
+    def run_monitor(v_mps):
+        m = SensorFaultMonitor(0.23, 0.1, laser_noise_std_m=0.005)
+        out = None
+        for k in range(10):  # walls approach at 0.3 m/s, the encoders report no travel
+            out = m.update(_obs(0.1 * k, BASE - 0.03 * k), command=Command(v_mps, 0.0, "test")) or out
+        return out
+
+    assert run_monitor(0.0) is None  # told to stand still: the world moved, not the robot
+    out = run_monitor(0.3)
+    assert out is not None and out.cause == "encoder_scan_disagree" and "commanded travel" in out.detail

@@ -18,13 +18,16 @@ each over consecutive control periods so one odd reading is not an alarm:
   ``yaw_disagree_rad + 4 sqrt(2) sigma_heading`` (a stuck or slipping encoder).
 * **encoders vs scan motion**: the encoders report less than ``encoder_still_m`` of wheel travel
   since a scan at least ``scan_min_periods`` (at most ``scan_window_periods``) periods old, while
-  the range change since that scan of the beams valid in both exceeds
-  ``scan_motion_m + 3 sqrt(2) sigma_laser`` at its ``scan_motion_quantile`` (0.25: three beams in
-  four changed; both encoders stuck while the robot drives straight). Not the median: a moving
-  obstacle passing close to a robot at rest can cover half the field of view (two false alarms
-  in the fault-free sweep, ``benchmarks/bench_sensor_faults.py``); ego-motion changes nearly
-  every beam (driving straight by ``d``, a wall beam at bearing ``b`` changes by about
-  ``d cos b``).
+  the median range change since that scan of the beams valid in both exceeds
+  ``scan_motion_m + 3 sqrt(2) sigma_laser`` over the whole scan *and* over each side (bearing
+  below and above 0, each with ``min_returns`` such beams), and, when the commands are known
+  (:class:`SensorFaultGuard` passes them), the commanded wheel travel over that time is at
+  least ``frozen_motion_m``: both encoders stuck while the robot drives. Ego-motion changes both
+  sides (driving straight by ``d``, a wall beam at bearing ``b`` changes by about ``d cos b``);
+  a moving obstacle passing close to a robot at rest can cover half the field of view or more.
+  The fault-free sweep of ``benchmarks/bench_sensor_faults.py`` had two such false alarms with
+  the median alone (~53 % of the beams changed, in one block); the side test removes one, and
+  the commanded travel the other (the robot had been told to stand still).
 
 :class:`SensorFaultGuard` is what the simulation loop uses: once the monitor reports a fault it
 replaces every navigator's command by a stop until the robot is at rest (or ``brake_time_s``
@@ -68,7 +71,6 @@ class SensorFaultConfig:
     scan_window_periods: int = 15
     scan_min_periods: int = 3
     scan_motion_m: float = 0.03
-    scan_motion_quantile: float = 0.25
     encoder_still_m: float = 0.004
     brake_time_s: float = 3.0
     rest_speed_mps: float = 0.005
@@ -80,8 +82,7 @@ class SensorFaultConfig:
                 raise ValueError(f"SensorFaultConfig.{name} must be >= 1")
         if not 0.0 < self.invalid_fraction <= 1.0:
             raise ValueError("SensorFaultConfig.invalid_fraction must be in (0, 1]")
-        if not 0.0 <= self.scan_motion_quantile <= 1.0:
-            raise ValueError("SensorFaultConfig.scan_motion_quantile must be in [0, 1]")
+
 
 
 _EMPTY = np.zeros(0)
@@ -195,14 +196,26 @@ class SensorFaultMonitor:
         self._scans: deque[tuple[float, NDArray[np.float64], NDArray[np.bool_], float]] = deque(
             maxlen=c.scan_window_periods + 1)
         self._travel_m = 0.0
+        self._cmd_travel_m = 0.0  # cumulative commanded wheel travel (m), when commands are given
+        self._cmd_given = False
+        self._cmd_at_scan: deque[float] = deque(maxlen=c.scan_window_periods + 1)
         self.telemetry: dict[str, Any] = {"fault": False, "cause": "", "laser_invalid_frac": 0.0,
                                           "depth_invalid_frac": 0.0, "yaw_disagree_rad": 0.0,
                                           "scan_motion_m": 0.0, "same_scans": 0}
 
-    def update(self, obs: Observation, laser_stamp_s: float | None = None) -> SensorFaultReport | None:
-        """Check one observation; ``laser_stamp_s`` is the scan's own time stamp when known."""
+    def update(self, obs: Observation, laser_stamp_s: float | None = None,
+               command: Command | None = None) -> SensorFaultReport | None:
+        """Check one observation; ``laser_stamp_s`` is the scan's own time stamp when known;
+        ``command`` the command of the period that led to it (None: unknown, e.g. the first; a
+        monitor never given one judges the scan motion without it)."""
         if self.fault is not None:
             return self.fault
+        if command is not None:
+            self._cmd_given = True
+            vl = command.v_mps - 0.5 * self.wheel_base_m * command.w_radps
+            vr = command.v_mps + 0.5 * self.wheel_base_m * command.w_radps
+            if math.isfinite(vl) and math.isfinite(vr):
+                self._cmd_travel_m += (abs(vl) + abs(vr)) * self.control_dt_s
         c, tel, t = self.config, self.telemetry, float(obs.t_s)
         found: tuple[str, str] | None = None
         dt = self.control_dt_s
@@ -268,6 +281,7 @@ class SensorFaultMonitor:
             self._prev_ranges = r
             # -- encoders against scan-to-scan motion (only while the encoders report no travel)
             self._scans.append((self._travel_m, r, no_ret, float(scan.range_min_m)))
+            self._cmd_at_scan.append(self._cmd_travel_m)
             tel["scan_motion_m"] = 0.0
             if found is None and not same and len(self._scans) > c.scan_min_periods:
                 # the oldest scan since which the encoders report (almost) no wheel travel
@@ -279,13 +293,23 @@ class SensorFaultMonitor:
                     both = (np.isfinite(old) & (old >= old_min) & ~old_nr & np.isfinite(r)
                             & (r >= scan.range_min_m) & ~no_ret) if old.shape == r.shape else None
                     if both is not None and np.count_nonzero(both) >= c.min_returns:
-                        motion = float(np.quantile(np.abs(r[both] - old[both]), c.scan_motion_quantile))
+                        change = np.abs(r[both] - old[both])
+                        motion = float(np.median(change))
                         tel["scan_motion_m"] = motion
                         if motion > self.scan_threshold_m:
-                            found = ("encoder_scan_disagree",
-                                     f"encoders report {self._travel_m - t0:.3f} m of wheel travel over "
-                                     f"{(len(self._scans) - 1 - j) * dt:.1f} s while the scan moved {motion:.2f} m "
-                                     f"({100 * (1 - c.scan_motion_quantile):.0f}% of the beams changed more)")
+                            left = np.asarray(scan.angles_rad, dtype=np.float64)[both] > 0.0
+                            n_left = int(np.count_nonzero(left))
+                            sides = (float(np.median(change[~left])), float(np.median(change[left]))) if (
+                                min(n_left, change.size - n_left) >= c.min_returns) else None
+                            told_m = self._cmd_travel_m - self._cmd_at_scan[j]
+                            told = not self._cmd_given or told_m >= c.frozen_motion_m
+                            if sides is not None and min(sides) > self.scan_threshold_m and told:
+                                told_txt = f"; commanded travel {told_m:.2f} m" if self._cmd_given else ""
+                                found = ("encoder_scan_disagree",
+                                         f"encoders report {self._travel_m - t0:.3f} m of wheel travel over "
+                                         f"{(len(self._scans) - 1 - j) * dt:.1f} s while the scan moved "
+                                         f"{motion:.2f} m (median range change; right {sides[0]:.2f} m, "
+                                         f"left {sides[1]:.2f} m{told_txt})")
         # -- the depth row
         row = obs.depth
         if row is not None:
@@ -315,6 +339,7 @@ class SensorFaultGuard:
         self.monitor = monitor
         self.detected_at_s: float | None = None
         self._t_s = 0.0
+        self._last_cmd: Command | None = None  # the command that led to the next observation
 
     @classmethod
     def for_scenario(cls, scenario: Any, config: SensorFaultConfig | None = None) -> SensorFaultGuard:
@@ -333,12 +358,15 @@ class SensorFaultGuard:
 
     def command(self, obs: Observation, nav_step: Any) -> Command:
         self._t_s = float(obs.t_s)
-        fault = self.monitor.update(obs)
+        fault = self.monitor.update(obs, command=self._last_cmd)
         if fault is None:
-            return nav_step(obs)  # type: ignore[no-any-return]
+            cmd: Command = nav_step(obs)
+            self._last_cmd = cmd
+            return cmd
         if self.detected_at_s is None:
             self.detected_at_s = fault.t_s
-        return Command(0.0, 0.0, f"sensor_fault:{fault.cause}")
+        self._last_cmd = Command(0.0, 0.0, f"sensor_fault:{fault.cause}")
+        return self._last_cmd
 
     def done(self, t_s: float, wheel_speeds_mps: NDArray[np.float64]) -> bool:
         if self.detected_at_s is None:
