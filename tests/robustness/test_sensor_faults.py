@@ -252,29 +252,34 @@ def test_a_nan_in_the_simulated_scan_is_caught(monkeypatch):
     assert r.reason == "step 5 (t=0.50 s): laser scan has 1 NaN ranges"
 
 
-def test_a_moving_obstacle_over_half_the_scan_is_not_encoder_motion(monkeypatch):
+def test_a_moving_obstacle_over_half_the_scan_is_not_encoder_motion():
     # the robot is at rest; an obstacle close by fills 55 % of the beams (one block from the
-    # right end, as in the sweep's two false alarms) and moves 0.1 m per period; the rest of the
-    # scan is still: no fault, though the median of all range changes says the scan moved
+    # right end, as in the sweep's false alarms) and moves 0.1 m per period; the rest of the scan
+    # is still: the median of all range changes says the scan moved, yet no fault when the
+    # commands (standing still) are known, or with the side test
+    from ftnav.control.base import Command
+    from ftnav.diagnosis.sensor_faults import SensorFaultConfig
+
     n = BASE.size
     block = np.arange(int(0.55 * n))
 
-    def run_monitor():
-        m = SensorFaultMonitor(0.23, 0.1, laser_noise_std_m=0.005)
+    def run_monitor(config=None, command=None):
+        m = SensorFaultMonitor(0.23, 0.1, config, laser_noise_std_m=0.005)
         rng = np.random.default_rng(4)
         out = None
         for k in range(20):
             r = _noisy(rng).copy()
             r[block] = 0.5 + 0.1 * (k % 10)
-            out = m.update(_obs(0.1 * k, r)) or out
-        return out, m
+            out = m.update(_obs(0.1 * k, r), command=command) or out
+        return out
 
-    out, m = run_monitor()
-    assert out is None and m.telemetry["scan_motion_m"] > m.scan_threshold_m
-    # the same scans with the change on both sides (as ego-motion makes it) are a fault
+    assert run_monitor().cause == "encoder_scan_disagree"  # neither: the median alone
+    assert run_monitor(command=Command(0.0, 0.0, "wait")) is None
+    sides = SensorFaultConfig(scan_motion_both_sides=True)
+    assert run_monitor(sides) is None
+    # with the change on both sides (as ego-motion makes it) the side test does not object
     block = np.r_[np.arange(int(0.3 * n)), n - 1 - np.arange(int(0.3 * n))]
-    out, _ = run_monitor()
-    assert out is not None and out.cause == "encoder_scan_disagree"
+    assert run_monitor(sides).cause == "encoder_scan_disagree"
 
 
 def test_scan_motion_needs_commanded_travel_when_commands_are_known():

@@ -19,15 +19,14 @@ each over consecutive control periods so one odd reading is not an alarm:
 * **encoders vs scan motion**: the encoders report less than ``encoder_still_m`` of wheel travel
   since a scan at least ``scan_min_periods`` (at most ``scan_window_periods``) periods old, while
   the median range change since that scan of the beams valid in both exceeds
-  ``scan_motion_m + 3 sqrt(2) sigma_laser`` over the whole scan *and* over each side (bearing
-  below and above 0, each with ``min_returns`` such beams), and, when the commands are known
+  ``scan_motion_m + 3 sqrt(2) sigma_laser``, and, when the commands are known
   (:class:`SensorFaultGuard` passes them), the commanded wheel travel over that time is at
-  least ``frozen_motion_m``: both encoders stuck while the robot drives. Ego-motion changes both
-  sides (driving straight by ``d``, a wall beam at bearing ``b`` changes by about ``d cos b``);
-  a moving obstacle passing close to a robot at rest can cover half the field of view or more.
-  The fault-free sweep of ``benchmarks/bench_sensor_faults.py`` had two such false alarms with
-  the median alone (~53 % of the beams changed, in one block); the side test removes one, and
-  the commanded travel the other (the robot had been told to stand still).
+  least ``frozen_motion_m``: both encoders stuck while the robot drives. A moving obstacle
+  passing close to a robot at rest can cover half the field of view or more: the fault-free
+  sweep of ``benchmarks/bench_sensor_faults.py`` had three such false alarms with the median
+  alone, all with the robot told to stand still. ``scan_motion_both_sides`` (off) also asks
+  for the median change on each side of the scan (bearing below and above 0): it removes a
+  one-sided block without commands, but missed goto's stuck encoders in the fault matrix.
 
 :class:`SensorFaultGuard` is what the simulation loop uses: once the monitor reports a fault it
 replaces every navigator's command by a stop until the robot is at rest (or ``brake_time_s``
@@ -71,6 +70,7 @@ class SensorFaultConfig:
     scan_window_periods: int = 15
     scan_min_periods: int = 3
     scan_motion_m: float = 0.03
+    scan_motion_both_sides: bool = False
     encoder_still_m: float = 0.004
     brake_time_s: float = 3.0
     rest_speed_mps: float = 0.005
@@ -303,6 +303,8 @@ class SensorFaultMonitor:
                                 min(n_left, change.size - n_left) >= c.min_returns) else None
                             told_m = self._cmd_travel_m - self._cmd_at_scan[j]
                             told = not self._cmd_given or told_m >= c.frozen_motion_m
+                            if not c.scan_motion_both_sides:
+                                sides = (motion, motion)
                             if sides is not None and min(sides) > self.scan_threshold_m and told:
                                 told_txt = f"; commanded travel {told_m:.2f} m" if self._cmd_given else ""
                                 found = ("encoder_scan_disagree",
