@@ -12,7 +12,8 @@
 ``--quick``: 4 random worlds. Results: ``benchmarks/results/sensor_faults[_quick].json``; each
 matrix case and each false-alarm run is also appended to a JSON-lines file as it finishes
 (``results/sensor_faults_matrix.jsonl``, ``results/sensor_faults_runs.jsonl``), so a stopped
-long run still says how many it did: ``--resume`` runs only the missing ones, ``--summarize``
+long run still says how many it did: ``--resume`` runs only the missing ones, ``--rerun-alarms``
+reruns the false alarms with the current code, ``--summarize``
 writes the summary of what is there without running anything.
 """
 
@@ -107,6 +108,10 @@ def main() -> int:
     ap.add_argument("--resume", action="store_true",
                     help="keep the runs already in the JSON-lines files and run only the missing ones")
     ap.add_argument("--skip-sweep", action="store_true", help="only the fault matrix")
+    ap.add_argument("--rerun-alarms", action="store_true",
+                    help="rerun (with the current code) the runs of the JSON-lines file that were false alarms or "
+                         "raised, replacing their records (the old record kept under 'previous'): valid after a "
+                         "change that can only remove alarms, since a run is the same until the guard first fires")
     ap.add_argument("--summarize", action="store_true",
                     help="run nothing: the summary of what the JSON-lines files hold (a stopped long run)")
     args = ap.parse_args()
@@ -139,6 +144,18 @@ def main() -> int:
         specs = [(s.suite, s.world_id, s.kind, s.arg) for s in random_specs(n_worlds)]
         done = {(r["world"], r["navigator"]) for r in runs}
         todo = [] if args.skip_sweep else [(s, nav) for s in specs for nav in sweep_navs if (s[1], nav) not in done]
+        if args.rerun_alarms:
+            by_id = {s[1]: s for s in specs}
+            again = [i for i, r in enumerate(runs) if r["false_alarm"] or r["outcome"] == "exception"]
+            with ProcessPoolExecutor(args.workers) as ex:
+                for i, rec in zip(again, ex.map(false_alarm_case, [(by_id[runs[i]["world"]], runs[i]["navigator"])
+                                                                   for i in again]), strict=True):
+                    rec["previous"] = {k: v for k, v in runs[i].items() if k != "previous"}
+                    runs[i] = rec
+                    print(f"rerun {rec['world']} {rec['navigator']}: {rec['outcome']} "
+                          f"(was {rec['previous']['outcome']})", flush=True)
+            jsonl.write_text("".join(json.dumps(r) + "\n" for r in runs))
+            todo = []
         with ProcessPoolExecutor(args.workers) as ex, open(jsonl, "a") as f:
             for rec in ex.map(false_alarm_case, todo):
                 runs.append(rec)
@@ -178,7 +195,7 @@ def main() -> int:
                   "command": "python benchmarks/bench_sensor_faults.py " + " ".join(sys.argv[1:]),
                   "machine": machine_info(), "wall_s": time.perf_counter() - t0, "summary": summary,
                   "matrix": matrix, "false_alarm_runs": [r for r in runs if r["false_alarm"] or
-                                                         r["outcome"] == "exception"]})
+                                                         r["outcome"] == "exception" or "previous" in r]})
     return 0
 
 
