@@ -5,7 +5,7 @@ same ``sensor_fault`` endings, reasons and logs per robot, and the kernel agains
 import numpy as np
 import pytest
 
-from ftnav.control.base import Observation
+from ftnav.control.base import Command, Observation
 from ftnav.diagnosis.sensor_faults import SensorFaultGuard
 from ftnav.scenario import load_scenario, scenario_from_dict
 from ftnav.sensors.types import LaserScan
@@ -81,6 +81,11 @@ def test_monitor_kernel_equals_the_monitor_on_random_observations():
     base = rng.uniform(0.5, 3.0, (n, m))
     heading = np.zeros(n)
     kinds = np.arange(n) % 5  # 0 healthy, 1 turn without encoders, 2 NaN scans, 3 frozen, 4 scans move
+    # the first half gets commands (as SensorFaultGuard passes its last one); of the "scans move"
+    # robots among them, 9 and 19 are told to stand still: no encoder_scan_disagree for those
+    told = np.arange(n) < n // 2
+    still = np.isin(np.arange(n), (9, 19))
+    prev: list[Command | None] = [None] * n
     causes = set()
     for k in range(40):
         t = 0.1 * k
@@ -106,9 +111,16 @@ def test_monitor_kernel_equals_the_monitor_on_random_observations():
         for i in range(n):
             scan = LaserScan(ranges[i].copy(), angles, no_ret[i].copy(), lz.range_min_m, lz.range_max_m, 0.0)
             obs = Observation(t, np.zeros(3), np.zeros(3), wheels[i].copy(), float(heading[i]), scan)
-            f = singles[i].monitor.update(obs)
+            f = singles[i].monitor.update(obs, command=prev[i])
             assert bool(faulted[i]) == (f is not None), (k, i)
             if f is not None:
                 assert guard.report(i) == str(f), (k, i)
                 causes.add(f.cause)
+        v = np.where(still, 0.0, rng.uniform(0.1, 0.4, n))
+        w = np.where(still, 0.0, rng.uniform(-0.3, 0.3, n))
+        guard.commanded(v, w, np.flatnonzero(told))
+        prev = [Command(float(v[i]), float(w[i]), "") if told[i] else None for i in range(n)]
     assert causes == {"encoder_heading_disagree", "invalid_laser", "frozen_laser", "encoder_scan_disagree"}, causes
+    # told to stand still: no encoders-vs-scan alarm (their ranges go negative later: invalid_laser)
+    assert [guard.cause(i) for i in (4, 14, 24)] == ["encoder_scan_disagree"] * 3
+    assert [guard.cause(i) for i in (9, 19)] == ["invalid_laser"] * 2

@@ -779,9 +779,11 @@ def run_batch(
                 if on_decide is not None:
                     on_decide(i, navs[i], float(cmd.v_mps), float(cmd.w_radps), cmd.mode)
             mode = modes[i]
-            if mode.startswith("abort"):
+            if mode.startswith("abort"):  # as run(): a navigator that stops the run
                 outcome = "unreachable" if "unreachable" in mode else "stopped"
                 reason = mode.partition(":")[2] or mode
+                if mode.startswith("abort:stuck"):  # its own no-progress detection
+                    outcome, reason = "stuck", reason.partition(":")[2].strip() or reason
             _obs_row(rows[i], sim, i, v[i], w[i], mode)
             if outcome:
                 for key in ("wheel_cmd_mps", "wheel_sent_mps", "wheel_actual_mps"):
@@ -791,6 +793,8 @@ def run_batch(
                 running[i] = False
                 continue
             go[i] = True
+        if guard is not None:
+            guard.commanded(v, w, idx)  # the command that leads to the next observation
         sim.step(v, w, go)
         for i in np.flatnonzero(go).tolist():
             r = rows[i]

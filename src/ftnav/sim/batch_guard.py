@@ -38,8 +38,9 @@ _HEAD, _LASER, _FROZEN, _SCAN = 4, 2, 0, 5  # SENSOR_FAULT_CAUSES indices of the
  _C_WIN, _C_SCAN_MIN, _C_STILL) = range(13)
 _NC = 13
 # columns of the per-robot state table ``fs`` (N, _NF)
-(_F_PREV_HEAD, _F_HAS_HEAD, _F_HAS_PREV, _F_SAME, _F_MOVED, _F_TURNED, _F_BAD, _F_ENC, _F_HSUM, _F_TRAVEL) = range(10)
-_NF = 10
+(_F_PREV_HEAD, _F_HAS_HEAD, _F_HAS_PREV, _F_SAME, _F_MOVED, _F_TURNED, _F_BAD, _F_ENC, _F_HSUM, _F_TRAVEL,
+ _F_CMD_TRAVEL, _F_CMD_GIVEN) = range(12)
+_NF = 12
 
 
 @njit(cache=True)
@@ -58,22 +59,30 @@ def _median(x, n):  # pragma: no cover - numba
 
 
 @njit(cache=True)
-def monitor_batch(active, t_s, wheel_meas, heading, ranges, no_return, n_beams, range_min, cpar, fs, yaw, yaw_head,
-                  yaw_n, sc_travel, sc_r, sc_nr, sc_min, sc_head, sc_n, prev, fault, fault_t,
+def monitor_batch(active, t_s, wheel_meas, heading, ranges, no_return, n_beams, range_min, cmd, has_cmd, cpar, fs,
+                  yaw, yaw_head, yaw_n, sc_travel, sc_cmd, sc_r, sc_nr, sc_min, sc_head, sc_n, prev, fault, fault_t,
                   fault_num):  # pragma: no cover - numba
     """``SensorFaultMonitor.update`` for every robot of ``active`` ``(N,)`` without a fault yet.
 
     Inputs: ``t_s`` ``(N,)``, ``wheel_meas`` ``(N, 2)`` (m/s), ``heading`` ``(N,)`` (rad),
     ``ranges`` / ``no_return`` ``(N, M)``, ``n_beams`` ``(N,)``, ``range_min`` ``(N,)`` (m),
-    ``cpar`` ``(N, 13)`` thresholds. State: ``fs`` ``(N, 10)``, the yaw ring ``yaw`` ``(N, W, 2)``,
-    the scan ring ``sc_*`` ``(N, S + 1, ...)``, ``prev`` ``(N, M)`` the last scan. Outputs:
-    ``fault`` ``(N,)`` cause index + 1 (0: none), ``fault_t`` ``(N,)``, ``fault_num`` ``(N, 3)`` the
-    numbers of the detail string."""
+    ``cmd`` ``(N, 2)`` the (v m/s, w rad/s) command of the period that led to this observation,
+    valid where ``has_cmd`` ``(N,)``, ``cpar`` ``(N, 13)`` thresholds. State: ``fs`` ``(N, 12)``,
+    the yaw ring ``yaw`` ``(N, W, 2)``, the scan ring ``sc_*`` ``(N, S + 1, ...)`` (``sc_cmd``: the
+    commanded travel at each scan), ``prev`` ``(N, M)`` the last scan. Outputs: ``fault`` ``(N,)``
+    cause index + 1 (0: none), ``fault_t`` ``(N,)``, ``fault_num`` ``(N, 4)`` the numbers of the
+    detail string."""
     for i in range(active.shape[0]):
         if not active[i] or fault[i] != 0:
             continue
         found = -1
         dt = cpar[i, _C_DT]
+        if has_cmd[i]:  # the commanded wheel travel, as the monitor sums it
+            fs[i, _F_CMD_GIVEN] = 1.0
+            vl = cmd[i, 0] - 0.5 * cpar[i, _C_BASE] * cmd[i, 1]
+            vr = cmd[i, 0] + 0.5 * cpar[i, _C_BASE] * cmd[i, 1]
+            if math.isfinite(vl) and math.isfinite(vr):
+                fs[i, _F_CMD_TRAVEL] += (abs(vl) + abs(vr)) * dt
         wl = wheel_meas[i, 0]
         wr = wheel_meas[i, 1]
         wheels_ok = math.isfinite(wl) and math.isfinite(wr)
@@ -157,6 +166,7 @@ def monitor_batch(active, t_s, wheel_meas, heading, ranges, no_return, n_beams, 
             sc_n[i] -= 1
         k = (sc_head[i] + sc_n[i]) % cap
         sc_travel[i, k] = fs[i, _F_TRAVEL]
+        sc_cmd[i, k] = fs[i, _F_CMD_TRAVEL]
         for j in range(m):
             sc_r[i, k, j] = ranges[i, j]
             sc_nr[i, k, j] = no_return[i, j]
@@ -183,11 +193,14 @@ def monitor_batch(active, t_s, wheel_meas, heading, ranges, no_return, n_beams, 
                         nd += 1
                 if nd >= cpar[i, _C_MIN_RET]:
                     motion = _median(diffs, nd)
-                    if motion > cpar[i, _C_SCAN]:
+                    told_m = fs[i, _F_CMD_TRAVEL] - sc_cmd[i, e]
+                    told = fs[i, _F_CMD_GIVEN] == 0.0 or told_m >= cpar[i, _C_FROZEN_M]
+                    if motion > cpar[i, _C_SCAN] and told:
                         found = _SCAN
                         fault_num[i, 0] = tr - sc_travel[i, e]
                         fault_num[i, 1] = (n_sc - 1 - j) * dt
                         fault_num[i, 2] = motion
+                        fault_num[i, 3] = told_m
         if found >= 0:
             fault[i] = found + 1
             fault_t[i] = t_s[i]
@@ -206,6 +219,9 @@ class BatchSensorGuard:
         n = len(scenarios)
         self.n = n
         cfg = config or SensorFaultConfig()
+        if cfg.scan_motion_both_sides:
+            raise ValueError("BatchSensorGuard: SensorFaultConfig.scan_motion_both_sides is not batched "
+                             "(run these scenarios with run())")
         self.config = cfg
         self.cpar = np.zeros((n, _NC))
         for i, sc in enumerate(scenarios):
@@ -228,6 +244,7 @@ class BatchSensorGuard:
         self.yaw_head = np.zeros(n, dtype=np.int64)
         self.yaw_n = np.zeros(n, dtype=np.int64)
         self.sc_travel = np.zeros((n, s))
+        self.sc_cmd = np.zeros((n, s))
         self.sc_r = np.zeros((n, s, m))
         self.sc_nr = np.zeros((n, s, m), dtype=np.bool_)
         self.sc_min = np.zeros((n, s))
@@ -236,23 +253,35 @@ class BatchSensorGuard:
         self.prev = np.zeros((n, m))
         self.fault = np.zeros(n, dtype=np.int64)
         self.fault_t = np.zeros(n)
-        self.fault_num = np.zeros((n, 3))
+        self.fault_num = np.zeros((n, 4))
         self.t_end = np.zeros(n)
+        self.cmd = np.zeros((n, 2))  # the last command per robot (v m/s, w rad/s), see commanded()
+        self.has_cmd = np.zeros(n, dtype=np.bool_)
 
     def reset(self, indices: Sequence[int] | NDArray[np.int64] | None = None) -> None:
         """Forget the history of robots ``indices`` (default: all), as ``SensorFaultMonitor.reset``."""
         idx = np.arange(self.n) if indices is None else np.asarray(indices, dtype=np.int64)
-        for a in (self.fs, self.yaw_head, self.yaw_n, self.sc_head, self.sc_n, self.fault, self.fault_t):
+        for a in (self.fs, self.yaw_head, self.yaw_n, self.sc_head, self.sc_n, self.fault, self.fault_t,
+                  self.has_cmd):
             a[idx] = 0
+
+    def commanded(self, v_mps: NDArray[np.float64], w_radps: NDArray[np.float64],
+                  robots: Sequence[int] | NDArray[np.int64]) -> None:
+        """Record the commands ``(N,)`` sent to ``robots`` this step: the next :meth:`update`
+        passes them to the checks as ``SensorFaultGuard`` passes its last command."""
+        idx = np.asarray(robots, dtype=np.int64)
+        self.cmd[idx, 0] = np.asarray(v_mps, dtype=float)[idx]
+        self.cmd[idx, 1] = np.asarray(w_radps, dtype=float)[idx]
+        self.has_cmd[idx] = True
 
     def update(self, sim: Any, active: NDArray[np.bool_]) -> NDArray[np.bool_]:
         """Check the current observations of ``sim``'s robots ``active`` ``(N,)``; returns the
         robots ``(N,)`` with a fault (now or before), whose command must be :meth:`mode`'s stop."""
         monitor_batch(np.asarray(active, dtype=np.bool_), sim.t_s, sim.wheel_meas,
                       np.ascontiguousarray(sim.est_pose[:, 2]), sim.laser_ranges_m, sim.laser_no_return,
-                      self.n_beams, self.range_min, self.cpar, self.fs, self.yaw, self.yaw_head, self.yaw_n,
-                      self.sc_travel, self.sc_r, self.sc_nr, self.sc_min, self.sc_head, self.sc_n, self.prev,
-                      self.fault, self.fault_t, self.fault_num)
+                      self.n_beams, self.range_min, self.cmd, self.has_cmd, self.cpar, self.fs, self.yaw,
+                      self.yaw_head, self.yaw_n, self.sc_travel, self.sc_cmd, self.sc_r, self.sc_nr, self.sc_min,
+                      self.sc_head, self.sc_n, self.prev, self.fault, self.fault_t, self.fault_num)
         return self.fault != 0
 
     def cause(self, i: int) -> str:
@@ -267,7 +296,7 @@ class BatchSensorGuard:
     def report(self, i: int) -> str:
         """``str(SensorFaultReport)`` of robot ``i``'s fault (the single monitor's text)."""
         c = self.cause(i)
-        a, b, d = (float(x) for x in self.fault_num[i])
+        a, b, d, told = (float(x) for x in self.fault_num[i])
         if c == "encoder_heading_disagree":
             detail = f"encoders imply {a:+.2f} rad of turn over {b:.1f} s, the heading sensor {d:+.2f} rad"
         elif c == "invalid_laser":
@@ -275,8 +304,9 @@ class BatchSensorGuard:
         elif c == "frozen_laser":
             detail = f"{int(a)} identical scans while the robot moved {b:.2f} m and turned {d:.2f} rad"
         elif c == "encoder_scan_disagree":
+            told_txt = f"; commanded travel {told:.2f} m" if self.fs[i, _F_CMD_GIVEN] else ""
             detail = (f"encoders report {a:.3f} m of wheel travel over {b:.1f} s while the scan moved {d:.2f} m "
-                      "(median range change)")
+                      f"(median range change; right {d:.2f} m, left {d:.2f} m{told_txt})")
         else:
             return ""
         return f"{c} at t={float(self.fault_t[i]):.2f} s: {detail}"
