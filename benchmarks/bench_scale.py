@@ -58,12 +58,19 @@ def main() -> int:
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--barn", default=None)
     ap.add_argument("--navigators", default=",".join(NAVIGATORS))
+    ap.add_argument("--n-random", type=int, default=None,
+                    help="random worlds (seeds 5000 + i; default 80, --quick 8); half of them with a moving obstacle")
+    ap.add_argument("--n-noise", type=int, default=None, help="worlds per noise factor (default 20, --quick 3)")
+    ap.add_argument("--barn-worlds", default=None,
+                    help="BARN selection, e.g. 'public' or '0:300:30' (default all 300, --quick the first 10)")
+    ap.add_argument("--out", default=None, help="records folder (default benchmarks/results/scale_runs[_quick])")
+    ap.add_argument("--label", default="", help="result name suffix: scale[_quick][_LABEL].json")
     ap.add_argument("--accept-other-builds", action="store_true",
                     help="keep run records made by another ftnav build (the builds are listed in the result)")
     args = ap.parse_args()
     navs = [n for n in args.navigators.split(",") if n]
-    n_random = 8 if args.quick else 80
-    n_noise = 3 if args.quick else 20
+    n_random = args.n_random if args.n_random is not None else (8 if args.quick else 80)
+    n_noise = args.n_noise if args.n_noise is not None else (3 if args.quick else 20)
     barn = args.barn or os.environ.get("FTNAV_BARN_DIR")
     if barn is None:
         cand = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "barn"
@@ -72,9 +79,12 @@ def main() -> int:
     jobs += noise_jobs(n_noise, navs)
     barn_worlds = []
     if barn:
-        barn_worlds = suite_worlds("barn", 10 if args.quick else None, barn)
+        if args.barn_worlds is not None:
+            barn_worlds = suite_worlds("barn", None, barn, select=args.barn_worlds)
+        else:
+            barn_worlds = suite_worlds("barn", 10 if args.quick else None, barn)
         jobs += [Job(w, nav, 0, FaultSpec(), barn) for w in barn_worlds for nav in navs]
-    out = RESULTS_DIR / ("scale_runs_quick" if args.quick else "scale_runs")
+    out = Path(args.out) if args.out else RESULTS_DIR / ("scale_runs_quick" if args.quick else "scale_runs")
     from ftnav.experiments.batch import build_id, load_records
 
     keys = {j.key for j in jobs}
@@ -131,9 +141,13 @@ def main() -> int:
         ],
     )
     write_result(
-        "scale_quick" if args.quick else "scale",
+        ("scale_quick" if args.quick else "scale") + (f"_{args.label}" if args.label else ""),
         {
             "benchmark": "scale checks: navigators x worlds, outcome rates",
+            "command": " ".join(sys.argv),
+            "sizes": {"random_worlds": n_random, "noise_worlds_per_factor": n_noise,
+                      "barn_worlds": [w.arg for w in barn_worlds]},
+            "load_average_at_end": list(os.getloadavg()),
             "machine": machine_info(),
             "runs": len(recs),
             "wall_s": wall,
