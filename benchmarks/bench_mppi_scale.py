@@ -9,7 +9,11 @@ Each run is classified (from the ground truth, *after* the run; no navigator rea
 
 * a collision is ``dynamic`` when the true footprint is clear of every static obstacle at the
   end (so it hit the moving one), else ``static``; a dynamic collision is ``predicted`` when
-  the navigator's laser tracker predicted at least one moving obstacle on that step;
+  the navigator's laser tracker predicted at least one moving obstacle on that step; the
+  robot's own motion then is recorded too: ``robot_motion`` is ``stationary`` when its last
+  command before the collision had ``|v| < 0.02 m/s``, ``backing`` when ``v <= -0.02 m/s``,
+  else ``forward`` (the collision is counted either way: an obstacle that hits a stopped robot
+  is a collision like any other);
 * ``false_track_steps``: in the static worlds, control steps on which the tracker predicted a
   moving obstacle (there is none): every one is a false track;
 * the rest as the run ends (``timeout``, ``stuck``, ``unreachable``, ...).
@@ -100,6 +104,8 @@ def run_one(args: tuple[Any, str, int, dict[str, Any]]) -> dict[str, Any]:
         if not dynamic_world and n > 0:
             state["false"] += 1
         state["pose"] = np.asarray(st.pose_true, dtype=float).copy()
+        if not st.final:
+            state["v_cmd"] = float(st.cmd.v_mps)
         return False
 
     t0 = time.perf_counter()
@@ -128,6 +134,9 @@ def run_one(args: tuple[Any, str, int, dict[str, Any]]) -> dict[str, Any]:
         rec["static_clearance_m"] = float(static_clear)
         if kind == "dynamic":
             rec["predicted"] = state["pred_last"] > 0
+        v = float(state.get("v_cmd", 0.0))
+        rec["robot_v_mps"] = v
+        rec["robot_motion"] = "stationary" if abs(v) < 0.02 else ("backing" if v < 0 else "forward")
     return rec
 
 
@@ -147,6 +156,8 @@ def summarize(runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
                    "collision_dynamic": sum(r.get("collision_kind") == "dynamic" for r in coll) / n,
                    "collision_static": sum(r.get("collision_kind") == "static" for r in coll) / n,
                    "dynamic_collisions_predicted": sum(bool(r.get("predicted")) for r in coll),
+                   "collisions_robot_stationary": sum(r.get("robot_motion") == "stationary" for r in coll),
+                   "collisions_robot_backing": sum(r.get("robot_motion") == "backing" for r in coll),
                    "outcomes": dict(sorted(c.items())),
                    "mean_time_s_successes": (sum(r["time_s"] for r in rs if r["outcome"] == "goal_reached")
                                              / max(c["goal_reached"], 1)),
@@ -226,7 +237,8 @@ def main() -> int:
         for i, rec in enumerate(ex.map(run_one, jobs)):
             runs.append(rec)
             save(False)  # a partial result survives an interrupted run
-            extra = f" {rec.get('collision_kind', '')}" + (" predicted" if rec.get("predicted") else "")
+            extra = (f" {rec.get('collision_kind', '')}" + (" predicted" if rec.get("predicted") else "")
+                     + (f" robot {rec['robot_motion']}" if "robot_motion" in rec else ""))
             print(f"[{i + 1}/{len(jobs)}] {rec['world']} s{rec['seed']} {rec['navigator']}: {rec['outcome']}{extra}"
                   f" t={rec['time_s']:.0f}s ft={rec['false_track_steps']} wall={rec['wall_s']:.0f}s",
                   file=sys.stderr, flush=True)

@@ -214,3 +214,89 @@ def test_a_crossing_obstacle_is_still_tracked_with_range_noise():
     assert all(len(mov) == 1 for _, mov, _, _ in rows[first:])
     _, mov, truth, _ = rows[-1]
     assert np.hypot(*(mov[0].state[:2] - truth[0][0])) < 0.15
+
+
+# ------------------------------------------------------------------ out of view, inflation
+
+
+def _bearing_rel(pose, c):
+    from ftnav.geometry import wrap_to_pi
+
+    return abs(float(wrap_to_pi(np.arctan2(c[1] - pose[1], c[0] - pose[0]) - pose[2])))
+
+
+def _drive_then_turn(tracker):
+    """Watch an obstacle cross 1.5 m ahead for 4 s, then turn away from it in place (the laser
+    sees 200 degrees) and wait: per scan (t, true pose, moving tracks, truth centre)."""
+    sc = _scenario([_crossing(2.0, 0.8, 3.5, 0.1)], obstacles=[])
+    sim = Simulator(sc)
+    obs = sim.reset(0)
+    out = []
+    for k in range(90):
+        tracker.update(obs.t_s, obs.pose, obs.laser)
+        d = sc.world.dynamic[0]
+        out.append((obs.t_s, sim.pose.copy(), tracker.moving_tracks(), np.array(d.shape_at(obs.t_s).center_m)))
+        cmd = Command(0.0, 1.2) if 40 <= k < 66 else Command(0.0, 0.0)  # about half a turn
+        obs, done = sim.step(cmd)
+        assert not done, sim.reason
+    return out
+
+
+def test_an_obstacle_in_the_blind_sector_is_coasted_only_with_coasting_on():
+    """The robot turns its back on a tracked crossing obstacle. With ``coast_unseen_s`` the
+    track stays predicted, near the truth, while it is out of view; without it, it is dropped
+    about a second after it leaves the field of view."""
+    on = _drive_then_turn(Tracker(TrackerConfig(coast_unseen_s=4.0)))
+    off = _drive_then_turn(Tracker(TrackerConfig()))
+    assert on[39][2] and off[39][2]  # tracked before the turn
+    left = next(k for k, (_, pose, _, c) in enumerate(on) if k > 40 and _bearing_rel(pose, c) > np.radians(110))
+    t_left = on[left][0]
+    # a while later the obstacle is still out of view, behind the robot
+    late = [k for k in range(left, len(on)) if 1.5 <= on[k][0] - t_left <= 3.0]
+    assert late and all(_bearing_rel(on[k][1], on[k][3]) > np.radians(110) for k in late)
+    for k in late:
+        assert len(on[k][2]) == 1, f"coasting track lost at t={on[k][0]:.1f}"
+        assert np.hypot(*(on[k][2][0].state[:2] - on[k][3])) < 0.2  # constant velocity carries it
+        assert not off[k][2], f"without coasting a track is still predicted at t={off[k][0]:.1f}"
+
+
+def test_coasting_ends_after_coast_unseen_s():
+    rows = _drive_then_turn(Tracker(TrackerConfig(coast_unseen_s=1.0)))
+    left = next(k for k, (_, pose, _, c) in enumerate(rows) if k > 40 and _bearing_rel(pose, c) > np.radians(110))
+    assert all(not r[2] for r in rows if r[0] - rows[left][0] > 2.0)
+
+
+def test_a_place_seen_empty_still_counts_misses_with_coasting_on():
+    """Coasting is for what the laser cannot see: a track whose predicted place is in view and
+    empty is deleted as before (the obstacle vanishes while the robot looks at it)."""
+    dyn = dict(_crossing(2.0, 0.8, 3.5, 0.1), disappear_s=4.0)
+    sc = _scenario([dyn], obstacles=[])
+    tr = Tracker(TrackerConfig(coast_unseen_s=4.0))
+    sim = Simulator(sc)
+    obs = sim.reset(0)
+    seen_before = False
+    for _ in range(60):
+        tr.update(obs.t_s, obs.pose, obs.laser)
+        if 3.5 <= obs.t_s < 4.0:
+            seen_before |= bool(tr.moving_tracks())
+        if obs.t_s > 5.5:
+            assert not tr.moving_tracks(), f"track of a vanished obstacle kept at t={obs.t_s:.1f}"
+        obs, _ = sim.step(Command(0.0, 0.0))
+    assert seen_before
+
+
+def test_velocity_aware_inflation_grows_with_the_prediction_time_and_is_capped():
+    sc = _scenario([_crossing(2.0, 0.8, 3.5, 0.1)], obstacles=[])
+    plain, infl = Tracker(TrackerConfig()), Tracker(TrackerConfig(predict_sigma_k=2.0, max_inflation_m=0.1))
+    sim = Simulator(sc)
+    obs = sim.reset(0)
+    for _ in range(40):
+        plain.update(obs.t_s, obs.pose, obs.laser)
+        infl.update(obs.t_s, obs.pose, obs.laser)
+        obs, _ = sim.step(Command(0.0, 0.0))
+    a, b = plain.predict(30, 0.1), infl.predict(30, 0.1)
+    assert a.shape == b.shape == (30, 1, 3)
+    np.testing.assert_array_equal(a[:, :, :2], b[:, :, :2])  # the centres are unchanged
+    extra = b[:, 0, 2] - a[:, 0, 2]
+    assert np.all(extra > 0) and np.all(np.diff(extra) >= -1e-12) and extra[-1] > extra[0]
+    assert np.all(extra <= 0.1 + 1e-12)

@@ -243,9 +243,17 @@ def scaled_to_speed(cfg: MPPIControllerConfig) -> MPPIControllerConfig:
                                gamma=cfg.gamma * k)
 
 
+TRACKER_COAST_UNSEEN_S = 4.0
+"""MPPI's trackers coast a moving track this long out of the laser's view (``TrackerConfig.coast_unseen_s``)."""
+TRACKER_PREDICT_SIGMA_K = 1.0
+"""... and inflate each predicted disc by this many standard deviations (``predict_sigma_k``)."""
+
+
 def tracker_config(context: NavContext) -> Any:
     """The laser tracker's :class:`~ftnav.perception.tracking.TrackerConfig` for a task: the
-    defaults with the laser's range noise (so static surfaces' scattered returns make no track).
+    defaults with the laser's range noise (so static surfaces' scattered returns make no track),
+    out-of-view coasting (``TRACKER_COAST_UNSEEN_S``) and velocity-aware inflation
+    (``TRACKER_PREDICT_SIGMA_K``; the DWA navigator keeps the plain defaults).
 
     >>> from ftnav.robot.diffdrive import preset
     >>> from ftnav.sensors.types import LaserConfig
@@ -257,7 +265,8 @@ def tracker_config(context: NavContext) -> Any:
     from ftnav.perception.tracking import TrackerConfig
 
     noise = float(getattr(context.laser, "noise_std_m", 0.0) or 0.0) if context.laser is not None else 0.0
-    return TrackerConfig(range_noise_std_m=noise if math.isfinite(noise) and noise > 0 else 0.0)
+    return TrackerConfig(range_noise_std_m=noise if math.isfinite(noise) and noise > 0 else 0.0,
+                         coast_unseen_s=TRACKER_COAST_UNSEEN_S, predict_sigma_k=TRACKER_PREDICT_SIGMA_K)
 
 
 def braked_command(last: tuple[float, float], brake: tuple[float, float]) -> tuple[float, float]:

@@ -60,6 +60,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from ftnav.errors import InputError
+from ftnav.geometry import wrap_to_pi
 from ftnav.sensors.types import LaserScan
 from ftnav.world.grid import Grid
 
@@ -146,6 +147,25 @@ class TrackerConfig:
         Without a map, a confirmed track is predicted only while one of its clusters of the
         last this many scans showed motion (as a birth must): a static obstacle's track never
         does, even when its centre slides.
+    coast_unseen_s : float
+        Out-of-view coasting (s); 0 (the default): off. When > 0, a confirmed track that
+        :meth:`Tracker.moving_tracks` would predict is *not missed* on a scan that could not
+        have seen it: its predicted disc is not wholly inside the field of view (two beam
+        steps in from its edges), or its near side is beyond ``max_range_m - range_edge_m``,
+        or a beam across it returns more than ``cluster_gap_m`` short of its near side
+        (hidden). It coasts at constant velocity, stays predicted (its motion evidence does
+        not age while unseen) and is deleted ``coast_unseen_s`` after its last cluster. A scan
+        that sees the place empty counts a miss as before. Without it an obstacle that came
+        round into the laser's blind sector (the paper robot's 200-degree laser) was forgotten
+        1 s later while it kept coming.
+    predict_sigma_k : float
+        Velocity-aware inflation (0, the default: off): :meth:`Tracker.predict` adds
+        ``k sigma(t)`` to each predicted radius, ``sigma(t)^2`` the largest eigenvalue of the
+        position covariance propagated ``t`` ahead by the constant-velocity model (so it grows
+        with the velocity's uncertainty, the prediction time and the time a coasting track has
+        gone unseen), at most ``max_inflation_m``.
+    max_inflation_m : float
+        Cap of that inflation (m).
     range_noise_std_m : float
         The laser's range noise (m), when known (a navigator passes its laser's). A static
         surface's returns scatter by it about the surface, some into cells other beams saw
@@ -183,6 +203,9 @@ class TrackerConfig:
     occlusion_gap_m: float = 0.3
     evidence_memory_scans: int = 10
     range_noise_std_m: float = 0.0
+    coast_unseen_s: float = 0.0
+    predict_sigma_k: float = 0.0
+    max_inflation_m: float = 0.3
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -197,7 +220,7 @@ class TrackerConfig:
                 raise InputError(_SRC, name, f"must be > 0, got {getattr(self, name)}")
         for name in ("centre_offset_fraction", "map_match_m", "free_margin_m", "range_edge_m",
                      "moving_speed_mps", "evidence_cells", "min_travel_m", "range_noise_std_m",
-                     "occlusion_gap_m"):
+                     "occlusion_gap_m", "coast_unseen_s", "predict_sigma_k", "max_inflation_m"):
             if getattr(self, name) < 0:
                 raise InputError(_SRC, name, f"must be >= 0, got {getattr(self, name)}")
         for name in ("min_cluster_points", "min_free_views", "min_dynamic_points", "n_confirm",
@@ -470,6 +493,7 @@ class Tracker:
         self.ids_: list[int] = []
         self.born_: list[NDArray[np.float64]] = []  # (2,) birth positions
         self.evidence_scan_: list[int] = []  # the last scan whose cluster showed motion
+        self.last_hit_t_: list[float] = []  # time of the last cluster (s)
         self.n_scans_ = 0
         self.last_clusters_: NDArray[np.float64] = np.zeros((0, 3))
         self.map_dist_: NDArray[np.float64] | None = None
@@ -630,7 +654,8 @@ class Tracker:
                     self.evidence_scan_[int(i)] = self.n_scans_
                 assigned_tracks.add(int(i))
                 used[j] = True
-        self._miss_all(assigned_tracks)
+        coasting = self._coasting(scan, pose, sensor, assigned_tracks) if cfg.coast_unseen_s > 0 else set()
+        self._miss_all(assigned_tracks, coasting)
         # births
         for j, (centre, radius, members) in enumerate(clusters):
             if used[j] or not self._shows_motion(maybe_moving[kept[members]]):
@@ -707,17 +732,62 @@ class Tracker:
         self.radius_[i] = (1.0 - a) * self.radius_[i] + a * radius
         self.hits_[i] += 1
         self.misses_[i] = 0
+        self.last_hit_t_[i] = float(self.t_s_) if self.t_s_ is not None else 0.0
 
-    def _miss_all(self, assigned: set[int]) -> None:
+    def _coasting(self, scan: LaserScan, pose: NDArray[np.float64], sensor: NDArray[np.float64],
+                  assigned: set[int]) -> set[int]:
+        """Indices of the unassigned tracks that coast on this scan (``coast_unseen_s``): moving
+        ones that the scan could not have seen."""
+        cfg = self.config
+        moving = {tr.track_id for tr in self.moving_tracks()}
+        cand = [i for i in range(len(self.x_)) if i not in assigned and self.ids_[i] in moving]
+        if not cand:
+            return set()
+        r = np.asarray(scan.ranges_m, dtype=float).ravel()
+        a = np.asarray(scan.angles_rad, dtype=float).ravel()
+        nr = np.asarray(scan.no_return, dtype=bool).ravel()
+        if r.size < 2 or a.shape != r.shape or nr.shape != r.shape:
+            return set(cand)
+        step = float(np.max(np.abs(np.diff(a))))
+        full = float(np.ptp(a)) >= 2.0 * np.pi * (1.0 - 1.5 / r.size)
+        lo, hi = float(np.min(a)), float(np.max(a))
+        limit = min(float(scan.range_max_m), cfg.max_range_m) - cfg.range_edge_m
+        with np.errstate(invalid="ignore"):
+            rng = np.where(nr | ~np.isfinite(r), np.inf, r)
+        out: set[int] = set()
+        for i in cand:
+            d = self.x_[i][:2] - sensor
+            dist = float(np.hypot(*d))
+            rad = float(self.radius_[i])
+            if dist <= rad or dist - rad > limit:
+                out.add(i)
+                continue
+            b = float(wrap_to_pi(float(np.arctan2(d[1], d[0])) - pose[2]))
+            half = float(np.arcsin(min(1.0, rad / dist)))
+            if not full and (b - half < lo + 2.0 * step or b + half > hi - 2.0 * step):
+                out.add(i)  # not wholly in view
+                continue
+            span = np.abs(wrap_to_pi(a - b)) <= half
+            if np.any(rng[span] < dist - rad - cfg.cluster_gap_m):
+                out.add(i)  # behind a nearer return
+        return out
+
+    def _miss_all(self, assigned: set[int], coasting: set[int] | frozenset[int] = frozenset()) -> None:
         cfg = self.config
         keep = []
+        t = float(self.t_s_) if self.t_s_ is not None else 0.0
         for i in range(len(self.x_)):
+            if i in coasting:
+                self.evidence_scan_[i] += 1  # motion evidence does not age while unseen
+                keep.append(t - self.last_hit_t_[i] <= cfg.coast_unseen_s)
+                continue
             if i not in assigned:
                 self.misses_[i] += 1
             confirmed = self.hits_[i] >= cfg.n_confirm
             limit = cfg.max_misses if confirmed else 1
             keep.append(self.misses_[i] < limit or (i in assigned))
-        for name in ("x_", "P_", "radius_", "hits_", "misses_", "ids_", "born_", "evidence_scan_"):
+        for name in ("x_", "P_", "radius_", "hits_", "misses_", "ids_", "born_", "evidence_scan_",
+                     "last_hit_t_"):
             lst = getattr(self, name)
             setattr(self, name, [v for v, k in zip(lst, keep, strict=True) if k])
 
@@ -732,6 +802,7 @@ class Tracker:
         self.ids_.append(self.next_id_)
         self.born_.append(np.array(z[:2], dtype=float))
         self.evidence_scan_.append(self.n_scans_)
+        self.last_hit_t_.append(float(self.t_s_) if self.t_s_ is not None else 0.0)
         self.next_id_ += 1
 
     # -- output ------------------------------------------------------------------------------
@@ -772,6 +843,16 @@ class Tracker:
         out[:, :, 0] = s[None, :, 0] + tk[:, None] * s[None, :, 2]
         out[:, :, 1] = s[None, :, 1] + tk[:, None] * s[None, :, 3]
         out[:, :, 2] = np.array([tr.radius_m for tr in mov])[None, :]
+        k = self.config.predict_sigma_k
+        if k > 0:
+            for m, tr in enumerate(mov):
+                P = tr.covariance
+                for j, tj in enumerate(tk):  # position covariance t ahead: F P F^T (Q left out)
+                    pxx = P[0, 0] + 2 * tj * P[0, 2] + tj * tj * P[2, 2]
+                    pyy = P[1, 1] + 2 * tj * P[1, 3] + tj * tj * P[3, 3]
+                    pxy = P[0, 1] + tj * (P[0, 3] + P[2, 1]) + tj * tj * P[2, 3]
+                    lam = 0.5 * (pxx + pyy) + float(np.sqrt(0.25 * (pxx - pyy) ** 2 + pxy * pxy))
+                    out[j, m, 2] += min(k * float(np.sqrt(max(lam, 0.0))), self.config.max_inflation_m)
         return out
 
     def telemetry(self) -> dict[str, Any]:
