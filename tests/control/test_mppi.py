@@ -385,14 +385,21 @@ def test_navigator_predicts_and_avoids_a_crossing_obstacle():
     speed, t_meet = 0.15, 7.0
     dyn = [{"shape": {"type": "circle", "center": [1.5, speed * t_meet], "radius": 0.15}, "appear_s": 0.0,
             "path": [[1.5, speed * t_meet], [1.5, -2.0]], "speed_mps": speed}]
-    seen = []
+    seen, gap = [], []
 
     def on_step(st):
         seen.append(len(st.navigator.tracker_.moving_tracks()))
+        c = np.array(st.scenario.world.dynamic[0].shape_at(st.obs.t_s).center_m)
+        gap.append(float(np.hypot(*(st.pose_true[:2] - c))) - 0.15 - st.scenario.robot.radius_m)
 
     res = run(_probe_scenario(0.3, dyn), make_navigator("mppi", {"batch_size": 400}), seed=0, on_step=on_step)
     assert res.outcome == "goal_reached", res.reason
     assert max(seen) == 1  # the obstacle was tracked and predicted, nothing else
+    # avoided with room to spare, and predicted well before the closest approach
+    k_close = int(np.argmin(gap))
+    assert gap[k_close] > 0.05, gap[k_close]
+    first = seen.index(1)
+    assert first < k_close - 10, (first, k_close)
     blind = run(_probe_scenario(0.3, dyn), make_navigator("mppi", {"batch_size": 400, "predict_obstacles": False}),
                 seed=0)
     assert blind.outcome == "collision", blind.reason
@@ -414,3 +421,19 @@ def test_planned_mppi_follows_at_the_thesis_speed():
     assert t_follow > 15.0
     x = res.log["pose_true"][:, 0]
     assert x[-1] > 0.5 * 0.03 * t_follow, (x[-1], t_follow)
+
+
+def test_mppi_trackers_coast_out_of_view_and_inflate_while_dwa_keeps_the_defaults():
+    """The MPPI navigator's and follower's trackers keep a moving track through the laser's
+    blind sector and inflate its predictions (``tracker_config``); DWA's is unchanged."""
+    from ftnav.control.mppi import TRACKER_COAST_UNSEEN_S, TRACKER_PREDICT_SIGMA_K
+    from ftnav.perception.tracking import TrackerConfig
+
+    sc = _probe_scenario(0.3)
+    nav = make_navigator("mppi", {"batch_size": 100})
+    res = run(sc.with_overrides(time_limit_s=0.3), nav, seed=0, record_telemetry=False)
+    assert res.outcome in ("timeout", "goal_reached")
+    cfg = nav.tracker_.config
+    assert TRACKER_COAST_UNSEEN_S > 0 and TRACKER_PREDICT_SIGMA_K > 0
+    assert cfg.coast_unseen_s == TRACKER_COAST_UNSEEN_S and cfg.predict_sigma_k == TRACKER_PREDICT_SIGMA_K
+    assert TrackerConfig().coast_unseen_s == 0.0 and TrackerConfig().predict_sigma_k == 0.0
