@@ -191,6 +191,33 @@ def thesis_run() -> int:
     return 0
 
 
+def merge_results(paths: list[Path], label: str) -> int:
+    """The union of the runs of several result files (module docstring, ``--merge``)."""
+    runs: list[dict[str, Any]] = []
+    seen: set[tuple[str, str]] = set()
+    parts = []
+    for p in paths:
+        d = json.loads(p.read_text())
+        parts.append({"file": p.name, "command": d.get("command"), "build": d.get("build"),
+                      "complete": d.get("complete"), "runs": len(d["runs"]), "wall_s": d.get("wall_s")})
+        for r in d["runs"]:
+            k = (r["world"], r["navigator"])
+            if k not in seen:
+                seen.add(k)
+                runs.append(r)
+    runs.sort(key=lambda r: (r["seed"], r["navigator"]))
+    summary = summarize(runs)
+    from _common import machine_info as _mi
+
+    write_result(f"mppi_scale_{label}", {
+        "benchmark": "mppi and planned + mppi on the scale check's random worlds, failures classified (merged)",
+        "merged_from": parts, "machine": _mi(), "summary": summary, "runs": runs})
+    for row in summary:
+        print(json.dumps({k: (round(v, 3) if isinstance(v, float) and math.isfinite(v) else v)
+                          for k, v in row.items()}))
+    return 0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="4 worlds, mppi only, batch 300")
@@ -202,11 +229,17 @@ def main() -> int:
     ap.add_argument("--params", default="{}", help='JSON {"mppi": {...}, "planned": {...}}')
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--label", default="")
+    ap.add_argument("--merge", default="",
+                    help="instead: comma-separated result JSONs of runs over parts of the worlds (e.g. two "
+                         "processes over disjoint --only lists); writes their union (one record per world and "
+                         "navigator, the first file's first) as mppi_scale_LABEL.json")
     ap.add_argument("--thesis", action="store_true",
                     help="instead: planned + mppi (the follower's defaults) in thesis_static_nofault")
     args = ap.parse_args()
     if args.thesis:
         return thesis_run()
+    if args.merge:
+        return merge_results([Path(p) for p in args.merge.split(",") if p], args.label or "merged")
     from ftnav.experiments.batch import build_id
 
     params = json.loads(args.params)
