@@ -65,6 +65,9 @@ def main() -> int:
                     help="BARN selection, e.g. 'public' or '0:300:30' (default all 300, --quick the first 10)")
     ap.add_argument("--out", default=None, help="records folder (default benchmarks/results/scale_runs[_quick])")
     ap.add_argument("--label", default="", help="result name suffix: scale[_quick][_LABEL].json")
+    ap.add_argument("--report-only", action="store_true",
+                    help="run nothing: the tables from the records already in --out for these jobs; the "
+                         "jobs without a record are counted per suite and navigator in the result")
     ap.add_argument("--accept-other-builds", action="store_true",
                     help="keep run records made by another ftnav build (the builds are listed in the result)")
     args = ap.parse_args()
@@ -91,8 +94,18 @@ def main() -> int:
     already = len({r["key"] for r in load_records(out)
                    if args.accept_other_builds or r.get("build") == build_id()} & keys)
     t0 = time.perf_counter()
-    recs = run_batch(jobs, out, workers=args.workers, progress=sys.stderr.isatty(),
-                     accept_other_builds=args.accept_other_builds)
+    missing: dict[str, int] = {}
+    if args.report_only:
+        by_key = {r["key"]: r for r in load_records(out)
+                  if args.accept_other_builds or r.get("build") == build_id()}
+        recs = [by_key[j.key] for j in jobs if j.key in by_key]
+        for j in jobs:
+            if j.key not in by_key:
+                k = f"{j.world.suite}|{j.navigator}"
+                missing[k] = missing.get(k, 0) + 1
+    else:
+        recs = run_batch(jobs, out, workers=args.workers, progress=sys.stderr.isatty(),
+                         accept_other_builds=args.accept_other_builds)
     wall = time.perf_counter() - t0
     groups = {}
     for r in recs:
@@ -155,13 +168,16 @@ def main() -> int:
             "builds": dict(sorted(Counter(str(r.get("build")) for r in recs).items())),
             "build_of_this_run": build_id(),
             "exceptions": exceptions,
+            "jobs": len(jobs),
+            "missing_jobs": dict(sorted(missing.items())),
             "barn_dir_found": bool(barn),
             "table": table,
             "rows": rows,
         },
     )
     print(table)
-    print(f"{len(recs)} runs ({already} resumed from earlier records) in {wall:.0f} s; {len(exceptions)} raised")
+    print(f"{len(recs)} runs ({already} resumed from earlier records) in {wall:.0f} s; {len(exceptions)} raised"
+          + (f"; {sum(missing.values())} of {len(jobs)} jobs without a record" if missing else ""))
     return 0 if not exceptions else 1
 
 

@@ -423,17 +423,22 @@ def test_planned_mppi_follows_at_the_thesis_speed():
     assert x[-1] > 0.5 * 0.03 * t_follow, (x[-1], t_follow)
 
 
-def test_mppi_trackers_coast_out_of_view_and_inflate_while_dwa_keeps_the_defaults():
-    """The MPPI navigator's and follower's trackers keep a moving track through the laser's
-    blind sector and inflate its predictions (``tracker_config``); DWA's is unchanged."""
-    from ftnav.control.mppi import TRACKER_COAST_UNSEEN_S, TRACKER_PREDICT_SIGMA_K
+def test_mppi_tracker_coasting_and_inflation_are_opt_in():
+    """By default the MPPI navigator's tracker is the plain one (as DWA's); the
+    ``tracker_coast_unseen_s`` / ``tracker_predict_sigma_k`` parameters reach it, and a bad
+    value is refused naming the field."""
+    from ftnav.control.mppi import MPPIConfig, MPPIFollowerConfig
+    from ftnav.errors import InputError
     from ftnav.perception.tracking import TrackerConfig
 
-    sc = _probe_scenario(0.3)
+    sc = _probe_scenario(0.3).with_overrides(time_limit_s=0.3)
     nav = make_navigator("mppi", {"batch_size": 100})
-    res = run(sc.with_overrides(time_limit_s=0.3), nav, seed=0, record_telemetry=False)
-    assert res.outcome in ("timeout", "goal_reached")
-    cfg = nav.tracker_.config
-    assert TRACKER_COAST_UNSEEN_S > 0 and TRACKER_PREDICT_SIGMA_K > 0
-    assert cfg.coast_unseen_s == TRACKER_COAST_UNSEEN_S and cfg.predict_sigma_k == TRACKER_PREDICT_SIGMA_K
+    run(sc, nav, seed=0, record_telemetry=False)
+    assert nav.tracker_.config.coast_unseen_s == 0.0 and nav.tracker_.config.predict_sigma_k == 0.0
+    on = make_navigator("mppi", {"batch_size": 100, "tracker_coast_unseen_s": 4.0, "tracker_predict_sigma_k": 1.0})
+    run(sc, on, seed=0, record_telemetry=False)
+    assert on.tracker_.config.coast_unseen_s == 4.0 and on.tracker_.config.predict_sigma_k == 1.0
     assert TrackerConfig().coast_unseen_s == 0.0 and TrackerConfig().predict_sigma_k == 0.0
+    for cls in (MPPIConfig, MPPIFollowerConfig):
+        with pytest.raises(InputError, match="tracker_coast_unseen_s"):
+            cls(tracker_coast_unseen_s=-1.0)

@@ -243,17 +243,13 @@ def scaled_to_speed(cfg: MPPIControllerConfig) -> MPPIControllerConfig:
                                gamma=cfg.gamma * k)
 
 
-TRACKER_COAST_UNSEEN_S = 4.0
-"""MPPI's trackers coast a moving track this long out of the laser's view (``TrackerConfig.coast_unseen_s``)."""
-TRACKER_PREDICT_SIGMA_K = 1.0
-"""... and inflate each predicted disc by this many standard deviations (``predict_sigma_k``)."""
-
-
-def tracker_config(context: NavContext) -> Any:
+def tracker_config(context: NavContext, coast_unseen_s: float = 0.0, predict_sigma_k: float = 0.0) -> Any:
     """The laser tracker's :class:`~ftnav.perception.tracking.TrackerConfig` for a task: the
     defaults with the laser's range noise (so static surfaces' scattered returns make no track),
-    out-of-view coasting (``TRACKER_COAST_UNSEEN_S``) and velocity-aware inflation
-    (``TRACKER_PREDICT_SIGMA_K``; the DWA navigator keeps the plain defaults).
+    and the out-of-view coasting and velocity-aware inflation given (``TrackerConfig``'s
+    ``coast_unseen_s`` and ``predict_sigma_k``; the navigator's and follower's
+    ``tracker_coast_unseen_s`` / ``tracker_predict_sigma_k``, 0 = off by default: on the
+    scale suite's worlds they did not lower the collisions, README).
 
     >>> from ftnav.robot.diffdrive import preset
     >>> from ftnav.sensors.types import LaserConfig
@@ -266,7 +262,7 @@ def tracker_config(context: NavContext) -> Any:
 
     noise = float(getattr(context.laser, "noise_std_m", 0.0) or 0.0) if context.laser is not None else 0.0
     return TrackerConfig(range_noise_std_m=noise if math.isfinite(noise) and noise > 0 else 0.0,
-                         coast_unseen_s=TRACKER_COAST_UNSEEN_S, predict_sigma_k=TRACKER_PREDICT_SIGMA_K)
+                         coast_unseen_s=float(coast_unseen_s), predict_sigma_k=float(predict_sigma_k))
 
 
 def braked_command(last: tuple[float, float], brake: tuple[float, float]) -> tuple[float, float]:
@@ -593,6 +589,13 @@ class MPPIController:
 # =========================================================================== navigator
 
 
+def _check_tracker_fields(cfg: Any) -> None:
+    for f in ("tracker_coast_unseen_s", "tracker_predict_sigma_k"):
+        v = getattr(cfg, f)
+        if not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0):
+            raise InputError(type(cfg).__name__, f, f"must be a finite number >= 0, got {v!r}")
+
+
 @dataclass(frozen=True, slots=True)
 class MPPIConfig(MPPIControllerConfig):
     """The ``mppi`` navigator: :class:`MPPIControllerConfig` plus the local cost map and the task.
@@ -625,6 +628,10 @@ class MPPIConfig(MPPIControllerConfig):
         As :class:`MPPIFollowerConfig`: below Nav2's 0.5 m/s, ``vx_std_mps`` and ``temperature``
         are scaled by ``vx_max / 0.5``, and the path critics' point offsets by the fraction of
         Nav2's horizon distance (0.5 m/s x 2.8 s) that this horizon covers.
+    tracker_coast_unseen_s, tracker_predict_sigma_k : float
+        The tracker's out-of-view coasting (s) and velocity-aware inflation (standard
+        deviations): :class:`ftnav.perception.tracking.TrackerConfig`'s ``coast_unseen_s`` and
+        ``predict_sigma_k``; 0 (the default) is off.
     """
 
     speed_from_scenario: bool = True
@@ -636,9 +643,12 @@ class MPPIConfig(MPPIControllerConfig):
     plan_cost_weight: float = 3.0
     predict_obstacles: bool = True
     scale_to_speed: bool = True
+    tracker_coast_unseen_s: float = 0.0
+    tracker_predict_sigma_k: float = 0.0
 
     def __post_init__(self) -> None:
         MPPIControllerConfig.__post_init__(self)
+        _check_tracker_fields(self)
         if not (math.isfinite(self.plan_cost_weight) and self.plan_cost_weight >= 0):
             raise InputError(_SRC, "plan_cost_weight", f"must be a finite number >= 0, got {self.plan_cost_weight}")
         if self.costmap_width_m is not None and not (math.isfinite(self.costmap_width_m)
@@ -713,7 +723,8 @@ class MPPINavigator:
         if cfg.predict_obstacles and self.predictor is None:
             from ftnav.perception.tracking import Tracker
 
-            self.tracker_ = Tracker(tracker_config(context), context.known_map)
+            self.tracker_ = Tracker(tracker_config(context, cfg.tracker_coast_unseen_s, cfg.tracker_predict_sigma_k),
+                                    context.known_map)
         poly, r = robot_footprint(context.robot)
         inscribed = footprint_radii(poly)[0] if len(poly) else r
         width = cfg.costmap_width_m
@@ -877,6 +888,11 @@ class MPPIFollowerConfig(MPPIControllerConfig):
         ``vx_max / 0.5`` (the distance-based critics' spread between samples shrinks by that
         factor too), so a slow robot (the thesis' 0.03 m/s) is not driven by clipped noise.
 
+    tracker_coast_unseen_s, tracker_predict_sigma_k : float
+        The tracker's out-of-view coasting (s) and velocity-aware inflation (standard
+        deviations): :class:`ftnav.perception.tracking.TrackerConfig`'s ``coast_unseen_s`` and
+        ``predict_sigma_k``; 0 (the default) is off.
+
     ``inflation_radius_m`` and ``cost_scaling_factor`` are ignored: the planned navigator sets
     them from the inflation of the cost map it hands the controller.
     """
@@ -885,9 +901,12 @@ class MPPIFollowerConfig(MPPIControllerConfig):
     goal_tolerance_m: float | None = None
     predict_obstacles: bool = True
     scale_to_speed: bool = True
+    tracker_coast_unseen_s: float = 0.0
+    tracker_predict_sigma_k: float = 0.0
 
     def __post_init__(self) -> None:
         MPPIControllerConfig.__post_init__(self)
+        _check_tracker_fields(self)
         if self.goal_tolerance_m is not None and not (math.isfinite(self.goal_tolerance_m)
                                                       and self.goal_tolerance_m > 0):
             raise InputError("MPPIFollowerConfig", "goal_tolerance_m",
@@ -972,7 +991,8 @@ class MPPIFollower:
         self.controller_.reset(rng)
         self.goal_tol_ = goal_stop_tolerance(cfg.goal_tolerance_m, context)
         self.brake_ = (-ccfg.ax_min_mps2 * context.control_dt_s, ccfg.az_max_radps2 * context.control_dt_s)
-        self.tracker_ = Tracker(tracker_config(context), context.known_map) if cfg.predict_obstacles else None
+        self.tracker_ = (Tracker(tracker_config(context, cfg.tracker_coast_unseen_s, cfg.tracker_predict_sigma_k),
+                                 context.known_map) if cfg.predict_obstacles else None)
         self.last_cmd_ = (0.0, 0.0)
         self.plan_ = np.zeros((0, 2))
         self.telemetry = {}
