@@ -58,12 +58,22 @@ def main() -> int:
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--barn", default=None)
     ap.add_argument("--navigators", default=",".join(NAVIGATORS))
+    ap.add_argument("--n-random", type=int, default=None,
+                    help="random worlds (seeds 5000 + i; default 80, --quick 8); half of them with a moving obstacle")
+    ap.add_argument("--n-noise", type=int, default=None, help="worlds per noise factor (default 20, --quick 3)")
+    ap.add_argument("--barn-worlds", default=None,
+                    help="BARN selection, e.g. 'public' or '0:300:30' (default all 300, --quick the first 10)")
+    ap.add_argument("--out", default=None, help="records folder (default benchmarks/results/scale_runs[_quick])")
+    ap.add_argument("--label", default="", help="result name suffix: scale[_quick][_LABEL].json")
+    ap.add_argument("--report-only", action="store_true",
+                    help="run nothing: the tables from the records already in --out for these jobs; the "
+                         "jobs without a record are counted per suite and navigator in the result")
     ap.add_argument("--accept-other-builds", action="store_true",
                     help="keep run records made by another ftnav build (the builds are listed in the result)")
     args = ap.parse_args()
     navs = [n for n in args.navigators.split(",") if n]
-    n_random = 8 if args.quick else 80
-    n_noise = 3 if args.quick else 20
+    n_random = args.n_random if args.n_random is not None else (8 if args.quick else 80)
+    n_noise = args.n_noise if args.n_noise is not None else (3 if args.quick else 20)
     barn = args.barn or os.environ.get("FTNAV_BARN_DIR")
     if barn is None:
         cand = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "barn"
@@ -72,17 +82,30 @@ def main() -> int:
     jobs += noise_jobs(n_noise, navs)
     barn_worlds = []
     if barn:
-        barn_worlds = suite_worlds("barn", 10 if args.quick else None, barn)
+        if args.barn_worlds is not None:
+            barn_worlds = suite_worlds("barn", None, barn, select=args.barn_worlds)
+        else:
+            barn_worlds = suite_worlds("barn", 10 if args.quick else None, barn)
         jobs += [Job(w, nav, 0, FaultSpec(), barn) for w in barn_worlds for nav in navs]
-    out = RESULTS_DIR / ("scale_runs_quick" if args.quick else "scale_runs")
+    out = Path(args.out) if args.out else RESULTS_DIR / ("scale_runs_quick" if args.quick else "scale_runs")
     from ftnav.experiments.batch import build_id, load_records
 
     keys = {j.key for j in jobs}
     already = len({r["key"] for r in load_records(out)
                    if args.accept_other_builds or r.get("build") == build_id()} & keys)
     t0 = time.perf_counter()
-    recs = run_batch(jobs, out, workers=args.workers, progress=sys.stderr.isatty(),
-                     accept_other_builds=args.accept_other_builds)
+    missing: dict[str, int] = {}
+    if args.report_only:
+        by_key = {r["key"]: r for r in load_records(out)
+                  if args.accept_other_builds or r.get("build") == build_id()}
+        recs = [by_key[j.key] for j in jobs if j.key in by_key]
+        for j in jobs:
+            if j.key not in by_key:
+                k = f"{j.world.suite}|{j.navigator}"
+                missing[k] = missing.get(k, 0) + 1
+    else:
+        recs = run_batch(jobs, out, workers=args.workers, progress=sys.stderr.isatty(),
+                         accept_other_builds=args.accept_other_builds)
     wall = time.perf_counter() - t0
     groups = {}
     for r in recs:
@@ -131,9 +154,13 @@ def main() -> int:
         ],
     )
     write_result(
-        "scale_quick" if args.quick else "scale",
+        ("scale_quick" if args.quick else "scale") + (f"_{args.label}" if args.label else ""),
         {
             "benchmark": "scale checks: navigators x worlds, outcome rates",
+            "command": " ".join(sys.argv),
+            "sizes": {"random_worlds": n_random, "noise_worlds_per_factor": n_noise,
+                      "barn_worlds": [w.arg for w in barn_worlds]},
+            "load_average_at_end": list(os.getloadavg()),
             "machine": machine_info(),
             "runs": len(recs),
             "wall_s": wall,
@@ -141,13 +168,16 @@ def main() -> int:
             "builds": dict(sorted(Counter(str(r.get("build")) for r in recs).items())),
             "build_of_this_run": build_id(),
             "exceptions": exceptions,
+            "jobs": len(jobs),
+            "missing_jobs": dict(sorted(missing.items())),
             "barn_dir_found": bool(barn),
             "table": table,
             "rows": rows,
         },
     )
     print(table)
-    print(f"{len(recs)} runs ({already} resumed from earlier records) in {wall:.0f} s; {len(exceptions)} raised")
+    print(f"{len(recs)} runs ({already} resumed from earlier records) in {wall:.0f} s; {len(exceptions)} raised"
+          + (f"; {sum(missing.values())} of {len(jobs)} jobs without a record" if missing else ""))
     return 0 if not exceptions else 1
 
 
