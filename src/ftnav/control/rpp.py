@@ -170,6 +170,22 @@ class RPPConfig:
         Speed cap (m/s) of a pursuit arc that only the point check passes.
     exact_margin_m : float
         Clearance (m) the point check keeps from every return.
+    backout_on_wedge : bool
+        Beyond Nav2 (default False): when the robot has not moved ``backout_radius_m`` from
+        where it stood for ``backout_after_s`` (wedged in the mouth of a gap, turned a few degrees
+        off its axis, where no pursuit, turn or short recovery arc passes), back out along the
+        trail its own body covered (reverse pursuit of the trail poses, at most
+        ``backout_speed_mps``, each command checked by the point check with the strip behind the
+        body the trail has not covered counted as obstacles) by ``backout_dist_m`` (growing by
+        that much with every further wedge, up to ``backout_max_dist_m``), ask for a new plan, turn
+        in place towards the path's direction at the wedge (when the turn is clear), and follow
+        with the shortest lookahead (``min_lookahead_dist_m``) until ``backout_short_m`` past the
+        wedge, so the robot enters the gap along the path instead of cutting the corner into it.
+    backout_after_s, backout_radius_m, backout_dist_m, backout_max_dist_m, backout_speed_mps, backout_short_m :
+        See ``backout_on_wedge`` (s, m, m, m, m/s, m).
+    backout_trail_tol_m : float
+        How far (m) a back-out command's arc may leave the trail poses (position plus the
+        circumscribed radius times the heading difference, :meth:`RPPFollower._backout_ok`).
     """
 
     desired_linear_vel_mps: PosFloat | None = None
@@ -206,6 +222,14 @@ class RPPConfig:
     exact_point_check: bool = False
     exact_speed_mps: PosFloat = 0.3
     exact_margin_m: NonNegFloat = 0.02
+    backout_on_wedge: bool = False
+    backout_after_s: PosFloat = 2.0
+    backout_radius_m: PosFloat = 0.1
+    backout_dist_m: PosFloat = 0.4
+    backout_max_dist_m: PosFloat = 1.2
+    backout_speed_mps: PosFloat = 0.2
+    backout_short_m: PosFloat = 0.8
+    backout_trail_tol_m: PosFloat = 0.02
 
     def __post_init__(self) -> None:
         if self.min_lookahead_dist_m > self.max_lookahead_dist_m:
@@ -441,6 +465,15 @@ class RPPFollower:
             self.fov_half_rad_ = 0.5 * float(context.laser.fov_rad)
         self._shield_seen = False
         self.telemetry = {}
+        self.trail_: list[NDArray[np.float64]] = []
+        self.anchor_xy_: NDArray[np.float64] | None = None
+        self.anchor_t_ = 0.0
+        self.backout_: list[NDArray[np.float64]] | None = None
+        self.align_: bool = False
+        self.backing_ = False
+        self.wedge_xy_: NDArray[np.float64] | None = None
+        self.short_until_m_ = 0.0
+        self.n_backouts_ = 0
 
     def observe(self, obs: Observation, pose: ArrayLike) -> None:
         """Take this step's laser scan at the pose estimate ``(3,)`` for the point check
@@ -608,6 +641,156 @@ class RPPFollower:
         c = poses_cost(cm, g.origin_xy_m[0], g.origin_xy_m[1], g.resolution_m, self.fp_, poses)
         return bool(np.any(c >= LETHAL))
 
+    # -- back out of a wedge ---------------------------------------------------------------
+    def _send(self, v: float, w: float, mode: str) -> Command:
+        """Record and return the command ``(v, w)`` of a back-out or align step."""
+        if self.shield_ is not None:
+            self.shield_.last_cmd_ = (float(v) - float(w) * self.half_base_, float(v) + float(w) * self.half_base_)
+        self.v_, self.w_ = float(v), float(w)
+        self._tele(mode, 0.0, 0.0, 0.0, math.inf)
+        self.telemetry["rpp_backouts"] = int(self.n_backouts_)
+        return Command(self.v_, self.w_, mode)
+
+    def _wedge_step(self, t: float, pose: NDArray[np.float64]) -> Command | None:
+        """``backout_on_wedge``: keep the trail and the stand-still clock; while backing out or
+        aligning, the command (mode ``backout`` / ``align``); else None (normal pursuit)."""
+        cfg = self.config
+        xy = pose[:2]
+        if self.backout_ is None and (not self.trail_ or float(np.hypot(*(xy - self.trail_[-1][:2]))) >= 0.02):
+            self.trail_.append(pose.copy())
+            if len(self.trail_) > 400:
+                del self.trail_[:100]
+        if self.anchor_xy_ is None or float(np.hypot(*(xy - self.anchor_xy_))) > cfg.backout_radius_m:
+            self.anchor_xy_, self.anchor_t_ = xy.copy(), t
+        if self.backout_ is None and not self.align_ and t - self.anchor_t_ >= cfg.backout_after_s:
+            dist = min(cfg.backout_dist_m * (1 + self.n_backouts_), cfg.backout_max_dist_m)
+            targets: list[NDArray[np.float64]] = []
+            acc, prev = 0.0, xy
+            while len(self.trail_) > 1 and acc < dist:
+                q = self.trail_.pop()
+                acc += float(np.hypot(*(q[:2] - prev)))
+                prev = q[:2]
+                targets.append(q)
+            if targets and acc >= 0.1:
+                self.backout_ = targets
+                self.wedge_xy_ = xy.copy()
+                self.n_backouts_ += 1
+            self.anchor_xy_, self.anchor_t_ = xy.copy(), t
+        if self.backout_ is not None:
+            cmd = self._backout_command(pose)
+            if cmd is not None:
+                self.backing_ = True
+                return cmd
+            if not self.backing_:  # never started: keep the trail for the next attempt
+                self.trail_.extend(self.backout_[::-1])
+            self.backing_ = False
+            self.backout_ = None
+            self.align_ = True
+            self.replan_requested_ = True
+            self.last_request_t_ = t
+            self.short_until_m_ = cfg.backout_short_m
+            self.anchor_xy_, self.anchor_t_ = xy.copy(), t
+        if self.align_:
+            cmd = self._align_command(pose)
+            if cmd is not None:
+                return cmd
+            self.align_ = False
+            self.anchor_xy_, self.anchor_t_ = xy.copy(), t
+        return None
+
+    def _backout_command(self, pose: NDArray[np.float64]) -> Command | None:
+        """The next reverse-pursuit command along the stored trail targets; None when done or
+        when the point check (or the braking from the current speed) does not allow it."""
+        cfg = self.config
+        tg = self.backout_
+        assert tg is not None
+        xy = pose[:2]
+        while tg and float(np.hypot(*(tg[0][:2] - xy))) < 0.03:
+            tg.pop(0)
+        if not tg:
+            return None if abs(self.v_) < 1e-3 else self._send(0.0, 0.0, "backout")
+        # replay the trail backwards: towards the next trail pose with its heading change
+        q = tg[0]
+        _, xr, _ = pursuit_curvature(pose, q[:2])
+        if xr > 0.01:
+            return None  # the trail is not behind any more
+        ds = float(np.hypot(*(q[:2] - xy)))
+        dth = float(wrap_to_pi(q[2] - pose[2]))
+        v = -min(cfg.backout_speed_mps, abs(self.v_) + self.a_lin_ * self.dt_) if self.v_ <= 0 else 0.0
+        w = abs(v) * dth / max(ds, 1e-3)
+        if abs(w) > self.w_top_:
+            s = self.w_top_ / abs(w)
+            v, w = v * s, w * s
+        ok = False
+        for vs, ws in ((v, w), (0.5 * v, 0.5 * w)):
+            if vs < 0 and self._backout_ok(pose, vs, ws, tg):
+                v, w, ok = vs, ws, True
+                break
+        if not ok:
+            return None if abs(self.v_) < 1e-3 else self._send(0.0, 0.0, "backout")
+        return self._send(v, w, "backout")
+
+    def _backout_ok(self, pose: NDArray[np.float64], v: float, w: float, targets: list[NDArray[np.float64]]) -> bool:
+        """Whether the backward command ``(v, w)`` (one period, then braking) keeps the body on
+        its own trail: every pose of its arc within ``backout_trail_tol_m`` of a trail pose
+        (position plus the circumscribed radius times the heading difference), and, with the
+        point check, no laser return inside the footprint's hull. The trail was driven, so it
+        is clear; the laser's own noise puts returns within millimetres of the hull in a gap's
+        mouth, where a margin test would not let the robot back out at all."""
+        cfg = self.config
+        length = abs(v) * self.dt_ + v * v / (2 * self.a_lin_) + 0.02
+        arc = project_arc(pose, v, w, math.inf, length, 0.01)
+        if not targets:
+            return False
+        tr = np.array([pose, *targets], dtype=float).reshape(-1, 3)
+        th = np.unwrap(tr[:, 2])
+        seg = np.hypot(*np.diff(tr[:, :2], axis=0).T)
+        n = np.maximum(np.ceil(seg / 0.005).astype(int), 1)
+        parts = [tr[:1]]
+        for i in range(len(seg)):  # the trail densified to 5 mm, headings interpolated
+            f = (np.arange(1, n[i] + 1) / n[i])[:, None]
+            a = np.array([tr[i, 0], tr[i, 1], th[i]])
+            b = np.array([tr[i + 1, 0], tr[i + 1, 1], th[i + 1]])
+            parts.append(a + f * (b - a))
+        tr = np.vstack(parts)
+        r = float(np.max(np.hypot(self.fp_[:, 0], self.fp_[:, 1])))
+        d = (np.hypot(arc[:, None, 0] - tr[None, :, 0], arc[:, None, 1] - tr[None, :, 1])
+             + r * np.abs(wrap_to_pi(arc[:, None, 2] - tr[None, :, 2])))
+        dev = np.min(d, axis=1)
+        if float(np.max(dev)) > cfg.backout_trail_tol_m:
+            return False
+        sh = self.shield_
+        if sh is None or not self._shield_seen:
+            return True
+        return bool(sh.clearance(v, w) > 0.0)
+
+    def _align_command(self, pose: NDArray[np.float64]) -> Command | None:
+        """After a back-out: turn in place towards the path's direction at the wedge; None when
+        aligned, when the turn is not clear, or without a path there."""
+        cfg = self.config
+        if abs(self.v_) > 1e-3:
+            return self._send(0.0, 0.0, "align")
+        p = self.path_
+        if len(p) < 2 or self.wedge_xy_ is None:
+            return None
+        i = closest_path_index(p, self.wedge_xy_, 0, math.inf)
+        j = closest_path_index(p, pose[:2], 0, math.inf)
+        a = p[min(j, i)]
+        b = p[min(max(i, j) + 6, len(p) - 1)]
+        if float(np.hypot(*(b - a))) < 1e-6:
+            return None
+        err = float(wrap_to_pi(math.atan2(b[1] - a[1], b[0] - a[0]) - pose[2]))
+        if abs(err) < 0.05:
+            return None if abs(self.w_) < 1e-3 else self._send(0.0, 0.0, "align")
+        aw = cfg.max_angular_accel_radps2 * self.dt_
+        w_des = math.copysign(min(1.0, math.sqrt(2 * cfg.max_angular_accel_radps2 * abs(err))), err)
+        w = min(max(w_des, self.w_ - aw), self.w_ + aw)
+        cm = self._costmap()
+        clear = cm is not None and not self._rotation_collides(cm[0], cm[1], pose, w)
+        if not clear and not self._exact_safe(0.0, w):
+            return None if abs(self.w_) < 1e-3 else self._send(0.0, 0.0, "align")
+        return self._send(0.0, w, "align")
+
     # -- one step --------------------------------------------------------------------------
     def step(self, obs: Observation) -> Command:
         cfg = self.config
@@ -618,10 +801,19 @@ class RPPFollower:
             self.v_ = self.w_ = 0.0
             self._tele("goal", 0.0, 0.0, 0.0, math.inf)
             return Command.stop("goal")
+        if cfg.backout_on_wedge:
+            wedge_cmd = self._wedge_step(float(obs.t_s), pose)
+            if wedge_cmd is not None:
+                return wedge_cmd
         self.index_ = closest_path_index(path, xy, self.index_, cfg.max_robot_pose_search_dist_m)
         rest = path[self.index_:]
         remaining = float(np.hypot(*(rest[0] - xy))) + float(np.sum(np.hypot(*np.diff(rest, axis=0).T)))
         L = lookahead_distance(self.v_, cfg)
+        if self.wedge_xy_ is not None and self.short_until_m_ > 0:
+            if float(np.hypot(*(xy - self.wedge_xy_))) < self.short_until_m_:
+                L = float(cfg.min_lookahead_dist_m)  # re-entering the gap after a back-out: track the path closely
+            else:
+                self.short_until_m_ = 0.0
         carrot = carrot_point(path, xy, self.index_, L)
         k, xr, yr = pursuit_curvature(pose, carrot)
         carrot_dist = math.hypot(xr, yr)

@@ -39,7 +39,7 @@ BARN_NAVIGATOR_PARAMS: dict[str, dict[str, Any]] = {
     # the simulator's 60 s stand-still window.
     "planned": {"planner": "se2", "follower": "rpp", "spin": False, "mapping_sensor": "laser",
                 "unknown_is_obstacle": False, "no_progress_timeout_s": 15.0,
-                "follower_params": {"exact_point_check": True}},
+                "follower_params": {"exact_point_check": True, "backout_on_wedge": True}},
 }
 """The parameters each navigator runs with in the BARN suite (navigators not named here run with
 their defaults). ``planned`` is the planner + controller composition: the thesis' defaults
