@@ -710,6 +710,8 @@ class RPPFollower:
         if not tg:
             return None if abs(self.v_) < 1e-3 else self._send(0.0, 0.0, "backout")
         # replay the trail backwards: towards the next trail pose with its heading change
+        while len(tg) > 1 and pursuit_curvature(pose, tg[0][:2])[1] > 0.01:
+            tg.pop(0)  # trail poses ahead of the body (a recovery rocked it back): skip them
         q = tg[0]
         _, xr, _ = pursuit_curvature(pose, q[:2])
         if xr > 0.01:
