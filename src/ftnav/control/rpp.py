@@ -736,7 +736,7 @@ class RPPFollower:
         """Whether the backward command ``(v, w)`` (one period, then braking) keeps the body on
         its own trail: every pose of its arc within ``backout_trail_tol_m`` of a trail pose
         (position plus the circumscribed radius times the heading difference), and, with the
-        point check, no laser return inside the footprint's hull. The trail was driven, so it
+        point check, no laser return deeper inside the footprint's hull than when it stops. The trail was driven, so it
         is clear; the laser's own noise puts returns within millimetres of the hull in a gap's
         mouth, where a margin test would not let the robot back out at all."""
         cfg = self.config
@@ -764,7 +764,8 @@ class RPPFollower:
         sh = self.shield_
         if sh is None or not self._shield_seen:
             return True
-        return bool(sh.clearance(v, w) > 0.0)
+        # no return deeper inside the hull than standing leaves it (2 mm for the noise)
+        return bool(sh.clearance(v, w) >= min(sh.clearance(0.0, 0.0), 0.0) - 0.002)
 
     def _align_command(self, pose: NDArray[np.float64]) -> Command | None:
         """After a back-out: turn in place towards the path's direction at the wedge; None when
