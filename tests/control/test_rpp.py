@@ -331,3 +331,68 @@ def test_exact_recovery_finds_the_free_move_the_grid_refuses():
     # the carrot behind: backing up is refused (unseen, not driven over); turning is refused too
     back = rpp._exact_recovery(pose, np.array([-1.0, 0.0]))
     assert back is None or back[0] > 0
+
+
+# --------------------------------------------------------------------------- back out of a wedge
+
+
+def _wedge_run(backout: bool, freeze=(12, 40), n_steps=90):
+    """RPP (point check on) along the corridor of :func:`_corridor_run`; between control steps
+    ``freeze[0]`` and ``freeze[1]`` the body does not move whatever is commanded (wedged in a
+    gap's mouth). Returns the poses ``(K, 3)``, the modes and the commands ``(K, 2)``."""
+    from ftnav.sensors.types import LaserConfig
+
+    res, x0, y0 = 0.05, -2.0, -1.0
+    lethal = np.zeros((40, 240), bool)
+    for yw in (_HALF_W, -_HALF_W):
+        lethal[int(math.floor((yw - y0) / res)), :] = True
+    grid = Grid(inflation_costs(lethal, res, 0.155, 0.55, 10.0), res, (x0, y0))
+    las = LaserConfig(fov_rad=1.5 * math.pi, n_beams=720, range_max_m=30.0)
+    ctx = NavContext(JACKAL, las, None, DT, np.array([[7.0, 0.0]]), 1.0, np.zeros(3), 2.0)
+    rpp = RPPFollower(RPPConfig(exact_point_check=True, backout_on_wedge=backout))
+    rpp.bind_costmap(lambda: grid, 0.55, 10.0)
+    rpp.reset(ctx, np.random.default_rng(0))
+    rpp.set_plan([[0.0, 0.0], [7.0, 0.0]])
+    pose = np.zeros(3)
+    poses, modes, cmds, replan = [pose.copy()], [], [], []
+    for k in range(n_steps):
+        obs = Observation(k * DT, pose.copy(), pose.copy(), np.zeros(2), float(pose[2]), laser=_corridor_scan(pose))
+        rpp.observe(obs, pose)
+        cmd = rpp.step(obs)
+        modes.append(cmd.mode)
+        cmds.append((cmd.v_mps, cmd.w_radps))
+        replan.append(rpp.replan_requested_)
+        if cmd.mode == "goal":
+            break
+        if not freeze[0] <= k < freeze[1]:
+            for _ in range(10):
+                rate = np.array([cmd.v_mps * math.cos(pose[2]), cmd.v_mps * math.sin(pose[2]), cmd.w_radps])
+                pose = pose + rate * DT / 10
+        poses.append(pose.copy())
+    return np.array(poses), modes, np.array(cmds), replan
+
+
+def test_wedged_robot_backs_out_along_its_trail_and_goes_on():
+    poses, modes, cmds, replan = _wedge_run(backout=True)
+    assert "backout" in modes
+    first = modes.index("backout")
+    assert first >= 12 + 18  # only after standing backout_after_s (2 s)
+    back = [i for i, m in enumerate(modes) if m == "backout"]
+    assert cmds[back, 0].min() < -0.05 and cmds[back, 0].max() <= 0.0  # it drives backwards, never forwards
+    wedge_x = poses[13, 0]
+    assert poses[back[-1] + 1, 0] < wedge_x - 0.2  # backed out by more than 0.2 m
+    assert any(replan[back[-1]:])  # and asks for a new plan
+    # the body stays on its trail: inside the corridor all the way (3 cm to each wall)
+    fp = JACKAL.footprint.points_m
+    c, s = np.cos(poses[:, 2])[:, None], np.sin(poses[:, 2])[:, None]
+    ys = poses[:, 1:2] + s * fp[None, :, 0] + c * fp[None, :, 1]
+    assert np.abs(ys).max() < _HALF_W
+    assert poses[-1, 0] > wedge_x + 0.5  # then on past the wedge
+    assert modes[-1] != "backout"
+
+
+def test_without_backout_the_wedged_robot_never_backs_out():
+    poses, modes, cmds, _ = _wedge_run(backout=False, n_steps=45)
+    assert "backout" not in modes and "align" not in modes
+    assert cmds[:, 0].min() >= 0.0
+    assert RPPConfig().backout_on_wedge is False
