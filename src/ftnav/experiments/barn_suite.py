@@ -37,6 +37,10 @@ BARN_NAVIGATOR_PARAMS: dict[str, dict[str, Any]] = {
     # is up to a cell conservative and BARN's passages leave about 2 cm), and a run that has not
     # gained 0.3 m on the goal in 15 s ends as `stuck` (no_progress_timeout_s) instead of after
     # the simulator's 60 s stand-still window.
+    # Session 7: a robot wedged in a gap's mouth (not 0.1 m from where it stood for 2 s) backs out
+    # along its own trail, replans, turns to the path's direction and re-enters with the shortest
+    # lookahead (backout_on_wedge; tuned on training failures 92, 100, 111, 121, 148, 157, 176,
+    # 182, 185, 236, 250, 273, 281, 284, 299 and checked on training worlds 1-23, i % 6 != 0).
     "planned": {"planner": "se2", "follower": "rpp", "spin": False, "mapping_sensor": "laser",
                 "unknown_is_obstacle": False, "no_progress_timeout_s": 15.0,
                 "follower_params": {"exact_point_check": True, "backout_on_wedge": True}},
