@@ -36,7 +36,7 @@ import typing
 from collections.abc import Callable, Iterable
 from typing import Annotated, Any, TypeVar
 
-from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, TypeAdapter, ValidationError
 from pydantic.dataclasses import dataclass as _pydantic_dataclass
 from pydantic.dataclasses import rebuild_dataclass
 
@@ -53,7 +53,9 @@ __all__ = [
     "NonNegFloat",
     "FiniteFloat",
     "PosInt",
+    "NonNegInt",
     "Fraction",
+    "UnitFloat",
 ]
 
 T = TypeVar("T")
@@ -64,10 +66,23 @@ NonNegFloat = Annotated[float, Field(ge=0, allow_inf_nan=False)]
 """A finite number >= 0."""
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
 """Any finite number."""
-PosInt = Annotated[int, Field(ge=1)]
-"""An integer >= 1."""
+
+
+def _not_bool(v: Any) -> Any:
+    # pydantic's lax int takes True as 1; a count or an index given as true/false is a mistake
+    if isinstance(v, bool):
+        raise ValueError(f"must be an integer, got {v!r}")
+    return v
+
+
+PosInt = Annotated[int, BeforeValidator(_not_bool), Field(ge=1)]
+"""An integer >= 1 (not a bool)."""
+NonNegInt = Annotated[int, BeforeValidator(_not_bool), Field(ge=0)]
+"""An integer >= 0 (not a bool)."""
 Fraction = Annotated[float, Field(gt=0, le=1)]
 """A number in ``(0, 1]``."""
+UnitFloat = Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)]
+"""A number in ``[0, 1]``."""
 
 _CONFIG = ConfigDict(extra="forbid", arbitrary_types_allowed=True)
 

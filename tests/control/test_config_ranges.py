@@ -1,4 +1,4 @@
-"""The gap, neural and planned configs carry their bounds in their field types: a bad value in a
+"""The gap, neural, planned and mppi configs carry their bounds in their field types: a bad value in a
 scenario file fails at ``load_scenario`` with the one-line ``FILE: navigator.params.FIELD: REASON``."""
 
 from __future__ import annotations
@@ -66,6 +66,24 @@ def _load(tmp_path, name, params):
         ("planned", "{localization: {map_resolution_m: 0.1}}", "localization.map_resolution_m",
          "set map_resolution_m"),
         ("planned", "{pf_gate_m: -1}", "localization.gate_m", "must be >= 0, got -1"),
+        ("mppi", "{temperature: 0}", "temperature", "must be > 0, got 0"),
+        ("mppi", "{batch_size: 0}", "batch_size", "must be >= 1, got 0"),
+        ("mppi", "{batch_size: true}", "batch_size", "must be an integer, got True"),
+        ("mppi", "{batch_size: 2.5}", "batch_size", "must be an integer, got 2.5"),
+        ("mppi", "{path_align_offset: -1}", "path_align_offset", "must be >= 0, got -1"),
+        ("mppi", "{gamma: .inf}", "gamma", "must be a finite number"),
+        ("mppi", "{ax_min_mps2: 1.0}", "ax_min_mps2", "must be < 0, got 1.0"),
+        ("mppi", "{goal_yaw: north}", "goal_yaw", "must be one of 'bearing', 'plan' or 'none'"),
+        ("mppi", "{vx_min_mps: 0.9}", "vx_min_mps", "must be <= vx_max_mps"),
+        ("mppi", "{min_valid_fraction: 1.5}", "min_valid_fraction", "must be <= 1, got 1.5"),
+        ("mppi", "{costmap_width_m: 0}", "costmap_width_m", "must be > 0, got 0"),
+        ("mppi", "{tracker_coast_unseen_s: -1}", "tracker_coast_unseen_s", "must be >= 0, got -1"),
+        ("mppi", "{predict_obstacles: maybe}", "predict_obstacles", "must be true or false"),
+        ("planned", "{follower: mppi, follower_params: {temperature: 0}}", "follower_params.temperature",
+         "must be > 0, got 0"),
+        ("planned", "{follower: mppi, follower_params: {goal_tolerance_m: -1}}", "follower_params.goal_tolerance_m",
+         "must be > 0, got -1"),
+        ("mppi", "{temperatur: 0.3}", "temperatur", "unknown key; did you mean 'temperature'?"),
     ],
 )
 def test_a_bad_value_fails_at_load_naming_file_and_field(tmp_path, name, params, field, reason):
@@ -82,6 +100,28 @@ def test_good_values_load_with_the_nested_gap_config(tmp_path):
     cfg = sc.navigator_config
     assert isinstance(cfg, NeuralConfig) and isinstance(cfg.gap, GapConfig)
     assert cfg.gap.r_safe_m == 0.7 and cfg.gap.v_mps == 0.03 and math.isinf(cfg.online_output_step_max)
+
+
+def test_mppi_good_values_load_typed_and_match_direct_construction(tmp_path):
+    from ftnav.control.mppi import MPPIConfig
+
+    _, sc = _load(tmp_path, "mppi", "{batch_size: 300, temperature: 1, goal_yaw: plan, costmap_width_m: 6}")
+    cfg = sc.navigator_config
+    assert cfg == MPPIConfig(batch_size=300, temperature=1.0, goal_yaw="plan", costmap_width_m=6.0)
+    assert type(cfg.temperature) is float and type(cfg.batch_size) is int
+    _, default = _load(tmp_path, "mppi", "{}")
+    assert default.navigator_config == MPPIConfig()
+
+
+def test_mppi_follower_params_are_typed_too():
+    from ftnav.control.mppi import MPPIControllerConfig, MPPIFollowerConfig
+
+    for cls in (MPPIControllerConfig, MPPIFollowerConfig):
+        with pytest.raises(ConfigError, match=f"{cls.__name__}: noise_bank_factor: must be >= 1, got 0"):
+            cls(noise_bank_factor=0)
+    with pytest.raises(ConfigError, match="MPPIFollowerConfig: goal_tolerance_m: must be > 0, got -0.1"):
+        MPPIFollowerConfig(goal_tolerance_m=-0.1)
+    assert MPPIFollowerConfig(goal_tolerance_m=None).goal_tolerance_m is None
 
 
 def test_direct_construction_raises_the_one_config_error():

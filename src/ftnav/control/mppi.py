@@ -72,12 +72,22 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Any
+from typing import Annotated, Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from pydantic import Field
 
+from ftnav.config import (
+    ConfigError,
+    FiniteFloat,
+    NonNegFloat,
+    NonNegInt,
+    PosFloat,
+    PosInt,
+    UnitFloat,
+    config_dataclass,
+)
 from ftnav.control import mppi_kernels as K
 from ftnav.control.base import Command, NavContext, Observation, goal_stop_tolerance
 from ftnav.control.goto import saturate_wheels, validate_waypoints
@@ -102,10 +112,11 @@ __all__ = [
 ]
 
 _SRC = "navigator mppi"
+NegFloat = Annotated[float, Field(lt=0, allow_inf_nan=False)]  # a finite number < 0
 _NAV2_VX_MAX_MPS = 0.5  # Nav2 MPPI's default vx_max, the speed its noise and temperature suit
 
 
-@dataclass(frozen=True, slots=True)
+@config_dataclass
 class MPPIControllerConfig:
     """MPPI parameters; defaults are Nav2's (``nav2_params.yaml`` for the critics' weights).
 
@@ -125,98 +136,62 @@ class MPPIControllerConfig:
     plan's last segment, ``"none"`` the goal angle critic off).
     """
 
-    batch_size: int = 2000
-    time_steps: int = 56
-    model_dt_s: float = 0.05
-    iteration_count: int = 1
-    temperature: float = 0.3
-    gamma: float = 0.015
-    vx_std_mps: float = 0.2
-    wz_std_radps: float = 0.4
-    vx_max_mps: float = 0.5
-    vx_min_mps: float = -0.35
-    wz_max_radps: float = 1.9
-    ax_max_mps2: float = 3.0
-    ax_min_mps2: float = -3.0
-    az_max_radps2: float = 3.5
-    retry_attempt_limit: int = 1
+    batch_size: PosInt = 2000
+    time_steps: PosInt = 56
+    model_dt_s: PosFloat = 0.05
+    iteration_count: PosInt = 1
+    temperature: PosFloat = 0.3
+    gamma: NonNegFloat = 0.015
+    vx_std_mps: PosFloat = 0.2
+    wz_std_radps: PosFloat = 0.4
+    vx_max_mps: PosFloat = 0.5
+    vx_min_mps: FiniteFloat = -0.35
+    wz_max_radps: PosFloat = 1.9
+    ax_max_mps2: PosFloat = 3.0
+    ax_min_mps2: NegFloat = -3.0
+    az_max_radps2: PosFloat = 3.5
+    retry_attempt_limit: NonNegInt = 1
     regenerate_noises: bool = False
-    noise_bank_factor: int = 4
-    control_dt_s: float | None = None
-    prune_distance_m: float = 1.7
-    path_resolution_m: float = 0.05
-    inflation_radius_m: float = 0.55
-    cost_scaling_factor: float = 10.0
-    constraint_weight: float = 4.0
-    cost_weight: float = 3.81
-    cost_critical_cost: float = 300.0
-    cost_collision_cost: float = 1e6
-    cost_near_goal_distance_m: float = 1.0
-    cost_point_step: int = 2
+    noise_bank_factor: PosInt = 4
+    control_dt_s: PosFloat | None = None
+    prune_distance_m: PosFloat = 1.7
+    path_resolution_m: PosFloat = 0.05
+    inflation_radius_m: NonNegFloat = 0.55
+    cost_scaling_factor: NonNegFloat = 10.0
+    constraint_weight: NonNegFloat = 4.0
+    cost_weight: NonNegFloat = 3.81
+    cost_critical_cost: NonNegFloat = 300.0
+    cost_collision_cost: NonNegFloat = 1e6
+    cost_near_goal_distance_m: NonNegFloat = 1.0
+    cost_point_step: PosInt = 2
     cost_consider_footprint: bool | None = None
-    goal_weight: float = 5.0
-    goal_threshold_m: float = 1.4
-    goal_angle_weight: float = 3.0
-    goal_angle_threshold_m: float = 0.5
-    goal_yaw: str = "bearing"
-    path_align_weight: float = 14.0
-    path_align_threshold_m: float = 0.5
-    path_align_offset: int = 20
-    path_align_point_step: int = 4
-    path_align_max_occupancy: float = 0.05
-    path_follow_weight: float = 5.0
-    path_follow_threshold_m: float = 1.4
-    path_follow_offset: int = 5
-    path_angle_weight: float = 2.0
-    path_angle_threshold_m: float = 0.5
-    path_angle_offset: int = 4
-    path_angle_max_angle_rad: float = 1.0
-    prefer_forward_weight: float = 5.0
-    prefer_forward_threshold_m: float = 0.5
-    obstacle_weight: float = 20.0
-    obstacle_margin_m: float = 0.3
-    obstacle_collision_cost: float = 1e6
+    goal_weight: NonNegFloat = 5.0
+    goal_threshold_m: NonNegFloat = 1.4
+    goal_angle_weight: NonNegFloat = 3.0
+    goal_angle_threshold_m: NonNegFloat = 0.5
+    goal_yaw: Literal["bearing", "plan", "none"] = "bearing"
+    path_align_weight: NonNegFloat = 14.0
+    path_align_threshold_m: NonNegFloat = 0.5
+    path_align_offset: NonNegInt = 20
+    path_align_point_step: PosInt = 4
+    path_align_max_occupancy: NonNegFloat = 0.05
+    path_follow_weight: NonNegFloat = 5.0
+    path_follow_threshold_m: NonNegFloat = 1.4
+    path_follow_offset: NonNegInt = 5
+    path_angle_weight: NonNegFloat = 2.0
+    path_angle_threshold_m: NonNegFloat = 0.5
+    path_angle_offset: NonNegInt = 4
+    path_angle_max_angle_rad: NonNegFloat = 1.0
+    prefer_forward_weight: NonNegFloat = 5.0
+    prefer_forward_threshold_m: NonNegFloat = 0.5
+    obstacle_weight: NonNegFloat = 20.0
+    obstacle_margin_m: PosFloat = 0.3
+    obstacle_collision_cost: NonNegFloat = 1e6
 
-    def __post_init__(self) -> None:
-        name = type(self).__name__
-        for f in ("batch_size", "time_steps", "iteration_count", "cost_point_step",
-                  "path_align_point_step"):
-            v = getattr(self, f)
-            if not (isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 1):
-                raise InputError(name, f, f"must be an integer >= 1, got {v!r}")
-        if not (isinstance(self.noise_bank_factor, (int, np.integer)) and self.noise_bank_factor >= 1):
-            raise InputError(name, "noise_bank_factor", f"must be an integer >= 1, got {self.noise_bank_factor!r}")
-        for f in ("retry_attempt_limit", "path_align_offset", "path_follow_offset",
-                  "path_angle_offset"):
-            v = getattr(self, f)
-            if not (isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 0):
-                raise InputError(name, f, f"must be an integer >= 0, got {v!r}")
-        for f in ("model_dt_s", "temperature", "vx_std_mps", "wz_std_radps", "vx_max_mps",
-                  "wz_max_radps", "ax_max_mps2", "az_max_radps2", "prune_distance_m",
-                  "path_resolution_m", "obstacle_margin_m"):
-            v = getattr(self, f)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise InputError(name, f, f"must be a finite number > 0, got {v!r}")
-        for f in ("gamma", "inflation_radius_m", "cost_scaling_factor", "constraint_weight",
-                  "cost_weight", "cost_critical_cost", "cost_collision_cost",
-                  "cost_near_goal_distance_m", "goal_weight", "goal_threshold_m",
-                  "goal_angle_weight", "goal_angle_threshold_m", "path_align_weight",
-                  "path_align_threshold_m", "path_align_max_occupancy", "path_follow_weight",
-                  "path_follow_threshold_m", "path_angle_weight", "path_angle_threshold_m",
-                  "path_angle_max_angle_rad", "prefer_forward_weight",
-                  "prefer_forward_threshold_m", "obstacle_weight", "obstacle_collision_cost"):
-            v = getattr(self, f)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                raise InputError(name, f, f"must be a finite number >= 0, got {v!r}")
-        if self.goal_yaw not in ("bearing", "plan", "none"):
-            raise InputError(name, "goal_yaw", f"must be 'bearing', 'plan' or 'none', got {self.goal_yaw!r}")
-        if not (math.isfinite(self.vx_min_mps) and self.vx_min_mps <= self.vx_max_mps):
-            raise InputError(name, "vx_min_mps", f"must be finite and <= vx_max_mps, got {self.vx_min_mps}")
-        if not (math.isfinite(self.ax_min_mps2) and self.ax_min_mps2 < 0):
-            raise InputError(name, "ax_min_mps2", f"must be a finite number < 0, got {self.ax_min_mps2}")
-        if self.control_dt_s is not None and not (math.isfinite(self.control_dt_s)
-                                                  and self.control_dt_s > 0):
-            raise InputError(name, "control_dt_s", f"must be None or > 0, got {self.control_dt_s}")
+    def __post_init__(self) -> None:  # the bound that joins two fields (the others are in the types)
+        if self.vx_min_mps > self.vx_max_mps:
+            raise ConfigError(type(self).__name__, "vx_min_mps",
+                              f"must be <= vx_max_mps, got {self.vx_min_mps} and {self.vx_max_mps}")
 
     @property
     def horizon_s(self) -> float:
@@ -589,14 +564,7 @@ class MPPIController:
 # =========================================================================== navigator
 
 
-def _check_tracker_fields(cfg: Any) -> None:
-    for f in ("tracker_coast_unseen_s", "tracker_predict_sigma_k"):
-        v = getattr(cfg, f)
-        if not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0):
-            raise InputError(type(cfg).__name__, f, f"must be a finite number >= 0, got {v!r}")
-
-
-@dataclass(frozen=True, slots=True)
+@config_dataclass
 class MPPIConfig(MPPIControllerConfig):
     """The ``mppi`` navigator: :class:`MPPIControllerConfig` plus the local cost map and the task.
 
@@ -635,33 +603,16 @@ class MPPIConfig(MPPIControllerConfig):
     """
 
     speed_from_scenario: bool = True
-    costmap_width_m: float | None = None
-    costmap_resolution_m: float = 0.05
-    waypoint_tolerance_m: float = 0.3
-    goal_tolerance_m: float | None = None
-    min_valid_fraction: float = 0.5
-    plan_cost_weight: float = 3.0
+    costmap_width_m: PosFloat | None = None
+    costmap_resolution_m: PosFloat = 0.05
+    waypoint_tolerance_m: PosFloat = 0.3
+    goal_tolerance_m: PosFloat | None = None
+    min_valid_fraction: UnitFloat = 0.5
+    plan_cost_weight: NonNegFloat = 3.0
     predict_obstacles: bool = True
     scale_to_speed: bool = True
-    tracker_coast_unseen_s: float = 0.0
-    tracker_predict_sigma_k: float = 0.0
-
-    def __post_init__(self) -> None:
-        MPPIControllerConfig.__post_init__(self)
-        _check_tracker_fields(self)
-        if not (math.isfinite(self.plan_cost_weight) and self.plan_cost_weight >= 0):
-            raise InputError(_SRC, "plan_cost_weight", f"must be a finite number >= 0, got {self.plan_cost_weight}")
-        if self.costmap_width_m is not None and not (math.isfinite(self.costmap_width_m)
-                                                     and self.costmap_width_m > 0):
-            raise InputError(_SRC, "costmap_width_m", f"must be None or > 0, got {self.costmap_width_m}")
-        for f in ("costmap_resolution_m", "waypoint_tolerance_m"):
-            v = getattr(self, f)
-            if not (math.isfinite(v) and v > 0):
-                raise InputError(_SRC, f, f"must be a finite number > 0, got {v}")
-        if self.goal_tolerance_m is not None and not self.goal_tolerance_m > 0:
-            raise InputError(_SRC, "goal_tolerance_m", f"must be None or > 0, got {self.goal_tolerance_m}")
-        if not 0.0 <= self.min_valid_fraction <= 1.0:
-            raise InputError(_SRC, "min_valid_fraction", "must be in [0, 1]")
+    tracker_coast_unseen_s: NonNegFloat = 0.0
+    tracker_predict_sigma_k: NonNegFloat = 0.0
 
 
 class MPPINavigator:
@@ -866,7 +817,7 @@ def _centre_cost(grid: Grid, pose: NDArray[np.float64]) -> int:
 # =========================================================================== path follower
 
 
-@dataclass(frozen=True, slots=True)
+@config_dataclass
 class MPPIFollowerConfig(MPPIControllerConfig):
     """``follower_params`` of the planned navigator's ``mppi`` follower: the controller's
     parameters plus how the limits and the goal are resolved.
@@ -898,19 +849,11 @@ class MPPIFollowerConfig(MPPIControllerConfig):
     """
 
     speed_from_scenario: bool = True
-    goal_tolerance_m: float | None = None
+    goal_tolerance_m: PosFloat | None = None
     predict_obstacles: bool = True
     scale_to_speed: bool = True
-    tracker_coast_unseen_s: float = 0.0
-    tracker_predict_sigma_k: float = 0.0
-
-    def __post_init__(self) -> None:
-        MPPIControllerConfig.__post_init__(self)
-        _check_tracker_fields(self)
-        if self.goal_tolerance_m is not None and not (math.isfinite(self.goal_tolerance_m)
-                                                      and self.goal_tolerance_m > 0):
-            raise InputError("MPPIFollowerConfig", "goal_tolerance_m",
-                             f"must be None or > 0, got {self.goal_tolerance_m}")
+    tracker_coast_unseen_s: NonNegFloat = 0.0
+    tracker_predict_sigma_k: NonNegFloat = 0.0
 
 
 def resolve_controller_config(cfg: MPPIControllerConfig, context: NavContext, *, speed_from_scenario: bool,
