@@ -294,7 +294,7 @@ def build_config(cls: Callable[..., T] | type[T], params: Any, source: str, wher
         names = [f.name for f in dataclasses.fields(cls) if f.init]
         bad = sorted(set(params) - set(names))
         if bad:
-            raise ScenarioError(source, _join(where, str(bad[0])), "unknown parameter" + did_you_mean(bad[0], names))
+            raise ScenarioError(source, _join(where, str(bad[0])), "unknown key" + did_you_mean(bad[0], names))
     try:
         return TypeAdapter(cls).validate_python(params)  # type: ignore[no-any-return]
     except ValidationError as e:

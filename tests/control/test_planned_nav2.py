@@ -81,9 +81,9 @@ def test_config_errors_are_one_line_at_load():
         sc.with_navigator("planned", {"planner": "se3"})
     with pytest.raises(ScenarioError, match=r"params\.follower: unknown follower 'mpi'; did you mean 'mppi'\?"):
         sc.with_navigator("planned", {"follower": "mpi"})
-    with pytest.raises(ScenarioError, match=r"follower_params\.batch: unknown parameter; did you mean 'batch_size'\?"):
+    with pytest.raises(ScenarioError, match=r"follower_params\.batch: unknown key; did you mean 'batch_size'\?"):
         sc.with_navigator("planned", {"follower": "mppi", "follower_params": {"batch": 10}})
-    with pytest.raises(ScenarioError, match=r"planner_params\.angle_bin: unknown parameter"):
+    with pytest.raises(ScenarioError, match=r"planner_params\.angle_bin: unknown key"):
         sc.with_navigator("planned", {"planner": "se2", "planner_params": {"angle_bin": 8}})
     with pytest.raises(ScenarioError, match=r"planner_params: is used only with planner 'se2'"):
         sc.with_navigator("planned", {"planner": "costmap", "planner_params": {"angle_bins": 8}})

@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from ftnav.config import ConfigError
 from ftnav.errors import GoalOccupied, NoPath, OutOfMap, StartOccupied
 from ftnav.planning.footprint_check import (
     footprint_cells_reference,
@@ -153,8 +154,12 @@ def test_primitives_follow_smac_geometry():
         assert length == pytest.approx(R * abs(dth))
     # the chord leaves a search cell (>= sqrt(2) cells)
     assert t[0, 3] >= math.sqrt(2) * 0.05
-    with pytest.raises(ValueError):
+    with pytest.raises(ConfigError, match="angle_bins: input should be a multiple of 2"):
         HybridAStarConfig(angle_bins=7)
+    for bad in ({"angle_bins": 2}, {"search_resolution_m": -1.0}, {"non_straight_penalty": 0.5},
+                {"analytic_expansion_max_cost": 256}, {"max_step_m": float("nan")}, {"max_iterations": True}):
+        with pytest.raises(ConfigError, match=f"{next(iter(bad))}: "):
+            HybridAStarConfig(**bad)
 
 
 @settings(derandomize=True, max_examples=25, deadline=None)

@@ -55,11 +55,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Annotated
 
 import numba as nb
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from pydantic import Field
 
+from ftnav.config import NonNegFloat, NonNegInt, PosFloat, PosInt, config_dataclass
 from ftnav.errors import GoalOccupied, NoPath, OutOfMap, StartOccupied
 from ftnav.geometry import wrap_to_pi
 from ftnav.planning.astar import _pop, _sift_up, cost_to_go
@@ -80,7 +83,11 @@ __all__ = ["HybridAStarConfig", "SE2Plan", "plan_se2", "plan_se2_result", "motio
 _HALF_DIAG = 0.7071067811865476  # half a cell diagonal (cells)
 
 
-@dataclass(frozen=True, slots=True)
+_EvenBins = Annotated[PosInt, Field(ge=4, multiple_of=2)]  # heading bins: an even count >= 4
+_AtLeastOne = Annotated[float, Field(ge=1, allow_inf_nan=False)]  # a penalty factor >= 1
+
+
+@config_dataclass
 class HybridAStarConfig:
     """Parameters of :func:`plan_se2` (Smac Hybrid-A* names and defaults where Smac has them).
 
@@ -114,46 +121,22 @@ class HybridAStarConfig:
         cell.
     """
 
-    search_resolution_m: float = 0.05
-    angle_bins: int = 72
-    min_turning_radius_m: float = 0.4
-    non_straight_penalty: float = 1.2
-    change_penalty: float = 0.0
-    reverse_penalty: float = 2.0
-    cost_penalty: float = 2.0
-    rotation_penalty: float = 5.0
+    search_resolution_m: PosFloat = 0.05
+    angle_bins: _EvenBins = 72
+    min_turning_radius_m: PosFloat = 0.4
+    non_straight_penalty: _AtLeastOne = 1.2
+    change_penalty: NonNegFloat = 0.0
+    reverse_penalty: _AtLeastOne = 2.0
+    cost_penalty: NonNegFloat = 2.0
+    rotation_penalty: NonNegFloat = 5.0
     allow_reverse: bool = True
     allow_rotate_in_place: bool = True
     allow_unknown: bool = True
-    analytic_expansion_ratio: float = 3.5
-    analytic_expansion_max_length_m: float = 3.0
-    analytic_expansion_max_cost: int = 200
-    max_iterations: int = 1_000_000
-    max_step_m: float | None = None
-
-    def __post_init__(self) -> None:
-        pos = ("search_resolution_m", "min_turning_radius_m", "analytic_expansion_ratio",
-               "analytic_expansion_max_length_m")
-        for name in pos:
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"HybridAStarConfig.{name} must be finite and > 0, got {v}")
-        for name in ("change_penalty", "cost_penalty", "rotation_penalty"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0):
-                raise ValueError(f"HybridAStarConfig.{name} must be finite and >= 0, got {v}")
-        for name in ("non_straight_penalty", "reverse_penalty"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 1):
-                raise ValueError(f"HybridAStarConfig.{name} must be finite and >= 1, got {v}")
-        if not (isinstance(self.angle_bins, int) and self.angle_bins >= 4 and self.angle_bins % 2 == 0):
-            raise ValueError(f"HybridAStarConfig.angle_bins must be an even int >= 4, got {self.angle_bins}")
-        if not 0 <= self.analytic_expansion_max_cost <= 255:
-            raise ValueError("HybridAStarConfig.analytic_expansion_max_cost must be in 0..255")
-        if not self.max_iterations >= 1:
-            raise ValueError("HybridAStarConfig.max_iterations must be >= 1")
-        if self.max_step_m is not None and not (math.isfinite(self.max_step_m) and self.max_step_m > 0):
-            raise ValueError(f"HybridAStarConfig.max_step_m must be > 0, got {self.max_step_m}")
+    analytic_expansion_ratio: PosFloat = 3.5
+    analytic_expansion_max_length_m: PosFloat = 3.0
+    analytic_expansion_max_cost: Annotated[NonNegInt, Field(le=255)] = 200
+    max_iterations: PosInt = 1_000_000
+    max_step_m: PosFloat | None = None
 
 
 @dataclass(frozen=True, slots=True)
