@@ -328,3 +328,23 @@ def test_batched_path_in_chunks_gives_the_same_records():
     strip = lambda recs: sorted(tuple(sorted((k, str(v)) for k, v in r.items() if k != "wall_time_s"))  # noqa: E731
                                  for r in recs)
     assert strip(_batched_in_chunks(jobs, size=4)) == strip(run_jobs_batched(jobs))
+
+
+def test_a_variant_runs_its_base_navigator_with_the_world_s_params(tmp_path):
+    """``planned+mppi`` in a BARN world is BARN's planned (se2 planner, laser map, ...) with the
+    MPPI follower (not an unknown navigator name, not planned's thesis defaults); in a random
+    world it is planned with ``follower: mppi``."""
+    from ftnav.experiments.batch import job_scenario
+
+    data = _barn_copy(tmp_path, 1)
+    (barn,) = make_jobs(suite_worlds("barn", 1, str(data)), ["planned+mppi"], [0], parse_faults("none"), str(data))
+    nav = job_scenario(barn).model.navigator
+    assert nav.name == "planned"
+    params = dict(nav.params)
+    assert params["follower"] == "mppi" and params["planner"] == "se2" and params["mapping_sensor"] == "laser"
+    assert "follower_params" not in params  # RPP's options do not go to MPPI
+    (rnd,) = make_jobs(suite_worlds("random", 1), ["planned+mppi"], [0], parse_faults("none"))
+    nav = job_scenario(rnd).model.navigator
+    assert nav.name == "planned" and dict(nav.params) == {"follower": "mppi"}
+    (plain,) = make_jobs(suite_worlds("barn", 1, str(data)), ["planned"], [0], parse_faults("none"), str(data))
+    assert dict(job_scenario(plain).model.navigator.params)["follower"] == "rpp"

@@ -33,11 +33,11 @@ BARN_NAVIGATOR_PARAMS: dict[str, dict[str, Any]] = {
     # Nav2's standard composition, on the map the laser builds (unknown = free, no prior map):
     # hybrid-A* (Smac-like) with the exact footprint + Regulated Pure Pursuit (ftnav.control.rpp).
     # Tuned on the training worlds 3, 9, ..., 297 (index % 6 == 3) only.
-    # Session 6: RPP also judges clearance against the laser's returns (exact_point_check: the grid
+    # First pass (session 6): RPP also judges clearance against the laser's returns (exact_point_check: the grid
     # is up to a cell conservative and BARN's passages leave about 2 cm), and a run that has not
     # gained 0.3 m on the goal in 15 s ends as `stuck` (no_progress_timeout_s) instead of after
     # the simulator's 60 s stand-still window.
-    # Session 7: a robot wedged in a gap's mouth (not 0.1 m from where it stood for 2 s) backs out
+    # Second pass (session 6): a robot wedged in a gap's mouth (not 0.1 m from where it stood for 2 s) backs out
     # along its own trail, replans, turns to the path's direction and re-enters with the shortest
     # lookahead (backout_on_wedge; tuned on training failures 92, 100, 111, 121, 148, 157, 176,
     # 182, 185, 236, 250, 273, 281, 284, 299 and checked on training worlds 1-23, i % 6 != 0).

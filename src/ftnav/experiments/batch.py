@@ -43,6 +43,8 @@ __all__ = [
     "parse_seeds",
     "make_jobs",
     "run_job",
+    "job_scenario",
+    "variant_params",
     "run_jobs_batched",
     "split_batched",
     "run_batch",
@@ -143,6 +145,36 @@ class Job:
             .replace("+", "p")
         )
         return f"{safe}__{h}"
+
+
+def variant_params(base_params: dict[str, Any], variant: dict[str, Any]) -> dict[str, Any]:
+    """A variant's navigator params over a world's own params for the base navigator (BARN's
+    :data:`~ftnav.experiments.barn_suite.BARN_NAVIGATOR_PARAMS`): the variant's keys win, and a
+    variant that names another ``follower`` drops the base's ``follower_params`` (they belong to
+    the base's follower).
+
+    >>> variant_params({"planner": "se2", "follower": "rpp", "follower_params": {"a": 1}}, {"follower": "mppi"})
+    {'planner': 'se2', 'follower': 'mppi'}
+    """
+    out = dict(base_params)
+    if "follower" in variant and variant["follower"] != out.get("follower") and "follower_params" not in variant:
+        out.pop("follower_params", None)
+    out.update(variant)
+    return out
+
+
+def job_scenario(job: Job) -> Any:
+    """The scenario a job runs: its world with the job's navigator; a variant of
+    :data:`NAVIGATOR_VARIANTS` is its base navigator with the variant's params (in a BARN world
+    over that world's params for the base navigator, see :func:`variant_params`)."""
+    if job.navigator in NAVIGATOR_VARIANTS:
+        base, params = NAVIGATOR_VARIANTS[job.navigator]
+        sc = job.world.build(job.barn_dir, base)
+        if job.world.kind == "barn":
+            params = variant_params(dict(sc.model.navigator.params), params)
+        return sc.with_navigator(base, params)
+    sc = job.world.build(job.barn_dir, job.navigator)
+    return sc if sc.model.navigator.name == job.navigator else sc.with_navigator(job.navigator)
 
 
 @functools.lru_cache(maxsize=4096)
@@ -276,11 +308,7 @@ def run_job(job: Job, on_step: Any = None) -> dict[str, Any]:
         from ftnav.metrics import compute_metrics
         from ftnav.sim.loop import run
 
-        sc = _apply_fault(job.world.build(job.barn_dir, job.navigator), job.fault)
-        if job.navigator in NAVIGATOR_VARIANTS:
-            sc = sc.with_navigator(*NAVIGATOR_VARIANTS[job.navigator])
-        elif sc.model.navigator.name != job.navigator:
-            sc = sc.with_navigator(job.navigator)
+        sc = _apply_fault(job_scenario(job), job.fault)
         res = run(sc, seed=job.seed, record_telemetry=job.fault.wheel != "none", on_step=on_step)
         m = compute_metrics(res)
         rec.update({k: m[k] for k in RESULT_KEYS})
