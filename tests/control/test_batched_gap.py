@@ -70,7 +70,7 @@ def test_batch_gap_commands_equal_gap_navigator_step_by_step():
             scs.append(_world(seed, dens, robot, params=params))
             cfgs.append(GapConfig(**params))
     n = len(scs)
-    sim = BatchSimulator(scs)
+    sim = BatchSimulator(scs, polygon_as_circle=True)  # the decisions are compared, not collisions
     sim.reset(list(range(100, 100 + n)))
     ctxs = [sim.context(i) for i in range(n)]
     batch = BatchGap(cfgs)

@@ -177,7 +177,12 @@ def _uniform_beams(angles: NDArray[np.float64]) -> tuple[float, float, float]:
     return (0.0, 0.0, 0.0)
 
 
-def _check_scenario(sc: Scenario) -> None:
+def _check_scenario(sc: Scenario, polygon_as_circle: bool = False) -> None:
+    fp = sc.robot.footprint
+    if fp is not None and not fp.is_circle and not polygon_as_circle:
+        raise InputError(sc.source, "robot.footprint_m",
+                         "the batched simulator tests collisions with a circle, not this polygon footprint "
+                         "(run it with ftnav.sim.loop.run; polygon_as_circle=True uses its circumscribed circle)")
     if sc.world.dynamic:
         raise InputError(sc.source, "dynamic_obstacles", "the batched simulator supports static worlds only")
     if sc.depth is not None:
@@ -211,6 +216,10 @@ class BatchSimulator:
         Control periods of noise drawn per generator call.
     parallel : bool or None
         Run the kernels over numba's threads; None: from ``PARALLEL_MIN_ROBOTS`` robots.
+    polygon_as_circle : bool
+        The collision and clearance tests are for a circular footprint; a polygon footprint (the
+        ``jackal`` preset) is refused unless this is True, which tests its circumscribed circle
+        (conservative: not the single run's exact polygon test, so outcomes can differ).
 
     State (after :meth:`reset`), all arrays with N rows: ``pose`` ``(N, 3)`` true poses,
     ``est_pose`` ``(N, 3)`` the navigator's estimate (odometry + heading sensor),
@@ -222,7 +231,7 @@ class BatchSimulator:
     """
 
     def __init__(self, scenarios: Scenario | Sequence[Scenario], n: int | None = None, noise_block: int = 32,
-                 parallel: bool | None = None) -> None:
+                 parallel: bool | None = None, polygon_as_circle: bool = False) -> None:
         if isinstance(scenarios, Scenario):
             scs = [scenarios] * int(1 if n is None else n)
         else:
@@ -232,7 +241,7 @@ class BatchSimulator:
         if not scs:
             raise InputError(_SRC, "scenarios", "need at least one robot")
         for sc in scs:
-            _check_scenario(sc)
+            _check_scenario(sc, polygon_as_circle)
         self.scenarios = scs
         self.n = n_rob = len(scs)
         self.parallel = n_rob >= PARALLEL_MIN_ROBOTS if parallel is None else bool(parallel)
