@@ -39,7 +39,7 @@ from ftnav.errors import InputError
 from ftnav.perception.tracking import Tracker, TrackerConfig
 from ftnav.sensors.types import LaserScan
 
-__all__ = ["BatchDWA", "DWA_MODES", "dwa_batch"]
+__all__ = ["BatchDWA", "DWA_MODES", "dwa_batch", "per_robot_configs"]
 
 _SRC = "navigator dwa (batched)"
 #: Mode codes of :func:`dwa_batch` (index) to the single navigator's mode strings.
@@ -58,6 +58,18 @@ _OVERLAP_PENALTY = 10.0  # ftnav.control.dwa's
 def _pymin(a: float, b: float) -> float:  # pragma: no cover - numba
     """Python's ``min(a, b)``."""
     return b if b < a else a
+
+
+def per_robot_configs(configs: Any, n: int, default: Any, source: str) -> list[Any]:
+    """The config of each of ``n`` robots: ``configs`` is one config (shared), a list or tuple
+    of ``n`` (one per robot, else :class:`~ftnav.errors.InputError` naming ``source``), or None
+    (``default()`` for all)."""
+    if isinstance(configs, (list, tuple)):
+        cfgs = list(configs)
+        if len(cfgs) != n:
+            raise InputError(source, "configs", f"{len(cfgs)} configs for {n} robots")
+        return cfgs
+    return [configs if configs is not None else default()] * n
 
 
 @njit(cache=True, inline="always")
@@ -378,12 +390,7 @@ class BatchDWA:
     def reset(self, contexts: Sequence[NavContext]) -> None:
         """Take limits and tasks from ``contexts`` (one per robot), as ``DWANavigator.reset``."""
         n = len(contexts)
-        if isinstance(self.configs, (list, tuple)):
-            cfgs = list(self.configs)
-            if len(cfgs) != n:
-                raise InputError(_SRC, "configs", f"{len(cfgs)} configs for {n} robots")
-        else:
-            cfgs = [self.configs if self.configs is not None else DWAConfig()] * n
+        cfgs = per_robot_configs(self.configs, n, DWAConfig, _SRC)
         self.dpar = np.zeros((n, _NP))
         wps = []
         m_max = 1

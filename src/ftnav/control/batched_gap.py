@@ -42,7 +42,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from ftnav.control.base import NavContext
-from ftnav.control.batched import _pymax, _pymin, _wrap
+from ftnav.control.batched import _pymax, _pymin, _wrap, per_robot_configs
 from ftnav.control.gap import (
     GapConfig,
     GapNavigator,
@@ -52,7 +52,6 @@ from ftnav.control.gap import (
     _l_min_kernel,
 )
 from ftnav.control.shield import _clearance_kernel as _rollout_kernel
-from ftnav.errors import InputError
 
 __all__ = ["BatchGap", "GAP_MODES", "gap_batch", "py_hypot", "np_pairwise_sum"]
 
@@ -852,12 +851,7 @@ class BatchGap:
     def reset(self, contexts: Sequence[NavContext]) -> None:
         """Take limits and tasks from ``contexts`` (one per robot), as ``GapNavigator.reset``."""
         n = len(contexts)
-        if isinstance(self.configs, (list, tuple)):
-            cfgs = list(self.configs)
-            if len(cfgs) != n:
-                raise InputError(_SRC, "configs", f"{len(cfgs)} configs for {n} robots")
-        else:
-            cfgs = [self.configs if self.configs is not None else GapConfig()] * n
+        cfgs = per_robot_configs(self.configs, n, GapConfig, _SRC)
         self.contexts = list(contexts)
         self.cfgs = cfgs
         singles = []
