@@ -9,6 +9,7 @@ step (floats or small arrays), which the loop logs.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
@@ -19,7 +20,8 @@ from ftnav.robot.diffdrive import RobotParams
 from ftnav.sensors.types import DepthConfig, DepthRow, LaserConfig, LaserScan
 
 __all__ = ["Observation", "Command", "NavContext", "Navigator", "check_navigator", "GOAL_STOP_FRACTION",
-           "goal_stop_tolerance", "MapHistory", "PlanHistory", "WaypointTarget", "PathFollower", "PathProgress"]
+           "goal_stop_tolerance", "ProgressWatch", "MapHistory", "PlanHistory", "WaypointTarget", "PathFollower",
+           "PathProgress"]
 
 GOAL_STOP_FRACTION = 0.5
 """Unless configured otherwise, a navigator stops within this fraction of the scenario's goal
@@ -68,6 +70,37 @@ def goal_stop_tolerance(configured_m: float | None, context: NavContext) -> floa
     """Distance to the goal (m) at which a navigator stops: ``configured_m``, or when None
     :data:`GOAL_STOP_FRACTION` of ``context.goal_tolerance_m``."""
     return float(configured_m if configured_m is not None else GOAL_STOP_FRACTION * context.goal_tolerance_m)
+
+
+@dataclass(slots=True)
+class ProgressWatch:
+    """Whether a run still makes progress towards its goal: it is stalled when the distance to
+    the goal has not fallen ``distance_m`` below its best value for ``timeout_s`` (the clock
+    restarts at every new best, and :meth:`reset` starts a new goal). ``planned`` and ``dwa``
+    end such a run as ``stuck`` (their ``no_progress_timeout_s`` / ``no_progress_distance_m``).
+
+    >>> w = ProgressWatch(timeout_s=10.0, distance_m=0.3)
+    >>> w.stalled(0.0, 5.0), w.stalled(9.0, 4.8), w.stalled(10.0, 4.8)
+    (False, False, True)
+    >>> w.stalled(10.5, 4.6), w.best_m, w.best_t_s
+    (False, 4.6, 10.5)
+    """
+
+    timeout_s: float
+    distance_m: float
+    best_m: float = math.inf
+    best_t_s: float = 0.0
+
+    def reset(self) -> None:
+        """Forget the best distance (a new goal): the next call starts the clock."""
+        self.best_m = math.inf
+
+    def stalled(self, t_s: float, distance_m: float) -> bool:
+        """Record the distance to the goal at time ``t_s``; True once the run has stalled."""
+        if distance_m <= self.best_m - self.distance_m or not math.isfinite(self.best_m):
+            self.best_m, self.best_t_s = distance_m, t_s
+            return False
+        return t_s - self.best_t_s >= self.timeout_s - 1e-9
 
 
 @dataclass(frozen=True, slots=True)

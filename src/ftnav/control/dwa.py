@@ -98,7 +98,7 @@ from numpy.typing import ArrayLike, NDArray
 from pydantic import Field
 
 from ftnav.config import FiniteFloat, NonNegFloat, PosFloat, config_dataclass
-from ftnav.control.base import Command, NavContext, Observation, goal_stop_tolerance
+from ftnav.control.base import Command, NavContext, Observation, ProgressWatch, goal_stop_tolerance
 from ftnav.control.goto import saturate_wheels, validate_waypoints
 from ftnav.control.shield import Shield, ShieldConfig, rollout_clearances
 from ftnav.geometry import angle_diff, to_local, wrap_to_pi
@@ -588,8 +588,8 @@ class DWANavigator:
         self.anchor_: tuple[float, float, float, float] | None = None  # (t, x, y, heading)
         self.avg_: dict[str, Any] | None = None
         self.wedges_: list[tuple[float, float]] = []  # world (x, y) ahead of each wedge
-        self.np_best_m_ = np.inf
-        self.np_t_s_ = 0.0
+        self.progress_watch_ = (ProgressWatch(cfg.no_progress_timeout_s, cfg.no_progress_distance_m)
+                                if cfg.no_progress_timeout_s is not None else None)
         self.backout_from_: NDArray[np.float64] | None = None
         self.telemetry = {}
         self.tracker_: Tracker | None = None
@@ -853,13 +853,11 @@ class DWANavigator:
                               reason=f"{n_beams - n_valid} of {n_beams} beams invalid "
                                      "(NaN, inf, negative or below range_min)", **base)
 
-        if cfg.no_progress_timeout_s is not None:
-            if d_goal <= self.np_best_m_ - cfg.no_progress_distance_m or not np.isfinite(self.np_best_m_):
-                self.np_best_m_, self.np_t_s_ = d_goal, t
-            elif t - self.np_t_s_ >= cfg.no_progress_timeout_s - 1e-9:
-                return self._emit(0.0, 0.0, f"abort:stuck: the distance to the goal did not fall by "
-                                  f"{cfg.no_progress_distance_m:g} m in {cfg.no_progress_timeout_s:g} s "
-                                  f"(best {self.np_best_m_:.2f} m)", **base)
+        pw = self.progress_watch_
+        if pw is not None and pw.stalled(t, d_goal):
+            return self._emit(0.0, 0.0, f"abort:stuck: the distance to the goal did not fall by "
+                              f"{cfg.no_progress_distance_m:g} m in {cfg.no_progress_timeout_s:g} s "
+                              f"(best {pw.best_m:.2f} m)", **base)
         # progress monitor: when stuck, drop the heading term for recovery_time_s (explore)
         if d_goal < self.best_dist_ - cfg.progress_m or not np.isfinite(self.t_best_):
             self.best_dist_ = d_goal

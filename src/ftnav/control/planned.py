@@ -69,7 +69,7 @@ from pydantic import Field, model_validator
 from pydantic_core import ArgsKwargs
 
 from ftnav.config import ConfigError, NonNegFloat, PosFloat, build_config, config_dataclass, did_you_mean
-from ftnav.control.base import Command, NavContext, Observation
+from ftnav.control.base import Command, NavContext, Observation, ProgressWatch
 from ftnav.control.follower import follower_config, follower_names, make_follower
 from ftnav.errors import GoalOccupied, GoalUnreachable, InputError, NoPath, OutOfMap, PlanningError, StartOccupied
 from ftnav.geometry import angle_diff, polyline_length
@@ -469,8 +469,8 @@ class PlannedNavigator:
         self._plans: list[tuple[float, NDArray[np.float64]]] = []
         self._snap_period = cfg.map_snapshot_period_s
         self._next_snap_t = 0.0
-        self.best_goal_dist_m_ = math.inf
-        self.best_goal_t_s_ = 0.0
+        self.progress_watch_ = (ProgressWatch(cfg.no_progress_timeout_s, cfg.no_progress_distance_m)
+                                if cfg.no_progress_timeout_s is not None else None)
         self.telemetry = {}
 
     @property
@@ -568,11 +568,12 @@ class PlannedNavigator:
                               "n_plans": int(self.n_plans_), "n_replans": int(self.n_replans_)}
             return Command.stop("invalid_pose")
         self.pose_ = pose
-        if cfg.no_progress_timeout_s is not None and self._no_progress(t, pose):
+        pw = self.progress_watch_
+        if pw is not None and pw.stalled(t, self._goal_distance_m(pose)):
             self._tele("stuck", obs)
             return Command.stop(f"abort:stuck: the distance to goal {self.goal_index_} did not fall by "
                                 f"{cfg.no_progress_distance_m:g} m in {cfg.no_progress_timeout_s:g} s "
-                                f"(best {self.best_goal_dist_m_:.2f} m)")
+                                f"(best {pw.best_m:.2f} m)")
         self._map(pose, obs)
         observe = getattr(self.follower_, "observe", None)
         if observe is not None:  # a follower that tracks moving obstacles sees every scan, spin included
@@ -608,25 +609,18 @@ class PlannedNavigator:
         if cmd.mode == "goal" and self.goal_index_ < len(self.goals_) - 1:
             self.goal_index_ += 1
             self.mode_ = "plan"
-            self.best_goal_dist_m_ = math.inf
+            if self.progress_watch_ is not None:
+                self.progress_watch_.reset()
             cmd = Command.stop("plan")
         mode = plan_mode or cmd.mode
         cmd = Command(cmd.v_mps, cmd.w_radps, mode)
         self._tele(mode, obs)
         return cmd
 
-    def _no_progress(self, t: float, pose: NDArray[np.float64]) -> bool:
-        """Whether the estimated distance to the current goal has not fallen by
-        ``no_progress_distance_m`` below its best for ``no_progress_timeout_s`` (the clock
-        restarts at every new best and every new goal)."""
-        cfg = self.config
+    def _goal_distance_m(self, pose: NDArray[np.float64]) -> float:
+        """The estimated distance (m) from ``pose`` to the current goal."""
         goal = self.goals_[self.goal_index_]
-        d = float(math.hypot(float(pose[0]) - float(goal[0]), float(pose[1]) - float(goal[1])))
-        if d <= self.best_goal_dist_m_ - cfg.no_progress_distance_m or not math.isfinite(self.best_goal_dist_m_):
-            self.best_goal_dist_m_, self.best_goal_t_s_ = d, t
-            return False
-        assert cfg.no_progress_timeout_s is not None
-        return t - self.best_goal_t_s_ >= cfg.no_progress_timeout_s - 1e-9
+        return float(math.hypot(float(pose[0]) - float(goal[0]), float(pose[1]) - float(goal[1])))
 
     # -- stages ---------------------------------------------------------------------------
     def _localize(self, obs: Observation) -> NDArray[np.float64]:
