@@ -40,7 +40,8 @@ from ftnav.logs.slam import SlamConfig, run_slam
 __all__ = ["FaultConfig", "inject_fault", "reference_motion", "wheel_statistics", "calibrate",
            "detect", "gain_noise_floor", "run_fault_study", "WheelFaultConfig", "NoiseModel", "encoder_travel",
            "reference_steps", "fit_wheel_model", "window_sums", "calibrate_noise", "detect_windows", "directional",
-           "run_wheel_fault_study", "save_fault_figure"]
+           "run_wheel_fault_study", "save_fault_figure", "heading_forward", "heading_scan", "heading_isolate",
+           "heading_detect"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -250,7 +251,11 @@ class WheelFaultConfig:
     ``delays_s``: candidate tick-to-scan delays; ``onset_fractions``: fault onsets (fraction of
     the run); ``gains``: gain fault sizes; ``bias_mps``: bias fault size (m/s, both signs);
     ``min_independent_windows``: a window is a candidate only if the calibration run holds at
-    least this many disjoint ones (its covariance is estimated from them); ``directional``: also
+    least this many disjoint ones (its covariance is estimated from them); ``method``:
+    ``"heading"`` (default, round 5: detection on the heading residual over every candidate
+    window, isolation afterwards from the forward residual since the change point, see
+    :func:`heading_detect`) or ``"window"`` (the per-wheel window test of round 4);
+    ``directional`` (``method="window"`` only): also
     alarm on the single-wheel statistic of :func:`directional` (the window then minimises its
     detectable gain; off by default: see ``docs/real_logs.md`` for what it does on the real
     runs)."""
@@ -264,6 +269,13 @@ class WheelFaultConfig:
     bias_mps: float = 0.02
     min_independent_windows: float = 3.0
     directional: bool = False
+    method: str = "heading"
+
+    def __post_init__(self) -> None:
+        if self.method not in ("heading", "window"):
+            raise InputError("WheelFaultConfig", "method", f"must be heading or window, got {self.method!r}")
+        if not self.windows_steps or min(self.windows_steps) < 2:
+            raise InputError("WheelFaultConfig", "windows_steps", f"need window lengths >= 2, got {self.windows_steps}")
 
 
 def encoder_travel(ticks: NDArray[np.int64], t_s: NDArray[np.float64], robot: dict[str, float],
@@ -320,9 +332,19 @@ class NoiseModel:
     scan_period_s: float
     inv_cov: NDArray[np.float64] | None = None  # (2, 2) inverse covariance of (R_left, R_right)
     directional_threshold: NDArray[np.float64] | None = None  # (2,) on t_w (dimensionless)
+    heading_windows: NDArray[np.int64] | None = None  # (K,) candidate windows of the heading test
+    heading_threshold_m: NDArray[np.float64] | None = None  # (K,) V_d(n) on the heading residual
+    forward_threshold_m: NDArray[np.float64] | None = None  # (K,) V_c(n) on the forward residual
 
     def summary(self) -> dict[str, Any]:
-        return {"tick_delay_s": self.delay_s, "wheel_model": self.model.tolist(),
+        hd = {} if self.heading_windows is None or self.heading_threshold_m is None \
+            or self.forward_threshold_m is None else {
+                "heading_windows_steps": self.heading_windows.tolist(),
+                "heading_threshold_m": self.heading_threshold_m.tolist(),
+                "forward_threshold_m": self.forward_threshold_m.tolist(),
+                "heading_min_detectable_gain": [self.per_window[int(n)]["heading_min_detectable_gain"]
+                                                for n in self.heading_windows]}
+        return {**hd, "tick_delay_s": self.delay_s, "wheel_model": self.model.tolist(),
                 "window_steps": self.window_steps,
                 "window_s": self.window_steps * self.scan_period_s,
                 "threshold_m": self.threshold_m.tolist(),
@@ -372,7 +394,14 @@ def calibrate_noise(ticks: NDArray[np.int64], t_s: NDArray[np.float64], ref_pose
         t = directional(w, inv)
         tv = np.maximum(config.k_sigma * t.std(axis=0), config.margin * np.abs(t).max(axis=0))
         gd = tv / (np.maximum(dn, 1e-9) * np.sqrt(np.diag(inv)))
-        per[n] = {"residual_std_m": sd.tolist(), "residual_max_m": mx.tolist(), "threshold_m": v.tolist(),
+        hf = window_sums(heading_forward(r), n)  # (W, 2): forward, heading residual
+        vhf = np.maximum(config.k_sigma * hf.std(axis=0), config.margin * np.abs(hf).max(axis=0))
+        per[n] = {"forward_std_m": float(hf[:, 0].std()), "forward_max_m": float(np.abs(hf[:, 0]).max()),
+                  "forward_threshold_m": float(vhf[0]), "heading_std_m": float(hf[:, 1].std()),
+                  "heading_max_m": float(np.abs(hf[:, 1]).max()), "heading_threshold_m": float(vhf[1]),
+                  # a gain k on one wheel adds k * (its travel) to the heading residual
+                  "heading_min_detectable_gain": float(vhf[1] / max(float(dn.min()), 1e-9)),
+                  "residual_std_m": sd.tolist(), "residual_max_m": mx.tolist(), "threshold_m": v.tolist(),
                   "median_travel_m": dn.tolist(), "min_detectable_gain": (v / np.maximum(dn, 1e-9)).tolist(),
                   "residual_correlation": float(np.corrcoef(w.T)[0, 1]), "inv_cov": inv.tolist(),
                   "directional_threshold": tv.tolist(), "min_detectable_gain_directional": gd.tolist(),
@@ -382,10 +411,132 @@ def calibrate_noise(ticks: NDArray[np.int64], t_s: NDArray[np.float64], ref_pose
     chosen = min(ok, key=lambda n: max(per[n][key]))
     period = float(np.median(np.diff(t_s)))
     pc = per[chosen]
+    hw = np.asarray(sorted(ok), dtype=np.int64)
+    heading = {"heading_windows": hw,
+               "heading_threshold_m": np.asarray([per[int(n)]["heading_threshold_m"] for n in hw]),
+               "forward_threshold_m": np.asarray([per[int(n)]["forward_threshold_m"] for n in hw])}
     if not config.directional:
-        return NoiseModel(delay, model, per, chosen, np.asarray(pc["threshold_m"]), period)
+        return NoiseModel(delay, model, per, chosen, np.asarray(pc["threshold_m"]), period, **heading)
     return NoiseModel(delay, model, per, chosen, np.asarray(pc["threshold_m"]), period,
-                      np.asarray(pc["inv_cov"]), np.asarray(pc["directional_threshold"]))
+                      np.asarray(pc["inv_cov"]), np.asarray(pc["directional_threshold"]), **heading)
+
+
+# ------------------------------------------------------------------ round 5: heading test
+#
+# What the clean runs measured (``docs/real_logs.md``): the two wheels' window residuals are
+# correlated 0.94-0.97, i.e. almost all of the noise is *forward* (both wheels alike: the ICP's
+# travel along corridors, the tick time stamps' jitter), while the *heading* residual (right
+# minus left wheel, ``b`` times the encoder's turn minus the laser's) is 3-4 times smaller over
+# 200 steps (0.04 m against 0.10-0.17 m std) and is what a fault on one wheel changes most: a
+# gain ``k`` on the left wheel adds ``-k d_l`` to it, on the right ``+k d_r``. So:
+#
+# * detection: the heading residual summed over each candidate window ``n`` (every window end,
+#   every ``n`` with at least ``min_independent_windows`` disjoint windows in the calibration
+#   run), against its own threshold ``V_d(n) = max(k_sigma s_d(n), margin m_d(n))`` from the
+#   clean calibration run; alarm when any window is over (a scan over change times: the window
+#   that alarms says when the change began, ``k0``);
+# * isolation, after the alarm: a left fault predicts a forward residual of ``-R_d / 2`` since
+#   ``k0``, a right fault ``+R_d / 2`` (``R_d`` the heading residual since ``k0``: a positive or
+#   negative gain on either wheel). The wheel is named by the sign of ``R_f R_d`` once the two
+#   predictions are farther apart than the forward noise, ``|R_d| / 2 >= V_f(n)`` (``V_f`` from
+#   the clean forward residual as ``V_d``; a wrong name then needs forward noise beyond it),
+#   with ``n`` the steps since ``k0`` (``V_f`` interpolated between candidate windows, held
+#   beyond the longest); until then the sign's current answer is reported as unconfirmed.
+
+
+def heading_forward(r: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Forward (mean of the wheels) and heading (right minus left) residuals ``(S, 2)`` of the
+    per-wheel residuals ``r`` ``(S, 2)`` (m).
+
+    >>> heading_forward(np.array([[0.1, 0.3]])).round(6).tolist()
+    [[0.2, 0.2]]
+    """
+    return np.column_stack([0.5 * (r[:, 0] + r[:, 1]), r[:, 1] - r[:, 0]])
+
+
+def heading_scan(hf: NDArray[np.float64], windows: NDArray[np.int64], threshold_m: NDArray[np.float64]
+                 ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """The heading test over every window end: for ``k = n_min .. S`` (scan index of the
+    window's end), ``max_n |sum of hf[k-n:k, 1]| / V_d(n)`` ``(S - n_min + 1,)`` over the
+    candidate ``windows`` ``(K,)`` that fit (thresholds ``threshold_m`` ``(K,)``), and the start
+    ``k - n`` of the window attaining it ``(S - n_min + 1,)``.
+
+    >>> z, k0 = heading_scan(np.column_stack([np.zeros(6), [0, 0, 0, 1.0, 1.0, 1.0]]),
+    ...                      np.array([2, 4]), np.array([1.0, 4.0]))
+    >>> z.tolist(), k0.tolist()
+    ([0.0, 0.0, 1.0, 2.0, 2.0], [0, 1, 2, 3, 4])
+    """
+    c = np.concatenate([[0.0], np.cumsum(hf[:, 1])])
+    s = hf.shape[0]
+    n0 = int(windows.min())
+    ks = np.arange(n0, s + 1)
+    z = np.zeros(ks.size)
+    k0 = ks - n0
+    for n, v in zip(windows, threshold_m, strict=True):
+        ok = ks >= n
+        zz = np.zeros(ks.size)
+        zz[ok] = np.abs(c[ks[ok]] - c[ks[ok] - n]) / v
+        better = zz > z
+        z = np.where(better, zz, z)
+        k0 = np.where(better, ks - n, k0)
+    return z, k0
+
+
+def heading_isolate(hf: NDArray[np.float64], k_alarm: int, k0: int, noise: NoiseModel
+                    ) -> tuple[int, int | None]:
+    """The wheel (0 left, 1 right) a heading alarm at scan ``k_alarm`` (change from scan ``k0``)
+    names from the forward and heading residuals ``hf`` ``(S, 2)``, and the first scan at which
+    the name is confirmed (``|R_d| / 2 >= V_f(k - k0)``), or ``None`` if never by the log's end
+    (the name is then the sign at the last scan, unconfirmed)."""
+    assert noise.heading_windows is not None and noise.forward_threshold_m is not None
+    c = np.vstack([np.zeros((1, 2)), np.cumsum(hf, axis=0)])
+    ks = np.arange(k_alarm, hf.shape[0] + 1)
+    rf, rd = c[ks, 0] - c[k0, 0], c[ks, 1] - c[k0, 1]
+    vf = np.interp(ks - k0, noise.heading_windows, noise.forward_threshold_m)
+    conf = np.nonzero(0.5 * np.abs(rd) >= vf)[0]
+    j = int(conf[0]) if conf.size else ks.size - 1
+    return int(rf[j] * rd[j] > 0), (int(ks[j]) if conf.size else None)
+
+
+def heading_detect(ticks: NDArray[np.int64], t_s: NDArray[np.float64], ref_poses: NDArray[np.float64],
+                   use: NDArray[np.bool_], robot: dict[str, float], noise: NoiseModel
+                   ) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.float64]]:
+    """The heading test of a run: normalised statistic per window end ``(W,)`` (alarm when
+    >= 1), the change start of each ``(W,)`` (see :func:`heading_scan`) and the forward /
+    heading residuals ``(S, 2)``; window ``j`` ends at scan ``j + n_min``."""
+    assert noise.heading_windows is not None and noise.heading_threshold_m is not None
+    steps = reference_steps(ref_poses)
+    enc = encoder_travel(ticks, t_s, robot, noise.delay_s)
+    hf = heading_forward(_residual(enc, steps, use, noise.model))
+    z, k0 = heading_scan(hf, noise.heading_windows, noise.heading_threshold_m)
+    return z, k0, hf
+
+
+def _heading_outcome(ticks: NDArray[np.int64], t_s: NDArray[np.float64], poses: NDArray[np.float64],
+                     use: NDArray[np.bool_], robot: dict[str, float], noise: NoiseModel, t_on: float,
+                     t0: float) -> tuple[dict[str, Any], NDArray[np.float64]]:
+    """Detection / isolation of one faulty run by the heading test (``t_on`` the onset, s)."""
+    assert noise.heading_windows is not None
+    z, k0, hf = heading_detect(ticks, t_s, poses, use, robot, noise)
+    t_end = t_s[int(noise.heading_windows.min()):]
+    after = t_end > t_on
+    hits = np.nonzero((z >= 1.0) & after)[0]
+    out: dict[str, Any] = {"detected": bool(hits.size), "isolated": "none", "isolation_confirmed": False,
+                           "delay_s": None, "isolation_delay_s": None, "isolated_at_alarm": "none",
+                           "change_estimate_s": None, "alarms_before_onset": int(np.sum((z >= 1.0) & ~after)),
+                           "peak_statistic": float(z[after].max()) if after.any() else 0.0}
+    if hits.size:
+        j = int(hits[0])
+        k_alarm = j + int(noise.heading_windows.min())
+        wheel, k_iso = heading_isolate(hf, k_alarm, int(k0[j]), noise)
+        c = np.vstack([np.zeros((1, 2)), np.cumsum(hf, axis=0)])
+        r = c[k_alarm] - c[int(k0[j])]
+        out.update(detected=True, isolated=("left", "right")[wheel], isolation_confirmed=k_iso is not None,
+                   delay_s=float(t_end[j] - t_on),
+                   isolation_delay_s=None if k_iso is None else float(t_s[k_iso] - t_on),
+                   isolated_at_alarm=("left", "right")[int(r[0] * r[1] > 0)],
+                   change_estimate_s=float(t_s[int(k0[j])] - t0))
+    return out, z
 
 
 def directional(r: NDArray[np.float64], inv_cov: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -439,7 +590,13 @@ def run_wheel_fault_study(log: RobotLog, calibration: RobotLog | None = None,
     statistics). ``replay``: faults ``(kind, size, onset_fraction)`` (both wheels) whose
     reference is *recomputed* with the faulty odometry as the prior, as a robot would run it;
     their rows get ``replayed`` (detected, isolated, delay with that reference); ``"all"``
-    replays every fault (one ICP pass over the log per fault)."""
+    replays every fault (one ICP pass over the log per fault).
+
+    With ``config.method == "heading"`` (default) a row also has ``isolation_confirmed``,
+    ``isolation_delay_s`` (onset to confirmation), ``isolated_at_alarm`` (the sign's answer at
+    the alarm), ``change_estimate_s`` and ``alarms_before_onset``; the clean run's false alarms
+    count window ends (every scan from the shortest window on) where the heading test is over.
+    The clean statistic ``_z_clean`` is ``(W, 1)`` (heading) or ``(W, 2)`` (per wheel)."""
     from ftnav.logs.icp import IcpConfig, icp_reference, lateral_residual
 
     cfg = config or WheelFaultConfig()
@@ -456,8 +613,16 @@ def run_wheel_fault_study(log: RobotLog, calibration: RobotLog | None = None,
     assert log.ticks is not None and cal.ticks is not None
     cuse, use = ~cref.degenerate[1:], ~ref.degenerate[1:]
     noise = calibrate_noise(cal.ticks, cal.t_s, cref.poses, cuse, cal.robot, cfg)
-    z0, a0, _ = detect_windows(log.ticks, log.t_s, ref.poses, use, log.robot, noise)
-    n = noise.window_steps
+    heading = cfg.method == "heading"
+    t0 = float(log.t_s[0])
+    if heading:
+        assert noise.heading_windows is not None
+        n = int(noise.heading_windows.min())
+        zh, _, _ = heading_detect(log.ticks, log.t_s, ref.poses, use, log.robot, noise)
+        z0, a0 = zh[:, None], zh >= 1.0
+    else:
+        z0, a0, _ = detect_windows(log.ticks, log.t_s, ref.poses, use, log.robot, noise)
+        n = noise.window_steps
     t_end = log.t_s[n:]
     faults: list[tuple[str, str, float]] = [("gain", w, g) for g in cfg.gains for w in ("left", "right")]
     faults += [("bias", w, s * cfg.bias_mps) for s in (1.0, -1.0) for w in ("left", "right")]
@@ -467,35 +632,44 @@ def run_wheel_fault_study(log: RobotLog, calibration: RobotLog | None = None,
         t_on = float(log.t_s[onset])
         for kind, wheel, size in faults:
             tk = inject_fault(log.ticks, kind, wheel, size, onset, log.t_s, log.robot)
-            z, a, iso = detect_windows(tk, log.t_s, ref.poses, use, log.robot, noise)
-            after = t_end > t_on
-            hits = np.nonzero(a & after)[0]
-            det = bool(hits.size)
-            name = ("left", "right")[int(iso[hits[0]])] if det else "none"
-            row = {"kind": kind, "wheel": wheel, "size": size, "onset_s": t_on - float(log.t_s[0]),
-                   "detected": det, "isolated": name, "isolated_correctly": name == wheel,
-                   "delay_s": float(t_end[hits[0]] - t_on) if det else None,
-                   "peak_statistic": float(z[after].max()) if after.any() else 0.0}
+            row: dict[str, Any] = {"kind": kind, "wheel": wheel, "size": size, "onset_s": t_on - t0}
+            if heading:
+                res, _ = _heading_outcome(tk, log.t_s, ref.poses, use, log.robot, noise, t_on, t0)
+                row.update(res)
+            else:
+                z, a, iso = detect_windows(tk, log.t_s, ref.poses, use, log.robot, noise)
+                after = t_end > t_on
+                hits = np.nonzero(a & after)[0]
+                det = bool(hits.size)
+                row.update(detected=det, isolated=("left", "right")[int(iso[hits[0]])] if det else "none",
+                           delay_s=float(t_end[hits[0]] - t_on) if det else None,
+                           peak_statistic=float(z[after].max()) if after.any() else 0.0)
+            row["isolated_correctly"] = row["isolated"] == wheel
             if replay == "all" or (kind, size, frac) in replay:
                 from ftnav.io.robotlog import ticks_to_odometry
 
                 od = ticks_to_odometry(tk, log.robot, start=None if log.odom_pose is None else log.odom_pose[0])
                 rr = icp_reference(log, icfg, odom=od)
-                z2, a2, iso2 = detect_windows(tk, log.t_s, rr.poses, ~rr.degenerate[1:], log.robot, noise)
-                h2 = np.nonzero(a2 & after)[0]
-                nm2 = ("left", "right")[int(iso2[h2[0]])] if h2.size else "none"
+                after = t_end > t_on
+                if heading:
+                    rep, _ = _heading_outcome(tk, log.t_s, rr.poses, ~rr.degenerate[1:], log.robot, noise, t_on, t0)
+                else:
+                    z2, a2, iso2 = detect_windows(tk, log.t_s, rr.poses, ~rr.degenerate[1:], log.robot, noise)
+                    h2 = np.nonzero(a2 & after)[0]
+                    rep = {"detected": bool(h2.size),
+                           "isolated": ("left", "right")[int(iso2[h2[0]])] if h2.size else "none",
+                           "delay_s": float(t_end[h2[0]] - t_on) if h2.size else None,
+                           "alarms_before_onset": int(np.sum(a2 & ~after))}
                 dstep = reference_steps(rr.poses) - reference_steps(ref.poses)
-                row["replayed"] = {"detected": bool(h2.size), "isolated": nm2,
-                                   "delay_s": float(t_end[h2[0]] - t_on) if h2.size else None,
-                                   "alarms_before_onset": int(np.sum(a2 & ~after)),
-                                   "reference_step_difference_max_m": float(np.abs(dstep[:, 0]).max()),
-                                   "reference_step_difference_std_m": float(dstep[:, 0].std())}
+                rep["reference_step_difference_max_m"] = float(np.abs(dstep[:, 0]).max())
+                rep["reference_step_difference_std_m"] = float(dstep[:, 0].std())
+                row["replayed"] = rep
             rows.append(row)
     lat = lateral_residual(ref.poses)
     clat = lateral_residual(cref.poses)
     return {"reference": "icp (full-rate point-to-line, scan-to-submap)", "calibration_log": cal.path,
-            "noise": noise.summary(), "false_alarms_clean": int(a0.sum()), "windows_clean": int(a0.size),
-            "peak_statistic_clean": float(z0.max()) if z0.size else 0.0,
+            "method": cfg.method, "noise": noise.summary(), "false_alarms_clean": int(a0.sum()),
+            "windows_clean": int(a0.size), "peak_statistic_clean": float(z0.max()) if z0.size else 0.0,
             "reference_lateral_std_m": float(lat.std()), "calibration_reference_lateral_std_m": float(clat.std()),
             "reference_degenerate_steps": int((~use).sum()), "injected": rows,
             "_z_clean": z0, "_t_end": t_end}
