@@ -198,7 +198,7 @@ def test_five_percent_gain_detected_and_isolated_clean_not(runs, wheel: str, ons
 def test_study_reports_noise_model_and_counts(runs) -> None:
     (cal, cref), (lg, ref) = runs
     cfg = replace(WheelFaultConfig(windows_steps=(20, 40, 80)), gains=(0.05,), onset_fractions=(0.5,))
-    st_ = run_wheel_fault_study(lg, cal, cfg, refs={cal.path: cref, lg.path: ref})
+    st_ = run_wheel_fault_study(lg, cal, replace(cfg, method="window"), refs={cal.path: cref, lg.path: ref})
     assert st_["false_alarms_clean"] == 0 and st_["windows_clean"] == lg.n_scans - 1 - st_["noise"]["window_steps"] + 1
     gains = [r for r in st_["injected"] if r["kind"] == "gain"]
     assert len(gains) == 2 and all(r["detected"] and r["isolated_correctly"] for r in gains)
@@ -249,7 +249,7 @@ def test_directional_statistic_cancels_common_noise() -> None:
 def test_study_with_the_directional_test(runs) -> None:
     (cal, cref), (lg, ref) = runs
     cfg = replace(WheelFaultConfig(windows_steps=(20, 40, 80)), gains=(0.05,), onset_fractions=(0.5,),
-                  directional=True)
+                  directional=True, method="window")
     st_ = run_wheel_fault_study(lg, cal, cfg, refs={cal.path: cref, lg.path: ref})
     assert st_["false_alarms_clean"] == 0
     assert st_["noise"]["directional_threshold"] is not None
@@ -297,3 +297,86 @@ def test_constant_velocity_prior_uses_no_odometry(runs) -> None:
 
     with pytest.raises(InputError, match="prior"):
         icp_reference(sub, prior="gps")
+
+
+# ------------------------------------------------------------- the heading test (round 5)
+
+
+def test_heading_scan_matches_a_plain_loop() -> None:
+    """:func:`heading_scan` (cumulative sums) against the definition written as loops."""
+    from ftnav.logs.faults import heading_scan
+
+    rng = np.random.default_rng(4)
+    hf = rng.normal(size=(60, 2))
+    wins, v = np.array([5, 9, 20]), np.array([1.0, 2.0, 3.5])
+    z, k0 = heading_scan(hf, wins, v)
+    for i, k in enumerate(range(5, 61)):
+        best, start = 0.0, k - 5
+        for n, vv in zip(wins, v, strict=True):
+            if k >= n and abs(hf[k - n:k, 1].sum()) / vv > best:
+                best, start = abs(hf[k - n:k, 1].sum()) / vv, k - n
+        assert math.isclose(z[i], best, rel_tol=1e-9, abs_tol=1e-12) and k0[i] == start
+
+
+def test_heading_isolation_names_the_wheel_from_the_forward_residual() -> None:
+    """A one-wheel fault since scan 10 (heading residual -k d_l for the left wheel, +k d_r for
+    the right; forward residual k d / 2), under a common forward noise: the wheel named from
+    the sign of forward x heading, confirmed once the other wheel's predicted forward residual
+    is rejected at the forward threshold (and the named one's is not)."""
+    from ftnav.logs.faults import NoiseModel, heading_forward, heading_isolate
+
+    rng = np.random.default_rng(1)
+    s, d, k = 200, 0.06, 0.1
+    noise = NoiseModel(0.0, np.eye(2), {}, 20, np.ones(2), 0.1, heading_windows=np.array([20, 50]),
+                       heading_threshold_m=np.array([0.05, 0.05]), forward_threshold_m=np.array([0.2, 0.3]))
+    for wheel in (0, 1):
+        for sign in (1.0, -1.0):
+            r = np.zeros((s, 2))
+            r[:, :] += 0.01 * rng.standard_normal((s, 1))  # common (forward) noise
+            r[10:, wheel] += sign * k * d
+            hf = heading_forward(r)
+            got, k_iso = heading_isolate(hf, 20, 10, noise)
+            assert got == wheel
+            # the other's prediction is k d n = 0.006 n off: >= V_f(n) = 0.2 + 0.1 (n - 20) / 30 at n ~ 50
+            assert k_iso is not None and 10 + 35 <= k_iso <= 10 + 90
+    # a heading change with no forward evidence (both predictions as far) is never confirmed
+    hf = np.column_stack([np.zeros(s), np.full(s, 0.01)])
+    assert heading_isolate(hf, 20, 0, noise)[1] is None
+
+
+@settings(derandomize=True, max_examples=8, deadline=None)
+@given(st.sampled_from(["left", "right"]), st.floats(0.3, 0.5))
+def test_heading_test_detects_and_isolates_five_percent_clean_not(runs, wheel: str, onset_frac: float) -> None:
+    """The default detector (heading test, thresholds from the other clean synthetic run): no
+    alarm on the clean run; a 5 % gain fault on either wheel detected after its onset, with
+    the faulty wheel named and confirmed before the log ends."""
+    from ftnav.logs.faults import _heading_outcome, heading_detect
+
+    (cal, cref), (lg, ref) = runs
+    cfg = WheelFaultConfig(windows_steps=(20, 40, 80))
+    noise = calibrate_noise(cal.ticks, cal.t_s, cref.poses, ~cref.degenerate[1:], cal.robot, cfg)
+    use = ~ref.degenerate[1:]
+    z0, _, _ = heading_detect(lg.ticks, lg.t_s, ref.poses, use, lg.robot, noise)
+    assert z0.max() < 1.0
+    onset = int(onset_frac * lg.n_scans)
+    bad = inject_fault(lg.ticks, "gain", wheel, 0.05, onset)
+    res, _ = _heading_outcome(bad, lg.t_s, ref.poses, use, lg.robot, noise, float(lg.t_s[onset]), 0.0)
+    assert res["detected"] and res["alarms_before_onset"] == 0 and res["delay_s"] > 0
+    assert res["isolated"] == wheel and res["isolation_confirmed"]
+    assert res["change_estimate_s"] <= lg.t_s[onset] + 1e-9 + res["delay_s"]
+
+
+def test_default_study_is_the_heading_test(runs) -> None:
+    (cal, cref), (lg, ref) = runs
+    cfg = replace(WheelFaultConfig(windows_steps=(20, 40, 80)), gains=(0.05,), onset_fractions=(0.5,))
+    st_ = run_wheel_fault_study(lg, cal, cfg, refs={cal.path: cref, lg.path: ref})
+    assert st_["method"] == "heading" and st_["false_alarms_clean"] == 0
+    assert st_["windows_clean"] == lg.n_scans - 1 - 20 + 1  # every window end from the shortest window on
+    gains = [r for r in st_["injected"] if r["kind"] == "gain"]
+    assert all(r["detected"] and r["isolated_correctly"] for r in gains)
+    nz = st_["noise"]
+    assert nz["heading_windows_steps"] == [20, 40, 80] and max(nz["heading_min_detectable_gain"]) < 0.05
+    from ftnav.errors import InputError
+
+    with pytest.raises(InputError, match="method"):
+        WheelFaultConfig(method="cusum")

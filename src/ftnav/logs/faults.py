@@ -437,11 +437,13 @@ def calibrate_noise(ticks: NDArray[np.int64], t_s: NDArray[np.float64], ref_pose
 #   that alarms says when the change began, ``k0``);
 # * isolation, after the alarm: a left fault predicts a forward residual of ``-R_d / 2`` since
 #   ``k0``, a right fault ``+R_d / 2`` (``R_d`` the heading residual since ``k0``: a positive or
-#   negative gain on either wheel). The wheel is named by the sign of ``R_f R_d`` once the two
-#   predictions are farther apart than the forward noise, ``|R_d| / 2 >= V_f(n)`` (``V_f`` from
-#   the clean forward residual as ``V_d``; a wrong name then needs forward noise beyond it),
-#   with ``n`` the steps since ``k0`` (``V_f`` interpolated between candidate windows, held
-#   beyond the longest); until then the sign's current answer is reported as unconfirmed.
+#   negative gain on either wheel). The wheel named is the one whose prediction is nearer the
+#   observed forward residual ``R_f`` (the sign of ``R_f R_d``); it is *confirmed* once the other
+#   wheel's prediction is rejected, ``|R_f - pred_other| >= V_f(n)``, while the named one is
+#   not, ``|R_f - pred_named| < V_f(n)`` (``V_f`` from the clean forward residual as ``V_d``; a
+#   wrong confirmation needs forward noise beyond it), ``n`` the steps since ``k0`` (``V_f``
+#   interpolated between candidate windows, held beyond the longest); until then the current
+#   answer is reported as unconfirmed.
 
 
 def heading_forward(r: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -486,16 +488,20 @@ def heading_isolate(hf: NDArray[np.float64], k_alarm: int, k0: int, noise: Noise
                     ) -> tuple[int, int | None]:
     """The wheel (0 left, 1 right) a heading alarm at scan ``k_alarm`` (change from scan ``k0``)
     names from the forward and heading residuals ``hf`` ``(S, 2)``, and the first scan at which
-    the name is confirmed (``|R_d| / 2 >= V_f(k - k0)``), or ``None`` if never by the log's end
-    (the name is then the sign at the last scan, unconfirmed)."""
+    the name is confirmed (the other wheel's predicted forward residual rejected at
+    ``V_f(k - k0)``, the named one's not; see the section comment), or ``None`` if never by the
+    log's end (the name is then the nearer prediction at the last scan, unconfirmed)."""
     assert noise.heading_windows is not None and noise.forward_threshold_m is not None
     c = np.vstack([np.zeros((1, 2)), np.cumsum(hf, axis=0)])
     ks = np.arange(k_alarm, hf.shape[0] + 1)
     rf, rd = c[ks, 0] - c[k0, 0], c[ks, 1] - c[k0, 1]
     vf = np.interp(ks - k0, noise.heading_windows, noise.forward_threshold_m)
-    conf = np.nonzero(0.5 * np.abs(rd) >= vf)[0]
+    right = rf * rd > 0  # the observed forward residual is nearer the right wheel's prediction
+    near = np.abs(rf - np.where(right, 0.5, -0.5) * rd)  # distance to the named wheel's prediction
+    far = np.abs(rf - np.where(right, -0.5, 0.5) * rd)  # ... and to the other's
+    conf = np.nonzero((far >= vf) & (near < vf))[0]
     j = int(conf[0]) if conf.size else ks.size - 1
-    return int(rf[j] * rd[j] > 0), (int(ks[j]) if conf.size else None)
+    return int(right[j]), (int(ks[j]) if conf.size else None)
 
 
 def heading_detect(ticks: NDArray[np.int64], t_s: NDArray[np.float64], ref_poses: NDArray[np.float64],
@@ -519,7 +525,7 @@ def _heading_outcome(ticks: NDArray[np.int64], t_s: NDArray[np.float64], poses: 
     assert noise.heading_windows is not None
     z, k0, hf = heading_detect(ticks, t_s, poses, use, robot, noise)
     t_end = t_s[int(noise.heading_windows.min()):]
-    after = t_end > t_on
+    after = t_end >= t_on  # the step into the onset scan is the first faulty one (inject_fault)
     hits = np.nonzero((z >= 1.0) & after)[0]
     out: dict[str, Any] = {"detected": bool(hits.size), "isolated": "none", "isolation_confirmed": False,
                            "delay_s": None, "isolation_delay_s": None, "isolated_at_alarm": "none",
@@ -677,7 +683,8 @@ def run_wheel_fault_study(log: RobotLog, calibration: RobotLog | None = None,
 
 def save_fault_figure(path: Any, t_s: NDArray[np.float64], z_clean: NDArray[np.float64],
                       injected: list[dict[str, Any]], title: str = "") -> None:
-    """The clean run's normalised statistics ``z_clean`` ``(W, 2)`` at window end times
+    """The clean run's normalised statistics ``z_clean`` ``(W, 2)`` (per wheel) or ``(W, 1)``
+    (the heading test) at window end times
     ``t_s`` ``(W,)`` against the threshold 1, and the detection delay of every injected fault."""
     import matplotlib
 
@@ -685,8 +692,11 @@ def save_fault_figure(path: Any, t_s: NDArray[np.float64], z_clean: NDArray[np.f
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(2, 1, figsize=(9, 7))
-    ax[0].plot(t_s, z_clean[:, 0], label="left")
-    ax[0].plot(t_s, z_clean[:, 1], label="right")
+    if z_clean.shape[1] == 1:  # the heading test (method="heading")
+        ax[0].plot(t_s, z_clean[:, 0], label="heading test (max over windows)")
+    else:
+        ax[0].plot(t_s, z_clean[:, 0], label="left")
+        ax[0].plot(t_s, z_clean[:, 1], label="right")
     ax[0].axhline(1.0, color="k", ls="--", lw=0.8, label="threshold")
     ax[0].set_xlabel("window end (s)")
     ax[0].set_ylabel("|residual| / threshold (clean)")
