@@ -292,11 +292,22 @@ def bench_faults(quick: bool) -> dict:
         inj = st["injected"]
 
         def rate(rows):
-            return {"detected": f"{sum(r['detected'] for r in rows)}/{len(rows)}",
-                    "isolated_correctly": f"{sum(r['isolated_correctly'] for r in rows)}/{len(rows)}",
-                    "delay_s_max": max((r["delay_s"] for r in rows if r["detected"]), default=None),
-                    "delay_s_median": float(np.median([r["delay_s"] for r in rows if r["detected"]]))
-                    if any(r["detected"] for r in rows) else None}
+            out = {"detected": f"{sum(r['detected'] for r in rows)}/{len(rows)}",
+                   "isolated_correctly": f"{sum(r['isolated_correctly'] for r in rows)}/{len(rows)}",
+                   "delay_s_max": max((r["delay_s"] for r in rows if r["detected"]), default=None),
+                   "delay_s_median": float(np.median([r["delay_s"] for r in rows if r["detected"]]))
+                   if any(r["detected"] for r in rows) else None}
+            if rows and "isolation_confirmed" in rows[0]:  # the heading test (round 5)
+                ok = [r for r in rows if r["isolation_confirmed"] and r["isolated_correctly"]]
+                out |= {"isolation_confirmed_correct": f"{len(ok)}/{len(rows)}",
+                        "isolation_confirmed_wrong": sum(r["isolation_confirmed"] and not r["isolated_correctly"]
+                                                         for r in rows),
+                        "isolated_at_alarm_correct": f"{sum(r['isolated_at_alarm'] == r['wheel'] for r in rows)}"
+                                                     f"/{len(rows)}",
+                        "isolation_delay_s_median": float(np.median([r["isolation_delay_s"] for r in ok]))
+                        if ok else None,
+                        "isolation_delay_s_max": max((r["isolation_delay_s"] for r in ok), default=None)}
+            return out
 
         by = {f"gain_{g:g}": rate([r for r in inj if r["kind"] == "gain" and r["size"] == g]) for g in cfg.gains}
         by["bias_+-" + f"{cfg.bias_mps:g}"] = rate([r for r in inj if r["kind"] == "bias"])
@@ -321,12 +332,24 @@ def bench_faults(quick: bool) -> dict:
                      "gain_faults_ge_5pct_detected_faulty_prior": f"{sum(x['detected'] for x in g5f)}/{len(g5f)}",
                      "gain_faults_ge_5pct_isolated_faulty_prior":
                          f"{sum(x['isolated_correctly'] for x in g5f)}/{len(g5f)}",
+                     "gain_faults_ge_5pct_isolation_confirmed_faulty_prior":
+                         f"{sum(x['isolated_correctly'] and x.get('isolation_confirmed', True) for x in g5f)}"
+                         f"/{len(g5f)}",
+                     "method": st["method"],
                      "alarms_before_onset_faulty_prior": sum(x["alarms_before_onset"] for x in rp),
                      "replayed_with_faulty_prior": rep, "noise": st["noise"],
                      "reference_degenerate_steps": st["reference_degenerate_steps"],
                      "injected": inj, **c.stats(log.duration_s)}
+        # variant: round 4's per-wheel window test (same references, clean prior, no replay)
+        sw = run_wheel_fault_study(log, cal, replace(cfg, method="window"), refs=refs)
+        out[name]["window_test_variant"] = {
+            "false_alarms_clean": sw["false_alarms_clean"], "windows_clean": sw["windows_clean"],
+            "window_steps": sw["noise"]["window_steps"],
+            "by_fault": {f"gain_{g:g}": rate([r for r in sw["injected"] if r["kind"] == "gain" and r["size"] == g])
+                         for g in cfg.gains}
+            | {f"bias_+-{cfg.bias_mps:g}": rate([r for r in sw["injected"] if r["kind"] == "bias"])}}
         # variant: the single-wheel directional test as well (same references, no replay)
-        sd = run_wheel_fault_study(log, cal, replace(cfg, directional=True), refs=refs)
+        sd = run_wheel_fault_study(log, cal, replace(cfg, directional=True, method="window"), refs=refs)
         out[name]["directional_variant"] = {
             "false_alarms_clean": sd["false_alarms_clean"], "windows_clean": sd["windows_clean"],
             "window_steps": sd["noise"]["window_steps"],
@@ -336,7 +359,8 @@ def bench_faults(quick: bool) -> dict:
             | {f"bias_+-{cfg.bias_mps:g}": rate([r for r in sd["injected"] if r["kind"] == "bias"])}}
         print(f"faults {name} (thresholds from {Path(cal.path).name}): "
               f"{out[name]['gain_faults_ge_5pct_detected']} gain faults >= 5 % detected (clean prior), "
-              f"{out[name]['gain_faults_ge_5pct_detected_faulty_prior']} (faulty prior), "
+              f"{out[name]['gain_faults_ge_5pct_detected_faulty_prior']} (faulty prior; isolation confirmed "
+              f"{out[name]['gain_faults_ge_5pct_isolation_confirmed_faulty_prior']}), "
               f"{st['false_alarms_clean']}/{st['windows_clean']} false alarms, window "
               f"{st['noise']['window_steps']} steps", flush=True)
     # the command itself, `ftnav logs faults LOG --out DIR` (thresholds from the log itself),

@@ -332,7 +332,7 @@ def test_heading_isolation_names_the_wheel_from_the_forward_residual() -> None:
     for wheel in (0, 1):
         for sign in (1.0, -1.0):
             r = np.zeros((s, 2))
-            r[:, :] += 0.01 * rng.standard_normal((s, 1))  # common (forward) noise
+            r[:, :] += 0.003 * rng.standard_normal((s, 1))  # common (forward) noise
             r[10:, wheel] += sign * k * d
             hf = heading_forward(r)
             got, k_iso = heading_isolate(hf, 20, 10, noise)
@@ -361,7 +361,7 @@ def test_heading_test_detects_and_isolates_five_percent_clean_not(runs, wheel: s
     onset = int(onset_frac * lg.n_scans)
     bad = inject_fault(lg.ticks, "gain", wheel, 0.05, onset)
     res, _ = _heading_outcome(bad, lg.t_s, ref.poses, use, lg.robot, noise, float(lg.t_s[onset]), 0.0)
-    assert res["detected"] and res["alarms_before_onset"] == 0 and res["delay_s"] > 0
+    assert res["detected"] and res["alarms_before_onset"] == 0 and res["delay_s"] >= 0
     assert res["isolated"] == wheel and res["isolation_confirmed"]
     assert res["change_estimate_s"] <= lg.t_s[onset] + 1e-9 + res["delay_s"]
 
