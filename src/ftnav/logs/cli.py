@@ -360,13 +360,21 @@ def cmd_faults(args: argparse.Namespace) -> int:
     save_fault_figure(out / "faults.png", t_end - log.t_s[0], z, study["injected"],
                       title=f"{Path(log.path).name}: thresholds from {Path(cal.path).name}")
     nz = study["noise"]
-    print(f"clean run: {study['false_alarms_clean']}/{study['windows_clean']} windows alarmed; window "
-          f"{nz['window_steps']} steps ({nz['window_s']:.1f} s), threshold {nz['threshold_m'][0]:.3f} / "
-          f"{nz['threshold_m'][1]:.3f} m, smallest detectable gain {nz['min_detectable_gain'][0]:.3f} / "
-          f"{nz['min_detectable_gain'][1]:.3f} (left / right)")
+    if study.get("method") == "heading":
+        print(f"clean run: {study['false_alarms_clean']}/{study['windows_clean']} window ends alarmed; heading "
+              f"test over windows of {nz['heading_windows_steps']} steps, thresholds "
+              f"{', '.join(f'{v:.3f}' for v in nz['heading_threshold_m'])} m, smallest detectable gain "
+              f"{min(nz['heading_min_detectable_gain']):.3f}")
+    else:
+        print(f"clean run: {study['false_alarms_clean']}/{study['windows_clean']} windows alarmed; window "
+              f"{nz['window_steps']} steps ({nz['window_s']:.1f} s), threshold {nz['threshold_m'][0]:.3f} / "
+              f"{nz['threshold_m'][1]:.3f} m, smallest detectable gain {nz['min_detectable_gain'][0]:.3f} / "
+              f"{nz['min_detectable_gain'][1]:.3f} (left / right)")
     for r in study["injected"]:
+        conf = "" if "isolation_confirmed" not in r else (
+            f" (confirmed after {r['isolation_delay_s']:.1f} s)" if r["isolation_confirmed"] else " (unconfirmed)")
         print(f"  {r['kind']:5s} {r['wheel']:5s} {r['size']:+.3f} from {r['onset_s']:.1f} s: detected "
-              f"{r['detected']}, isolated {r['isolated']}, delay {r['delay_s']}"
+              f"{r['detected']}, isolated {r['isolated']}{conf}, delay {r['delay_s']}"
               + (f"; with the faulty prior: detected {r['replayed']['detected']}, isolated "
                  f"{r['replayed']['isolated']}, delay {r['replayed']['delay_s']}" if "replayed" in r else ""))
     print(f"wrote {out}/metrics.json, {out}/faults.png")
