@@ -1,6 +1,13 @@
 """Wheel-encoder faults injected into real encoder ticks, detected and isolated against
 scan-matched motion.
 
+The detector the CLI and the benchmark use is :func:`run_wheel_fault_study` (full-rate ICP
+reference, :mod:`ftnav.logs.icp`): by default (``WheelFaultConfig.method="heading"``, round 5)
+detection on the *heading* residual over several windows and isolation afterwards from the
+forward residual (section "round 5: heading test" below); ``method="window"`` is round 4's
+per-wheel window test. What follows is the first (keyframe-referenced) study, kept for its
+tests:
+
 Reference motion: scan matching without loop closure (:func:`ftnav.logs.slam.run_slam`) on the
 clean log gives keyframe poses; between consecutive keyframes ``j-1 -> j`` the forward
 displacement ``ds`` and the turn ``dth`` give the wheel displacements the laser saw,
