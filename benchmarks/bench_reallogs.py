@@ -263,7 +263,9 @@ def bench_faults(quick: bool) -> dict:
     the real ticks (gains 2, 5, 10, 20 %, biases +-0.02 m/s, each wheel, onsets at 30, 50, 70 %
     of the run). Also: the old keyframe reference's sideways motion (for the before / after),
     and, as a robot would run it, every fault replayed with the reference recomputed from its
-    faulty odometry (the ICP prior): the ``*_faulty_prior`` entries, the headline."""
+    faulty odometry (the ICP prior): the ``*_faulty_prior`` entries, the headline. The detector
+    is ``WheelFaultConfig()``'s (round 5: the heading test); round 4's per-wheel window test is
+    ``window_test_variant``."""
     from ftnav.logs.faults import WheelFaultConfig, run_wheel_fault_study
     from ftnav.logs.icp import IcpConfig, icp_reference, lateral_residual
 
@@ -361,8 +363,9 @@ def bench_faults(quick: bool) -> dict:
               f"{out[name]['gain_faults_ge_5pct_detected']} gain faults >= 5 % detected (clean prior), "
               f"{out[name]['gain_faults_ge_5pct_detected_faulty_prior']} (faulty prior; isolation confirmed "
               f"{out[name]['gain_faults_ge_5pct_isolation_confirmed_faulty_prior']}), "
-              f"{st['false_alarms_clean']}/{st['windows_clean']} false alarms, window "
-              f"{st['noise']['window_steps']} steps", flush=True)
+              f"{st['false_alarms_clean']}/{st['windows_clean']} false alarms, "
+              + (f"heading test over {st['noise']['heading_windows_steps']} steps" if st["method"] == "heading"
+                 else f"window {st['noise']['window_steps']} steps"), flush=True)
     # the command itself, `ftnav logs faults LOG --out DIR` (thresholds from the log itself),
     # in-process: one warm-up run (imports, numba cache, matplotlib), then `reps` timed runs
     # (read, ICP reference, study, metrics, figure); issue 18's target is >= 50x real time
