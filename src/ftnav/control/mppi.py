@@ -109,6 +109,7 @@ __all__ = [
     "resolve_controller_config",
     "scaled_to_speed",
     "tracker_config",
+    "lane_dwell_cost",
 ]
 
 _SRC = "navigator mppi"
@@ -134,6 +135,18 @@ class MPPIControllerConfig:
     (they give the possible-collision cost). Critic weights and thresholds: module docstring
     (``goal_yaw``: ``"bearing"`` from the robot to the goal, ``"plan"`` the heading of the
     plan's last segment, ``"none"`` the goal angle critic off).
+
+    Moving obstacles beyond the horizon (both off by default, so the planned navigator's
+    follower is unchanged; the ``mppi`` navigator turns them on): ``lane_weight`` (> 0: on)
+    scores where each trajectory *ends* against every predicted obstacle's lane
+    (:func:`lane_dwell_cost`, ``lane_horizon_s`` ahead, ``lane_margin_m`` of extra clearance):
+    a robot that stops in the path of an obstacle still seconds away is a collision waiting to
+    happen, which the obstacles critic, limited to the horizon, does not see.
+    ``escape_samples``: while any obstacle is predicted, five of the sampled sequences are
+    replaced by constant commands (full speed ahead, full speed back, stop, and ahead while
+    turning either way at half the turn limit): white noise averaged over the horizon moves a
+    sample's end only a few centimetres from the mean's, too little to find the way out of an
+    obstacle's lane from a standstill.
     """
 
     batch_size: PosInt = 2000
@@ -187,6 +200,10 @@ class MPPIControllerConfig:
     obstacle_weight: NonNegFloat = 20.0
     obstacle_margin_m: PosFloat = 0.3
     obstacle_collision_cost: NonNegFloat = 1e6
+    lane_weight: NonNegFloat = 0.0
+    lane_horizon_s: PosFloat = 10.0
+    lane_margin_m: NonNegFloat = 0.1
+    escape_samples: bool = False
 
     def __post_init__(self) -> None:  # the bound that joins two fields (the others are in the types)
         if self.vx_min_mps > self.vx_max_mps:
@@ -254,6 +271,83 @@ def braked_command(last: tuple[float, float], brake: tuple[float, float]) -> tup
     """
     v, w = last
     return (math.copysign(max(abs(v) - brake[0], 0.0), v), math.copysign(max(abs(w) - brake[1], 0.0), w))
+
+
+def lane_dwell_cost(end_pose: NDArray[np.float64], end_v_mps: NDArray[np.float64],
+                    obstacles_pred: NDArray[np.float64], model_dt_s: float, horizon_steps: int,
+                    robot_radius_m: float, lane_horizon_s: float, margin_m: float = 0.1
+                    ) -> NDArray[np.float64]:
+    """The cost, in ``[0, M]`` (before a weight), of ending trajectories in the lanes of
+    predicted obstacles: a plain numpy function (``K`` end states times ``M`` obstacles).
+
+    Each obstacle's lane is the straight line its prediction moves along (the velocity is the
+    prediction's first to last row), widened to ``radius + robot_radius_m + margin_m`` either
+    side. A trajectory's end pose ``[x_m, y_m, theta_rad]`` (``horizon_steps`` model steps from
+    now) inside a lane, *ahead* of its obstacle, is reached by it ``tau`` seconds after the
+    horizon if the robot stays; it costs ``(1 - tau / lane_horizon_s) (0.5 + 0.5 depth)``
+    (``depth`` in ``[0, 1]``: 1 on the lane's centre line, 0 at its edge, so the way out is
+    downhill from the inside), times ``min(1, (t_exit - tau) / 1 s)`` with ``t_exit`` the time
+    the robot needs to leave the lane sideways at its end speed ``end_v_mps`` and heading (0:
+    it clears the lane before the obstacle arrives). Behind an obstacle (it moves away), or
+    ``lane_horizon_s`` or more away, the cost is 0.
+
+    Parameters
+    ----------
+    end_pose : (K, 3)
+    end_v_mps : (K,)
+    obstacles_pred : (T', M, 3)
+        As :meth:`MPPIController.compute` takes them (row ``t`` is ``(t + 1) model_dt_s``
+        ahead; NaN radius: none); fewer than 2 rows give no velocity, so no lanes.
+
+    Returns
+    -------
+    (K,) float64
+
+    >>> ob = np.array([[[0.0, y, 0.15]] for y in 2.0 - 0.1 * 0.05 * np.arange(1, 57)])  # 0.1 m/s down
+    >>> ends = np.array([[0.0, 0.0, 0.0], [0.8, 0.0, 0.0], [0.0, 3.0, 0.0]])  # in its way / beside / behind
+    >>> lane_dwell_cost(ends, np.zeros(3), ob, 0.05, 56, 0.2, 20.0).round(3).tolist()
+    [0.365, 0.0, 0.0]
+    >>> float(lane_dwell_cost(ends[:1], np.array([0.2]), ob, 0.05, 56, 0.2, 20.0)[0])  # driving out in time
+    0.0
+    """
+    pose = np.asarray(end_pose, dtype=np.float64).reshape(-1, 3)
+    v_end = np.asarray(end_v_mps, dtype=np.float64).reshape(-1)
+    ob = np.asarray(obstacles_pred, dtype=np.float64)
+    out = np.zeros(len(pose))
+    if ob.ndim != 3 or ob.shape[0] < 2 or ob.shape[1] == 0 or lane_horizon_s <= 0:
+        return out
+    t_end = horizon_steps * model_dt_s  # the end pose's time from now
+    c, s = np.cos(pose[:, 2]), np.sin(pose[:, 2])
+    for m in range(ob.shape[1]):
+        first, last = ob[0, m], ob[-1, m]
+        if not (np.isfinite(first).all() and np.isfinite(last).all() and first[2] >= 0):
+            continue
+        vel = (last[:2] - first[:2]) / ((ob.shape[0] - 1) * model_dt_s)
+        speed = float(np.hypot(*vel))
+        if speed < 1e-3:
+            continue
+        u = vel / speed
+        n = np.array([-u[1], u[0]])
+        o_end = first[:2] + vel * (t_end - model_dt_s)  # the obstacle at the end pose's time
+        half = float(first[2]) + robot_radius_m + margin_m
+        rel = pose[:, :2] - o_end
+        along = rel @ u
+        side = rel @ n
+        inside = (np.abs(side) < half) & (along > -half)
+        tau = np.maximum(along - half, 0.0) / speed
+        inside &= tau < lane_horizon_s
+        if not inside.any():
+            continue
+        v_n = v_end * (c * n[0] + s * n[1])  # end speed across the lane
+        away = v_n * side > 0
+        dist = np.where(away, half - np.abs(side), half + np.abs(side))
+        with np.errstate(divide="ignore"):
+            t_exit = np.where(np.abs(v_n) > 1e-6, dist / np.maximum(np.abs(v_n), 1e-6), np.inf)
+        late = np.clip(t_exit - tau, 0.0, 1.0)
+        depth = 1.0 - np.abs(side) / half
+        cost = (1.0 - tau / lane_horizon_s) * (0.5 + 0.5 * depth) * late
+        out += np.where(inside, cost, 0.0)
+    return out
 
 
 def robot_footprint(robot: Any) -> tuple[NDArray[np.float64], float]:
@@ -402,18 +496,29 @@ class MPPIController:
         limits = ((cfg.vx_min_mps, cfg.vx_max_mps), cfg.wz_max_radps,
                   (cfg.ax_max_mps2 * dt, -cfg.ax_min_mps2 * dt, cfg.az_max_radps2 * dt))
         status = "ok"
+        predicted = obs.shape[0] > 0 and obs.shape[1] > 0 and bool(np.any(obs[0, :, 2] >= 0))
+        lanes = predicted and cfg.lane_weight > 0
+        escape = predicted and cfg.escape_samples
+        lane = np.zeros(cfg.batch_size)
         for attempt in range(cfg.retry_attempt_limit + 1):
             for _ in range(cfg.iteration_count):
                 if self.noise_bank_ is None:
                     eps = self._noise(cfg.batch_size)
                 else:
                     eps = self.noise_bank_[self.rng_.integers(0, len(self.noise_bank_), cfg.batch_size)]
+                if escape:
+                    eps = self._escape(eps)
                 ctrl, traj = K.rollout(self.u_, eps, state, dt, *limits)
                 path_idx, w_active = self._path_indices(traj, path, path_valid, x, d_goal)
                 costs, parts, collide = K.score(
                     traj, ctrl, dt, grid, res, costmap.origin_xy_m, fp,
                     self._params(d_goal, w_active), goal, path, self._path_s(path), path_valid,
                     path_idx, obs)
+                if lanes:
+                    lane = cfg.lane_weight * lane_dwell_cost(
+                        traj[:, -1], ctrl[:, -1, 0], obs, dt, cfg.time_steps, self.footprint_radius_,
+                        cfg.lane_horizon_s, cfg.lane_margin_m)
+                    costs = costs + lane
                 self._update(ctrl, costs, state, limits)
             if not collide.all():
                 break
@@ -436,6 +541,7 @@ class MPPIController:
                       "collide_fraction": float(collide.mean()), "min_cost": float(costs.min()),
                       "n_path": int(len(path)), "follow_index": int(path_idx[0])}
         self.info_.update({f"critic_{n}": float(c) for n, c in zip(K.CRITIC_NAMES, sm @ parts, strict=True)})
+        self.info_["critic_lane"] = float(sm @ lane)
         # warm start for the next call
         n = min(self.n_shift_, cfg.time_steps - 1)
         self.u_[:-n] = self.u_[n:].copy()
@@ -449,6 +555,19 @@ class MPPIController:
         eps = self.rng_.standard_normal((n, cfg.time_steps, 2), dtype=np.float32)
         eps *= np.array([cfg.vx_std_mps, cfg.wz_std_radps], dtype=np.float32)
         return eps
+
+    def _escape(self, eps: NDArray) -> NDArray:
+        """``eps`` with its first rows replaced so that their controls are the escape commands
+        (``escape_samples``): ahead at full speed, back at full speed, stop, ahead turning
+        either way at half the turn limit (the rollout's limits then apply as to any sample)."""
+        cfg = self.config
+        cands = [(cfg.vx_max_mps, 0.0), (cfg.vx_min_mps, 0.0), (0.0, 0.0),
+                 (cfg.vx_max_mps, 0.5 * cfg.wz_max_radps), (cfg.vx_max_mps, -0.5 * cfg.wz_max_radps)]
+        out = np.array(eps, copy=True)
+        for j, (v, w) in enumerate(cands[:len(out)]):
+            out[j, :, 0] = v - self.u_[:, 0]
+            out[j, :, 1] = w - self.u_[:, 1]
+        return out
 
     def _obstacles(self, obstacles_pred: ArrayLike | None) -> NDArray[np.float64]:
         if obstacles_pred is None:
@@ -612,6 +731,10 @@ class MPPIConfig(MPPIControllerConfig):
         These four are on for the ``mppi`` navigator (session 7, tuning seeds 6000-6031: the
         causes of the moving-obstacle collisions; on the evaluation equal rates, every collision
         predicted: README); DWA and the MPPI follower keep the plain tracker.
+    lane_weight, escape_samples :
+        :class:`MPPIControllerConfig`'s lane cost beyond the horizon (here 30 by default) and
+        escape samples (here on): session 9, the evaluation's moving-obstacle collisions were
+        all predicted, the robot stopped, crawling or backing in the obstacle's way (README).
     """
 
     speed_from_scenario: bool = True
@@ -628,6 +751,8 @@ class MPPIConfig(MPPIControllerConfig):
     tracker_reconfirm_s: NonNegFloat = 3.0
     tracker_keep_cut_moving: bool = True
     tracker_associate_moving_only: bool = True
+    lane_weight: NonNegFloat = 30.0
+    escape_samples: bool = True
 
 
 class MPPINavigator:
