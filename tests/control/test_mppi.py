@@ -487,3 +487,77 @@ def test_planned_leaves_a_tracked_moving_obstacle_to_the_mppi_follower():
         m.logodds_[iy, ix] = 5.0
         nav.path_optimistic_ = True
         assert nav._blocked(np.array([0.0, 0.0, 0.0])) == (not on)
+
+
+# --------------------------------------------------------------------------- moving obstacles beyond the horizon
+
+
+def test_lane_dwell_cost_ahead_in_the_lane_only():
+    """An obstacle comes down x = 0 at 0.1 m/s: ending in its lane ahead of it costs, more the
+    sooner it arrives and the nearer the centre line; beside the lane, behind the obstacle,
+    beyond ``lane_horizon_s``, or leaving the lane sideways in time costs nothing."""
+    from ftnav.control.mppi import lane_dwell_cost
+
+    ob = np.array([[[0.0, y, 0.15]] for y in 2.0 - 0.1 * 0.05 * np.arange(1, 57)])
+    ends = np.array([[0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.3, 0.0, 0.0], [0.8, 0.0, 0.0], [0.0, 3.0, 0.0],
+                     [0.0, -5.0, 0.0]])
+    c = lane_dwell_cost(ends, np.zeros(len(ends)), ob, 0.05, 56, 0.2, 20.0)
+    assert c[0] > 0 and c[1] > c[0]  # sooner is worse
+    assert 0 < c[2] < c[0]  # off the centre line is better, still inside (0.45 m half width)
+    assert c[3] == 0 and c[4] == 0 and c[5] == 0  # beside, behind, 70 s away
+    # crossing the lane at 0.2 m/s (0.45 m to go, 2.3 s) beats the obstacle (13 s away)
+    assert lane_dwell_cost(ends[:1], np.array([0.2]), ob, 0.05, 56, 0.2, 20.0)[0] == 0
+    # ... but not at 0.02 m/s (22 s); nor going along the lane (heading down it)
+    assert lane_dwell_cost(ends[:1], np.array([0.02]), ob, 0.05, 56, 0.2, 20.0)[0] > 0
+    assert lane_dwell_cost(np.array([[0.0, 0.0, -np.pi / 2]]), np.array([0.2]), ob, 0.05, 56, 0.2,
+                           20.0)[0] > 0
+    # no prediction, a single row (no velocity) or a standing obstacle: no lane
+    assert not lane_dwell_cost(ends, np.zeros(len(ends)), ob[:1], 0.05, 56, 0.2, 20.0).any()
+    still = np.repeat(ob[:1], 56, axis=0)
+    assert not lane_dwell_cost(ends, np.zeros(len(ends)), still, 0.05, 56, 0.2, 20.0).any()
+
+
+def test_lane_and_escape_options_off_for_the_follower_on_for_the_navigator():
+    from ftnav.control.mppi import MPPIFollowerConfig
+
+    assert MPPIControllerConfig().lane_weight == 0 and not MPPIControllerConfig().escape_samples
+    assert MPPIFollowerConfig().lane_weight == 0 and not MPPIFollowerConfig().escape_samples
+    assert MPPIConfig().lane_weight > 0 and MPPIConfig().escape_samples
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_stopped_robot_leaves_the_lane_of_an_oncoming_obstacle(seed):
+    """The robot stands at its goal, a wall behind its right side; a 0.15 m disc comes down its
+    lane at 0.15 m/s and stops where the robot is. The plain controller stays (it turns on the
+    spot: white noise averaged over the horizon hardly moves a sample's end) and is hit; with
+    the escape samples and the lane cost it drives out of the lane: no contact."""
+    res = 0.05
+    lethal = np.zeros((160, 160), bool)
+    lethal[int(3.4 / res):int(3.55 / res), int(1.4 / res):int(3.2 / res)] = True  # y -0.6..-0.45, x -0.6..1.2
+    cm = Grid(inflation_costs(lethal, res, ROBOT.radius_m, 0.55, 10.0), res, (-2.0, -4.0))
+    speed, r = 0.15, 0.15
+
+    def gap(lane_weight, escape):
+        from ftnav.control.mppi import scaled_to_speed
+
+        cfg = scaled_to_speed(MPPIControllerConfig(batch_size=500, control_dt_s=0.1, vx_max_mps=0.2,
+                                                   vx_min_mps=-0.2, lane_weight=lane_weight,
+                                                   escape_samples=escape))
+        ctl = MPPIController(cfg, ROBOT)
+        ctl.reset(np.random.default_rng(seed))
+        pose, cmd, out = np.array([0.3, 0.0, 0.0]), np.zeros(2), []
+        for i in range(250):
+            t = 0.1 * i
+            ob = np.array([0.3, max(2.5 - speed * t, -0.1)])
+            out.append(float(np.hypot(*(pose[:2] - ob))) - r - ROBOT.radius_m)
+            ts = t + cfg.model_dt_s * np.arange(1, cfg.time_steps + 1)
+            pred = np.stack([np.full_like(ts, 0.3), 2.5 - speed * ts, np.full_like(ts, r)], axis=1)[:, None, :]
+            ctl.set_plan(np.array([[0.3, 0.0], [0.32, 0.0]]))
+            v, w = ctl.compute(pose, cmd, cm, pred)
+            cmd = np.array([v, w])
+            for _ in range(10):
+                pose = pose + np.array([v * np.cos(pose[2]), v * np.sin(pose[2]), w]) * 0.01
+        return min(out)
+
+    assert gap(0.0, False) < 0.0
+    assert gap(30.0, True) > 0.1
