@@ -147,6 +147,11 @@ class MPPIControllerConfig:
     turning either way at half the turn limit): white noise averaged over the horizon moves a
     sample's end only a few centimetres from the mean's, too little to find the way out of an
     obstacle's lane from a standstill.
+    ``unseen_reverse_weight`` (> 0: on; needs the ``seen_mask`` of :meth:`MPPIController.compute`):
+    ``w sum_t dt`` over the poses of a trajectory that backs (``v < 0``) with the footprint's
+    rear point (``radius`` behind the centre) on a cell the laser never saw: backing is for
+    where the robot has looked (the paper robot's 200-degree laser leaves 160 degrees behind
+    it unseen).
     """
 
     batch_size: PosInt = 2000
@@ -204,6 +209,7 @@ class MPPIControllerConfig:
     lane_horizon_s: PosFloat = 10.0
     lane_margin_m: NonNegFloat = 0.1
     escape_samples: bool = False
+    unseen_reverse_weight: NonNegFloat = 0.0
 
     def __post_init__(self) -> None:  # the bound that joins two fields (the others are in the types)
         if self.vx_min_mps > self.vx_max_mps:
@@ -456,7 +462,8 @@ class MPPIController:
         self.closest_ = 0
 
     def compute(self, pose: ArrayLike, velocity: ArrayLike, costmap: Grid,
-                obstacles_pred: ArrayLike | None = None) -> tuple[float, float]:
+                obstacles_pred: ArrayLike | None = None,
+                seen_mask: NDArray[np.bool_] | None = None) -> tuple[float, float]:
         """One control cycle: the command ``(v_mps, w_radps)``.
 
         Parameters
@@ -471,6 +478,8 @@ class MPPIController:
         obstacles_pred : (T', M, 3), optional
             Predicted obstacle discs ``[x_m, y_m, radius_m]``; row ``t`` is the prediction
             ``(t + 1) model_dt_s`` ahead (rows beyond ``T'`` repeat the last; NaN radius = none).
+        seen_mask : (H, W) bool, optional
+            Cells of ``costmap`` the laser has seen (``unseen_reverse_weight``); None: all seen.
         """
         if self.rng_ is None:
             raise RuntimeError("MPPIController.compute() called before reset()")
@@ -500,6 +509,12 @@ class MPPIController:
         lanes = predicted and cfg.lane_weight > 0
         escape = predicted and cfg.escape_samples
         lane = np.zeros(cfg.batch_size)
+        blind = None
+        if seen_mask is not None and cfg.unseen_reverse_weight > 0:
+            blind = ~np.asarray(seen_mask, dtype=bool)
+            if blind.shape != grid.shape:
+                raise InputError("MPPIController.compute", "seen_mask",
+                                 f"must have the cost map's shape {grid.shape}, got {blind.shape}")
         for attempt in range(cfg.retry_attempt_limit + 1):
             for _ in range(cfg.iteration_count):
                 if self.noise_bank_ is None:
@@ -514,6 +529,8 @@ class MPPIController:
                     traj, ctrl, dt, grid, res, costmap.origin_xy_m, fp,
                     self._params(d_goal, w_active), goal, path, self._path_s(path), path_valid,
                     path_idx, obs)
+                if blind is not None:
+                    costs = costs + self._unseen_reverse(traj, ctrl, blind, res, costmap.origin_xy_m)
                 if lanes:
                     lane = cfg.lane_weight * lane_dwell_cost(
                         traj[:, -1], ctrl[:, -1, 0], obs, dt, cfg.time_steps, self.footprint_radius_,
@@ -555,6 +572,22 @@ class MPPIController:
         eps = self.rng_.standard_normal((n, cfg.time_steps, 2), dtype=np.float32)
         eps *= np.array([cfg.vx_std_mps, cfg.wz_std_radps], dtype=np.float32)
         return eps
+
+    def _unseen_reverse(self, traj: NDArray[np.float64], ctrl: NDArray[np.float64], blind: NDArray[np.bool_],
+                        res: float, origin: tuple[float, float]) -> NDArray[np.float64]:
+        """``unseen_reverse_weight`` cost ``(K,)`` of backing onto unseen cells (outside the
+        window counts as unseen)."""
+        cfg = self.config
+        r = self.footprint_radius_
+        bx = traj[..., 0] - r * np.cos(traj[..., 2])
+        by = traj[..., 1] - r * np.sin(traj[..., 2])
+        ix = np.floor((bx - origin[0]) / res).astype(np.int64)
+        iy = np.floor((by - origin[1]) / res).astype(np.int64)
+        inside = (ix >= 0) & (iy >= 0) & (ix < blind.shape[1]) & (iy < blind.shape[0])
+        unseen = np.ones(ix.shape, dtype=bool)
+        unseen[inside] = blind[iy[inside], ix[inside]]
+        backing = ctrl[..., 0] < -1e-3
+        return cfg.unseen_reverse_weight * cfg.model_dt_s * np.count_nonzero(backing & unseen, axis=1)
 
     def _escape(self, eps: NDArray) -> NDArray:
         """``eps`` with its first rows replaced so that their controls are the escape commands
@@ -735,6 +768,10 @@ class MPPIConfig(MPPIControllerConfig):
         :class:`MPPIControllerConfig`'s lane cost beyond the horizon (here 30 by default) and
         escape samples (here on): session 9, the evaluation's moving-obstacle collisions were
         all predicted, the robot stopped, crawling or backing in the obstacle's way (README).
+    unseen_reverse_weight :
+        :class:`MPPIControllerConfig`'s cost of backing onto cells the laser never saw (here
+        100 per second, on the rolling cost map's memory): session 9, the robot retreating from
+        an obstacle backed into a box it had never seen (tuning seed 7045).
     """
 
     speed_from_scenario: bool = True
@@ -753,6 +790,7 @@ class MPPIConfig(MPPIControllerConfig):
     tracker_associate_moving_only: bool = True
     lane_weight: NonNegFloat = 30.0
     escape_samples: bool = True
+    unseen_reverse_weight: NonNegFloat = 100.0
 
 
 class MPPINavigator:
@@ -884,7 +922,8 @@ class MPPINavigator:
             pred = self.predictor(obs)
         elif self.tracker_ is not None:
             pred = self.tracker_.predict(ccfg.time_steps, ccfg.model_dt_s)
-        v, w = self.controller_.compute(pose, np.array(self.last_cmd_), grid, pred)
+        seen = self.costmap_.seen_mask() if ccfg.unseen_reverse_weight > 0 else None
+        v, w = self.controller_.compute(pose, np.array(self.last_cmd_), grid, pred, seen)
         info = self.controller_.info_
         if info["status"] == "no_valid_control":
             return self._emit(v, w, "no_valid_control", goal_distance_m=d_goal,

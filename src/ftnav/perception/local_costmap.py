@@ -150,6 +150,19 @@ class LocalCostmap:
                                       cfg.inflation_radius_m, cfg.cost_scaling_factor)
         return self.grid()
 
+    def seen_mask(self) -> NDArray[np.bool_]:
+        """``(n, n)`` bool, aligned with :meth:`grid`: cells a beam has marked or cleared (their
+        log-odds moved off the prior) since they entered the window; the others were never seen.
+
+        >>> from ftnav.sensors.types import LaserConfig
+        >>> lc = LaserConfig(n_beams=3, fov_rad=0.2, range_max_m=4.0)
+        >>> cm = LocalCostmap(LocalCostmapConfig(width_m=2.0, resolution_m=0.1))
+        >>> _ = cm.update(np.zeros(3), LaserScan(np.full(3, 0.55), lc.angles_rad, np.zeros(3, bool), 0.02, 4.0))
+        >>> m = cm.seen_mask(); bool(m[10, 13]), bool(m[10, 7])  # ahead of the robot / behind it
+        (True, False)
+        """
+        return self.logodds_ != 0.0
+
     def grid(self) -> Grid:
         """The current cost map as a :class:`ftnav.world.grid.Grid` of ``uint8`` costs."""
         return Grid(self.costs_, self.config.resolution_m, self.origin_xy_m)
