@@ -561,3 +561,34 @@ def test_stopped_robot_leaves_the_lane_of_an_oncoming_obstacle(seed):
 
     assert gap(0.0, False) < 0.0
     assert gap(30.0, True) > 0.1
+
+
+def test_no_backing_onto_cells_never_seen():
+    """The goal is 1 m behind the robot and everything behind it (x < 0.2 m) was never seen:
+    with ``unseen_reverse_weight`` the robot turns round instead of backing there (a few
+    centimetres at most, while its first samples brake); without it, it backs most of the way."""
+    seen = np.ones(EMPTY.data.shape, bool)
+    seen[:, :int((0.2 + 2.0) / 0.05)] = False
+
+    def backed_blind_m(weight, seed):
+        from ftnav.control.mppi import scaled_to_speed
+
+        cfg = scaled_to_speed(MPPIControllerConfig(batch_size=400, control_dt_s=0.1, vx_max_mps=0.2,
+                                                   vx_min_mps=-0.2, unseen_reverse_weight=weight))
+        ctl = MPPIController(cfg, ROBOT)
+        ctl.reset(np.random.default_rng(seed))
+        pose, cmd, goal, out = np.array([0.3, 0.0, 0.0]), np.zeros(2), np.array([-0.7, 0.0]), 0.0
+        for _ in range(100):
+            ctl.set_plan(np.vstack([pose[:2], goal]))
+            v, w = ctl.compute(pose, cmd, EMPTY, None, seen)
+            cmd = np.array([v, w])
+            if v < 0 and pose[0] - ROBOT.radius_m * np.cos(pose[2]) < 0.2:
+                out += -v * 0.1
+            for _ in range(10):
+                pose = pose + np.array([v * np.cos(pose[2]), v * np.sin(pose[2]), w]) * 0.01
+        assert np.hypot(*(pose[:2] - goal)) < 0.6  # it still heads for the goal
+        return out
+
+    for seed in (0, 1):
+        assert backed_blind_m(0.0, seed) > 0.1
+        assert backed_blind_m(100.0, seed) < 0.03
