@@ -769,9 +769,12 @@ class MPPIConfig(MPPIControllerConfig):
         escape samples (here on): session 9, the evaluation's moving-obstacle collisions were
         all predicted, the robot stopped, crawling or backing in the obstacle's way (README).
     unseen_reverse_weight :
-        :class:`MPPIControllerConfig`'s cost of backing onto cells the laser never saw (here
-        100 per second, on the rolling cost map's memory): session 9, the robot retreating from
-        an obstacle backed into a box it had never seen (tuning seed 7045).
+        :class:`MPPIControllerConfig`'s cost of backing onto cells the laser never saw (on the
+        rolling cost map's memory, :meth:`~ftnav.perception.local_costmap.LocalCostmap.seen_mask`).
+        Off (0) by default: on tuning seeds 7000-7063 at 100 per second it left 3 of 16 static
+        worlds stuck against 1 without it, and the moving-obstacle worlds had no fewer
+        collisions (the backing collision it was meant for, 7045, stayed: that box was not in
+        the cost map's unseen cells).
     """
 
     speed_from_scenario: bool = True
@@ -790,7 +793,7 @@ class MPPIConfig(MPPIControllerConfig):
     tracker_associate_moving_only: bool = True
     lane_weight: NonNegFloat = 30.0
     escape_samples: bool = True
-    unseen_reverse_weight: NonNegFloat = 100.0
+    unseen_reverse_weight: NonNegFloat = 0.0
 
 
 class MPPINavigator:
