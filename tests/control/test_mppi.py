@@ -523,6 +523,7 @@ def test_lane_and_escape_options_off_for_the_follower_on_for_the_navigator():
     assert MPPIControllerConfig().lane_weight == 0 and not MPPIControllerConfig().escape_samples
     assert MPPIFollowerConfig().lane_weight == 0 and not MPPIFollowerConfig().escape_samples
     assert MPPIConfig().lane_weight > 0 and MPPIConfig().escape_samples
+    assert MPPIConfig().unseen_reverse_weight == 0 and MPPIControllerConfig().unseen_reverse_weight == 0
 
 
 @pytest.mark.parametrize("seed", [0, 1])
