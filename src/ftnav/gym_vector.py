@@ -24,7 +24,25 @@ Same episodes: with the same seeds, ``NavigateVectorEnv(N, scenario)`` returns e
 ``SyncVectorEnv([NavigateEnv(scenario)] * N)`` returns, step for step (a test compares them),
 because the batched simulator equals the single one bit for bit. One difference: a run that
 ends ``stuck`` (the loop's stuck window) is ``truncated`` here, while the single env reports
-neither flag for it.
+neither flag for it. On a scenario with injected sensor faults (the batched simulator injects
+``frozen_laser`` only) the two agree when both have the sensor-fault guard (below) or neither.
+
+Sensor-fault guard (``sensor_guard=True``; **off by default**, unlike ``NavigateEnv``): per
+robot the single env's guard (:class:`ftnav.sim.batch_guard.BatchSensorGuard`, the
+``SensorFaultGuard`` checks in one numba call per step). From the step whose observation shows
+a fault, that robot's action is ignored and it is sent a stop; ``info["sensor_fault"]`` (the
+cause) and ``info["sensor_fault_reason"]`` appear for it (object arrays, None and a False
+``_sensor_fault`` mask for the others, as ``SyncVectorEnv`` batches them); once it is at rest
+(or the guard's brake time passed) it ends ``truncated`` with ``info["outcome"] ==
+"sensor_fault"``. The other robots are unaffected, and autoreset clears the robot's guard
+history. Why off by default: the guard keeps each robot's last ``scan_window_periods + 1`` = 16
+scans (float64 ranges and a bool no-return mask) plus the previous scan, about 152 bytes per
+robot and beam: **228 MB at 4096 robots x 360 beams** (the guard's arrays, measured), more than
+the batched simulator's own 201 MB at that size, and with the batched simulator's sensors the
+only fault it can report on a fault-free scenario is a false alarm. ``sensor_guard=True`` with
+more than :data:`GUARD_MAX_ROBOT_BEAMS` robots x beams (about 0.9 GB of history) is an
+:class:`~ftnav.errors.InputError`. Fault-free episodes are bit for bit the same with the
+guard on or off.
 """
 
 from __future__ import annotations
@@ -35,10 +53,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ftnav.diagnosis.sensor_faults import SensorFaultConfig
+from ftnav.errors import InputError
 from ftnav.gym import NavigateEnv, RewardConfig
 from ftnav.scenario import Scenario, load_scenario
 from ftnav.sim import batch_kernels as K
 from ftnav.sim.batch import OUTCOME_NAMES, BatchSimulator
+from ftnav.sim.batch_guard import BatchSensorGuard
 
 try:
     import gymnasium
@@ -49,9 +70,25 @@ try:
 except ImportError:  # pragma: no cover - ftnav.gym raised first
     raise
 
-__all__ = ["NavigateVectorEnv", "OBSERVATIONS"]
+__all__ = ["NavigateVectorEnv", "OBSERVATIONS", "GUARD_MAX_ROBOT_BEAMS", "guard_history_bytes"]
 
 OBSERVATIONS = ("sectors", "laser")
+#: Largest ``num_envs x n_beams`` the sensor-fault guard accepts: about 0.9 GB of scan history
+#: (:func:`guard_history_bytes`); 16,384 envs x 360 beams (5.9 million) still fit.
+GUARD_MAX_ROBOT_BEAMS = 6_000_000
+
+
+def guard_history_bytes(num_envs: int, n_beams: int) -> int:
+    """Bytes of the sensor-fault guard's per-beam history for ``num_envs`` robots with
+    ``n_beams`` beams: the scan ring ``(N, scan_window_periods + 1, n_beams)`` of float64 ranges
+    and bool no-return flags, and the previous scan ``(N, n_beams)`` float64 (the guard's other
+    arrays add about 3.5 kB per robot).
+
+    >>> round(guard_history_bytes(4096, 360) / 1e6, 1)
+    224.1
+    """
+    s = SensorFaultConfig().scan_window_periods + 1
+    return int(num_envs) * int(n_beams) * (s * (8 + 1) + 8)
 
 
 class NavigateVectorEnv(VectorEnv):  # type: ignore[misc]
@@ -69,6 +106,10 @@ class NavigateVectorEnv(VectorEnv):  # type: ignore[misc]
         scan ``(n_beams,)`` in ``[0, range_max_m]``.
     parallel : bool or None
         The batched simulator's kernels over numba's threads (None: for large N).
+    sensor_guard : bool
+        The single env's sensor-fault guard per robot (module docstring; off by default for its
+        memory: 228 MB at 4096 envs x 360 beams). An :class:`~ftnav.errors.InputError` when not
+        a bool, or when on with ``num_envs x n_beams`` above :data:`GUARD_MAX_ROBOT_BEAMS`.
 
     Examples
     --------
@@ -93,6 +134,7 @@ class NavigateVectorEnv(VectorEnv):  # type: ignore[misc]
         observation: str = "sectors",
         parallel: bool | None = None,
         render_mode: str | None = None,
+        sensor_guard: bool = False,
     ) -> None:
         if int(num_envs) < 1:
             raise ValueError(f"num_envs must be >= 1, got {num_envs}")
@@ -100,7 +142,15 @@ class NavigateVectorEnv(VectorEnv):  # type: ignore[misc]
             raise ValueError(f"observation must be one of {OBSERVATIONS}, got {observation!r}")
         if render_mode is not None:
             raise ValueError("NavigateVectorEnv does not render; use NavigateEnv for frames")
+        if not isinstance(sensor_guard, (bool, np.bool_)):
+            raise InputError("NavigateVectorEnv", "sensor_guard", f"must be True or False, got {sensor_guard!r}")
         sc = scenario if isinstance(scenario, Scenario) else load_scenario(str(scenario))
+        if sensor_guard and sc.laser is not None and int(num_envs) * sc.laser.n_beams > GUARD_MAX_ROBOT_BEAMS:
+            nb = guard_history_bytes(int(num_envs), sc.laser.n_beams)
+            raise InputError(sc.source, "sensor_guard",
+                             f"{int(num_envs)} envs x {sc.laser.n_beams} beams exceed GUARD_MAX_ROBOT_BEAMS = "
+                             f"{GUARD_MAX_ROBOT_BEAMS:,} (the guard's scan history would take {nb / 1e9:.1f} GB); "
+                             "use fewer envs or beams, or sensor_guard=False")
         # the single env defines spaces, action scaling and the goal box
         self.template = NavigateEnv(sc, action_type, wheel_speeds, reward, record=False)
         self.scenario = sc
@@ -128,6 +178,10 @@ class NavigateVectorEnv(VectorEnv):  # type: ignore[misc]
         self._range_max = np.full(n, lz.range_max_m)
         self._sector_of = np.zeros(self.sim.angles.shape, dtype=np.int64)  # each beam's sector (fixed)
         K.sector_index(self.sim.angles, self.sim.n_beams, lz.n_sectors, lz.fov_rad, self._sector_of)
+        self.sensor_guard = bool(sensor_guard)
+        # the single env's guard per robot (SensorFaultGuard.for_scenario's thresholds)
+        self.guard: BatchSensorGuard | None = BatchSensorGuard([sc] * n) if self.sensor_guard else None
+        self._guard_ended = np.zeros(n, dtype=np.bool_)  # ended by the guard this step (outcome sensor_fault)
 
     # -- helpers -------------------------------------------------------------------------------
     def _distance_true(self) -> NDArray[np.float64]:
@@ -162,6 +216,7 @@ class NavigateVectorEnv(VectorEnv):  # type: ignore[misc]
         n = self.num_envs
         outcome = np.full(n, None, dtype=object)
         outcome[:] = [OUTCOME_NAMES[c] for c in self.sim.outcome.tolist()]
+        outcome[self._guard_ended] = "sensor_fault"
         info: dict[str, Any] = {
             "t_s": self.sim.t_s.copy(),
             "outcome": outcome,
@@ -170,6 +225,16 @@ class NavigateVectorEnv(VectorEnv):  # type: ignore[misc]
         }
         for k in list(info):
             info["_" + k] = np.ones(n, dtype=np.bool_)
+        g = self.guard
+        if g is not None and g.fault.any():  # the keys the single env adds for a robot with a fault
+            has = g.fault != 0
+            cause = np.full(n, None, dtype=object)
+            text = np.full(n, None, dtype=object)
+            for i in np.flatnonzero(has).tolist():
+                cause[i] = g.cause(i)
+                text[i] = g.report(i)
+            info["sensor_fault"], info["_sensor_fault"] = cause, has.copy()
+            info["sensor_fault_reason"], info["_sensor_fault_reason"] = text, has.copy()
         return info
 
     def _reset_envs(self, idx: NDArray[np.int64], seeds: list[int | None]) -> None:
@@ -185,6 +250,9 @@ class NavigateVectorEnv(VectorEnv):  # type: ignore[misc]
                     self._sub_rngs[i] = rng
                 sim_seeds.append(int(rng.integers(0, 2**31 - 1)))
         self.sim.reset(sim_seeds, idx)
+        self._guard_ended[idx] = False
+        if self.guard is not None:  # a new episode: the guard forgets the robot's history
+            self.guard.reset(idx)
 
     # -- Gymnasium API ---------------------------------------------------------------------------
     def reset(self, *, seed: int | list[int | None] | None = None,
@@ -230,7 +298,19 @@ class NavigateVectorEnv(VectorEnv):  # type: ignore[misc]
             w = tpl.v_max * tpl.kappa_max * a[:, 0]
         reset = self._autoreset.copy()
         go = ~reset
+        g = self.guard
+        if g is not None:  # the observation each action answers; a stop once it shows a fault
+            stop = g.update(self.sim, go) & go
+            if stop.any():
+                v = np.where(stop, 0.0, v)
+                w = np.where(stop, 0.0, w)
+            g.commanded(v, w, np.flatnonzero(go))
         self.sim.step(v, w, go)
+        ended_by_guard = np.zeros(n, dtype=np.bool_)
+        if g is not None:  # at rest (or the brake time passed) after a fault: the episode ends
+            for i in np.flatnonzero(go & (g.fault != 0) & ~self.sim.done).tolist():
+                ended_by_guard[i] = g.done(i, float(self.sim.t_s[i]), self.sim.last_actual[i])
+        self._guard_ended = ended_by_guard
         dist = self._distance_true()
         rc = self.reward_config
         reward = rc.progress_weight * (self._d_prev - dist) - rc.time_penalty
@@ -239,7 +319,7 @@ class NavigateVectorEnv(VectorEnv):  # type: ignore[misc]
         coll = oc == K.OUT_COLLISION
         reward = np.where(goal, reward + rc.goal_bonus, np.where(coll, reward - rc.collision_penalty, reward))
         terminated = (goal | coll) & go
-        truncated = ((oc == K.OUT_TIMEOUT) | (oc == K.OUT_STUCK)) & go
+        truncated = (((oc == K.OUT_TIMEOUT) | (oc == K.OUT_STUCK)) & go) | ended_by_guard
         self._d_prev[go] = dist[go]
         ridx = np.flatnonzero(reset)
         if ridx.size:
