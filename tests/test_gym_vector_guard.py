@@ -167,7 +167,7 @@ def test_autoreset_clears_the_guard() -> None:
 def test_fault_free_episodes_identical_with_the_guard_on_and_off(action_type) -> None:
     sc = load_scenario("default").with_overrides(time_limit_s=2.5)  # autoresets within the horizon
     on = NavigateVectorEnv(4, sc, action_type=action_type, wheel_speeds=True, sensor_guard=True)
-    off = NavigateVectorEnv(4, sc, action_type=action_type, wheel_speeds=True)
+    off = NavigateVectorEnv(4, sc, action_type=action_type, wheel_speeds=True, sensor_guard=False)
     assert off.guard is None and on.guard is not None
     assert data_equivalence(on.reset(seed=7), off.reset(seed=7), exact=True)
     rng = np.random.default_rng(1)
