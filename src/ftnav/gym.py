@@ -41,7 +41,8 @@ step whose observation confirms a fault, the env ignores the action and sends a 
 episode ends with ``truncated=True`` and ``info["outcome"] == "sensor_fault"``: the task did not
 end, the sensors did, so a learner should not treat it as a terminal state. Fault-free
 episodes are unchanged (no extra ``info`` key). The vector env (:mod:`ftnav.gym_vector`, on
-the batched simulator) has no guard; the batched simulator refuses scenarios with sensor faults.
+the batched simulator) has the same guard per robot, off by default there for its memory
+(``NavigateVectorEnv(sensor_guard=True)``); the batched simulator injects ``frozen_laser`` faults.
 
 Seeding: ``reset(seed=s)`` runs the simulator with seed ``s`` (its ``SeedSequence`` spawns the
 noise streams), so ``NavigatorPolicy(make_navigator("gap"))`` through the env reproduces
