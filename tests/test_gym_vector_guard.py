@@ -32,9 +32,9 @@ def frozen_laser_scenario(time_limit_s: float = 20.0):
 
 def staggered_actions(n_steps: int) -> np.ndarray:
     """``(n_steps, 3, 2)`` twist actions: robot 0 drives from the start, robot 1 waits 15 steps
-    (1.5 s, past the fault's onset) and then drives, robot 2 never moves (the guard flags it
-    too, later: its heading noise adds up to ``frozen_turn_rad`` over the identical scans, in
-    the single env as here)."""
+    (1.5 s, past the fault's onset) and then drives, robot 2 never moves (a frozen laser
+    on a robot at rest is not a fault anyone can see: it repeats the scan it would take, and the
+    heading sensor's noise is no net turn, so the guard never flags it)."""
     a = np.zeros((n_steps, 3, 2), np.float32)
     a[:, 0] = (0.8, 0.1)
     a[15:, 1] = (0.6, -0.2)
@@ -90,7 +90,7 @@ def test_frozen_laser_ends_each_robot_as_the_single_env_does() -> None:
     e0, e1 = first(ended, 0), first(ended, 1)
     assert k0 is not None and k1 is not None and e0 is not None and e1 is not None
     assert k0 < e0 < k1 < e1  # robot 0 flagged and ended while robot 1 was still driving
-    assert k2 is None or k2 > e0
+    assert k2 is None
     for i, (k, e) in enumerate(((k0, e0), (k1, e1))):
         info = steps[k][4]
         assert info["sensor_fault"][i] == "frozen_laser" and info["outcome"][i] == ""

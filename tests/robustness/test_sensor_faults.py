@@ -11,6 +11,7 @@ from hypothesis.extra import numpy as hnp
 
 from ftnav.control.base import Command, Observation
 from ftnav.diagnosis.sensor_faults import (
+    SensorFaultConfig,
     SensorFaultMonitor,
     scan_summary,
     scan_summary_reference,
@@ -62,6 +63,26 @@ def test_identical_scans_of_a_robot_at_rest_are_not_a_fault():
     r = np.full(N, 2.0)
     for k in range(50):  # a noise-free laser, robot standing still: the scan legitimately repeats
         assert m.update(_obs(0.1 * k, r)) is None
+
+
+def test_heading_noise_of_a_robot_at_rest_is_not_a_turn():
+    # a noise-free laser repeats its scan while the heading sensor's white noise (5 mrad) jitters:
+    # the absolute steps would add up to frozen_turn_rad within a second, the net turn never does
+    m = SensorFaultMonitor(0.23, 0.1)
+    r = np.full(N, 2.0)
+    head = np.random.default_rng(3).normal(0.0, 0.005, 300)
+    assert np.sum(np.abs(np.diff(head[:12]))) > SensorFaultConfig().frozen_turn_rad
+    for k in range(300):  # 30 s at rest
+        assert m.update(_obs(0.1 * k, r, heading=float(head[k]))) is None
+
+
+def test_identical_scans_while_turning_in_place_are_a_frozen_laser():
+    m = SensorFaultMonitor(0.23, 0.1)
+    r = np.full(N, 2.0)
+    found = [m.update(_obs(0.1 * k, r, heading=0.02 * k)) for k in range(6)]  # 0.2 rad/s, wheels read 0
+    assert found[2] is None and found[-1] is not None and found[-1].cause == "frozen_laser"
+    k = next(i for i, f in enumerate(found) if f is not None)
+    assert f"turned {0.02 * k:.2f} rad" in found[k].detail  # the net turn over the identical scans
 
 
 def test_identical_scans_while_driving_are_a_frozen_laser():

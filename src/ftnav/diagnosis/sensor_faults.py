@@ -6,9 +6,11 @@ reports the first fault it finds as a :class:`SensorFaultReport` (cause, time, d
 each over consecutive control periods so one odd reading is not an alarm:
 
 * **frozen laser**: ``frozen_scans`` scans bit-identical to the one before while odometry or the
-  heading sensor says the robot moved (``frozen_motion_m`` of wheel travel or ``frozen_turn_rad``)
-  and at least ``min_returns`` beams had a return (a noise-free laser in open space or a robot at
-  rest legitimately repeats its scan); or laser stamps (when given) not advancing.
+  heading sensor says the robot moved (``frozen_motion_m`` of wheel travel or a net turn of
+  ``frozen_turn_rad``: the heading sensor's white noise, summed as absolute steps, would reach it
+  on a robot at rest within a second) and at least ``min_returns`` beams had a return (a
+  noise-free laser in open space or a robot at rest legitimately repeats its scan); or laser
+  stamps (when given) not advancing.
 * **invalid laser**: more than ``invalid_fraction`` of the beams NaN, inf or negative for
   ``invalid_periods`` periods (``no_return`` beams at ``range_max_m`` are valid).
 * **invalid depth row**: more than ``invalid_fraction`` of the columns NaN, inf or negative
@@ -268,15 +270,15 @@ class SensorFaultMonitor:
             if same:
                 self._same += 1
                 self._moved_m += travel
-                self._turned_rad += abs(dhead)
+                self._turned_rad += dhead  # net turn: the heading sensor's white noise does not add up
             else:
                 self._same, self._moved_m, self._turned_rad = 0, 0.0, 0.0
             tel["same_scans"] = self._same
             if (found is None and self._same >= c.frozen_scans and returns >= c.min_returns
-                    and (self._moved_m >= c.frozen_motion_m or self._turned_rad >= c.frozen_turn_rad)):
+                    and (self._moved_m >= c.frozen_motion_m or abs(self._turned_rad) >= c.frozen_turn_rad)):
                 found = ("frozen_laser",
                          f"{self._same + 1} identical scans while the robot moved {self._moved_m:.2f} m and "
-                         f"turned {self._turned_rad:.2f} rad")
+                         f"turned {abs(self._turned_rad):.2f} rad")
             r = r.copy()
             self._prev_ranges = r
             # -- encoders against scan-to-scan motion (only while the encoders report no travel)

@@ -145,17 +145,17 @@ def monitor_batch(active, t_s, wheel_meas, heading, ranges, no_return, n_beams, 
         if same:
             fs[i, _F_SAME] += 1.0
             fs[i, _F_MOVED] += travel
-            fs[i, _F_TURNED] += abs(dhead)
+            fs[i, _F_TURNED] += dhead  # net turn (the single guard's rule)
         else:
             fs[i, _F_SAME] = 0.0
             fs[i, _F_MOVED] = 0.0
             fs[i, _F_TURNED] = 0.0
         if (found < 0 and fs[i, _F_SAME] >= cpar[i, _C_FROZEN_N] and ret >= cpar[i, _C_MIN_RET]
-                and (fs[i, _F_MOVED] >= cpar[i, _C_FROZEN_M] or fs[i, _F_TURNED] >= cpar[i, _C_FROZEN_RAD])):
+                and (fs[i, _F_MOVED] >= cpar[i, _C_FROZEN_M] or abs(fs[i, _F_TURNED]) >= cpar[i, _C_FROZEN_RAD])):
             found = _FROZEN
             fault_num[i, 0] = fs[i, _F_SAME] + 1
             fault_num[i, 1] = fs[i, _F_MOVED]
-            fault_num[i, 2] = fs[i, _F_TURNED]
+            fault_num[i, 2] = abs(fs[i, _F_TURNED])
         for j in range(m):
             prev[i, j] = ranges[i, j]
         fs[i, _F_HAS_PREV] = 1.0
