@@ -212,6 +212,14 @@ class PlannedConfig:
         highest non-obstacle cost: the robot stands there, and the grid counts a cell as an
         obstacle when the footprint covers any part of it, so in BARN's gaps (about 2 cm to
         spare) the robot's own pose "collides" and the disc planner's path ignored its heading.
+    moving_obstacles_out_of_plan : bool
+        False (default): the planners see every occupied cell. True: when planning, the occupied
+        cells within a tracked moving obstacle's disc plus ``moving_plan_margin_m`` (the
+        follower's ``moving_discs()``) count as free, so the global route does not turn the
+        other way round an obstacle that is only passing; the follower avoids it with its
+        predictions (the cost map it scores on keeps those cells).
+    moving_plan_margin_m : float
+        Margin (m) added to a tracked moving obstacle's radius for ``moving_obstacles_out_of_plan``.
     check_unreachable_turn : bool
         Default False (the thesis: the ``unreachable`` turn in place is not checked). When True
         and the follower has a ``checked_turn(pose, w_radps)`` method (RPP), the turn while no
@@ -294,6 +302,8 @@ class PlannedConfig:
     avoid_wedge_radius_m: PosFloat = 0.1
     se2_clear_start: bool = False
     moving_obstacles_to_follower: bool = False
+    moving_obstacles_out_of_plan: bool = False
+    moving_plan_margin_m: NonNegFloat = 0.15
     check_unreachable_turn: bool = False
 
     def __post_init__(self) -> None:
@@ -699,10 +709,50 @@ class PlannedNavigator:
         near = np.hypot(x[:, None] - discs[None, :, 0], y[:, None] - discs[None, :, 1]) <= reach[None, :]
         return cells[~near.any(axis=1)]
 
+    def _moving_mask(self) -> NDArray[np.bool_] | None:
+        """Cells ``(H, W)`` whose centre lies within a tracked moving obstacle's disc plus
+        ``moving_plan_margin_m`` (``moving_obstacles_out_of_plan``); None when off or none."""
+        if not self.config.moving_obstacles_out_of_plan:
+            return None
+        fn = getattr(self.follower_, "moving_discs", None)
+        discs = np.asarray(fn() if fn is not None else np.zeros((0, 3)), dtype=float).reshape(-1, 3)
+        if not len(discs):
+            return None
+        m = self.mapper_
+        h, w = m.shape
+        res = m.resolution_m
+        cx = m.origin_xy_m[0] + (np.arange(w) + 0.5) * res
+        cy = m.origin_xy_m[1] + (np.arange(h) + 0.5) * res
+        mask = np.zeros((h, w), dtype=bool)
+        for x, y, r in discs:
+            rr = float(r) + self.config.moving_plan_margin_m
+            mask |= (cy[:, None] - y) ** 2 + (cx[None, :] - x) ** 2 <= rr * rr
+        return mask
+
+    def _plan_costmap(self, mask: NDArray[np.bool_] | None) -> Grid:
+        """:meth:`nav2_costmap`, or with ``mask`` ``(H, W)`` the same map built with the occupied
+        cells under the mask counted as free (``moving_obstacles_out_of_plan``)."""
+        if mask is None:
+            return self.nav2_costmap()
+        m = self.mapper_
+        L = m.logodds_
+        lethal = L > self._l_occ_thresh
+        unknown = (L >= self._l_free_thresh) & ~lethal
+        lethal = lethal & ~mask
+        data = inflation_costs(lethal, m.resolution_m, self._r_in, self.inflation_radius_m_,
+                               self.config.inflation_cost_scaling_factor)
+        data[unknown & (data < INSCRIBED)] = NO_INFORMATION
+        return Grid(data, m.resolution_m, tuple(m.origin_xy_m))
+
     def _plan(self, t: float, pose: NDArray[np.float64], mode: str) -> bool:
         cfg = self.config
         goal = self.goals_[self.goal_index_]
         ros = self.mapper_.to_ros_int8()
+        mask = self._moving_mask()
+        if mask is not None and cfg.planner == "grid":
+            rd = np.array(ros.data, copy=True)
+            rd[mask & (rd > 0)] = 0
+            ros = dataclasses.replace(ros, data=rd)
         attempts = [cfg.unknown_is_obstacle]
         if cfg.unknown_is_obstacle and cfg.unknown_fallback:
             attempts.append(False)
@@ -716,7 +766,7 @@ class PlannedNavigator:
                                      goal_snap_radius_m=self._goal_snap_m, prune=cfg.prune,
                                      unknown_cost=0.0 if strict else cfg.unknown_cost)
                 else:
-                    wp = self._plan_nav2(pose, goal, strict)
+                    wp = self._plan_nav2(pose, goal, strict, mask)
             except (NoPath, GoalOccupied, StartOccupied) as e:
                 reason = f"{type(e).__name__}: {e}"
                 continue
@@ -745,11 +795,13 @@ class PlannedNavigator:
         self.path_ = None
         return False
 
-    def _plan_nav2(self, pose: NDArray[np.float64], goal: NDArray[np.float64], strict: bool) -> NDArray[np.float64]:
+    def _plan_nav2(self, pose: NDArray[np.float64], goal: NDArray[np.float64], strict: bool,
+                   mask: NDArray[np.bool_] | None = None) -> NDArray[np.float64]:
         """Way points ``(N, 2)`` (m) of the ``costmap`` or ``se2`` planner on :meth:`nav2_costmap`
-        (unknown cells blocked when ``strict``); the last is ``goal`` itself."""
+        (unknown cells blocked when ``strict``; occupied cells under ``mask`` ``(H, W)`` free, see
+        :meth:`_plan_costmap`); the last is ``goal`` itself."""
         cfg = self.config
-        grid = self.nav2_costmap()
+        grid = self._plan_costmap(mask)
         data = np.asarray(grid.data)
         self.plan_fallback_ = False
         self.path_poses_ = None
