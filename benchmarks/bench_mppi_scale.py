@@ -79,7 +79,8 @@ def scenario_for(spec: Any, navigator: str, batch_size: int, params: dict[str, A
     sc = spec.build()
     mp = {"batch_size": batch_size, **params.get("mppi", {})}
     if navigator == "planned+mppi":  # the scale check's variant (ftnav.experiments.batch)
-        pp = {**NAVIGATOR_VARIANTS["planned+mppi"][1], "follower_params": mp, **params.get("planned", {})}
+        var = NAVIGATOR_VARIANTS["planned+mppi"][1]  # its own follower_params under the bench's
+        pp = {**var, "follower_params": {**var.get("follower_params", {}), **mp}, **params.get("planned", {})}
         return sc.with_navigator("planned", pp)
     return sc.with_navigator("mppi", mp)
 
