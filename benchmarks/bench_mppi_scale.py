@@ -74,12 +74,12 @@ def _tracker(nav: Any) -> Any:
 
 def scenario_for(spec: Any, navigator: str, batch_size: int, params: dict[str, Any]) -> Any:
     """The world's scenario with ``navigator`` (``mppi`` or ``planned+mppi``)."""
-    from ftnav.experiments.batch import NAVIGATOR_VARIANTS
+    from ftnav.experiments.batch import variant_navigator
 
     sc = spec.build()
     mp = {"batch_size": batch_size, **params.get("mppi", {})}
     if navigator == "planned+mppi":  # the scale check's variant (ftnav.experiments.batch)
-        var = NAVIGATOR_VARIANTS["planned+mppi"][1]  # its own follower_params under the bench's
+        var = variant_navigator("planned+mppi")[1]  # its own follower_params under the bench's
         pp = {**var, "follower_params": {**var.get("follower_params", {}), **mp}, **params.get("planned", {})}
         return sc.with_navigator("planned", pp)
     return sc.with_navigator("mppi", mp)

@@ -345,6 +345,8 @@ def test_a_variant_runs_its_base_navigator_with_the_world_s_params(tmp_path):
     assert "follower_params" not in params  # RPP's options do not go to MPPI
     (rnd,) = make_jobs(suite_worlds("random", 1), ["planned+mppi"], [0], parse_faults("none"))
     nav = job_scenario(rnd).model.navigator
-    assert nav.name == "planned" and dict(nav.params) == {"follower": "mppi"}
+    assert nav.name == "planned" and dict(nav.params)["follower"] == "mppi"
+    assert dict(nav.params)["planner"] == "costmap"  # margins as costs outside BARN (README, session 9)
+    assert dict(nav.params)["moving_obstacles_out_of_plan"] is True
     (plain,) = make_jobs(suite_worlds("barn", 1, str(data)), ["planned"], [0], parse_faults("none"), str(data))
     assert dict(job_scenario(plain).model.navigator.params)["follower"] == "rpp"

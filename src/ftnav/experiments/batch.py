@@ -45,6 +45,7 @@ __all__ = [
     "run_job",
     "job_scenario",
     "variant_params",
+    "variant_navigator",
     "run_jobs_batched",
     "split_batched",
     "run_batch",
@@ -119,10 +120,37 @@ def parse_seeds(text: str) -> list[int]:
 
 
 NAVIGATOR_VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
-    # planner + controller, as Nav2 composes them (moving_obstacles_to_follower off: README, session 7)
+    # planner + controller, as Nav2 composes them
     "planned+mppi": ("planned", {"follower": "mppi"}),
 }
 """Job navigator names that stand for a registered navigator with parameters."""
+
+VARIANT_OWN_WORLD_PARAMS: dict[str, dict[str, Any]] = {
+    # issue #16, session 9 (README): margins as costs, moving obstacles left to the follower
+    # (kept out of the blocked-path check and of the plan), a quicker initial turn, no backing
+    "planned+mppi": {"planner": "costmap", "moving_obstacles_to_follower": True,
+                     "moving_obstacles_out_of_plan": True, "spin_w_radps": 1.0,
+                     "follower_params": {"vx_min_mps": 0.0}},
+}
+"""A variant's further params in worlds without their own navigator params (random and the other
+generated worlds; a BARN world keeps BARN's, :func:`job_scenario`)."""
+
+
+def variant_navigator(name: str, barn: bool = False) -> tuple[str, dict[str, Any]]:
+    """The base navigator and params of the variant ``name`` outside BARN (``barn`` False: its
+    :data:`NAVIGATOR_VARIANTS` params with :data:`VARIANT_OWN_WORLD_PARAMS`) or in a BARN world
+    before the world's own params (``barn`` True: :data:`NAVIGATOR_VARIANTS` only).
+
+    >>> variant_navigator("planned+mppi", barn=True)
+    ('planned', {'follower': 'mppi'})
+    >>> variant_navigator("planned+mppi")[1]["planner"]
+    'costmap'
+    """
+    base, params = NAVIGATOR_VARIANTS[name]
+    params = dict(params)
+    if not barn:
+        params.update(VARIANT_OWN_WORLD_PARAMS.get(name, {}))
+    return base, params
 
 
 @dataclass(frozen=True, slots=True)
@@ -169,7 +197,7 @@ def job_scenario(job: Job) -> Any:
     :data:`NAVIGATOR_VARIANTS` is its base navigator with the variant's params (in a BARN world
     over that world's params for the base navigator, see :func:`variant_params`)."""
     if job.navigator in NAVIGATOR_VARIANTS:
-        base, params = NAVIGATOR_VARIANTS[job.navigator]
+        base, params = variant_navigator(job.navigator, barn=job.world.kind == "barn")
         sc = job.world.build(job.barn_dir, base)
         if job.world.kind == "barn":
             params = variant_params(dict(sc.model.navigator.params), params)
