@@ -869,6 +869,16 @@ class MPPIFollowerConfig(MPPIControllerConfig):
         planned + mppi collided in 7 of the 40 moving-obstacle worlds of the evaluation, against
         3 (README). The ``mppi`` navigator has them on (all but ``predict_sigma_k``).
 
+    yield_time_s : float
+        The yield rule (:mod:`ftnav.control.mppi_follow_yield`; 0, the default: off). When a
+        moving track would come within the robot's radius + its own + ``yield_margin_m`` of the
+        standing robot within this many seconds, and the robot's last command was slower than
+        ``yield_speed_mps``, the controller steers to a point ``yield_distance_m`` beside the
+        track's line of motion (on the robot's side; the other side when that one is not free
+        in the cost map) until no track threatens it for ``yield_hold_s``; telemetry ``yield``.
+    yield_margin_m, yield_speed_mps, yield_distance_m, yield_hold_s : float
+        Parameters of the yield rule (m, m/s, m, s).
+
     ``inflation_radius_m`` and ``cost_scaling_factor`` are ignored: the planned navigator sets
     them from the inflation of the cost map it hands the controller.
     """
@@ -882,6 +892,11 @@ class MPPIFollowerConfig(MPPIControllerConfig):
     tracker_reconfirm_s: NonNegFloat = 0.0
     tracker_keep_cut_moving: bool = False
     tracker_associate_moving_only: bool = False
+    yield_time_s: NonNegFloat = 0.0
+    yield_margin_m: NonNegFloat = 0.15
+    yield_speed_mps: NonNegFloat = 0.08
+    yield_distance_m: PosFloat = 0.6
+    yield_hold_s: NonNegFloat = 1.0
 
 
 def resolve_controller_config(cfg: MPPIControllerConfig, context: NavContext, *, speed_from_scenario: bool,
@@ -968,6 +983,9 @@ class MPPIFollower:
                                  context.known_map) if cfg.predict_obstacles else None)
         self.last_cmd_ = (0.0, 0.0)
         self.plan_ = np.zeros((0, 2))
+        self.yield_xy_: NDArray[np.float64] | None = None
+        self.yield_until_s_ = -math.inf
+        self.n_yields_ = 0
         self.telemetry = {}
 
     def set_plan(self, path_xy_m: ArrayLike) -> None:
@@ -1033,8 +1051,45 @@ class MPPIFollower:
         pred = None
         if self.tracker_ is not None:
             pred = self.tracker_.predict(ctl.config.time_steps, ctl.config.model_dt_s)
-        v, w = ctl.compute(pose, np.array(self.last_cmd_), self.costmap_fn_(), pred)
+        grid = self.costmap_fn_()
+        escape = self._yield_target(float(obs.t_s), pose, grid)
+        if escape is None:
+            v, w = ctl.compute(pose, np.array(self.last_cmd_), grid, pred)
+        else:  # steer to the escape point for this step, then take up the plan again
+            plan, closest = ctl.plan_, ctl.closest_
+            ctl.set_plan(np.vstack([pose[None, :2], escape[None, :]]))
+            try:
+                v, w = ctl.compute(pose, np.array(self.last_cmd_), grid, pred)
+            finally:
+                ctl.plan_, ctl.closest_ = plan, closest
         info = ctl.info_
         mode = "no_valid_control" if info["status"] == "no_valid_control" else "mppi"
         return self._emit(v, w, mode, goal_distance_m=d_goal, collide_fraction=info["collide_fraction"],
-                          n_predicted=int(pred.shape[1]) if pred is not None else 0)
+                          n_predicted=int(pred.shape[1]) if pred is not None else 0,
+                          **{"yield": escape is not None})
+
+    def _yield_target(self, t: float, pose: NDArray[np.float64], grid: Grid) -> NDArray[np.float64] | None:
+        """The yield rule's escape point ``(2,)`` this step, or None (``yield_time_s``; module
+        :mod:`ftnav.control.mppi_follow_yield`)."""
+        from ftnav.control.mppi_follow_yield import escape_point, yield_threat
+
+        cfg = self.config
+        if cfg.yield_time_s <= 0 or self.tracker_ is None:
+            return None
+        mov = self.tracker_.moving_tracks()
+        states = np.array([tr.state for tr in mov], dtype=float).reshape(-1, 4)
+        radii = np.array([tr.radius_m for tr in mov], dtype=float)
+        t_hit, k = yield_threat(pose[:2], float(self.context_.robot.radius_m), cfg.yield_margin_m, states, radii)
+        threat = k >= 0 and t_hit <= cfg.yield_time_s
+        if threat and (self.yield_xy_ is not None or abs(self.last_cmd_[0]) < cfg.yield_speed_mps):
+            if self.yield_xy_ is None or np.hypot(*(self.yield_xy_ - pose[:2])) < 0.1:
+                e = escape_point(pose[:2], states[k], cfg.yield_distance_m, grid)
+                if e is None:
+                    return self.yield_xy_
+                if self.yield_xy_ is None:
+                    self.n_yields_ += 1
+                self.yield_xy_ = e
+            self.yield_until_s_ = t + cfg.yield_hold_s
+        elif self.yield_xy_ is not None and t >= self.yield_until_s_:
+            self.yield_xy_ = None
+        return self.yield_xy_

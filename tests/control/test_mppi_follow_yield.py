@@ -1,0 +1,125 @@
+"""The MPPI follower's yield rule (ftnav.control.mppi_follow_yield): leave a moving obstacle's
+lane instead of standing in it."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ftnav.control.base import NavContext, Observation
+from ftnav.control.mppi import MPPIFollower, MPPIFollowerConfig
+from ftnav.control.mppi_follow_yield import escape_point, sweep_time_s, yield_threat
+from ftnav.robot.diffdrive import preset
+from ftnav.world.grid import Grid
+
+_f = st.floats(-3.0, 3.0, allow_nan=False)
+
+
+def _sweep_reference(xy, reach, states, t_max=60.0, dt=1e-3):
+    """Brute force: the first sampled time the disc is within reach."""
+    out = []
+    ts = np.arange(0.0, t_max, dt)
+    for (x, y, vx, vy), r in zip(states, reach, strict=True):
+        d = np.hypot(x + vx * ts - xy[0], y + vy * ts - xy[1])
+        hit = np.flatnonzero(d <= r)
+        out.append(ts[hit[0]] if len(hit) else math.inf)
+    return np.array(out)
+
+
+@settings(derandomize=True, max_examples=60, deadline=None)
+@given(x=_f, y=_f, vx=st.floats(-0.5, 0.5), vy=st.floats(-0.5, 0.5), r=st.floats(0.1, 1.0))
+def test_sweep_time_matches_a_sampled_reference(x, y, vx, vy, r):
+    s = np.array([[x, y, vx, vy]])
+    t = sweep_time_s(np.zeros(2), np.array([r]), s)[0]
+    ref = _sweep_reference(np.zeros(2), [r], s)[0]
+    if math.isinf(ref):
+        assert math.isinf(t) or t > 59.0
+    else:
+        assert abs(t - ref) <= 2e-3
+
+
+def test_escape_point_takes_the_free_side():
+    state = np.array([2.0, 0.0, -0.5, 0.0])  # coming along the x axis towards the robot at y = +0.1
+    assert escape_point(np.array([0.0, 0.1]), state, 0.5).round(3).tolist() == [0.0, 0.6]
+    data = np.zeros((40, 40), np.uint8)
+    cm = Grid(data, 0.05, (-1.0, -1.0))
+    data[30:36, 18:22] = 254  # the robot's side (y = 0.6) is an obstacle
+    assert escape_point(np.array([0.0, 0.1]), state, 0.5, cm).round(3).tolist() == [0.0, -0.4]
+    data[10:16, 18:22] = 254  # both sides
+    assert escape_point(np.array([0.0, 0.1]), state, 0.5, cm) is None
+    assert escape_point(np.zeros(2), np.array([1.0, 0.0, 0.0, 0.0]), 0.5) is None  # not moving
+    assert yield_threat(np.zeros(2), 0.2, 0.1, np.zeros((0, 4)), np.zeros(0)) == (math.inf, -1)
+
+
+@dataclass
+class _Track:
+    state: np.ndarray
+    radius_m: float
+
+
+class _StubTracker:
+    """One moving disc at constant velocity (a stand-in for the laser tracker)."""
+
+    def __init__(self, state):
+        self.state0 = np.asarray(state, float)
+        self.t_s_ = None
+
+    def update(self, t, pose, scan):
+        self.t_s_ = t
+
+    def _now(self):
+        t = 0.0 if self.t_s_ is None else self.t_s_
+        s = self.state0.copy()
+        s[:2] += t * s[2:]
+        return s
+
+    def moving_tracks(self):
+        return [_Track(self._now(), 0.15)]
+
+    def predict(self, steps, dt):
+        s = self._now()
+        tk = (np.arange(steps) + 1.0) * dt
+        out = np.zeros((steps, 1, 3))
+        out[:, 0, 0] = s[0] + tk * s[2]
+        out[:, 0, 1] = s[1] + tk * s[3]
+        out[:, 0, 2] = 0.15
+        return out
+
+
+def _drive(yield_time_s, n=25):
+    """The robot (paper preset, 0.2 m/s) stands at the origin with its plan along +x; a disc
+    comes down the y axis towards it at 0.15 m/s from 0.9 m away. Returns the poses and yields."""
+    ctx = NavContext(preset("paper"), None, None, 0.1, np.array([[3.0, 0.0]]), 0.2, np.zeros(3), 0.2)
+    f = MPPIFollower(MPPIFollowerConfig(batch_size=300, yield_time_s=yield_time_s, vx_min_mps=0.0))
+    cm = Grid(np.zeros((100, 120), np.uint8), 0.05, (-2.0, -2.5))
+    f.bind_costmap(lambda: cm, 0.55, 10.0)
+    f.reset(ctx, np.random.default_rng(0))
+    f.tracker_ = _StubTracker([0.0, 0.9, 0.0, -0.15])
+    f.set_plan([[0.0, 0.0], [3.0, 0.0]])
+    f.last_cmd_ = (0.0, 0.0)
+    pose = np.zeros(3)
+    poses, yields = [], []
+    for k in range(n):
+        obs = Observation(0.1 * k, pose.copy(), pose.copy(), np.zeros(2), float(pose[2]))
+        f.tracker_.update(0.1 * k, pose, None)
+        cmd = f.step(obs)
+        yields.append(bool(f.telemetry.get("yield")))
+        pose = pose + 0.1 * np.array([cmd.v_mps * math.cos(pose[2]), cmd.v_mps * math.sin(pose[2]), cmd.w_radps])
+        poses.append(pose.copy())
+    return np.array(poses), yields, f
+
+
+def test_the_follower_yields_only_when_on():
+    poses, yields, f = _drive(3.0)
+    assert yields[0] and f.n_yields_ == 1
+    # the escape point is beside the disc's line (x = 0), on the robot's side: it drives off the line
+    assert f.yield_xy_ is None or abs(f.yield_xy_[0]) >= 0.59
+    assert abs(poses[-1, 0]) > 0.1
+    # the plan is the planner's again after each yielding step
+    assert f.controller_.plan_[-1].tolist() == [3.0, 0.0]
+    _, yields_off, off = _drive(0.0, n=5)
+    assert not any(yields_off) and off.n_yields_ == 0
