@@ -865,9 +865,11 @@ class MPPIFollowerConfig(MPPIControllerConfig):
         The tracker's quick re-confirmation (s), keeping of cut clusters that show motion and
         association with moving clusters only:
         ``TrackerConfig``'s ``reconfirm_s``, ``keep_cut_moving``, ``associate_moving_only``.
-        All off for the follower (so planned + mppi is the session-6 build): with them on,
-        planned + mppi collided in 7 of the 40 moving-obstacle worlds of the evaluation, against
-        3 (README). The ``mppi`` navigator has them on (all but ``predict_sigma_k``).
+        All off by default: with them all on, planned + mppi collided in 7 of the 40
+        moving-obstacle worlds of the session-7 evaluation, against 3 (README). The
+        ``planned+mppi`` variant of the scale check turns ``keep_cut_moving`` on (session 9,
+        :data:`ftnav.experiments.batch.VARIANT_OWN_WORLD_PARAMS`); the ``mppi`` navigator has
+        them all on (all but ``predict_sigma_k``).
 
     yield_time_s : float
         The yield rule (:mod:`ftnav.control.mppi_follow_yield`; 0, the default: off). When a
