@@ -349,6 +349,6 @@ def test_a_variant_runs_its_base_navigator_with_the_world_s_params(tmp_path):
     assert dict(nav.params)["planner"] == "costmap"  # margins as costs outside BARN (README, session 9)
     assert dict(nav.params)["moving_obstacles_out_of_plan"] is True
     fp = dict(nav.params)["follower_params"]  # no backing into the unseen rear; cut moving clusters kept
-    assert fp["vx_min_mps"] == 0.0 and fp["tracker_keep_cut_moving"] is True
+    assert fp["vx_min_mps"] == 0.0 and fp["tracker_keep_cut_moving"] is True and fp["yield_time_s"] == 3.0
     (plain,) = make_jobs(suite_worlds("barn", 1, str(data)), ["planned"], [0], parse_faults("none"), str(data))
     assert dict(job_scenario(plain).model.navigator.params)["follower"] == "rpp"

@@ -867,9 +867,10 @@ class MPPIFollowerConfig(MPPIControllerConfig):
         ``TrackerConfig``'s ``reconfirm_s``, ``keep_cut_moving``, ``associate_moving_only``.
         All off by default: with them all on, planned + mppi collided in 7 of the 40
         moving-obstacle worlds of the session-7 evaluation, against 3 (README). The
-        ``planned+mppi`` variant of the scale check turns ``keep_cut_moving`` on (session 9,
-        :data:`ftnav.experiments.batch.VARIANT_OWN_WORLD_PARAMS`); the ``mppi`` navigator has
-        them all on (all but ``predict_sigma_k``).
+        ``planned+mppi`` variant of the scale check turns them on again, with ``vx_min_mps``
+        0 (no backing) and the yield rule (session 9,
+        :data:`ftnav.experiments.batch.VARIANT_OWN_WORLD_PARAMS`), as the ``mppi`` navigator
+        has them (all but ``predict_sigma_k``).
 
     yield_time_s : float
         The yield rule (:mod:`ftnav.control.mppi_follow_yield`; 0, the default: off). When a

@@ -128,10 +128,13 @@ NAVIGATOR_VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
 VARIANT_OWN_WORLD_PARAMS: dict[str, dict[str, Any]] = {
     # issue #16, session 9 (README): margins as costs, moving obstacles left to the follower
     # (kept out of the blocked-path check and of the plan), a quicker initial turn, no backing,
-    # the tracker keeps a moving cluster cut by the view's edge
+    # the follower's tracker with the mppi navigator's four options, the follower's yield rule
     "planned+mppi": {"planner": "costmap", "moving_obstacles_to_follower": True,
                      "moving_obstacles_out_of_plan": True, "spin_w_radps": 1.0,
-                     "follower_params": {"vx_min_mps": 0.0, "tracker_keep_cut_moving": True}},
+                     "follower_params": {"vx_min_mps": 0.0, "tracker_keep_cut_moving": True,
+                                         "tracker_coast_unseen_s": 4.0, "tracker_reconfirm_s": 3.0,
+                                         "tracker_associate_moving_only": True,
+                                         "yield_time_s": 3.0, "yield_hold_s": 3.0}},
 }
 """A variant's further params in worlds without their own navigator params (random and the other
 generated worlds; a BARN world keeps BARN's, :func:`job_scenario`)."""
