@@ -123,3 +123,61 @@ def test_the_follower_yields_only_when_on():
     assert f.controller_.plan_[-1].tolist() == [3.0, 0.0]
     _, yields_off, off = _drive(0.0, n=5)
     assert not any(yields_off) and off.n_yields_ == 0
+
+
+def test_escape_point_with_heading_takes_the_side_the_robot_faces():
+    """A robot 0.05 m beside a lane along x (disc coming at -0.15 m/s): its own side is -y. Facing
+    +y (it cannot back up), turning round costs pi / turn rate, more than the 0.1 m extra to the
+    far edge of the lane: the heading-aware choice is +y; facing -y it stays -y; no heading:
+    the robot's side whatever it faces."""
+    state = np.array([1.0, 0.05, -0.15, 0.0])
+    r = np.zeros(2)
+    assert escape_point(r, state, 0.6).round(3).tolist() == [0.0, -0.6]
+    kw = {"reach_m": 0.475, "speed_mps": 0.2, "turn_rate_radps": 1.9}
+    assert escape_point(r, state, 0.6, heading_rad=math.pi / 2, **kw).round(3).tolist() == [0.0, 0.6]
+    assert escape_point(r, state, 0.6, heading_rad=-math.pi / 2, **kw).round(3).tolist() == [0.0, -0.6]
+    # far off the line on its own side, the robot's side wins even when it faces the other way
+    assert escape_point(np.array([0.0, -0.4]), state, 0.6, heading_rad=math.pi / 2,
+                        **kw).round(3).tolist() == [0.0, -1.0]
+    # the side it faces is not free: the other one
+    data = np.zeros((40, 40), np.uint8)
+    cm = Grid(data, 0.05, (-1.0, -1.0))
+    data[30:34, 18:22] = 254  # around (0, 0.6)
+    assert escape_point(r, state, 0.6, cm, heading_rad=math.pi / 2, **kw).round(3).tolist() == [0.0, -0.6]
+
+
+def _drive_lane(heading_aware: bool, n=32):
+    """The robot (paper preset, no reverse) stands at the origin facing +y, 0.05 m beside the
+    line of a disc that comes along x from 0.8 m at 0.15 m/s (a threat at once); plan along +x."""
+    ctx = NavContext(preset("paper"), None, None, 0.1, np.array([[3.0, 0.0]]), 0.2,
+                     np.array([0.0, 0.0, math.pi / 2]), 0.2)
+    f = MPPIFollower(MPPIFollowerConfig(batch_size=300, yield_time_s=3.0, vx_min_mps=0.0,
+                                        yield_heading_aware=heading_aware))
+    cm = Grid(np.zeros((100, 120), np.uint8), 0.05, (-2.0, -2.5))
+    f.bind_costmap(lambda: cm, 0.55, 10.0)
+    f.reset(ctx, np.random.default_rng(0))
+    f.tracker_ = _StubTracker([0.8, 0.05, -0.15, 0.0])
+    f.set_plan([[0.0, 0.0], [3.0, 0.0]])
+    f.last_cmd_ = (0.0, 0.0)
+    pose = np.array([0.0, 0.0, math.pi / 2])
+    first = None
+    for k in range(n):
+        obs = Observation(0.1 * k, pose.copy(), pose.copy(), np.zeros(2), float(pose[2]))
+        f.tracker_.update(0.1 * k, pose, None)
+        cmd = f.step(obs)
+        if first is None and f.yield_xy_ is not None:
+            first = f.yield_xy_.copy()
+        pose = pose + 0.1 * np.array([cmd.v_mps * math.cos(pose[2]), cmd.v_mps * math.sin(pose[2]), cmd.w_radps])
+    return pose, first
+
+
+def test_the_heading_aware_yield_drives_out_ahead_instead_of_turning_round():
+    """Off (the default): the escape point is behind the robot (its own side, -y), so it turns
+    in the lane and is still in it after 3.2 s. On: the point ahead (+y), and by then the robot
+    has left the lane that way (more than robot + disc radius from the line)."""
+    pose_off, first_off = _drive_lane(False)
+    assert first_off is not None and first_off[1] < -0.5
+    assert abs(pose_off[1] - 0.05) < 0.175 + 0.15
+    pose_on, first_on = _drive_lane(True)
+    assert first_on is not None and first_on[1] > 0.5
+    assert pose_on[1] - 0.05 > 0.175 + 0.15

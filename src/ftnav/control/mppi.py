@@ -1048,6 +1048,13 @@ class MPPIFollowerConfig(MPPIControllerConfig):
         in the cost map) until no track threatens it for ``yield_hold_s``; telemetry ``yield``.
     yield_margin_m, yield_speed_mps, yield_distance_m, yield_hold_s : float
         Parameters of the yield rule (m, m/s, m, s).
+    yield_heading_aware : bool
+        Default False: the escape point is on the robot's side of the track's line (the other
+        side when that one is not free). True: the side the robot leaves the lane by sooner,
+        counting the turn to face the point at ``wz_max_radps`` and the drive at ``vx_max_mps``
+        (:func:`ftnav.control.mppi_follow_yield.escape_point` with ``heading_rad``): a robot
+        without reverse (``vx_min_mps`` 0) that stands on the line facing one side does not
+        turn round in the lane first.
 
     ``inflation_radius_m`` and ``cost_scaling_factor`` are ignored: the planned navigator sets
     them from the inflation of the cost map it hands the controller.
@@ -1067,6 +1074,7 @@ class MPPIFollowerConfig(MPPIControllerConfig):
     yield_speed_mps: NonNegFloat = 0.08
     yield_distance_m: PosFloat = 0.6
     yield_hold_s: NonNegFloat = 1.0
+    yield_heading_aware: bool = False
 
 
 def resolve_controller_config(cfg: MPPIControllerConfig, context: NavContext, *, speed_from_scenario: bool,
@@ -1253,7 +1261,13 @@ class MPPIFollower:
         threat = k >= 0 and t_hit <= cfg.yield_time_s
         if threat and (self.yield_xy_ is not None or abs(self.last_cmd_[0]) < cfg.yield_speed_mps):
             if self.yield_xy_ is None or np.hypot(*(self.yield_xy_ - pose[:2])) < 0.1:
-                e = escape_point(pose[:2], states[k], cfg.yield_distance_m, grid)
+                if cfg.yield_heading_aware:
+                    reach = float(self.context_.robot.radius_m) + float(radii[k]) + cfg.yield_margin_m
+                    e = escape_point(pose[:2], states[k], cfg.yield_distance_m, grid, heading_rad=float(pose[2]),
+                                     reach_m=reach, speed_mps=self.controller_.config.vx_max_mps,
+                                     turn_rate_radps=self.controller_.config.wz_max_radps)
+                else:
+                    e = escape_point(pose[:2], states[k], cfg.yield_distance_m, grid)
                 if e is None:
                     return self.yield_xy_
                 if self.yield_xy_ is None:

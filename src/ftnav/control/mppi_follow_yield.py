@@ -15,6 +15,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from ftnav.geometry import wrap_to_pi
 from ftnav.world.grid import Grid
 
 __all__ = ["sweep_time_s", "escape_point"]
@@ -59,14 +60,27 @@ def sweep_time_s(xy_m: NDArray[np.float64], reach_m: NDArray[np.float64],
 
 
 def escape_point(xy_m: NDArray[np.float64], state: NDArray[np.float64], distance_m: float,
-                 costmap: Grid | None = None, max_cost: int = 252) -> NDArray[np.float64] | None:
+                 costmap: Grid | None = None, max_cost: int = 252, *, heading_rad: float | None = None,
+                 reach_m: float = 0.0, speed_mps: float = 0.2, turn_rate_radps: float = 1.0
+                 ) -> NDArray[np.float64] | None:
     """A point ``distance_m`` from ``xy_m`` ``(2,)`` at right angles to the obstacle's velocity,
     on the robot's side of its line of motion (``state`` ``[x_m, y_m, vx_mps, vy_mps]``); when
     that point's cost in ``costmap`` is above ``max_cost`` (or unknown), the other side; None
     when neither side is free (or the obstacle does not move).
 
+    With ``heading_rad`` (the robot's heading; a robot that cannot back up must turn to face the
+    point first) the side tried first is the one the robot leaves the lane by sooner:
+    ``|turn| / turn_rate_radps + exit / speed_mps``, with ``turn`` the heading change to face the
+    point and ``exit`` the distance (m) it then drives until it is ``reach_m`` from the line
+    (``reach_m - offset`` on its own side, ``reach_m + offset`` on the other, ``offset`` its
+    distance from the line). A robot on the line that faces one side takes that side instead of
+    turning round in the lane.
+
     >>> escape_point(np.array([0.0, 0.1]), np.array([2.0, 0.0, -0.5, 0.0]), 0.5).round(3).tolist()
     [0.0, 0.6]
+    >>> escape_point(np.array([0.0, 0.1]), np.array([2.0, 0.0, -0.5, 0.0]), 0.5, heading_rad=-1.5,
+    ...              reach_m=0.45).round(3).tolist()
+    [0.0, -0.4]
     """
     st = np.asarray(state, dtype=float).reshape(4)
     v = st[2:]
@@ -75,8 +89,18 @@ def escape_point(xy_m: NDArray[np.float64], state: NDArray[np.float64], distance
         return None
     n = np.array([-v[1], v[0]]) / sp
     r = np.asarray(xy_m, dtype=float).reshape(2)
-    side = 1.0 if float(n @ (r - st[:2])) >= 0.0 else -1.0
-    for sgn in (side, -side):
+    offset = float(n @ (r - st[:2]))
+    side = 1.0 if offset >= 0.0 else -1.0
+    order = (side, -side)
+    if heading_rad is not None:
+        def cost(sgn: float) -> float:
+            d = sgn * n
+            turn = abs(float(wrap_to_pi(math.atan2(d[1], d[0]) - float(heading_rad))))
+            exit_m = max(float(reach_m) - sgn * offset, 0.0)
+            return turn / max(float(turn_rate_radps), 1e-9) + exit_m / max(float(speed_mps), 1e-9)
+
+        order = tuple(sorted(order, key=cost))  # stable: the robot's side on a tie
+    for sgn in order:
         e = r + sgn * float(distance_m) * n
         if costmap is None:
             return e
