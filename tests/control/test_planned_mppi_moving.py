@@ -99,3 +99,45 @@ def test_a_045_m_gap_is_not_unreachable_with_the_costmap_planner():
             at = dense[np.abs(dense[:, 0] - 1.5) < 0.03]
             assert len(at) and np.all(np.abs(at[:, 1]) < 0.225 - 0.175 + 0.03)
     assert out == {"grid": False, "costmap": True}
+
+
+def _route_offset(nav: PlannedNavigator) -> float:
+    assert nav._plan(0.0, np.zeros(3), "plan")
+    p = np.vstack([[0.0, 0.0], nav.path_])
+    dense = np.concatenate([np.linspace(a, b, 20) for a, b in zip(p[:-1], p[1:], strict=True)])
+    return float(np.abs(dense[:, 1]).max())
+
+
+def test_seen_free_only_keeps_a_standing_obstacle_under_a_track_in_the_plan():
+    """A track sitting on a standing obstacle (a disc on the start-goal line the tracker never
+    saw free): with ``moving_plan_seen_free_only`` its cells stay in the plan (the route goes
+    round) and the blocked-path check still sees them; where the tracker saw the cells free
+    (something moved in), they are freed as without the option."""
+    for seen, bends in ((False, True), (True, False)):
+        nav = _nav({"planner": "costmap", "moving_obstacles_out_of_plan": True,
+                    "moving_obstacles_to_follower": True, "moving_plan_seen_free_only": True})
+        _occupy(nav, 1.5, 0.0, 0.15)
+        nav.follower_.moving_discs = lambda: np.array([[1.5, 0.0, 0.15]])
+        nav.follower_.seen_free = lambda xy, seen=seen: np.full(len(xy), seen)
+        assert (_route_offset(nav) > 0.3) == bends
+        # the straight path through the disc: blocked unless the disc's cells were seen free
+        nav.path_ = np.array([[1.0, 0.0], [3.0, 0.0]])
+        nav.path_optimistic_ = True
+        nav.follower_.set_plan(nav.path_)
+        assert nav._blocked(np.zeros(3)) == (not seen)
+
+
+def test_the_follower_reports_cells_its_tracker_saw_free():
+    nav = _nav({"planner": "costmap"})
+    f = nav.follower_
+    tr = f.tracker_
+    assert tr is not None
+    assert not f.seen_free(np.array([[0.5, 0.5]])).any()  # no scan yet
+    tr.mem_origin_ = (-2.0, -2.0)
+    res = tr.mem_res_
+    ix, iy = 20, 25
+    tr.n_free_[iy, ix] = tr.config.min_free_views
+    tr.n_free_[iy, ix + 1] = tr.config.min_free_views - 1
+    cx, cy = -2.0 + (ix + 0.5) * res, -2.0 + (iy + 0.5) * res  # cell centres
+    xy = np.array([[cx, cy], [cx + res, cy], [-50.0, 0.0]])
+    assert f.seen_free(xy).tolist() == [True, False, False]

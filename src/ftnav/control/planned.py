@@ -220,6 +220,12 @@ class PlannedConfig:
         predictions (the cost map it scores on keeps those cells).
     moving_plan_margin_m : float
         Margin (m) added to a tracked moving obstacle's radius for ``moving_obstacles_out_of_plan``.
+    moving_plan_seen_free_only : bool
+        Default False. True (with a follower that has ``seen_free(xy)``, MPPI's): of the cells
+        near a tracked moving obstacle, only those its tracker has seen free count as free for
+        ``moving_obstacles_out_of_plan`` and are skipped by ``moving_obstacles_to_follower``'s
+        blocked-path check. A track that sits on a standing obstacle (a cluster taken over, or
+        coasting into it) then frees none of that obstacle's cells: they were never seen free.
     check_unreachable_turn : bool
         Default False (the thesis: the ``unreachable`` turn in place is not checked). When True
         and the follower has a ``checked_turn(pose, w_radps)`` method (RPP), the turn while no
@@ -304,6 +310,7 @@ class PlannedConfig:
     moving_obstacles_to_follower: bool = False
     moving_obstacles_out_of_plan: bool = False
     moving_plan_margin_m: NonNegFloat = 0.15
+    moving_plan_seen_free_only: bool = False
     check_unreachable_turn: bool = False
 
     def __post_init__(self) -> None:
@@ -700,8 +707,17 @@ class PlannedNavigator:
         y = m.origin_xy_m[1] + (cells[:, 1] + 0.5) * res
         body = float(self.context_.robot.radius_m) if self.context_ is not None else 0.0
         reach = discs[:, 2] + body + self.config.buffer_m + 0.1
-        near = np.hypot(x[:, None] - discs[None, :, 0], y[:, None] - discs[None, :, 1]) <= reach[None, :]
-        return cells[~near.any(axis=1)]
+        near = (np.hypot(x[:, None] - discs[None, :, 0], y[:, None] - discs[None, :, 1]) <= reach[None, :]).any(axis=1)
+        if self.config.moving_plan_seen_free_only and near.any():
+            near[near] = self._seen_free(np.column_stack([x[near], y[near]]))
+        return cells[~near]
+
+    def _seen_free(self, xy: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """``(N,)``: the follower's ``seen_free(xy)`` ``(N, 2)``; all False without one."""
+        fn = getattr(self.follower_, "seen_free", None)
+        if fn is None:
+            return np.zeros(len(xy), dtype=bool)
+        return np.asarray(fn(xy), dtype=bool).reshape(len(xy))
 
     def _moving_mask(self) -> NDArray[np.bool_] | None:
         """Cells ``(H, W)`` whose centre lies within a tracked moving obstacle's disc plus
@@ -721,6 +737,9 @@ class PlannedNavigator:
         for x, y, r in discs:
             rr = float(r) + self.config.moving_plan_margin_m
             mask |= (cy[:, None] - y) ** 2 + (cx[None, :] - x) ** 2 <= rr * rr
+        if self.config.moving_plan_seen_free_only and mask.any():
+            iy, ix = np.nonzero(mask)
+            mask[iy, ix] = self._seen_free(np.column_stack([cx[ix], cy[iy]]))
         return mask
 
     def _plan_costmap(self, mask: NDArray[np.bool_] | None) -> Grid:
