@@ -181,3 +181,51 @@ def test_the_heading_aware_yield_drives_out_ahead_instead_of_turning_round():
     pose_on, first_on = _drive_lane(True)
     assert first_on is not None and first_on[1] > 0.5
     assert pose_on[1] - 0.05 > 0.175 + 0.15
+
+
+class _VanishingTracker(_StubTracker):
+    """The stub's disc, lost after ``lost_s`` (the track gone while the robot turns away)."""
+
+    def __init__(self, state, lost_s):
+        super().__init__(state)
+        self.lost_s = lost_s
+
+    def moving_tracks(self):
+        return [] if (self.t_s_ or 0.0) > self.lost_s else super().moving_tracks()
+
+    def predict(self, steps, dt):
+        return np.zeros((steps, 0, 3)) if (self.t_s_ or 0.0) > self.lost_s else super().predict(steps, dt)
+
+
+def _yield_after_loss(until_reached: bool, n=30):
+    """As :func:`_drive_lane` (robot facing +y, escape point behind it at y = -0.6), the track
+    lost after 0.3 s, ``yield_hold_s`` 1 s. Returns the yield flags per step."""
+    ctx = NavContext(preset("paper"), None, None, 0.1, np.array([[3.0, 0.0]]), 0.2,
+                     np.array([0.0, 0.0, math.pi / 2]), 0.2)
+    f = MPPIFollower(MPPIFollowerConfig(batch_size=300, yield_time_s=3.0, yield_hold_s=1.0, vx_min_mps=0.0,
+                                        yield_until_reached=until_reached, yield_max_s=2.5))
+    cm = Grid(np.zeros((100, 120), np.uint8), 0.05, (-2.0, -2.5))
+    f.bind_costmap(lambda: cm, 0.55, 10.0)
+    f.reset(ctx, np.random.default_rng(0))
+    f.tracker_ = _VanishingTracker([0.8, 0.05, -0.15, 0.0], 0.3)
+    f.set_plan([[0.0, 0.0], [3.0, 0.0]])
+    f.last_cmd_ = (0.0, 0.0)
+    pose = np.array([0.0, 0.0, math.pi / 2])
+    ys = []
+    for k in range(n):
+        obs = Observation(0.1 * k, pose.copy(), pose.copy(), np.zeros(2), float(pose[2]))
+        f.tracker_.update(0.1 * k, pose, None)
+        cmd = f.step(obs)
+        ys.append(bool(f.telemetry.get("yield")))
+        pose = pose + 0.1 * np.array([cmd.v_mps * math.cos(pose[2]), cmd.v_mps * math.sin(pose[2]), cmd.w_radps])
+    return ys
+
+
+def test_yield_until_reached_keeps_going_after_the_track_is_lost():
+    """Off: the yield ends 1 s (``yield_hold_s``) after the last threat (t = 0.3 s), far from the
+    escape point. On: it goes on (the point is 0.6 m away, behind the robot), and ends at the
+    latest ``yield_max_s`` (2.5 s) after it began."""
+    off = _yield_after_loss(False)
+    assert all(off[:12]) and not any(off[12:])
+    on = _yield_after_loss(True)
+    assert all(on[:25]) and not any(on[25:])

@@ -1055,6 +1055,11 @@ class MPPIFollowerConfig(MPPIControllerConfig):
         (:func:`ftnav.control.mppi_follow_yield.escape_point` with ``heading_rad``): a robot
         without reverse (``vx_min_mps`` 0) that stands on the line facing one side does not
         turn round in the lane first.
+    yield_until_reached : bool
+        Default False: the robot takes up its plan again ``yield_hold_s`` after the last threat,
+        wherever it is. True: not before it has reached the escape point (within 0.1 m) or
+        yielded for ``yield_max_s`` (s): a track that is lost or runs off while the robot
+        turns away does not send it back into the lane half-way.
 
     ``inflation_radius_m`` and ``cost_scaling_factor`` are ignored: the planned navigator sets
     them from the inflation of the cost map it hands the controller.
@@ -1075,6 +1080,8 @@ class MPPIFollowerConfig(MPPIControllerConfig):
     yield_distance_m: PosFloat = 0.6
     yield_hold_s: NonNegFloat = 1.0
     yield_heading_aware: bool = False
+    yield_until_reached: bool = False
+    yield_max_s: PosFloat = 10.0
 
 
 def resolve_controller_config(cfg: MPPIControllerConfig, context: NavContext, *, speed_from_scenario: bool,
@@ -1163,6 +1170,7 @@ class MPPIFollower:
         self.plan_ = np.zeros((0, 2))
         self.yield_xy_: NDArray[np.float64] | None = None
         self.yield_until_s_ = -math.inf
+        self.yield_start_s_ = -math.inf
         self.n_yields_ = 0
         self.telemetry = {}
 
@@ -1289,8 +1297,12 @@ class MPPIFollower:
                     return self.yield_xy_
                 if self.yield_xy_ is None:
                     self.n_yields_ += 1
+                    self.yield_start_s_ = t
                 self.yield_xy_ = e
             self.yield_until_s_ = t + cfg.yield_hold_s
         elif self.yield_xy_ is not None and t >= self.yield_until_s_:
-            self.yield_xy_ = None
+            short = (cfg.yield_until_reached and float(np.hypot(*(self.yield_xy_ - pose[:2]))) >= 0.1
+                     and t - self.yield_start_s_ < cfg.yield_max_s)
+            if not short:
+                self.yield_xy_ = None
         return self.yield_xy_
