@@ -126,15 +126,19 @@ NAVIGATOR_VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
 """Job navigator names that stand for a registered navigator with parameters."""
 
 VARIANT_OWN_WORLD_PARAMS: dict[str, dict[str, Any]] = {
-    # issue #16, session 9 (README): margins as costs, moving obstacles left to the follower
+    # issue #16, session 8 (README): margins as costs, moving obstacles left to the follower
     # (kept out of the blocked-path check and of the plan), a quicker initial turn, no backing,
-    # the follower's tracker with the mppi navigator's four options, the follower's yield rule
+    # the follower's tracker with the mppi navigator's four options, the follower's yield rule;
+    # session 9 (chosen on held-out seeds 9000+, README): only cells the tracker saw free are
+    # left to the follower, the yield's side counts the turn and the yield goes on to its point
     "planned+mppi": {"planner": "costmap", "moving_obstacles_to_follower": True,
-                     "moving_obstacles_out_of_plan": True, "spin_w_radps": 1.0,
+                     "moving_obstacles_out_of_plan": True, "moving_plan_seen_free_only": True,
+                     "spin_w_radps": 1.0,
                      "follower_params": {"vx_min_mps": 0.0, "tracker_keep_cut_moving": True,
                                          "tracker_coast_unseen_s": 4.0, "tracker_reconfirm_s": 3.0,
                                          "tracker_associate_moving_only": True,
-                                         "yield_time_s": 3.0, "yield_hold_s": 3.0}},
+                                         "yield_time_s": 3.0, "yield_hold_s": 3.0,
+                                         "yield_heading_aware": True, "yield_until_reached": True}},
 }
 """A variant's further params in worlds without their own navigator params (random and the other
 generated worlds; a BARN world keeps BARN's, :func:`job_scenario`)."""
