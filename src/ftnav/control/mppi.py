@@ -766,7 +766,7 @@ class MPPIConfig(MPPIControllerConfig):
         predicted: README); DWA and the MPPI follower keep the plain tracker.
     lane_weight, escape_samples :
         :class:`MPPIControllerConfig`'s lane cost beyond the horizon (here 30 by default) and
-        escape samples (here on): session 9, the evaluation's moving-obstacle collisions were
+        escape samples (here on): session 8, the evaluation's moving-obstacle collisions were
         all predicted, the robot stopped, crawling or backing in the obstacle's way (README).
     unseen_reverse_weight :
         :class:`MPPIControllerConfig`'s cost of backing onto cells the laser never saw (on the
@@ -1035,7 +1035,7 @@ class MPPIFollowerConfig(MPPIControllerConfig):
         All off by default: with them all on, planned + mppi collided in 7 of the 40
         moving-obstacle worlds of the session-7 evaluation, against 3 (README). The
         ``planned+mppi`` variant of the scale check turns them on again, with ``vx_min_mps``
-        0 (no backing) and the yield rule (session 9,
+        0 (no backing) and the yield rule (session 8,
         :data:`ftnav.experiments.batch.VARIANT_OWN_WORLD_PARAMS`), as the ``mppi`` navigator
         has them (all but ``predict_sigma_k``).
 

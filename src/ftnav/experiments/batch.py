@@ -129,7 +129,7 @@ VARIANT_OWN_WORLD_PARAMS: dict[str, dict[str, Any]] = {
     # issue #16, session 8 (README): margins as costs, moving obstacles left to the follower
     # (kept out of the blocked-path check and of the plan), a quicker initial turn, no backing,
     # the follower's tracker with the mppi navigator's four options, the follower's yield rule;
-    # session 9 (chosen on held-out seeds 9000+, README): only cells the tracker saw free are
+    # session 8 (chosen on held-out seeds 9000+, README): only cells the tracker saw free are
     # left to the follower, the yield's side counts the turn and the yield goes on to its point
     "planned+mppi": {"planner": "costmap", "moving_obstacles_to_follower": True,
                      "moving_obstacles_out_of_plan": True, "moving_plan_seen_free_only": True,
