@@ -36,6 +36,20 @@ def test_readme_commands_parse():
         assert ns.func is not None, line
 
 
+def test_readme_planned_mppi_block_is_the_variant():
+    import yaml
+
+    from ftnav.experiments.batch import variant_navigator
+
+    text = README.read_text()
+    block = re.search(r"The same navigator in a scenario of your own.*?```yaml\n(.*?)```", text, re.S).group(1)
+    nav = yaml.safe_load(block)["navigator"]
+    assert (nav["name"], nav["params"]) == variant_navigator("planned+mppi")
+    m = load_scenario("default").model.model_dump()
+    m["navigator"] = nav  # and it loads as a scenario's navigator
+    scenario_from_dict(m, "readme")
+
+
 @pytest.mark.parametrize("name", builtin_names())
 def test_every_builtin_scenario_runs(name):
     sc = load_scenario(name)
