@@ -90,27 +90,45 @@ class _StubTracker:
         return out
 
 
-def _drive(yield_time_s, n=25):
-    """The robot (paper preset, 0.2 m/s) stands at the origin with its plan along +x; a disc
-    comes down the y axis towards it at 0.15 m/s from 0.9 m away. Returns the poses and yields."""
-    ctx = NavContext(preset("paper"), None, None, 0.1, np.array([[3.0, 0.0]]), 0.2, np.zeros(3), 0.2)
-    f = MPPIFollower(MPPIFollowerConfig(batch_size=300, yield_time_s=yield_time_s, vx_min_mps=0.0))
+def _follower(tracker, heading_rad=0.0, **cfg):
+    """The follower of the drives below: paper preset, no reverse, 300 samples, an empty cost map,
+    its plan along +x from the origin, starting at rest facing ``heading_rad``, ``tracker`` as its
+    tracker; ``cfg`` are further :class:`MPPIFollowerConfig` fields."""
+    ctx = NavContext(preset("paper"), None, None, 0.1, np.array([[3.0, 0.0]]), 0.2,
+                     np.array([0.0, 0.0, heading_rad]), 0.2)
+    f = MPPIFollower(MPPIFollowerConfig(batch_size=300, vx_min_mps=0.0, **cfg))
     cm = Grid(np.zeros((100, 120), np.uint8), 0.05, (-2.0, -2.5))
     f.bind_costmap(lambda: cm, 0.55, 10.0)
     f.reset(ctx, np.random.default_rng(0))
-    f.tracker_ = _StubTracker([0.0, 0.9, 0.0, -0.15])
+    f.tracker_ = tracker
     f.set_plan([[0.0, 0.0], [3.0, 0.0]])
     f.last_cmd_ = (0.0, 0.0)
-    pose = np.zeros(3)
-    poses, yields = [], []
+    return f
+
+
+def _roll(f, heading_rad, n):
+    """``n`` control steps of 0.1 s from the origin facing ``heading_rad``, each command applied
+    exactly (unicycle). Returns the poses ``(n, 3)``, the yield flags and the first yield point."""
+    pose = np.array([0.0, 0.0, heading_rad])
+    poses, yields, first = [], [], None
     for k in range(n):
         obs = Observation(0.1 * k, pose.copy(), pose.copy(), np.zeros(2), float(pose[2]))
         f.tracker_.update(0.1 * k, pose, None)
         cmd = f.step(obs)
         yields.append(bool(f.telemetry.get("yield")))
+        if first is None and f.yield_xy_ is not None:
+            first = f.yield_xy_.copy()
         pose = pose + 0.1 * np.array([cmd.v_mps * math.cos(pose[2]), cmd.v_mps * math.sin(pose[2]), cmd.w_radps])
         poses.append(pose.copy())
-    return np.array(poses), yields, f
+    return np.array(poses), yields, first
+
+
+def _drive(yield_time_s, n=25):
+    """The robot (paper preset, 0.2 m/s) stands at the origin with its plan along +x; a disc
+    comes down the y axis towards it at 0.15 m/s from 0.9 m away. Returns the poses and yields."""
+    f = _follower(_StubTracker([0.0, 0.9, 0.0, -0.15]), yield_time_s=yield_time_s)
+    poses, yields, _ = _roll(f, 0.0, n)
+    return poses, yields, f
 
 
 def test_the_follower_yields_only_when_on():
@@ -149,26 +167,10 @@ def test_escape_point_with_heading_takes_the_side_the_robot_faces():
 def _drive_lane(heading_aware: bool, n=32):
     """The robot (paper preset, no reverse) stands at the origin facing +y, 0.05 m beside the
     line of a disc that comes along x from 0.8 m at 0.15 m/s (a threat at once); plan along +x."""
-    ctx = NavContext(preset("paper"), None, None, 0.1, np.array([[3.0, 0.0]]), 0.2,
-                     np.array([0.0, 0.0, math.pi / 2]), 0.2)
-    f = MPPIFollower(MPPIFollowerConfig(batch_size=300, yield_time_s=3.0, vx_min_mps=0.0,
-                                        yield_heading_aware=heading_aware))
-    cm = Grid(np.zeros((100, 120), np.uint8), 0.05, (-2.0, -2.5))
-    f.bind_costmap(lambda: cm, 0.55, 10.0)
-    f.reset(ctx, np.random.default_rng(0))
-    f.tracker_ = _StubTracker([0.8, 0.05, -0.15, 0.0])
-    f.set_plan([[0.0, 0.0], [3.0, 0.0]])
-    f.last_cmd_ = (0.0, 0.0)
-    pose = np.array([0.0, 0.0, math.pi / 2])
-    first = None
-    for k in range(n):
-        obs = Observation(0.1 * k, pose.copy(), pose.copy(), np.zeros(2), float(pose[2]))
-        f.tracker_.update(0.1 * k, pose, None)
-        cmd = f.step(obs)
-        if first is None and f.yield_xy_ is not None:
-            first = f.yield_xy_.copy()
-        pose = pose + 0.1 * np.array([cmd.v_mps * math.cos(pose[2]), cmd.v_mps * math.sin(pose[2]), cmd.w_radps])
-    return pose, first
+    f = _follower(_StubTracker([0.8, 0.05, -0.15, 0.0]), math.pi / 2, yield_time_s=3.0,
+                  yield_heading_aware=heading_aware)
+    poses, _, first = _roll(f, math.pi / 2, n)
+    return poses[-1], first
 
 
 def test_the_heading_aware_yield_drives_out_ahead_instead_of_turning_round():
@@ -200,25 +202,9 @@ class _VanishingTracker(_StubTracker):
 def _yield_after_loss(until_reached: bool, n=30):
     """As :func:`_drive_lane` (robot facing +y, escape point behind it at y = -0.6), the track
     lost after 0.3 s, ``yield_hold_s`` 1 s. Returns the yield flags per step."""
-    ctx = NavContext(preset("paper"), None, None, 0.1, np.array([[3.0, 0.0]]), 0.2,
-                     np.array([0.0, 0.0, math.pi / 2]), 0.2)
-    f = MPPIFollower(MPPIFollowerConfig(batch_size=300, yield_time_s=3.0, yield_hold_s=1.0, vx_min_mps=0.0,
-                                        yield_until_reached=until_reached, yield_max_s=2.5))
-    cm = Grid(np.zeros((100, 120), np.uint8), 0.05, (-2.0, -2.5))
-    f.bind_costmap(lambda: cm, 0.55, 10.0)
-    f.reset(ctx, np.random.default_rng(0))
-    f.tracker_ = _VanishingTracker([0.8, 0.05, -0.15, 0.0], 0.3)
-    f.set_plan([[0.0, 0.0], [3.0, 0.0]])
-    f.last_cmd_ = (0.0, 0.0)
-    pose = np.array([0.0, 0.0, math.pi / 2])
-    ys = []
-    for k in range(n):
-        obs = Observation(0.1 * k, pose.copy(), pose.copy(), np.zeros(2), float(pose[2]))
-        f.tracker_.update(0.1 * k, pose, None)
-        cmd = f.step(obs)
-        ys.append(bool(f.telemetry.get("yield")))
-        pose = pose + 0.1 * np.array([cmd.v_mps * math.cos(pose[2]), cmd.v_mps * math.sin(pose[2]), cmd.w_radps])
-    return ys
+    f = _follower(_VanishingTracker([0.8, 0.05, -0.15, 0.0], 0.3), math.pi / 2, yield_time_s=3.0,
+                  yield_hold_s=1.0, yield_until_reached=until_reached, yield_max_s=2.5)
+    return _roll(f, math.pi / 2, n)[1]
 
 
 def test_yield_until_reached_keeps_going_after_the_track_is_lost():
