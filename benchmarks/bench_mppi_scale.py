@@ -18,8 +18,10 @@ Each run is classified (from the ground truth, *after* the run; no navigator rea
   moving obstacle (there is none): every one is a false track;
 * the rest as the run ends (``timeout``, ``stuck``, ``unreachable``, ...).
 
-MPPI runs with ``--batch-size`` samples (default 1000; Nav2's 2000 at 56 steps costs about
-twice the CPU) and numba on one thread per process (``NUMBA_NUM_THREADS=1``: on a loaded
+MPPI runs with ``--batch-size`` samples (default 2000, the navigators' own default and Nav2's;
+sessions 6-8 evaluated at 1000 to halve the CPU, and the session-8 scale check showed that this
+changes the moving-obstacle outcomes on the same worlds: mppi 1 -> 3 collisions in 40,
+planned + mppi 5 -> 9, README) and numba on one thread per process (``NUMBA_NUM_THREADS=1``: on a loaded
 2-core machine the kernels' thread pool made a call ~25 ms of wall time whatever the batch).
 ``--quick``: 4 worlds (2 static, 2 dynamic), ``mppi`` only, batch 300, under a minute on an
 idle core. ``--thesis``: planned + mppi in ``thesis_static_nofault`` instead.
@@ -228,7 +230,7 @@ def main() -> int:
     ap.add_argument("--only", default="", help="comma-separated world indices (default: all n)")
     ap.add_argument("--seed-base", type=int, default=5000, help="5000: the suite's seeds; 6000: tuning")
     ap.add_argument("--navigators", default=",".join(NAVIGATORS))
-    ap.add_argument("--batch-size", type=int, default=1000)
+    ap.add_argument("--batch-size", type=int, default=2000)
     ap.add_argument("--params", default="{}", help='JSON {"mppi": {...}, "planned": {...}}')
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--label", default="")
