@@ -1208,21 +1208,12 @@ class MPPIFollower:
         return np.array([[tr.state[0], tr.state[1], tr.radius_m] for tr in mov]).reshape(-1, 3)
 
     def seen_free(self, xy_m: ArrayLike) -> NDArray[np.bool_]:
-        """``(N,)`` True where the tracker's free-space memory counted the cell of each point
-        ``(N, 2)`` (m, world frame) free on at least ``min_free_views`` scans (of any age still in
-        its rolling grid): space something moved into, not a standing obstacle's inside. All
-        False without a tracker (or before its first scan)."""
-        xy = np.asarray(xy_m, dtype=float).reshape(-1, 2)
-        tr = self.tracker_
-        out = np.zeros(len(xy), dtype=bool)
-        if tr is None or getattr(tr, "mem_origin_", None) is None:
-            return out
-        res, n = tr.mem_res_, tr.mem_n_
-        ix = np.floor((xy[:, 0] - tr.mem_origin_[0]) / res).astype(np.int64)
-        iy = np.floor((xy[:, 1] - tr.mem_origin_[1]) / res).astype(np.int64)
-        ok = (ix >= 0) & (iy >= 0) & (ix < n) & (iy < n)
-        out[ok] = tr.n_free_[iy[ok], ix[ok]] >= tr.config.min_free_views
-        return out
+        """``(N,)``: the tracker's :meth:`~ftnav.perception.tracking.Tracker.seen_free` of the
+        points ``(N, 2)`` (m, world frame): cells its free-space memory saw free; all False
+        without a tracker."""
+        if self.tracker_ is None:
+            return np.zeros(len(np.asarray(xy_m, dtype=float).reshape(-1, 2)), dtype=bool)
+        return self.tracker_.seen_free(xy_m)
 
     def observe(self, obs: Observation, pose: ArrayLike | None = None) -> None:
         """Feed the laser tracker one observation (``pose``: the planner's estimate; default

@@ -567,14 +567,33 @@ class Tracker:
             setattr(self, name, new)
         self.mem_origin_ = (self.mem_origin_[0] + dx * res, self.mem_origin_[1] + dy * res)
 
-    def _moving_evidence(self, xy: NDArray[np.float64], t_s: float) -> NDArray[np.bool_]:
-        """(P,) True where a point lies in space recently seen free (before this scan)."""
-        cfg = self.config
+    def _memory_cells(self, xy: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.bool_]]:
+        """The free-space memory's cell ``(ix, iy)`` of each point ``(P, 2)`` (m, world frame) and
+        whether it lies in the rolling grid (``ok``)."""
         assert self.mem_origin_ is not None
         res, n = self.mem_res_, self.mem_n_
         ix = np.floor((xy[:, 0] - self.mem_origin_[0]) / res).astype(np.int64)
         iy = np.floor((xy[:, 1] - self.mem_origin_[1]) / res).astype(np.int64)
-        ok = (ix >= 0) & (iy >= 0) & (ix < n) & (iy < n)
+        return ix, iy, (ix >= 0) & (iy >= 0) & (ix < n) & (iy < n)
+
+    def seen_free(self, xy_m: ArrayLike) -> NDArray[np.bool_]:
+        """``(N,)`` True where the free-space memory counted the cell of each point ``(N, 2)``
+        (m, world frame) free on at least ``min_free_views`` scans (of any age still in its
+        rolling grid): space something moved into, not a standing obstacle's inside. All False
+        before the first scan."""
+        xy = np.asarray(xy_m, dtype=float).reshape(-1, 2)
+        out = np.zeros(len(xy), dtype=bool)
+        if self.mem_origin_ is None:
+            return out
+        ix, iy, ok = self._memory_cells(xy)
+        out[ok] = self.n_free_[iy[ok], ix[ok]] >= self.config.min_free_views
+        return out
+
+    def _moving_evidence(self, xy: NDArray[np.float64], t_s: float) -> NDArray[np.bool_]:
+        """(P,) True where a point lies in space recently seen free (before this scan)."""
+        cfg = self.config
+        n = self.mem_n_
+        ix, iy, ok = self._memory_cells(xy)
         k = self.evidence_cells_
         out = ok.copy()
         # the whole neighbourhood must have been free (the free region eroded by a square);
