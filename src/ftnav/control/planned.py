@@ -512,16 +512,25 @@ class PlannedNavigator:
         ``inflation_cost_scaling_factor``; unknown cells (neither free nor occupied) 255 where the
         inflation leaves them below 253. Recomputed only after the map changed."""
         if self._nav2 is None or self._nav2_version != self._map_version:
-            m = self.mapper_
-            L = m.logodds_
-            lethal = L > self._l_occ_thresh
-            unknown = (L >= self._l_free_thresh) & ~lethal
-            base = self._inflated(lethal)
-            data = base.copy()
-            data[unknown & (base < INSCRIBED)] = NO_INFORMATION  # = inflation_costs(..., unknown)
-            self._nav2 = Grid(data, m.resolution_m, tuple(m.origin_xy_m))
+            lethal, unknown = self._occupancy_classes()
+            self._nav2 = self._with_unknown(self._inflated(lethal), unknown)
             self._nav2_version = self._map_version
         return self._nav2
+
+    def _occupancy_classes(self) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+        """``(lethal, unknown)`` ``(H, W)`` of the map: log-odds above ``occupied_thresh``, and
+        neither free nor occupied."""
+        L = self.mapper_.logodds_
+        lethal = L > self._l_occ_thresh
+        return lethal, (L >= self._l_free_thresh) & ~lethal
+
+    def _with_unknown(self, inflated: NDArray[np.uint8], unknown: NDArray[np.bool_]) -> Grid:
+        """The cost map of the inflated lethal cells ``(H, W)`` with the unknown cells 255 where
+        the inflation leaves them below 253 (= ``inflation_costs(..., unknown)``)."""
+        m = self.mapper_
+        data = inflated.copy()
+        data[unknown & (inflated < INSCRIBED)] = NO_INFORMATION
+        return Grid(data, m.resolution_m, tuple(m.origin_xy_m))
 
     def _inflated(self, lethal: NDArray[np.bool_]) -> NDArray[np.uint8]:
         """``inflation_costs(lethal, ...)`` without the unknown mask, ``(H, W)``, updated only in
@@ -747,15 +756,11 @@ class PlannedNavigator:
         cells under the mask counted as free (``moving_obstacles_out_of_plan``)."""
         if mask is None:
             return self.nav2_costmap()
-        m = self.mapper_
-        L = m.logodds_
-        lethal = L > self._l_occ_thresh
-        unknown = (L >= self._l_free_thresh) & ~lethal
-        lethal = lethal & ~mask
-        data = inflation_costs(lethal, m.resolution_m, self._r_in, self.inflation_radius_m_,
+        lethal, unknown = self._occupancy_classes()
+        # a full inflation: the incremental one (_inflated) keeps the map's own lethal cells
+        base = inflation_costs(lethal & ~mask, self.mapper_.resolution_m, self._r_in, self.inflation_radius_m_,
                                self.config.inflation_cost_scaling_factor)
-        data[unknown & (data < INSCRIBED)] = NO_INFORMATION
-        return Grid(data, m.resolution_m, tuple(m.origin_xy_m))
+        return self._with_unknown(base, unknown)
 
     def _plan(self, t: float, pose: NDArray[np.float64], mode: str) -> bool:
         cfg = self.config
