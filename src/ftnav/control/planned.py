@@ -703,11 +703,16 @@ class PlannedNavigator:
         blocked = self._blocked_cells(self.path_optimistic_)
         return path_blocked(blocked, cells, self._offsets) >= 0
 
+    def _moving_discs(self) -> NDArray[np.float64]:
+        """``(M, 3)`` ``[x_m, y_m, radius_m]`` of the moving obstacles the follower tracks (its
+        ``moving_discs()``); none for a follower without a tracker."""
+        fn = getattr(self.follower_, "moving_discs", None)
+        return np.asarray(fn() if fn is not None else np.zeros((0, 3)), dtype=float).reshape(-1, 3)
+
     def _away_from_moving(self, cells: NDArray[np.int64]) -> NDArray[np.int64]:
         """The path cells ``(N, 2)`` farther than the body plus the buffer and 0.1 m from every
         moving obstacle the follower tracks (``moving_obstacles_to_follower``)."""
-        fn = getattr(self.follower_, "moving_discs", None)
-        discs = np.asarray(fn() if fn is not None else np.zeros((0, 3)), dtype=float).reshape(-1, 3)
+        discs = self._moving_discs()
         if not len(discs) or not len(cells):
             return cells
         m = self.mapper_
@@ -733,8 +738,7 @@ class PlannedNavigator:
         ``moving_plan_margin_m`` (``moving_obstacles_out_of_plan``); None when off or none."""
         if not self.config.moving_obstacles_out_of_plan:
             return None
-        fn = getattr(self.follower_, "moving_discs", None)
-        discs = np.asarray(fn() if fn is not None else np.zeros((0, 3)), dtype=float).reshape(-1, 3)
+        discs = self._moving_discs()
         if not len(discs):
             return None
         m = self.mapper_
