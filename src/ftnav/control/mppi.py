@@ -91,6 +91,7 @@ from ftnav.config import (
 from ftnav.control import mppi_kernels as K
 from ftnav.control.base import Command, NavContext, Observation, goal_stop_tolerance
 from ftnav.control.goto import saturate_wheels, validate_waypoints
+from ftnav.control.mppi_follow_yield import escape_point, yield_threat
 from ftnav.errors import InputError
 from ftnav.geometry import angle_diff
 from ftnav.perception.local_costmap import LocalCostmap, LocalCostmapConfig
@@ -113,6 +114,7 @@ __all__ = [
 ]
 
 _SRC = "navigator mppi"
+_YIELD_REACHED_M = 0.1  # the yield rule's escape point counts as reached within this (m)
 NegFloat = Annotated[float, Field(lt=0, allow_inf_nan=False)]  # a finite number < 0
 _NAV2_VX_MAX_MPS = 0.5  # Nav2 MPPI's default vx_max, the speed its noise and temperature suit
 
@@ -1265,8 +1267,6 @@ class MPPIFollower:
     def _yield_target(self, t: float, pose: NDArray[np.float64], grid: Grid) -> NDArray[np.float64] | None:
         """The yield rule's escape point ``(2,)`` this step, or None (``yield_time_s``; module
         :mod:`ftnav.control.mppi_follow_yield`)."""
-        from ftnav.control.mppi_follow_yield import escape_point, yield_threat
-
         cfg = self.config
         if cfg.yield_time_s <= 0 or self.tracker_ is None:
             return None
@@ -1276,7 +1276,7 @@ class MPPIFollower:
         t_hit, k = yield_threat(pose[:2], float(self.context_.robot.radius_m), cfg.yield_margin_m, states, radii)
         threat = k >= 0 and t_hit <= cfg.yield_time_s
         if threat and (self.yield_xy_ is not None or abs(self.last_cmd_[0]) < cfg.yield_speed_mps):
-            if self.yield_xy_ is None or np.hypot(*(self.yield_xy_ - pose[:2])) < 0.1:
+            if self.yield_xy_ is None or np.hypot(*(self.yield_xy_ - pose[:2])) < _YIELD_REACHED_M:
                 if cfg.yield_heading_aware:
                     reach = float(self.context_.robot.radius_m) + float(radii[k]) + cfg.yield_margin_m
                     e = escape_point(pose[:2], states[k], cfg.yield_distance_m, grid, heading_rad=float(pose[2]),
@@ -1292,7 +1292,7 @@ class MPPIFollower:
                 self.yield_xy_ = e
             self.yield_until_s_ = t + cfg.yield_hold_s
         elif self.yield_xy_ is not None and t >= self.yield_until_s_:
-            short = (cfg.yield_until_reached and float(np.hypot(*(self.yield_xy_ - pose[:2]))) >= 0.1
+            short = (cfg.yield_until_reached and float(np.hypot(*(self.yield_xy_ - pose[:2]))) >= _YIELD_REACHED_M
                      and t - self.yield_start_s_ < cfg.yield_max_s)
             if not short:
                 self.yield_xy_ = None
