@@ -38,6 +38,7 @@ PLAN = [
     ("bench_scale.py", "scale", ".venv"),
     ("bench_batchsim.py", "batchsim", ".venv"),
     ("bench_sensor_faults.py", "sensor_faults", ".venv"),
+    ("bench_vector_guard.py", "vector_guard", ".venv"),
     ("bench_robustness.py", "robustness", ".venv"),
 ]
 
